@@ -1,0 +1,1 @@
+"""Bundled propeller data of jaxprop, installed as the package `jaxprop._bundled` (see data/README.md)."""

@@ -1,0 +1,38 @@
+"""jaxprop: four-quadrant propeller models in JAX.
+
+Conventions (units, signs, handedness) are those of docs/conventions.md. Importing jaxprop changes no global JAX
+setting: enable float64 yourself with `jax.config.update("jax_enable_x64", True)` before creating arrays, when
+you need it (fitting, Hessian checks, comparisons to 1e-12).
+"""
+
+from . import data as data, kinematics as kinematics
+from ._conventions import QUADRANT_NAMES as QUADRANT_NAMES
+from .coefficients import (
+    CoefficientModel as CoefficientModel,
+    FourierModel as FourierModel,
+    HModel as HModel,
+    LModel as LModel,
+    lift_drag_coefficients as lift_drag_coefficients,
+    lift_drag_to_thrust_torque as lift_drag_to_thrust_torque,
+    thrust_torque_to_lift_drag as thrust_torque_to_lift_drag,
+)
+from .kinematics import (
+    advance_angle as advance_angle,
+    advance_ratio_from_angle as advance_ratio_from_angle,
+    angle_from_advance_ratio as angle_from_advance_ratio,
+    pitch_angle_from_ratio as pitch_angle_from_ratio,
+    pitch_ratio_from_angle as pitch_ratio_from_angle,
+    quadrant as quadrant,
+    quadrant_name as quadrant_name,
+)
+from .open_water import (
+    efficiency_from_angle as efficiency_from_angle,
+    four_quadrant_efficiency as four_quadrant_efficiency,
+    ideal_efficiency as ideal_efficiency,
+    momentum_thrust_coefficient as momentum_thrust_coefficient,
+    open_water as open_water,
+    thrust_loading as thrust_loading,
+)
+from .propeller import Propeller as Propeller
+
+__version__ = "0.1.0"

@@ -1,0 +1,42 @@
+"""Parameter checks that run at construction time, on concrete values only.
+
+Models are pytrees: JAX rebuilds them with tracers inside `jit`, `vmap` and `grad`. The checks below look at a value
+only when it is concrete, so that they never put Python control flow into traced code.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import numpy as np
+
+
+def is_concrete(x: Any) -> bool:
+    """True if `x` holds actual numbers (not a JAX tracer)."""
+    return not isinstance(x, jax.core.Tracer)
+
+
+def concrete_value(x: Any) -> np.ndarray | None:
+    """`x` as a NumPy array if it is concrete, otherwise None."""
+    if not is_concrete(x):
+        return None
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
+def check_finite(name: str, x: Any) -> None:
+    """Raise a ValueError naming `name` if the concrete value `x` is not all finite."""
+    value = concrete_value(x)
+    if value is not None and not np.all(np.isfinite(value)):
+        raise ValueError(f"{name} must be finite, got {value}")
+
+
+def check_positive(name: str, x: Any) -> None:
+    """Raise a ValueError naming `name` if the concrete value `x` is not finite and > 0."""
+    check_finite(name, x)
+    value = concrete_value(x)
+    if value is not None and not np.all(value > 0):
+        raise ValueError(f"{name} must be > 0, got {value}")

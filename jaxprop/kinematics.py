@@ -1,0 +1,122 @@
+"""Four-quadrant kinematics: section speed, advance angle, advance ratio, quadrants, pitch angle.
+
+Conventions (docs/conventions.md): SI units, n in rev/s (signed, positive clockwise seen from behind), v_a in m/s
+(positive when the vessel moves ahead), angles in radians. For a right-handed propeller
+`v_p = 0.7 pi n D`, `beta = atan2(v_a, v_p)`; for a left-handed one `beta = atan2(v_a, -v_p)`.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+from ._conventions import BLADE_SPEED_FACTOR, QUADRANT_NAMES, Handedness, check_handedness, rotation_sign
+
+Array = jnp.ndarray
+
+
+def angular_velocity(n: ArrayLike) -> Array:
+    """Shaft angular velocity `omega = 2 pi n` in rad/s, from the shaft speed n in rev/s."""
+    return 2.0 * jnp.pi * jnp.asarray(n)
+
+
+def section_speed(n: ArrayLike, diameter: ArrayLike) -> Array:
+    """Tangential speed of the 0.7 R blade section, `v_p = 0.7 pi n D` in m/s (signed like n)."""
+    return BLADE_SPEED_FACTOR * jnp.asarray(n) * jnp.asarray(diameter)
+
+
+def flow_speed_squared(n: ArrayLike, v_a: ArrayLike, diameter: ArrayLike) -> Array:
+    """`r^2 = v_a^2 + v_p^2` in m^2/s^2: the squared inflow speed of the 0.7 R section."""
+    v_p = section_speed(n, diameter)
+    return jnp.asarray(v_a) ** 2 + v_p**2
+
+
+def section_components(
+    n: ArrayLike, v_a: ArrayLike, diameter: ArrayLike, handedness: Handedness = "right"
+) -> tuple[Array, Array]:
+    """The section velocity `(x, y) = (s v_p, v_a)` whose polar angle is beta, with s = +1 right-handed, -1 left.
+
+    Every four-quadrant quantity is a function of these two components: `beta = atan2(y, x)`, `r^2 = x^2 + y^2`.
+    """
+    sign = rotation_sign(check_handedness(handedness))
+    return sign * section_speed(n, diameter), jnp.asarray(v_a)
+
+
+def polar_unit(x: ArrayLike, y: ArrayLike) -> tuple[Array, Array, Array]:
+    """`(r^2, cos(beta), sin(beta))` of the vector (x, y), safe for autodiff at and near the origin.
+
+    `cos(beta) = x / r` and `sin(beta) = y / r` need no transcendental function. Where r is so small that the third
+    derivatives of x / r would overflow (r^2 below the square root of the smallest normal number: about 1e-154 in
+    float64, 1e-19 in float32), the direction is set to beta = 0 through the double-`where` pattern, so that values,
+    gradients and Hessians stay finite. Every quantity built as `r^2 f(cos, sin)` then has value 0 and gradient 0
+    at the origin.
+    """
+    x = jnp.asarray(x)
+    y = jnp.asarray(y)
+    r2 = x * x + y * y
+    tiny = jnp.sqrt(jnp.finfo(r2.dtype).tiny)
+    # First `where`: keep the division away from r = 0 so that its derivative is not 0 * inf = NaN.
+    ok = r2 > tiny
+    r_safe = jnp.sqrt(jnp.where(ok, r2, 1.0))
+    # Second `where`: the value inside the tiny disk is a fixed direction (beta = 0), with zero derivative.
+    cos_b = jnp.where(ok, x / r_safe, 1.0)
+    sin_b = jnp.where(ok, y / r_safe, 0.0)
+    return r2, cos_b, sin_b
+
+
+def advance_angle(n: ArrayLike, v_a: ArrayLike, diameter: ArrayLike, handedness: Handedness = "right") -> Array:
+    """Advance angle beta in radians, in (-pi, pi], of the 0.7 R section.
+
+    Right-handed: `atan2(v_a, 0.7 pi n D)`; left-handed: `atan2(v_a, -0.7 pi n D)` (equal, modulo 2 pi, to the seed
+    paper's `pi - atan2(v_a, v_p)`). At n = v_a = 0 the angle is undefined; this returns 0 there, with a zero
+    gradient (double `where`), instead of NaN.
+    """
+    x, y = section_components(n, v_a, diameter, handedness)
+    at_origin = (x == 0) & (y == 0)
+    return jnp.where(at_origin, 0.0, jnp.arctan2(jnp.where(at_origin, 0.0, y), jnp.where(at_origin, 1.0, x)))
+
+
+def advance_ratio(n: ArrayLike, v_a: ArrayLike, diameter: ArrayLike) -> Array:
+    """Advance ratio `J = v_a / (n D)` (dimensionless). Infinite at n = 0: use beta in four quadrants."""
+    return jnp.asarray(v_a) / (jnp.asarray(n) * jnp.asarray(diameter))
+
+
+def advance_ratio_from_angle(beta: ArrayLike) -> Array:
+    """`J = 0.7 pi tan(beta)` (the seed paper's eq. 10, with its typo 0.7 R corrected to 0.7 pi)."""
+    return BLADE_SPEED_FACTOR * jnp.tan(jnp.asarray(beta))
+
+
+def angle_from_advance_ratio(J: ArrayLike) -> Array:
+    """The advance angle `beta = atan(J / (0.7 pi))` in (-pi/2, pi/2) of the n > 0 branch (right-handed).
+
+    The other branch of the double cover, n < 0, is `beta + pi`.
+    """
+    return jnp.arctan(jnp.asarray(J) / BLADE_SPEED_FACTOR)
+
+
+def wrap_angle(beta: ArrayLike) -> Array:
+    """beta wrapped into [0, 2 pi)."""
+    return jnp.mod(jnp.asarray(beta), 2.0 * jnp.pi)
+
+
+def quadrant(beta: ArrayLike) -> Array:
+    """Quadrant number 1-4 of the advance angle: 1 ahead [0, 90) deg, 2 crash back [90, 180), 3 back [180, 270),
+    4 crash ahead [270, 360). See `QUADRANT_NAMES` for the names."""
+    q = jnp.floor(wrap_angle(beta) / (0.5 * jnp.pi)).astype(jnp.int32)
+    # Rounding can put 2 pi - tiny onto 2 pi itself: keep it in quadrant 4.
+    return jnp.clip(q, 0, 3) + 1
+
+
+def quadrant_name(beta: float) -> str:
+    """Name of the quadrant of a scalar advance angle: "ahead", "crash back", "back" or "crash ahead"."""
+    return QUADRANT_NAMES[int(quadrant(beta))]
+
+
+def pitch_angle_from_ratio(pitch_ratio: ArrayLike) -> Array:
+    """Pitch angle `phi = atan(P/D / pi)` in radians, from the pitch ratio (the seed paper's eq. 6)."""
+    return jnp.arctan(jnp.asarray(pitch_ratio) / jnp.pi)
+
+
+def pitch_ratio_from_angle(pitch_angle: ArrayLike) -> Array:
+    """Pitch ratio `P/D = pi tan(phi)` from the pitch angle in radians (the seed paper's eq. 6)."""
+    return jnp.pi * jnp.tan(jnp.asarray(pitch_angle))

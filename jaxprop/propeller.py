@@ -1,0 +1,122 @@
+"""A propeller: a coefficient model with a diameter, a water density and a handedness.
+
+Conventions (docs/conventions.md): n in rev/s, positive clockwise seen from behind; v_a in m/s, positive when the
+vessel moves ahead; T in N, positive pushing the vessel ahead; Q in N m about the shaft axis (right-hand rule, same
+axis as n), so the shaft power drawn from the motor is `P = 2 pi n Q`. Right-handed (ahead rotation n > 0):
+`T = 0.5 rho C_T(beta) r^2 A`, `Q = 0.5 rho C_Q(beta) r^2 A D`, `beta = atan2(v_a, 0.7 pi n D)`. Left-handed
+(ahead rotation n < 0): the same curves with `beta = atan2(v_a, -0.7 pi n D)` and `Q = -0.5 rho C_Q r^2 A D`.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+from ._checks import check_positive
+from ._conventions import Handedness, check_handedness, rotation_sign
+from ._numerics import safe_ratio
+from .coefficients import CoefficientModel, thrust_torque_to_lift_drag_cs
+from .kinematics import angular_velocity, polar_unit, section_components
+
+Array = jnp.ndarray
+
+
+class Propeller(eqx.Module):
+    """Thrust, torque, power and efficiency of a propeller in all four quadrants.
+
+    All methods broadcast over `n` and `v_a`, work under `jit`, `vmap`, `grad` and `hessian`, and are finite with
+    finite derivatives everywhere, the origin n = v_a = 0 included (value 0, gradient 0; see `polar_unit`). No
+    transcendental function is evaluated per point: the direction of the section inflow is taken from
+    `(v_p, v_a) / r` directly.
+
+    **Arguments:**
+
+    - `model`: a `CoefficientModel` (`FourierModel`, `HModel`, `LModel`).
+    - `diameter`: D in m, > 0.
+    - `rho`: water density in kg/m^3, > 0 (default 1025, sea water).
+    - `handedness`: "right" (ahead rotation n > 0, the default and every Wageningen data set) or "left".
+    """
+
+    model: CoefficientModel
+    diameter: Array
+    rho: Array
+    handedness: Handedness = eqx.field(static=True)
+
+    def __init__(
+        self,
+        model: CoefficientModel,
+        diameter: ArrayLike,
+        rho: ArrayLike = 1025.0,
+        handedness: Handedness = "right",
+    ):
+        if not isinstance(model, CoefficientModel):
+            raise TypeError(f"Propeller: model must be a CoefficientModel, got {type(model).__name__}")
+        check_positive("Propeller: diameter", diameter)
+        check_positive("Propeller: rho", rho)
+        self.model = model
+        self.diameter = jnp.asarray(diameter, dtype=float)
+        self.rho = jnp.asarray(rho, dtype=float)
+        self.handedness = check_handedness(handedness)
+
+    @property
+    def disk_area(self) -> Array:
+        """`A = pi D^2 / 4` in m^2."""
+        return 0.25 * jnp.pi * self.diameter**2
+
+    def _polar(self, n: ArrayLike, v_a: ArrayLike) -> tuple[Array, Array, Array]:
+        x, y = section_components(n, v_a, self.diameter, self.handedness)
+        return polar_unit(x, y)
+
+    def thrust_torque(self, n: ArrayLike, v_a: ArrayLike) -> tuple[Array, Array]:
+        """Thrust T in N and torque Q in N m at shaft speed n (rev/s) and advance speed v_a (m/s)."""
+        r2, cos_b, sin_b = self._polar(n, v_a)
+        c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)
+        dynamic = 0.5 * self.rho * self.disk_area * r2
+        thrust = dynamic * c_t
+        torque = rotation_sign(self.handedness) * dynamic * self.diameter * c_q
+        return thrust, torque
+
+    def thrust(self, n: ArrayLike, v_a: ArrayLike) -> Array:
+        """Thrust T in N."""
+        return self.thrust_torque(n, v_a)[0]
+
+    def torque(self, n: ArrayLike, v_a: ArrayLike) -> Array:
+        """Torque Q in N m (about the shaft axis, right-hand rule)."""
+        return self.thrust_torque(n, v_a)[1]
+
+    def power(self, n: ArrayLike, v_a: ArrayLike) -> Array:
+        """Shaft power `P = 2 pi n Q` in W drawn from the motor (> 0 when the motor drives the propeller)."""
+        return angular_velocity(n) * self.torque(n, v_a)
+
+    def passivity_margin(self, n: ArrayLike, v_a: ArrayLike) -> Array:
+        """`T v_a - Q omega` in W: propulsive power minus shaft power, <= 0 for a passive propeller (eq. 14).
+
+        Minus the power dissipated in the water. For any coefficient model it equals
+        `-0.5 rho A r^3 c_D(beta)` (NOTES.md), see `dissipated_power`.
+        """
+        thrust, torque = self.thrust_torque(n, v_a)
+        return thrust * jnp.asarray(v_a) - torque * angular_velocity(n)
+
+    def dissipated_power(self, n: ArrayLike, v_a: ArrayLike) -> Array:
+        """`0.5 rho A r^3 c_D(beta)` in W, from the drag coefficient: equal to `-passivity_margin(n, v_a)`."""
+        r2, cos_b, sin_b = self._polar(n, v_a)
+        c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)
+        c_d = thrust_torque_to_lift_drag_cs(c_t, c_q, cos_b, sin_b)[1]
+        # r^3 through a safe square root: sqrt has no derivative at 0 (double `where`).
+        positive = r2 > 0
+        r3 = jnp.where(positive, r2 * jnp.sqrt(jnp.where(positive, r2, 1.0)), 0.0)
+        return 0.5 * self.rho * self.disk_area * r3 * c_d
+
+    def efficiency(self, n: ArrayLike, v_a: ArrayLike) -> Array:
+        """Four-quadrant efficiency `eta = T v_a / (Q omega)` (the seed paper's eq. 13), dimensionless.
+
+        Where the shaft power `Q omega` is exactly 0 the ratio is not defined; this returns there the IEEE limit
+        `+-inf` with the sign of `T v_a`, and 0 where `T v_a` is 0 as well (no power flows, e.g. at n = v_a = 0).
+        Gradients are 0 at those points (double `where`), never NaN. eta < 1 where the motor drives the
+        propeller and eta > 1 in windmilling for a passive model.
+        """
+        thrust, torque = self.thrust_torque(n, v_a)
+        p_out = thrust * jnp.asarray(v_a)
+        p_in = torque * angular_velocity(n)
+        return safe_ratio(p_out, p_in)
