@@ -26,6 +26,9 @@ from .kinematics import (
     quadrant_name as quadrant_name,
 )
 from .open_water import (
+    BSeriesPolynomial as BSeriesPolynomial,
+    KaNozzlePolynomial as KaNozzlePolynomial,
+    OpenWaterRangeError as OpenWaterRangeError,
     efficiency_from_angle as efficiency_from_angle,
     four_quadrant_efficiency as four_quadrant_efficiency,
     ideal_efficiency as ideal_efficiency,

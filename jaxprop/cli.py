@@ -52,6 +52,105 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _source(source: str, scaling: str = "plain"):
+    """A bundled name or a data file: returns (object, metadata). Objects: FourierModel, Samples, OpenWaterTable,
+    ThrusterData."""
+    import warnings
+    from pathlib import Path
+
+    import jaxprop as jp
+
+    if Path(source).is_file() or source.endswith(".csv"):
+        return jp.data.read(source, scaling=scaling), {"path": source, "checksum": jp.data.checksum(source)}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", jp.data.DataDefectWarning)
+        model = jp.data.load(source)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    return model, jp.data.info(source)
+
+
+def _print_facts(facts: dict[str, float]) -> None:
+    print(f"  K_T(0) = {facts['kt0']:.4f}, 10 K_Q(0) = {10 * facts['kq0']:.4f}")
+    print(
+        f"  zero thrust at J = {facts['j_zero_thrust']:.4f} (beta = {facts['beta_zero_thrust_deg']:.2f} deg), "
+        f"zero torque at J = {facts['j_zero_torque']:.4f} (beta = {facts['beta_zero_torque_deg']:.2f} deg)"
+    )
+    print(f"  peak eta_0 = {facts['eta_peak']:.4f} at J = {facts['j_peak']:.4f}")
+
+
+def _data_list(args: argparse.Namespace) -> int:
+    import jaxprop as jp
+
+    print(f"{'name':<14} {'Z':>2} {'AE/A0':>6} {'P/D':>5} {'phi [deg]':>9}  defects")
+    for name in jp.data.names():
+        meta = jp.data.info(name)
+        defects = ", ".join(d["coefficient"] for d in meta["defects"]) or "-"
+        print(
+            f"{name:<14} {meta['blades']:>2} {meta['area_ratio']:>6.2f} {meta['pitch_ratio']:>5.2f} "
+            f"{meta['pitch_angle_deg']:>9.2f}  {defects}"
+        )
+    return 0
+
+
+def _data_show(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop.open_water import open_water_facts
+
+    obj, meta = _source(args.source, args.scaling)
+    print(f"{args.source}:")
+    for key in ("title", "series", "blades", "area_ratio", "pitch_ratio", "pitch_angle_deg", "nozzle", "harmonics"):
+        if key in meta:
+            print(f"  {key}: {meta[key]}")
+    for key in ("publication", "original_tests", "scaling_undone", "path", "checksum"):
+        if key in meta:
+            print(f"  {key}: {meta[key]}")
+    for d in meta.get("defects", []):
+        print(f"  known defect {d['coefficient']}: {d['description']}")
+    if isinstance(obj, jp.FourierModel):
+        print(f"  Fourier series, K = {obj.harmonics} harmonics")
+        _print_facts(open_water_facts(obj))
+    elif isinstance(obj, jp.data.Samples):
+        b = np.rad2deg(obj.beta)
+        print(f"  {b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg")
+    elif isinstance(obj, jp.data.OpenWaterTable):
+        print(f"  open-water table, {obj.J.size} rows, J from {obj.J.min():.3f} to {obj.J.max():.3f}")
+        print(f"  K_T(J = {obj.J[0]:g}) = {obj.k_t[0]:.4f}, 10 K_Q = {10 * obj.k_q[0]:.4f}")
+        eta = obj.J * obj.k_t / (2 * np.pi * obj.k_q)
+        i = int(np.argmax(np.where(obj.k_t > 0, eta, -np.inf)))
+        print(f"  peak eta_0 (tabulated) = {eta[i]:.4f} at J = {obj.J[i]:.3f}")
+    else:
+        kt = obj.thrust / (obj.rho * obj.n**2 * obj.diameter**4)
+        ahead = obj.n > 0
+        print(
+            f"  thruster data, {obj.n.size} rows, D = {obj.diameter} m, rho = {obj.rho} kg/m^3, {obj.handedness}-handed"
+        )
+        print(f"  n: {obj.n.min():.2f} to {obj.n.max():.2f} rev/s, v_a: {obj.v_a.min():.2f} to {obj.v_a.max():.2f} m/s")
+        print(f"  torque {'measured' if obj.torque is not None else 'not measured'}")
+        if np.any(ahead):
+            print(f"  T / (rho n^2 D^4) for n > 0: mean {np.mean(kt[ahead]):.4f}, sd {np.std(kt[ahead]):.4f}")
+    return 0
+
+
+def _data_check(args: argparse.Namespace) -> int:
+    import jaxprop as jp
+
+    obj, meta = _source(args.source, args.scaling)
+    if not isinstance(obj, jp.FourierModel):
+        print(f"{args.source}: read without error (validation checks apply to Fourier series only)")
+        return 0
+    findings = jp.data.validate(obj, meta)
+    if not findings:
+        print(f"{args.source}: no findings")
+        return 0
+    print(f"{args.source}: {len(findings)} finding(s)")
+    for f in findings:
+        print(f"  [{f.check}] {f}")
+    return 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="jaxprop", description="Four-quadrant propeller models in JAX.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -60,6 +159,23 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
     report.add_argument("--handedness", choices=["right", "left"], default="right")
     report.set_defaults(func=_report)
+
+    data = sub.add_parser("data", help="bundled and user data: list, show, check")
+    data_sub = data.add_subparsers(dest="data_command", required=True)
+    data_sub.add_parser("list", help="list the bundled four-quadrant sets").set_defaults(func=_data_list)
+    for name, func, text in (
+        ("show", _data_show, "metadata and open-water facts of a bundled set or a data file"),
+        ("check", _data_check, "validate a bundled set or a data file (exit status 1 if there are findings)"),
+    ):
+        cmd = data_sub.add_parser(name, help=text)
+        cmd.add_argument("source", help="a bundled name (see 'jaxprop data list') or a CSV file")
+        cmd.add_argument(
+            "--scaling",
+            choices=["plain", "published"],
+            default="plain",
+            help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
+        )
+        cmd.set_defaults(func=func)
     return parser
 
 

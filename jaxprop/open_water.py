@@ -7,7 +7,9 @@ D^5, `eta_0 = J K_T / (2 pi K_Q)`. Each J is reached by two advance angles, beta
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from ._checks import concrete_value
@@ -89,3 +91,241 @@ def thrust_loading(k_t: ArrayLike, J: ArrayLike) -> Array:
     """`K_T / J^2 = (pi/8) c_T^M`: the abscissa of the seed paper's Fig. 6 (and van Lammeren et al. 1969)."""
     J = jnp.asarray(J)
     return safe_ratio(jnp.asarray(k_t), J * J)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# First-quadrant regression polynomials
+# ---------------------------------------------------------------------------------------------------------------
+
+
+class OpenWaterRangeError(ValueError):
+    """An argument lies outside the range in which an open-water regression is valid."""
+
+
+def _check_range(what: str, name: str, value: float, low: float, high: float, extrapolate: bool) -> None:
+    if not extrapolate and not (low <= value <= high):
+        raise OpenWaterRangeError(
+            f"{what}: {name} = {value} is outside the regression's range [{low}, {high}]; "
+            "pass extrapolate=True to evaluate anyway"
+        )
+
+
+def _first_root(coefficients: np.ndarray, upper: float = 3.0) -> float:
+    """Smallest real root in (0, upper] of the polynomial with ascending coefficients; nan if none."""
+    roots = np.roots(coefficients[::-1])
+    real = np.sort(roots[(np.abs(roots.imag) < 1e-9) & (roots.real > 0) & (roots.real <= upper)].real)
+    return float(real[0]) if real.size else float("nan")
+
+
+class _PolynomialOpenWater(eqx.Module):
+    """Shared part: K_T(J), K_Q(J) as polynomials in J (ascending coefficients), valid on 0 <= J <= J(K_T = 0)."""
+
+    # Ascending coefficients in J, as tuples: static (hashable) configuration, not traced leaves.
+    kt_poly: tuple[float, ...] = eqx.field(static=True)
+    kq_poly: tuple[float, ...] = eqx.field(static=True)
+    j_max: float = eqx.field(static=True)
+    extrapolate: bool = eqx.field(static=True)
+
+    def _check_j(self, J: ArrayLike) -> None:
+        value = concrete_value(J)
+        if value is None or self.extrapolate:
+            return
+        if value.size and (value.min() < 0 or value.max() > self.j_max * (1 + 1e-12)):
+            raise OpenWaterRangeError(
+                f"{type(self).__name__}: J must lie in [0, {self.j_max:.4f}] (zero thrust), got "
+                f"[{value.min():.4f}, {value.max():.4f}]; pass extrapolate=True to evaluate anyway"
+            )
+
+    @staticmethod
+    def _poly(coefficients: tuple[float, ...], J: Array) -> Array:
+        return jnp.polyval(jnp.asarray(coefficients[::-1], dtype=J.dtype), J)
+
+    def open_water(self, J: ArrayLike) -> tuple[Array, Array, Array]:
+        """`(K_T, K_Q, eta_0)` at advance ratios J in the valid range [0, J(K_T = 0)]."""
+        self._check_j(J)
+        return self._evaluate(J)
+
+    def _evaluate(self, J: ArrayLike) -> tuple[Array, Array, Array]:
+        J = jnp.asarray(J, dtype=float)
+        k_t = self._poly(self.kt_poly, J)
+        k_q = self._poly(self.kq_poly, J)
+        return k_t, k_q, safe_ratio(J * k_t, 2.0 * jnp.pi * k_q)
+
+    @property
+    def zero_thrust_advance_ratio(self) -> float:
+        """J at which K_T = 0 (the end of the valid range)."""
+        return self.j_max
+
+    def samples(self, num: int = 60, j_max: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Four-quadrant samples `(beta, C_T, C_Q)` over `0 <= J <= j_max` (default: zero thrust), for fitting.
+
+        `beta = atan(J / 0.7 pi)` in radians and `C = K / ((pi/8)(J^2 + 0.49 pi^2))`.
+        """
+        upper = self.j_max if j_max is None else float(j_max)
+        J = np.linspace(0.0, upper, int(num))
+        k_t, k_q, _ = (np.asarray(x) for x in self.open_water(J))
+        scale = np.asarray(coefficient_scale(J))
+        return np.asarray(angle_from_advance_ratio(J)), k_t / scale, k_q / scale
+
+
+class BSeriesPolynomial(_PolynomialOpenWater):
+    """Wageningen B-series open-water polynomials of Oosterveld & van Oossanen (1975), Rn = 2e6.
+
+    `K = sum C J^s (P/D)^t (A_E/A_0)^u Z^v` with 39 terms for K_T and 47 for K_Q. Valid for 0.5 <= P/D <= 1.4,
+    0.30 <= A_E/A_0 <= 1.05, 2 <= Z <= 7 and 0 <= J <= J(K_T = 0); outside, a `OpenWaterRangeError` is raised unless
+    `extrapolate=True`.
+
+    **Arguments:** `pitch_ratio` P/D, `area_ratio` A_E/A_0, `blades` Z, `extrapolate` (default False).
+    """
+
+    pitch_ratio: float = eqx.field(static=True)
+    area_ratio: float = eqx.field(static=True)
+    blades: int = eqx.field(static=True)
+
+    def __init__(self, pitch_ratio: float, area_ratio: float, blades: int, extrapolate: bool = False):
+        from ._resources import bundled_json
+
+        doc = bundled_json("openwater", "wageningen-b-1975.json")
+        limits = doc["validity"]
+        for name, value in (("pitch_ratio", pitch_ratio), ("area_ratio", area_ratio), ("blades", blades)):
+            if not np.isfinite(value):
+                raise ValueError(f"BSeriesPolynomial: {name} must be finite, got {value}")
+            _check_range("BSeriesPolynomial", name, float(value), *limits[name], extrapolate)
+        self.pitch_ratio = float(pitch_ratio)
+        self.area_ratio = float(area_ratio)
+        self.blades = int(blades)
+        self.extrapolate = bool(extrapolate)
+        polys = []
+        for quantity in ("K_T", "K_Q"):
+            poly = np.zeros(4)
+            for c, s, t, u, v in doc[quantity]:
+                poly[int(s)] += c * pitch_ratio**t * area_ratio**u * blades**v
+            polys.append(poly)
+        self.kt_poly, self.kq_poly = (tuple(p.tolist()) for p in polys)
+        self.j_max = _first_root(polys[0])
+
+
+class KaNozzlePolynomial(_PolynomialOpenWater):
+    """Kaplan Ka 4-70 propeller in nozzle No. 19A, open-water polynomials of Oosterveld (1970).
+
+    `K = sum coef (P/D)^x J^y` for the total thrust K_T (propeller + nozzle), the nozzle thrust K_Tn and the torque
+    K_Q. Valid for 0.6 <= P/D <= 1.4 and 0 <= J <= J(K_T = 0) (else `OpenWaterRangeError`, unless
+    `extrapolate=True`). The nearest data here to the seed paper's ducted thruster is P/D 1.4.
+    """
+
+    pitch_ratio: float = eqx.field(static=True)
+    ktn_poly: tuple[float, ...] = eqx.field(static=True)
+
+    def __init__(self, pitch_ratio: float, extrapolate: bool = False):
+        from ._resources import bundled_json
+
+        doc = bundled_json("openwater", "ka4-70-19a-1970.json")
+        if not np.isfinite(pitch_ratio):
+            raise ValueError(f"KaNozzlePolynomial: pitch_ratio must be finite, got {pitch_ratio}")
+        _check_range(
+            "KaNozzlePolynomial", "pitch_ratio", float(pitch_ratio), *doc["validity"]["pitch_ratio"], extrapolate
+        )
+        self.pitch_ratio = float(pitch_ratio)
+        self.extrapolate = bool(extrapolate)
+        polys = []
+        for quantity in ("K_T", "K_Q", "K_Tn"):
+            poly = np.zeros(1 + max(int(y) for _, _, y in doc[quantity]))
+            for c, x, y in doc[quantity]:
+                poly[int(y)] += c * pitch_ratio**x
+            polys.append(poly)
+        self.kt_poly, self.kq_poly, self.ktn_poly = (tuple(p.tolist()) for p in polys)
+        self.j_max = _first_root(polys[0])
+
+    def nozzle_thrust(self, J: ArrayLike) -> Array:
+        """Nozzle thrust coefficient K_Tn(J) (part of the total K_T)."""
+        self._check_j(J)
+        J = jnp.asarray(J, dtype=float)
+        return self._poly(self.ktn_poly, J)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Characteristic numbers of a first-quadrant curve
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _first_zero(f, lo: float, hi: float, num: int = 4001) -> float:
+    """First sign change of f (vectorised, NumPy in and out) on [lo, hi], refined by bisection to 1e-12; nan if none."""
+    x = np.linspace(lo, hi, num)
+    y = f(x)
+    sign = np.sign(y)
+    change = np.flatnonzero((sign[:-1] * sign[1:] < 0) | (sign[:-1] == 0))
+    if not change.size:
+        return float("nan")
+    a, b = x[change[0]], x[change[0] + 1]
+    fa = y[change[0]]
+    if fa == 0:
+        return float(a)
+    for _ in range(60):
+        m = 0.5 * (a + b)
+        fm = f(np.array([m]))[0]
+        if np.sign(fm) == np.sign(fa):
+            a, fa = m, fm
+        else:
+            b = m
+        if b - a < 1e-13:
+            break
+    return float(0.5 * (a + b))
+
+
+def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> dict[str, float]:
+    """Characteristic numbers of the first-quadrant curves: `kt0` = K_T(0), `kq0` = K_Q(0), `j_zero_thrust`,
+    `j_zero_torque` (first zeros of K_T and K_Q in J >= 0; nan if none below J = 0.7 pi tan 89.9 deg), `eta_peak` and
+    `j_peak` (maximum of eta_0 on 0 <= J <= min(J(K_T = 0), J(K_Q = 0))), `beta_zero_thrust_deg` and
+    `beta_zero_torque_deg`.
+
+    Works for a four-quadrant `CoefficientModel` and for an open-water polynomial (which is valid up to its zero
+    thrust only: its zero torque is reported where the polynomial reaches it, else nan).
+    """
+    if isinstance(model, _PolynomialOpenWater):
+
+        def curves(J):
+            return tuple(np.asarray(x) for x in model.open_water(J))
+
+        j_hi = kt_zero = model.zero_thrust_advance_ratio
+        # The torque zero lies past the valid range: evaluate the polynomial there without the range check.
+        kq_zero = _first_zero(lambda J: np.asarray(model._evaluate(J)[1]), 0.0, 3.0)
+    else:
+
+        def curves(J):
+            return tuple(np.asarray(x) for x in open_water(model, J))
+
+        upper = float(np.tan(np.deg2rad(89.9)))
+
+        def c_of_beta(index):
+            return lambda b: np.asarray(model.coefficients(b)[index])
+
+        b_t = _first_zero(c_of_beta(0), 0.0, np.arctan(upper))
+        b_q = _first_zero(c_of_beta(1), 0.0, np.arctan(upper))
+        kt_zero = float(BLADE_SPEED_FACTOR * np.tan(b_t)) if np.isfinite(b_t) else float("nan")
+        kq_zero = float(BLADE_SPEED_FACTOR * np.tan(b_q)) if np.isfinite(b_q) else float("nan")
+        j_hi = kt_zero
+    # eta_0 is meaningful up to the first zero of K_T or K_Q (a torque zero first is itself a defect of the data).
+    if np.isfinite(kq_zero):
+        j_hi = min(j_hi, kq_zero) if np.isfinite(j_hi) else kq_zero
+    k_t0, k_q0, _ = curves(np.array([0.0]))
+    facts = {"kt0": float(k_t0[0]), "kq0": float(k_q0[0]), "j_zero_thrust": kt_zero, "j_zero_torque": kq_zero}
+    if np.isfinite(j_hi) and j_hi > 0:
+        J = np.linspace(0.0, j_hi, 8001)
+        k_t, k_q, _ = curves(J)
+        # eta_0 over the thrusting range only, where K_Q > 0 (a torque zero inside it is itself a defect).
+        eta = np.where((k_q > 0) & (k_t >= 0), J * k_t / (2 * np.pi * np.where(k_q > 0, k_q, 1.0)), -np.inf)
+        i = int(np.clip(np.argmax(eta), 1, J.size - 2))
+        y0, y1, y2 = eta[i - 1 : i + 2]
+        curvature = y0 - 2 * y1 + y2
+        if np.all(np.isfinite([y0, y1, y2])) and curvature < 0:
+            offset = 0.5 * (y0 - y2) / curvature
+            facts["eta_peak"] = float(y1 - 0.25 * (y0 - y2) * offset)
+            facts["j_peak"] = float(J[i] + offset * (J[1] - J[0]))
+        else:
+            facts["eta_peak"], facts["j_peak"] = float(eta[i]), float(J[i])
+    else:
+        facts["eta_peak"], facts["j_peak"] = float("nan"), float("nan")
+    for key in ("thrust", "torque"):
+        j = facts[f"j_zero_{key}"]
+        facts[f"beta_zero_{key}_deg"] = float(np.rad2deg(np.arctan(j / BLADE_SPEED_FACTOR))) if np.isfinite(j) else j
+    return facts
