@@ -5,16 +5,27 @@ setting: enable float64 yourself with `jax.config.update("jax_enable_x64", True)
 you need it (fitting, Hessian checks, comparisons to 1e-12).
 """
 
-from . import data as data, kinematics as kinematics
+from . import data as data, fitting as fitting, kinematics as kinematics
 from ._conventions import QUADRANT_NAMES as QUADRANT_NAMES
 from .coefficients import (
     CoefficientModel as CoefficientModel,
     FourierModel as FourierModel,
     HModel as HModel,
     LModel as LModel,
+    ScaledModel as ScaledModel,
     lift_drag_coefficients as lift_drag_coefficients,
     lift_drag_to_thrust_torque as lift_drag_to_thrust_torque,
     thrust_torque_to_lift_drag as thrust_torque_to_lift_drag,
+)
+from .fitting import (
+    FitConfig as FitConfig,
+    FitError as FitError,
+    FitResult as FitResult,
+    bollard_correction as bollard_correction,
+    bootstrap as bootstrap,
+    fit as fit,
+    load_fit as load_fit,
+    write_fit as write_fit,
 )
 from .kinematics import (
     advance_angle as advance_angle,

@@ -10,10 +10,84 @@ import sys
 from collections.abc import Sequence
 
 
-def _enable_x64() -> None:
+def _configure_jax() -> None:
+    """float64, and JAX's persistent compilation cache (a second run of a command skips most compilation).
+
+    The cache lives in $JAXPROP_CACHE_DIR, default ~/.cache/jaxprop/jax; JAXPROP_CACHE_DIR="" switches it off.
+    """
+    import os
+
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    cache = os.environ.get("JAXPROP_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jaxprop", "jax"))
+    if cache:
+        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def _fit_config(args: argparse.Namespace):
+    import json
+    import math
+
+    from jaxprop.fitting import FitConfig
+
+    base: dict = {}
+    if args.config:
+        try:
+            base = json.loads(open(args.config).read())
+        except (OSError, json.JSONDecodeError) as error:
+            raise ValueError(f"{args.config}: cannot read the fit config ({error})") from None
+        base = base.get("config", base)
+        base.pop("source", None)
+    if args.model:
+        base["model"] = args.model
+    if args.pitch_angle is not None:
+        base["pitch_angle"] = math.radians(args.pitch_angle)
+    if args.pitch_ratio is not None:
+        if args.pitch_ratio <= 0:
+            raise ValueError(f"--pitch-ratio must be > 0, got {args.pitch_ratio}")
+        base["pitch_angle"] = math.atan(args.pitch_ratio / math.pi)
+    if args.beta_range:
+        base["beta_range"] = [math.radians(x) for x in args.beta_range]
+    for key in ("thrust_weight", "torque_weight", "efficiency_weight"):
+        if getattr(args, key) is not None:
+            base[key] = getattr(args, key)
+    if args.fit_pitch_angle:
+        base["fit_pitch_angle"] = True
+    if args.unconstrained:
+        base["constrained"] = False
+    fixed = dict(base.get("fixed", {}))
+    for item in args.fix or []:
+        name, sep, value = item.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+        if not sep or number is None:
+            raise ValueError(f"--fix expects NAME=VALUE (angles in degrees), got {item!r}")
+        fixed[name] = math.radians(number) if name in ("o_l", "o_d", "pitch_angle") else number
+    base["fixed"] = fixed
+    try:
+        return FitConfig.from_json(base)
+    except TypeError as error:
+        raise ValueError(f"fit config: {error}") from None
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from jaxprop import fitting
+
+    config = _fit_config(args)
+    result = fitting.fit(args.source, config, on_failure="return")
+    print(result.report())
+    if not result.success:
+        print(f"jaxprop fit: the fit failed; {'nothing written' if args.out else 'no result'}", file=sys.stderr)
+        return 1
+    if args.out:
+        fitting.write_fit(result, args.out)
+        print(f"wrote {args.out}")
+    return 0
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -160,6 +234,29 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--handedness", choices=["right", "left"], default="right")
     report.set_defaults(func=_report)
 
+    fit = sub.add_parser(
+        "fit",
+        help="fit an L- or H-model to a bundled set or a data file",
+        description="Fit the L-model (or H-model) by constrained least squares. The pitch angle is fixed (from the "
+        "data's P/D by eq. 6, or --pitch-ratio/--pitch-angle): the L-model depends on it only through phi - o_L and "
+        "phi - o_D, so it can be fitted only with one offset fixed (--fit-pitch-angle --fix o_d=0).",
+    )
+    fit.add_argument("source", help="a bundled name, ka4-70-19a-pd<P/D>, or a CSV data file")
+    fit.add_argument("--model", choices=["L", "H"], default=None, help="model to fit (default L)")
+    pitch = fit.add_mutually_exclusive_group()
+    pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
+    pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")
+    fit.add_argument("--beta-range", type=float, nargs=2, metavar=("LO", "HI"), help="fit window in degrees (0 50)")
+    fit.add_argument("--thrust-weight", type=float, help="weight of the C_T residuals (1)")
+    fit.add_argument("--torque-weight", type=float, help="weight of the (2/0.7) C_Q residuals (1)")
+    fit.add_argument("--efficiency-weight", type=float, help="weight of the efficiency-shape residuals (1.25 L, 0 H)")
+    fit.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
+    fit.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
+    fit.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
+    fit.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
+    fit.add_argument("--out", help="write the result JSON here (atomically)")
+    fit.set_defaults(func=_fit)
+
     data = sub.add_parser("data", help="bundled and user data: list, show, check")
     data_sub = data.add_subparsers(dest="data_command", required=True)
     data_sub.add_parser("list", help="list the bundled four-quadrant sets").set_defaults(func=_data_list)
@@ -181,10 +278,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    _enable_x64()
+    _configure_jax()
     try:
         return args.func(args)
-    except (ValueError, KeyError, OSError) as error:
+    except (ValueError, KeyError, OSError, TypeError) as error:
         # Bad input: one clear line naming what is wrong, no traceback.
         message = error.args[0] if isinstance(error, KeyError) and error.args else error
         print(f"jaxprop {args.command}: error: {message}", file=sys.stderr)

@@ -375,3 +375,35 @@ def _periodic_max(values: np.ndarray) -> float:
         return float(y1)
     offset = 0.5 * (y0 - y2) / curvature
     return float(y1 - 0.25 * (y0 - y2) * offset)
+
+
+class ScaledModel(CoefficientModel):
+    """A model with its thrust and torque coefficients scaled: `(k_T C_T, k_Q C_Q)`.
+
+    The seed paper's Remark 1: correction factors that make a published propeller's bollard thrust and torque match
+    a manufacturer's at maximum speed (see `jaxprop.fitting.bollard_correction`). Scaling C_T and C_Q by different
+    factors changes the power balance; passivity is kept for positive factors only where c_D stays >= 0, which
+    `jaxprop.fitting.constraint_margins` reports.
+
+    **Arguments:** `model` (any `CoefficientModel`), `thrust_factor` k_T > 0, `torque_factor` k_Q > 0.
+    """
+
+    model: CoefficientModel
+    thrust_factor: Array
+    torque_factor: Array
+
+    def __init__(self, model: CoefficientModel, thrust_factor: ArrayLike, torque_factor: ArrayLike = 1.0):
+        if not isinstance(model, CoefficientModel):
+            raise TypeError(f"ScaledModel: model must be a CoefficientModel, got {type(model).__name__}")
+        for name, value in (("thrust_factor", thrust_factor), ("torque_factor", torque_factor)):
+            check_finite(f"ScaledModel: {name}", value)
+            v = concrete_value(value)
+            if v is not None and np.any(v <= 0):
+                raise ValueError(f"ScaledModel: {name} must be > 0, got {v}")
+        self.model = model
+        self.thrust_factor = jnp.asarray(thrust_factor, dtype=float)
+        self.torque_factor = jnp.asarray(torque_factor, dtype=float)
+
+    def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
+        c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)
+        return self.thrust_factor * c_t, self.torque_factor * c_q

@@ -272,6 +272,12 @@ def _first_zero(f, lo: float, hi: float, num: int = 4001) -> float:
     return float(0.5 * (a + b))
 
 
+# Compiled once per model type and input shape: the facts evaluate the curves many times (grids, bisection), which
+# op-by-op dispatch would make slow.
+_open_water_jit = eqx.filter_jit(lambda model, J: open_water(model, J))
+_coefficients_jit = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
+
+
 def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> dict[str, float]:
     """Characteristic numbers of the first-quadrant curves: `kt0` = K_T(0), `kq0` = K_Q(0), `j_zero_thrust`,
     `j_zero_torque` (first zeros of K_T and K_Q in J >= 0; nan if none below J = 0.7 pi tan 89.9 deg), `eta_peak` and
@@ -292,12 +298,12 @@ def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> dict[str
     else:
 
         def curves(J):
-            return tuple(np.asarray(x) for x in open_water(model, J))
+            return tuple(np.asarray(x) for x in _open_water_jit(model, J))
 
         upper = float(np.tan(np.deg2rad(89.9)))
 
         def c_of_beta(index):
-            return lambda b: np.asarray(model.coefficients(b)[index])
+            return lambda b: np.asarray(_coefficients_jit(model, b)[index])
 
         b_t = _first_zero(c_of_beta(0), 0.0, np.arctan(upper))
         b_q = _first_zero(c_of_beta(1), 0.0, np.arctan(upper))

@@ -1,0 +1,112 @@
+"""Regenerate fits/: a config and a result for every bundled four-quadrant set and for the Ka 4-70 / 19A P/D 1.4
+open-water polynomial, and the tables in fits/README.md.
+
+    .venv/bin/python scripts/regenerate_fits.py
+
+Configs in fits/configs/ are read if present (edit them to change a fit) and written with the defaults otherwise.
+Deterministic: a rerun gives the same parameters and metrics (wall times aside).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jaxprop as jp  # noqa: E402
+from jaxprop.fitting import FitConfig, atomic_write_text, quality  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+FITS = ROOT / "fits"
+SOURCES = [*jp.data.names(), "ka4-70-19a-pd1.4"]
+PAPER = {"cl_max": 0.5749, "cd_min": 0.0273, "cd_max": 1.0383, "o_l_deg": -1.6157, "o_d_deg": 1.9309}
+
+
+def main() -> int:
+    (FITS / "configs").mkdir(parents=True, exist_ok=True)
+    (FITS / "results").mkdir(parents=True, exist_ok=True)
+    rows = []
+    for source in SOURCES:
+        config_path = FITS / "configs" / f"{source}.json"
+        if config_path.exists():
+            doc = json.loads(config_path.read_text())
+            config = FitConfig.from_json(doc["config"])
+        else:
+            config = FitConfig()
+            doc = {"source": source, "config": config.to_json()}
+            atomic_write_text(config_path, json.dumps(doc, indent=2) + "\n")
+        result = jp.fit(doc["source"], config, on_failure="return")
+        jp.write_fit(result, FITS / "results" / f"{source}.json")
+        rows.append((source, result, quality(result)))
+        print(f"{source}: {'ok' if result.success else 'FAILED'}", file=sys.stderr)
+    atomic_write_text(FITS / "README.md", readme(rows))
+    return 0 if all(r.success for _, r, _ in rows) else 1
+
+
+def readme(rows) -> str:
+    lines = [
+        "# Fitted L-models: an atlas over the Wageningen B-series",
+        "",
+        "L-model fits (Häusler et al. 2013) with default settings (`jaxprop.FitConfig()`: beta window 0-50 deg,",
+        "efficiency-shape weight 1.25, monotone thrust, passivity, thrust zero before torque zero) to every bundled",
+        "four-quadrant set, and to the Ka 4-70 propeller in nozzle 19A at P/D 1.4 (open-water polynomial, first",
+        "quadrant only: the nearest data here to the paper's ducted thruster). B4-100 P/D 1.0 is fitted with its",
+        "flagged `B_T[29]` set to 0. Regenerate with `.venv/bin/python scripts/regenerate_fits.py` (deterministic).",
+        "Configs in `configs/`, results (parameters, metrics, constraint margins, versions) in `results/`.",
+        "",
+        "## Parameters",
+        "",
+        "| source | c_Lmax | c_Dmin | c_Dmax | o_L [deg] | o_D [deg] | phi [deg] | cond |",
+        "|---|---|---|---|---|---|---|---|",
+        f"| **paper** (Ka 4-70, nozzle 37, P/D 1.4) | {PAPER['cl_max']:.4f} | {PAPER['cd_min']:.4f} | "
+        f"{PAPER['cd_max']:.4f} | {PAPER['o_l_deg']:.4f} | {PAPER['o_d_deg']:.4f} | 24.0194 | - |",
+    ]
+    for source, r, _ in rows:
+        p = r.params
+        lines.append(
+            f"| {source} | {p['cl_max']:.4f} | {p['cd_min']:.4f} | {p['cd_max']:.4f} | "
+            f"{math.degrees(p['o_l']):.4f} | {math.degrees(p['o_d']):.4f} | {math.degrees(p['pitch_angle']):.4f} | "
+            f"{r.metrics['condition_number']:.0f} |"
+        )
+    lines += [
+        "",
+        "## Quality against the data",
+        "",
+        "Differences model - data of the open-water characteristics, rms errors over 0-50 deg (from the curves),",
+        "and the constraints. Limits: |d eta_peak| <= 0.03, |d J(peak)| <= 0.05, |d J(K_T=0)| <= 0.03,",
+        "|d J(K_Q=0)| <= 0.09, rms C_T <= 0.05, rms C_Q <= 0.008. A value outside its limit is marked **bold**.",
+        "",
+        "| source | d eta_peak | d J(peak) | d J(K_T=0) | d J(K_Q=0) | rms C_T | rms C_Q | monotone margin | c_Dmin |"
+        " zero order [deg] | all |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for source, r, q in rows:
+
+        def cell(key, fmt="+.4f", q=q):
+            v = q[key]["value"]
+            text = format(v, fmt)
+            return text if q[key]["pass"] else f"**{text}**"
+
+        passed = all(v["pass"] for v in q.values()) and r.success
+        lines.append(
+            f"| {source} | {cell('eta_peak')} | {cell('j_peak')} | {cell('j_zero_thrust')} | {cell('j_zero_torque')} | "
+            f"{cell('rms_ct', '.4f')} | {cell('rms_cq', '.5f')} | {cell('monotone_thrust', '.3g')} | "
+            f"{cell('passive', '.4f')} | {cell('thrust_zero_first', '.2f')} | {'yes' if passed else 'no'} |"
+        )
+    n_pass = sum(all(v["pass"] for v in q.values()) and r.success for _, r, q in rows)
+    lines += [
+        "",
+        f"{n_pass} of {len(rows)} fits meet the whole bar. Every fit satisfies every constraint (checked after the",
+        "solve on a 0.025 deg grid with Newton refinement of the monotonicity minimum).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
