@@ -44,7 +44,16 @@ def main() -> int:
         jp.write_fit(result, FITS / "results" / f"{source}.json")
         rows.append((source, result, quality(result)))
         print(f"{source}: {'ok' if result.success else 'FAILED'}", file=sys.stderr)
-    atomic_write_text(FITS / "README.md", readme(rows))
+    text = readme(rows)
+    atomic_write_text(FITS / "README.md", text)
+    # The parameter table also stands in the main README, between markers.
+    main_readme = ROOT / "README.md"
+    begin, end = "<!-- fits:begin -->", "<!-- fits:end -->"
+    current = main_readme.read_text()
+    if begin in current and end in current:
+        table = text[text.index("| source | c_Lmax") : text.index("## Quality")].strip()
+        head, rest = current.split(begin, 1)
+        atomic_write_text(main_readme, f"{head}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}")
     return 0 if all(r.success for _, r, _ in rows) else 1
 
 
