@@ -87,6 +87,13 @@ def _fit(args: argparse.Namespace) -> int:
     if args.out:
         fitting.write_fit(result, args.out)
         print(f"wrote {args.out}")
+    if args.plot:
+        from pathlib import Path
+
+        from jaxprop import plots
+
+        data, _ = fitting.fit_data(args.source, config)
+        print(f"wrote {plots.fit_figure(result, data, Path(args.plot) / 'fit.png')}")
     return 0
 
 
@@ -225,6 +232,154 @@ def _data_check(args: argparse.Namespace) -> int:
     return 1
 
 
+def _model(source: str):
+    """A coefficient model from a source: a bundled name (O-model), NAME:H (Healey's approximation of it),
+    NAME:openwater (its first-quadrant curves as the open-water model extended by symmetry), 'paper' (the paper's
+    L-model), a fit result JSON (L or H), or a Fourier CSV file."""
+    import warnings
+
+    import jaxprop as jp
+    from jaxprop.open_water import OpenWaterExtension
+
+    if source == "paper":
+        return jp.LModel.paper()
+    if source.endswith(".json"):
+        return jp.load_fit(source)
+    if source.endswith(".csv"):
+        obj = jp.data.read(source)
+        if not isinstance(obj, jp.FourierModel):
+            raise ValueError(f"{source}: a model is needed here (Fourier coefficients, a fit JSON or a bundled name)")
+        return obj
+    name, _, kind = source.partition(":")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+        model = jp.data.load(name)
+    if kind == "":
+        return model
+    if kind.upper() == "H":
+        return jp.HModel.from_model(model, jp.data.info(name)["pitch_angle"])
+    if kind.lower() == "openwater":
+        return OpenWaterExtension.fit_to(model)
+    raise ValueError(f"source {source!r}: the suffix after ':' must be H or openwater")
+
+
+def _check(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from jaxprop.fitting import atomic_write_text
+    from jaxprop.smoothness import check
+
+    model = _model(args.source)
+    report = check(model, args.diameter, args.rho, args.n_max, args.v_max, args.smooth, args.points)
+    yes = {True: "yes", False: "NO"}
+    print(f"{args.source} ({type(model).__name__}); envelope |n| <= {args.n_max} rev/s, |v_a| <= {args.v_max} m/s, "
+          f"D = {args.diameter} m{f', origin smoothing {args.smooth} m/s' if args.smooth else ''}")  # fmt: skip
+    rows = [
+        ("thrust monotone in n (criterion)", yes[report["monotone_thrust"]],
+         f"min g = {report['min_monotonicity_margin']:.4g} at beta = {report['worst_beta_deg']:.2f} deg"),
+        ("thrust monotone in n (grid)", yes[report["monotone_thrust_grid"]],
+         f"min dT/dn = {report['min_dthrust_dn']:.4g} N s at (n, v_a) = {report['worst_thrust_point']}"),
+        ("torque monotone in n (criterion)", yes[report["monotone_torque"]],
+         f"min g = {report['torque_monotonicity_margin']:.4g} at beta = {report['torque_worst_beta_deg']:.2f} deg"),
+        ("passive (c_D >= 0)", yes[report["passive"]],
+         f"min c_D = {report['min_drag_coefficient']:.4g} at beta = {report['min_drag_beta_deg']:.2f} deg"),
+        ("efficiency reaches 1", "yes" if report["eta_reaches_one"] else "no",
+         f"peak eta_0 = {report['eta_peak']:.4f} at J = {report['j_peak']:.4f}"),
+        ("zero thrust / zero torque", "", f"J = {report['j_zero_thrust']:.4f} / {report['j_zero_torque']:.4f}"),
+        ("C^0 (continuous)", yes[report["continuous"]], f"jumps at {report['discontinuous_at'][:3]}" if
+         report["discontinuous_at"] else ""),
+        ("C^1", yes[report["c1"]], f"gradient vs FD: {report['gradient_fd_max_rel_error']:.2g} relative"),
+        ("C^2 except at the origin", yes[report["c2_except_origin"]],
+         f"Hessian vs FD of gradients: {report['hessian_fd_max_rel_error']:.2g} relative"),
+        ("C^2 at the origin", yes[report["c2_at_origin"]], "not C^2 at " + str(report["not_c2_at"][:3]) if
+         report["not_c2_at"] else ""),
+    ]  # fmt: skip
+    for label, verdict, detail in rows:
+        print(f"  {label:<34} {verdict:<4} {detail}")
+    if args.json:
+        clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in report.items()}
+        atomic_write_text(args.json, json.dumps(clean, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _grid(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop import grid
+    from jaxprop.fitting import atomic_write_text
+
+    model = _model(args.source)
+    prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
+    quantities = tuple(q.strip() for q in args.quantities.split(","))
+    n0, n1, nn = args.n
+    v0, v1, nv = args.va
+    if nn < 1 or nv < 1 or nn != int(nn) or nv != int(nv):
+        raise ValueError("--n and --va take LO HI COUNT with COUNT a whole number >= 1")
+    n_axis = np.linspace(n0, n1, int(nn))
+    v_axis = np.linspace(v0, v1, int(nv))
+    out = grid.evaluate_grid(prop, n_axis, v_axis, quantities, args.derivatives)
+    n, v = np.meshgrid(n_axis, v_axis, indexing="ij")
+    if args.out.endswith(".npz"):
+        import io
+
+        buffer = io.BytesIO()
+        np.savez(buffer, n=n, v_a=v, **out)
+        from pathlib import Path
+
+        path = Path(args.out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_bytes(buffer.getvalue())
+        tmp.replace(path)
+    elif args.out.endswith(".csv"):
+        columns = {"n": n.ravel(), "v_a": v.ravel()}
+        for key, value in out.items():
+            flat = value.reshape(n.size, -1)
+            if flat.shape[1] == 1:
+                columns[key] = flat[:, 0]
+            else:
+                names = ["n", "v_a"]
+                for j in range(flat.shape[1]):
+                    idx = np.unravel_index(j, value.shape[2:])
+                    columns[f"{key}_" + "_".join(names[i] for i in idx)] = flat[:, j]
+        header = ",".join(columns)
+        body = np.column_stack(list(columns.values()))
+        import io
+
+        text = io.StringIO()
+        np.savetxt(text, body, delimiter=",", header=header, comments="", fmt="%.17g")
+        atomic_write_text(args.out, text.getvalue())
+    else:
+        raise ValueError(f"--out must end in .npz or .csv, got {args.out!r}")
+    print(f"wrote {args.out}: {n.size} points, {', '.join(out)}")
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    import jaxprop as jp
+    from jaxprop import plots
+
+    model = _model(args.source)
+    if not isinstance(model, jp.FourierModel):
+        raise ValueError(f"{args.source}: plot needs a data set (a bundled name or a Fourier CSV) as SOURCE")
+    name = args.source.partition(":")[0]
+    if args.fit:
+        fit_model = jp.load_fit(args.fit)
+        if not isinstance(fit_model, jp.LModel):
+            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds an H-model")
+        pitch_angle = float(fit_model.pitch_angle)
+    else:
+        result = jp.fit(args.source if args.source.endswith(".csv") else name)
+        fit_model, pitch_angle = result.model, result.params["pitch_angle"]
+    files = plots.paper_figures(model, pitch_angle, args.out, fit_model, args.format, args.diameter, args.n_max)
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="jaxprop", description="Four-quadrant propeller models in JAX.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -255,7 +410,41 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
     fit.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
     fit.add_argument("--out", help="write the result JSON here (atomically)")
+    fit.add_argument("--plot", help="write fit.png here: data against model, residuals, constraint margins")
     fit.set_defaults(func=_fit)
+
+    chk = sub.add_parser("check", help="monotonicity, passivity, efficiency and C^0/C^1/C^2 of a model")
+    chk.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
+    chk.add_argument("--json", help="write the report as JSON here (atomically)")
+    chk.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m (default 0.1)")
+    chk.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
+    chk.add_argument("--n-max", type=float, default=30.0, help="envelope |n| <= N_MAX rev/s (default 30)")
+    chk.add_argument("--v-max", type=float, default=2.0, help="envelope |v_a| <= V_MAX m/s (default 2)")
+    chk.add_argument("--points", type=int, default=41, help="grid points per axis, odd (default 41)")
+    chk.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s (default 0: off)")
+    chk.set_defaults(func=_check)
+
+    grd = sub.add_parser("grid", help="evaluate T, Q, power, efficiency (and derivatives) on an n-v_a grid")
+    grd.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
+    grd.add_argument("--n", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-30, 30, 61])
+    grd.add_argument("--va", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-2, 2, 41])
+    grd.add_argument("--quantities", default="thrust,torque", help="comma-separated: thrust,torque,power,efficiency")
+    grd.add_argument("--derivatives", type=int, choices=[0, 1, 2], default=0, help="0, 1 (gradients), 2 (Hessians)")
+    grd.add_argument("--diameter", type=float, default=0.1)
+    grd.add_argument("--rho", type=float, default=1025.0)
+    grd.add_argument("--handedness", choices=["right", "left"], default="right")
+    grd.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s")
+    grd.add_argument("--out", required=True, help="output file, .npz or .csv (written atomically)")
+    grd.set_defaults(func=_grid)
+
+    plot = sub.add_parser("plot", help="the seed paper's Figs. 2-6 for a data set, Healey's model and an L-model fit")
+    plot.add_argument("source", help="a bundled name or a Fourier CSV (the O-model)")
+    plot.add_argument("--fit", help="an L-model fit result JSON (default: fit now with default settings)")
+    plot.add_argument("--out", required=True, help="output folder")
+    plot.add_argument("--format", choices=["png", "svg", "pdf"], default="png")
+    plot.add_argument("--diameter", type=float, default=0.076, help="Fig. 2 thruster diameter in m (0.076)")
+    plot.add_argument("--n-max", type=float, default=50.0, help="Fig. 2 shaft speed range in rev/s (50)")
+    plot.set_defaults(func=_plot)
 
     data = sub.add_parser("data", help="bundled and user data: list, show, check")
     data_sub = data.add_subparsers(dest="data_command", required=True)

@@ -171,8 +171,8 @@ def fourier_series(a: Array, b: Array, cos_b: Array, sin_b: Array) -> tuple[Arra
     unrolled at trace time (K is static) so that XLA fuses the whole sum into one elementwise kernel.
 
     Derivatives are those of `C(atan2(sin_b, cos_b))`: `dC = C'(beta) (c ds - s dc)` with `C'` the series of
-    coefficients `(k b_k, -k a_k)`, evaluated by this same function. Differentiating the unrolled recurrence instead
-    would build a graph that grows with every order (a Hessian of 30 harmonics then takes seconds to compile).
+    coefficients `(k b_k, -k a_k)`, evaluated by this same function in the same pass as the value. Differentiating
+    the unrolled recurrence instead would build a graph that grows with every order.
     """
     c = jnp.asarray(cos_b)
     s = jnp.asarray(sin_b)
@@ -191,11 +191,14 @@ def fourier_series(a: Array, b: Array, cos_b: Array, sin_b: Array) -> tuple[Arra
 def _fourier_series_jvp(primals, tangents):
     a, b, c, s = primals
     da, db, dc, ds = tangents
-    out = fourier_series(a, b, c, s)
+    m = a.shape[0]
     k = jnp.arange(a.shape[1], dtype=a.dtype)
-    slope = fourier_series(k * b, -k * a, c, s)
-    # Tangents that are known to be zero arrive as SymbolicZero: skip their work (the usual case is a derivative
-    # with respect to (n, v_a) only, where the coefficients have no tangent).
+    # One recurrence for both the value and the slope C'(beta) (coefficients (k b, -k a)): stacking the rows keeps
+    # the graph of every derivative order to a single unrolled loop, so that Hessians compile fast.
+    series = fourier_series(jnp.concatenate([a, k * b]), jnp.concatenate([b, -k * a]), c, s)
+    out, slope = series[:m], series[m:]
+    # Tangents known to be zero arrive as SymbolicZero: skip their work (the usual case is a derivative with respect
+    # to (n, v_a) only, where the coefficients have no tangent).
     d_beta = 0.0
     if not _is_zero(ds):
         d_beta = d_beta + c * ds
@@ -203,7 +206,8 @@ def _fourier_series_jvp(primals, tangents):
         d_beta = d_beta - s * dc
     d_out = [d * d_beta for d in slope]
     if not (_is_zero(da) and _is_zero(db)):
-        # The series is linear in its coefficients: their tangent is the series of the tangent coefficients.
+        # The series is linear in its coefficients: their tangent is the series of the tangent coefficients. A
+        # separate call: the primal output must not depend on tangents (reverse mode linearises this rule).
         da = jnp.zeros_like(a) if _is_zero(da) else da
         db = jnp.zeros_like(b) if _is_zero(db) else db
         d_out = [x + y for x, y in zip(d_out, fourier_series(da, db, c, s), strict=True)]

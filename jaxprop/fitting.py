@@ -46,6 +46,7 @@ from ._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
 from .coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
 from .kinematics import pitch_angle_from_ratio
 from .open_water import _PolynomialOpenWater, coefficient_scale, open_water, open_water_facts
+from .smoothness import monotonicity, monotonicity_criterion, passivity
 
 __all__ = [
     "FitConfig",
@@ -389,17 +390,6 @@ def _unknowns(params: dict[str, float], config: FitConfig) -> np.ndarray:
     return np.array(z, dtype=float)
 
 
-def _thrust_monotonicity(model: CoefficientModel, beta: jax.Array) -> jax.Array:
-    """`g(beta) = 2 C_T cos(beta) - C_T'(beta) sin(beta)`: thrust increases with n at fixed v_a iff g >= 0
-    (NOTES.md); the same expression with C_Q for torque."""
-    return _monotonicity(model, beta, 0)
-
-
-def _monotonicity(model: CoefficientModel, beta: jax.Array, index: int) -> jax.Array:
-    value, slope = jax.jvp(lambda b: model.coefficients(b)[index], (beta,), (jnp.ones_like(beta),))
-    return 2.0 * value * jnp.cos(beta) - slope * jnp.sin(beta)
-
-
 def _residual_vector(model: CoefficientModel, data: FitData, config: FitConfig, penalty: jax.Array) -> jax.Array:
     c_t, c_q = model.coefficients(data.beta)
     # Normalise so that the weights mean the same whatever the number of samples.
@@ -420,7 +410,7 @@ def _residual_vector(model: CoefficientModel, data: FitData, config: FitConfig, 
         grid = jnp.linspace(-jnp.pi, jnp.pi, _PENALTY_GRID, endpoint=False)
         # The penalties aim at a small positive margin, so that the exterior penalty's O(1 / weight^2) shortfall
         # still leaves the constraint satisfied.
-        g = _thrust_monotonicity(model, grid)
+        g = monotonicity_criterion(model, grid, 0)
         parts.append(penalty * jax.nn.relu(_PENALTY_MARGIN - g) / math.sqrt(_PENALTY_GRID))
         # Thrust zero before torque zero: C_Q > 0 wherever C_T > 0 in the first quadrant.
         q1 = jnp.linspace(0.0, 0.5 * jnp.pi, _PENALTY_GRID // 4)
@@ -469,38 +459,6 @@ def _solve(z0: jax.Array, data: FitData, config: FitConfig, phi: jax.Array, pena
 # ---------------------------------------------------------------------------------------------------------------
 
 
-@eqx.filter_jit
-def _margin_curves(model: CoefficientModel, beta: jax.Array):
-    c_t, c_q = model.coefficients(beta)
-    c_d = thrust_torque_to_lift_drag(c_t, c_q, beta)[1]
-    return _thrust_monotonicity(model, beta), _monotonicity(model, beta, 1), c_d
-
-
-@eqx.filter_jit
-def _g_derivatives(model: CoefficientModel, beta: jax.Array):
-    def g(b):
-        return _thrust_monotonicity(model, b)
-
-    dg = jax.grad(g)
-    return g(beta), dg(beta), jax.grad(dg)(beta)
-
-
-def _refine_minimum(model: CoefficientModel, beta0: float, g0: float) -> tuple[float, float]:
-    """Local minimum of g near beta0 by Newton's method (a few steps); keeps the grid value if Newton wanders."""
-    b, best_b, best_g = beta0, beta0, g0
-    step = 2 * np.pi / _CHECK_GRID
-    for _ in range(8):
-        value, d1, d2 = (float(x) for x in _g_derivatives(model, jnp.asarray(b)))
-        if value < best_g:
-            best_b, best_g = b, value
-        if d2 <= 0 or abs(d1) < 1e-15:
-            break
-        b = b - d1 / d2
-        if abs(b - beta0) > 2 * step:
-            break
-    return best_b, best_g
-
-
 def constraint_margins(model: CoefficientModel) -> dict[str, float]:
     """Margins of the fit constraints, checked on a fine grid (>= 0 means satisfied):
 
@@ -510,19 +468,14 @@ def constraint_margins(model: CoefficientModel) -> dict[str, float]:
     - `drag_order`: c_Dmax - c_Dmin (L-model);
     - `zero_order_deg`: beta(C_Q = 0) - beta(C_T = 0) in the first quadrant, degrees (> 0: thrust vanishes first).
     """
-    beta = jnp.linspace(-jnp.pi, jnp.pi, _CHECK_GRID, endpoint=False)
-    g, gq, c_d = (np.asarray(x) for x in _margin_curves(model, beta))
-    i = int(np.argmin(g))
-    # Refine the grid minimum of g by Newton steps on g'(beta) = 0, so that a dip between grid points is not missed.
-    worst, g_min = _refine_minimum(model, float(np.asarray(beta)[i]), float(g[i]))
+    mono = monotonicity(model, _CHECK_GRID)
     margins = {
-        "monotone_thrust": g_min,
-        "worst_beta_deg": float(np.rad2deg(worst)),
-        "monotone_torque": float(gq.min()),
-        "passivity": float(c_d.min()),
+        "monotone_thrust": mono["thrust_margin"],
+        "worst_beta_deg": mono["thrust_worst_beta_deg"],
+        "monotone_torque": mono["torque_margin"],
+        "passivity": passivity(model, _CHECK_GRID)["min_drag_coefficient"],
     }
     if isinstance(model, LModel):
-        margins["passivity"] = min(margins["passivity"], float(model.cd_min))
         margins["drag_order"] = float(model.cd_max - model.cd_min)
     facts = open_water_facts(model)
     margins["zero_order_deg"] = float(facts["beta_zero_torque_deg"] - facts["beta_zero_thrust_deg"])

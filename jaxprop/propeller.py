@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from ._checks import check_positive
@@ -36,12 +37,17 @@ class Propeller(eqx.Module):
     - `diameter`: D in m, > 0.
     - `rho`: water density in kg/m^3, > 0 (default 1025, sea water).
     - `handedness`: "right" (ahead rotation n > 0, the default and every Wageningen data set) or "left".
+    - `origin_radius`: epsilon in m/s, default 0 (off). With epsilon > 0, T and Q are multiplied by
+      `r^2 / (r^2 + epsilon^2)`, r the section inflow speed: homogeneous of degree 4 near the origin instead of 2,
+      so C^2 there (for optimisers that need C^2 everywhere). The change is at most `|T| epsilon^2 / (r^2 + epsilon^2)`:
+      below 1 % of T where r > 10 epsilon. Power balance and passivity are scaled by the same positive factor.
     """
 
     model: CoefficientModel
     diameter: Array
     rho: Array
     handedness: Handedness = eqx.field(static=True)
+    origin_radius: float = eqx.field(static=True)
 
     def __init__(
         self,
@@ -49,6 +55,7 @@ class Propeller(eqx.Module):
         diameter: ArrayLike,
         rho: ArrayLike = 1025.0,
         handedness: Handedness = "right",
+        origin_radius: float = 0.0,
     ):
         if not isinstance(model, CoefficientModel):
             raise TypeError(f"Propeller: model must be a CoefficientModel, got {type(model).__name__}")
@@ -58,6 +65,20 @@ class Propeller(eqx.Module):
         self.diameter = jnp.asarray(diameter, dtype=float)
         self.rho = jnp.asarray(rho, dtype=float)
         self.handedness = check_handedness(handedness)
+        if not (np.isfinite(origin_radius) and origin_radius >= 0):
+            raise ValueError(f"Propeller: origin_radius must be finite and >= 0, got {origin_radius}")
+        self.origin_radius = float(origin_radius)
+
+    def smoothed(self, origin_radius: float) -> Propeller:
+        """The same propeller made C^2 at the origin with smoothing radius `origin_radius` (m/s); see the class."""
+        return Propeller(self.model, self.diameter, self.rho, self.handedness, origin_radius)
+
+    def _dynamic(self, r2: Array) -> Array:
+        """`0.5 rho A r^2`, times the origin smoothing factor `r^2 / (r^2 + epsilon^2)` if epsilon > 0."""
+        dynamic = 0.5 * self.rho * self.disk_area * r2
+        if self.origin_radius > 0:
+            dynamic = dynamic * r2 / (r2 + self.origin_radius**2)
+        return dynamic
 
     @property
     def disk_area(self) -> Array:
@@ -72,7 +93,7 @@ class Propeller(eqx.Module):
         """Thrust T in N and torque Q in N m at shaft speed n (rev/s) and advance speed v_a (m/s)."""
         r2, cos_b, sin_b = self._polar(n, v_a)
         c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)
-        dynamic = 0.5 * self.rho * self.disk_area * r2
+        dynamic = self._dynamic(r2)
         thrust = dynamic * c_t
         torque = rotation_sign(self.handedness) * dynamic * self.diameter * c_q
         return thrust, torque
@@ -105,8 +126,8 @@ class Propeller(eqx.Module):
         c_d = thrust_torque_to_lift_drag_cs(c_t, c_q, cos_b, sin_b)[1]
         # r^3 through a safe square root: sqrt has no derivative at 0 (double `where`).
         positive = r2 > 0
-        r3 = jnp.where(positive, r2 * jnp.sqrt(jnp.where(positive, r2, 1.0)), 0.0)
-        return 0.5 * self.rho * self.disk_area * r3 * c_d
+        r = jnp.where(positive, jnp.sqrt(jnp.where(positive, r2, 1.0)), 0.0)
+        return self._dynamic(r2) * r * c_d
 
     def efficiency(self, n: ArrayLike, v_a: ArrayLike) -> Array:
         """Four-quadrant efficiency `eta = T v_a / (Q omega)` (the seed paper's eq. 13), dimensionless.

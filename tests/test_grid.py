@@ -1,0 +1,113 @@
+"""Batch evaluation: grids equal point-wise evaluation, chunking changes nothing, bounded memory."""
+
+import subprocess
+import sys
+import textwrap
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxprop as jp
+from jaxprop import grid
+
+
+@pytest.fixture(scope="module")
+def prop(b4_70):
+    return jp.Propeller(b4_70, 0.15)
+
+
+def test_grid_equals_pointwise(prop):
+    n_axis = np.linspace(-25, 25, 11)
+    v_axis = np.linspace(-2, 2, 7)
+    out = grid.evaluate_grid(prop, n_axis, v_axis, ("thrust", "torque", "power", "efficiency"), derivatives=2)
+    assert out["thrust"].shape == (11, 7) and out["hess_torque"].shape == (11, 7, 2, 2)
+    for i in (0, 3, 5, 10):
+        for j in (0, 3, 6):
+            n, v = float(n_axis[i]), float(v_axis[j])
+            assert out["thrust"][i, j] == pytest.approx(float(prop.thrust(n, v)), rel=1e-13, abs=1e-13)
+            assert out["power"][i, j] == pytest.approx(float(prop.power(n, v)), rel=1e-13, abs=1e-13)
+            eta = float(prop.efficiency(n, v))
+            assert out["efficiency"][i, j] == pytest.approx(eta, rel=1e-12) or (
+                np.isinf(eta) and np.isinf(out["efficiency"][i, j])
+            )
+            x = jnp.array([n, v])
+            g = np.asarray(jax.grad(lambda x: prop.torque(x[0], x[1]))(x))
+            h = np.asarray(jax.hessian(lambda x: prop.thrust(x[0], x[1]))(x))
+            assert np.allclose(out["grad_torque"][i, j], g, rtol=1e-12, atol=1e-14)
+            assert np.allclose(out["hess_thrust"][i, j], h, rtol=1e-12, atol=1e-12)
+
+
+def test_chunked_equals_unchunked(prop):
+    rng = np.random.default_rng(9)
+    n, v = rng.uniform(-30, 30, 1000), rng.uniform(-2, 2, 1000)
+    whole = grid.evaluate(prop, n, v, ("thrust", "torque"), derivatives=1, chunk_size=4096)
+    pieces = grid.evaluate(prop, n, v, ("thrust", "torque"), derivatives=1, chunk_size=77)
+    for key in whole:
+        assert np.array_equal(whole[key], pieces[key])
+    # The summary reduces chunk by chunk to the statistics of the full array.
+    n_axis, v_axis = np.linspace(-30, 30, 101), np.linspace(-2, 2, 51)
+    full = grid.evaluate_grid(prop, n_axis, v_axis)
+    s = grid.summary(prop, n_axis, v_axis, chunk_size=1000)
+    assert s["thrust"]["min"] == pytest.approx(full["thrust"].min(), rel=1e-14)
+    assert s["torque"]["max"] == pytest.approx(full["torque"].max(), rel=1e-14)
+    assert s["thrust"]["mean"] == pytest.approx(full["thrust"].mean(), rel=1e-10)
+    assert s["thrust"]["non_finite"] == 0 and s["thrust"]["points"] == 101 * 51
+
+
+def test_beta_va_points(prop):
+    # A beta-v_a grid: every point has the requested advance angle.
+    beta = np.deg2rad(np.array([10.0, 45.0, 120.0]))[:, None]
+    v_a = np.array([0.5, 1.0, 2.0])[None, :]
+    n, v = grid.beta_va_points(beta, v_a, 0.15)
+    assert np.allclose(np.asarray(jp.advance_angle(n, v, 0.15)), np.broadcast_to(beta, n.shape), atol=1e-13)
+    with pytest.raises(ValueError, match="not reached"):
+        grid.beta_va_points(np.deg2rad(200.0), 1.0, 0.15)
+
+
+def test_bad_arguments(prop):
+    with pytest.raises(ValueError, match="unknown quantity 'drag'"):
+        grid.evaluate(prop, 1.0, 1.0, ("drag",))
+    with pytest.raises(ValueError, match="derivatives must be 0, 1 or 2"):
+        grid.evaluate(prop, 1.0, 1.0, derivatives=3)
+
+
+def test_hundred_million_points_in_bounded_memory():
+    # The issue: 10^8 points with a peak resident memory under 2 GiB. A fresh process evaluates thrust and torque
+    # of the L-model on a 10^4 x 10^4 n-v_a grid chunk by chunk and reports its peak resident memory: VmHWM of
+    # /proc/self/status, in kB (ru_maxrss would carry over the parent's peak through fork and exec).
+    code = textwrap.dedent(
+        """
+        import jax
+        jax.config.update("jax_enable_x64", True)
+        import numpy as np, jaxprop as jp
+        from jaxprop import grid
+        prop = jp.Propeller(jp.LModel.paper(), 0.1)
+        s = grid.summary(prop, np.linspace(-30, 30, 10000), np.linspace(-2, 2, 10000))
+        hwm = next(line for line in open("/proc/self/status") if line.startswith("VmHWM"))
+        print(s["thrust"]["points"], s["thrust"]["non_finite"], hwm.split()[1])
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=600)
+    points, bad, peak_kib = (int(x) for x in out.stdout.split())
+    assert points == 10**8 and bad == 0
+    assert peak_kib * 1024 < 2 * 1024**3
+
+
+def test_cli_grid_files(tmp_path, capsys):
+    from jaxprop.cli import main
+
+    npz = tmp_path / "g.npz"
+    assert main(["grid", "paper", "--n", "-10", "10", "5", "--va", "-1", "1", "3", "--derivatives", "2",
+                 "--out", str(npz)]) == 0  # fmt: skip
+    data = np.load(npz)
+    assert data["thrust"].shape == (5, 3) and data["hess_thrust"].shape == (5, 3, 2, 2)
+    prop = jp.Propeller(jp.LModel.paper(), 0.1)
+    assert data["thrust"][4, 2] == pytest.approx(float(prop.thrust(10.0, 1.0)), rel=1e-14)
+    csv = tmp_path / "g.csv"
+    assert main(["grid", "paper", "--n", "-10", "10", "5", "--va", "-1", "1", "3", "--out", str(csv)]) == 0
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    assert table.size == 15 and table["thrust"][-1] == pytest.approx(float(prop.thrust(10.0, 1.0)), rel=1e-14)
+    assert main(["grid", "paper", "--out", str(tmp_path / "g.txt")]) == 2
+    assert "must end in .npz or .csv" in capsys.readouterr().err
