@@ -1,0 +1,80 @@
+"""Figures: every file is produced, has the expected size, is not blank; wrong inputs give clear errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import jaxprop as jp
+from jaxprop import fitting, plots
+
+
+def pixel_stats(path):
+    import matplotlib.image as mpimg
+
+    image = mpimg.imread(path)[..., :3]
+    ink = np.mean(np.any(image < 0.9, axis=-1))  # fraction of pixels that are not (near) white
+    return image.shape, float(image.std()), float(ink)
+
+
+@pytest.fixture(scope="module")
+def fit_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("fit") / "b4-70-pd1.4.json"
+    jp.write_fit(jp.fit("b4-70-pd1.4"), path)
+    return path
+
+
+def test_paper_figures_from_a_fit_file(tmp_path, fit_file):
+    from jaxprop.cli import main
+
+    assert main(["plot", "b4-70-pd1.4", "--fit", str(fit_file), "--out", str(tmp_path)]) == 0
+    for k in range(2, 7):
+        shape, std, ink = pixel_stats(tmp_path / f"fig{k}.png")
+        # Readable at README width: at least 500 px wide, and drawn on (ink on 2-60 % of the pixels).
+        assert shape[1] >= 500 and shape[0] >= 300
+        assert std > 0.05 and 0.02 < ink < 0.6
+
+
+def test_figures_for_another_bundled_set(tmp_path):
+    # Without --fit, the L-model is fitted on the fly; SVG on request.
+    model = jp.data.load("b4-55-pd1.0")
+    result = jp.fit("b4-55-pd1.0")
+    files = plots.paper_figures(model, result.params["pitch_angle"], tmp_path, result.model, fmt="svg")
+    assert [f.name for f in files] == [f"fig{k}.svg" for k in range(2, 7)]
+    for f in files:
+        text = f.read_text()
+        assert text.startswith("<?xml") and text.count("<path") > 20
+
+
+def test_fit_figure(tmp_path):
+    result = jp.fit("b4-70-pd1.0")
+    data, _ = fitting.fit_data("b4-70-pd1.0")
+    path = plots.fit_figure(result, data, tmp_path / "fit.png")
+    shape, std, ink = pixel_stats(path)
+    assert shape[1] >= 800 and std > 0.05 and ink > 0.02
+
+
+def test_wrong_fit_file_is_a_clear_error(tmp_path, capsys):
+    from jaxprop.cli import main
+
+    not_a_fit = jp.data.example_path("samples_b4-70-pd1.4.csv")
+    assert main(["plot", "b4-70-pd1.4", "--fit", str(not_a_fit), "--out", str(tmp_path)]) == 2
+    assert "samples_b4-70-pd1.4.csv: not a fit result" in capsys.readouterr().err
+    # A JSON of another kind (a bundled data file) is named as such.
+    other = tmp_path / "data.json"
+    other.write_text(json.dumps({"name": "b4-70-pd1.4", "k": [0, 1], "A_T": [0.1, 0.2]}))
+    assert main(["plot", "b4-70-pd1.4", "--fit", str(other), "--out", str(tmp_path)]) == 2
+    assert "not a jaxprop fit result (field 'format'" in capsys.readouterr().err
+    h_fit = tmp_path / "h.json"
+    jp.write_fit(jp.fit("b4-70-pd1.4", model="H"), h_fit)
+    assert main(["plot", "b4-70-pd1.4", "--fit", str(h_fit), "--out", str(tmp_path)]) == 2
+    assert "holds an H-model" in capsys.readouterr().err
+    assert not any(tmp_path.glob("fig*.png"))
+
+
+def test_plotting_stays_out_of_the_import_path():
+    code = "import sys, jaxprop; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
