@@ -847,6 +847,10 @@ def load_fit(path: str | Path) -> CoefficientModel:
 # ---------------------------------------------------------------------------------------------------------------
 
 
+# One compiled solver for a batch of data sets (vmap over FitData), cached across calls.
+_solve_batch = eqx.filter_jit(eqx.filter_vmap(_solve, in_axes=(None, 0, None, None, None)))
+
+
 def bootstrap(
     source: Any, resamples: int = 100, config: FitConfig | None = None, seed: int = 0, **overrides: Any
 ) -> dict[str, Any]:
