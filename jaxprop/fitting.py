@@ -753,21 +753,27 @@ def _empty_metrics(info) -> dict[str, Any]:
                             "zero_order_deg": nan}}  # fmt: skip
 
 
+@eqx.filter_jit
+def _jacobian(x, fixed_values, data, config, free, fixed_names):
+    """Jacobian and value of the residuals in the free physical parameters (no square-root parametrisation, no
+    penalties); compiled once per configuration, with the fixed values (the pitch angle among them) traced."""
+
+    def fn(v):
+        params = {**dict(zip(fixed_names, fixed_values, strict=True)), **dict(zip(free, v, strict=True))}
+        return residuals(params, data, config)
+
+    return jax.jacfwd(fn)(x), fn(x)
+
+
 def _identifiability(data: FitData, config: FitConfig, params: dict[str, float]) -> dict[str, Any]:
     """Condition number of the residual Jacobian in the free physical parameters, the parameter covariance
     `s^2 (J^T J)^-1` (s^2 the residual variance), and the names of poorly identified parameters (those that dominate
     the singular vector of a singular value below 1e-8 of the largest)."""
     free = list(config.free)
     x = jnp.asarray([params[k] for k in free])
-    # The residuals in the free physical parameters (no square-root parametrisation, no penalties); the fixed ones
-    # and the pitch angle come from `config` and `params`.
-    fixed = {k: v for k, v in params.items() if k not in free}
-
-    def fn(v):
-        return residuals({**fixed, **dict(zip(free, v, strict=True))}, data, config)
-
-    jac = np.asarray(jax.jit(jax.jacfwd(fn))(x))
-    r = np.asarray(jax.jit(fn)(x))
+    fixed_names = tuple(k for k in params if k not in free)
+    fixed_values = jnp.asarray([params[k] for k in fixed_names])
+    jac, r = (np.asarray(v) for v in _jacobian(x, fixed_values, data, config, tuple(free), fixed_names))
     _, s, vt = np.linalg.svd(jac, full_matrices=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
     dof = max(r.size - len(free), 1)

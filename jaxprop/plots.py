@@ -87,40 +87,38 @@ def figure_2(
     return _save(fig, Path(path))
 
 
-def figure_3(models: dict[str, CoefficientModel], path: str | Path) -> Path:
-    """Fig. 3: C_T(beta) and C_Q(beta) over a full period (O dotted, H dashed, L solid)."""
+def _two_panels(curves, x_label: str, y_labels: tuple[str, str], title: str, path: str | Path) -> Path:
+    """Two stacked panels over an angle in degrees (-180..180), one line per model in the common style."""
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.2), sharex=True)
-    beta = np.linspace(-np.pi, np.pi, 1441)
-    for label, model in models.items():
-        c_t, c_q = (np.asarray(x) for x in model.coefficients(beta))
-        axes[0].plot(np.rad2deg(beta), c_t, label=label, **_style(label))
-        axes[1].plot(np.rad2deg(beta), c_q, label=label, **_style(label))
-    axes[0].set_ylabel("C_T [-]")
-    axes[1].set_ylabel("C_Q [-]")
-    axes[1].set_xlabel("advance angle beta [deg]")
+    for label, (angle, top, bottom) in curves.items():
+        axes[0].plot(np.rad2deg(angle), top, label=label, **_style(label))
+        axes[1].plot(np.rad2deg(angle), bottom, label=label, **_style(label))
+    axes[0].set_ylabel(y_labels[0])
+    axes[1].set_ylabel(y_labels[1])
+    axes[1].set_xlabel(x_label)
     axes[1].set_xticks(np.arange(-180, 181, 45))
     axes[0].legend()
-    fig.suptitle("Four-quadrant thrust and torque coefficients")
+    fig.suptitle(title)
     return _save(fig, Path(path))
+
+
+def figure_3(models: dict[str, CoefficientModel], path: str | Path) -> Path:
+    """Fig. 3: C_T(beta) and C_Q(beta) over a full period (O dotted, H dashed, L solid)."""
+    beta = np.linspace(-np.pi, np.pi, 1441)
+    curves = {k: (beta, *(np.asarray(x) for x in m.coefficients(beta))) for k, m in models.items()}
+    return _two_panels(curves, "advance angle beta [deg]", ("C_T [-]", "C_Q [-]"),
+                       "Four-quadrant thrust and torque coefficients", path)  # fmt: skip
 
 
 def figure_4(models: dict[str, CoefficientModel], pitch_angle: float, path: str | Path) -> Path:
     """Fig. 4: lift and drag coefficients c_L(alpha), c_D(alpha) of each model at the pitch angle (radians)."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.2), sharex=True)
     alpha = np.linspace(-np.pi, np.pi, 1441)
-    for label, model in models.items():
-        c_l, c_d = (np.asarray(x) for x in lift_drag_coefficients(model, alpha, pitch_angle))
-        axes[0].plot(np.rad2deg(alpha), c_l, label=label, **_style(label))
-        axes[1].plot(np.rad2deg(alpha), c_d, label=label, **_style(label))
-    axes[0].set_ylabel("c_L [-]")
-    axes[1].set_ylabel("c_D [-]")
-    axes[1].set_xlabel("angle of attack alpha = phi - beta [deg]")
-    axes[1].set_xticks(np.arange(-180, 181, 45))
-    axes[0].legend()
-    fig.suptitle(f"Lift and drag frame, phi = {np.rad2deg(pitch_angle):.2f} deg")
-    return _save(fig, Path(path))
+    curves = {
+        k: (alpha, *(np.asarray(x) for x in lift_drag_coefficients(m, alpha, pitch_angle))) for k, m in models.items()
+    }
+    return _two_panels(curves, "angle of attack alpha = phi - beta [deg]", ("c_L [-]", "c_D [-]"),
+                       f"Lift and drag frame, phi = {np.rad2deg(pitch_angle):.2f} deg", path)  # fmt: skip
 
 
 def figure_5(models: dict[str, CoefficientModel], path: str | Path) -> Path:
