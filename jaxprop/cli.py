@@ -267,7 +267,7 @@ def _check(args: argparse.Namespace) -> int:
     import json
     import math
 
-    from jaxprop.fitting import atomic_write_text
+    from jaxprop._files import atomic_write_text
     from jaxprop.smoothness import check
 
     model = _model(args.source)
@@ -309,7 +309,7 @@ def _grid(args: argparse.Namespace) -> int:
 
     import jaxprop as jp
     from jaxprop import grid
-    from jaxprop.fitting import atomic_write_text
+    from jaxprop._files import atomic_write_bytes, atomic_write_text
 
     model = _model(args.source)
     prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
@@ -327,13 +327,7 @@ def _grid(args: argparse.Namespace) -> int:
 
         buffer = io.BytesIO()
         np.savez(buffer, n=n, v_a=v, **out)
-        from pathlib import Path
-
-        path = Path(args.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_bytes(buffer.getvalue())
-        tmp.replace(path)
+        atomic_write_bytes(args.out, buffer.getvalue())
     elif args.out.endswith(".csv"):
         columns = {"n": n.ravel(), "v_a": v.ravel()}
         for key, value in out.items():

@@ -28,8 +28,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 import time
 import warnings
 from collections.abc import Sequence
@@ -43,6 +41,7 @@ import numpy as np
 import optimistix as optx
 
 from ._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
+from ._files import atomic_write_text
 from .coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
 from .kinematics import pitch_angle_from_ratio
 from .open_water import _PolynomialOpenWater, coefficient_scale, open_water, open_water_facts
@@ -252,6 +251,8 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, dic
         obj = source
         info["source"] = type(source).__name__
     info["description"] = info["source"]
+    if isinstance(obj, CoefficientModel):
+        info["model"] = obj  # for the starting points of `fit`; not written to result files
     lo, hi = config.beta_range
     if isinstance(obj, CoefficientModel | _PolynomialOpenWater):
         facts = open_water_facts(obj)
@@ -628,15 +629,7 @@ def fit(
             "fit: the pitch angle is unknown: give pitch_angle (radians) or the data's pitch ratio (metadata "
             "'# pitch_ratio: <P/D>' in the file, or --pitch-ratio on the command line)"
         )
-    source_model = source if isinstance(source, CoefficientModel) else None
-    if source_model is None and isinstance(source, str) and not Path(source).is_file():
-        if not source.lower().startswith("ka4-70-19a"):
-            from . import data as jdata
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", jdata.DataDefectWarning)
-                source_model = jdata.load(source, corrected=info.get("corrected", False))
-    z0 = jnp.asarray(_starts(data, config, phi, source_model))
+    z0 = jnp.asarray(_starts(data, config, phi, info.get("model")))
     failures: list[str] = []
     best = None
     weights = _PENALTY_WEIGHTS if config.constrained else (0.0,)
@@ -684,7 +677,7 @@ def fit(
     else:
         metrics.update(_empty_metrics(info))
     metrics["wall_time_s"] = time.perf_counter() - start
-    source_doc = {k: v for k, v in info.items() if k not in ("facts", "description")}
+    source_doc = {k: v for k, v in info.items() if k not in ("facts", "description", "model")}
     result = FitResult(model, params, not failures, failures, metrics, config, source_doc)
     if failures and on_failure == "raise":
         raise FitError("fit failed: " + "; ".join(failures), result)
@@ -796,23 +789,6 @@ def _identifiability(data: FitData, config: FitConfig, params: dict[str, float])
 # ---------------------------------------------------------------------------------------------------------------
 # Files
 # ---------------------------------------------------------------------------------------------------------------
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write `text` to `path` atomically: a temporary file in the same folder, then a rename. An error or an
-    interrupt before the rename leaves `path` as it was (absent or the old file) and no temporary behind."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def write_fit(result: FitResult, path: str | Path) -> None:

@@ -39,6 +39,7 @@ import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import fitting  # noqa: E402
+from jaxprop._files import atomic_write_text  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -332,7 +333,7 @@ def main(argv=None) -> int:
         print("5. CLI cold start", flush=True)
         results["cli"] = cli_cold_start()
     if args.json:
-        fitting.atomic_write_text(args.json, json.dumps(results, indent=2) + "\n")
+        atomic_write_text(args.json, json.dumps(results, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
 

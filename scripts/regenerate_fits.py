@@ -19,7 +19,8 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jaxprop as jp  # noqa: E402
-from jaxprop.fitting import FitConfig, atomic_write_text, quality  # noqa: E402
+from jaxprop._files import atomic_write_text  # noqa: E402
+from jaxprop.fitting import FitConfig, quality  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FITS = ROOT / "fits"
