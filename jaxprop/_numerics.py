@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 
@@ -17,3 +18,21 @@ def safe_ratio(num: ArrayLike, den: ArrayLike) -> jnp.ndarray:
     ratio = num / jnp.where(zero, 1.0, den)
     limit = jnp.where(num == 0, 0.0, jnp.sign(num) * jnp.inf)
     return jnp.where(zero, limit, ratio)
+
+
+def parabolic_vertex(y0: float, y1: float, y2: float) -> tuple[float, float]:
+    """Vertex of the parabola through three equally spaced samples with the middle one largest: its offset from
+    the middle sample (in sample spacings, within [-1/2, 1/2]) and its value. `(0, y1)` where the samples do not
+    curve downwards or are not finite (no refinement)."""
+    curvature = y0 - 2.0 * y1 + y2
+    if not (np.isfinite(curvature) and curvature < 0):
+        return 0.0, float(y1)
+    offset = 0.5 * (y0 - y2) / curvature
+    return float(offset), float(y1 - 0.25 * (y0 - y2) * offset)
+
+
+def zero_crossings(x: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Abscissae where sampled `values` change sign (strictly), by linear interpolation between samples."""
+    s = np.sign(values)
+    idx = np.flatnonzero(s[:-1] * s[1:] < 0)
+    return x[idx] - values[idx] * (x[idx + 1] - x[idx]) / (values[idx + 1] - values[idx])

@@ -28,6 +28,7 @@ from jax.typing import ArrayLike
 
 from ._checks import check_finite, concrete_value
 from ._conventions import TORQUE_ARM
+from ._numerics import parabolic_vertex
 from .kinematics import pitch_angle_from_ratio
 
 Array = jnp.ndarray
@@ -373,12 +374,7 @@ class HModel(CoefficientModel):
 def _periodic_max(values: np.ndarray) -> float:
     """Maximum of periodic samples, refined by the vertex of the parabola through the best sample and its neighbours."""
     i = int(np.argmax(values))
-    y0, y1, y2 = values[i - 1], values[i], values[(i + 1) % values.size]
-    curvature = y0 - 2.0 * y1 + y2
-    if curvature >= 0:  # flat or degenerate: no refinement
-        return float(y1)
-    offset = 0.5 * (y0 - y2) / curvature
-    return float(y1 - 0.25 * (y0 - y2) * offset)
+    return parabolic_vertex(values[i - 1], values[i], values[(i + 1) % values.size])[1]
 
 
 class ScaledModel(CoefficientModel):

@@ -27,6 +27,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._numerics import zero_crossings
 from ._resources import bundled_files, bundled_json, bundled_path
 from .coefficients import FourierModel
 from .kinematics import angle_from_advance_ratio, pitch_angle_from_ratio
@@ -511,13 +512,6 @@ def _first_quadrant(model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     beta = np.linspace(0.0, 0.5 * np.pi, 9001)
     c_t, c_q = (np.asarray(x) for x in model.coefficients(beta))
     return beta, c_t, c_q
-
-
-def zero_crossings(beta: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Angles where `values` changes sign on the sampled `beta` grid, by linear interpolation."""
-    s = np.sign(values)
-    idx = np.flatnonzero(s[:-1] * s[1:] < 0)
-    return beta[idx] - values[idx] * (beta[idx + 1] - beta[idx]) / (values[idx + 1] - values[idx])
 
 
 def validate(model: FourierModel | str, metadata: dict[str, Any] | None = None) -> list[Finding]:

@@ -42,6 +42,7 @@ import optimistix as optx
 
 from ._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
 from ._files import atomic_write_text
+from ._numerics import zero_crossings
 from .coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
 from .kinematics import pitch_angle_from_ratio
 from .open_water import _PolynomialOpenWater, coefficient_scale, open_water, open_water_facts
@@ -333,11 +334,9 @@ def _sample_facts(beta, c_t, c_q) -> dict[str, float]:
         y = c[q1][order]
         if b[0] == 0:
             facts["kt0" if name == "thrust" else "kq0"] = float(y[0] * scale[0])
-        s = np.sign(y)
-        idx = np.flatnonzero(s[:-1] * s[1:] < 0)
-        if idx.size:
-            i = idx[0]
-            facts[f"j_zero_{name}"] = float(j[i] - y[i] * (j[i + 1] - j[i]) / (y[i + 1] - y[i]))
+        zeros = zero_crossings(j, y)
+        if zeros.size:
+            facts[f"j_zero_{name}"] = float(zeros[0])
     if c_t is not None and c_q is not None:
         kt, kq = c_t[q1][order] * scale, c_q[q1][order] * scale
         ok = (kt > 0) & (kq > 0)
@@ -711,7 +710,7 @@ def _constraint_failures(margins: dict[str, float], config: FitConfig) -> list[s
     zero = margins["zero_order_deg"]
     # The H-model's thrust and torque vanish together by construction (margin 0): it must only not be reversed.
     needed = 0.0 if config.model == "L" else -1e-6
-    if not (zero > needed) and not (config.model == "H" and abs(zero) <= 1e-6):
+    if not zero > needed:
         out.append(f"torque vanishes before thrust in the first quadrant (by {-zero:.3f} deg)")
     return out
 

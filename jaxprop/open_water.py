@@ -14,7 +14,7 @@ from jax.typing import ArrayLike
 
 from ._checks import check_finite, concrete_value
 from ._conventions import BLADE_SPEED_FACTOR
-from ._numerics import safe_ratio
+from ._numerics import parabolic_vertex, safe_ratio
 from .coefficients import CoefficientModel
 from .kinematics import angle_from_advance_ratio
 
@@ -321,14 +321,8 @@ def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> dict[str
         # eta_0 over the thrusting range only, where K_Q > 0 (a torque zero inside it is itself a defect).
         eta = np.where((k_q > 0) & (k_t >= 0), J * k_t / (2 * np.pi * np.where(k_q > 0, k_q, 1.0)), -np.inf)
         i = int(np.clip(np.argmax(eta), 1, J.size - 2))
-        y0, y1, y2 = eta[i - 1 : i + 2]
-        curvature = y0 - 2 * y1 + y2
-        if np.all(np.isfinite([y0, y1, y2])) and curvature < 0:
-            offset = 0.5 * (y0 - y2) / curvature
-            facts["eta_peak"] = float(y1 - 0.25 * (y0 - y2) * offset)
-            facts["j_peak"] = float(J[i] + offset * (J[1] - J[0]))
-        else:
-            facts["eta_peak"], facts["j_peak"] = float(eta[i]), float(J[i])
+        offset, facts["eta_peak"] = parabolic_vertex(*eta[i - 1 : i + 2])
+        facts["j_peak"] = float(J[i] + offset * (J[1] - J[0]))
     else:
         facts["eta_peak"], facts["j_peak"] = float("nan"), float("nan")
     for key in ("thrust", "torque"):
