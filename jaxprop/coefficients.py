@@ -114,20 +114,32 @@ class FourierModel(CoefficientModel):
     Coefficients are plain (the published tables' `100 C_T*` and `-1000 C_Q*` already divided out), so that
     C_T > 0 and C_Q > 0 in ahead running. `B_T[0]` and `B_Q[0]` multiply sin(0) and have no effect.
 
-    Evaluation uses the angle-addition recurrence from one `(cos beta, sin beta)` pair per point: no transcendental
-    function per harmonic.
+    Two evaluations, equal to rounding (static, chosen at construction):
+
+    - `"recurrence"` (default, for large batches): the angle-addition recurrence from one `(cos beta, sin beta)`
+      pair per point, unrolled into one fused elementwise kernel, with a custom JVP; no transcendental function
+      per harmonic.
+    - `"harmonic"` (for small, deeply differentiated code such as a simulation inside `lax.scan` under
+      `jax.hessian`): `beta = atan2(sin, cos)` once, then `cos(k beta)`, `sin(k beta)` as one vector over k. Its
+      graph does not grow with K, so second derivatives through many RK4 stages compile in seconds instead of
+      minutes.
 
     **Arguments:**
 
     - `a_t`, `b_t`, `a_q`, `b_q`: array-likes of shape `(K + 1,)`, all of the same length.
+    - `evaluation`: `"recurrence"` or `"harmonic"`.
     """
 
     a_t: Array
     b_t: Array
     a_q: Array
     b_q: Array
+    evaluation: str = eqx.field(static=True)
 
-    def __init__(self, a_t: ArrayLike, b_t: ArrayLike, a_q: ArrayLike, b_q: ArrayLike):
+    def __init__(self, a_t: ArrayLike, b_t: ArrayLike, a_q: ArrayLike, b_q: ArrayLike, evaluation: str = "recurrence"):
+        if evaluation not in ("recurrence", "harmonic"):
+            raise ValueError(f"FourierModel: evaluation must be 'recurrence' or 'harmonic', got {evaluation!r}")
+        self.evaluation = evaluation
         arrays = {"a_t": a_t, "b_t": b_t, "a_q": a_q, "b_q": b_q}
         shapes = {}
         for name, value in arrays.items():
@@ -150,7 +162,16 @@ class FourierModel(CoefficientModel):
         """The highest harmonic K."""
         return self.a_t.shape[0] - 1
 
+    def with_evaluation(self, evaluation: str) -> FourierModel:
+        """The same series evaluated by `evaluation` (`"recurrence"` or `"harmonic"`, see the class)."""
+        return FourierModel(self.a_t, self.b_t, self.a_q, self.b_q, evaluation=evaluation)
+
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
+        if self.evaluation == "harmonic":
+            beta = jnp.arctan2(jnp.asarray(sin_b), jnp.asarray(cos_b))[..., None]
+            kb = jnp.arange(self.a_t.shape[0], dtype=beta.dtype) * beta
+            ck, sk = jnp.cos(kb), jnp.sin(kb)
+            return ck @ self.a_t + sk @ self.b_t, ck @ self.a_q + sk @ self.b_q
         a = jnp.stack([self.a_t, self.a_q])
         b = jnp.stack([self.b_t, self.b_q])
         c_t, c_q = fourier_series(a, b, jnp.asarray(cos_b), jnp.asarray(sin_b))

@@ -25,7 +25,7 @@ import optax
 from jax.typing import ArrayLike
 
 from .thruster import Thruster
-from .vehicle import PlanarVehicle, SurgeVehicle, Trajectory, Vehicle, simulate
+from .vehicle import ENERGY_TERMS, PlanarVehicle, State, SurgeVehicle, Trajectory, Vehicle, final_state, simulate
 
 Array = jnp.ndarray
 
@@ -114,19 +114,23 @@ class Manoeuvre(eqx.Module):
         """The simulated trajectory of the decision vector z."""
         return simulate(self.vehicle, self.thrusters, self.voltages(z), self.dt, self.substeps)
 
-    def residuals(self, trajectory: Trajectory) -> Array:
-        """The scaled terminal conditions (pose error, velocity, shaft speeds), each 0 when met."""
-        pose = (trajectory.pose[-1] - self.target) / self.pose_scale
-        velocity = trajectory.velocity[-1] / self.speed_scale
-        shafts = trajectory.shaft_speed[-1] / self.shaft_scale
+    def final(self, z: ArrayLike) -> State:
+        """The final state of the decision vector z (without recording the trajectory)."""
+        return final_state(self.vehicle, self.thrusters, self.voltages(z), self.dt, self.substeps)
+
+    def residuals(self, final: State) -> Array:
+        """The scaled terminal conditions (pose error, velocity, shaft speeds) of a final state, each 0 when met."""
+        pose = (final.pose - self.target) / self.pose_scale
+        velocity = final.velocity / self.speed_scale
+        shafts = final.shaft_speed / self.shaft_scale
         return jnp.concatenate([pose, velocity, shafts])
 
     def objective(self, z: ArrayLike) -> Array:
         """The dimensionless objective: energy, terminal penalty and voltage-bound penalty."""
         z = jnp.asarray(z)
-        trajectory = self.rollout(z)
-        energy = trajectory.energy_term("electrical")[-1] / self.energy_scale
-        residuals = self.residuals(trajectory)
+        final = self.final(z)
+        energy = final.energy[ENERGY_TERMS.index("electrical")] / self.energy_scale
+        residuals = self.residuals(final)
         excess = jnp.maximum(jnp.abs(z) - 1.0, 0.0)
         return energy + 0.5 * self.penalty * (jnp.sum(residuals**2) + jnp.sum(excess**3))
 
@@ -167,24 +171,35 @@ class OptimisationResult:
 
     @property
     def order(self) -> float:
+        """The observed convergence order of the gradient norm (see `convergence_order`)."""
         return convergence_order([h["grad_norm"] for h in self.history])
 
     @property
     def quadratic(self) -> bool:
-        """True if the gradient norm fell at least like a rate of order 1.8 over the final iterations."""
-        return self.converged and self.order >= 1.8
+        """True if the run converged with a quadratic step at the end (see `quadratic_steps`)."""
+        return self.converged and quadratic_steps([h["grad_norm"] for h in self.history]) >= 1
 
 
-def convergence_order(grad_norms: Sequence[float], floor: float = 1e-13) -> float:
-    """The largest observed order `log(g_{k+1} / g_k) / log(g_k / g_{k-1})` over the last three steps whose
-    gradient norms are above `floor` and decreasing; 2 for Newton's quadratic convergence, 1 for linear, nan if
-    fewer than three decreasing norms are available."""
+def quadratic_steps(grad_norms: Sequence[float], last: int = 5) -> int:
+    """How many of the last `last` steps are quadratic: `g_k < 0.1` followed by `g_{k+1} <= 100 g_k^2` and
+    `g_{k+1} <= 0.01 g_k`. Newton's method near a nondegenerate minimum of a C^2 function takes such steps one after
+    the other (`g_{k+1} ~ C g_k^2`), until the gradient reaches its rounding level (about 1e-14 here, which can
+    leave a single such step visible); a linearly or slowly superlinearly convergent method (L-BFGS) rarely takes
+    one. The objective is dimensionless (of order 1), so the thresholds are too."""
+    g = [float(x) for x in grad_norms]
+    start = max(0, len(g) - 1 - last)
+    return sum(1 for k in range(start, len(g) - 1) if g[k] < 0.1 and g[k + 1] <= min(100.0 * g[k] ** 2, 0.01 * g[k]))
+
+
+def convergence_order(grad_norms: Sequence[float], floor: float = 1e-9) -> float:
+    """The observed order `log(g_{k+1} / g_k) / log(g_k / g_{k-1})` of the last decreasing triple of gradient norms
+    above `floor` (the gradient's rounding level for an objective of order 1): about 2 for quadratic convergence,
+    1 for linear; nan if there is no such triple. The first quadratic step, coming after a slow one, reads higher."""
     g = [float(x) for x in grad_norms if np.isfinite(x) and x > floor]
-    orders = []
-    for k in range(max(1, len(g) - 4), len(g) - 1):
+    for k in range(len(g) - 2, 0, -1):
         if g[k + 1] < g[k] < g[k - 1]:
-            orders.append(math.log(g[k + 1] / g[k]) / math.log(g[k] / g[k - 1]))
-    return max(orders) if orders else float("nan")
+            return math.log(g[k + 1] / g[k]) / math.log(g[k] / g[k - 1])
+    return float("nan")
 
 
 def _trust_region_step(g: np.ndarray, H: np.ndarray, radius: float) -> np.ndarray:
@@ -251,8 +266,14 @@ def newton_trust_region(
         f_new, g_new = (np.asarray(a) for a in value_and_grad(x + p))
         evaluations += 1
         actual = float(f - f_new)
-        rho = actual / predicted if predicted > 0 else -1.0
         step = float(np.linalg.norm(p))
+        g_new_norm = float(np.max(np.abs(g_new))) if np.all(np.isfinite(g_new)) else np.inf
+        if 0 < predicted < 1e-13 * max(1.0, abs(float(f))):
+            # The decrease is at the rounding level of f: the ratio rho is noise. Near a minimum the gradient is
+            # the reliable measure, so accept the (Newton) step if it reduces the gradient norm.
+            rho = 1.0 if g_new_norm < float(np.max(np.abs(g))) else -1.0
+        else:
+            rho = actual / predicted if predicted > 0 else -1.0
         if not np.isfinite(f_new) or rho < 0.25:
             radius = 0.25 * step
         elif rho > 0.75 and step > 0.99 * radius:
@@ -295,6 +316,13 @@ def lbfgs(
 ) -> OptimisationResult:
     """Minimise `fun` by L-BFGS (`optax.lbfgs` with its zoom line search, which enforces the strong Wolfe
     conditions). Stops when the infinity norm of the gradient is below `gtol`."""
+    # optax's L-BFGS mixes int32 and int64 counters internally: run it under standard promotion even when the
+    # caller has made promotion strict (as the tests do).
+    with jax.numpy_dtype_promotion("standard"):
+        return _lbfgs(fun, x0, max_iter=max_iter, gtol=gtol, memory=memory)
+
+
+def _lbfgs(fun, x0, *, max_iter: int, gtol: float, memory: int) -> OptimisationResult:
     start = time.perf_counter()
     solver = optax.lbfgs(memory_size=memory)
     value_and_grad = optax.value_and_grad_from_state(fun)

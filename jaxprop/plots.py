@@ -16,7 +16,18 @@ from .kinematics import advance_ratio_from_angle
 from .open_water import efficiency_from_angle, ideal_efficiency, open_water
 from .propeller import Propeller
 
-__all__ = ["STYLE", "figure_2", "figure_3", "figure_4", "figure_5", "figure_6", "fit_figure", "paper_figures"]
+__all__ = [
+    "STYLE",
+    "convergence_figure",
+    "figure_2",
+    "figure_3",
+    "figure_4",
+    "figure_5",
+    "figure_6",
+    "fit_figure",
+    "manoeuvre_figure",
+    "paper_figures",
+]
 
 #: One style for every figure: line styles of the paper's Fig. 3 (O dotted, H dashed, L solid).
 STYLE = {
@@ -24,6 +35,7 @@ STYLE = {
     "H": {"linestyle": "--", "color": "tab:orange", "linewidth": 1.6},
     "L": {"linestyle": "-", "color": "tab:green", "linewidth": 1.8},
     "L (paper)": {"linestyle": "-.", "color": "tab:gray", "linewidth": 1.2},
+    "1Q": {"linestyle": "-", "color": "tab:red", "linewidth": 1.0},
 }
 _DPI = 110
 
@@ -248,4 +260,53 @@ def fit_figure(result, data, path: str | Path) -> Path:
     ax.set_title(f"passivity: min c_D = {c_d.min():.3g}")
     fig.suptitle(f"{result.config.model}-model fit to {result.source.get('source')}")
     fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def manoeuvre_figure(trajectories: dict[str, Any], path: str | Path, title: str = "") -> Path:
+    """Trajectories of a manoeuvre (`jaxprop.vehicle.Trajectory`, one per label): position (the path in the
+    horizontal plane for a planar vehicle), speed, shaft speeds and motor voltages against time."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.4))
+    for label, tr in trajectories.items():
+        style = _style(label)
+        t = np.asarray(tr.time)
+        pose = np.asarray(tr.pose)
+        if pose.shape[1] == 1:
+            axes[0, 0].plot(t, pose[:, 0], label=label, **style)
+            axes[0, 0].set(xlabel="t (s)", ylabel="x (m)")
+        else:
+            # North (x) up, east (y) to the right: the usual chart view.
+            axes[0, 0].plot(pose[:, 1], pose[:, 0], label=label, **style)
+            axes[0, 0].set(xlabel="y east (m)", ylabel="x north (m)", aspect="equal")
+        axes[0, 1].plot(t, np.asarray(tr.velocity)[:, 0], label=label, **style)
+        n = np.asarray(tr.shaft_speed)
+        v = np.asarray(tr.voltage)
+        for i in range(n.shape[1]):
+            extra = {} if i == 0 else {"alpha": 0.6, "linewidth": 0.9}
+            axes[1, 0].plot(t, n[:, i], **{**style, **extra}, label=label if i == 0 else None)
+            axes[1, 1].step(t[:-1], v[:, i], where="post", **{**style, **extra}, label=label if i == 0 else None)
+    axes[0, 1].set(xlabel="t (s)", ylabel="surge speed u (m/s)")
+    axes[1, 0].set(xlabel="t (s)", ylabel="shaft speed n (rev/s)")
+    axes[1, 1].set(xlabel="t (s)", ylabel="motor voltage (V)")
+    for ax in axes[1]:
+        ax.axhline(0.0, color="k", linewidth=0.6)
+    axes[0, 0].legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def convergence_figure(histories: dict[str, list[float]], path: str | Path, title: str = "") -> Path:
+    """Gradient norm (infinity norm) against iteration, one line per label (for example "L newton-tr")."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for label, norms in histories.items():
+        style = dict(_style(label))
+        if "lbfgs" in label:
+            style["linestyle"] = "--"
+        ax.semilogy(np.arange(len(norms)), norms, label=label, **style)
+    ax.set(xlabel="iteration", ylabel="|grad|_inf of the objective", xscale="symlog")
+    ax.legend(ncol=2)
+    fig.suptitle(title)
     return _save(fig, Path(path))

@@ -174,33 +174,37 @@ class Thruster(eqx.Module):
 
     def shaft_acceleration(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> Array:
         """dn/dt in rev/s^2 at motor voltage V (V), shaft speed n (rev/s) and advance speed v_a (m/s)."""
-        omega = angular_velocity(n)
-        m = self.motor
-        torque = (
-            m.torque_constant * m.current(voltage, omega) - m.friction_torque(omega) - self.propeller.torque(n, v_a)
-        )
-        return torque / (2.0 * jnp.pi * m.inertia)
+        return self.rates(voltage, n, v_a)[0]
 
     def powers(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> dict[str, Array]:
         """Every power flow in W at (V, n, v_a): `electrical` (V i), `copper` (i^2 R), `friction` (tau_f omega),
         `shaft` (Q omega), `propulsive` (T v_a), `dissipated` (Q omega - T v_a, >= 0 for a passive propeller), and
         `thrust` (T, in N) and `current` (i, in A) with them. `electrical = copper + friction + shaft +
         d/dt(J omega^2 / 2)` at every instant."""
+        return self.rates(voltage, n, v_a)[1]
+
+    def rates(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> tuple[Array, dict[str, Array]]:
+        """`(dn/dt, powers)`: the shaft acceleration in rev/s^2 and the power flows of `powers`, from one
+        evaluation of the propeller (what a simulation step needs)."""
+        m = self.motor
         omega = angular_velocity(n)
-        current = self.motor.current(voltage, omega)
+        current = m.current(voltage, omega)
+        friction = m.friction_torque(omega)
         thrust, torque = self.propeller.thrust_torque(n, v_a)
+        acceleration = (m.torque_constant * current - friction - torque) / (2.0 * jnp.pi * m.inertia)
         shaft = torque * omega
         propulsive = thrust * jnp.asarray(v_a)
-        return {
+        powers = {
             "electrical": jnp.asarray(voltage) * current,
-            "copper": current * current * self.motor.resistance,
-            "friction": self.motor.friction_torque(omega) * omega,
+            "copper": current * current * m.resistance,
+            "friction": friction * omega,
             "shaft": shaft,
             "propulsive": propulsive,
             "dissipated": shaft - propulsive,
             "thrust": thrust,
             "current": current,
         }
+        return acceleration, powers
 
     def rotor_energy(self, n: ArrayLike) -> Array:
         """Kinetic energy of the rotor `J omega^2 / 2` in J."""

@@ -300,9 +300,10 @@ def _rates(vehicle: Vehicle, thrusters: tuple[Thruster, ...], state: State, volt
     positions = vehicle.thruster_positions(len(thrusters))
     point_speed = vehicle.point_speed(state.velocity, positions)
     v_a = (1.0 - vehicle.wake_fraction) * point_speed
-    flows = [t.powers(voltage[i], state.shaft_speed[i], v_a[i]) for i, t in enumerate(thrusters)]
+    rates = [t.rates(voltage[i], state.shaft_speed[i], v_a[i]) for i, t in enumerate(thrusters)]
+    dn = jnp.stack([r[0] for r in rates])
+    flows = [r[1] for r in rates]
     thrusts = jnp.stack([f["thrust"] for f in flows])
-    dn = jnp.stack([t.shaft_acceleration(voltage[i], state.shaft_speed[i], v_a[i]) for i, t in enumerate(thrusters)])
     # Power of the thrust on the hull at each thruster (velocity of the thruster point along x: u - y r), minus the
     # propulsive power T v_a the propeller delivers: what the wake gives back.
     wake = jnp.sum(thrusts * (point_speed - v_a))
@@ -361,6 +362,46 @@ def initial_state(
     )
 
 
+def _prepare(vehicle, thrusters, voltages, dt, substeps, state, caller):
+    thrusters = _check_thrusters(thrusters)
+    voltages = jnp.asarray(voltages, dtype=float)
+    if voltages.ndim != 2 or voltages.shape[1] != len(thrusters):
+        raise ValueError(f"{caller}: voltages must have shape (N, {len(thrusters)}), got {voltages.shape}")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"{caller}: substeps must be an integer >= 1, got {substeps!r}")
+    check_positive(f"{caller}: dt", dt)
+    if state is None:
+        state = initial_state(vehicle, thrusters)
+    return thrusters, voltages, jnp.asarray(dt, dtype=voltages.dtype), state
+
+
+def final_state(
+    vehicle: Vehicle,
+    thrusters: Sequence[Thruster],
+    voltages: ArrayLike,
+    dt: float,
+    substeps: int = 1,
+    state: State | None = None,
+) -> State:
+    """The `State` at the end of `simulate(...)` (same arguments), without recording the trajectory: the lean path
+    for objectives that are differentiated twice (an inner `lax.scan` of `substeps` RK4 steps per interval)."""
+    thrusters, voltages, dt, state = _prepare(vehicle, thrusters, voltages, dt, substeps, state, "final_state")
+
+    def interval(s: State, voltage: Array):
+        def step(s: State, _):
+            return _rk4_step(vehicle, thrusters, s, voltage, dt), None
+
+        return jax.lax.scan(step, s, None, length=substeps)[0], None
+
+    return jax.lax.scan(interval, state, voltages)[0]
+
+
+def kinetic_energy(vehicle: Vehicle, thrusters: Sequence[Thruster], state: State) -> Array:
+    """Kinetic energy in J of the hull (with its added mass) and of every rotor, in `state`."""
+    rotors = sum(t.rotor_energy(state.shaft_speed[i]) for i, t in enumerate(thrusters))
+    return vehicle.kinetic_energy(state.velocity) + rotors
+
+
 def simulate(
     vehicle: Vehicle,
     thrusters: Sequence[Thruster],
@@ -385,24 +426,11 @@ def simulate(
 
     **Returns:** a `Trajectory` sampled at every step.
     """
-    thrusters = _check_thrusters(thrusters)
-    voltages = jnp.asarray(voltages, dtype=float)
-    if voltages.ndim != 2 or voltages.shape[1] != len(thrusters):
-        raise ValueError(f"simulate: voltages must have shape (N, {len(thrusters)}), got {voltages.shape}")
-    if not (isinstance(substeps, int) and substeps >= 1):
-        raise ValueError(f"simulate: substeps must be an integer >= 1, got {substeps!r}")
-    check_positive("simulate: dt", dt)
-    if state is None:
-        state = initial_state(vehicle, thrusters)
-    dt = jnp.asarray(dt, dtype=voltages.dtype)
+    thrusters, voltages, dt, state = _prepare(vehicle, thrusters, voltages, dt, substeps, state, "simulate")
     per_step = jnp.repeat(voltages, substeps, axis=0)
 
     def observe(s: State, voltage: Array):
-        _, extras = _rates(vehicle, thrusters, s, voltage)
-        kinetic = vehicle.kinetic_energy(s.velocity) + sum(
-            t.rotor_energy(s.shaft_speed[i]) for i, t in enumerate(thrusters)
-        )
-        return kinetic, extras
+        return kinetic_energy(vehicle, thrusters, s), _rates(vehicle, thrusters, s, voltage)[1]
 
     def step(s: State, voltage: Array):
         new = _rk4_step(vehicle, thrusters, s, voltage, dt)
@@ -413,9 +441,8 @@ def simulate(
     # Thrust and current at each sample, with the voltage of the step that follows it (the last one repeats).
     sample_voltage = jnp.concatenate([per_step, per_step[-1:]])
     kinetic, extras = jax.vmap(observe)(states, sample_voltage)
-    time = dt * jnp.arange(per_step.shape[0] + 1)
     return Trajectory(
-        time=time,
+        time=dt * jnp.arange(per_step.shape[0] + 1, dtype=dt.dtype),
         pose=states.pose,
         velocity=states.velocity,
         shaft_speed=states.shaft_speed,

@@ -1,0 +1,180 @@
+"""Energy-optimal manoeuvres of a MEDUSA-like vehicle with two T200-class thrusters, for four propeller models.
+
+The seed paper's motivation, at small scale: choose the motor voltages (piecewise constant) so that the vehicle
+moves a given distance (surge case) or reaches a position and heading (planar case, differential thrust) and comes
+back to rest with its shafts stopped, spending as little electrical energy as possible. Solved twice per model:
+trust-region Newton with exact Hessians, and L-BFGS (optax), from the same start.
+
+Models (all scaled to the T200's 16 V bollard thrust and torque, Remark 1):
+  L   the L-model fitted to Wageningen B4-70 P/D 1.4 (fits/results/b4-70-pd1.4.json),
+  O   the published Fourier series it was fitted to (30 harmonics),
+  H   Healey's approximation of that series,
+  1Q  the first-quadrant open-water polynomial of that series extended to all quadrants by symmetry.
+
+    .venv/bin/python scripts/energy_optimal.py [--quick] [--out DIR] [--models L,O,H,1Q] [--cases surge,planar]
+
+Writes DIR/energy_optimal.json (every number below), DIR/<case>_trajectories.png, DIR/<case>_convergence.png, and
+prints a table. Default DIR: out/energy_optimal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+_CACHE = os.environ.get("JAXPROP_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jaxprop", "jax"))
+if _CACHE:
+    jax.config.update("jax_compilation_cache_dir", _CACHE)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+import numpy as np  # noqa: E402
+
+import jaxprop as jp  # noqa: E402
+from jaxprop import plots  # noqa: E402
+from jaxprop._files import atomic_write_text  # noqa: E402
+from jaxprop.open_water import OpenWaterExtension  # noqa: E402
+from jaxprop.optimal import Manoeuvre, lbfgs, newton_trust_region  # noqa: E402
+from jaxprop.thruster import Thruster  # noqa: E402
+from jaxprop.vehicle import PlanarVehicle, SurgeVehicle  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SET = "b4-70-pd1.4"
+
+
+def models() -> dict[str, jp.CoefficientModel]:
+    o_model = jp.data.load(SET)
+    stored = ROOT / "fits" / "results" / f"{SET}.json"
+    l_model = jp.load_fit(stored) if stored.exists() else jp.fit(SET).model
+    return {
+        "L": l_model,
+        # The harmonic evaluation: same values, but its second derivatives through the RK4 scan compile ~10x faster.
+        "O": o_model.with_evaluation("harmonic"),
+        "H": jp.HModel.from_model(o_model, float(l_model.pitch_angle)),
+        "1Q": OpenWaterExtension.fit_to(o_model),
+    }
+
+
+def case(name: str, quick: bool) -> dict:
+    """The manoeuvre of a case: vehicle, thruster handedness, target, horizon, grid, and the start."""
+    intervals = 10 if quick else 20
+    substeps = 40 if quick else 50
+    if name == "surge":
+        z0 = np.zeros((intervals, 1))
+        z0[: intervals // 2] = 0.3
+        z0[intervals // 2 :] = -0.05
+        return dict(
+            vehicle=SurgeVehicle.medusa(),
+            hands=("right",),
+            target=[5.0],
+            horizon=10.0,
+            intervals=intervals,
+            substeps=substeps,
+            z0=z0.ravel(),
+            label="surge: 5 m in 10 s, rest to rest",
+        )
+    if name == "planar":
+        intervals = intervals + intervals // 5
+        z0 = np.zeros((intervals, 2))
+        z0[: intervals // 2] = [-0.3, 0.3]  # port thruster left-handed: ahead is a negative voltage
+        z0[intervals // 2 :] = [0.05, -0.05]
+        return dict(
+            vehicle=PlanarVehicle.medusa(),
+            hands=("left", "right"),
+            target=[4.0, 2.0, np.pi / 2],
+            horizon=12.0,
+            intervals=intervals,
+            substeps=substeps,
+            z0=z0.ravel(),
+            label="planar: to (4 m N, 2 m E), heading 90 deg, in 12 s, rest to rest",
+        )
+    raise SystemExit(f"energy_optimal.py: unknown case {name!r} (choose surge, planar)")
+
+
+def solve(problem: Manoeuvre, z0: np.ndarray, quick: bool) -> dict:
+    runs = {}
+    runs["newton-tr"] = newton_trust_region(problem.objective, z0, max_iter=150)
+    runs["lbfgs"] = lbfgs(problem.objective, z0, max_iter=1500 if quick else 4000)
+    out = {}
+    for method, r in runs.items():
+        report = problem.report(r.x)
+        out[method] = {
+            "iterations": r.iterations,
+            "evaluations": r.evaluations,
+            "converged": r.converged,
+            "quadratic": r.quadratic,
+            "order": r.order,
+            "objective": r.value,
+            "grad_norm": r.grad_norm,
+            "wall_time_s": r.wall_time,
+            **report,
+            "grad_norms": [h["grad_norm"] for h in r.history],
+            "x": [float(v) for v in r.x],
+        }
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="coarser control grid (about 4x faster)")
+    parser.add_argument("--out", default=str(ROOT / "out" / "energy_optimal"))
+    parser.add_argument("--models", default="L,O,H,1Q")
+    parser.add_argument("--cases", default="surge,planar")
+    args = parser.parse_args()
+    all_models = models()
+    chosen = args.models.split(",")
+    unknown = sorted(set(chosen) - set(all_models))
+    if unknown:
+        raise SystemExit(f"energy_optimal.py: unknown models {unknown} (choose from {sorted(all_models)})")
+    out = Path(args.out)
+    results: dict = {"set": SET, "quick": args.quick, "cases": {}}
+    rows = []
+    for case_name in args.cases.split(","):
+        spec = case(case_name, args.quick)
+        results["cases"][case_name] = {"label": spec["label"], "models": {}}
+        trajectories, histories = {}, {}
+        for label in chosen:
+            thrusters = [Thruster.t200(all_models[label], handedness=h) for h in spec["hands"]]
+            problem = Manoeuvre(
+                spec["vehicle"],
+                thrusters,
+                spec["target"],
+                horizon=spec["horizon"],
+                intervals=spec["intervals"],
+                substeps=spec["substeps"],
+                penalty=1.0,
+                pose_scale=0.05,
+                speed_scale=0.05,
+            )
+            start = time.perf_counter()
+            solved = solve(problem, spec["z0"], args.quick)
+            print(f"[{case_name} {label}: {time.perf_counter() - start:.0f} s]", file=sys.stderr)
+            results["cases"][case_name]["models"][label] = solved
+            trajectories[label] = problem.rollout(np.asarray(solved["newton-tr"]["x"]))
+            for method, r in solved.items():
+                histories[f"{label} {method}"] = r["grad_norms"]
+                rows.append((case_name, label, method, r))
+        plots.manoeuvre_figure(trajectories, out / f"{case_name}_trajectories.png", spec["label"] + " (Newton)")
+        plots.convergence_figure(histories, out / f"{case_name}_convergence.png", spec["label"])
+    atomic_write_text(out / "energy_optimal.json", json.dumps(results, indent=1) + "\n")
+    header = "| case | model | method | iterations | converged | quadratic | energy (J) | |grad| | max terminal error |"
+    print(header)
+    print("|" + "---|" * 9)
+    for case_name, label, method, r in rows:
+        terminal = max(r["pose_error"], r["final_speed"])
+        print(
+            f"| {case_name} | {label} | {method} | {r['iterations']} | {r['converged']} | {r['quadratic']} "
+            f"| {r['energy_J']:.2f} | {r['grad_norm']:.1e} | {terminal:.1e} |"
+        )
+    print(f"wrote {out / 'energy_optimal.json'} and figures in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
