@@ -24,6 +24,7 @@ from .fitting import (
     bollard_correction as bollard_correction,
     bootstrap as bootstrap,
     fit as fit,
+    fit_batch as fit_batch,
     load_fit as load_fit,
     write_fit as write_fit,
 )

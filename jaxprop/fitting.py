@@ -629,26 +629,64 @@ def fit(
             "'# pitch_ratio: <P/D>' in the file, or --pitch-ratio on the command line)"
         )
     z0 = jnp.asarray(_starts(data, config, phi, info.get("model")))
-    failures: list[str] = []
-    best = None
+
+    def solve(z0, penalty):  # a batch of one
+        return tuple(x[None] for x in _solve(z0[0], data, config, jnp.asarray(phi), jnp.asarray(penalty)))
+
+    stage = _penalty_schedule(solve, z0[None], config, [float(phi)])[0]
+    return _finish(stage, data, info, config, float(phi), start, on_failure)
+
+
+def _penalty_schedule(solve, z0: jax.Array, config: FitConfig, phis: Sequence[float]) -> list[dict[str, Any]]:
+    """The exterior-penalty schedule for a batch of B problems: solve at each penalty weight in turn (all B at
+    once), warm-starting every problem from its best start, until its constraints hold. `solve(z0, penalty)` maps
+    starts of shape (B, S, P) to unknowns (B, S, P), costs, success flags and step counts (B, S). Returns, per
+    problem, its best unknowns, step count, start flags, penalty weight, total iterations and failures."""
     weights = _PENALTY_WEIGHTS if config.constrained else (0.0,)
-    iterations = 0
-    for penalty in weights:
-        z, cost, ok, steps = _solve(z0, data, config, jnp.asarray(phi), jnp.asarray(penalty))
-        ok_np = np.asarray(ok)
-        iterations += int(np.asarray(steps).max())
-        if not ok_np.any():
-            failures = [f"Levenberg-Marquardt did not converge from any of {ok_np.size} starts"]
-            best = (np.asarray(z)[int(np.argmin(np.asarray(cost)))], int(np.asarray(steps).max()), ok_np)
+    count = z0.shape[0]
+    done: list[dict[str, Any] | None] = [None] * count
+    iterations = np.zeros(count, dtype=int)
+    for index, penalty in enumerate(weights):
+        z, cost, ok, steps = (np.asarray(x) for x in solve(z0, penalty))
+        iterations += steps.max(axis=1)
+        rows = []
+        for b in range(count):
+            if done[b] is not None:
+                rows.append(done[b]["z"])
+                continue
+            stage = {"penalty": penalty, "ok": ok[b], "failures": []}
+            if not ok[b].any():
+                i = int(np.argmin(cost[b]))
+                stage["failures"] = [f"Levenberg-Marquardt did not converge from any of {ok[b].size} starts"]
+            else:
+                i = int(np.argmin(np.where(ok[b], cost[b], np.inf)))
+            stage.update(z=z[b, i], steps=int(steps[b, i]))
+            params = {k: float(v) for k, v in _physical(jnp.asarray(z[b, i]), config, phis[b]).items()}
+            last = index == len(weights) - 1
+            if stage["failures"] or last or (config.constrained and _feasible(params, config)):
+                done[b] = stage
+            rows.append(z[b, i])
+        if all(d is not None for d in done):
             break
-        i = int(np.argmin(np.where(ok_np, np.asarray(cost), np.inf)))
-        best = (np.asarray(z)[i], int(np.asarray(steps)[i]), ok_np)
-        params = {k: float(v) for k, v in _physical(jnp.asarray(best[0]), config, float(phi)).items()}
-        if config.constrained and _feasible(params, config):
-            break
-        z0 = jnp.asarray(best[0])[None, :]  # warm start with a stiffer penalty
-    z_best, steps_best, ok_np = best
-    params = {k: float(v) for k, v in _physical(jnp.asarray(z_best), config, float(phi)).items()}
+        z0 = jnp.asarray(np.stack(rows))[:, None, :]  # warm start with a stiffer penalty
+    for b, stage in enumerate(done):
+        stage["iterations"] = int(iterations[b])
+    return done  # type: ignore[return-value]
+
+
+def _finish(
+    stage: dict[str, Any],
+    data: FitData,
+    info: dict[str, Any],
+    config: FitConfig,
+    phi: float,
+    start: float,
+    on_failure: str,
+) -> FitResult:
+    """A `FitResult` from the solver's best point: parameters, metrics, constraint and identifiability checks."""
+    failures = list(stage["failures"])
+    z_best, steps_best, ok_np = stage["z"], stage["steps"], stage["ok"]
+    params = {k: float(v) for k, v in _physical(jnp.asarray(z_best), config, phi).items()}
     params = _canonical(params, config.model)
     order = PARAMETERS[config.model] + ("pitch_angle",)
     params = {k: params[k] for k in order}
@@ -661,8 +699,8 @@ def fit(
         "starts": int(ok_np.size),
         "starts_converged": int(ok_np.sum()),
         "iterations": steps_best,
-        "iterations_total": iterations,
-        "penalty_weight": float(penalty),
+        "iterations_total": stage["iterations"],
+        "penalty_weight": float(stage["penalty"]),
     }
     if model is not None:
         metrics.update(_metrics(model, data, info, config, params))
@@ -874,6 +912,76 @@ def bootstrap(
         "std": {k: float(v.std(ddof=1)) for k, v in arrays.items()},
         "percentiles": {k: (float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5))) for k, v in arrays.items()},
     }
+
+
+_solve_many = eqx.filter_jit(eqx.filter_vmap(_solve, in_axes=(0, 0, None, 0, None)))
+
+
+def _pad(data: FitData, n_beta: int, n_j: int) -> FitData:
+    """`data` padded to `n_beta` samples and `n_j` efficiency targets with switched-off (zero-weight), finite
+    entries, so that data sets of different sizes stack into one batch."""
+
+    def pad(x, n, fill):
+        return jnp.concatenate([x, jnp.full(n - x.shape[0], fill, dtype=x.dtype)])
+
+    nb, nj = n_beta, n_j
+    return FitData(
+        beta=pad(data.beta, nb, float(data.beta[0])),
+        c_t=pad(data.c_t, nb, 0.0),
+        c_q=pad(data.c_q, nb, 0.0),
+        w_t=pad(data.w_t, nb, 0.0),
+        w_q=pad(data.w_q, nb, 0.0),
+        j=pad(data.j, nj, float(data.j[0])),
+        eta=pad(data.eta, nj, 0.0),
+        kq=pad(data.kq, nj, 1.0),
+        w_eta=pad(data.w_eta, nj, 0.0),
+    )
+
+
+def fit_batch(
+    sources: Sequence[Any],
+    config: FitConfig | None = None,
+    *,
+    on_failure: Literal["raise", "return"] = "return",
+    **overrides: Any,
+) -> list[FitResult]:
+    """Fit one model to each of many data sets, with all of them solved together: one vmapped Levenberg-Marquardt
+    call (data sets x starts) per penalty stage, compiled once for the whole batch.
+
+    Each result is what `fit(source, config)` gives for that source (the same starts, penalty schedule, constraint
+    checks and identifiability report), to the solver's tolerance. Data sets of different sizes are padded with
+    zero-weight samples. By default failed fits are returned flagged (`success=False`) rather than raised, so that
+    one bad data set does not hide the others; `on_failure="raise"` raises on the first failure.
+    """
+    if not jax.config.jax_enable_x64:
+        raise RuntimeError("fit_batch needs float64: call jax.config.update('jax_enable_x64', True) first")
+    if len(sources) == 0:
+        raise ValueError("fit_batch: sources is empty")
+    config = dataclasses.replace(config or FitConfig(), **overrides)
+    start = time.perf_counter()
+    prepared = [fit_data(source, config) for source in sources]
+    phis = []
+    for (_, info), source in zip(prepared, sources, strict=True):
+        phi = config.fixed.get("pitch_angle", info["pitch_angle"])
+        if phi is None:
+            raise ValueError(f"fit_batch: the pitch angle of source {source!r} is unknown: give pitch_angle")
+        phis.append(float(phi))
+    starts = [_starts(data, config, phi, info.get("model")) for (data, info), phi in zip(prepared, phis, strict=True)]
+    n_starts = max(len(z) for z in starts)
+    z0 = np.stack([np.concatenate([z, np.repeat(z[:1], n_starts - len(z), axis=0)]) for z in starts])
+    n_beta = max(int(d.beta.shape[0]) for d, _ in prepared)
+    n_j = max(int(d.j.shape[0]) for d, _ in prepared)
+    batch = jax.tree.map(lambda *xs: jnp.stack(xs), *(_pad(d, n_beta, n_j) for d, _ in prepared))
+    phi_array = jnp.asarray(phis)
+
+    def solve(z0, penalty):
+        return _solve_many(z0, batch, config, phi_array, jnp.asarray(penalty))
+
+    stages = _penalty_schedule(solve, jnp.asarray(z0), config, phis)
+    return [
+        _finish(stage, data, info, config, phi, start, on_failure)
+        for stage, (data, info), phi in zip(stages, prepared, phis, strict=True)
+    ]
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -211,6 +211,25 @@ def test_bootstrap_spread():
         assert lo <= out["mean"][name] <= hi
 
 
+def test_fit_batch_matches_single_fits(default_fits, tmp_path):
+    # Three sets (and one that cannot be fitted: bollard-only thruster data, given a pitch ratio in its metadata)
+    # in one vmapped solve per penalty stage: each result equals the single fit to the solver's tolerance; the bad
+    # set comes back flagged.
+    names = ["b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0"]
+    thruster = tmp_path / "t200.csv"
+    text = jp.data.example_path("thruster_t200_bollard_16V.csv").read_text()
+    thruster.write_text("# pitch_ratio: 1.0\n" + text)
+    results = jp.fit_batch([*names, str(thruster)])
+    for name, result in zip(names, results, strict=False):
+        assert result.success, name
+        for key, value in default_fits[name].params.items():
+            assert result.params[key] == pytest.approx(value, rel=1e-6, abs=1e-9), (name, key)
+        assert result.metrics["rms_cq"] == pytest.approx(default_fits[name].metrics["rms_cq"], rel=1e-5)
+    assert not results[-1].success and "identifiable" in "; ".join(results[-1].failures)
+    with pytest.raises(ValueError, match="empty"):
+        jp.fit_batch([])
+
+
 def test_bollard_correction():
     # Remark 1: factors that make the model's bollard thrust and torque at n_max equal the manufacturer's.
     model = jp.LModel.paper()
