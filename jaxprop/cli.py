@@ -79,7 +79,20 @@ def _fit(args: argparse.Namespace) -> int:
     from jaxprop import fitting
 
     config = _fit_config(args)
+    bollard = (args.bollard_speed, args.bollard_thrust)
+    if any(v is not None for v in bollard) and not all(v is not None for v in bollard):
+        raise ValueError("--bollard-speed and --bollard-thrust go together (and --bollard-torque with them)")
+    if args.bollard_torque is not None and args.bollard_speed is None:
+        raise ValueError("--bollard-torque needs --bollard-speed and --bollard-thrust")
     result = fitting.fit(args.source, config, on_failure="return")
+    if result.success and args.bollard_speed is not None:
+        diameter = args.diameter if args.diameter is not None else result.source.get("diameter")
+        rho = args.rho if args.rho is not None else result.source.get("rho", 1025.0)
+        if diameter is None:
+            raise ValueError("--bollard-speed: give the propeller --diameter (the data do not state it)")
+        result = result.with_bollard_correction(
+            diameter, args.bollard_speed, args.bollard_thrust, args.bollard_torque, rho=rho
+        )
     print(result.report())
     if not result.success:
         print(f"jaxprop fit: the fit failed; {'nothing written' if args.out else 'no result'}", file=sys.stderr)
@@ -405,6 +418,13 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
     fit.add_argument("--out", help="write the result JSON here (atomically)")
     fit.add_argument("--plot", help="write fit.png here: data against model, residuals, constraint margins")
+    fit.add_argument(
+        "--bollard-speed", type=float, metavar="N", help="Remark 1: maximum shaft speed in rev/s at bollard pull"
+    )
+    fit.add_argument("--bollard-thrust", type=float, metavar="T", help="Remark 1: bollard thrust in N at N")
+    fit.add_argument("--bollard-torque", type=float, metavar="Q", help="Remark 1: bollard torque in N m at N")
+    fit.add_argument("--diameter", type=float, help="propeller diameter in m (for the bollard correction)")
+    fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
     fit.set_defaults(func=_fit)
 
     chk = sub.add_parser("check", help="monotonicity, passivity, efficiency and C^0/C^1/C^2 of a model")

@@ -43,7 +43,7 @@ import optimistix as optx
 from ._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
 from ._files import atomic_write_text
 from ._numerics import zero_crossings
-from .coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
+from .coefficients import CoefficientModel, HModel, LModel, ScaledModel, thrust_torque_to_lift_drag
 from .kinematics import pitch_angle_from_ratio
 from .open_water import _PolynomialOpenWater, coefficient_scale, open_water, open_water_facts
 from .smoothness import monotonicity, monotonicity_criterion, passivity
@@ -516,6 +516,43 @@ class FitResult:
     metrics: dict[str, Any]
     config: FitConfig
     source: dict[str, Any]
+    #: The bollard-pull correction of Remark 1, if applied (`with_bollard_correction`): factors and inputs.
+    correction: dict[str, Any] | None = None
+
+    @property
+    def corrected_model(self) -> CoefficientModel | None:
+        """The model with the bollard-pull correction applied (`ScaledModel`), or the model if there is none."""
+        if self.model is None or self.correction is None:
+            return self.model
+        return ScaledModel(self.model, self.correction["thrust_factor"], self.correction["torque_factor"])
+
+    def with_bollard_correction(
+        self,
+        diameter: float,
+        n_max: float,
+        thrust: float,
+        torque: float | None = None,
+        rho: float = 1025.0,
+        handedness: Literal["right", "left"] = "right",
+    ) -> FitResult:
+        """This fit with the seed paper's Remark 1 applied: factors `(k_T, k_Q)` that scale C_T and C_Q so that a
+        propeller of `diameter` (m) gives the manufacturer's bollard `thrust` (N) and `torque` (N m, optional) at
+        `n_max` (rev/s, v_a = 0); see `bollard_correction`. The factors are written to the result file and applied
+        by `load_fit`. The fitted parameters are unchanged."""
+        if self.model is None:
+            raise ValueError("with_bollard_correction: the fit has no valid model")
+        k_t, k_q = bollard_correction(self.model, diameter, n_max, thrust, torque, rho=rho, handedness=handedness)
+        correction = {
+            "thrust_factor": k_t,
+            "torque_factor": k_q,
+            "diameter": float(diameter),
+            "n_max": float(n_max),
+            "thrust": float(thrust),
+            "torque": None if torque is None else float(torque),
+            "rho": float(rho),
+            "handedness": handedness,
+        }
+        return dataclasses.replace(self, correction=correction)
 
     def report(self) -> str:
         """A readable report of the fit (what the CLI prints)."""
@@ -552,6 +589,14 @@ class FitResult:
             f"  solver: {m['starts_converged']}/{m['starts']} starts converged, {m['iterations']} iterations, "
             f"penalty weight {m['penalty_weight']:g}, {m['wall_time_s']:.2f} s"
         )
+        if self.correction is not None:
+            c = self.correction
+            torque = "" if c["torque"] is None else f", Q = {c['torque']:g} N m"
+            lines.append(
+                f"  bollard correction (Remark 1): k_T = {c['thrust_factor']:.4f}, k_Q = {c['torque_factor']:.4f}"
+                f" (T = {c['thrust']:g} N{torque} at n = {c['n_max']:g} rev/s, D = {c['diameter']:g} m,"
+                f" rho = {c['rho']:g} kg/m^3)"
+            )
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
@@ -576,6 +621,7 @@ class FitResult:
             "source": self.source,
             "config": self.config.to_json(),
             "metrics": self.metrics,
+            **({} if self.correction is None else {"correction": self.correction}),
             "versions": versions,
         }
 
@@ -834,7 +880,8 @@ def write_fit(result: FitResult, path: str | Path) -> None:
 
 
 def load_fit(path: str | Path) -> CoefficientModel:
-    """The model of a fit result file (an `LModel` or `HModel`). Errors name the file and the field."""
+    """The model of a fit result file: an `LModel` or `HModel`, wrapped in a `ScaledModel` if the file carries a
+    bollard-pull correction (`FitResult.with_bollard_correction`). Errors name the file and the field."""
     path = Path(path)
     try:
         doc = json.loads(path.read_text())
@@ -858,7 +905,17 @@ def load_fit(path: str | Path) -> CoefficientModel:
         values[name] = value
     if not doc.get("success", False):
         raise ValueError(f"{path}: the fit in this file failed ({'; '.join(doc.get('failures', []))})")
-    return _build_model(values, kind)
+    model = _build_model(values, kind)
+    correction = doc.get("correction")
+    if correction is not None:
+        factors = []
+        for name in ("thrust_factor", "torque_factor"):
+            value = correction.get(name) if isinstance(correction, dict) else None
+            if not isinstance(value, int | float) or not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{path}: field 'correction.{name}' must be a finite number > 0, got {value!r}")
+            factors.append(value)
+        model = ScaledModel(model, *factors)
+    return model
 
 
 # ---------------------------------------------------------------------------------------------------------------

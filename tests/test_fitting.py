@@ -253,3 +253,24 @@ def test_cli_fit(tmp_path, capsys):
     assert not bad.exists()
     assert main(["fit", "b4-70-pd1.4", "--fit-pitch-angle"]) == 2
     assert "phi - o_L" in capsys.readouterr().err
+
+
+def test_cli_fit_with_bollard_correction(tmp_path, capsys):
+    # Remark 1 from the command line: the written result carries the factors, and load_fit applies them, so the
+    # loaded model gives the manufacturer's bollard thrust and torque at the stated speed.
+    from jaxprop.cli import main
+
+    out = tmp_path / "corrected.json"
+    argv = ["fit", "b4-70-pd1.4", "--out", str(out), "--diameter", "0.076", "--rho", "1000"]
+    argv += ["--bollard-speed", "58.89", "--bollard-thrust", "51.44", "--bollard-torque", "0.3"]
+    assert main(argv) == 0
+    assert "bollard correction (Remark 1)" in capsys.readouterr().out
+    model = jp.load_fit(out)
+    assert isinstance(model, jp.ScaledModel)
+    t, q = jp.Propeller(model, 0.076, 1000.0).thrust_torque(58.89, 0.0)
+    assert float(t) == pytest.approx(51.44, rel=1e-12) and float(q) == pytest.approx(0.3, rel=1e-12)
+    doc = json.loads(out.read_text())
+    assert doc["correction"]["thrust_factor"] == pytest.approx(float(model.thrust_factor), rel=1e-15)
+    # Half the flags is a usage error naming the missing one.
+    assert main(["fit", "b4-70-pd1.4", "--bollard-speed", "58.89"]) == 2
+    assert "--bollard-thrust" in capsys.readouterr().err
