@@ -77,3 +77,14 @@ def test_cli_matches_library(capsys):
     t = float(jp.Propeller(jp.LModel.paper(), 0.2).thrust(20.0, 1.0))
     assert float(row[4]) == pytest.approx(t, abs=5e-4)
     assert np.isfinite(t)
+
+
+def test_bench_command_forwards_its_options(capsys):
+    # `jaxprop bench -h` reaches the benchmark's own parser (its options are not the CLI's).
+    from jaxprop.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", "-h"])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert "--smoke" in out and "--dtype" in out

@@ -1,0 +1,367 @@
+"""Benchmarks of jaxprop on this machine, each against a baseline measured in the same run.
+
+    jaxprop bench [--quick | --smoke] [--json OUT] [--dtype float64|float32|both]
+    .venv/bin/python scripts/bench.py ...   (the same)
+
+1. thrust and torque of the L-model and of a 30-harmonic O-model on 10^6 and 10^7 points: jitted JAX against
+   (a) NumPy written as well as NumPy allows (harmonic recurrence for the O-model, trig-free L-model), (b) a
+   per-point Python loop as peer simulators ship it (timed on a subset, reported per point), and (c) the streaming
+   roofline: reading the same two input arrays and writing two outputs (a fused multiply-add);
+2. gradients and Hessians with respect to (n, v_a) on 10^6 points;
+3. one L-model fit: jaxprop's jitted Levenberg-Marquardt (the solver inside `jp.fit`), warm, against
+   scipy.optimize.least_squares on the same (unconstrained) residuals from the same start; a batch of 100 fits (vmap
+   over bootstrap resamples) against a loop of 100 scipy fits; and the whole constrained `jp.fit` (18 starts,
+   penalty stages, constraint checks, metrics), cold (fresh process, compilation included) and warm;
+4. peak resident memory of the chunked 10^8-point grid (fresh process);
+5. the CLI's cold start, `jaxprop fit` from process start to the result written, with and without the persistent
+   compilation cache.
+
+Timings are the minimum over repeats after a warm-up, the implementations interleaved; ratios are within one run.
+Not a test: CI runs only `--smoke` (tiny sizes) to keep the script working.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jaxprop as jp
+
+from . import fitting
+from ._files import atomic_write_text
+
+
+def best_of(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def interleaved(fns: dict, repeats: int) -> dict[str, float]:
+    """Minimum time of each function, the functions run in turn (so that machine load hits them alike)."""
+    for fn in fns.values():
+        fn()  # warm-up / compile
+    times = {k: [] for k in fns}
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            t = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t)
+    return {k: min(v) for k, v in times.items()}
+
+
+# --- baselines ---------------------------------------------------------------------------------------------------
+
+
+def numpy_fourier(model, n, v_a, d, rho):
+    """NumPy O-model: one sqrt, harmonic recurrence, no per-harmonic trig (the best NumPy can do)."""
+    a_t, b_t, a_q, b_q = (np.asarray(x) for x in (model.a_t, model.b_t, model.a_q, model.b_q))
+    v_p = 0.7 * np.pi * n * d
+    r2 = v_a * v_a + v_p * v_p
+    r = np.sqrt(np.where(r2 > 0, r2, 1.0))
+    c, s = np.where(r2 > 0, v_p / r, 1.0), np.where(r2 > 0, v_a / r, 0.0)
+    ct = np.full_like(c, a_t[0])
+    cq = np.full_like(c, a_q[0])
+    ck, sk = c.copy(), s.copy()
+    for k in range(1, a_t.size):
+        ct += a_t[k] * ck + b_t[k] * sk
+        cq += a_q[k] * ck + b_q[k] * sk
+        ck, sk = ck * c - sk * s, sk * c + ck * s
+    dyn = 0.5 * rho * np.pi * d * d / 4 * r2
+    return dyn * ct, dyn * d * cq
+
+
+def numpy_l(model, n, v_a, d, rho):
+    """NumPy L-model without transcendental functions per point."""
+    p = {k: float(getattr(model, k)) for k in ("cl_max", "cd_min", "cd_max", "o_l", "o_d", "pitch_angle")}
+    v_p = 0.7 * np.pi * n * d
+    r2 = v_a * v_a + v_p * v_p
+    r = np.sqrt(np.where(r2 > 0, r2, 1.0))
+    c, s = np.where(r2 > 0, v_p / r, 1.0), np.where(r2 > 0, v_a / r, 0.0)
+    c2, s2 = c * c - s * s, 2 * c * s
+    tl, td = 2 * (p["pitch_angle"] - p["o_l"]), 2 * (p["pitch_angle"] - p["o_d"])
+    cl = p["cl_max"] * (math.sin(tl) * c2 - math.cos(tl) * s2)
+    cd = p["cd_min"] + 0.5 * (p["cd_max"] - p["cd_min"]) * (1 - (math.cos(td) * c2 + math.sin(td) * s2))
+    dyn = 0.5 * rho * np.pi * d * d / 4 * r2
+    return dyn * (cl * c - cd * s), dyn * d * (cl * s + cd * c) * 0.35
+
+
+def python_loop(model, n, v_a, d, rho, kind):
+    """Per-point loop with atan2 and one cos/sin per harmonic, as peer simulators ship it."""
+    out_t, out_q = [], []
+    if kind == "O":
+        coef = [np.asarray(x).tolist() for x in (model.a_t, model.b_t, model.a_q, model.b_q)]
+    else:
+        p = {k: float(getattr(model, k)) for k in ("cl_max", "cd_min", "cd_max", "o_l", "o_d", "pitch_angle")}
+    area = math.pi * d * d / 4
+    for ni, vi in zip(n.tolist(), v_a.tolist(), strict=True):
+        v_p = 0.7 * math.pi * ni * d
+        beta = math.atan2(vi, v_p)
+        if kind == "O":
+            ct = sum(coef[0][k] * math.cos(k * beta) + coef[1][k] * math.sin(k * beta) for k in range(len(coef[0])))
+            cq = sum(coef[2][k] * math.cos(k * beta) + coef[3][k] * math.sin(k * beta) for k in range(len(coef[0])))
+        else:
+            alpha = p["pitch_angle"] - beta
+            cl = p["cl_max"] * math.sin(2 * (alpha - p["o_l"]))
+            cd = (p["cd_max"] - p["cd_min"]) * (1 - math.cos(2 * (alpha - p["o_d"]))) / 2 + p["cd_min"]
+            ct = cl * math.cos(beta) - cd * math.sin(beta)
+            cq = 0.35 * (cl * math.sin(beta) + cd * math.cos(beta))
+        dyn = 0.5 * rho * (vi * vi + v_p * v_p) * area
+        out_t.append(dyn * ct)
+        out_q.append(dyn * d * cq)
+    return out_t, out_q
+
+
+def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
+    rows = []
+    d, rho = 0.1, 1025.0
+    models = {"L": jp.LModel.paper(), "O": jp.data.load("b4-70-pd1.4")}
+    roof = jax.jit(lambda n, v: (n * 1.5 + v, v * 0.5 - n))
+    for size in sizes:
+        rng = np.random.default_rng(0)
+        n_np = rng.uniform(-30, 30, size).astype(dtype)
+        v_np = rng.uniform(-2, 2, size).astype(dtype)
+        n_j, v_j = jnp.asarray(n_np), jnp.asarray(v_np)
+        for kind, model in models.items():
+            m = jax.tree.map(lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, model)
+            prop = jp.Propeller(m, jnp.asarray(d, dtype), jnp.asarray(rho, dtype))
+            f = jax.jit(lambda n, v, prop=prop: prop.thrust_torque(n, v))
+            ref = numpy_fourier if kind == "O" else numpy_l
+            args = (n_j, v_j, n_np, v_np)
+            times = interleaved(
+                {
+                    "jax": lambda f=f, a=args: jax.block_until_ready(f(a[0], a[1])),
+                    "numpy": lambda ref=ref, model=model, a=args: ref(model, a[2], a[3], d, rho),
+                    "roofline": lambda a=args: jax.block_until_ready(roof(a[0], a[1])),
+                },
+                repeats,
+            )
+            k = min(loop_points, size)
+            sub = (n_np[:k], v_np[:k])
+            t_loop = best_of(lambda kind=kind, model=model, a=sub: python_loop(model, a[0], a[1], d, rho, kind), 1)
+            # Agreement of the JAX result with the NumPy baseline (float64: to rounding).
+            t_jax, _ = f(n_j, v_j)
+            t_np, _ = ref(model, n_np.astype(float), v_np.astype(float), d, rho)
+            err = float(np.max(np.abs(np.asarray(t_jax, dtype=float) - t_np)) / np.max(np.abs(t_np)))
+            row = {
+                "model": kind,
+                "points": size,
+                "dtype": np.dtype(dtype).name,
+                "jax_points_per_s": size / times["jax"],
+                "numpy_points_per_s": size / times["numpy"],
+                "python_loop_points_per_s": k / t_loop,
+                "roofline_points_per_s": size / times["roofline"],
+                "speedup_vs_numpy": times["numpy"] / times["jax"],
+                "speedup_vs_python_loop": (t_loop / k) / (times["jax"] / size),
+                "fraction_of_roofline": times["roofline"] / times["jax"],
+                "max_rel_diff_vs_numpy": err,
+            }
+            rows.append(row)
+            print(
+                f"  {kind} {size:>9,} {row['dtype']}: jax {row['jax_points_per_s'] / 1e6:7.1f} M/s, numpy "
+                f"{row['numpy_points_per_s'] / 1e6:6.1f} M/s ({row['speedup_vs_numpy']:.1f}x), loop "
+                f"{row['python_loop_points_per_s'] / 1e6:.3f} M/s, roofline {row['roofline_points_per_s'] / 1e6:.0f} "
+                f"M/s ({100 * row['fraction_of_roofline']:.0f} %)",
+                flush=True,
+            )
+    return rows
+
+
+def derivatives(size, repeats) -> list[dict]:
+    rows = []
+    rng = np.random.default_rng(1)
+    x = jnp.asarray(np.stack([rng.uniform(-30, 30, size), rng.uniform(-2, 2, size)], axis=1))
+    for kind, model in {"L": jp.LModel.paper(), "O": jp.data.load("b4-70-pd1.4")}.items():
+        prop = jp.Propeller(model, 0.1)
+
+        def tq(p, prop=prop):
+            return jnp.stack(prop.thrust_torque(p[0], p[1]))
+
+        fns = {
+            "value": jax.jit(jax.vmap(tq)),
+            "gradient": jax.jit(jax.vmap(jax.jacrev(tq))),
+            "hessian": jax.jit(jax.vmap(jax.hessian(tq))),
+        }
+        times = interleaved({k: (lambda f=f: jax.block_until_ready(f(x))) for k, f in fns.items()}, repeats)
+        row = {"model": kind, "points": size, **{f"{k}_points_per_s": size / t for k, t in times.items()}}
+        rows.append(row)
+        print(
+            f"  {kind} {size:,}: value {row['value_points_per_s'] / 1e6:.1f} M/s, gradient "
+            f"{row['gradient_points_per_s'] / 1e6:.1f} M/s, Hessian {row['hessian_points_per_s'] / 1e6:.2f} M/s",
+            flush=True,
+        )
+    return rows
+
+
+def fits(batch: int) -> dict:
+    from scipy.optimize import least_squares
+
+    name = "b4-70-pd1.4"
+    code = (
+        "import time; t = time.perf_counter(); import jax; jax.config.update('jax_enable_x64', True); "
+        f"import jaxprop as jp; jp.fit('{name}'); print(time.perf_counter() - t)"
+    )
+    cold = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    jp.fit(name)
+    full = best_of(lambda: jp.fit(name), 3)
+    # Like for like: the same unconstrained residuals, one start, each solver to its own default tolerance.
+    # jaxprop's jitted Levenberg-Marquardt (optimistix, the solver inside jp.fit) against scipy's MINPACK LM.
+    config = fitting.FitConfig()
+    data, info = fitting.fit_data(name, config)
+    phi = info["pitch_angle"]
+    # Both at scipy's default tolerances (ftol = xtol = 1e-8); jp.fit itself solves to 1e-10.
+    config = fitting.FitConfig(pitch_angle=phi, constrained=False, rtol=1e-8, atol=1e-8)
+    res = jax.jit(lambda v: fitting.residuals(v, data, config))
+    jac = jax.jit(jax.jacfwd(lambda v: fitting.residuals(v, data, config)))
+    h = jp.HModel.from_model(jp.data.load(name), phi)
+    x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
+    z0 = jnp.asarray(
+        fitting._unknowns({**dict(zip(fitting.PARAMETERS["L"], x0, strict=True)), "pitch_angle": phi}, config)
+    )
+
+    def scipy_fit(weights=None):
+        if weights is None:
+            return least_squares(lambda v: np.asarray(res(v)), x0, jac=lambda v: np.asarray(jac(v)), method="lm")
+        sw = np.sqrt(np.concatenate([weights, weights, np.ones(res(x0).size - 2 * weights.size)]))
+        return least_squares(lambda v: sw * np.asarray(res(v)), x0, jac=lambda v: sw[:, None] * np.asarray(jac(v)),
+                             method="lm")  # fmt: skip
+
+    def jax_fit():
+        return jax.block_until_ready(fitting._solve(z0[None], data, config, jnp.asarray(phi), jnp.asarray(0.0)))
+
+    # Batch: bootstrap resamples (multinomial weights), one vmapped solve against a loop of scipy fits.
+    rng = np.random.default_rng(0)
+    n = int(data.beta.size)
+    counts = rng.multinomial(n, np.full(n, 1.0 / n), size=batch).astype(float)
+    stacked = jax.vmap(lambda w: eqx.tree_at(lambda d: (d.w_t, d.w_q), data, (data.w_t * w, data.w_q * w)))(
+        jnp.asarray(counts)
+    )
+    z_batch = jnp.repeat(z0[None, None], batch, axis=0)
+    phis = jnp.full(batch, phi)
+
+    def jax_batch():
+        return jax.block_until_ready(fitting._solve_many(z_batch, stacked, config, phis, jnp.asarray(0.0)))
+
+    solved, check = jax_fit(), scipy_fit()
+    agree = float(np.max(np.abs(np.asarray(solved[0][0]) - check.x)))
+    jax_batch()
+    times = interleaved({"jax": jax_fit, "scipy": scipy_fit}, 7)
+    t_batch = best_of(jax_batch, 3)
+    t_loop = best_of(lambda: [scipy_fit(w) for w in counts], 1)
+    out = {
+        "cold_fit_s": cold,
+        "full_fit_s": full,
+        "warm_solver_s": times["jax"],
+        "scipy_fit_s": times["scipy"],
+        "warm_vs_scipy": times["scipy"] / times["jax"],
+        "solutions_agree": agree,
+        "batch": batch,
+        "batch_vmap_s": t_batch,
+        "scipy_loop_s": t_loop,
+        "batch_speedup": t_loop / t_batch,
+    }
+    print(
+        f"  fit (unconstrained, 1 start): jitted LM {times['jax'] * 1e3:.2f} ms, scipy {times['scipy'] * 1e3:.2f} ms "
+        f"({out['warm_vs_scipy']:.1f}x; solutions agree to {agree:.1e}); batch of {batch} resamples: vmap "
+        f"{t_batch * 1e3:.0f} ms, scipy loop {t_loop * 1e3:.0f} ms ({out['batch_speedup']:.1f}x)\n"
+        f"  full constrained jp.fit (18 starts, penalty stages, checks, metrics): cold {cold:.1f} s, "
+        f"warm {full * 1e3:.0f} ms",
+        flush=True,
+    )
+    return out
+
+
+def grid_memory(side: int) -> dict:
+    code = (
+        "import jax; jax.config.update('jax_enable_x64', True); import numpy as np, jaxprop as jp, time; "
+        "from jaxprop import grid; prop = jp.Propeller(jp.LModel.paper(), 0.1); t = time.perf_counter(); "
+        f"grid.summary(prop, np.linspace(-30, 30, {side}), np.linspace(-2, 2, {side})); "
+        "dt = time.perf_counter() - t; "
+        "hwm = next(l for l in open('/proc/self/status') if l.startswith('VmHWM')).split()[1]; print(hwm, dt)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    result = {"points": side * side, "peak_rss_mib": int(out[0]) / 1024, "seconds": float(out[1])}
+    print(f"  grid {side * side:,} points: peak RSS {result['peak_rss_mib']:.0f} MiB, {result['seconds']:.1f} s")
+    return result
+
+
+def cli_cold_start() -> dict:
+    out = {}
+    exe = str(Path(sys.executable).with_name("jaxprop"))
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, cache in (("without_cache", ""), ("with_cache_first", os.path.join(tmp, "cache")),
+                             ("with_cache_second", os.path.join(tmp, "cache"))):  # fmt: skip
+            env = dict(os.environ, JAXPROP_CACHE_DIR=cache)
+            t = time.perf_counter()
+            subprocess.run([exe, "fit", "b4-70-pd1.4", "--out", os.path.join(tmp, "r.json")], env=env, check=True,
+                           capture_output=True)  # fmt: skip
+            out[label + "_s"] = time.perf_counter() - t
+    print(
+        f"  jaxprop fit cold start: {out['without_cache_s']:.1f} s without cache, {out['with_cache_second_s']:.1f} s "
+        f"with a warm persistent cache (first run filling it: {out['with_cache_first_s']:.1f} s)"
+    )
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks (the arguments of `jaxprop bench`); float64 is switched on here, never on import."""
+    jax.config.update("jax_enable_x64", True)
+    parser = argparse.ArgumentParser(prog="jaxprop bench", description=__doc__.split("\n\n")[0])
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--quick", action="store_true", help="10^6 points only, fewer repeats")
+    mode.add_argument("--smoke", action="store_true", help="tiny sizes: checks that the script runs (CI)")
+    parser.add_argument("--json", help="write the results here")
+    parser.add_argument("--dtype", choices=["float64", "float32", "both"], default="both")
+    args = parser.parse_args(argv)
+    if args.smoke:
+        sizes, repeats, loop, dsize, batch, side = [10_000], 2, 500, 2_000, 4, 300
+    elif args.quick:
+        sizes, repeats, loop, dsize, batch, side = [10**6], 5, 20_000, 10**6, 100, 10**4
+    else:
+        sizes, repeats, loop, dsize, batch, side = [10**6, 10**7], 7, 50_000, 10**6, 100, 10**4
+    dtypes = {"float64": [np.float64], "float32": [np.float32], "both": [np.float64, np.float32]}[args.dtype]
+    results = {
+        "machine": {
+            "cpus": os.cpu_count(),
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+            "jax": jax.__version__,
+            "numpy": np.__version__,
+        }
+    }
+    print("1. thrust and torque", flush=True)
+    results["evaluation"] = [r for dt in dtypes for r in evaluation(sizes, dt, repeats, loop)]
+    print("2. derivatives", flush=True)
+    results["derivatives"] = derivatives(dsize, max(2, repeats // 2))
+    print("3. fits", flush=True)
+    results["fits"] = fits(batch)
+    print("4. memory", flush=True)
+    results["grid_memory"] = grid_memory(side)
+    if not args.smoke:
+        print("5. CLI cold start", flush=True)
+        results["cli"] = cli_cold_start()
+    if args.json:
+        atomic_write_text(args.json, json.dumps(results, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
