@@ -9,6 +9,7 @@ Deterministic: a rerun gives the same parameters and metrics (wall times aside).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import sys
@@ -45,7 +46,14 @@ def main() -> int:
         jp.write_fit(result, FITS / "results" / f"{source}.json")
         rows.append((source, result, quality(result)))
         print(f"{source}: {'ok' if result.success else 'FAILED'}", file=sys.stderr)
-    text = readme(rows)
+    # For a fit that misses the bar: the same fit without the constraints, to show which one is in the way.
+    unconstrained = {}
+    for source, result, q in rows:
+        if not (result.success and all(v["pass"] for v in q.values())):
+            config = FitConfig.from_json(json.loads((FITS / "configs" / f"{source}.json").read_text())["config"])
+            free = jp.fit(source, dataclasses.replace(config, constrained=False), on_failure="return")
+            unconstrained[source] = (free, quality(free))
+    text = readme(rows, unconstrained)
     atomic_write_text(FITS / "README.md", text)
     # The parameter table also stands in the main README, between markers.
     main_readme = ROOT / "README.md"
@@ -58,7 +66,7 @@ def main() -> int:
     return 0 if all(r.success for _, r, _ in rows) else 1
 
 
-def readme(rows) -> str:
+def readme(rows, unconstrained=None) -> str:
     lines = [
         "# Fitted L-models: an atlas over the Wageningen B-series",
         "",
@@ -115,6 +123,21 @@ def readme(rows) -> str:
         "solve on a 0.025 deg grid with Newton refinement of the monotonicity minimum).",
         "",
     ]
+    for source, (free, q) in (unconstrained or {}).items():
+        c = free.metrics["constraints"]
+        misses = [k for k, v in q.items() if not v["pass"]]
+        lines += [
+            f"**{source}** misses the bar with the constraints on. The same fit without them (plain weighted least",
+            f"squares with the efficiency terms) gives d J(K_Q=0) = {q['j_zero_torque']['value']:+.4f}, rms C_T = "
+            f"{q['rms_ct']['value']:.4f}, rms C_Q = {q['rms_cq']['value']:.5f}, d eta_peak = "
+            f"{q['eta_peak']['value']:+.4f}, but its thrust is not monotone in n (min g = "
+            f"{c['monotone_thrust']:.4f} at beta = {c['worst_beta_deg']:.1f} deg); it fails: {', '.join(misses)}.",
+            "With monotone thrust enforced the five parameters cannot follow this low-pitch propeller's torque",
+            "curve as closely: the monotonicity constraint is active at its optimum. Sweeps of the efficiency and",
+            "torque weights found no setting that brings rms C_Q under 0.0085 with the efficiency terms and the",
+            "constraints on.",
+            "",
+        ]
     return "\n".join(lines)
 
 

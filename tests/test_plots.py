@@ -78,3 +78,18 @@ def test_plotting_stays_out_of_the_import_path():
     code = "import sys, jaxprop; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_manoeuvre_and_convergence_figures(tmp_path, paper_l):
+    from jaxprop.thruster import Thruster
+    from jaxprop.vehicle import PlanarVehicle, simulate
+
+    thrusters = [Thruster.t200(paper_l, handedness="left"), Thruster.t200(paper_l)]
+    volts = np.stack([np.linspace(-8, 4, 6), np.linspace(10, -4, 6)], axis=1)
+    tr = simulate(PlanarVehicle.medusa(), thrusters, volts, 0.02, 25)
+    path = plots.manoeuvre_figure({"L": tr}, tmp_path / "m.png", "planar")
+    shape, std, ink = pixel_stats(path)
+    assert shape[1] >= 800 and std > 0.05 and 0.02 < ink < 0.6
+    path = plots.convergence_figure({"L newton-tr": [1.0, 1e-2, 1e-6], "L lbfgs": [1.0, 0.5, 0.2]}, tmp_path / "c.png")
+    shape, std, ink = pixel_stats(path)
+    assert shape[1] >= 500 and std > 0.05 and 0.01 < ink < 0.6
