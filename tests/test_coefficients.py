@@ -185,3 +185,14 @@ def test_models_vmap_over_parameters(paper_l):
     scaled = jp.LModel(*(1.1 * np.asarray(getattr(paper_l, f)) for f in paper_l.__dataclass_fields__))
     assert float(c_t[0]) == pytest.approx(float(paper_l.coefficients(0.2)[0]), rel=1e-15)
     assert float(c_t[1]) == pytest.approx(float(scaled.coefficients(0.2)[0]), rel=1e-14)
+
+
+def test_harmonic_evaluation_equals_recurrence(b4_70):
+    # The two evaluations of a Fourier model agree to rounding, values and slopes.
+    beta = jnp.linspace(-np.pi, np.pi, 721)
+    fast = b4_70.with_evaluation("harmonic")
+    for a, b in zip(b4_70.coefficients(beta), fast.coefficients(beta), strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13)
+    d_rec = jax.vmap(jax.grad(lambda x: b4_70.coefficients(x)[0]))(beta)
+    d_har = jax.vmap(jax.grad(lambda x: fast.coefficients(x)[0]))(beta)
+    np.testing.assert_allclose(d_rec, d_har, rtol=0, atol=1e-12)

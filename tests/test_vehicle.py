@@ -168,3 +168,23 @@ def test_errors_name_the_argument(paper_l, pair):
     with pytest.raises(ValueError, match="energy term"):
         simulate(vehicle, pair, np.zeros((2, 2)), 0.01, 2).energy_term("heat")
     assert len(ENERGY_TERMS) == 6
+
+
+@pytest.mark.parametrize("kind", ["O", "O-harmonic", "H", "1Q"])
+def test_any_model_balances_energy(models, kind):
+    # The energy identity holds for any coefficient model (it does not need passivity), both handednesses.
+    from jaxprop.open_water import OpenWaterExtension
+
+    base = models["O"]
+    model = {
+        "O": base,
+        "O-harmonic": base.with_evaluation("harmonic"),
+        "H": models["H"],
+        "1Q": OpenWaterExtension.fit_to(base),
+    }[kind]
+    thrusters = [Thruster.t200(model, handedness="left"), Thruster.t200(model)]
+    tr = simulate(PlanarVehicle.medusa(), thrusters, planar_voltages(), 0.01, 100)
+    e_in = float(tr.energy_term("electrical")[-1])
+    assert e_in > 100.0
+    assert float(jnp.max(jnp.abs(tr.energy_balance()))) < 1e-4 * e_in
+    assert np.all(np.isfinite(np.asarray(tr.pose)))
