@@ -100,7 +100,7 @@ def case(name: str, quick: bool) -> dict:
 def solve(problem: Manoeuvre, z0: np.ndarray, quick: bool) -> dict:
     runs = {}
     runs["newton-tr"] = newton_trust_region(problem.objective, z0, max_iter=150)
-    runs["lbfgs"] = lbfgs(problem.objective, z0, max_iter=1500 if quick else 4000)
+    runs["lbfgs"] = lbfgs(problem.objective, z0, max_iter=1000 if quick else 2500)
     out = {}
     for method, r in runs.items():
         report = problem.report(r.x)
@@ -156,6 +156,8 @@ def main() -> int:
             solved = solve(problem, spec["z0"], args.quick)
             print(f"[{case_name} {label}: {time.perf_counter() - start:.0f} s]", file=sys.stderr)
             results["cases"][case_name]["models"][label] = solved
+            # Written after every model (atomically), so that a long run leaves its results so far.
+            atomic_write_text(out / "energy_optimal.json", json.dumps(results, indent=1) + "\n")
             trajectories[label] = problem.rollout(np.asarray(solved["newton-tr"]["x"]))
             for method, r in solved.items():
                 histories[f"{label} {method}"] = r["grad_norms"]
