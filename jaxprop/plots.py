@@ -303,8 +303,8 @@ def convergence_figure(histories: dict[str, list[float]], path: str | Path, titl
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for label, norms in histories.items():
         style = dict(_style(label))
-        if "lbfgs" in label:
-            style["linestyle"] = "--"
+        if "lbfgs" in label:  # the model's colour, thin and faded, so that each model's two methods pair up
+            style.update(linewidth=0.8, alpha=0.6)
         ax.semilogy(np.arange(len(norms)), norms, label=label, **style)
     ax.set(xlabel="iteration", ylabel="|grad|_inf of the objective", xscale="symlog")
     ax.legend(ncol=2)
