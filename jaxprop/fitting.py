@@ -694,12 +694,12 @@ def _penalty_schedule(solve, z0: jax.Array, config: FitConfig, phis: Sequence[fl
     iterations = np.zeros(count, dtype=int)
     for index, penalty in enumerate(weights):
         z, cost, ok, steps = (np.asarray(x) for x in solve(z0, penalty))
-        iterations += steps.max(axis=1)
         rows = []
         for b in range(count):
-            if done[b] is not None:
+            if done[b] is not None:  # solved again with the batch (shapes are shared), its result already kept
                 rows.append(done[b]["z"])
                 continue
+            iterations[b] += int(steps[b].max())
             stage = {"penalty": penalty, "ok": ok[b], "failures": []}
             if not ok[b].any():
                 i = int(np.argmin(cost[b]))
