@@ -25,6 +25,7 @@ from jax.typing import ArrayLike
 
 from ._checks import check_finite, check_positive, concrete_value
 from .coefficients import CoefficientModel, ScaledModel
+from .fitting import bollard_correction
 from .kinematics import angular_velocity
 from .propeller import Propeller
 
@@ -150,8 +151,6 @@ class Thruster(eqx.Module):
         and the friction are not published: the defaults (2e-5 kg m^2, 1e-5 N m s/rad, about 2 % of the torque at
         full speed) are estimates; pass measured values when you have them.
         """
-        from .fitting import bollard_correction  # fitting imports this module's siblings; keep the import local
-
         motor = DCMotor.from_kv(
             T200_KV_RPM_PER_V,
             T200_RESISTANCE,
@@ -159,18 +158,27 @@ class Thruster(eqx.Module):
             viscous_friction=viscous_friction,
             max_voltage=max_voltage,
         )
-        if correct:
-            sign = 1.0 if handedness == "right" else -1.0
-            n_max = sign * T200_BOLLARD_16V["n"]
-            omega = float(angular_velocity(n_max))
-            torque = sign * (
-                float(motor.torque_constant) * T200_BOLLARD_16V["current"] - abs(float(motor.friction_torque(omega)))
-            )
-            k_t, k_q = bollard_correction(
-                model, T200_DIAMETER, n_max, T200_BOLLARD_16V["thrust"], torque, rho=rho, handedness=handedness
-            )
-            model = ScaledModel(model, k_t, k_q)
-        return cls(Propeller(model, T200_DIAMETER, rho, handedness=handedness), motor)
+        thruster = cls(Propeller(model, T200_DIAMETER, rho, handedness=handedness), motor)
+        if not correct:
+            return thruster
+        sign = 1.0 if handedness == "right" else -1.0
+        n_max = sign * T200_BOLLARD_16V["n"]
+        omega = float(angular_velocity(n_max))
+        torque = sign * (
+            float(motor.torque_constant) * T200_BOLLARD_16V["current"] - abs(float(motor.friction_torque(omega)))
+        )
+        return thruster.with_bollard_correction(n_max, T200_BOLLARD_16V["thrust"], torque)
+
+    def with_bollard_correction(self, n_max: float, thrust: float, torque: float | None = None) -> Thruster:
+        """This thruster with its propeller's C_T and C_Q scaled (the seed paper's Remark 1) so that at the shaft
+        speed `n_max` (rev/s, signed: ahead for the propeller's handedness) and v_a = 0 it gives the bollard
+        `thrust` (N) and, if given, `torque` (N m, signed like n_max). See `jaxprop.fitting.bollard_correction`."""
+        p = self.propeller
+        k_t, k_q = bollard_correction(
+            p.model, float(p.diameter), n_max, thrust, torque, rho=float(p.rho), handedness=p.handedness
+        )
+        scaled = Propeller(ScaledModel(p.model, k_t, k_q), p.diameter, p.rho, p.handedness, p.origin_radius)
+        return Thruster(scaled, self.motor)
 
     def shaft_acceleration(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> Array:
         """dn/dt in rev/s^2 at motor voltage V (V), shaft speed n (rev/s) and advance speed v_a (m/s)."""

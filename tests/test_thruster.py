@@ -99,3 +99,17 @@ def test_thruster_type_errors(paper_l):
         Thruster(paper_l, DCMotor(0.5, 0.01, 1e-5))
     with pytest.raises(TypeError, match="motor"):
         Thruster(jp.Propeller(paper_l, 0.076), None)
+
+
+@pytest.mark.parametrize("handedness", ["right", "left"])
+def test_bollard_correction_of_any_thruster(paper_l, handedness):
+    # Remark 1 for a thruster of one's own: after the correction the propeller gives the stated bollard thrust and
+    # torque at the stated ahead speed (n < 0 ahead for a left-handed propeller, and Q with the sign of n).
+    sign = 1.0 if handedness == "right" else -1.0
+    motor = DCMotor(0.3, 0.02, 3e-5)
+    thruster = Thruster(jp.Propeller(paper_l, 0.1, 1025.0, handedness=handedness), motor)
+    corrected = thruster.with_bollard_correction(sign * 40.0, 60.0, sign * 0.9)
+    t, q = corrected.propeller.thrust_torque(sign * 40.0, 0.0)
+    assert float(t) == pytest.approx(60.0, rel=1e-12)
+    assert float(q) == pytest.approx(sign * 0.9, rel=1e-12)
+    assert corrected.motor is motor
