@@ -148,7 +148,7 @@ class Thruster(eqx.Module):
         With `correct=True` (the seed paper's Remark 1) the model's C_T and C_Q are scaled so that, at the 16 V
         full-throttle bollard point (n = 58.9 rev/s ahead, v_a = 0), the thrust is the measured 51.44 N and the
         propeller torque is what the motor delivers there, `k i - tau_f` at the measured 23.83 A. The rotor inertia
-        and the friction are not published: the defaults (2e-5 kg m^2, 1e-5 N m s/rad, about 2 % of the torque at
+        and the friction are not published: the defaults (2e-5 kg m^2, 1e-5 N m s/rad, about 1 % of the torque at
         full speed) are estimates; pass measured values when you have them.
         """
         motor = DCMotor.from_kv(
