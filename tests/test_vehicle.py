@@ -188,3 +188,28 @@ def test_any_model_balances_energy(models, kind):
     assert e_in > 100.0
     assert float(jnp.max(jnp.abs(tr.energy_balance()))) < 1e-4 * e_in
     assert np.all(np.isfinite(np.asarray(tr.pose)))
+
+
+def test_float32_simulation_in_a_fresh_process():
+    # Without x64 (the library never turns it on) the simulation runs in float32: finite gradients, also from rest,
+    # and the energy balance to float32 accuracy (1e-3 of the energy in, against about 1e-4 observed).
+    import subprocess
+    import sys
+
+    code = """
+import jax, jax.numpy as jnp, numpy as np, jaxprop as jp
+from jaxprop.thruster import Thruster
+from jaxprop.vehicle import PlanarVehicle, simulate, final_state
+ths = [Thruster.t200(jp.LModel.paper(), handedness="left"), Thruster.t200(jp.LModel.paper())]
+V = np.stack([np.linspace(-8, 4, 6), np.linspace(10, -4, 6)], axis=1)
+tr = simulate(PlanarVehicle.medusa(), ths, V, 0.02, 25)
+f = lambda v: final_state(PlanarVehicle.medusa(), ths, v, 0.02, 25).energy[0]
+g = jax.grad(f)(jnp.asarray(V, jnp.float32))
+g0 = jax.grad(f)(jnp.zeros((6, 2), jnp.float32))
+print(tr.pose.dtype, g.dtype, float(jnp.max(jnp.abs(tr.energy_balance()))) / float(tr.energy_term("electrical")[-1]),
+      bool(jnp.all(jnp.isfinite(g)) and jnp.all(jnp.isfinite(g0))))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out[0] == "float32" and out[1] == "float32"
+    assert float(out[2]) < 1e-3
+    assert out[3] == "True"
