@@ -91,11 +91,15 @@ class Propeller(eqx.Module):
 
     def thrust_torque(self, n: ArrayLike, v_a: ArrayLike) -> tuple[Array, Array]:
         """Thrust T in N and torque Q in N m at shaft speed n (rev/s) and advance speed v_a (m/s)."""
-        r2, cos_b, sin_b = self._polar(n, v_a)
-        c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)
-        dynamic = self._dynamic(r2)
-        thrust = dynamic * c_t
-        torque = rotation_sign(self.handedness) * dynamic * self.diameter * c_q
+        x, y = section_components(n, v_a, self.diameter, self.handedness)
+        # (r^2 C_T, r^2 C_Q) in one pass where the model has such a form (H, L), through (cos, sin) otherwise.
+        a_t, a_q = self.model.scaled_coefficients(x, y)
+        scale = 0.5 * self.rho * self.disk_area
+        if self.origin_radius > 0:
+            r2 = x * x + y * y
+            scale = scale * r2 / (r2 + self.origin_radius**2)
+        thrust = scale * a_t
+        torque = rotation_sign(self.handedness) * scale * self.diameter * a_q
         return thrust, torque
 
     def thrust(self, n: ArrayLike, v_a: ArrayLike) -> Array:

@@ -196,3 +196,20 @@ def test_harmonic_evaluation_equals_recurrence(b4_70):
     d_rec = jax.vmap(jax.grad(lambda x: b4_70.coefficients(x)[0]))(beta)
     d_har = jax.vmap(jax.grad(lambda x: fast.coefficients(x)[0]))(beta)
     np.testing.assert_allclose(d_rec, d_har, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["H", "L"])
+def test_single_pass_form_equals_the_polar_path(models, kind):
+    # The H/L override of scaled_coefficients (cubic forms times 1/r) against the base class's (cos, sin) path:
+    # equal to rounding, and with finite Hessians at the origin and just above the cut-off r^2 = sqrt(tiny).
+    model = models[kind]
+    rng = np.random.default_rng(5)
+    x, y = rng.normal(size=(2, 500)) * np.array([[3.0], [1.0]])
+    fast = model.scaled_coefficients(x, y)
+    slow = jp.CoefficientModel.scaled_coefficients(model, x, y)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+    for r in (0.0, 1e-77, 1e-60, 1e-20, 1.0):
+        p = jnp.array([0.8 * r, -0.6 * r])
+        hess = jax.hessian(lambda p: jnp.stack(model.scaled_coefficients(p[0], p[1])))(p)
+        assert np.all(np.isfinite(np.asarray(hess))), r
