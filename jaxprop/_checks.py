@@ -40,3 +40,11 @@ def check_positive(name: str, x: Any) -> None:
     value = concrete_value(x)
     if value is not None and not np.all(value > 0):
         raise ValueError(f"{name} must be > 0, got {value}")
+
+
+def check_nonnegative(name: str, x: Any) -> None:
+    """Raise a ValueError naming `name` if the concrete value `x` is not finite and >= 0."""
+    check_finite(name, x)
+    value = concrete_value(x)
+    if value is not None and np.any(value < 0):
+        raise ValueError(f"{name} must be >= 0, got {value}")

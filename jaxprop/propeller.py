@@ -73,12 +73,16 @@ class Propeller(eqx.Module):
         """The same propeller made C^2 at the origin with smoothing radius `origin_radius` (m/s); see the class."""
         return Propeller(self.model, self.diameter, self.rho, self.handedness, origin_radius)
 
-    def _dynamic(self, r2: Array) -> Array:
-        """`0.5 rho A r^2`, times the origin smoothing factor `r^2 / (r^2 + epsilon^2)` if epsilon > 0."""
-        dynamic = 0.5 * self.rho * self.disk_area * r2
+    def _scale(self, r2: Array) -> Array:
+        """`0.5 rho A`, times the origin smoothing factor `r^2 / (r^2 + epsilon^2)` if epsilon > 0."""
+        scale = 0.5 * self.rho * self.disk_area
         if self.origin_radius > 0:
-            dynamic = dynamic * r2 / (r2 + self.origin_radius**2)
-        return dynamic
+            scale = scale * r2 / (r2 + self.origin_radius**2)
+        return scale
+
+    def _dynamic(self, r2: Array) -> Array:
+        """`0.5 rho A r^2`, with the origin smoothing factor (`_scale`)."""
+        return self._scale(r2) * r2
 
     @property
     def disk_area(self) -> Array:
@@ -94,10 +98,8 @@ class Propeller(eqx.Module):
         x, y = section_components(n, v_a, self.diameter, self.handedness)
         # (r^2 C_T, r^2 C_Q) in one pass where the model has such a form (H, L), through (cos, sin) otherwise.
         a_t, a_q = self.model.scaled_coefficients(x, y)
-        scale = 0.5 * self.rho * self.disk_area
-        if self.origin_radius > 0:
-            r2 = x * x + y * y
-            scale = scale * r2 / (r2 + self.origin_radius**2)
+        # r^2 is only needed (and computed) for the origin smoothing; XLA drops it otherwise.
+        scale = self._scale(x * x + y * y)
         thrust = scale * a_t
         torque = rotation_sign(self.handedness) * scale * self.diameter * a_q
         return thrust, torque

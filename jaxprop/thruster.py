@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import check_finite, check_positive, concrete_value
+from ._checks import check_nonnegative, check_positive
 from .coefficients import CoefficientModel, ScaledModel
 from .fitting import bollard_correction
 from .kinematics import angular_velocity
@@ -83,11 +83,8 @@ class DCMotor(eqx.Module):
             ("max_voltage", max_voltage),
         ):
             check_positive(f"DCMotor: {name}", value)
-        for name, value in (("viscous_friction", viscous_friction), ("coulomb_friction", coulomb_friction)):
-            check_finite(f"DCMotor: {name}", value)
-            v = concrete_value(value)
-            if v is not None and np.any(v < 0):
-                raise ValueError(f"DCMotor: {name} must be >= 0, got {v}")
+        check_nonnegative("DCMotor: viscous_friction", viscous_friction)
+        check_nonnegative("DCMotor: coulomb_friction", coulomb_friction)
         self.resistance = jnp.asarray(resistance, dtype=float)
         self.torque_constant = jnp.asarray(torque_constant, dtype=float)
         self.inertia = jnp.asarray(inertia, dtype=float)

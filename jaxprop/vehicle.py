@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import check_finite, check_positive, concrete_value
+from ._checks import check_finite, check_nonnegative, check_positive, concrete_value
 from .thruster import Thruster
 
 Array = jnp.ndarray
@@ -38,10 +38,7 @@ ENERGY_TERMS = ("electrical", "copper", "friction", "propeller", "hull", "wake")
 
 
 def _nonnegative(owner: str, name: str, value: ArrayLike) -> Array:
-    check_finite(f"{owner}: {name}", value)
-    v = concrete_value(value)
-    if v is not None and np.any(v < 0):
-        raise ValueError(f"{owner}: {name} must be >= 0, got {v}")
+    check_nonnegative(f"{owner}: {name}", value)
     return jnp.asarray(value, dtype=float)
 
 

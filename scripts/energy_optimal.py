@@ -21,18 +21,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
-import jax
+from jaxprop.cli import _configure_jax
 
-jax.config.update("jax_enable_x64", True)
-_CACHE = os.environ.get("JAXPROP_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jaxprop", "jax"))
-if _CACHE:
-    jax.config.update("jax_compilation_cache_dir", _CACHE)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+_configure_jax()  # float64 and the persistent compilation cache, as for the `jaxprop` command
 
 import numpy as np  # noqa: E402
 
