@@ -41,7 +41,7 @@ import numpy as np
 import jaxprop as jp
 
 from . import fitting
-from ._files import atomic_write_text
+from ._io import atomic_write_text
 
 
 def best_of(fn, repeats: int) -> float:

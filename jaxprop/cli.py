@@ -280,7 +280,7 @@ def _check(args: argparse.Namespace) -> int:
     import json
     import math
 
-    from jaxprop._files import atomic_write_text
+    from jaxprop._io import atomic_write_text
     from jaxprop.smoothness import check
 
     model = _model(args.source)
@@ -322,7 +322,7 @@ def _grid(args: argparse.Namespace) -> int:
 
     import jaxprop as jp
     from jaxprop import grid
-    from jaxprop._files import atomic_write_bytes, atomic_write_text
+    from jaxprop._io import atomic_write_bytes, atomic_write_text
 
     model = _model(args.source)
     prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)

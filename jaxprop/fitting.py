@@ -42,7 +42,7 @@ import numpy as np
 import optimistix as optx
 
 from ._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
-from ._files import atomic_write_text
+from ._io import atomic_write_text
 from ._numerics import zero_crossings
 from .coefficients import CoefficientModel, HModel, LModel, ScaledModel, thrust_torque_to_lift_drag
 from .kinematics import pitch_angle_from_ratio

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ._io import atomic_write
 from .coefficients import CoefficientModel, HModel, lift_drag_coefficients
 from .kinematics import advance_ratio_from_angle
 from .open_water import efficiency_from_angle, ideal_efficiency, open_water
@@ -52,18 +53,15 @@ def _plt():
 
 
 def _save(fig, path: Path) -> Path:
-    """Save through a temporary file and a rename: no half-written figure on error."""
+    """Save through `atomic_write` (exclusive, unpredictable temporary name; renamed over `path`): no half-written
+    figure on error, and a symlink planted beside the target is never followed."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fmt = path.suffix.lstrip(".").lower() or "png"
     try:
-        fig.savefig(tmp, dpi=_DPI, bbox_inches="tight")
-        tmp.replace(path)
+        return atomic_write(path, lambda f: fig.savefig(f, format=fmt, dpi=_DPI, bbox_inches="tight"))
     finally:
-        tmp.unlink(missing_ok=True)
         fig.clf()
         _plt().close(fig)
-    return path
 
 
 def _style(label: str) -> dict[str, Any]:

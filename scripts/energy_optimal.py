@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import plots  # noqa: E402
-from jaxprop._files import atomic_write_text  # noqa: E402
+from jaxprop._io import atomic_write_text  # noqa: E402
 from jaxprop.open_water import OpenWaterExtension  # noqa: E402
 from jaxprop.optimal import Manoeuvre, lbfgs, newton_trust_region  # noqa: E402
 from jaxprop.thruster import Thruster  # noqa: E402

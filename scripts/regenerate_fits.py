@@ -20,7 +20,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jaxprop as jp  # noqa: E402
-from jaxprop._files import atomic_write_text  # noqa: E402
+from jaxprop._io import atomic_write_text  # noqa: E402
 from jaxprop.fitting import FitConfig, quality  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,0 +1,85 @@
+"""Writing result files safely, and strict JSON.
+
+Every file jaxprop writes goes through `atomic_write`: a command that writes results never leaves a half-written
+file, never follows a symlink planted at a predictable name, and never writes anywhere but the path it was given.
+
+* The temporary file is created by `tempfile.mkstemp` in the target's folder: `O_CREAT | O_EXCL` with an
+  unpredictable name, so that a symlink (or any file) planted there makes the creation fail instead of being
+  followed.
+* It is flushed and fsynced, then renamed over the target (`os.replace` replaces a symlink at the target itself, it
+  does not write through it).
+* Its permissions are those of a newly created file under the process's umask (mkstemp would give 0600).
+* A target that is an existing directory is refused with a clear message instead of being replaced.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "dumps_strict", "strict_json_value"]
+
+
+def _umask() -> int:
+    # os.umask can only be read by setting it; set it straight back.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
+    """Call `write(f)` on a fresh temporary binary file beside `path`, then rename it over `path`.
+
+    An error or an interrupt before the rename leaves `path` as it was (absent or the old file) and removes the
+    temporary. Missing parent folders are created. Returns `path`.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: is a directory; give a file name")
+    if path.name in ("", ".", ".."):
+        raise ValueError(f"{path}: not a file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write `data` to `path` atomically (see `atomic_write`)."""
+    return atomic_write(path, lambda f: f.write(data))
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """`atomic_write_bytes` for text (UTF-8)."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def strict_json_value(value: Any) -> Any:
+    """`value` with every non-finite float replaced by None (JSON's null), recursively through dicts, lists and
+    tuples: NaN and inf are not JSON, and most parsers reject them."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json_value(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json_value(v) for v in value]
+    return value
+
+
+def dumps_strict(doc: Any, indent: int | None = 2) -> str:
+    """JSON text of `doc` with non-finite floats as null (never the bare NaN of Python's json), newline-terminated."""
+    return json.dumps(strict_json_value(doc), indent=indent, allow_nan=False) + "\n"
