@@ -212,7 +212,7 @@ def paper_figures(
 def fit_figure(result, data, path: str | Path) -> Path:
     """A fit: data against model over the window, the residuals, and the constraint margins over beta
     (monotonicity criterion g(beta) and drag coefficient c_D(beta), both >= 0 for a valid fit)."""
-    from .smoothness import monotonicity_criterion
+    from .constraints import monotonicity_criterion
 
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.0))

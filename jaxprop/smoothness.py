@@ -25,7 +25,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
+from .coefficients import CoefficientModel
+from .constraints import monotonicity, monotonicity_criterion, passivity
 from .open_water import open_water_facts
 from .propeller import Propeller
 
@@ -36,84 +37,6 @@ __all__ = [
     "passivity",
     "smoothness",
 ]
-
-_GRID = 14400  # 0.025 deg
-
-
-def monotonicity_criterion(model: CoefficientModel, beta: jax.Array, index: int = 0) -> jax.Array:
-    """`g(beta) = 2 C cos(beta) - C'(beta) sin(beta)` with C = C_T (index 0) or C_Q (index 1): the sign of dT/dn
-    (dQ/dn) at fixed v_a at advance angle beta (NOTES.md)."""
-    value, slope = jax.jvp(lambda b: model.coefficients(b)[index], (beta,), (jnp.ones_like(beta),))
-    return 2.0 * value * jnp.cos(beta) - slope * jnp.sin(beta)
-
-
-@eqx.filter_jit
-def _criterion_derivatives(model: CoefficientModel, beta: jax.Array, index: int):
-    def g(b):
-        return monotonicity_criterion(model, b, index)
-
-    dg = jax.grad(g)
-    return g(beta), dg(beta), jax.grad(dg)(beta)
-
-
-@eqx.filter_jit
-def _curves(model: CoefficientModel, beta: jax.Array):
-    c_t, c_q = model.coefficients(beta)
-    c_d = thrust_torque_to_lift_drag(c_t, c_q, beta)[1]
-    return monotonicity_criterion(model, beta, 0), monotonicity_criterion(model, beta, 1), c_d
-
-
-def _refine_minimum(model: CoefficientModel, index: int, beta0: float, g0: float, step: float) -> tuple[float, float]:
-    """Local minimum of g near beta0 by Newton steps on g' = 0; keeps the grid value if Newton wanders off."""
-    b, best_b, best_g = beta0, beta0, g0
-    for _ in range(8):
-        value, d1, d2 = (float(x) for x in _criterion_derivatives(model, jnp.asarray(b), index))
-        if value < best_g:
-            best_b, best_g = b, value
-        if not (d2 > 0) or abs(d1) < 1e-15:
-            break
-        b = b - d1 / d2
-        if abs(b - beta0) > 2 * step:
-            break
-    return best_b, best_g
-
-
-def monotonicity(model: CoefficientModel, samples: int = _GRID) -> dict[str, float | bool]:
-    """Thrust and torque monotonicity in n by the exact criterion, over all beta: the minimum of g for thrust and
-    torque (refined by Newton steps from the best of `samples` angles), where it occurs (degrees), and verdicts."""
-    beta = jnp.linspace(-jnp.pi, jnp.pi, samples, endpoint=False)
-    g_t, g_q, _ = (np.asarray(x) for x in _curves(model, beta))
-    out: dict[str, float | bool] = {}
-    for label, index, g in (("thrust", 0, g_t), ("torque", 1, g_q)):
-        i = int(np.argmin(g))
-        b, value = _refine_minimum(model, index, float(np.asarray(beta)[i]), float(g[i]), 2 * np.pi / samples)
-        out[f"{label}_margin"] = value
-        out[f"{label}_worst_beta_deg"] = float(np.rad2deg(np.mod(b + np.pi, 2 * np.pi) - np.pi))
-        out[f"monotone_{label}"] = bool(value >= 0)
-    return out
-
-
-def passivity(model: CoefficientModel, samples: int = _GRID) -> dict[str, float | bool]:
-    """Minimum of the drag coefficient over all angles and where it occurs (beta, and alpha = phi - beta for models
-    with a pitch angle); passive iff it is >= 0. Exact for the L-model (c_Dmin) and the H-model (0 at alpha = 0)."""
-    beta = jnp.linspace(-jnp.pi, jnp.pi, samples, endpoint=False)
-    c_d = np.asarray(_curves(model, beta)[2])
-    i = int(np.argmin(c_d))
-    value, where = float(c_d[i]), float(np.asarray(beta)[i])
-    phi = getattr(model, "pitch_angle", None)
-    if isinstance(model, LModel):
-        value, where = float(model.cd_min), float(model.pitch_angle - model.o_d)
-    elif isinstance(model, HModel):
-        value, where = 0.0, float(model.pitch_angle)
-    out: dict[str, float | bool] = {
-        "min_drag_coefficient": value,
-        "min_drag_beta_deg": float(np.rad2deg(np.mod(where + np.pi, 2 * np.pi) - np.pi)),
-        "passive": bool(value >= 0),
-    }
-    if phi is not None:
-        out["min_drag_alpha_deg"] = float(np.rad2deg(float(phi) - where))
-    return out
-
 
 # ---------------------------------------------------------------------------------------------------------------
 # Smoothness over an envelope
@@ -272,15 +195,15 @@ def check(
     prop = Propeller(model, diameter, rho, origin_radius=origin_radius)
     mono = monotonicity(model)
     report: dict[str, Any] = {
-        "monotone_thrust": mono["monotone_thrust"],
-        "monotone_torque": mono["monotone_torque"],
-        "min_monotonicity_margin": mono["thrust_margin"],
-        "worst_beta_deg": mono["thrust_worst_beta_deg"],
-        "torque_monotonicity_margin": mono["torque_margin"],
-        "torque_worst_beta_deg": mono["torque_worst_beta_deg"],
+        "monotone_thrust": mono.monotone_thrust,
+        "monotone_torque": mono.monotone_torque,
+        "min_monotonicity_margin": mono.thrust_margin,
+        "worst_beta_deg": mono.thrust_worst_beta_deg,
+        "torque_monotonicity_margin": mono.torque_margin,
+        "torque_worst_beta_deg": mono.torque_worst_beta_deg,
     }
     report.update(grid_monotonicity(prop, n_max, v_max))
-    report.update(passivity(model))
+    report.update(passivity(model).to_json())
     facts = open_water_facts(model)
     report.update({k: facts[k] for k in ("eta_peak", "j_peak", "j_zero_thrust", "j_zero_torque", "kt0", "kq0")})
     # eta_0 reaches 1 exactly where c_D = 0 on the thrusting branch (NOTES.md): the H-model defect.

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
+from jaxprop.constraints import monotonicity, monotonicity_criterion, passivity
 from jaxprop.open_water import OpenWaterExtension
-from jaxprop.smoothness import check, monotonicity, monotonicity_criterion, passivity, smoothness
+from jaxprop.smoothness import check, smoothness
 
 
 @pytest.fixture(scope="module")
@@ -32,9 +33,9 @@ def test_paper_l_model(paper_l):
 def test_h_model_is_passive_with_zero_minimum_drag(b4_70_14):
     h = jp.HModel.from_model(b4_70_14, jp.data.info("b4-70-pd1.4")["pitch_angle"])
     p = passivity(h)
-    assert p["passive"] and p["min_drag_coefficient"] == 0.0
+    assert p.passive and p.min_drag_coefficient == 0.0
     # ... at alpha = 0, where its efficiency reaches 1 (the paper's objection).
-    assert p["min_drag_alpha_deg"] == pytest.approx(0.0, abs=1e-12)
+    assert p.min_drag_alpha_deg == pytest.approx(0.0, abs=1e-12)
     r = check(h)
     assert r["eta_reaches_one"] and r["c2_except_origin"] and not r["c2_at_origin"]
     # The sampled minimum of c_D agrees (the grid contains alpha = 0 only approximately: 1e-8 of c_Dmax).
@@ -45,8 +46,8 @@ def test_h_model_is_passive_with_zero_minimum_drag(b4_70_14):
 def test_b4_70_pd14_thrust_not_monotone(b4_70_14):
     # The issue: the criterion goes negative near beta = -97 deg, and the grid cross-check agrees.
     m = monotonicity(b4_70_14)
-    assert not m["monotone_thrust"] and m["thrust_margin"] < -1.0
-    assert m["thrust_worst_beta_deg"] == pytest.approx(-97.0, abs=1.5)
+    assert not m.monotone_thrust and m.thrust_margin < -1.0
+    assert m.thrust_worst_beta_deg == pytest.approx(-97.0, abs=1.5)
     r = check(b4_70_14)
     assert not r["monotone_thrust_grid"] and r["min_dthrust_dn"] < 0
     n, v_a = r["worst_thrust_point"]
