@@ -164,13 +164,14 @@ def _source(source: str, scaling: str = "plain"):
     return model, jp.data.info(source)
 
 
-def _print_facts(facts: dict[str, float]) -> None:
-    print(f"  K_T(0) = {facts['kt0']:.4f}, 10 K_Q(0) = {10 * facts['kq0']:.4f}")
+def _print_facts(facts) -> None:
+    """Print an `OpenWaterFacts` (jaxprop.open_water)."""
+    print(f"  K_T(0) = {facts.kt0:.4f}, 10 K_Q(0) = {10 * facts.kq0:.4f}")
     print(
-        f"  zero thrust at J = {facts['j_zero_thrust']:.4f} (beta = {facts['beta_zero_thrust_deg']:.2f} deg), "
-        f"zero torque at J = {facts['j_zero_torque']:.4f} (beta = {facts['beta_zero_torque_deg']:.2f} deg)"
+        f"  zero thrust at J = {facts.j_zero_thrust:.4f} (beta = {facts.beta_zero_thrust_deg:.2f} deg), "
+        f"zero torque at J = {facts.j_zero_torque:.4f} (beta = {facts.beta_zero_torque_deg:.2f} deg)"
     )
-    print(f"  peak eta_0 = {facts['eta_peak']:.4f} at J = {facts['j_peak']:.4f}")
+    print(f"  peak eta_0 = {facts.eta_peak:.4f} at J = {facts.j_peak:.4f}")
 
 
 def _data_list(args: argparse.Namespace) -> int:

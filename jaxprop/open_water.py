@@ -7,6 +7,10 @@ D^5, `eta_0 = J K_T / (2 pi K_Q)`. Each J is reached by two advance angles, beta
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from typing import Any
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -14,9 +18,26 @@ from jax.typing import ArrayLike
 
 from ._checks import check_finite, concrete_value
 from ._conventions import BLADE_SPEED_FACTOR
+from ._io import strict_json_value
 from ._numerics import parabolic_vertex, safe_ratio
 from .coefficients import CoefficientModel
 from .kinematics import angle_from_advance_ratio
+
+__all__ = [
+    "BSeriesPolynomial",
+    "KaNozzlePolynomial",
+    "OpenWaterExtension",
+    "OpenWaterFacts",
+    "OpenWaterRangeError",
+    "coefficient_scale",
+    "efficiency_from_angle",
+    "four_quadrant_efficiency",
+    "ideal_efficiency",
+    "momentum_thrust_coefficient",
+    "open_water",
+    "open_water_facts",
+    "thrust_loading",
+]
 
 Array = jnp.ndarray
 
@@ -278,7 +299,62 @@ _open_water_jit = eqx.filter_jit(lambda model, J: open_water(model, J))
 _coefficients_jit = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
 
 
-def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> dict[str, float]:
+@dataclasses.dataclass(frozen=True)
+class OpenWaterFacts:
+    """Characteristic numbers of a first-quadrant open-water curve (NaN where a number is undefined or not reached).
+
+    - `kt0`, `kq0`: K_T and K_Q at J = 0 (bollard pull), dimensionless.
+    - `j_zero_thrust`, `j_zero_torque`: the first advance ratio J >= 0 at which K_T = 0, resp. K_Q = 0.
+    - `eta_peak`, `j_peak`: the maximum of `eta_0 = J K_T / (2 pi K_Q)` over the range where it is defined
+      (J > 0, K_T > 0, K_Q > 0), and the J at which it occurs.
+    - `beta_zero_thrust_deg`, `beta_zero_torque_deg`: the advance angles `atan(J / 0.7 pi)` of the two zeros, in
+      degrees.
+    """
+
+    kt0: float
+    kq0: float
+    j_zero_thrust: float
+    j_zero_torque: float
+    eta_peak: float
+    j_peak: float
+    beta_zero_thrust_deg: float
+    beta_zero_torque_deg: float
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"OpenWaterFacts: {field.name} must be a number, got {value!r}") from None
+            object.__setattr__(self, field.name, number)
+
+    def to_json(self) -> dict[str, float | None]:
+        """The facts as a JSON-ready dict, field by field; NaN (undefined) becomes None (JSON null)."""
+        return strict_json_value(dataclasses.asdict(self))
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> OpenWaterFacts:
+        """Inverse of `to_json`: null (None) becomes NaN. Missing or unknown keys raise a ValueError."""
+        if not isinstance(doc, dict):
+            raise ValueError(f"OpenWaterFacts: expected a JSON object, got {type(doc).__name__}")
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(doc) - set(names))
+        missing = [n for n in names if n not in doc]
+        if unknown or missing:
+            parts = ([f"unknown {', '.join(unknown)}"] if unknown else []) + (
+                [f"missing {', '.join(missing)}"] if missing else []
+            )
+            raise ValueError(f"OpenWaterFacts: {'; '.join(parts)}")
+        return cls(**{n: (math.nan if doc[n] is None else doc[n]) for n in names})
+
+
+def _beta_deg(j: float) -> float:
+    """Advance angle atan(J / 0.7 pi) in degrees; NaN for NaN."""
+    return float(np.rad2deg(np.arctan(j / BLADE_SPEED_FACTOR))) if np.isfinite(j) else float("nan")
+
+
+def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> OpenWaterFacts:
     """Characteristic numbers of the first-quadrant curves: `kt0` = K_T(0), `kq0` = K_Q(0), `j_zero_thrust`,
     `j_zero_torque` (first zeros of K_T and K_Q in J >= 0; nan if none below J = 0.7 pi tan 89.9 deg), `eta_peak` and
     `j_peak` (maximum of eta_0 on 0 <= J <= min(J(K_T = 0), J(K_Q = 0))), `beta_zero_thrust_deg` and
@@ -314,21 +390,19 @@ def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> dict[str
     if np.isfinite(kq_zero):
         j_hi = min(j_hi, kq_zero) if np.isfinite(j_hi) else kq_zero
     k_t0, k_q0, _ = curves(np.array([0.0]))
-    facts = {"kt0": float(k_t0[0]), "kq0": float(k_q0[0]), "j_zero_thrust": kt_zero, "j_zero_torque": kq_zero}
     if np.isfinite(j_hi) and j_hi > 0:
         J = np.linspace(0.0, j_hi, 8001)
         k_t, k_q, _ = curves(J)
         # eta_0 over the thrusting range only, where K_Q > 0 (a torque zero inside it is itself a defect).
         eta = np.where((k_q > 0) & (k_t >= 0), J * k_t / (2 * np.pi * np.where(k_q > 0, k_q, 1.0)), -np.inf)
         i = int(np.clip(np.argmax(eta), 1, J.size - 2))
-        offset, facts["eta_peak"] = parabolic_vertex(*eta[i - 1 : i + 2])
-        facts["j_peak"] = float(J[i] + offset * (J[1] - J[0]))
+        offset, eta_peak = parabolic_vertex(*eta[i - 1 : i + 2])
+        j_peak = float(J[i] + offset * (J[1] - J[0]))
     else:
-        facts["eta_peak"], facts["j_peak"] = float("nan"), float("nan")
-    for key in ("thrust", "torque"):
-        j = facts[f"j_zero_{key}"]
-        facts[f"beta_zero_{key}_deg"] = float(np.rad2deg(np.arctan(j / BLADE_SPEED_FACTOR))) if np.isfinite(j) else j
-    return facts
+        eta_peak = j_peak = float("nan")
+    return OpenWaterFacts(
+        float(k_t0[0]), float(k_q0[0]), kt_zero, kq_zero, eta_peak, j_peak, _beta_deg(kt_zero), _beta_deg(kq_zero)
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -365,7 +439,7 @@ class OpenWaterExtension(CoefficientModel):
         """Least-squares quadratic K_T(J), K_Q(J) of a model's first-quadrant curves on 0 <= J <= j_max
         (default: its zero thrust)."""
         if j_max is None:
-            j_max = open_water_facts(model)["j_zero_thrust"]
+            j_max = open_water_facts(model).j_zero_thrust
         J = np.linspace(0.0, float(j_max), 200)
         if isinstance(model, _PolynomialOpenWater):
             k_t, k_q, _ = (np.asarray(x) for x in model.open_water(J))

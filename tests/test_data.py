@@ -47,13 +47,13 @@ def test_cross_check_table(name):
     model = load_quiet(name)
     poly = jp.BSeriesPolynomial(meta["pitch_ratio"], meta["area_ratio"], meta["blades"], extrapolate=True)
     series, polynomial = open_water_facts(model), open_water_facts(poly)
-    assert series["kt0"] == pytest.approx(kt0, abs=5e-5)
-    assert polynomial["kt0"] == pytest.approx(kt0_p, abs=5e-5)
-    assert 10 * series["kq0"] == pytest.approx(kq0, abs=5e-5)
-    assert 10 * polynomial["kq0"] == pytest.approx(kq0_p, abs=5e-5)
-    assert series["j_zero_thrust"] == pytest.approx(j0, abs=5e-4)
-    assert polynomial["j_zero_thrust"] == pytest.approx(j0_p, abs=5e-4)
-    J = np.linspace(0, 0.95 * polynomial["j_zero_thrust"], 4001)
+    assert series.kt0 == pytest.approx(kt0, abs=5e-5)
+    assert polynomial.kt0 == pytest.approx(kt0_p, abs=5e-5)
+    assert 10 * series.kq0 == pytest.approx(kq0, abs=5e-5)
+    assert 10 * polynomial.kq0 == pytest.approx(kq0_p, abs=5e-5)
+    assert series.j_zero_thrust == pytest.approx(j0, abs=5e-4)
+    assert polynomial.j_zero_thrust == pytest.approx(j0_p, abs=5e-4)
+    J = np.linspace(0, 0.95 * polynomial.j_zero_thrust, 4001)
     a, b = jp.open_water(model, J), poly.open_water(J)
     assert np.max(np.abs(np.asarray(a[0] - b[0]))) == pytest.approx(dkt, abs=5e-5)
     assert np.max(np.abs(np.asarray(10 * (a[1] - b[1])))) == pytest.approx(dkq, abs=5e-5)
@@ -62,8 +62,8 @@ def test_cross_check_table(name):
 def test_b4_70_zero_angles():
     # PROVENANCE.md: B4-70 P/D 1.0 zero thrust at beta = 25.11 deg, zero torque at 26.62 deg.
     facts = open_water_facts(jp.data.load("b4-70-pd1.0"))
-    assert facts["beta_zero_thrust_deg"] == pytest.approx(25.11, abs=0.005)
-    assert facts["beta_zero_torque_deg"] == pytest.approx(26.62, abs=0.005)
+    assert facts.beta_zero_thrust_deg == pytest.approx(25.11, abs=0.005)
+    assert facts.beta_zero_torque_deg == pytest.approx(26.62, abs=0.005)
 
 
 def test_info_metadata():
@@ -92,7 +92,7 @@ def test_known_defect_warns_and_correction_is_explicit():
         corrected = jp.data.load("b4-100-pd1.0", corrected=True)
     assert float(corrected.b_t[29]) == 0.0
     # PROVENANCE.md: zeroing B_T[29] gives J0 = 1.046.
-    assert open_water_facts(corrected)["j_zero_thrust"] == pytest.approx(1.046, abs=5e-4)
+    assert open_water_facts(corrected).j_zero_thrust == pytest.approx(1.046, abs=5e-4)
     with pytest.raises(ValueError, match="no documented correction"):
         jp.data.load("b4-70-pd1.0", corrected=True)
 
@@ -153,13 +153,13 @@ def test_ka_nozzle_table(pd, kt0, kq0, j0, eta_max):
     # PROVENANCE.md's Ka 4-70 / 19A table (3 and 2 decimals). J0 at P/D 1.2 is 0.994: the table's 1.00 is the
     # only entry off by more than half a unit (tolerance 0.01 for J0).
     facts = open_water_facts(jp.KaNozzlePolynomial(pd))
-    assert facts["kt0"] == pytest.approx(kt0, abs=5e-4)
-    assert 10 * facts["kq0"] == pytest.approx(kq0, abs=5e-4)
-    assert facts["j_zero_thrust"] == pytest.approx(j0, abs=0.01)
-    assert facts["eta_peak"] == pytest.approx(eta_max, abs=5e-3)
+    assert facts.kt0 == pytest.approx(kt0, abs=5e-4)
+    assert 10 * facts.kq0 == pytest.approx(kq0, abs=5e-4)
+    assert facts.j_zero_thrust == pytest.approx(j0, abs=0.01)
+    assert facts.eta_peak == pytest.approx(eta_max, abs=5e-3)
     # "the nozzle carries about half of the bollard thrust"
     ka = jp.KaNozzlePolynomial(pd)
-    assert 0.3 < float(ka.nozzle_thrust(0.0)) / facts["kt0"] < 0.7
+    assert 0.3 < float(ka.nozzle_thrust(0.0)) / facts.kt0 < 0.7
 
 
 def test_polynomial_ranges_enforced():

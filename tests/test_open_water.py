@@ -104,3 +104,33 @@ def test_open_water_jit_grad(paper_l):
 
     g = jax.jit(jax.grad(k_t))(0.5)
     assert float(g) == pytest.approx(float((k_t(0.5 + 1e-6) - k_t(0.5 - 1e-6)) / 2e-6), rel=1e-7)
+
+
+def test_open_water_facts_is_a_typed_record_with_strict_json():
+    # The eight documented fields, in order; NaN -> null -> NaN round trip; JSON text has no bare NaN.
+    import dataclasses
+    import json
+    import math
+
+    from jaxprop.open_water import OpenWaterFacts, open_water_facts
+
+    names = [f.name for f in dataclasses.fields(OpenWaterFacts)]
+    assert names == ["kt0", "kq0", "j_zero_thrust", "j_zero_torque", "eta_peak", "j_peak",
+                     "beta_zero_thrust_deg", "beta_zero_torque_deg"]  # fmt: skip
+    facts = OpenWaterFacts(0.4, 0.05, 1.0, float("nan"), 0.6, 0.8, 24.0, float("nan"))
+    doc = facts.to_json()
+    assert doc["j_zero_torque"] is None and doc["kt0"] == 0.4
+    text = json.dumps(doc, allow_nan=False)
+    back = OpenWaterFacts.from_json(json.loads(text))
+    assert math.isnan(back.j_zero_torque) and back.j_peak == 0.8
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        back.kt0 = 1.0  # type: ignore[misc]
+    with pytest.raises(ValueError, match="missing kq0"):
+        OpenWaterFacts.from_json({k: v for k, v in doc.items() if k != "kq0"})
+    with pytest.raises(ValueError, match="unknown extra"):
+        OpenWaterFacts.from_json({**doc, "extra": 1.0})
+    # beta of the zeros is atan(J / 0.7 pi) in degrees (the kinematics of docs/conventions.md).
+    real = open_water_facts(jp.LModel.paper())
+    assert real.beta_zero_thrust_deg == pytest.approx(
+        np.rad2deg(np.arctan(real.j_zero_thrust / (0.7 * np.pi))), rel=1e-12
+    )
