@@ -5,7 +5,7 @@ setting: enable float64 yourself with `jax.config.update("jax_enable_x64", True)
 you need it (fitting, Hessian checks, comparisons to 1e-12).
 """
 
-from . import data as data, fitting as fitting, kinematics as kinematics
+from . import constraints as constraints, data as data, fitting as fitting, kinematics as kinematics, sources as sources
 from ._conventions import QUADRANT_NAMES as QUADRANT_NAMES
 from .coefficients import (
     CoefficientModel as CoefficientModel,
@@ -18,10 +18,11 @@ from .coefficients import (
     thrust_torque_to_lift_drag as thrust_torque_to_lift_drag,
 )
 from .fitting import (
+    BootstrapResult as BootstrapResult,
     FitConfig as FitConfig,
     FitError as FitError,
+    FitMetrics as FitMetrics,
     FitResult as FitResult,
-    bollard_correction as bollard_correction,
     bootstrap as bootstrap,
     fit as fit,
     fit_batch as fit_batch,
@@ -40,14 +41,17 @@ from .kinematics import (
 from .open_water import (
     BSeriesPolynomial as BSeriesPolynomial,
     KaNozzlePolynomial as KaNozzlePolynomial,
+    OpenWaterFacts as OpenWaterFacts,
     OpenWaterRangeError as OpenWaterRangeError,
     efficiency_from_angle as efficiency_from_angle,
     four_quadrant_efficiency as four_quadrant_efficiency,
     ideal_efficiency as ideal_efficiency,
     momentum_thrust_coefficient as momentum_thrust_coefficient,
     open_water as open_water,
+    open_water_facts as open_water_facts,
     thrust_loading as thrust_loading,
 )
-from .propeller import Propeller as Propeller
+from .propeller import Propeller as Propeller, bollard_correction as bollard_correction
+from .sources import Source as Source
 
 __version__ = "0.1.0"

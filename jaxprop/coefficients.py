@@ -444,7 +444,7 @@ class ScaledModel(CoefficientModel):
     """A model with its thrust and torque coefficients scaled: `(k_T C_T, k_Q C_Q)`.
 
     The seed paper's Remark 1: correction factors that make a published propeller's bollard thrust and torque match
-    a manufacturer's at maximum speed (see `jaxprop.fitting.bollard_correction`). Scaling C_T and C_Q by different
+    a manufacturer's at maximum speed (see `jaxprop.bollard_correction`). Scaling C_T and C_Q by different
     factors changes the power balance; passivity is kept for positive factors only where c_D stays >= 0, which
     `jaxprop.fitting.constraint_margins` reports.
 

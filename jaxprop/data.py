@@ -608,3 +608,8 @@ def _polynomial_findings(model: FourierModel, metadata: dict[str, Any], zero_bet
                 )
             )
     return findings
+
+
+def file_metadata(path: str | Path) -> dict[str, str]:
+    """The `# key: value` metadata lines of a data file (raw strings; the readers check the values they use)."""
+    return dict(_read_table(path).metadata)

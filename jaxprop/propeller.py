@@ -147,3 +147,36 @@ class Propeller(eqx.Module):
         p_out = thrust * jnp.asarray(v_a)
         p_in = torque * angular_velocity(n)
         return safe_ratio(p_out, p_in)
+
+
+def bollard_correction(
+    model: CoefficientModel,
+    diameter: float,
+    n_max: float,
+    thrust: float,
+    torque: float | None = None,
+    rho: float = 1025.0,
+    handedness: Handedness = "right",
+) -> tuple[float, float]:
+    """Correction factors `(k_T, k_Q)` that make `model` produce the manufacturer's bollard thrust `thrust` (N) and
+    torque `torque` (N m) at the maximum shaft speed `n_max` (rev/s, signed: the ahead direction of `handedness`)
+    and v_a = 0 (Häusler et al. 2013, Remark 1). `k_Q = 1` if no torque is given. Apply them with
+    `ScaledModel(model, k_T, k_Q)`. Every argument must be finite; errors name the argument."""
+    for name, value in (("diameter", diameter), ("n_max", n_max), ("thrust", thrust), ("torque", torque),
+                        ("rho", rho)):  # fmt: skip
+        if value is not None and (isinstance(value, bool) or not np.isfinite(value)):
+            raise ValueError(f"bollard_correction: {name} must be a finite number, got {value!r}")
+    if n_max == 0:
+        raise ValueError("bollard_correction: n_max must be nonzero (the shaft speed of the bollard measurement)")
+    prop = Propeller(model, diameter, rho, handedness=handedness)
+    t, q = (float(x) for x in prop.thrust_torque(n_max, 0.0))
+    if t == 0 or (torque is not None and q == 0):
+        raise ValueError("bollard_correction: the model gives zero bollard thrust or torque at n_max")
+    k_t = thrust / t
+    k_q = 1.0 if torque is None else torque / q
+    if not (k_t > 0 and k_q > 0):
+        raise ValueError(
+            f"bollard_correction: the measured bollard values have the opposite sign of the model's "
+            f"(model T = {t:.4g} N, Q = {q:.4g} N m at n = {n_max} rev/s); check n_max's sign and the handedness"
+        )
+    return k_t, k_q

@@ -25,9 +25,8 @@ from jax.typing import ArrayLike
 
 from ._checks import check_nonnegative, check_positive
 from .coefficients import CoefficientModel, ScaledModel
-from .fitting import bollard_correction
 from .kinematics import angular_velocity
-from .propeller import Propeller
+from .propeller import Propeller, bollard_correction
 
 Array = jnp.ndarray
 
@@ -169,7 +168,7 @@ class Thruster(eqx.Module):
     def with_bollard_correction(self, n_max: float, thrust: float, torque: float | None = None) -> Thruster:
         """This thruster with its propeller's C_T and C_Q scaled (the seed paper's Remark 1) so that at the shaft
         speed `n_max` (rev/s, signed: ahead for the propeller's handedness) and v_a = 0 it gives the bollard
-        `thrust` (N) and, if given, `torque` (N m, signed like n_max). See `jaxprop.fitting.bollard_correction`."""
+        `thrust` (N) and, if given, `torque` (N m, signed like n_max). See `jaxprop.bollard_correction`."""
         p = self.propeller
         k_t, k_q = bollard_correction(
             p.model, float(p.diameter), n_max, thrust, torque, rho=float(p.rho), handedness=p.handedness

@@ -1,0 +1,380 @@
+"""The fitting entry points: `fit`, `fit_batch`, `bootstrap`.
+
+Each prepares targets and starts on the host, runs the compiled solver (one compilation per model kind and shapes,
+shared by every later call whatever its weights), and turns the solver's best point into a typed `FitResult`:
+parameters, metrics, independent constraint checks, identifiability, the quality gate and warnings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._config import FitConfig, Settings
+from ._objective import residual_vector
+from ._parametrisation import lift_drag_of
+from ._report import (
+    FitMetrics,
+    Identifiability,
+    constraint_failures,
+    constraint_margins,
+    identifiability,
+    metrics,
+)
+from ._result import FitError, FitResult
+from ._solve import Stage, penalty_schedule, solve, solve_batch
+from ._targets import FitData, Targets, fit_data
+
+__all__ = ["POOR_FIT_RATIO", "BootstrapResult", "bootstrap", "fit", "fit_batch"]
+
+#: The quality gate: a fit is poor if its rms error of C_T (or C_Q) over the window exceeds this fraction of the
+#: rms of the data's own C_T (C_Q) there. The bundled sets' default L fits reach 0.04-0.25 (fits/README.md).
+POOR_FIT_RATIO = 0.5
+
+
+def _require_x64(what: str) -> None:
+    if not jax.config.jax_enable_x64:
+        raise RuntimeError(f"{what} needs float64: call jax.config.update('jax_enable_x64', True) first")
+
+
+def _pitch_angle(config: FitConfig, targets: Targets) -> float:
+    phi = config.fixed.get("pitch_angle", targets.pitch_angle)
+    if phi is None:
+        raise ValueError(
+            f"{targets.source.text}: the pitch angle is unknown: give pitch_angle (radians) or the data's pitch ratio "
+            "(metadata '# pitch_ratio: <P/D>' in the file, or --pitch-ratio on the command line)"
+        )
+    return float(phi)
+
+
+def _validate_source(targets: Targets) -> None:
+    """Data validation before a fit: a Fourier file with findings (e.g. the published 100 C_T* scaling read as
+    plain coefficients) is refused with the findings, as `jaxprop data check` reports them. Bundled sets carry
+    documented defects (docs/provenance.md) and are fitted as published."""
+    from .. import data as jdata
+
+    src = targets.source
+    if src.kind != "fourier" or not src.text.lower().endswith(".csv"):
+        return
+    findings = jdata.validate(src.obj, src.metadata)
+    if findings:
+        listed = "; ".join(str(f) for f in findings[:3])
+        raise ValueError(
+            f"{src.text}: the data fail validation ({len(findings)} finding(s): {listed}). If the file holds the "
+            "published tables' 100 C_T* and -1000 C_Q*, give --scaling published (library: "
+            "jaxprop.data.read(path, scaling='published')); 'jaxprop data check' lists every finding"
+        )
+
+
+def _starts(config: FitConfig, data: FitData, targets: Targets, phi: float) -> np.ndarray:
+    p = config.parametrisation
+    source_model = targets.source.obj if targets.source.is_model else None
+    lift_drag = None if source_model is not None else lift_drag_of(data.c_t, data.c_q, data.beta)
+    rows = []
+    for start in p.starts(source_model, lift_drag, phi):
+        params = {**start, "pitch_angle": phi, **config.fixed}
+        z = p.unknowns(params, config.fixed, config.constrained)
+        rows.append([z[name] for name in config.free])
+    return np.unique(np.asarray(rows, dtype=float), axis=0)
+
+
+def _host(settings: Settings) -> Settings:
+    """The settings with NumPy leaves, for post-processing on the host without eager JAX dispatch."""
+    return jax.tree.map(np.asarray, settings)
+
+
+def _params(settings: Settings, z: np.ndarray) -> dict[str, float]:
+    return {k: float(v) for k, v in settings.physical(np.asarray(z)).items()}
+
+
+def _model_or_none(config: FitConfig, params: dict[str, float]):
+    try:
+        return config.parametrisation.build(params), None
+    except ValueError as error:
+        return None, str(error)
+
+
+@eqx.filter_jit
+def _jacobian(x: jax.Array, data: FitData, settings: Settings):
+    """Jacobian and value of the plain residuals (no transform, no penalty) in the free physical parameters;
+    compiled once per model kind and shapes, with every value traced."""
+    p = settings.parametrisation
+
+    def fn(v):
+        return residual_vector(p.build(settings.physical(v)), data, settings, jnp.asarray(0.0))
+
+    return jax.jacfwd(fn)(x), fn(x)
+
+
+def _identifiability(config: FitConfig, data: FitData, params: dict[str, float]) -> Identifiability:
+    free = config.free
+    # The same problem with every non-free parameter held at its fitted value, unconstrained (so that the unknowns
+    # are the physical parameters themselves).
+    plain = dataclasses.replace(config, constrained=False, fixed={k: v for k, v in params.items() if k not in free})
+    settings = plain.settings(params["pitch_angle"])
+    return identifiability(
+        lambda x: _jacobian(jnp.asarray(x), data, settings), np.asarray([params[k] for k in free]), free
+    )
+
+
+def _warnings(config: FitConfig, params: dict[str, float], m: FitMetrics, targets: Targets) -> list[str]:
+    out = []
+    if config.constrained and "cd_min" in config.free and params.get("cd_min", 1.0) < 1e-8:
+        out.append(
+            f"c_Dmin = {params['cd_min']:.3g} is at its bound 0: the efficiency reaches 1 where c_D = 0 (passive, "
+            "but no minimum drag); fix it (--fix cd_min=...) if that is unphysical"
+        )
+    if m.model.eta_peak >= 0.98:
+        data_peak = m.data.eta_peak
+        versus = f" against {data_peak:.3f} in the data" if np.isfinite(data_peak) else ""
+        out.append(f"the model's peak eta_0 is {m.model.eta_peak:.4f}{versus}: efficiency (nearly) reaches 1")
+    if targets.dropped:
+        out.append(
+            f"{targets.dropped} data points lie outside the beta window and were left out ({targets.points} used)"
+        )
+    return out
+
+
+def _poor(m: FitMetrics, data: FitData) -> list[str]:
+    """The quality gate (relative to the data's own scale, so it means the same for any propeller)."""
+    out = []
+    for label, err, values, weights in (("C_T", m.rms_ct, data.c_t, data.w_t), ("C_Q", m.rms_cq, data.c_q, data.w_q)):
+        used = np.asarray(weights) > 0
+        if not np.any(used):
+            continue
+        scale = float(np.sqrt(np.mean(np.asarray(values)[used] ** 2)))
+        if not (scale > 0):
+            out.append(f"the data's {label} is zero throughout the window: nothing to fit")
+        elif not (err <= POOR_FIT_RATIO * scale):
+            out.append(
+                f"poor fit: rms {label} error {err:.3g} is {err / scale:.0%} of the data's rms {label} {scale:.3g} "
+                f"(the gate is {POOR_FIT_RATIO:.0%}); the model cannot follow these data"
+            )
+    return out
+
+
+def _finish(
+    stage: Stage,
+    data: FitData,
+    targets: Targets,
+    config: FitConfig,
+    settings: Settings,
+    start: float,
+    on_failure: str,
+    accept_poor: bool,
+) -> FitResult:
+    p = config.parametrisation
+    failures = list(stage.failures)
+    params = p.canonical(_params(settings, stage.z))
+    params = {k: params[k] for k in (*p.names, "pitch_angle")}
+    model, invalid = _model_or_none(config, params)
+    solver = dict(starts=int(stage.ok.size), starts_converged=int(stage.ok.sum()), iterations=stage.steps,
+                  iterations_total=stage.iterations, penalty_weight=stage.penalty, points=targets.points,
+                  dropped=targets.dropped)  # fmt: skip
+    warnings: list[str] = []
+    if model is not None:
+        errors, facts, margins = metrics(model, data, targets.facts, p)
+        ident = _identifiability(config, data, params)
+        m = FitMetrics(**errors, model=facts, data=targets.facts, constraints=margins, identifiability=ident,
+                       **solver)  # fmt: skip
+        if config.constrained:
+            failures.extend(constraint_failures(margins, p))
+        if ident.unidentifiable:
+            failures.append(
+                f"parameters not identifiable from these data (Jacobian condition number {ident.condition_number:.3g}"
+                f"): {'; '.join(ident.unidentifiable)}. Fix some parameters (fixed=... / --fix), add data, or scale "
+                "a published model with bollard_correction"
+            )
+        poor = _poor(m, data)
+        (warnings if accept_poor else failures).extend(poor)
+        warnings.extend(_warnings(config, params, m, targets))
+    else:
+        failures.append(f"the fitted parameters are not a valid model: {invalid}")
+        nan = float("nan")
+        from ..open_water import OpenWaterFacts
+        from ._report import ConstraintMargins
+
+        empty = OpenWaterFacts(*([nan] * 8))
+        m = FitMetrics(nan, nan, nan, nan, empty, targets.facts, ConstraintMargins(nan, nan, nan, nan, nan), None,
+                       **solver)  # fmt: skip
+    m = dataclasses.replace(m, wall_time_s=time.perf_counter() - start)
+    result = FitResult(model, params, not failures, tuple(failures), m, config, targets.to_json(), tuple(warnings))
+    if failures and on_failure == "raise":
+        raise FitError("fit failed: " + "; ".join(failures), result)
+    return result
+
+
+def _feasible(config: FitConfig, settings: Settings, z: np.ndarray) -> bool:
+    model, _ = _model_or_none(config, _params(settings, z))
+    return model is not None and not constraint_failures(constraint_margins(model, config.parametrisation),
+                                                        config.parametrisation)  # fmt: skip
+
+
+def _check_on_failure(on_failure: str) -> None:
+    if on_failure not in ("raise", "return"):
+        raise ValueError(f"on_failure must be 'raise' or 'return', got {on_failure!r}")
+
+
+def fit(
+    source: Any,
+    config: FitConfig | None = None,
+    *,
+    on_failure: Literal["raise", "return"] = "raise",
+    accept_poor: bool = False,
+    **overrides: Any,
+) -> FitResult:
+    """Fit a model (the L-model by default) to `source`: a source name or file (`jaxprop.sources`), a model, a
+    polynomial or a data set.
+
+    Keyword `overrides` replace fields of `config` (e.g. `fit("b4-70-pd1.4", model="H")`). Raises `FitError` if the
+    solver does not converge from any start, a constraint is violated, the parameters are not identifiable, or the
+    fit fails the quality gate (`POOR_FIT_RATIO`; `accept_poor=True` turns that into a warning); with
+    `on_failure="return"` the result comes back with `success=False` and the reasons in `failures`. Requires
+    float64 (`jax.config.update("jax_enable_x64", True)`).
+    """
+    _require_x64("fit")
+    _check_on_failure(on_failure)
+    config = dataclasses.replace(config or FitConfig(), **overrides)
+    start = time.perf_counter()
+    data, targets = fit_data(source, config)
+    _validate_source(targets)
+    phi = _pitch_angle(config, targets)
+    settings = config.settings(phi)
+    z0 = _starts(config, data, targets, phi)
+
+    def run(z, penalty):  # a batch of one
+        return tuple(x[None] for x in solve(z[0], data, settings, jnp.asarray(penalty)))
+
+    host = _host(settings)
+    stage = penalty_schedule(run, z0[None], config.constrained, lambda b, z: _feasible(config, host, z))[0]
+    return _finish(stage, data, targets, config, host, start, on_failure, accept_poor)
+
+
+def _stack(trees):
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def fit_batch(
+    sources: Sequence[Any],
+    config: FitConfig | None = None,
+    *,
+    on_failure: Literal["raise", "return"] = "return",
+    accept_poor: bool = False,
+    **overrides: Any,
+) -> list[FitResult]:
+    """Fit one model kind to each of many data sets, all solved together: one vmapped Levenberg-Marquardt call
+    (data sets x starts) per penalty stage, compiled once for the batch's shapes.
+
+    Each result is what `fit(source, config)` gives for that source (same starts, penalty schedule, checks), to the
+    solver's tolerance. Data sets of different sizes are padded with zero-weight samples. By default failed fits are
+    returned flagged (`success=False`) rather than raised, so that one bad data set does not hide the others.
+    """
+    _require_x64("fit_batch")
+    _check_on_failure(on_failure)
+    if len(sources) == 0:
+        raise ValueError("fit_batch: sources is empty")
+    config = dataclasses.replace(config or FitConfig(), **overrides)
+    start = time.perf_counter()
+    prepared = [fit_data(source, config) for source in sources]
+    for _, targets in prepared:
+        _validate_source(targets)
+    phis = [_pitch_angle(config, targets) for _, targets in prepared]
+    settings = [config.settings(phi) for phi in phis]
+    starts = [_starts(config, d, t, phi) for (d, t), phi in zip(prepared, phis, strict=True)]
+    n_starts = max(len(z) for z in starts)
+    z0 = np.stack([np.concatenate([z, np.repeat(z[:1], n_starts - len(z), axis=0)]) for z in starts])
+    n_beta = max(int(d.beta.shape[0]) for d, _ in prepared)
+    n_j = max(int(d.j.shape[0]) for d, _ in prepared)
+    batch = _stack([d.pad(n_beta, n_j) for d, _ in prepared])
+    batch_settings = _stack(settings)
+
+    def run(z, penalty):
+        return solve_batch(z, batch, batch_settings, jnp.asarray(penalty))
+
+    hosts = [_host(s) for s in settings]
+    stages = penalty_schedule(run, z0, config.constrained, lambda b, z: _feasible(config, hosts[b], z))
+    return [
+        _finish(stage, data, targets, config, host, start, on_failure, accept_poor)
+        for stage, (data, targets), host in zip(stages, prepared, hosts, strict=True)
+    ]
+
+
+@dataclasses.dataclass(frozen=True)
+class BootstrapResult:
+    """Parameter uncertainty by the bootstrap.
+
+    - `fit`: the fit to the full data; `resamples`: how many resampled fits were run, `converged` how many
+      converged; `samples`: the converged resamples' free parameters (arrays, radians for angles);
+      `mean`, `std` (ddof 1), `percentiles` (2.5 and 97.5) of each.
+    """
+
+    fit: FitResult
+    resamples: int
+    converged: int
+    samples: dict[str, np.ndarray]
+    mean: dict[str, float]
+    std: dict[str, float]
+    percentiles: dict[str, tuple[float, float]]
+
+    def to_json(self) -> dict[str, Any]:
+        from .._io import strict_json_value
+
+        return strict_json_value(
+            {
+                "fit": self.fit.to_json(),
+                "resamples": self.resamples,
+                "converged": self.converged,
+                "mean": self.mean,
+                "std": self.std,
+                "percentiles": {k: list(v) for k, v in self.percentiles.items()},
+                "samples": {k: v.tolist() for k, v in self.samples.items()},
+            }
+        )
+
+
+def bootstrap(
+    source: Any, resamples: int = 100, config: FitConfig | None = None, seed: int = 0, **overrides: Any
+) -> BootstrapResult:
+    """`resamples` fits, solved in one vmapped call, each to the data with its C_T/C_Q samples drawn with
+    replacement (as multinomial weights, so that shapes stay fixed), from the full fit's optimum and at its final
+    penalty weight. A second call with the same shapes reuses the compiled solver."""
+    if isinstance(resamples, bool) or not isinstance(resamples, int) or not 2 <= resamples <= 100_000:
+        raise ValueError(f"bootstrap: resamples must be a whole number from 2 to 100000, got {resamples!r}")
+    config = dataclasses.replace(config or FitConfig(), **overrides)
+    full = fit(source, config)
+    data, _ = fit_data(source, config)
+    phi = full.params["pitch_angle"]
+    p = config.parametrisation
+    rng = np.random.default_rng(seed)
+    n = int(data.beta.size)
+    counts = rng.multinomial(n, np.full(n, 1.0 / n), size=resamples).astype(float)
+    unknowns = p.unknowns(full.params, config.fixed, config.constrained)
+    z_full = np.asarray([unknowns[k] for k in config.free])
+    batch = jax.vmap(lambda w: eqx.tree_at(lambda d: (d.w_t, d.w_q), data, (data.w_t * w, data.w_q * w)))(
+        jnp.asarray(counts)
+    )
+    settings = config.settings(phi)
+    batch_settings = _stack([settings] * resamples)
+    z0 = jnp.broadcast_to(jnp.asarray(z_full), (resamples, 1, z_full.size))
+    z, _, ok, _ = solve_batch(z0, batch, batch_settings, jnp.asarray(full.metrics.penalty_weight))
+    z = np.asarray(z)[:, 0, :]
+    ok = np.asarray(ok)[:, 0]
+    host = _host(settings)
+    rows = [p.canonical(_params(host, row)) for row in z[ok]]
+    arrays = {k: np.array([r[k] for r in rows]) for k in config.free}
+    return BootstrapResult(
+        fit=full,
+        resamples=resamples,
+        converged=int(ok.sum()),
+        samples=arrays,
+        mean={k: float(v.mean()) for k, v in arrays.items()},
+        std={k: float(v.std(ddof=1)) for k, v in arrays.items()},
+        percentiles={k: (float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5))) for k, v in arrays.items()},
+    )

@@ -1,0 +1,192 @@
+"""One parametrisation object per fittable model: everything the fit needs to know about a model kind.
+
+A parametrisation owns the model's physical parameters and which of them are angles, the transform between the
+solver's unknowns and the physical parameters (which makes constraints such as passivity hold by construction),
+the starting points, the canonical representative of the parameter symmetries, and how to build the model. The rest
+of the fitting package is written against this interface only, so a new model kind is one new class registered
+here, and nothing else changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
+
+__all__ = ["HParametrisation", "LParametrisation", "Parametrisation", "parametrisation", "register", "registered"]
+
+
+class Parametrisation:
+    """The interface of a model kind's parametrisation (subclass it and `register` an instance).
+
+    Class attributes: `kind` (the registry key, e.g. "L"), `names` (physical parameters except the pitch angle, in
+    order), `angles` (which names are angles, reported in degrees too), `default_efficiency_weight`,
+    `zero_order_margin` (how far, in degrees, thrust must vanish before torque in the first quadrant: > 0 required
+    when the value is 0, >= -1e-6 allowed when it is negative).
+    """
+
+    kind: ClassVar[str]
+    names: ClassVar[tuple[str, ...]]
+    angles: ClassVar[tuple[str, ...]] = ()
+    default_efficiency_weight: ClassVar[float] = 0.0
+    zero_order_margin: ClassVar[float] = 0.0
+
+    def build(self, params: Mapping[str, Any]) -> CoefficientModel:
+        """The model from physical parameters (names plus `pitch_angle`); raises ValueError if they are invalid."""
+        raise NotImplementedError
+
+    def physical(self, values: Mapping[str, Any], fixed: Mapping[str, Any], constrained: bool) -> dict[str, Any]:
+        """Physical parameters from the solver's unknowns `values` and the `fixed` ones. Written with arithmetic
+        only, so that it runs on NumPy and JAX values alike. Default: unknowns are the parameters themselves."""
+        return {**fixed, **values}
+
+    def unknowns(self, params: Mapping[str, float], fixed: Mapping[str, float], constrained: bool) -> dict[str, float]:
+        """Inverse of `physical` for a starting point (only the names that are free need be right)."""
+        return dict(params)
+
+    def starts(
+        self, source_model: CoefficientModel | None, lift_drag: tuple[np.ndarray, np.ndarray] | None, phi: float
+    ):
+        """Starting points (dicts of physical parameters): from Healey's approximation of the source model (the seed
+        paper's procedure) or from the data rotated into the lift/drag frame."""
+        raise NotImplementedError
+
+    def canonical(self, params: dict[str, float]) -> dict[str, float]:
+        """One representative of the parametrisation's symmetries."""
+        return params
+
+    def drag_order(self, model: CoefficientModel) -> float | None:
+        """c_Dmax - c_Dmin where the model has both (a constraint margin), else None."""
+        return None
+
+    def check_pitch_angle_fit(self, fixed: Mapping[str, float]) -> None:
+        """Raise a ValueError if phi cannot be fitted together with the free parameters."""
+        raise ValueError(f"FitConfig: fit_pitch_angle is not supported for the {self.kind}-model")
+
+
+def _healey_amplitudes(source_model, lift_drag, phi) -> tuple[float, float]:
+    if source_model is not None:
+        h = HModel.from_model(source_model, phi)
+        return float(h.cl_max), float(h.cd_max)
+    c_l, c_d = lift_drag
+    return max(float(np.max(np.abs(c_l))), 0.1), max(float(np.max(np.abs(c_d))), 0.2)
+
+
+def _half_turn(angle: float) -> float:
+    """`angle` moved into (-90, 90] deg by multiples of 180 deg (the period of the offsets in the formulas)."""
+    return float(np.pi / 2 - np.mod(np.pi / 2 - angle, np.pi))
+
+
+class LParametrisation(Parametrisation):
+    """The L-model. Constrained: `c_Dmin = u^2` and `c_Dmax = c_Dmin + v^2`, so passivity and c_Dmax >= c_Dmin hold
+    by construction for any unknowns (u, v)."""
+
+    kind = "L"
+    names = ("cl_max", "cd_min", "cd_max", "o_l", "o_d")
+    angles = ("o_l", "o_d")
+    default_efficiency_weight = 1.25
+    zero_order_margin = 0.0
+
+    def build(self, params):
+        return LModel(*(params[k] for k in (*self.names, "pitch_angle")))
+
+    def physical(self, values, fixed, constrained):
+        out = {**fixed, **values}
+        if constrained:
+            if "cd_min" in values:
+                out["cd_min"] = values["cd_min"] ** 2
+            if "cd_max" in values:
+                out["cd_max"] = out.get("cd_min", 0.0) + values["cd_max"] ** 2
+        return out
+
+    def unknowns(self, params, fixed, constrained):
+        out = dict(params)
+        if constrained:
+            out["cd_min"] = math.sqrt(max(params["cd_min"], 0.0))
+            base = fixed.get("cd_min", params["cd_min"])
+            out["cd_max"] = math.sqrt(max(params["cd_max"] - base, 1e-6))
+        return out
+
+    def starts(self, source_model, lift_drag, phi):
+        cl, cd = _healey_amplitudes(source_model, lift_drag, phi)
+        offsets = np.deg2rad([-4.0, 0.0, 4.0])
+        return [
+            {"cl_max": cl, "cd_min": cd_min, "cd_max": max(cd, cd_min + 0.05), "o_l": o_l, "o_d": o_d}
+            for o_l in offsets
+            for o_d in offsets
+            for cd_min in (0.01, 0.04)
+        ]
+
+    def canonical(self, params):
+        # c_Lmax sin 2(a - o) is unchanged by (c_Lmax, o) -> (-c_Lmax, o + 90 deg).
+        out = dict(params)
+        if out["cl_max"] < 0:
+            out["cl_max"], out["o_l"] = -out["cl_max"], out["o_l"] + 0.5 * np.pi
+        out["o_l"], out["o_d"] = _half_turn(out["o_l"]), _half_turn(out["o_d"])
+        return out
+
+    def drag_order(self, model):
+        return float(model.cd_max - model.cd_min)
+
+    def check_pitch_angle_fit(self, fixed):
+        if not ({"o_l", "o_d"} & set(fixed)):
+            raise ValueError(
+                "FitConfig: the L-model depends on the pitch angle only through phi - o_L and phi - o_D, so phi "
+                "and both offsets cannot be fitted together (the Jacobian loses rank). Keep phi fixed (the "
+                "default, from P/D by eq. 6) or fix one offset, e.g. fixed={'o_d': 0.0} (command line: --fix o_d=0)"
+            )
+
+
+class HParametrisation(Parametrisation):
+    """Healey's H-model: c_Lmax and c_Dmax, no offsets (its thrust and torque vanish together: zero order margin 0
+    is allowed)."""
+
+    kind = "H"
+    names = ("cl_max", "cd_max")
+    default_efficiency_weight = 0.0
+    zero_order_margin = -1e-6
+
+    def build(self, params):
+        return HModel(params["cl_max"], params["cd_max"], params["pitch_angle"])
+
+    def starts(self, source_model, lift_drag, phi):
+        cl, cd = _healey_amplitudes(source_model, lift_drag, phi)
+        return [{"cl_max": cl, "cd_max": max(cd, 0.05)}]
+
+    def check_pitch_angle_fit(self, fixed):
+        raise ValueError("FitConfig: the H-model has no offsets; fit_pitch_angle would fit phi itself")
+
+
+_REGISTRY: dict[str, Parametrisation] = {}
+
+
+def register(p: Parametrisation) -> Parametrisation:
+    """Add a parametrisation to the registry under `p.kind` (a new fittable model kind)."""
+    _REGISTRY[p.kind] = p
+    return p
+
+
+def registered() -> tuple[str, ...]:
+    """The registered model kinds."""
+    return tuple(_REGISTRY)
+
+
+def parametrisation(kind: str) -> Parametrisation:
+    """The parametrisation of model kind `kind`; a ValueError lists the registered kinds."""
+    try:
+        return _REGISTRY[kind]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown model kind {kind!r} (known: {', '.join(_REGISTRY)})") from None
+
+
+def lift_drag_of(c_t, c_q, beta) -> tuple[np.ndarray, np.ndarray]:
+    """Data rotated into the lift/drag frame (for starting points without a source model)."""
+    return tuple(np.asarray(x) for x in thrust_torque_to_lift_drag(c_t, c_q, beta))  # type: ignore[return-value]
+
+
+register(LParametrisation())
+register(HParametrisation())

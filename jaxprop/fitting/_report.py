@@ -1,0 +1,313 @@
+"""What a fit is judged by: constraint margins checked independently of the penalties, identifiability, metrics
+against the data, and the quality bar (fits/README.md). Typed results, each with `to_json`/`from_json`."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any
+
+import equinox as eqx
+import jax
+import numpy as np
+
+from .._io import strict_json_value
+from ..coefficients import CoefficientModel
+from ..constraints import monotonicity, passivity
+from ..open_water import OpenWaterFacts, open_water_facts
+from ._parametrisation import Parametrisation
+from ._targets import FitData
+
+__all__ = [
+    "QUALITY_BAR",
+    "ConstraintMargins",
+    "FitMetrics",
+    "Identifiability",
+    "QualityItem",
+    "constraint_failures",
+    "constraint_margins",
+    "identifiability",
+    "metrics",
+    "quality",
+]
+
+#: Grid of the independent constraint checks after the solve (0.025 deg).
+CHECK_GRID = 14400
+#: Singular values below this fraction of the largest: a direction the data do not determine.
+RANK_TOL = 1e-8
+#: A margin below -TOL is a violated constraint (rounding of the checks themselves is far below).
+TOL = 1e-10
+
+_FACT_KEYS = ("kt0", "kq0", "j_zero_thrust", "j_zero_torque", "eta_peak", "j_peak")
+
+
+def _from_json(cls, doc: Any, where: str):
+    if not isinstance(doc, dict):
+        raise ValueError(f"{where}: expected a JSON object, got {type(doc).__name__}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    missing = sorted(
+        names - set(doc) - {f.name for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
+    )
+    if missing:
+        raise ValueError(f"{where}: missing field(s) {', '.join(missing)}")
+    return {k: v for k, v in doc.items() if k in names}
+
+
+def _number(value: Any) -> float:
+    return float("nan") if value is None else float(value)
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstraintMargins:
+    """Margins of the fit constraints on a fine grid (>= 0 means satisfied; NaN means not determined):
+
+    - `monotone_thrust`: min over beta of `g(beta) = 2 C_T cos - C_T' sin` (docs/derivations.md), at
+      `worst_beta_deg`; `monotone_torque`: the same for C_Q (reported, not required);
+    - `passivity`: min over alpha of c_D; `drag_order`: c_Dmax - c_Dmin where the model has both, else None;
+    - `zero_order_deg`: beta(C_Q = 0) - beta(C_T = 0) in the first quadrant, degrees (> 0: thrust vanishes first).
+    """
+
+    monotone_thrust: float
+    worst_beta_deg: float
+    monotone_torque: float
+    passivity: float
+    zero_order_deg: float
+    drag_order: float | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        out = strict_json_value(dataclasses.asdict(self))
+        if self.drag_order is None:
+            out.pop("drag_order")
+        return out
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str = "constraints") -> ConstraintMargins:
+        kw = _from_json(cls, doc, where)
+        return cls(**{k: (v if k == "drag_order" and v is None else _number(v)) for k, v in kw.items()})
+
+
+def constraint_margins(model: CoefficientModel, p: Parametrisation | None = None) -> ConstraintMargins:
+    """The constraint margins of `model` (see `ConstraintMargins`); `p` supplies the model-specific ones."""
+    mono = monotonicity(model, CHECK_GRID)
+    facts = open_water_facts(model)
+    return ConstraintMargins(
+        monotone_thrust=mono.thrust_margin,
+        worst_beta_deg=mono.thrust_worst_beta_deg,
+        monotone_torque=mono.torque_margin,
+        passivity=passivity(model, CHECK_GRID).min_drag_coefficient,
+        zero_order_deg=float(facts.beta_zero_torque_deg - facts.beta_zero_thrust_deg),
+        drag_order=None if p is None else p.drag_order(model),
+    )
+
+
+def constraint_failures(margins: ConstraintMargins, p: Parametrisation) -> list[str]:
+    """The violated constraints, in words (empty if all hold). A NaN margin is a failure: no evidence."""
+    out = []
+    if not margins.monotone_thrust >= -TOL:
+        out.append(
+            f"thrust not monotone in n: g(beta) = {margins.monotone_thrust:.3g} < 0 at beta = "
+            f"{margins.worst_beta_deg:.1f} deg"
+        )
+    if not margins.passivity >= -TOL:
+        out.append(f"not passive: min c_D = {margins.passivity:.3g} < 0")
+    if margins.drag_order is not None and not margins.drag_order >= -TOL:
+        out.append(f"c_Dmax < c_Dmin by {-margins.drag_order:.3g}")
+    zero = margins.zero_order_deg
+    if not zero > p.zero_order_margin:
+        out.append(f"torque vanishes before thrust in the first quadrant (by {-zero:.3f} deg)")
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Identifiability:
+    """How well the data determine the free parameters, from the residual Jacobian J in the free physical
+    parameters at the optimum: `condition_number` of J, `unidentifiable` (the parameter combinations along
+    singular vectors whose singular value is below 1e-8 of the largest), `std_errors` and `covariance`
+    (`s^2 (J^T J)^-1`, s^2 the residual variance; same order as `free_parameters`)."""
+
+    condition_number: float
+    unidentifiable: tuple[str, ...]
+    std_errors: dict[str, float]
+    covariance: tuple[tuple[float, ...], ...]
+    free_parameters: tuple[str, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return strict_json_value(
+            {
+                "condition_number": self.condition_number,
+                "unidentifiable": list(self.unidentifiable),
+                "std_errors": dict(self.std_errors),
+                "covariance": [list(r) for r in self.covariance],
+                "free_parameters": list(self.free_parameters),
+            }
+        )
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str = "metrics") -> Identifiability:
+        kw = _from_json(cls, doc, where)
+        return cls(
+            _number(kw["condition_number"]),
+            tuple(kw["unidentifiable"]),
+            {k: _number(v) for k, v in kw["std_errors"].items()},
+            tuple(tuple(_number(x) for x in row) for row in kw["covariance"]),
+            tuple(kw["free_parameters"]),
+        )
+
+
+def identifiability(
+    jacobian: Callable[[jax.Array], tuple[jax.Array, jax.Array]], x: np.ndarray, free
+) -> Identifiability:
+    """`Identifiability` from `jacobian(x) -> (J, r)` (Jacobian and residuals at the free parameters `x`)."""
+    jac, r = (np.asarray(v) for v in jacobian(x))
+    _, s, vt = np.linalg.svd(jac, full_matrices=False)
+    cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+    dof = max(r.size - len(free), 1)
+    sigma2 = float(r @ r) / dof
+    weak = tuple(
+        " + ".join(f"{c:+.2f} {n}" for c, n in zip(vec, free, strict=True) if abs(c) > 0.1)
+        for value, vec in zip(s, vt, strict=True)
+        if value <= RANK_TOL * s[0]
+    )
+    with np.errstate(all="ignore"):
+        cov = sigma2 * np.linalg.pinv(jac.T @ jac)
+    return Identifiability(
+        cond, weak, {n: float(np.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(free)},
+        tuple(tuple(float(x) for x in row) for row in cov), tuple(free),
+    )  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class FitMetrics:
+    """A fit measured against its data.
+
+    - `rms_ct`, `max_ct`, `rms_cq`, `max_cq`: errors of C_T and C_Q over the residual points of the beta window
+      (NaN where the data have no such samples).
+    - `model`, `data`: open-water facts of the model and of the data (`OpenWaterFacts`); `diff` is model - data.
+    - `constraints`: `ConstraintMargins` of the fitted model; `identifiability`: `Identifiability` (None if the
+      fitted parameters are not a valid model).
+    - `starts`, `starts_converged`: multistart counts; `iterations`: LM steps of the best start,
+      `iterations_total`: over the penalty stages; `penalty_weight`: the final penalty weight.
+    - `points`, `dropped`: data points used in the window and left out of it; `wall_time_s`: seconds.
+    """
+
+    rms_ct: float
+    max_ct: float
+    rms_cq: float
+    max_cq: float
+    model: OpenWaterFacts
+    data: OpenWaterFacts
+    constraints: ConstraintMargins
+    identifiability: Identifiability | None
+    starts: int
+    starts_converged: int
+    iterations: int
+    iterations_total: int
+    penalty_weight: float
+    points: int = 0
+    dropped: int = 0
+    wall_time_s: float = float("nan")
+
+    @property
+    def diff(self) -> dict[str, float]:
+        """model - data for each open-water fact."""
+        return {k: getattr(self.model, k) - getattr(self.data, k) for k in _FACT_KEYS}
+
+    @property
+    def condition_number(self) -> float:
+        return float("nan") if self.identifiability is None else self.identifiability.condition_number
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {k: getattr(self, k) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")}
+        out.update(model=self.model.to_json(), data=self.data.to_json(), diff=self.diff,
+                   constraints=self.constraints.to_json())  # fmt: skip
+        if self.identifiability is not None:
+            out.update(self.identifiability.to_json())
+        for key in ("starts", "starts_converged", "iterations", "iterations_total", "penalty_weight", "points",
+                    "dropped", "wall_time_s"):  # fmt: skip
+            out[key] = getattr(self, key)
+        return strict_json_value(out)
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str = "metrics") -> FitMetrics:
+        if not isinstance(doc, dict):
+            raise ValueError(f"{where}: expected a JSON object, got {type(doc).__name__}")
+        try:
+            ident = Identifiability.from_json(doc, where) if "condition_number" in doc else None
+            return cls(
+                *(_number(doc[k]) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")),
+                model=OpenWaterFacts.from_json(doc["model"]),
+                data=OpenWaterFacts.from_json(doc["data"]),
+                constraints=ConstraintMargins.from_json(doc["constraints"], f"{where}.constraints"),
+                identifiability=ident,
+                **{k: int(doc[k]) for k in ("starts", "starts_converged", "iterations", "iterations_total")},
+                penalty_weight=_number(doc["penalty_weight"]),
+                points=int(doc.get("points", 0)),
+                dropped=int(doc.get("dropped", 0)),
+                wall_time_s=_number(doc.get("wall_time_s")),
+            )
+        except (KeyError, TypeError) as error:
+            raise ValueError(f"{where}: missing or malformed field {error}") from None
+
+
+# One compilation per model kind and sample count (not one eager dispatch per operation).
+_coefficients = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
+
+
+def metrics(
+    model: CoefficientModel, data: FitData, data_facts: OpenWaterFacts, p: Parametrisation, **solver: Any
+) -> tuple[dict[str, Any], OpenWaterFacts, ConstraintMargins]:
+    """The error measures of `model` against `data` (a dict of the rms/max fields of `FitMetrics`), its open-water
+    facts and its constraint margins."""
+    c_t, c_q = (np.asarray(x) for x in _coefficients(model, data.beta))
+    w_t, w_q = np.asarray(data.w_t) > 0, np.asarray(data.w_q) > 0
+    e_t = (c_t - np.asarray(data.c_t))[w_t]
+    e_q = (c_q - np.asarray(data.c_q))[w_q]
+    nan = float("nan")
+    errors = {
+        "rms_ct": float(np.sqrt(np.mean(e_t**2))) if e_t.size else nan,
+        "max_ct": float(np.max(np.abs(e_t))) if e_t.size else nan,
+        "rms_cq": float(np.sqrt(np.mean(e_q**2))) if e_q.size else nan,
+        "max_cq": float(np.max(np.abs(e_q))) if e_q.size else nan,
+    }
+    return errors, open_water_facts(model), constraint_margins(model, p)
+
+
+#: Largest allowed |model - data| of each metric with default settings (fits/README.md, "Quality bar").
+QUALITY_BAR = {
+    "eta_peak": 0.03,
+    "j_peak": 0.05,
+    "j_zero_thrust": 0.03,
+    "j_zero_torque": 0.09,
+    "rms_ct": 0.05,
+    "rms_cq": 0.008,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class QualityItem:
+    """One line of the quality bar: the `value` (a model - data difference, an rms, or a constraint margin), its
+    `limit`, and whether it passes (NaN never passes)."""
+
+    value: float
+    limit: float
+    passed: bool
+
+    def to_json(self) -> dict[str, Any]:
+        return strict_json_value({"value": self.value, "limit": self.limit, "pass": self.passed})
+
+
+def quality(result: Any) -> dict[str, QualityItem]:
+    """A fit result against the quality bar: each metric of `QUALITY_BAR`, and the constraints (monotone thrust,
+    passive, thrust zero before torque zero)."""
+    m: FitMetrics = result.metrics
+    out: dict[str, QualityItem] = {}
+    for key, limit in QUALITY_BAR.items():
+        value = getattr(m, key) if key.startswith("rms") else m.diff[key]
+        out[key] = QualityItem(float(value), limit, bool(abs(value) <= limit))
+    c = m.constraints
+    for key, value in (("monotone_thrust", c.monotone_thrust), ("passive", c.passivity),
+                       ("thrust_zero_first", c.zero_order_deg)):  # fmt: skip
+        ok = value > 0 or (key == "passive" and value == 0)
+        out[key] = QualityItem(float(value), 0.0, bool(ok and math.isfinite(value)))
+    return out

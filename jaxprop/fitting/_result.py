@@ -1,0 +1,265 @@
+"""The fit result (typed, immutable) and its file format `jaxprop-fit-1` (docs/data-formats.md)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from .._io import atomic_write_text, dumps_strict
+from ..coefficients import CoefficientModel, ScaledModel
+from ..propeller import bollard_correction
+from ._config import FitConfig
+from ._parametrisation import parametrisation, registered
+from ._report import FitMetrics
+
+__all__ = ["RESULT_FORMAT", "BollardCorrection", "FitError", "FitResult", "load_fit", "write_fit"]
+
+RESULT_FORMAT = "jaxprop-fit-1"
+#: Largest file `load_fit` reads: a result is a few kB; a larger file is not one.
+MAX_RESULT_BYTES = 16 * 2**20
+
+
+class FitError(RuntimeError):
+    """A fit that failed: not converged, a constraint violated, or below the quality gate. `.result` holds the
+    `FitResult`."""
+
+    def __init__(self, message: str, result: FitResult | None = None):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclasses.dataclass(frozen=True)
+class BollardCorrection:
+    """The seed paper's Remark 1 applied to a fit: `thrust_factor` k_T and `torque_factor` k_Q scale C_T and C_Q so
+    that a propeller of `diameter` (m) in water of density `rho` (kg/m^3) gives the measured bollard `thrust` (N) and
+    `torque` (N m, or None: k_Q = 1) at shaft speed `n_max` (rev/s, v_a = 0)."""
+
+    thrust_factor: float
+    torque_factor: float
+    diameter: float
+    n_max: float
+    thrust: float
+    torque: float | None
+    rho: float
+    handedness: Literal["right", "left"] = "right"
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str) -> BollardCorrection:
+        if not isinstance(doc, dict):
+            raise ValueError(f"{where}: field 'correction' must be an object")
+        values: dict[str, Any] = {}
+        for f in dataclasses.fields(cls):
+            value = doc.get(f.name, f.default if f.default is not dataclasses.MISSING else None)
+            if f.name == "handedness":
+                if value not in ("right", "left"):
+                    raise ValueError(f"{where}: field 'correction.handedness' must be 'right' or 'left'")
+            elif not (f.name == "torque" and value is None):
+                if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                    raise ValueError(f"{where}: field 'correction.{f.name}' must be a finite number, got {value!r}")
+                if f.name in ("thrust_factor", "torque_factor", "diameter", "rho") and not value > 0:
+                    raise ValueError(f"{where}: field 'correction.{f.name}' must be > 0, got {value!r}")
+            values[f.name] = value
+        return cls(**values)
+
+
+@dataclasses.dataclass(frozen=True)
+class FitResult:
+    """A fit.
+
+    - `model`: the fitted coefficient model (None if the parameters are not a valid model).
+    - `params`: physical parameters (radians), in the parametrisation's order, then `pitch_angle`.
+    - `success`: converged, constraints hold and the quality gate passed; else `failures` says why.
+    - `warnings`: things a user should know that do not fail the fit (parameters at a bound, efficiency reaching 1,
+      data points outside the window).
+    - `metrics`: `FitMetrics`; `config`: the `FitConfig`; `source`: what the result file records of the source.
+    - `correction`: the bollard-pull correction of Remark 1 if applied (`with_bollard_correction`).
+    """
+
+    model: CoefficientModel | None
+    params: dict[str, float]
+    success: bool
+    failures: tuple[str, ...]
+    metrics: FitMetrics
+    config: FitConfig
+    source: dict[str, Any]
+    warnings: tuple[str, ...] = ()
+    correction: BollardCorrection | None = None
+
+    @property
+    def corrected_model(self) -> CoefficientModel | None:
+        """The model with the bollard-pull correction applied (`ScaledModel`), or the model if there is none."""
+        if self.model is None or self.correction is None:
+            return self.model
+        return ScaledModel(self.model, self.correction.thrust_factor, self.correction.torque_factor)
+
+    def with_bollard_correction(
+        self,
+        diameter: float,
+        n_max: float,
+        thrust: float,
+        torque: float | None = None,
+        rho: float = 1025.0,
+        handedness: Literal["right", "left"] = "right",
+    ) -> FitResult:
+        """This fit with the seed paper's Remark 1 applied (see `jaxprop.bollard_correction`): the factors are
+        written to the result file and applied by `load_fit`. The fitted parameters are unchanged."""
+        if self.model is None:
+            raise ValueError("with_bollard_correction: the fit has no valid model")
+        k_t, k_q = bollard_correction(self.model, diameter, n_max, thrust, torque, rho=rho, handedness=handedness)
+        correction = BollardCorrection(k_t, k_q, float(diameter), float(n_max), float(thrust),
+                                       None if torque is None else float(torque), float(rho), handedness)  # fmt: skip
+        return dataclasses.replace(self, correction=correction)
+
+    def report(self) -> str:
+        """A readable report of the fit (what the CLI prints)."""
+        m = self.metrics
+        p = parametrisation(self.config.model)
+        verdict = "converged, all constraints hold" if self.success else "FAILED"
+        lines = [f"{self.config.model}-model fit to {self.source.get('source')}: {verdict}"]
+        lines += [f"  failure: {f}" for f in self.failures]
+        lines += [f"  warning: {w}" for w in self.warnings]
+        lines.append("  parameters:")
+        for k, v in self.params.items():
+            extra = f"  ({math.degrees(v):.4f} deg)" if k in (*p.angles, "pitch_angle") else ""
+            lines.append(f"    {k:<12} {v: .6f}{extra}")
+        if m.identifiability is not None:
+            lines.append(f"  Jacobian condition number {m.condition_number:.3g}")
+            lines += [f"    poorly identified: {name}" for name in m.identifiability.unidentifiable]
+        lo, hi = np.rad2deg(self.config.beta_range)
+        dropped = f", {m.dropped} data points outside it left out" if m.dropped else ""
+        lines.append(
+            f"  beta window {lo:.0f}..{hi:.0f} deg ({m.points} points{dropped}):"
+            f" rms C_T {m.rms_ct:.4f} (max {m.max_ct:.4f}), rms C_Q {m.rms_cq:.5f} (max {m.max_cq:.5f})"
+        )
+        lines.append(f"  {'':<16}{'model':>9}{'data':>9}{'diff':>9}")
+        diff = m.diff
+        for key, label in (("eta_peak", "peak eta_0"), ("j_peak", "J(peak)"), ("j_zero_thrust", "J(K_T = 0)"),
+                           ("j_zero_torque", "J(K_Q = 0)"), ("kt0", "K_T(0)"), ("kq0", "K_Q(0)")):  # fmt: skip
+            lines.append(f"  {label:<16}{getattr(m.model, key):9.4f}{getattr(m.data, key):9.4f}{diff[key]:+9.4f}")
+        c = m.constraints
+        lines.append(
+            f"  constraints: monotone thrust margin {c.monotone_thrust:.4g} (worst beta {c.worst_beta_deg:.1f} deg),"
+            f" min c_D {c.passivity:.4g}, thrust zero {c.zero_order_deg:.2f} deg before torque zero"
+        )
+        lines.append(
+            f"  solver: {m.starts_converged}/{m.starts} starts converged, {m.iterations} iterations, "
+            f"penalty weight {m.penalty_weight:g}, {m.wall_time_s:.2f} s"
+        )
+        if self.correction is not None:
+            c = self.correction
+            torque = "" if c.torque is None else f", Q = {c.torque:g} N m"
+            lines.append(
+                f"  bollard correction (Remark 1): k_T = {c.thrust_factor:.4f}, k_Q = {c.torque_factor:.4f}"
+                f" (T = {c.thrust:g} N{torque} at n = {c.n_max:g} rev/s, D = {c.diameter:g} m, rho = {c.rho:g} kg/m^3)"
+            )
+        return "\n".join(lines)
+
+    def to_json(self) -> dict[str, Any]:
+        params = dict(self.params)
+        for k in (*parametrisation(self.config.model).angles, "pitch_angle"):
+            if k in params:
+                params[f"{k}_deg"] = math.degrees(params[k])
+        import importlib.metadata as md
+
+        versions = {}
+        for pkg in ("jaxprop", "jax", "jaxlib", "optimistix", "equinox", "numpy"):
+            try:
+                versions[pkg] = md.version(pkg)
+            except md.PackageNotFoundError:
+                versions[pkg] = None
+        return {
+            "format": RESULT_FORMAT,
+            "model": self.config.model,
+            "success": self.success,
+            "failures": list(self.failures),
+            "warnings": list(self.warnings),
+            "params": params,
+            "source": self.source,
+            "config": self.config.to_json(),
+            "metrics": self.metrics.to_json(),
+            **({} if self.correction is None else {"correction": self.correction.to_json()}),
+            "versions": versions,
+        }
+
+
+def write_fit(result: FitResult, path: str | Path) -> Path:
+    """Write a fit result as JSON (format `jaxprop-fit-1`), atomically; non-finite numbers are written as null."""
+    return atomic_write_text(path, dumps_strict(result.to_json()))
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        if not path.is_file():
+            raise ValueError(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
+        with path.open("rb") as f:
+            raw = f.read(MAX_RESULT_BYTES + 1)
+    except OSError as error:
+        raise ValueError(f"{path}: cannot read ({error.strerror})") from None
+    if len(raw) > MAX_RESULT_BYTES:
+        raise ValueError(f"{path}: larger than {MAX_RESULT_BYTES // 2**20} MiB, not a fit result")
+
+    def reject(token):
+        raise ValueError(f"{path}: not strict JSON ({token} is not a JSON number; write null)")
+
+    try:
+        return json.loads(raw.decode("utf-8"), parse_constant=reject)
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path}: not a fit result (invalid JSON: {error})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: not a fit result (JSON nested too deeply)") from None
+
+
+def load_fit(path: str | Path) -> CoefficientModel:
+    """The model of a fit result file, wrapped in a `ScaledModel` if the file carries a bollard-pull correction.
+
+    Reading is strict: `format` must be `jaxprop-fit-1`, `model` a registered kind whose parameters are all present
+    (and no parameters of another kind), every parameter a finite number (not a boolean), `success` the boolean
+    true. Errors name the file and the field."""
+    path = Path(path)
+    doc = _read_json(path)
+    if not isinstance(doc, dict) or doc.get("format") != RESULT_FORMAT:
+        raise ValueError(f"{path}: not a jaxprop fit result (field 'format' must be {RESULT_FORMAT!r})")
+    kind = doc.get("model")
+    if kind not in registered():
+        raise ValueError(f"{path}: field 'model' must be one of {', '.join(registered())}, got {kind!r}")
+    p = parametrisation(kind)
+    params = doc.get("params")
+    if not isinstance(params, dict):
+        raise ValueError(f"{path}: field 'params' is missing or not an object")
+    expected = (*p.names, "pitch_angle")
+    known = {*expected, *(f"{k}_deg" for k in (*p.angles, "pitch_angle"))}
+    foreign = sorted(set(params) - known)
+    if foreign:
+        raise ValueError(
+            f"{path}: field 'params' holds {', '.join(foreign)}, which the {kind}-model does not have "
+            f"(expected {', '.join(expected)}); was 'model' changed?"
+        )
+    values = {}
+    for name in expected:
+        value = params.get(name)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise ValueError(f"{path}: field 'params.{name}' must be a finite number, got {value!r}")
+        values[name] = float(value)
+    success = doc.get("success")
+    if not isinstance(success, bool):
+        raise ValueError(f"{path}: field 'success' must be true or false, got {success!r}")
+    if not success:
+        failures = doc.get("failures")
+        why = "; ".join(str(f) for f in failures) if isinstance(failures, list) else "no reason given"
+        raise ValueError(f"{path}: the fit in this file failed ({why})")
+    try:
+        model = p.build(values)
+    except ValueError as error:
+        raise ValueError(f"{path}: field 'params' is not a valid {kind}-model: {error}") from None
+    if doc.get("correction") is not None:
+        c = BollardCorrection.from_json(doc["correction"], str(path))
+        model = ScaledModel(model, c.thrust_factor, c.torque_factor)
+    return model

@@ -1,0 +1,104 @@
+"""The solver: multistart Levenberg-Marquardt (optimistix) under an exterior-penalty schedule.
+
+One compiled function serves every fit of the same shapes and model kind: the settings (weights, tolerances, fixed
+values, pitch angle) and the penalty weight are traced arguments, and batches of data sets (`fit_batch`, `bootstrap`)
+are a vmap of the same function.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import lineax as lx
+import numpy as np
+import optimistix as optx
+
+from ._config import Settings
+from ._objective import residual_vector
+from ._targets import FitData
+
+__all__ = ["PENALTY_WEIGHTS", "Stage", "penalty_schedule", "solve", "solve_batch"]
+
+#: The penalty weights tried in turn, until the constraints hold.
+PENALTY_WEIGHTS = (1e2, 1e4, 1e6)
+
+
+def _solve(z0: jax.Array, data: FitData, settings: Settings, penalty: jax.Array):
+    """Levenberg-Marquardt from each row of z0 (vmap); returns unknowns, costs, success flags and step counts."""
+    # The damped step by Cholesky on the normal equations rather than QR of the stacked Jacobian: few unknowns and
+    # well-conditioned problems (Jacobian condition numbers of a few hundred, reported by every fit), and 20 % faster
+    # per step in vmapped batches (measured with jaxprop bench).
+    solver = optx.LevenbergMarquardt(rtol=settings.rtol, atol=settings.atol, linear_solver=lx.Normal(lx.Cholesky()))
+    p = settings.parametrisation
+
+    def fn(z, args):
+        return residual_vector(p.build(settings.physical(z)), data, settings, penalty)
+
+    def one(start):
+        sol = optx.least_squares(fn, solver, start, max_steps=settings.max_steps, throw=False)
+        r = fn(sol.value, None)
+        ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
+        return sol.value, jnp.sum(r**2), ok, sol.stats["num_steps"]
+
+    return jax.vmap(one)(z0)
+
+
+#: One problem: starts (S, P), data, settings, penalty -> unknowns (S, P), costs, flags, steps (S).
+solve = eqx.filter_jit(_solve)
+#: B problems: starts (B, S, P), data and settings batched on their leading axis, a shared penalty.
+solve_batch = eqx.filter_jit(eqx.filter_vmap(_solve, in_axes=(0, 0, 0, None)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage:
+    """The outcome of the penalty schedule for one problem: best unknowns `z`, its step count `steps`, the start
+    flags `ok` (converged or not), the final `penalty` weight, `iterations` over all stages, `failures`."""
+
+    z: np.ndarray
+    steps: int
+    ok: np.ndarray
+    penalty: float
+    iterations: int
+    failures: tuple[str, ...]
+
+
+def penalty_schedule(
+    run: Callable[[jax.Array, float], tuple],
+    z0: np.ndarray,
+    constrained: bool,
+    feasible: Callable[[int, np.ndarray], bool],
+) -> list[Stage]:
+    """The exterior-penalty schedule for a batch of B problems: solve at each penalty weight in turn (all B at
+    once), warm-starting every problem from its best start, until `feasible(b, z)` says its constraints hold.
+    `run(z0, penalty)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S)."""
+    weights: Sequence[float] = PENALTY_WEIGHTS if constrained else (0.0,)
+    count = z0.shape[0]
+    done: list[Stage | None] = [None] * count
+    iterations = np.zeros(count, dtype=int)
+    z_in = jnp.asarray(z0)
+    for index, penalty in enumerate(weights):
+        z, cost, ok, steps = (np.asarray(x) for x in run(z_in, penalty))
+        rows = []
+        for b in range(count):
+            if done[b] is not None:  # solved again with the batch (shapes are shared), its result already kept
+                rows.append(done[b].z)
+                continue
+            iterations[b] += int(steps[b].max())
+            failures: tuple[str, ...] = ()
+            if not ok[b].any():
+                i = int(np.argmin(cost[b]))
+                failures = (f"Levenberg-Marquardt did not converge from any of {ok[b].size} starts",)
+            else:
+                i = int(np.argmin(np.where(ok[b], cost[b], np.inf)))
+            last = index == len(weights) - 1
+            if failures or last or (constrained and feasible(b, z[b, i])):
+                done[b] = Stage(z[b, i], int(steps[b, i]), ok[b], float(penalty), int(iterations[b]), failures)
+            rows.append(z[b, i])
+        if all(d is not None for d in done):
+            break
+        z_in = jnp.asarray(np.stack(rows))[:, None, :]  # warm start with a stiffer penalty
+    return [dataclasses.replace(d, iterations=int(iterations[b])) for b, d in enumerate(done)]  # type: ignore[arg-type]
