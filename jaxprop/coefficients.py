@@ -8,8 +8,9 @@ Three models of the seed paper (Häusler et al. 2013), each an immutable pytree 
   `c_D = (c_Dmax - c_Dmin)(1 - cos 2 (alpha - o_D)) / 2 + c_Dmin`.
 
 Conventions (docs/conventions.md): angles in radians, `alpha = phi - beta` with phi the pitch angle, and the frame
-rotation `C_T = c_L cos(beta) - c_D sin(beta)`, `(2/0.7) C_Q = c_L sin(beta) + c_D cos(beta)` (NOTES.md, slip 2: the
-paper's printed eq. 9 has sign slips; these are the relations it actually uses). C_T > 0 and C_Q > 0 in ahead running.
+rotation `C_T = c_L cos(beta) - c_D sin(beta)`, `(2/0.7) C_Q = c_L sin(beta) + c_D cos(beta)` (docs/derivations.md,
+"Errata of the seed paper", item 2: the paper's printed eq. 9 has sign slips; these are the relations it actually
+uses). C_T > 0 and C_Q > 0 in ahead running.
 
 Every model evaluates from `(cos(beta), sin(beta))` (`coefficients_cs`), so that a propeller can pass the direction
 of its inflow without calling atan2, sin or cos on the hot path: the harmonics follow by recurrence and the double
@@ -101,7 +102,8 @@ class CoefficientModel(eqx.Module):
     def drag_coefficient(self, beta: ArrayLike) -> Array:
         """Drag coefficient `c_D = -C_T sin(beta) + (2/0.7) C_Q cos(beta)` at advance angle beta.
 
-        It does not depend on the pitch angle, and it fixes the power balance (NOTES.md):
+        It does not depend on the pitch angle, and it fixes the power balance (docs/derivations.md, "Power balance and
+        passivity"):
         `T v_a - Q omega = -0.5 rho A r^3 c_D`, so the model is passive exactly where c_D >= 0.
         """
         beta = jnp.asarray(beta)
@@ -297,9 +299,9 @@ class LModel(CoefficientModel):
     `c_L(alpha) = c_Lmax sin(2 (alpha - o_L))`,
     `c_D(alpha) = (c_Dmax - c_Dmin) (1 - cos(2 (alpha - o_D))) / 2 + c_Dmin`, with `alpha = phi - beta`.
 
-    The model depends on phi only through `phi - o_L` and `phi - o_D` (NOTES.md, redundancy): fix phi from the
-    geometry (`pitch_angle_from_ratio`) and fit the offsets. It is passive (efficiency below 1 wherever the motor
-    drives the propeller) iff `c_Dmin >= 0`; construction requires `c_Dmax >= c_Dmin >= 0`.
+    The model depends on phi only through `phi - o_L` and `phi - o_D` (docs/derivations.md, "L-model redundancy"):
+    fix phi from the geometry (`pitch_angle_from_ratio`) and fit the offsets. It is passive (efficiency below 1
+    wherever the motor drives the propeller) iff `c_Dmin >= 0`; construction requires `c_Dmax >= c_Dmin >= 0`.
 
     **Arguments** (angles in radians):
 
@@ -347,7 +349,8 @@ class LModel(CoefficientModel):
         """The L-model published by Häusler et al. (2013), section 3, for the Ka 4-70 / nozzle 37 at P/D 1.4.
 
         `o_L = -1.6157 deg`, `o_D = 1.9309 deg`, `c_Dmin = 0.0273`, `c_Lmax = 0.5749`, `c_Dmax = 1.0383`, and
-        `phi = atan(1.4 / pi) = 24.02 deg` (NOTES.md, slip 3: the text's 23.2 deg is not what its figures use).
+        `phi = atan(1.4 / pi) = 24.02 deg` (docs/derivations.md, "Errata of the seed paper", item 3: the text's
+        23.2 deg is not what its figures use).
         """
         return cls(
             cl_max=0.5749,

@@ -470,10 +470,11 @@ class Finding:
         return f"{self.where}: {self.message}"
 
 
-#: Tolerances of `validate`, with the numbers they were set against (PROVENANCE.md cross-check table).
+#: Tolerances of `validate`, with the numbers they were set against (docs/provenance.md, "Cross-check against the
+#: B-series polynomial").
 OUTLIER_MIN_HARMONIC = 10
 OUTLIER_RATIO = 10.0  # B4-100's B_T[29]: 15x the harmonics around it; every other bundled set: at most 6.8x
-# The comparison runs over 0 <= J <= 0.95 J0 of the polynomial, as PROVENANCE.md's cross-check table.
+# The comparison runs over 0 <= J <= 0.95 J0 of the polynomial, as the cross-check table of docs/provenance.md.
 POLYNOMIAL_DKT = 0.05  # max |dK_T| of the clean sets: 0.039; B4-100: 0.080
 POLYNOMIAL_D10KQ = 0.05  # max |d10K_Q| of the clean sets: 0.036 (P/D 0.6: 0.048); B4-40: 0.062
 POLYNOMIAL_DJ0 = 0.05  # |dJ(K_T=0)| of the clean sets: <= 0.032; B4-40: 0.075, B4-100: 0.124

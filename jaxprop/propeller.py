@@ -120,7 +120,7 @@ class Propeller(eqx.Module):
         """`T v_a - Q omega` in W: propulsive power minus shaft power, <= 0 for a passive propeller (eq. 14).
 
         Minus the power dissipated in the water. For any coefficient model it equals
-        `-0.5 rho A r^3 c_D(beta)` (NOTES.md), see `dissipated_power`.
+        `-0.5 rho A r^3 c_D(beta)` (docs/derivations.md, "Power balance and passivity"), see `dissipated_power`.
         """
         thrust, torque = self.thrust_torque(n, v_a)
         return thrust * jnp.asarray(v_a) - torque * angular_velocity(n)

@@ -12,8 +12,9 @@ the mechanical one (about 10 ms). Power balance at every instant (all in W):
 
     V i = i^2 R + tau_f omega + Q omega + J omega domega/dt,     Q omega = T v_a + P_diss,
 
-with `P_diss = 0.5 rho A r^3 c_D >= 0` for a passive propeller (NOTES.md): copper loss, friction loss, propeller
-dissipation, propulsive power and the rate of change of the rotor's kinetic energy.
+with `P_diss = 0.5 rho A r^3 c_D >= 0` for a passive propeller (docs/derivations.md, "Power balance and passivity"):
+copper loss, friction loss, propeller dissipation, propulsive power and the rate of change of the rotor's kinetic
+energy.
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ Array = jnp.ndarray
 #: Propeller diameter in m (specification table: 76 mm).
 T200_DIAMETER = 0.076
 #: DC-equivalent velocity constant in rev/min/V and resistance in ohm: a least-squares fit of
-#: `V = rpm / Kv + i R` to the 12 full-throttle forward points of the 10-20 V bollard tests (shared PROVENANCE).
+#: `V = rpm / Kv + i R` to the 12 full-throttle forward points of the 10-20 V bollard tests (docs/provenance.md,
+#: "The T200 bench data").
 T200_KV_RPM_PER_V = 741.0
 T200_RESISTANCE = 0.47
 #: The 16 V full-throttle forward bollard point: shaft speed in rev/s, thrust in N, current in A.

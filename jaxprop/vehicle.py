@@ -14,8 +14,9 @@ Energy: with KE the kinetic energy of hull (with added mass) and rotors,
 
     E_electrical = E_copper + E_friction + E_propeller + E_hull - E_wake + (KE(t) - KE(0)),
 
-E_propeller the energy dissipated by the propellers (`Q omega - T v_a`, NOTES.md's passivity identity), E_hull by
-the hull drag, and E_wake the power `T (u - y r - v_a) = w T (u - y r)` recovered from the wake (0 if w = 0).
+E_propeller the energy dissipated by the propellers (`Q omega - T v_a`, the passivity identity of docs/derivations.md,
+"Power balance and passivity"), E_hull by the hull drag, and E_wake the power `T (u - y r - v_a) = w T (u - y r)`
+recovered from the wake (0 if w = 0).
 `simulate` integrates every term together with the state, so the balance holds to the integrator's accuracy.
 """
 

@@ -1,6 +1,8 @@
-"""Write the project's own copies of the published propeller data (data/) from the reference CSVs (../shared/data).
+"""Write the project's own copies of the published propeller data (data/) from reference CSV transcriptions.
 
-Run once by a maintainer (`python scripts/import_reference_data.py [SHARED_DATA_DIR]`); the library and the tests
+The sources, transformations and cross-checks are described in docs/provenance.md. Run once by a maintainer
+(`python scripts/import_reference_data.py [REFERENCE_DATA_DIR]`, a directory outside the repository holding the
+reference CSVs in `fourquadrant/`, `openwater/` and `thrusters/`); the library and the tests
 read only data/. Each output file is JSON: metadata (series, blades, blade-area ratio, P/D, nozzle, harmonics,
 the original publication, the table scaling undone, known defects) and the coefficient columns. Numbers are copied
 verbatim from the reference CSVs (which already undo the tables' 100 C_T* and -1000 C_Q* factors).

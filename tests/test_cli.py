@@ -10,7 +10,8 @@ from jaxprop.cli import main
 def test_report_prints_paper_numbers(capsys):
     assert main(["report"]) == 0
     out = capsys.readouterr().out
-    # The open-water row J = 0.70 of the paper's L-model (NOTES.md: peak eta_0 0.561 at J = 0.70).
+    # The open-water row J = 0.70 of the paper's L-model (docs/derivations.md, "Check numbers": peak eta_0 0.561 at J =
+    # 0.70).
     row = next(line for line in out.splitlines() if line.strip().startswith("0.70"))
     _, k_t, kq10, eta = (float(x) for x in row.split())
     assert eta == pytest.approx(0.561, abs=5e-4)
@@ -38,7 +39,8 @@ def test_data_list(capsys):
 def test_data_show_numbers(capsys):
     assert main(["data", "show", "b4-70-pd1.0"]) == 0
     out = capsys.readouterr().out
-    # PROVENANCE.md: K_T(0) 0.4499, 10 K_Q(0) 0.6607, zero thrust at 25.11 deg, zero torque at 26.62 deg.
+    # docs/provenance.md, cross-check table: K_T(0) 0.4499, 10 K_Q(0) 0.6607, zero thrust at 25.11 deg, zero torque at
+    # 26.62 deg.
     assert "K_T(0) = 0.4499, 10 K_Q(0) = 0.6607" in out
     assert "beta = 25.11 deg" in out and "beta = 26.62 deg" in out
 

@@ -14,7 +14,8 @@ BETA = np.linspace(-2 * np.pi, 2 * np.pi, 2001)
 
 
 def test_b4_70_reference_values(b4_70):
-    # CONVENTIONS.md / PROVENANCE.md, to their printed digits (3 for C_T, 3 significant for C_Q).
+    # docs/provenance.md (spot values) and docs/derivations.md ("Check numbers"), to their printed digits (3 for C_T, 3
+    # significant for C_Q).
     c_t, c_q = b4_70.coefficients(np.deg2rad([0.0, 90.0, 180.0, 270.0]))
     assert np.allclose(np.asarray(c_t), [0.237, -0.772, -0.179, 0.695], atol=5e-4)
     assert np.allclose(np.asarray(c_q), [0.0348, -0.1155, -0.0333, 0.0957], atol=5e-5)
@@ -51,7 +52,8 @@ def test_frame_rotation_round_trips():
 
 @pytest.mark.parametrize("kind", ["H", "L"])
 def test_odd_symmetry(models, kind):
-    # H and L have odd harmonics only: C(beta + pi) = -C(beta) (NOTES.md, symmetry).
+    # H and L have odd harmonics only: C(beta + pi) = -C(beta) (docs/derivations.md, "Symmetry of odd-harmonic
+    # models").
     model = models[kind]
     c_t, c_q = model.coefficients(BETA)
     s_t, s_q = model.coefficients(BETA + np.pi)
@@ -115,8 +117,9 @@ def test_h_from_fourier_model_is_the_maximum(b4_70):
 
 
 def test_paper_l_model_numbers(paper_l):
-    # NOTES.md: K_T(0) = 0.852, 10 K_Q(0) = 1.13, peak eta_0 = 0.561 at J = 0.70, zero thrust at 24.95 deg (J = 1.02)
-    # before zero torque at 29.55 deg. Tolerances: half a unit of the printed digit (0.01 deg for the angles).
+    # docs/derivations.md, "Check numbers": K_T(0) = 0.852, 10 K_Q(0) = 1.13, peak eta_0 = 0.561 at J = 0.70, zero
+    # thrust at 24.95 deg (J = 1.02) before zero torque at 29.55 deg. Tolerances: half a unit of the printed digit (0.01
+    # deg for the angles).
     k_t, k_q, _ = jp.open_water(paper_l, 0.0)
     assert float(k_t) == pytest.approx(0.852, abs=5e-4)
     assert float(10 * k_q) == pytest.approx(1.13, abs=5e-3)

@@ -9,7 +9,7 @@ import jaxprop as jp
 from jaxprop.data import DataDefectWarning, DataFileError
 from jaxprop.open_water import open_water_facts
 
-# PROVENANCE.md, cross-check table: series / polynomial for K_T(0), 10 K_Q(0), J(K_T = 0); max |dK_T|, max |d10K_Q|
+# docs/provenance.md, cross-check table: series / polynomial for K_T(0), 10 K_Q(0), J(K_T = 0); max |dK_T|, max |d10K_Q|
 # over 0 <= J <= 0.95 J0 (J0 of the polynomial).
 CROSS_CHECK = {
     "b4-100-pd1.0": (0.5169, 0.5035, 0.7714, 0.7588, 1.148, 1.024, 0.0795, 0.0295),
@@ -41,7 +41,7 @@ def test_names():
 
 @pytest.mark.parametrize("name", sorted(CROSS_CHECK))
 def test_cross_check_table(name):
-    # Every bundled set reproduces PROVENANCE.md's table to its printed digits (half a unit of the last digit).
+    # Every bundled set reproduces docs/provenance.md's table to its printed digits (half a unit of the last digit).
     kt0, kt0_p, kq0, kq0_p, j0, j0_p, dkt, dkq = CROSS_CHECK[name]
     meta = jp.data.info(name)
     model = load_quiet(name)
@@ -60,7 +60,7 @@ def test_cross_check_table(name):
 
 
 def test_b4_70_zero_angles():
-    # PROVENANCE.md: B4-70 P/D 1.0 zero thrust at beta = 25.11 deg, zero torque at 26.62 deg.
+    # docs/provenance.md: B4-70 P/D 1.0 zero thrust at beta = 25.11 deg, zero torque at 26.62 deg.
     facts = open_water_facts(jp.data.load("b4-70-pd1.0"))
     assert facts.beta_zero_thrust_deg == pytest.approx(25.11, abs=0.005)
     assert facts.beta_zero_torque_deg == pytest.approx(26.62, abs=0.005)
@@ -91,7 +91,7 @@ def test_known_defect_warns_and_correction_is_explicit():
         warnings.simplefilter("error")
         corrected = jp.data.load("b4-100-pd1.0", corrected=True)
     assert float(corrected.b_t[29]) == 0.0
-    # PROVENANCE.md: zeroing B_T[29] gives J0 = 1.046.
+    # docs/provenance.md, known defect 1: zeroing B_T[29] gives J0 = 1.046.
     assert open_water_facts(corrected).j_zero_thrust == pytest.approx(1.046, abs=5e-4)
     with pytest.raises(ValueError, match="no documented correction"):
         jp.data.load("b4-70-pd1.0", corrected=True)
@@ -114,7 +114,7 @@ def test_validate_clean_set():
 
 
 def test_validate_flags_exactly_the_known_defects():
-    # PROVENANCE.md lists three defects: B4-100 (B_T[29]), B4-70 P/D 0.6 (K_Q(0)), B4-40 (zero-thrust J).
+    # docs/provenance.md lists three defects: B4-100 (B_T[29]), B4-70 P/D 0.6 (K_Q(0)), B4-40 (zero-thrust J).
     flagged = {name: {f.check for f in jp.data.validate(name)} for name in jp.data.names()}
     assert {name for name, checks in flagged.items() if checks} == {"b4-100-pd1.0", "b4-70-pd0.6", "b4-40-pd1.0"}
     assert "polynomial_kq0" in flagged["b4-70-pd0.6"]
@@ -134,7 +134,7 @@ def test_validate_zero_thrust_and_torque_sign():
 
 
 def test_b_series_spot_values():
-    # PROVENANCE.md: B4-70 at J = 0 / 0.4 / 0.8 (4 decimals).
+    # docs/provenance.md, spot values: B4-70 at J = 0 / 0.4 / 0.8 (4 decimals).
     for pd, kt, kq in (
         (1.0, [0.4547, 0.3142, 0.1297], [0.6754, 0.4921, 0.2397]),
         (1.4, [0.6244, 0.5025, 0.3299], [1.2827, 1.0479, 0.7234]),
@@ -150,7 +150,7 @@ def test_b_series_spot_values():
      (1.2, 0.694, 0.668, 1.00, 0.61), (1.4, 0.866, 0.933, 1.14, 0.60)],
 )  # fmt: skip
 def test_ka_nozzle_table(pd, kt0, kq0, j0, eta_max):
-    # PROVENANCE.md's Ka 4-70 / 19A table (3 and 2 decimals). J0 at P/D 1.2 is 0.994: the table's 1.00 is the
+    # docs/provenance.md's Ka 4-70 / 19A table (3 and 2 decimals). J0 at P/D 1.2 is 0.994: the table's 1.00 is the
     # only entry off by more than half a unit (tolerance 0.01 for J0).
     facts = open_water_facts(jp.KaNozzlePolynomial(pd))
     assert facts.kt0 == pytest.approx(kt0, abs=5e-4)
@@ -219,7 +219,7 @@ def test_every_example_file_reads():
     assert table.k_t[0] == pytest.approx(0.866, abs=5e-4)
     thruster = jp.data.read(jp.data.example_path("thruster_t200_bollard_16V.csv"))
     assert (thruster.diameter, thruster.rho, thruster.torque) == (0.076, 1000.0, None)
-    # PROVENANCE.md: T200 forward K_T = T / (rho n^2 D^4) about 0.43 (16 V: 0.428).
+    # docs/provenance.md, "The T200 bench data": T200 forward K_T = T / (rho n^2 D^4) about 0.43 (16 V: 0.428).
     ahead = thruster.n > 0
     k_t = thruster.thrust[ahead] / (1000.0 * thruster.n[ahead] ** 2 * 0.076**4)
     assert np.mean(k_t) == pytest.approx(0.428, abs=0.005)

@@ -56,9 +56,9 @@ def test_unconstrained_fit_agrees_with_scipy():
 
 @pytest.mark.parametrize("name", ["b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0"])
 def test_quality_bar(default_fits, name):
-    # The quality bar, each metric computed from the curves (model against data): |d peak eta_0| <= 0.03,
-    # |d J(peak)| <= 0.05, |d J(K_T=0)| <= 0.03, |d J(K_Q=0)| <= 0.09, rms C_T <= 0.05, rms C_Q <= 0.008 over 0-50 deg;
-    # monotone thrust, passive, thrust zero before torque zero.
+    # The quality bar of fits/README.md ("Quality against the data"), each metric computed from the curves (model
+    # against data): |d peak eta_0| <= 0.03, |d J(peak)| <= 0.05, |d J(K_T=0)| <= 0.03, |d J(K_Q=0)| <= 0.09, rms C_T <=
+    # 0.05, rms C_Q <= 0.008 over 0-50 deg; monotone thrust, passive, thrust zero before torque zero.
     result = default_fits[name]
     assert result.success
     q = quality(result)
@@ -71,7 +71,7 @@ def test_quality_bar(default_fits, name):
 
 
 def test_efficiency_terms_are_what_fix_the_shape():
-    # The reference: a plain C_T/C_Q fit (passivity kept) misses the efficiency shape: peak eta_0 off by
+    # The reference case: a plain C_T/C_Q fit (passivity kept) misses the efficiency shape: peak eta_0 off by
     # about 0.08 on b4-70-pd1.0, and c_Dmin driven to 0 on b4-55-pd1.0, where eta_0 then reaches 1 (the H defect).
     plain = FitConfig(efficiency_weight=0.0)
     r = jp.fit("b4-70-pd1.0", plain)

@@ -74,9 +74,10 @@ def test_bad_arguments(prop):
 
 
 def test_hundred_million_points_in_bounded_memory():
-    # The issue: 10^8 points with a peak resident memory under 2 GiB. A fresh process evaluates thrust and torque
-    # of the L-model on a 10^4 x 10^4 n-v_a grid chunk by chunk and reports its peak resident memory: VmHWM of
-    # /proc/self/status, in kB (ru_maxrss would carry over the parent's peak through fork and exec).
+    # The performance target of README.md ("Performance"): 10^8 points with a peak resident memory under 2 GiB. A fresh
+    # process evaluates thrust and torque of the L-model on a 10^4 x 10^4 n-v_a grid chunk by chunk and reports its peak
+    # resident memory: VmHWM of /proc/self/status, in kB (ru_maxrss would carry over the parent's peak through fork and
+    # exec).
     code = textwrap.dedent(
         """
         import jax

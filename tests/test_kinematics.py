@@ -9,7 +9,7 @@ from jaxprop import kinematics as kin
 
 
 def test_section_speed_and_omega():
-    # v_p = 0.7 pi n D, omega = 2 pi n (CONVENTIONS.md); exact up to rounding.
+    # v_p = 0.7 pi n D, omega = 2 pi n (docs/conventions.md, "Right-handed propeller"); exact up to rounding.
     assert float(kin.section_speed(20.0, 0.1)) == pytest.approx(0.7 * np.pi * 2.0, rel=1e-15)
     assert float(kin.angular_velocity(-3.0)) == pytest.approx(-6.0 * np.pi, rel=1e-15)
     assert float(kin.flow_speed_squared(20.0, 1.0, 0.1)) == pytest.approx(1.0 + (1.4 * np.pi) ** 2, rel=1e-15)
@@ -20,7 +20,7 @@ def test_section_speed_and_omega():
     [(10.0, 1.0, 1), (-10.0, 1.0, 2), (-10.0, -1.0, 3), (10.0, -1.0, 4)],
 )
 def test_advance_angle_quadrants_right_handed(n, v_a, quadrant):
-    # Right-handed: beta = atan2(v_a, 0.7 pi n D); quadrants per CONVENTIONS.md.
+    # Right-handed: beta = atan2(v_a, 0.7 pi n D); quadrants per docs/conventions.md.
     beta = jp.advance_angle(n, v_a, 0.2)
     assert float(beta) == pytest.approx(np.arctan2(v_a, 0.7 * np.pi * n * 0.2), abs=1e-15)
     assert int(jp.quadrant(beta)) == quadrant
@@ -40,14 +40,15 @@ def test_advance_angle_left_handed_is_paper_definition():
 
 
 def test_advance_angle_origin_has_zero_gradient():
-    # atan2(0, 0) has no derivative; the library returns 0 with a zero gradient instead of NaN (NOTES.md).
+    # atan2(0, 0) has no derivative; the library returns 0 with a zero gradient instead of NaN (docs/derivations.md,
+    # "Homogeneity and the origin").
     grad = jax.grad(lambda nv: kin.advance_angle(nv[0], nv[1], 0.1), argnums=0)(np.zeros(2))
     assert np.array_equal(np.asarray(grad), np.zeros(2))
     assert float(kin.advance_angle(0.0, 0.0, 0.1)) == 0.0
 
 
 def test_advance_ratio_round_trip():
-    # J = 0.7 pi tan(beta) (NOTES.md slip 1, corrected) and back, on the n > 0 branch.
+    # J = 0.7 pi tan(beta) (docs/derivations.md, errata item 1) and back, on the n > 0 branch.
     J = np.linspace(-3, 3, 61)
     beta = jp.angle_from_advance_ratio(J)
     assert np.allclose(np.asarray(jp.advance_ratio_from_angle(beta)), J, atol=1e-13)
@@ -66,7 +67,8 @@ def test_quadrant_edges():
 
 
 def test_pitch_angle_eq6():
-    # p/d = pi tan(phi): P/D 1.4 gives 24.02 deg (NOTES.md slip 3); 23.2 deg gives the paper's 1.3465.
+    # p/d = pi tan(phi): P/D 1.4 gives 24.02 deg (docs/derivations.md, errata item 3); 23.2 deg gives the paper's
+    # 1.3465.
     assert np.rad2deg(float(jp.pitch_angle_from_ratio(1.4))) == pytest.approx(24.02, abs=0.005)
     assert float(jp.pitch_ratio_from_angle(np.deg2rad(23.2))) == pytest.approx(1.3465, abs=5e-5)
     pd = np.linspace(0.3, 2.0, 18)

@@ -8,7 +8,8 @@ import jaxprop as jp
 
 
 def test_b4_70_open_water_reference(b4_70):
-    # CONVENTIONS.md: K_T(J=0) = 0.450, 10 K_Q(J=0) = 0.661 for B4-70 P/D 1.0 (half a unit of the last digit).
+    # docs/derivations.md, "Open water, double cover and momentum theory": K_T(J=0) = 0.450, 10 K_Q(J=0) = 0.661 for
+    # B4-70 P/D 1.0 (half a unit of the last digit).
     k_t, k_q, eta = jp.open_water(b4_70, 0.0)
     assert float(k_t) == pytest.approx(0.450, abs=5e-4)
     assert float(10 * k_q) == pytest.approx(0.661, abs=5e-4)
@@ -59,8 +60,9 @@ def test_efficiency_from_angle_matches_propeller(models):
 
 
 def test_h_model_efficiency_reaches_one_l_model_does_not(models):
-    # NOTES.md: the H-model has c_D = 0 where thrust and torque vanish together, so eta -> 1 there (the paper's
-    # objection); the L-model's eta_0 peaks well below 1 and falls back to 0 at zero thrust.
+    # docs/derivations.md, "Power balance and passivity": the H-model has c_D = 0 where thrust and torque vanish
+    # together, so eta -> 1 there (the paper's objection); the L-model's eta_0 peaks well below 1 and falls back to 0 at
+    # zero thrust.
     h, lm = models["H"], models["L"]
     J = np.linspace(0.0, 1.5, 30001)
     eta_h = np.asarray(jp.open_water(h, J)[2])

@@ -14,7 +14,7 @@ KINDS = ["O", "H", "L"]
 
 
 def numpy_thrust_torque(model, n, v_a, d=D, rho=RHO):
-    """NumPy oracle with atan2 and one cos/sin call per harmonic (right-handed, CONVENTIONS.md)."""
+    """NumPy oracle with atan2 and one cos/sin call per harmonic (right-handed, docs/conventions.md)."""
     v_p = 0.7 * np.pi * np.asarray(n) * d
     beta = np.arctan2(v_a, v_p)
     r2 = v_a**2 + v_p**2
@@ -24,12 +24,12 @@ def numpy_thrust_torque(model, n, v_a, d=D, rho=RHO):
 
 
 def test_bollard_numbers_both_handednesses(b4_70):
-    # CONVENTIONS.md: D = 0.1 m, rho = 1025, n = 20 rev/s, v_a = 0: T = 18.44 N > 0 and Q > 0 (right-handed);
-    # left-handed at n = -20: the same T and Q < 0.
+    # docs/derivations.md, "Check numbers": D = 0.1 m, rho = 1025, n = 20 rev/s, v_a = 0: T = 18.44 N > 0 and Q > 0
+    # (right-handed); left-handed at n = -20: the same T and Q < 0.
     right = jp.Propeller(b4_70, D, RHO)
     left = jp.Propeller(b4_70, D, RHO, handedness="left")
     t, q = right.thrust_torque(20.0, 0.0)
-    # The formula of CONVENTIONS.md with C_T(0) of the set, exactly; its printed 18.44 is truncated (18.4466).
+    # The formula of docs/conventions.md with C_T(0) of the set, exactly; its printed 18.44 is truncated (18.4466).
     c_t0 = float(b4_70.coefficients(0.0)[0])
     assert float(t) == pytest.approx(0.5 * RHO * c_t0 * (1.4 * np.pi) ** 2 * (np.pi * 0.01 / 4), rel=1e-14)
     assert float(t) == pytest.approx(18.44, abs=0.01)
@@ -54,8 +54,8 @@ def test_against_numpy_oracle_all_quadrants(b4_70):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_left_handed_mirrors_right_handed(models, kind):
-    # CONVENTIONS.md: a left-handed propeller at (n, v_a) gives the thrust of the right-handed one at (-n, v_a) and
-    # the opposite torque; the shaft power is the same.
+    # docs/conventions.md, "Left-handed propeller": a left-handed propeller at (n, v_a) gives the thrust of the
+    # right-handed one at (-n, v_a) and the opposite torque; the shaft power is the same.
     rng = np.random.default_rng(3)
     n, v_a = rng.uniform(-20, 20, (2, 200))
     right = jp.Propeller(models[kind], 0.3)
@@ -69,8 +69,9 @@ def test_left_handed_mirrors_right_handed(models, kind):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_passivity_identity(models, kind):
-    # NOTES.md: T v_a - Q omega = -0.5 rho A r^3 c_D(beta) for any coefficient model; c_D here from the model's
-    # drag_coefficient at beta = atan2 (an evaluation independent of the propeller's algebraic path).
+    # docs/derivations.md, "Power balance and passivity": T v_a - Q omega = -0.5 rho A r^3 c_D(beta) for any coefficient
+    # model; c_D here from the model's drag_coefficient at beta = atan2 (an evaluation independent of the propeller's
+    # algebraic path).
     rng = np.random.default_rng(4)
     n, v_a = rng.uniform(-20, 20, 300), rng.uniform(-4, 4, 300)
     prop = jp.Propeller(models[kind], 0.25, 1000.0)
@@ -157,8 +158,9 @@ def test_gradient_and_hessian_against_finite_differences(models, kind, handednes
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
 def test_origin_is_safe(models, kind, dtype):
-    # NOTES.md: T and Q are C^1 at n = v_a = 0 with value 0 and gradient 0; the Hessian is bounded (its value
-    # depends on the direction of approach; here it is the beta = 0 one). Everything finite, in float32 and float64,
+    # docs/derivations.md, "Homogeneity and the origin": T and Q are C^1 at n = v_a = 0 with value 0 and gradient 0;
+    # the Hessian has no limit there (it depends on the direction of approach); what is returned is a convention:
+    # the beta = 0 one for the Fourier model, 0 for the single-pass H/L path. Everything finite, in float32 and float64,
     # and the derivatives with respect to the model parameters are finite (zero) there too.
     prop = jp.Propeller(models[kind], 0.2)
     if dtype == jnp.float32:

@@ -64,8 +64,8 @@ def test_finite_values_and_derivatives(evaluators, case, n, v_a):
 @SETTINGS
 @given(n=speeds, v_a=speeds)
 def test_odd_symmetry(evaluators, case, n, v_a):
-    # NOTES.md: H and L have odd harmonics only, so T(-n, -v_a) = -T(n, v_a) and likewise Q; exact up to rounding
-    # (1e-14 of r^2-scaled magnitude).
+    # docs/derivations.md, "Symmetry of odd-harmonic models": H and L have odd harmonics only, so T(-n, -v_a) = -T(n,
+    # v_a) and likewise Q; exact up to rounding (1e-14 of r^2-scaled magnitude).
     f = evaluators[case][0]
     a = np.asarray(f(jnp.array([n, v_a])))
     b = np.asarray(f(jnp.array([-n, -v_a])))
@@ -77,8 +77,8 @@ def test_odd_symmetry(evaluators, case, n, v_a):
 @SETTINGS
 @given(n=speeds, v_a=speeds)
 def test_passivity_identity(evaluators, case, n, v_a):
-    # T v_a - Q omega = -0.5 rho A r^3 c_D (NOTES.md): two evaluations agree to 1e-12 of their magnitude; and the
-    # H and L models are passive (margin <= 0).
+    # T v_a - Q omega = -0.5 rho A r^3 c_D (docs/derivations.md, "Power balance and passivity"): two evaluations agree
+    # to 1e-12 of their magnitude; and the H and L models are passive (margin <= 0).
     margin, closed = np.asarray(evaluators[case][3](jnp.array([n, v_a])))
     assert abs(margin - closed) <= 1e-12 * (1.0 + abs(closed))
     if case[0] != "O":

@@ -13,7 +13,7 @@ def test_readme_example():
     assert blocks, "the README has a Python example"
     scope: dict = {}
     exec(blocks[0], scope)
-    # The numbers in the example's comments (CONVENTIONS.md and NOTES.md).
+    # The numbers in the example's comments (docs/derivations.md, "Check numbers").
     assert float(scope["T"]) == pytest.approx(18.45, abs=0.005)
     assert float(scope["Q"]) == pytest.approx(0.27, abs=0.005)
     assert float(scope["eta0"]) == pytest.approx(0.561, abs=5e-4)

@@ -19,7 +19,8 @@ def b4_70_14():
 
 
 def test_paper_l_model(paper_l):
-    # The issue: monotone, passive, C^2 except at the origin, not C^2 at the origin (NOTES.md, homogeneity).
+    # Monotone, passive, C^2 except at the origin, not C^2 at the origin (docs/derivations.md, "Homogeneity and the
+    # origin").
     r = check(paper_l)
     assert r["monotone_thrust"] and r["monotone_thrust_grid"] and r["passive"]
     assert r["min_drag_coefficient"] == pytest.approx(0.0273, abs=1e-15)
@@ -44,7 +45,8 @@ def test_h_model_is_passive_with_zero_minimum_drag(b4_70_14):
 
 
 def test_b4_70_pd14_thrust_not_monotone(b4_70_14):
-    # The issue: the criterion goes negative near beta = -97 deg, and the grid cross-check agrees.
+    # The criterion goes negative near beta = -97 deg (docs/derivations.md, "Monotonicity criterion"), and the grid
+    # cross-check agrees.
     m = monotonicity(b4_70_14)
     assert not m.monotone_thrust and m.thrust_margin < -1.0
     assert m.thrust_worst_beta_deg == pytest.approx(-97.0, abs=1.5)
@@ -57,7 +59,8 @@ def test_b4_70_pd14_thrust_not_monotone(b4_70_14):
 
 
 def test_criterion_is_dT_dn(b4_70_14):
-    # NOTES.md: dT/dn = 0.5 rho A (0.7 pi D) r g(beta) at fixed v_a; autodiff dT/dn against the criterion.
+    # docs/derivations.md, "Monotonicity criterion": dT/dn = 0.5 rho A (0.7 pi D) r g(beta) at fixed v_a; autodiff dT/dn
+    # against the criterion.
     prop = jp.Propeller(b4_70_14, 0.2, 1000.0)
     rng = np.random.default_rng(7)
     n, v_a = rng.uniform(-20, 20, 50), rng.uniform(-3, 3, 50)

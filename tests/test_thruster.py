@@ -54,7 +54,7 @@ def test_power_balance_at_every_point(t200, paper_l):
 
 def test_left_handed_mirror(paper_l):
     # A left-handed thruster at (-V, -n) gives the thrust of the right-handed one at (V, n), the opposite torque,
-    # the same current magnitude and the same powers (CONVENTIONS.md).
+    # the same current magnitude and the same powers (docs/conventions.md, "Left-handed propeller").
     right = Thruster.t200(paper_l)
     left = Thruster.t200(paper_l, handedness="left")
     dn_r, fr = right.rates(9.0, 30.0, 0.7)
