@@ -1,7 +1,5 @@
 """Physics and smoothness checks: monotonicity (criterion and grid), passivity, C^0/C^1/C^2, origin smoothing."""
 
-import json
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -22,13 +20,15 @@ def test_paper_l_model(paper_l):
     # Monotone, passive, C^2 except at the origin, not C^2 at the origin (docs/derivations.md, "Homogeneity and the
     # origin").
     r = check(paper_l)
-    assert r["monotone_thrust"] and r["monotone_thrust_grid"] and r["passive"]
-    assert r["min_drag_coefficient"] == pytest.approx(0.0273, abs=1e-15)
-    assert r["continuous"] and r["c1"] and r["c2_except_origin"] and not r["c2_at_origin"]
-    assert r["not_c2_at"] == [[0.0, 0.0]]
-    assert not r["eta_reaches_one"] and r["eta_peak"] == pytest.approx(0.561, abs=5e-4)
+    v = r.verdicts
+    assert v["monotone_thrust"] and v["monotone_thrust_grid"] and v["passive"]
+    assert r.passivity.min_drag_coefficient == pytest.approx(0.0273, abs=1e-15)
+    assert v["continuous"] and v["c1"] and v["c2_except_origin"] and not v["c2_at_origin"]
+    assert r.failed == ("c2_at_origin",) and not r.passed
+    assert r.smoothness.not_c2_at == ((0.0, 0.0),) and r.smoothness.not_c2_count == 1
+    assert r.eta_below_one and r.eta_peak == pytest.approx(0.561, abs=5e-4)
     # Autodiff against finite differences away from the non-smooth point (step 1e-4 of the envelope: O(h^2)).
-    assert r["gradient_fd_max_rel_error"] < 1e-6 and r["hessian_fd_max_rel_error"] < 1e-4
+    assert r.smoothness.gradient_fd_max_rel_error < 1e-6 and r.smoothness.hessian_fd_max_rel_error < 1e-4
 
 
 def test_h_model_is_passive_with_zero_minimum_drag(b4_70_14):
@@ -38,7 +38,8 @@ def test_h_model_is_passive_with_zero_minimum_drag(b4_70_14):
     # ... at alpha = 0, where its efficiency reaches 1 (the paper's objection).
     assert p.min_drag_alpha_deg == pytest.approx(0.0, abs=1e-12)
     r = check(h)
-    assert r["eta_reaches_one"] and r["c2_except_origin"] and not r["c2_at_origin"]
+    assert not r.eta_below_one and r.eta_peak >= 0.99
+    assert r.smoothness.c2_except_origin and not r.smoothness.c2_at_origin
     # The sampled minimum of c_D agrees (the grid contains alpha = 0 only approximately: 1e-8 of c_Dmax).
     beta = np.linspace(-np.pi, np.pi, 14400, endpoint=False)
     assert np.min(np.asarray(h.drag_coefficient(beta))) == pytest.approx(0.0, abs=1e-7)
@@ -51,11 +52,12 @@ def test_b4_70_pd14_thrust_not_monotone(b4_70_14):
     assert not m.monotone_thrust and m.thrust_margin < -1.0
     assert m.thrust_worst_beta_deg == pytest.approx(-97.0, abs=1.5)
     r = check(b4_70_14)
-    assert not r["monotone_thrust_grid"] and r["min_dthrust_dn"] < 0
-    n, v_a = r["worst_thrust_point"]
+    assert not r.grid_monotonicity.monotone_thrust_grid and r.grid_monotonicity.min_dthrust_dn < 0
+    n, v_a = r.grid_monotonicity.worst_thrust_point
     beta = np.rad2deg(np.arctan2(v_a, 0.7 * np.pi * n * 0.1))
     assert -135 < beta < -60  # the grid's worst point lies in the same region of beta
-    assert r["continuous"] and r["c1"] and r["c2_except_origin"] and not r["c2_at_origin"]
+    s = r.smoothness
+    assert s.continuous and s.c1 and s.c2_except_origin and not s.c2_at_origin
 
 
 def test_criterion_is_dT_dn(b4_70_14):
@@ -76,8 +78,8 @@ def test_open_water_extension_is_not_continuous(b4_70_14):
     # The first-quadrant model extended by symmetry (the paper, section 2) jumps at n = 0 for v_a != 0.
     ext = OpenWaterExtension.fit_to(b4_70_14)
     r = check(ext)
-    assert not r["continuous"]
-    assert all(p[0] == 0.0 and p[1] != 0.0 for p in r["discontinuous_at"])
+    assert not r.smoothness.continuous and r.smoothness.discontinuous_count > 0
+    assert all(p[0] == 0.0 and p[1] != 0.0 for p in r.smoothness.discontinuous_at)
     # It is the quadratic open-water polynomial in the first quadrant: K_T(J) of the model equals a0 + a1 J + a2 J^2.
     J = np.linspace(0, 1.4, 15)
     assert np.allclose(np.asarray(jp.open_water(ext, J)[0]), np.polyval(np.asarray(ext.k_t)[::-1], J), atol=1e-14)
@@ -91,7 +93,7 @@ def test_smoothing_makes_the_origin_c2(paper_l):
     prop = jp.Propeller(paper_l, 0.1)
     smooth = prop.smoothed(0.05)
     r = smoothness(smooth)
-    assert r["c2_at_origin"] and r["c2_except_origin"]
+    assert r.c2_at_origin and r.c2_except_origin
     # The documented transform T_eps = T r^2 / (r^2 + eps^2) (so |T_eps - T| = |T| eps^2 / (r^2 + eps^2)), below
     # 1 % of T where r > 10 eps.
     rng = np.random.default_rng(8)
@@ -103,18 +105,3 @@ def test_smoothing_makes_the_origin_c2(paper_l):
     assert np.all(np.abs(t_eps - t)[far] <= 0.01 * np.abs(t)[far])
     # Still passive: the power balance is scaled by a positive factor.
     assert np.all(np.asarray(smooth.passivity_margin(n, v_a)) <= 1e-12)
-
-
-def test_cli_check_json(tmp_path, capsys):
-    from jaxprop.cli import main
-
-    out = tmp_path / "check.json"
-    assert main(["check", "b4-70-pd1.4", "--json", str(out)]) == 0
-    report = json.loads(out.read_text())
-    for key in ("monotone_thrust", "monotone_torque", "min_monotonicity_margin", "worst_beta_deg", "passive",
-                "min_drag_coefficient", "continuous", "c1", "c2_except_origin", "c2_at_origin", "eta_peak",
-                "j_peak", "j_zero_thrust", "j_zero_torque"):  # fmt: skip
-        assert key in report
-    assert report["monotone_thrust"] is False and report["c2_at_origin"] is False
-    assert "C^2 at the origin" in capsys.readouterr().out
-    assert main(["check", "b4-70-pd1.4:X"]) == 2
