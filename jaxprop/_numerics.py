@@ -32,7 +32,13 @@ def parabolic_vertex(y0: float, y1: float, y2: float) -> tuple[float, float]:
 
 
 def zero_crossings(x: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Abscissae where sampled `values` change sign (strictly), by linear interpolation between samples."""
+    """Abscissae, ascending, where sampled `values` are zero on the closed interval [x[0], x[-1]]: each sample that is
+    exactly 0 (counted once, also at either end), and each strict sign change between neighbouring samples, placed
+    by linear interpolation. NaN samples are never zeros and break no crossing into two. `x` ascending."""
+    x = np.asarray(x, dtype=float)
+    values = np.asarray(values, dtype=float)
+    exact = x[values == 0]
     s = np.sign(values)
     idx = np.flatnonzero(s[:-1] * s[1:] < 0)
-    return x[idx] - values[idx] * (x[idx + 1] - x[idx]) / (values[idx + 1] - values[idx])
+    between = x[idx] - values[idx] * (x[idx + 1] - x[idx]) / (values[idx + 1] - values[idx])
+    return np.sort(np.concatenate([exact, between]))

@@ -164,59 +164,92 @@ def _source(source: str, scaling: str = "plain"):
     return model, jp.data.info(source)
 
 
-def _print_facts(facts) -> None:
-    """Print an `OpenWaterFacts` (jaxprop.open_water)."""
-    print(f"  K_T(0) = {facts.kt0:.4f}, 10 K_Q(0) = {10 * facts.kq0:.4f}")
-    print(
-        f"  zero thrust at J = {facts.j_zero_thrust:.4f} (beta = {facts.beta_zero_thrust_deg:.2f} deg), "
-        f"zero torque at J = {facts.j_zero_torque:.4f} (beta = {facts.beta_zero_torque_deg:.2f} deg)"
-    )
-    print(f"  peak eta_0 = {facts.eta_peak:.4f} at J = {facts.j_peak:.4f}")
+def _print_facts(facts, missing: str = "none in the first quadrant") -> None:
+    """Print an `OpenWaterFacts` (jaxprop.open_water); a NaN fact is printed as `missing` (e.g. "not reached in the
+    table")."""
+    import math
+
+    def number(value: float, fmt: str) -> str:
+        return format(value, fmt) if math.isfinite(value) else missing
+
+    if math.isfinite(facts.kt0) or math.isfinite(facts.kq0):
+        print(f"  K_T(0) = {number(facts.kt0, '.4f')}, 10 K_Q(0) = {number(10 * facts.kq0, '.4f')}")
+    else:
+        print(f"  K_T(0), K_Q(0): {'no J = 0 row in the table' if 'table' in missing else missing}")
+    for what, j, beta in (
+        ("thrust", facts.j_zero_thrust, facts.beta_zero_thrust_deg),
+        ("torque", facts.j_zero_torque, facts.beta_zero_torque_deg),
+    ):
+        at = f"J = {j:.4f} (beta = {beta:.2f} deg)" if math.isfinite(j) else missing
+        print(f"  zero {what}: {at}")
+    if math.isfinite(facts.eta_peak):
+        print(f"  peak eta_0 = {facts.eta_peak:.4f} at J = {facts.j_peak:.4f}")
+    else:
+        print(f"  peak eta_0: {missing}")
 
 
 def _data_list(args: argparse.Namespace) -> int:
+    import math
+
     import jaxprop as jp
 
-    print(f"{'name':<14} {'Z':>2} {'AE/A0':>6} {'P/D':>5} {'phi [deg]':>9}  defects")
-    for name in jp.data.names():
-        meta = jp.data.info(name)
-        defects = ", ".join(d["coefficient"] for d in meta["defects"]) or "-"
+    print(f"{'name':<24} {'kind':<10} {'Z':>2} {'AE/A0':>6} {'P/D':>5} {'phi [deg]':>9} {'nozzle':>6}  defects")
+    for e in jp.data.catalogue():
+        phi = float(jp.pitch_angle_from_ratio(e.pitch_ratio))
+        defects = ", ".join(e.defects) or "-"
+        if e.corrected:
+            defects += f" ({', '.join(e.corrections)} corrected)"
         print(
-            f"{name:<14} {meta['blades']:>2} {meta['area_ratio']:>6.2f} {meta['pitch_ratio']:>5.2f} "
-            f"{meta['pitch_angle_deg']:>9.2f}  {defects}"
+            f"{e.name:<24} {e.kind:<10} {e.blades:>2} {e.area_ratio:>6.2f} {e.pitch_ratio:>5.2f} "
+            f"{math.degrees(phi):>9.2f} {e.nozzle or '-':>6}  {defects}"
         )
     return 0
 
 
 def _data_show(args: argparse.Namespace) -> int:
+    import warnings
+
     import numpy as np
 
     import jaxprop as jp
     from jaxprop.open_water import open_water_facts
 
-    obj, meta = _source(args.source, args.scaling)
+    try:
+        # Catalogue names (the bundled sets, NAME:corrected, ka4-70-19a-pd1.4) carry their own metadata; their known
+        # defects are printed below, not warned.
+        entry = jp.data.entry(args.source)
+    except KeyError:
+        obj, meta = _source(args.source, args.scaling)
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+            obj, meta = entry.load(), entry.info()
     print(f"{args.source}:")
     for key in ("title", "series", "blades", "area_ratio", "pitch_ratio", "pitch_angle_deg", "nozzle", "harmonics"):
         if key in meta:
             print(f"  {key}: {meta[key]}")
-    for key in ("publication", "original_tests", "scaling_undone", "path", "checksum"):
+    for key in ("publication", "original_tests", "scaling_undone", "corrections", "path", "checksum"):
         if key in meta:
             print(f"  {key}: {meta[key]}")
+    base = meta.get("name", args.source.partition(":")[0])
     for d in meta.get("defects", []):
-        print(f"  known defect {d['coefficient']}: {d['description']}")
+        print(f"  known defect {d['coefficient']}: {jp.data.defect_description(base, d)}")
     if isinstance(obj, jp.FourierModel):
         print(f"  Fourier series, K = {obj.harmonics} harmonics")
         _print_facts(open_water_facts(obj))
+    elif isinstance(obj, jp.BSeriesPolynomial | jp.KaNozzlePolynomial):
+        print(f"  open-water polynomial, valid for 0 <= J <= {obj.zero_thrust_advance_ratio:.4f} (zero thrust)")
+        _print_facts(open_water_facts(obj), missing="not reached")
     elif isinstance(obj, jp.data.Samples):
         b = np.rad2deg(obj.beta)
         print(f"  {b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg")
+        print("  first quadrant (0 <= beta < 90 deg), interpolated between the samples:")
+        _print_facts(obj.facts(), missing="not reached in the samples")
     elif isinstance(obj, jp.data.OpenWaterTable):
         print(f"  open-water table, {obj.J.size} rows, J from {obj.J.min():.3f} to {obj.J.max():.3f}")
-        print(f"  K_T(J = {obj.J[0]:g}) = {obj.k_t[0]:.4f}, 10 K_Q = {10 * obj.k_q[0]:.4f}")
-        eta = obj.J * obj.k_t / (2 * np.pi * obj.k_q)
-        i = int(np.argmax(np.where(obj.k_t > 0, eta, -np.inf)))
-        print(f"  peak eta_0 (tabulated) = {eta[i]:.4f} at J = {obj.J[i]:.3f}")
-    else:
+        print("  interpolated between the rows:")
+        _print_facts(obj.facts(), missing="not reached in the table")
+    elif isinstance(obj, jp.data.ThrusterData):
         kt = obj.thrust / (obj.rho * obj.n**2 * obj.diameter**4)
         ahead = obj.n > 0
         print(
@@ -226,13 +259,27 @@ def _data_show(args: argparse.Namespace) -> int:
         print(f"  torque {'measured' if obj.torque is not None else 'not measured'}")
         if np.any(ahead):
             print(f"  T / (rho n^2 D^4) for n > 0: mean {np.mean(kt[ahead]):.4f}, sd {np.std(kt[ahead]):.4f}")
+    else:
+        print(f"  {type(obj).__name__} model")
+        _print_facts(open_water_facts(obj))
     return 0
 
 
 def _data_check(args: argparse.Namespace) -> int:
+    import warnings
+
     import jaxprop as jp
 
-    obj, meta = _source(args.source, args.scaling)
+    try:
+        # Catalogue names (the bundled sets, NAME:corrected, ka4-70-19a-pd1.4) carry their own metadata; their known
+        # defects are printed below, not warned.
+        entry = jp.data.entry(args.source)
+    except KeyError:
+        obj, meta = _source(args.source, args.scaling)
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+            obj, meta = entry.load(), entry.info()
     if not isinstance(obj, jp.FourierModel):
         print(f"{args.source}: read without error (validation checks apply to Fourier series only)")
         return 0
@@ -481,13 +528,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     data = sub.add_parser("data", help="bundled and user data: list, show, check")
     data_sub = data.add_subparsers(dest="data_command", required=True)
-    data_sub.add_parser("list", help="list the bundled four-quadrant sets").set_defaults(func=_data_list)
+    data_sub.add_parser(
+        "list", help="list the bundled sources: four-quadrant sets, their corrected variants, ka4-70-19a-pd1.4"
+    ).set_defaults(func=_data_list)
     for name, func, text in (
         ("show", _data_show, "metadata and open-water facts of a bundled set or a data file"),
         ("check", _data_check, "validate a bundled set or a data file (exit status 1 if there are findings)"),
     ):
         cmd = data_sub.add_parser(name, help=text)
-        cmd.add_argument("source", help="a bundled name (see 'jaxprop data list') or a CSV file")
+        cmd.add_argument("source", help="a bundled name (see 'jaxprop data list'), any source, or a CSV file")
         cmd.add_argument(
             "--scaling",
             choices=["plain", "published"],

@@ -259,7 +259,7 @@ def test_thruster_samples_with_torque_and_left_hand(tmp_path):
 
 
 BAD_FILES = [
-    ("fourier", "k,A_T,B_T,A_Q\n0,1,0,1\n", "missing column", "B_Q", None),
+    ("fourier", "k,A_T,B_T,A_Q\n0,1,0,1\n", "missing column", "B_Q", 1),
     ("fourier", "k,A_T,B_T,A_Q,BQ\n0,1,0,1,0\n", "did you mean 'B_Q'", "BQ", 1),
     ("fourier", "k,A_T,B_T,A_Q,B_Q\n0,1,0,1,0\n1,x1,0,1,0\n", "not a number: 'x1'", "A_T", 3),
     ("fourier", "k,A_T,B_T,A_Q,B_Q\n0,1,0,nan,0\n", "must be finite", "A_Q", 2),
@@ -276,7 +276,7 @@ BAD_FILES = [
     ("samples", "beta_deg,C_T,C_Q\n10,0.2,0.03\n-350,0.1,0.01\n", "appears twice", "beta_deg", 3),
     ("open_water", "J,K_T,K_Q\n0,0.4,0.06\n-0.1,0.5,0.07\n", "must be >= 0", "J", 3),
     ("thruster", "# rho: 1000\nn,v_a,T\n10,0,5\n", "missing metadata line '# diameter", None, None),
-    ("thruster", "# diameter: -1\n# rho: 1000\nn,v_a,T\n10,0,5\n", "'diameter' must be finite and > 0", None, None),
+    ("thruster", "# diameter: -1\n# rho: 1000\nn,v_a,T\n10,0,5\n", r"'diameter' must lie in 0\.005\.\.20 m", None, 1),
 ]
 
 
