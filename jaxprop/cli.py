@@ -10,10 +10,12 @@ import sys
 from collections.abc import Sequence
 
 
-def _configure_jax() -> None:
+def configure_jax() -> None:
     """float64, and JAX's persistent compilation cache (a second run of a command skips most compilation).
 
-    The cache lives in $JAXPROP_CACHE_DIR, default ~/.cache/jaxprop/jax; JAXPROP_CACHE_DIR="" switches it off.
+    The CLI calls this before it computes anything (the library itself never changes JAX's settings); scripts that
+    want the CLI's behaviour call it too. The cache lives in $JAXPROP_CACHE_DIR, default ~/.cache/jaxprop/jax;
+    JAXPROP_CACHE_DIR="" switches it off.
     """
     import os
 
@@ -27,56 +29,107 @@ def _configure_jax() -> None:
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
+def _finite(flag: str, value: float | None, low: float | None = None, high: float | None = None) -> float | None:
+    """A command-line number: finite and within [low, high] (None passes through)."""
+    import math
+
+    if value is None:
+        return None
+    if not math.isfinite(value):
+        raise ValueError(f"{flag} must be a finite number, got {value}")
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise ValueError(f"{flag} must be from {low:g} to {high:g}, got {value:g}")
+    return value
+
+
+def _positive(flag: str, value: float | None) -> float | None:
+    _finite(flag, value)
+    if value is not None and not value > 0:
+        raise ValueError(f"{flag} must be > 0, got {value:g}")
+    return value
+
+
+def _read_config(path: str) -> dict:
+    """The settings of a fit config file, or of a result file (its `config`), as a dict; errors name the file."""
+    from pathlib import Path
+
+    from jaxprop.fitting._result import _read_json
+
+    doc = _read_json(Path(path))
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: a fit config must be a JSON object of settings, got {type(doc).__name__}")
+    if doc.get("format") is not None:  # a result file: rerun its config
+        doc = doc.get("config")
+        if not isinstance(doc, dict):
+            raise ValueError(f"{path}: field 'config' must be an object")
+    doc = dict(doc)
+    doc.pop("source", None)
+    return doc
+
+
 def _fit_config(args: argparse.Namespace):
-    import json
     import math
 
     from jaxprop.fitting import FitConfig
 
-    base: dict = {}
-    if args.config:
-        try:
-            base = json.loads(open(args.config).read())
-        except (OSError, json.JSONDecodeError) as error:
-            raise ValueError(f"{args.config}: cannot read the fit config ({error})") from None
-        base = base.get("config", base)
-        base.pop("source", None)
+    base: dict = _read_config(args.config) if args.config else {}
+    where = args.config or "fit config"
     if args.model:
         base["model"] = args.model
     if args.pitch_angle is not None:
-        base["pitch_angle"] = math.radians(args.pitch_angle)
+        base["pitch_angle"] = math.radians(_finite("--pitch-angle", args.pitch_angle, -89.0, 89.0))
+        base.pop("pitch_angle_deg", None)
     if args.pitch_ratio is not None:
-        if args.pitch_ratio <= 0:
-            raise ValueError(f"--pitch-ratio must be > 0, got {args.pitch_ratio}")
-        base["pitch_angle"] = math.atan(args.pitch_ratio / math.pi)
+        # P/D of real propellers lies in 0.3..2 (B-series 0.5..1.4); beyond 0.05..5 it is a typo or garbage.
+        base["pitch_angle"] = math.atan(_finite("--pitch-ratio", args.pitch_ratio, 0.05, 5.0) / math.pi)
+        base.pop("pitch_angle_deg", None)
     if args.beta_range:
-        base["beta_range"] = [math.radians(x) for x in args.beta_range]
+        lo, hi = (_finite("--beta-range", x, -360.0, 360.0) for x in args.beta_range)
+        if not lo < hi:
+            raise ValueError(f"--beta-range needs LO < HI (degrees), got {lo:g} {hi:g}")
+        base["beta_range"] = [math.radians(lo), math.radians(hi)]
+        base.pop("beta_range_deg", None)
     for key in ("thrust_weight", "torque_weight", "efficiency_weight"):
         if getattr(args, key) is not None:
-            base[key] = getattr(args, key)
+            base[key] = _finite("--" + key.replace("_", "-"), getattr(args, key), 0.0, 1e6)
     if args.fit_pitch_angle:
         base["fit_pitch_angle"] = True
     if args.unconstrained:
         base["constrained"] = False
-    fixed = dict(base.get("fixed", {}))
+    fixed = base.get("fixed", {})
+    if not isinstance(fixed, dict):
+        raise ValueError(f"{where}: field 'fixed' must be an object of parameter values")
+    fixed = dict(fixed)
     for item in args.fix or []:
         name, sep, value = item.partition("=")
         try:
-            number = float(value)
+            number = float(value) if value.isascii() and "_" not in value else None
         except ValueError:
             number = None
-        if not sep or number is None:
-            raise ValueError(f"--fix expects NAME=VALUE (angles in degrees), got {item!r}")
+        if not sep or number is None or not math.isfinite(number):
+            raise ValueError(f"--fix expects NAME=VALUE with a finite number (angles in degrees), got {item!r}")
         fixed[name] = math.radians(number) if name in ("o_l", "o_d", "pitch_angle") else number
     base["fixed"] = fixed
-    try:
-        return FitConfig.from_json(base)
-    except TypeError as error:
-        raise ValueError(f"fit config: {error}") from None
+    return FitConfig.from_json(base, where)
+
+
+def _figure_path(plot: str, stem: str) -> str:
+    """`--plot`: a file name (its suffix gives the format), or an existing directory, in which the figure is named
+    after the source (so that fits of different sources never overwrite each other's figures)."""
+    from pathlib import Path
+
+    path = Path(plot)
+    if path.is_dir() or plot.endswith(("/", "\\")):
+        return str(path / f"{stem}-fit.png")
+    if path.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ValueError(f"--plot {plot}: give a .png, .svg or .pdf file name, or an existing directory")
+    return plot
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from jaxprop import fitting
+    from pathlib import Path
+
+    from jaxprop import fitting, sources
 
     config = _fit_config(args)
     bollard = (args.bollard_speed, args.bollard_thrust)
@@ -84,12 +137,25 @@ def _fit(args: argparse.Namespace) -> int:
         raise ValueError("--bollard-speed and --bollard-thrust go together (and --bollard-torque with them)")
     if args.bollard_torque is not None and args.bollard_speed is None:
         raise ValueError("--bollard-torque needs --bollard-speed and --bollard-thrust")
-    result = fitting.fit(args.source, config, on_failure="return")
+    _finite("--bollard-speed", args.bollard_speed)
+    _positive("--bollard-thrust", args.bollard_thrust)
+    _positive("--bollard-torque", args.bollard_torque)
+    _positive("--diameter", args.diameter)
+    _positive("--rho", args.rho)
+    if args.out and Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out}: is a directory; give the result file's name (e.g. {args.out}/fit.json)")
+    if args.out and not args.out.lower().endswith(".json"):
+        raise ValueError(f"--out {args.out}: the result file's name must end in .json")
+    stem = Path(args.source).name
+    stem = stem.rsplit(".", 1)[0] if stem.lower().endswith((".csv", ".json")) else stem
+    figure = _figure_path(args.plot, stem.replace(":", "-")) if args.plot else None
+    source = sources.resolve(args.source, scaling=args.scaling)
+    if args.bollard_speed is not None and args.diameter is None and source.diameter is None:
+        raise ValueError("--bollard-speed: give the propeller --diameter (the data do not state it)")
+    result = fitting.fit(source, config, on_failure="return", accept_poor=args.accept_poor)
     if result.success and args.bollard_speed is not None:
-        diameter = args.diameter if args.diameter is not None else result.source.get("diameter")
-        rho = args.rho if args.rho is not None else result.source.get("rho", 1025.0)
-        if diameter is None:
-            raise ValueError("--bollard-speed: give the propeller --diameter (the data do not state it)")
+        diameter = args.diameter if args.diameter is not None else source.diameter
+        rho = args.rho if args.rho is not None else (source.rho or 1025.0)
         result = result.with_bollard_correction(
             diameter, args.bollard_speed, args.bollard_thrust, args.bollard_torque, rho=rho
         )
@@ -98,15 +164,12 @@ def _fit(args: argparse.Namespace) -> int:
         print(f"jaxprop fit: the fit failed; {'nothing written' if args.out else 'no result'}", file=sys.stderr)
         return 1
     if args.out:
-        fitting.write_fit(result, args.out)
-        print(f"wrote {args.out}")
-    if args.plot:
-        from pathlib import Path
-
+        print(f"wrote {fitting.write_fit(result, args.out)}")
+    if figure:
         from jaxprop import plots
 
-        data, _ = fitting.fit_data(args.source, config)
-        print(f"wrote {plots.fit_figure(result, data, Path(args.plot) / 'fit.png')}")
+        data, _ = fitting.fit_data(source, config)
+        print(f"wrote {plots.fit_figure(result, data, figure)}")
     return 0
 
 
@@ -147,21 +210,16 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _source(source: str, scaling: str = "plain"):
-    """A bundled name or a data file: returns (object, metadata). Objects: FourierModel, Samples, OpenWaterTable,
-    ThrusterData."""
-    import warnings
-    from pathlib import Path
+    """The `data` commands' view of a source (jaxprop.sources): returns (object, metadata)."""
+    from jaxprop import sources
 
-    import jaxprop as jp
-
-    if Path(source).is_file() or source.endswith(".csv"):
-        return jp.data.read(source, scaling=scaling), {"path": source, "checksum": jp.data.checksum(source)}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", jp.data.DataDefectWarning)
-        model = jp.data.load(source)
-    for w in caught:
-        print(f"warning: {w.message}", file=sys.stderr)
-    return model, jp.data.info(source)
+    src = sources.resolve(source, scaling=scaling)
+    meta = dict(src.metadata)
+    if src.checksum:
+        meta.setdefault("checksum", src.checksum)
+    if source.lower().endswith((".csv", ".json")):
+        meta.setdefault("path", source)
+    return src.obj, meta
 
 
 def _print_facts(facts, missing: str = "none in the first quadrant") -> None:
@@ -293,123 +351,88 @@ def _data_check(args: argparse.Namespace) -> int:
     return 1
 
 
-def _model(source: str):
-    """A coefficient model from a source: a bundled name (O-model), NAME:H (Healey's approximation of it),
-    NAME:openwater (its first-quadrant curves as the open-water model extended by symmetry), 'paper' (the paper's
-    L-model), a fit result JSON (L or H), or a Fourier CSV file."""
-    import warnings
+def _model(source: str, scaling: str = "plain"):
+    """A coefficient model from a source (the grammar of jaxprop.sources); data-only sources are refused with a
+    message that says what to give instead."""
+    from jaxprop import sources
 
-    import jaxprop as jp
-    from jaxprop.open_water import OpenWaterExtension
-
-    if source == "paper":
-        return jp.LModel.paper()
-    if source.endswith(".json"):
-        return jp.load_fit(source)
-    if source.endswith(".csv"):
-        obj = jp.data.read(source)
-        if not isinstance(obj, jp.FourierModel):
-            raise ValueError(f"{source}: a model is needed here (Fourier coefficients, a fit JSON or a bundled name)")
-        return obj
-    name, _, kind = source.partition(":")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
-        model = jp.data.load(name)
-    if kind == "":
-        return model
-    if kind.upper() == "H":
-        return jp.HModel.from_model(model, jp.data.info(name)["pitch_angle"])
-    if kind.lower() == "openwater":
-        return OpenWaterExtension.fit_to(model)
-    raise ValueError(f"source {source!r}: the suffix after ':' must be H or openwater")
+    return sources.resolve(source, scaling=scaling).model(f"jaxprop with {source}")
 
 
 def _check(args: argparse.Namespace) -> int:
-    import json
-    import math
-
-    from jaxprop._io import atomic_write_text
+    from jaxprop._io import atomic_write_text, dumps_strict
     from jaxprop.smoothness import check
 
     model = _model(args.source)
     report = check(model, args.diameter, args.rho, args.n_max, args.v_max, args.smooth, args.points)
+    env, mono, grd, pas = report.envelope, report.monotonicity, report.grid_monotonicity, report.passivity
+    smo = report.smoothness
+    verdict = report.verdicts
     yes = {True: "yes", False: "NO"}
-    print(f"{args.source} ({type(model).__name__}); envelope |n| <= {args.n_max} rev/s, |v_a| <= {args.v_max} m/s, "
-          f"D = {args.diameter} m{f', origin smoothing {args.smooth} m/s' if args.smooth else ''}")  # fmt: skip
+
+    def points(p):
+        return str([list(x) for x in p[:3]])
+
+    smoothing = f", origin smoothing {env.origin_radius} m/s" if env.origin_radius else ""
+    print(f"{args.source} ({report.model}); envelope |n| <= {env.n_max} rev/s, |v_a| <= {env.v_max} m/s, "
+          f"D = {env.diameter} m{smoothing}")  # fmt: skip
     rows = [
-        ("thrust monotone in n (criterion)", yes[report["monotone_thrust"]],
-         f"min g = {report['min_monotonicity_margin']:.4g} at beta = {report['worst_beta_deg']:.2f} deg"),
-        ("thrust monotone in n (grid)", yes[report["monotone_thrust_grid"]],
-         f"min dT/dn = {report['min_dthrust_dn']:.4g} N s at (n, v_a) = {report['worst_thrust_point']}"),
-        ("torque monotone in n (criterion)", yes[report["monotone_torque"]],
-         f"min g = {report['torque_monotonicity_margin']:.4g} at beta = {report['torque_worst_beta_deg']:.2f} deg"),
-        ("passive (c_D >= 0)", yes[report["passive"]],
-         f"min c_D = {report['min_drag_coefficient']:.4g} at beta = {report['min_drag_beta_deg']:.2f} deg"),
-        ("efficiency reaches 1", "yes" if report["eta_reaches_one"] else "no",
-         f"peak eta_0 = {report['eta_peak']:.4f} at J = {report['j_peak']:.4f}"),
-        ("zero thrust / zero torque", "", f"J = {report['j_zero_thrust']:.4f} / {report['j_zero_torque']:.4f}"),
-        ("C^0 (continuous)", yes[report["continuous"]], f"jumps at {report['discontinuous_at'][:3]}" if
-         report["discontinuous_at"] else ""),
-        ("C^1", yes[report["c1"]], f"gradient vs FD: {report['gradient_fd_max_rel_error']:.2g} relative"),
-        ("C^2 except at the origin", yes[report["c2_except_origin"]],
-         f"Hessian vs FD of gradients: {report['hessian_fd_max_rel_error']:.2g} relative"),
-        ("C^2 at the origin", yes[report["c2_at_origin"]], "not C^2 at " + str(report["not_c2_at"][:3]) if
-         report["not_c2_at"] else ""),
+        ("thrust monotone in n (criterion)", yes[mono.monotone_thrust],
+         f"min g = {mono.thrust_margin:.4g} at beta = {mono.thrust_worst_beta_deg:.2f} deg"),
+        ("thrust monotone in n (grid)", yes[verdict["monotone_thrust_grid"]],
+         f"min dT/dn = {grd.min_dthrust_dn:.4g} N s at (n, v_a) = {list(grd.worst_thrust_point)}"),
+        ("torque monotone in n (criterion)", yes[mono.monotone_torque],
+         f"min g = {mono.torque_margin:.4g} at beta = {mono.torque_worst_beta_deg:.2f} deg"),
     ]  # fmt: skip
-    for label, verdict, detail in rows:
-        print(f"  {label:<34} {verdict:<4} {detail}")
+    k4 = report.smoothed_monotonicity
+    if k4 is not None:
+        rows[1:1] = [("  smoothed: thrust g_4 >= 0", yes[k4.monotone_thrust],
+                      f"min g_4 = {k4.thrust_margin:.4g} at beta = {k4.thrust_worst_beta_deg:.2f} deg")]  # fmt: skip
+        rows.append(("  smoothed: torque g_4 >= 0", yes[k4.monotone_torque],
+                     f"min g_4 = {k4.torque_margin:.4g} at beta = {k4.torque_worst_beta_deg:.2f} deg"))  # fmt: skip
+    rows += [
+        ("torque monotone in n (grid)", yes[verdict["monotone_torque_grid"]],
+         f"min dQ/dn = {grd.min_dtorque_dn:.4g} N m s at (n, v_a) = {list(grd.worst_torque_point)}"),
+        ("passive (c_D >= 0)", yes[verdict["passive"]],
+         f"min c_D = {pas.min_drag_coefficient:.4g} at beta = {pas.min_drag_beta_deg:.2f} deg"),
+        ("efficiency below 1", yes[verdict["eta_below_one"]],
+         f"peak eta_0 = {report.eta_peak:.4f} at J = {report.j_peak:.4f}"),
+        ("zero thrust / zero torque", "", f"J = {report.j_zero_thrust:.4f} / {report.j_zero_torque:.4f}"),
+        ("C^0 (continuous)", yes[verdict["continuous"]],
+         f"{smo.discontinuous_count} points jump, e.g. {points(smo.discontinuous_at)}" if smo.discontinuous_count
+         else ""),
+        ("C^1", yes[verdict["c1"]], f"gradient vs FD: {smo.gradient_fd_max_rel_error:.2g} relative"),
+        ("C^2 except at the origin", yes[verdict["c2_except_origin"]],
+         f"Hessian vs FD of gradients: {smo.hessian_fd_max_rel_error:.2g} relative"),
+        ("C^2 at the origin", yes[verdict["c2_at_origin"]],
+         f"not C^2 at {points(smo.not_c2_at)}" if smo.not_c2_count else ""),
+    ]  # fmt: skip
+    if smo.non_finite_points:
+        rows.append(("non-finite values or derivatives", "", f"at {smo.non_finite_points} grid points"))
+    for label, answer, detail in rows:
+        print(f"  {label:<34} {answer:<4} {detail}")
+    print("all checks pass" if report.passed else f"checks that say no: {', '.join(report.failed)}")
     if args.json:
-        clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in report.items()}
-        atomic_write_text(args.json, json.dumps(clean, indent=2) + "\n")
+        atomic_write_text(args.json, dumps_strict(report.to_json()))
         print(f"wrote {args.json}")
-    return 0
+    return 0 if report.passed else 1
 
 
 def _grid(args: argparse.Namespace) -> int:
-    import numpy as np
-
     import jaxprop as jp
     from jaxprop import grid
-    from jaxprop._io import atomic_write_bytes, atomic_write_text
 
+    # Everything cheap is checked before the model is loaded: the axes, the output's suffix and size.
+    n_axis = grid.grid_axis(*args.n, name="--n")
+    v_axis = grid.grid_axis(*args.va, name="--va")
+    quantities = tuple(q.strip() for q in args.quantities.split(","))
     model = _model(args.source)
     prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
-    quantities = tuple(q.strip() for q in args.quantities.split(","))
-    n0, n1, nn = args.n
-    v0, v1, nv = args.va
-    if nn < 1 or nv < 1 or nn != int(nn) or nv != int(nv):
-        raise ValueError("--n and --va take LO HI COUNT with COUNT a whole number >= 1")
-    n_axis = np.linspace(n0, n1, int(nn))
-    v_axis = np.linspace(v0, v1, int(nv))
-    out = grid.evaluate_grid(prop, n_axis, v_axis, quantities, args.derivatives)
-    n, v = np.meshgrid(n_axis, v_axis, indexing="ij")
-    if args.out.endswith(".npz"):
-        import io
-
-        buffer = io.BytesIO()
-        np.savez(buffer, n=n, v_a=v, **out)
-        atomic_write_bytes(args.out, buffer.getvalue())
-    elif args.out.endswith(".csv"):
-        columns = {"n": n.ravel(), "v_a": v.ravel()}
-        for key, value in out.items():
-            flat = value.reshape(n.size, -1)
-            if flat.shape[1] == 1:
-                columns[key] = flat[:, 0]
-            else:
-                names = ["n", "v_a"]
-                for j in range(flat.shape[1]):
-                    idx = np.unravel_index(j, value.shape[2:])
-                    columns[f"{key}_" + "_".join(names[i] for i in idx)] = flat[:, j]
-        header = ",".join(columns)
-        body = np.column_stack(list(columns.values()))
-        import io
-
-        text = io.StringIO()
-        np.savetxt(text, body, delimiter=",", header=header, comments="", fmt="%.17g")
-        atomic_write_text(args.out, text.getvalue())
-    else:
-        raise ValueError(f"--out must end in .npz or .csv, got {args.out!r}")
-    print(f"wrote {args.out}: {n.size} points, {', '.join(out)}")
+    written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives,
+                              progress=grid.text_progress(sys.stderr), max_points=args.max_points,
+                              max_memory=args.max_memory * 1024**2)  # fmt: skip
+    print(f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
+          f"{', '.join(written.keys[2:])}")  # fmt: skip
     return 0
 
 
@@ -425,28 +448,44 @@ def _bench(args: argparse.Namespace) -> int:
 
 def _plot(args: argparse.Namespace) -> int:
     import jaxprop as jp
-    from jaxprop import plots
+    from jaxprop import plots, sources
 
-    model = _model(args.source)
+    source = sources.resolve(args.source)
+    model = source.model("plot")
     if not isinstance(model, jp.FourierModel):
-        raise ValueError(f"{args.source}: plot needs a data set (a bundled name or a Fourier CSV) as SOURCE")
-    name = args.source.partition(":")[0]
+        raise ValueError(
+            f"{args.source}: plot draws the paper's figures of a four-quadrant data set (a bundled name, "
+            "NAME:corrected or a Fourier CSV); for a fitted model use jaxprop fit SOURCE --plot FILE"
+        )
     if args.fit:
         fit_model = jp.load_fit(args.fit)
         if not isinstance(fit_model, jp.LModel):
-            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds an H-model")
+            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds another model")
         pitch_angle = float(fit_model.pitch_angle)
     else:
-        result = jp.fit(args.source if args.source.endswith(".csv") else name)
+        result = jp.fit(source)
         fit_model, pitch_angle = result.model, result.params["pitch_angle"]
+    _positive("--diameter", args.diameter)
+    _positive("--n-max", args.n_max)
     files = plots.paper_figures(model, pitch_angle, args.out, fit_model, args.format, args.diameter, args.n_max)
     for f in files:
         print(f"wrote {f}")
     return 0
 
 
+SOURCE_HELP = (
+    "paper; a bundled name (jaxprop data list), optionally NAME:corrected, NAME:H or NAME:openwater; "
+    "ka4-70-19a-pd<P/D>; bseries-<Z>-<AE/A0>-pd<P/D>; a fit result .json; a data .csv (docs/data-formats.md)"
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="jaxprop", description="Four-quadrant propeller models in JAX.")
+    parser = argparse.ArgumentParser(
+        prog="jaxprop",
+        description="Four-quadrant propeller models in JAX.",
+        epilog="Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input; 130 interrupted.",
+    )
+    parser.add_argument("--version", action="version", version=f"jaxprop {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     report = sub.add_parser("report", help="open-water table and four-quadrant thrust/torque of the paper's L-model")
     report.add_argument("--diameter", type=float, default=0.1, help="propeller diameter D in m (default 0.1)")
@@ -461,8 +500,17 @@ def build_parser() -> argparse.ArgumentParser:
         "data's P/D by eq. 6, or --pitch-ratio/--pitch-angle): the L-model depends on it only through phi - o_L and "
         "phi - o_D, so it can be fitted only with one offset fixed (--fit-pitch-angle --fix o_d=0).",
     )
-    fit.add_argument("source", help="a bundled name, ka4-70-19a-pd<P/D>, or a CSV data file")
-    fit.add_argument("--model", choices=["L", "H"], default=None, help="model to fit (default L)")
+    fit.add_argument("source", help=SOURCE_HELP)
+    fit.add_argument(
+        "--scaling",
+        choices=["plain", "published"],
+        default="plain",
+        help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
+    )
+    fit.add_argument(
+        "--accept-poor", action="store_true", help="accept a fit below the quality gate (reported as a warning, exit 0)"
+    )
+    fit.add_argument("--model", default=None, help="model kind to fit: L (default) or H")
     pitch = fit.add_mutually_exclusive_group()
     pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
     pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")
@@ -475,7 +523,11 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
     fit.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
     fit.add_argument("--out", help="write the result JSON here (atomically)")
-    fit.add_argument("--plot", help="write fit.png here: data against model, residuals, constraint margins")
+    fit.add_argument(
+        "--plot",
+        help="write the fit figure (data against model, residuals, margins) to this .png/.svg/.pdf file, "
+        "or into this existing directory as SOURCE-fit.png",
+    )
     fit.add_argument(
         "--bollard-speed", type=float, metavar="N", help="Remark 1: maximum shaft speed in rev/s at bollard pull"
     )
@@ -485,28 +537,50 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
     fit.set_defaults(func=_fit)
 
-    chk = sub.add_parser("check", help="monotonicity, passivity, efficiency and C^0/C^1/C^2 of a model")
+    chk = sub.add_parser(
+        "check",
+        help="monotonicity, passivity, efficiency and C^0/C^1/C^2 of a model (exit status 1 if a check says no)",
+        description="Check a coefficient model: thrust and torque monotone in n (exact criterion and an n-v_a grid), "
+        "passive (c_D >= 0), peak open-water efficiency below 1, and C^0, C^1, C^2 over the envelope "
+        "|n| <= N_MAX, |v_a| <= V_MAX.",
+        epilog="Exit status: 0 if every check passes, 1 if a check says no (the failing ones are listed), 2 for bad "
+        "input (an unknown source, a non-finite or out-of-range option).",
+    )
     chk.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
-    chk.add_argument("--json", help="write the report as JSON here (atomically)")
-    chk.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m (default 0.1)")
-    chk.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
-    chk.add_argument("--n-max", type=float, default=30.0, help="envelope |n| <= N_MAX rev/s (default 30)")
-    chk.add_argument("--v-max", type=float, default=2.0, help="envelope |v_a| <= V_MAX m/s (default 2)")
-    chk.add_argument("--points", type=int, default=41, help="grid points per axis, odd (default 41)")
-    chk.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s (default 0: off)")
+    chk.add_argument("--json", help="write the report as strict JSON here (atomically; null for undefined numbers)")
+    chk.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m, > 0 (default 0.1)")
+    chk.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3, > 0 (default 1025)")
+    chk.add_argument("--n-max", type=float, default=30.0, help="envelope |n| <= N_MAX rev/s, > 0 (default 30)")
+    chk.add_argument("--v-max", type=float, default=2.0, help="envelope |v_a| <= V_MAX m/s, > 0 (default 2)")
+    chk.add_argument("--points", type=int, default=41, help="grid points per axis, odd, 5..401 (default 41)")
+    chk.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s, >= 0 (default 0: off)")
     chk.set_defaults(func=_check)
 
-    grd = sub.add_parser("grid", help="evaluate T, Q, power, efficiency (and derivatives) on an n-v_a grid")
+    grd = sub.add_parser(
+        "grid",
+        help="evaluate T, Q, power, efficiency (and derivatives) on an n-v_a grid into a .npz or .csv file",
+        description="Evaluate a propeller on the n-v_a grid LO..HI x LO..HI (COUNT points each, ends included), "
+        "chunk by chunk, streamed to the output file, which appears atomically when complete. The sizes are "
+        "estimated first: a grid beyond --max-points, or whose working memory cannot be kept below --max-memory, "
+        "is refused before anything is computed. A progress bar is shown on stderr if it is a terminal.",
+        epilog="Exit status: 0 on success, 2 for bad input (non-finite bounds, LO >= HI, a COUNT that is not a whole "
+        "number >= 1, a grid too big, an unknown source or quantity, an output that is not .npz or .csv).",
+    )
     grd.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
-    grd.add_argument("--n", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-30, 30, 61])
-    grd.add_argument("--va", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-2, 2, 41])
+    grd.add_argument("--n", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-30, 30, 61],
+                     help="shaft speeds in rev/s (default -30 30 61)")  # fmt: skip
+    grd.add_argument("--va", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-2, 2, 41],
+                     help="advance speeds in m/s (default -2 2 41)")  # fmt: skip
     grd.add_argument("--quantities", default="thrust,torque", help="comma-separated: thrust,torque,power,efficiency")
     grd.add_argument("--derivatives", type=int, choices=[0, 1, 2], default=0, help="0, 1 (gradients), 2 (Hessians)")
-    grd.add_argument("--diameter", type=float, default=0.1)
-    grd.add_argument("--rho", type=float, default=1025.0)
+    grd.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m (default 0.1)")
+    grd.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
     grd.add_argument("--handedness", choices=["right", "left"], default="right")
     grd.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s")
-    grd.add_argument("--out", required=True, help="output file, .npz or .csv (written atomically)")
+    grd.add_argument("--max-points", type=int, default=10**8, help="refuse grids with more points (default 10^8)")
+    grd.add_argument("--max-memory", type=float, default=2048.0, metavar="MIB",
+                     help="working memory limit in MiB; the chunk is sized to fit (default 2048)")  # fmt: skip
+    grd.add_argument("--out", required=True, help="output file, .npz or .csv (streamed, appears atomically)")
     grd.set_defaults(func=_grid)
 
     plot = sub.add_parser("plot", help="the seed paper's Figs. 2-6 for a data set, Healey's model and an L-model fit")
@@ -547,15 +621,45 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _version() -> str:
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version("jaxprop")
+    except importlib.metadata.PackageNotFoundError:
+        from jaxprop import __version__
+
+        return __version__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the `jaxprop` command. Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input (one line
+    on stderr naming the file, field or argument); 130 interrupted (Ctrl-C), with nothing written after it."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["bench"]:
         # The benchmark parses its own options (argparse would take --quick etc. for options of `jaxprop`).
         argv = ["bench", "--", *argv[1:]]
     args = build_parser().parse_args(argv)
-    _configure_jax()
     try:
+        configure_jax()
         return args.func(args)
+    except KeyboardInterrupt:
+        # Every writer renames a complete temporary into place, so an interrupt leaves no partial file.
+        print(f"jaxprop {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # A reader that stops early (| head): silence, and no second error when Python flushes stdout at exit.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except MemoryError:
+        print(f"jaxprop {args.command}: error: out of memory (the input or the request is too large)", file=sys.stderr)
+        return 2
+    except RecursionError:
+        print(f"jaxprop {args.command}: error: input nested too deeply", file=sys.stderr)
+        return 2
     except (ValueError, KeyError, OSError, TypeError) as error:
         # Bad input: one clear line naming what is wrong, no traceback.
         message = error.args[0] if isinstance(error, KeyError) and error.args else error

@@ -25,9 +25,9 @@ import sys
 import time
 from pathlib import Path
 
-from jaxprop.cli import _configure_jax
+from jaxprop.cli import configure_jax
 
-_configure_jax()  # float64 and the persistent compilation cache, as for the `jaxprop` command
+configure_jax()  # float64 and the persistent compilation cache, as for the `jaxprop` command
 
 import numpy as np  # noqa: E402
 

@@ -25,7 +25,7 @@ def test_synthetic_recovery():
     result = jp.fit(truth, pitch_angle=float(truth.pitch_angle))
     for name in ("cl_max", "cd_min", "cd_max", "o_l", "o_d"):
         assert result.params[name] == pytest.approx(float(getattr(truth, name)), rel=1e-6, abs=1e-9)
-    assert result.metrics["rms_ct"] < 1e-8 and result.metrics["rms_cq"] < 1e-9
+    assert result.metrics.rms_ct < 1e-8 and result.metrics.rms_cq < 1e-9
 
 
 def test_unconstrained_fit_agrees_with_scipy():
@@ -34,8 +34,8 @@ def test_unconstrained_fit_agrees_with_scipy():
     config = FitConfig(efficiency_weight=0.0, constrained=False)
     result = jp.fit("b4-70-pd1.0", config)
     data, info = fitting.fit_data("b4-70-pd1.0", config)
-    config = FitConfig(efficiency_weight=0.0, constrained=False, pitch_angle=info["pitch_angle"])
-    h = jp.HModel.from_model(jp.data.load("b4-70-pd1.0"), info["pitch_angle"])
+    config = FitConfig(efficiency_weight=0.0, constrained=False, pitch_angle=info.pitch_angle)
+    h = jp.HModel.from_model(jp.data.load("b4-70-pd1.0"), info.pitch_angle)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
 
     def fun(x):
@@ -62,12 +62,12 @@ def test_quality_bar(default_fits, name):
     result = default_fits[name]
     assert result.success
     q = quality(result)
-    assert {k: v["pass"] for k, v in q.items()} == dict.fromkeys(q, True)
+    assert {k: v.passed for k, v in q.items()} == dict.fromkeys(q, True)
     # rms recomputed here from the curves on a finer grid agrees with the report's (101 points) to 10 %.
     beta = np.linspace(0, math.radians(50), 1001)
     data = jp.data.load(name)
     err = np.asarray(result.model.coefficients(beta)[0]) - np.asarray(data.coefficients(beta)[0])
-    assert np.sqrt(np.mean(err**2)) == pytest.approx(result.metrics["rms_ct"], rel=0.1)
+    assert np.sqrt(np.mean(err**2)) == pytest.approx(result.metrics.rms_ct, rel=0.1)
 
 
 def test_efficiency_terms_are_what_fix_the_shape():
@@ -75,19 +75,19 @@ def test_efficiency_terms_are_what_fix_the_shape():
     # about 0.08 on b4-70-pd1.0, and c_Dmin driven to 0 on b4-55-pd1.0, where eta_0 then reaches 1 (the H defect).
     plain = FitConfig(efficiency_weight=0.0)
     r = jp.fit("b4-70-pd1.0", plain)
-    assert r.metrics["diff"]["eta_peak"] == pytest.approx(0.08, abs=0.01)
+    assert r.metrics.diff["eta_peak"] == pytest.approx(0.08, abs=0.01)
     r = jp.fit("b4-55-pd1.0", plain)
     assert r.params["cd_min"] < 1e-6
-    assert r.metrics["model"]["eta_peak"] > 0.95
+    assert r.metrics.model.eta_peak > 0.95
 
 
 def test_every_returned_fit_satisfies_the_constraints(default_fits):
     # Margins recomputed independently of the fit (fine grid): monotone thrust (g >= 0), passive (c_D >= 0),
     # c_Dmax >= c_Dmin, thrust zero before torque zero.
     for result in default_fits.values():
-        m = constraint_margins(result.model)
-        assert m["monotone_thrust"] >= 0 and m["passivity"] >= 0 and m["drag_order"] >= 0
-        assert m["zero_order_deg"] > 0
+        m = constraint_margins(result.model, fitting.parametrisation("L"))
+        assert m.monotone_thrust >= 0 and m.passivity >= 0 and m.drag_order >= 0
+        assert m.zero_order_deg > 0
         # The exact criterion against T(n) itself: thrust increases with n at fixed v_a on a grid (first differences).
         prop = jp.Propeller(result.model, 0.2)
         n = np.linspace(-30, 30, 1201)
@@ -99,7 +99,7 @@ def test_monotonicity_active_is_enforced():
     # On the Ka 4-70 / 19A polynomial data the monotonicity constraint is active: the returned margin is >= 0 but
     # small, and the worst angle lies in the reverse-flow region.
     result = jp.fit("ka4-70-19a-pd1.4")
-    margin = result.metrics["constraints"]["monotone_thrust"]
+    margin = result.metrics.constraints.monotone_thrust
     assert 0 <= margin < 1e-3
 
 
@@ -117,7 +117,7 @@ def test_unidentifiable_data_are_named():
     path = jp.data.example_path("thruster_t200_bollard_16V.csv")
     result = jp.fit(str(path), pitch_angle=math.atan(1.0 / math.pi), on_failure="return")
     assert not result.success
-    assert result.metrics["unidentifiable"]
+    assert result.metrics.identifiability.unidentifiable
     assert any("not identifiable" in f for f in result.failures)
 
 
@@ -141,9 +141,11 @@ def test_h_model_fit():
     # H-model: passive with minimum drag 0 by construction, thrust and torque vanish together (zero order 0).
     result = jp.fit("b4-70-pd1.4", model="H")
     assert isinstance(result.model, jp.HModel)
-    c = result.metrics["constraints"]
-    assert c["monotone_thrust"] >= 0 and abs(c["zero_order_deg"]) < 1e-6
-    assert result.metrics["model"]["eta_peak"] > 0.99
+    c = result.metrics.constraints
+    assert c.monotone_thrust >= 0 and abs(c.zero_order_deg) < 1e-6
+    assert result.metrics.model.eta_peak > 0.99
+    # The H-model's efficiency through 1 (the paper's objection) is reported as a warning.
+    assert any("reaches 1" in w for w in result.warnings)
 
 
 def test_result_file_round_trip(tmp_path, default_fits):
@@ -194,21 +196,21 @@ def test_interrupted_write_leaves_no_partial_file(tmp_path, monkeypatch, default
 
 def test_identifiability_report(default_fits):
     # A well-posed fit: finite condition number, no unidentifiable direction, standard errors for the five.
-    m = default_fits["b4-70-pd1.0"].metrics
-    assert 1 < m["condition_number"] < 1e6 and m["unidentifiable"] == []
-    assert set(m["std_errors"]) == {"cl_max", "cd_min", "cd_max", "o_l", "o_d"}
-    assert all(v > 0 and np.isfinite(v) for v in m["std_errors"].values())
+    m = default_fits["b4-70-pd1.0"].metrics.identifiability
+    assert 1 < m.condition_number < 1e6 and m.unidentifiable == ()
+    assert set(m.std_errors) == {"cl_max", "cd_min", "cd_max", "o_l", "o_d"}
+    assert all(v > 0 and np.isfinite(v) for v in m.std_errors.values())
 
 
 def test_bootstrap_spread():
     # 16 bootstrap resamples in one vmapped solve: converged, spread positive and small against the values.
     out = jp.bootstrap("b4-70-pd1.4", resamples=16, seed=1)
-    assert out["converged"] == 16
-    full = out["fit"].params
-    for name, std in out["std"].items():
+    assert out.converged == 16
+    full = out.fit.params
+    for name, std in out.std.items():
         assert 0 < std < 0.1 * max(abs(full[name]), 0.01)
-        lo, hi = out["percentiles"][name]
-        assert lo <= out["mean"][name] <= hi
+        lo, hi = out.percentiles[name]
+        assert lo <= out.mean[name] <= hi
 
 
 def test_fit_batch_matches_single_fits(default_fits, tmp_path):
@@ -224,7 +226,7 @@ def test_fit_batch_matches_single_fits(default_fits, tmp_path):
         assert result.success, name
         for key, value in default_fits[name].params.items():
             assert result.params[key] == pytest.approx(value, rel=1e-6, abs=1e-9), (name, key)
-        assert result.metrics["rms_cq"] == pytest.approx(default_fits[name].metrics["rms_cq"], rel=1e-5)
+        assert result.metrics.rms_cq == pytest.approx(default_fits[name].metrics.rms_cq, rel=1e-5)
     assert not results[-1].success and "identifiable" in "; ".join(results[-1].failures)
     with pytest.raises(ValueError, match="empty"):
         jp.fit_batch([])
@@ -274,3 +276,139 @@ def test_cli_fit_with_bollard_correction(tmp_path, capsys):
     # Half the flags is a usage error naming the missing one.
     assert main(["fit", "b4-70-pd1.4", "--bollard-speed", "58.89"]) == 2
     assert "--bollard-thrust" in capsys.readouterr().err
+
+
+class _CompileCounter:
+    """Counts JAX traces and XLA compilations while active (jax.monitoring events), so that a test can assert that
+    a changed setting reuses the compiled solver. Traces count too: a hit of the persistent cache skips the XLA
+    compilation but not the retrace that a changed compile key would cause."""
+
+    def __init__(self):
+        self.traces = self.compiles = 0
+        self.active = False
+        import jax
+
+        def listen(event, duration, **kwargs):
+            if self.active and event == "/jax/core/compile/jaxpr_trace_duration":
+                self.traces += 1
+            if self.active and event == "/jax/core/compile/backend_compile_duration":
+                self.compiles += 1
+
+        jax.monitoring.register_event_duration_secs_listener(listen)
+
+    def __enter__(self):
+        self.traces = self.compiles = 0
+        self.active = True
+        return self
+
+    def __exit__(self, *exc):
+        self.active = False
+
+
+@pytest.fixture(scope="module")
+def compile_counter():
+    return _CompileCounter()
+
+
+def test_changed_settings_do_not_recompile(compile_counter, default_fits):
+    # Weights, tolerances, fixed values and the pitch angle are traced: after one fit of b4-70-pd1.4 (module
+    # fixture), fits with other values of them trace and compile nothing (0 of each, exactly).
+    base = default_fits["b4-70-pd1.4"]
+    jp.fit("b4-70-pd1.4", fixed={"cd_min": 0.01})  # the first fit with one fixed parameter: compiles once
+    with compile_counter as counter:
+        changed = jp.fit("b4-70-pd1.4", thrust_weight=1.1, torque_weight=0.9, efficiency_weight=1.0, rtol=1e-9)
+        jp.fit("b4-70-pd1.4", fixed={"cd_min": 0.02})
+        jp.fit("b4-70-pd1.0")  # another set of the same shapes, another pitch angle
+    assert (counter.traces, counter.compiles) == (0, 0)
+    # The changed weights did change the fit (so they really reach the solver).
+    assert abs(changed.params["cl_max"] - base.params["cl_max"]) > 1e-6
+
+
+def test_second_bootstrap_and_batch_do_not_recompile(compile_counter):
+    jp.bootstrap("b4-70-pd1.4", resamples=4, seed=0)
+    jp.fit_batch(["b4-70-pd1.0", "b4-55-pd1.0"])
+    with compile_counter as counter:
+        jp.bootstrap("b4-70-pd1.4", resamples=4, seed=1)
+        jp.fit_batch(["b4-70-pd1.4", "b4-85-pd1.0"], thrust_weight=1.2)
+    assert (counter.traces, counter.compiles) == (0, 0)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"constrained": "no"}, "constrained must be true or false"),
+        ({"max_steps": -1}, "max_steps must be a whole number"),
+        ({"max_steps": 10.5}, "max_steps must be a whole number"),
+        ({"rtol": -1.0}, "rtol must be > 0"),
+        ({"thrust_weight": float("nan")}, "thrust_weight must be a finite number"),
+        ({"thrust_weight": True}, "thrust_weight must be a finite number"),
+        ({"pitch_angle": math.radians(90.0)}, "pitch_angle must be <="),
+        ({"fixed": {"cd_min": float("inf")}}, "must be a finite number"),
+        ({"fixed": {"nonsense": 1.0}}, "is not one of"),
+        ({"model": "Q"}, "model must be one of L, H"),
+    ],
+)
+def test_config_values_are_checked(overrides, message):
+    # Every setting is checked for type and range at construction (a boolean is not a number, a string not a flag).
+    with pytest.raises(ValueError, match=message):
+        FitConfig(**overrides)
+
+
+def test_config_json_degrees_and_unknown_fields():
+    # beta_range_deg is read (not ignored), must agree with beta_range if both are given; unknown keys are refused.
+    config = FitConfig.from_json({"beta_range_deg": [0, 40]})
+    assert config.beta_range == pytest.approx((0.0, math.radians(40.0)), abs=1e-15)
+    with pytest.raises(ValueError, match="disagree"):
+        FitConfig.from_json({"beta_range": [0.0, 0.5], "beta_range_deg": [0, 40]})
+    with pytest.raises(ValueError, match="unknown field"):
+        FitConfig.from_json({"betarange": [0, 1]})
+    with pytest.raises(ValueError, match="expected a JSON object"):
+        FitConfig.from_json([1, 2])
+    # A result's own config round-trips exactly.
+    assert FitConfig.from_json(FitConfig().to_json()) == FitConfig()
+
+
+def _samples_file(path, c_t, c_q):
+    beta = np.linspace(0.0, 50.0, 51)
+    rows = "".join(f"{b},{t},{q}\n" for b, t, q in zip(beta, np.broadcast_to(c_t, beta.shape),
+                                                      np.broadcast_to(c_q, beta.shape), strict=True))  # fmt: skip
+    path.write_text("# pitch_ratio: 1.0\nbeta_deg,C_T,C_Q\n" + rows)
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("name", "c_t", "c_q", "message"),
+    [
+        # Random coefficients: the fit error equals the data's own rms (ratio 1.0, gate 0.6).
+        ("random", np.random.default_rng(0).normal(0, 0.5, 51), np.random.default_rng(1).normal(0, 0.05, 51), "poor"),
+        # C_T < 0 throughout 0..50 deg: a monotone model must have C_T(0) = g(0)/2 >= 0 (ratio 0.69).
+        ("negative thrust", -0.3, 0.04, "poor fit: rms C_T"),
+        ("negative torque", np.linspace(0.3, 0.0, 51), -0.04, "poor fit: rms C_Q"),
+        ("no torque", np.linspace(0.3, 0.0, 51), 0.0, "C_Q is zero throughout"),
+        ("zeros", 0.0, 0.0, "C_T is zero throughout"),
+    ],
+)
+def test_garbage_is_not_a_success(tmp_path, name, c_t, c_q, message):
+    # Data that no passive, monotone lift/drag model can follow fail the quality gate (relative to the data's own
+    # scale) instead of "converged, all constraints hold"; accept_poor turns the gate into a warning.
+    path = _samples_file(tmp_path / "garbage.csv", c_t, c_q)
+    result = jp.fit(path, on_failure="return")
+    assert not result.success
+    assert any(message in f for f in result.failures), result.failures
+
+
+def test_poor_fit_can_be_accepted(tmp_path):
+    path = _samples_file(tmp_path / "neg.csv", -0.3, 0.04)
+    result = jp.fit(path, accept_poor=True)
+    assert result.success and any("poor fit" in w for w in result.warnings)
+
+
+def test_published_scaling_file_is_refused_with_the_cause():
+    # The bundled example holds the published tables' 100 C_T* and -1000 C_Q*: read as plain coefficients it fails
+    # validation before any solve, and the message names --scaling published; with that scaling it fits.
+    path = str(jp.data.example_path("fourier_b4-70-pd1.0_published.csv"))
+    with pytest.raises(ValueError, match="--scaling published"):
+        jp.fit(path)
+    model = jp.data.read(path, scaling="published")
+    result = jp.fit(model, pitch_angle=float(jp.pitch_angle_from_ratio(1.0)))
+    assert result.success

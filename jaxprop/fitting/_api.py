@@ -35,8 +35,9 @@ from ._targets import FitData, Targets, fit_data
 __all__ = ["POOR_FIT_RATIO", "BootstrapResult", "bootstrap", "fit", "fit_batch"]
 
 #: The quality gate: a fit is poor if its rms error of C_T (or C_Q) over the window exceeds this fraction of the
-#: rms of the data's own C_T (C_Q) there. The bundled sets' default L fits reach 0.04-0.25 (fits/README.md).
-POOR_FIT_RATIO = 0.5
+#: rms of the data's own C_T (C_Q) there. Measured: the default L fits to the bundled sets stay below 0.3, an H
+#: fit to b4-70-pd1.4 reaches 0.53; random data reach 1.0 and negative C_T throughout 0.69.
+POOR_FIT_RATIO = 0.6
 
 
 def _require_x64(what: str) -> None:

@@ -20,6 +20,9 @@ from ._parametrisation import Parametrisation, parametrisation, registered
 
 __all__ = ["FitConfig", "Settings"]
 
+#: |phi| below 89 deg (P/D < 180): beyond, the blade section is edge-on to the flow and no fit means anything.
+_MAX_PITCH = math.radians(89.0)
+
 
 def _is_real(value: Any) -> bool:
     # bool is an int subclass: "constrained": true must not pass as a number, nor 1 as a boolean.
@@ -90,7 +93,7 @@ class FitConfig:
             raise ValueError(f"FitConfig: model must be one of {', '.join(registered())}, got {self.model!r}")
         p = self.parametrisation
         if self.pitch_angle is not None:
-            object.__setattr__(self, "pitch_angle", _real("pitch_angle", self.pitch_angle, -0.5 * np.pi, 0.5 * np.pi))
+            object.__setattr__(self, "pitch_angle", _real("pitch_angle", self.pitch_angle, -_MAX_PITCH, _MAX_PITCH))
         if not isinstance(self.beta_range, tuple | list) or len(self.beta_range) != 2:
             raise ValueError(f"FitConfig: beta_range must be two angles (lo, hi), got {self.beta_range!r}")
         lo, hi = (_real("beta_range", x) for x in self.beta_range)
