@@ -112,3 +112,105 @@ def test_cli_grid_files(tmp_path, capsys):
     assert table.size == 15 and table["thrust"][-1] == pytest.approx(float(prop.thrust(10.0, 1.0)), rel=1e-14)
     assert main(["grid", "paper", "--out", str(tmp_path / "g.txt")]) == 2
     assert "must end in .npz or .csv" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# write_grid: streamed files, sizes checked first
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def test_streamed_file_equals_in_memory_grid(prop, tmp_path):
+    n_axis, v_axis = np.linspace(-20, 20, 11), np.linspace(-2, 2, 9)
+    q = ("thrust", "torque", "power", "efficiency")
+    ref = grid.evaluate_grid(prop, n_axis, v_axis, q, derivatives=2)
+    calls = []
+    # chunk_size 7: 15 chunks, the last one padded (99 = 14 x 7 + 1).
+    out = grid.write_grid(prop, n_axis, v_axis, tmp_path / "g.npz", q, 2, chunk_size=7,
+                          progress=lambda done, total: calls.append((done, total)))  # fmt: skip
+    assert calls == [(min(7 * (i + 1), 99), 99) for i in range(15)]
+    data = np.load(out.path)
+    assert out.keys == tuple(data.files) and out.points == 99 and out.estimate.output_bytes == 99 * (2 + 4 * 7) * 8
+    assert np.array_equal(data["n"], np.broadcast_to(n_axis[:, None], (11, 9)))
+    assert np.array_equal(data["v_a"], np.broadcast_to(v_axis[None, :], (11, 9)))
+    for key, value in ref.items():
+        assert data[key].shape == value.shape
+        finite = np.isfinite(value)
+        assert np.array_equal(finite, np.isfinite(data[key])) and np.array_equal(value[~finite], data[key][~finite])
+        scale = np.max(np.abs(value[finite]))
+        assert np.max(np.abs(data[key][finite] - value[finite])) <= 1e-15 * scale, key
+    # The CSV holds the same numbers (%.17g round-trips float64 exactly), one row per point, n major.
+    csv = grid.write_grid(prop, n_axis, v_axis, tmp_path / "g.csv", ("thrust", "torque"), 1, chunk_size=10)
+    table = np.genfromtxt(csv.path, delimiter=",", names=True)
+    assert table.size == 99
+    assert np.array_equal(table["thrust"], data["thrust"].ravel())
+    assert np.array_equal(table["grad_torque_v_a"], data["grad_torque"][..., 1].ravel())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.csv", "g.npz"]  # no temporaries left
+
+
+def test_estimate_and_memory_limit():
+    est = grid.estimate_grid(1000, 2000, ("thrust", "torque", "power"), derivatives=1, fmt="npz")
+    values = 2 + 3 * (1 + 2)  # n, v_a, and per quantity its value and gradient
+    assert est.points == 2 * 10**6 and est.values_per_point == values
+    assert est.output_bytes == 2 * 10**6 * values * 8 and est.disk_bytes >= 2 * est.output_bytes
+    # A memory limit shrinks the chunk until its working set fits.
+    small = grid.estimate_grid(1000, 2000, ("thrust",), 2, "csv", max_memory=50 * 1024**2)
+    assert small.memory_bytes <= 50 * 1024**2 < grid.estimate_grid(1000, 2000, ("thrust",), 2, "csv").memory_bytes
+    with pytest.raises(ValueError, match="more than max_memory"):
+        grid.estimate_grid(1000, 2000, ("thrust",), 2, "csv", max_memory=1000)
+
+
+def test_progress_only_on_a_terminal():
+    import io
+
+    assert grid.text_progress(io.StringIO()) is None
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    term = Terminal()
+    show = grid.text_progress(term, width=10)
+    show(5, 10)
+    show(10, 10)
+    assert term.getvalue().endswith("[##########] 100.0 % of 10 points\n")
+
+
+def test_interrupted_write_leaves_nothing(prop, tmp_path):
+    def stop(done, total):
+        if done > 20:
+            raise KeyboardInterrupt
+
+    for name in ("g.npz", "g.csv"):
+        with pytest.raises(KeyboardInterrupt):
+            grid.write_grid(prop, np.linspace(-1, 1, 10), np.linspace(0, 1, 10), tmp_path / name, chunk_size=10,
+                            progress=stop)  # fmt: skip
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("options", "words"),
+    [
+        (["--n", "nan", "10", "5"], "--n: the bounds must be finite"),
+        (["--va", "-1", "inf", "5"], "--va: the bounds must be finite"),
+        (["--n", "3", "3", "5"], "LO must be < HI"),
+        (["--n", "3", "-3", "5"], "LO must be < HI"),
+        (["--n", "-3", "3", "0"], "COUNT must be a whole number >= 1"),
+        (["--n", "-3", "3", "2.5"], "COUNT must be a whole number >= 1"),
+        (["--n", "-3", "3", "nan"], "COUNT must be a whole number >= 1"),
+        (["--n", "0", "10", "30000", "--va", "0", "1", "30000"], "more than max_points = 100,000,000"),
+        (["--max-points", "100"], "more than max_points = 100"),
+        (["--max-memory", "0.0001", "--derivatives", "2"], "more than max_memory"),
+        (["--max-memory", "nan"], "max_memory must be a finite number"),
+        (["--quantities", "thrust,drag"], "unknown quantity 'drag'"),
+    ],
+)
+@pytest.mark.parametrize("suffix", [".npz", ".csv"])
+def test_cli_grid_bad_input(tmp_path, capsys, monkeypatch, options, words, suffix):
+    from jaxprop.cli import main
+
+    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")
+    out = tmp_path / f"g{suffix}"
+    assert main(["grid", "paper", *options, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
