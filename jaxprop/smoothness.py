@@ -36,7 +36,7 @@ from .constraints import (
     MonotonicityReport,
     PassivityReport,
     monotonicity,
-    monotonicity_criterion as monotonicity_criterion,  # re-export: its former home
+    monotonicity_criterion,
     passivity,
 )
 from .open_water import open_water_facts
