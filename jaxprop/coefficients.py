@@ -121,6 +121,11 @@ def lift_drag_coefficients(model: CoefficientModel, alpha: ArrayLike, pitch_angl
     return thrust_torque_to_lift_drag(c_t, c_q, beta)
 
 
+# One compilation per model type and sample count (HModel.from_model runs on concrete models, where eager dispatch
+# would compile every operation of the model separately).
+_lift_drag_jit = eqx.filter_jit(lambda model, alpha, pitch_angle: lift_drag_coefficients(model, alpha, pitch_angle))
+
+
 class FourierModel(CoefficientModel):
     """The O-model: `C_T(beta) = sum_k A_T[k] cos(k beta) + B_T[k] sin(k beta)`, k = 0..K, and C_Q likewise.
 
@@ -417,7 +422,7 @@ class HModel(CoefficientModel):
         """
         check_finite("HModel.from_model: pitch_angle", pitch_angle)
         alpha = np.linspace(-np.pi, np.pi, samples, endpoint=False)
-        c_l, c_d = (np.asarray(x) for x in lift_drag_coefficients(model, alpha, pitch_angle))
+        c_l, c_d = (np.asarray(x) for x in _lift_drag_jit(model, alpha, pitch_angle))
         return cls(cl_max=_periodic_max(c_l), cd_max=_periodic_max(c_d), pitch_angle=pitch_angle)
 
     def lift_drag(self, alpha: ArrayLike) -> tuple[Array, Array]:

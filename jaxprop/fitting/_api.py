@@ -250,8 +250,8 @@ def fit(
     settings = config.settings(phi)
     z0 = _starts(config, data, targets, phi)
 
-    def run(z, penalty):  # a batch of one
-        return tuple(x[None] for x in solve(z[0], data, settings, jnp.asarray(penalty)))
+    def run(z, penalty):  # a batch of one; the batch axis is added and removed on the host (no eager dispatch)
+        return tuple(np.asarray(x)[None] for x in solve(z[0], data, settings, np.asarray(penalty)))
 
     host = _host(settings)
     stage = penalty_schedule(run, z0[None], config.constrained, lambda b, z: _feasible(config, host, z))[0]
@@ -259,7 +259,8 @@ def fit(
 
 
 def _stack(trees):
-    return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+    # On the host: NumPy stacking compiles nothing (jnp.stack would, once per shape).
+    return jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *trees)
 
 
 def fit_batch(
@@ -297,7 +298,7 @@ def fit_batch(
     batch_settings = _stack(settings)
 
     def run(z, penalty):
-        return solve_batch(z, batch, batch_settings, jnp.asarray(penalty))
+        return solve_batch(z, batch, batch_settings, np.asarray(penalty))
 
     hosts = [_host(s) for s in settings]
     stages = penalty_schedule(run, z0, config.constrained, lambda b, z: _feasible(config, hosts[b], z))

@@ -13,7 +13,6 @@ from typing import Any
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from ._parametrisation import Parametrisation, parametrisation, registered
@@ -153,13 +152,14 @@ class FitConfig:
             fixed_names=fixed_names,
             constrained=self.constrained,
             max_steps=self.max_steps,
-            thrust_weight=jnp.asarray(self.thrust_weight, dtype=float),
-            torque_weight=jnp.asarray(self.torque_weight, dtype=float),
-            eta_weight=jnp.asarray(self.eta_weight, dtype=float),
-            fixed_values=jnp.asarray([self.fixed[k] for k in fixed_names], dtype=float).reshape(len(fixed_names)),
-            phi=jnp.asarray(phi, dtype=float),
-            rtol=jnp.asarray(self.rtol, dtype=float),
-            atol=jnp.asarray(self.atol, dtype=float),
+            # NumPy leaves: creating them compiles nothing; jit converts them on the way in.
+            thrust_weight=np.asarray(self.thrust_weight, dtype=float),
+            torque_weight=np.asarray(self.torque_weight, dtype=float),
+            eta_weight=np.asarray(self.eta_weight, dtype=float),
+            fixed_values=np.asarray([self.fixed[k] for k in fixed_names], dtype=float).reshape(len(fixed_names)),
+            phi=np.asarray(phi, dtype=float),
+            rtol=np.asarray(self.rtol, dtype=float),
+            atol=np.asarray(self.atol, dtype=float),
         )
 
     def to_json(self) -> dict[str, Any]:

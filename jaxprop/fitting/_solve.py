@@ -79,7 +79,7 @@ def penalty_schedule(
     count = z0.shape[0]
     done: list[Stage | None] = [None] * count
     iterations = np.zeros(count, dtype=int)
-    z_in = jnp.asarray(z0)
+    z_in = np.asarray(z0)
     for index, penalty in enumerate(weights):
         z, cost, ok, steps = (np.asarray(x) for x in run(z_in, penalty))
         rows = []
@@ -100,5 +100,5 @@ def penalty_schedule(
             rows.append(z[b, i])
         if all(d is not None for d in done):
             break
-        z_in = jnp.asarray(np.stack(rows))[:, None, :]  # warm start with a stiffer penalty
+        z_in = np.stack(rows)[:, None, :]  # warm start with a stiffer penalty
     return [dataclasses.replace(d, iterations=int(iterations[b])) for b, d in enumerate(done)]  # type: ignore[arg-type]

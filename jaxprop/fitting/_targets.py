@@ -86,6 +86,14 @@ class Targets:
                 "dropped": self.dropped}  # fmt: skip
 
 
+@eqx.filter_jit
+def _model_curves(model: CoefficientModel, beta: jax.Array, j: jax.Array):
+    """C_T, C_Q at beta and K_T, K_Q at J in one compiled call (not one eager dispatch per operation)."""
+    c_t, c_q = model.coefficients(beta)
+    k_t, k_q, _ = open_water(model, j)
+    return c_t, c_q, k_t, k_q
+
+
 def _efficiency_targets(j, k_t, k_q):
     """Efficiency targets on the thrusting range of the data (K_T > 0, K_Q > 0)."""
     keep = (k_t > 0) & (k_q > 0)
@@ -102,19 +110,17 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
     dropped = 0
     if isinstance(obj, CoefficientModel | _PolynomialOpenWater):
         facts = open_water_facts(obj)
+        if not np.isfinite(facts.j_zero_thrust):
+            raise ValueError(f"{src.text}: the thrust of this source does not vanish in the first quadrant")
+        j = np.linspace(0.0, 0.98 * facts.j_zero_thrust, config.efficiency_points)
         if isinstance(obj, CoefficientModel):
             beta = np.linspace(lo, hi, config.samples)
-            c_t, c_q = (np.asarray(x) for x in obj.coefficients(beta))
-            k_curves = obj
+            c_t, c_q, k_t, k_q = (np.asarray(x) for x in _model_curves(obj, beta, j))
         else:
             beta, c_t, c_q = obj.samples(config.samples)
             keep = (beta >= lo) & (beta <= hi)
             beta, c_t, c_q = beta[keep], c_t[keep], c_q[keep]
-            k_curves = None
-        if not np.isfinite(facts.j_zero_thrust):
-            raise ValueError(f"{src.text}: the thrust of this source does not vanish in the first quadrant")
-        j = np.linspace(0.0, 0.98 * facts.j_zero_thrust, config.efficiency_points)
-        k_t, k_q, _ = (np.asarray(x) for x in (open_water(k_curves, j) if k_curves is not None else obj.open_water(j)))
+            k_t, k_q, _ = (np.asarray(x) for x in obj.open_water(j))
         j, eta, kq = _efficiency_targets(j, k_t, k_q)
         w_t = np.ones_like(beta)
         w_q = np.ones_like(beta)
