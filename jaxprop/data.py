@@ -480,19 +480,20 @@ def _read_bytes(path: Path) -> bytes:
     except OSError as error:
         raise DataFileError(path, f"cannot be read ({error.strerror})") from None
     limit = f"more than the {MAX_FILE_BYTES // 2**20} MiB jaxprop reads (jaxprop.data.MAX_FILE_BYTES)"
-    with os.fdopen(fd, "rb") as f:
-        mode = os.fstat(f.fileno()).st_mode
-        if stat.S_ISDIR(mode):
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
             raise DataFileError(path, "is a directory, not a data file")
-        if not stat.S_ISREG(mode):
+        if not stat.S_ISREG(info.st_mode):
             raise DataFileError(path, "not a regular file (a device, pipe or socket); give a CSV file")
-        size = os.fstat(f.fileno()).st_size
-        if size > MAX_FILE_BYTES:
-            raise DataFileError(path, f"the file has {size} bytes, {limit}")
-        try:
+        if info.st_size > MAX_FILE_BYTES:
+            raise DataFileError(path, f"the file has {info.st_size} bytes, {limit}")
+        with os.fdopen(fd, "rb", closefd=False) as f:
             data = f.read(MAX_FILE_BYTES + 1)
-        except OSError as error:
-            raise DataFileError(path, f"cannot be read ({error.strerror})") from None
+    except OSError as error:
+        raise DataFileError(path, f"cannot be read ({error.strerror})") from None
+    finally:
+        os.close(fd)
     if len(data) > MAX_FILE_BYTES:  # it grew while being read
         raise DataFileError(path, f"the file has {limit}")
     return data
@@ -823,6 +824,11 @@ def _kind(table: _Table) -> str:
     for kind, (columns, _) in _KINDS.items():
         if all(c in header or any(_close_column(h, [c]) for h in table.header) for c in columns):
             return kind
+    # A missing column (`k, A_T, B_T, A_Q`): the one kind with most of its columns present, at least two.
+    present = {kind: len(set(columns) & header) for kind, (columns, _) in _KINDS.items()}
+    best = max(present.values())
+    if best >= 2 and list(present.values()).count(best) == 1:
+        return max(present, key=present.get)
     expected = "; ".join(", ".join(c) for c, _ in _KINDS.values())
     raise DataFileError(
         table.path,

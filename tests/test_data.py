@@ -304,3 +304,112 @@ def test_missing_file_and_unknown_kind(tmp_path):
     other.write_text("x,y\n1,2\n")
     with pytest.raises(DataFileError, match="match no known kind"):
         jp.data.read(other)
+
+
+# --- catalogue, one defect wording, data commands ------------------------------------------------------------------
+
+
+def test_catalogue_lists_every_fittable_bundled_source():
+    entries = {e.name: e for e in jp.data.catalogue()}
+    assert set(jp.data.names()) < set(entries)
+    assert jp.data.names(include_variants=True) == list(entries)
+    corrected = entries["b4-100-pd1.0:corrected"]
+    assert (corrected.kind, corrected.base, corrected.corrected, corrected.corrections, corrected.defects) == (
+        "fourier",
+        "b4-100-pd1.0",
+        True,
+        ("B_T[29]",),
+        (),
+    )
+    # Only sets with a documented correction have a corrected variant (b4-40, b4-70-pd0.6 have none).
+    assert [n for n in entries if n.endswith(":corrected")] == ["b4-100-pd1.0:corrected"]
+    ka = entries["ka4-70-19a-pd1.4"]
+    assert (ka.kind, ka.blades, ka.area_ratio, ka.pitch_ratio, ka.nozzle) == ("polynomial", 4, 0.70, 1.4, "19A")
+    assert isinstance(ka.load(), jp.KaNozzlePolynomial)
+    assert ka.info()["checksum"].startswith("sha256:")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the corrected variant loads without a defect warning
+        model = jp.data.entry(" B4-100-PD1.0:corrected ").load()
+    assert float(model.b_t[29]) == 0.0
+    with pytest.warns(DataDefectWarning, match=r"B_T\[29\]"):
+        assert float(jp.data.entry("b4-100-pd1.0").load().b_t[29]) == 0.031461
+    assert corrected.to_json()["corrections"] == ["B_T[29]"]
+    with pytest.raises(KeyError, match=r"close matches: ka4-70-19a-pd1\.4"):
+        jp.data.entry("ka4-70-19a-pd1.5")
+
+
+def test_one_defect_wording_in_load_show_and_check():
+    # The warning on load and the finding of validate (data check) give the same size ratio, measured one way:
+    # |B_T[29]| over the median of |A_T|, |B_T| at k = 24..34 without 29 (independent NumPy computation here).
+    import re
+
+    doc = json_of("b4-100-pd1.0")
+    a, b = np.abs(np.array(doc["A_T"])), np.abs(np.array(doc["B_T"]))
+    window = [k for k in range(24, 35) if k != 29 and k < a.size]
+    ratio = b[29] / np.median(np.concatenate([a[window], b[window]]))
+    with pytest.warns(DataDefectWarning) as caught:
+        jp.data.load("b4-100-pd1.0")
+    finding = next(f for f in jp.data.validate("b4-100-pd1.0") if f.where == "B_T[29]")
+    numbers = [re.findall(r"is ([0-9.]+) times", text) for text in (str(caught[0].message), finding.message)]
+    assert numbers[0] == numbers[1] == [f"{ratio:.1f}"]
+    assert finding.value == pytest.approx(ratio, rel=1e-12)
+    described = jp.data.defect_description("b4-100-pd1.0", jp.data.info("b4-100-pd1.0")["defects"][0])
+    assert f"{ratio:.1f} times" in described and "55 times" not in described
+
+
+def json_of(name):
+    import json
+
+    return json.loads((jp.data.example_path("fourier_b4-70-pd1.0_published.csv").parents[1] / "fourquadrant" /
+                       f"{name}.json").read_text())  # fmt: skip
+
+
+def run_cli(capsys, monkeypatch, *argv):
+    from jaxprop.cli import main
+
+    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_data_show_b4_100_prints_the_hump_peak(capsys, monkeypatch):
+    # It printed "peak eta_0 = 169.68"; the peak of the published curve's hump is 0.7733 (open_water_facts, whose
+    # dense-grid oracle is in test_open_water.py), and K_T(0) = 0.5169 as PROVENANCE.md's table.
+    code, out, _ = run_cli(capsys, monkeypatch, "data", "show", "b4-100-pd1.0")
+    assert code == 0
+    assert "peak eta_0 = 0.7733 at J = 0.6673" in out and "169.68" not in out
+    assert "K_T(0) = 0.5169" in out
+
+
+def test_data_list_and_show_cover_the_variants_and_the_ka_polynomial(capsys, monkeypatch):
+    code, out, _ = run_cli(capsys, monkeypatch, "data", "list")
+    assert code == 0
+    rows = {line.split()[0]: line for line in out.splitlines()[1:]}
+    assert set(rows) == set(jp.data.names(include_variants=True))
+    assert "(B_T[29] corrected)" in rows["b4-100-pd1.0:corrected"] and "19A" in rows["ka4-70-19a-pd1.4"]
+    code, out, _ = run_cli(capsys, monkeypatch, "data", "show", "b4-100-pd1.0:corrected")
+    # PROVENANCE.md: zeroing B_T[29] gives J0 = 1.046.
+    assert code == 0 and "zero thrust: J = 1.0463" in out and "known defect" not in out
+    code, out, _ = run_cli(capsys, monkeypatch, "data", "show", "ka4-70-19a-pd1.4")
+    # PROVENANCE.md's Ka 4-70 / 19A table at P/D 1.4: K_T(0) = 0.866, 10 K_Q(0) = 0.933, eta_max = 0.60.
+    assert code == 0 and "K_T(0) = 0.8657, 10 K_Q(0) = 0.9330" in out and "peak eta_0 = 0.5996" in out
+    code, out, _ = run_cli(capsys, monkeypatch, "data", "check", "b4-100-pd1.0:corrected")
+    assert code == 0 and "no findings" in out
+
+
+def test_data_show_table_says_what_the_table_does_not_reach(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "short.csv"
+    path.write_text("# pitch_ratio: 1.0\nJ,K_T,K_Q\n0,0.4,0.06\n0.2,0.33,0.055\n0.4,0.26,0.048\n")
+    code, out, _ = run_cli(capsys, monkeypatch, "data", "show", str(path))
+    assert code == 0
+    assert "zero thrust: not reached in the table" in out and "peak eta_0: not reached in the table" in out
+    assert "K_T(0) = 0.4000, 10 K_Q(0) = 0.6000" in out
+
+
+def test_data_show_refuses_bad_input_in_one_line(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "bad.csv"
+    path.write_text("# pitch_ratio: -2\nJ,K_T,K_Q\n0,0.4,0.06\n")
+    code, out, err = run_cli(capsys, monkeypatch, "data", "show", str(path))
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and f"{path}, line 1: metadata 'pitch_ratio' must lie in 0.1..3" in err

@@ -136,3 +136,147 @@ def test_open_water_facts_is_a_typed_record_with_strict_json():
     assert real.beta_zero_thrust_deg == pytest.approx(
         np.rad2deg(np.arctan(real.j_zero_thrust / (0.7 * np.pi))), rel=1e-12
     )
+
+
+# --- characteristic numbers against independent oracles ----------------------------------------------------------
+
+
+def test_zero_crossings_closed_interval():
+    from jaxprop._numerics import zero_crossings
+
+    x = np.array([0.0, 1.0, 2.0, 3.0])
+    # A sample exactly 0 counts once (not also as a crossing of the intervals beside it), at either end too.
+    assert zero_crossings(x, [1.0, 0.0, -1.0, -2.0]).tolist() == [1.0]
+    assert zero_crossings(x, [3.0, 2.0, 1.0, 0.0]).tolist() == [3.0]
+    assert zero_crossings(x, [0.0, 1.0, 2.0, 3.0]).tolist() == [0.0]
+    assert zero_crossings(x, [1.0, 0.0, 1.0, 2.0]).tolist() == [1.0]  # touching zero is a zero
+    assert zero_crossings(x, [1.0, 2.0, 3.0, 4.0]).size == 0
+    # A linear function's sign change is placed at its exact root (hand computation: 0.4 - 0.3 x = 0 at 4/3).
+    assert zero_crossings(x, 0.4 - 0.3 * x) == pytest.approx([4.0 / 3.0], rel=1e-15)
+    # Two crossings, ascending.
+    assert zero_crossings(x, [1.0, -1.0, -1.0, 1.0]).tolist() == [0.5, 2.5]
+
+
+def _dense_peak(J, k_t, k_q):
+    """Oracle: the largest eta_0 = J K_T / (2 pi K_Q) on a dense grid where K_T, K_Q > 0 (plain NumPy)."""
+    ok = (J > 0) & (k_t > 0) & (k_q > 0)
+    eta = np.where(ok, J * k_t / (2 * np.pi * np.where(ok, k_q, 1.0)), -np.inf)
+    i = int(np.argmax(eta))
+    return eta[i], J[i]
+
+
+def test_table_facts_interpolate_between_rows():
+    from jaxprop.open_water import table_facts
+
+    # Quadratic K_T and K_Q: the table's facts are the curves' own (hand-computed zeros, dense-grid peak).
+    def curves(J):
+        return 0.5 - 0.3 * J - 0.15 * J**2, 0.07 - 0.02 * J - 0.012 * J**2
+
+    J = np.linspace(0.0, 1.4, 15)  # step 0.1, beyond zero thrust
+    facts = table_facts(J, *curves(J))
+    j0 = (-0.3 + np.sqrt(0.09 + 4 * 0.15 * 0.5)) / (2 * 0.15)  # root of K_T: 1.0817
+    assert facts.kt0 == 0.5 and facts.kq0 == 0.07
+    # Linear interpolation between the rows J = 1.0 (K_T = 0.05) and 1.1 (K_T = -0.0115), by hand: 1 + 0.1 * 0.05 /
+    # 0.0615; within (h^2 / 8) |K_T''| / |K_T'| = 0.01 / 8 * 0.3 / 0.6 = 6.3e-4 of the true root.
+    assert facts.j_zero_thrust == pytest.approx(1.0 + 0.1 * 0.05 / 0.0615, rel=1e-12)
+    assert abs(facts.j_zero_thrust - j0) < 6.3e-4
+    assert np.isnan(facts.j_zero_torque)  # K_Q > 0 to J = 1.4: not reached in the table
+    assert np.isnan(facts.beta_zero_torque_deg)
+    assert facts.beta_zero_thrust_deg == pytest.approx(np.rad2deg(np.arctan(facts.j_zero_thrust / (0.7 * np.pi))))
+    dense = np.linspace(0.0, 1.4, 1_400_001)
+    eta_max, j_max = _dense_peak(dense, *curves(dense))
+    # The peak of the curve, not the largest tabulated value (0.0012 lower here, 10^4 times the tolerance below).
+    tabulated = np.max(J[1:10] * curves(J)[0][1:10] / (2 * np.pi * curves(J)[1][1:10]))
+    assert eta_max - tabulated > 1e-3
+    assert facts.eta_peak == pytest.approx(eta_max, abs=1e-7)
+    assert facts.j_peak == pytest.approx(j_max, abs=1e-4)
+
+
+def test_table_facts_exact_zero_rows_and_tables_that_end_early():
+    from jaxprop.open_water import table_facts
+
+    J = np.round(np.arange(0.0, 1.0001, 0.1), 10)
+    k_t = 0.4 * (1.0 - J)  # exactly 0 at the last row
+    k_q = 0.05 * (1.0 - J)  # zero torque at the same row
+    facts = table_facts(J, k_t, k_q)
+    assert facts.j_zero_thrust == 1.0 and facts.j_zero_torque == 1.0
+    assert facts.beta_zero_thrust_deg == pytest.approx(np.rad2deg(np.arctan(1.0 / (0.7 * np.pi))), rel=1e-14)
+    # eta_0 = 0.4 J / (2 pi 0.05) rises to J = 1, where K_T and K_Q vanish together: the peak is that finite limit
+    # (as for the H-model), 0.4 / (0.1 pi) = 1.2732, reached at the end of the rows.
+    assert facts.eta_peak == pytest.approx(0.4 / (0.1 * np.pi), abs=1e-3)
+    assert facts.j_peak == pytest.approx(1.0, abs=1e-3)
+    # Rising eta_0 in a table that ends before any zero: the peak is not reached in the table.
+    rising = table_facts([0.0, 0.2, 0.4, 0.6], [0.4, 0.38, 0.36, 0.34], [0.05, 0.05, 0.05, 0.05])
+    assert np.isnan(rising.eta_peak) and np.isnan(rising.j_peak)
+    # A table ending before zero thrust, with no J = 0 row: those facts are NaN, not extrapolated.
+    short = table_facts([0.2, 0.4, 0.6], [0.3, 0.25, 0.2], [0.05, 0.045, 0.04])
+    assert np.isnan(short.kt0) and np.isnan(short.kq0) and np.isnan(short.j_zero_thrust)
+    # Rows in any order; the same J twice is refused.
+    assert table_facts(J[::-1], k_t[::-1], k_q[::-1]) == facts
+    with pytest.raises(ValueError, match="appears twice"):
+        table_facts([0.0, 0.5, 0.5], [0.4, 0.3, 0.2], [0.05, 0.04, 0.03])
+
+
+def test_efficiency_peaks_only_where_defined():
+    from jaxprop.open_water import table_facts
+
+    # K_Q reaches 0 before K_T (a defect): eta_0 -> +inf there. The peak is the hump before it, not the blow-up.
+    def curves(J):
+        return 0.45 - 0.3 * J, 0.06 * (1.0 - (J / 1.2) ** 16)
+
+    J = np.linspace(0.0, 1.2, 121)
+    facts = table_facts(J, *curves(J))
+    assert facts.j_zero_torque == pytest.approx(1.2, rel=1e-12)  # hand computation: (1.2 / 1.2)^16 = 1
+    assert np.isnan(facts.j_zero_thrust)  # K_T = 0 at J = 1.5, past the table
+    k_t, k_q = curves(J[:-1])
+    eta = J[:-1] * k_t / (2 * np.pi * k_q)
+    assert eta[-1] > 5 * eta[75]  # the blow-up towards the torque zero: the largest row, 5x the hump
+    dense = np.linspace(0.0, 0.9, 900_001)
+    eta_max, j_max = _dense_peak(dense, *curves(dense))
+    assert 0.6 < j_max < 0.85  # an interior hump
+    assert facts.eta_peak == pytest.approx(eta_max, abs=1e-6)
+    assert facts.j_peak == pytest.approx(j_max, abs=1e-3)
+
+
+def test_model_facts_against_a_dense_grid(b4_70):
+    from jaxprop.open_water import open_water_facts
+
+    facts = open_water_facts(b4_70)
+    J = np.linspace(0.0, facts.j_zero_thrust, 400_001)
+    k_t, k_q, _ = (np.asarray(x) for x in jp.open_water(b4_70, J))
+    eta_max, j_max = _dense_peak(J, k_t, k_q)
+    assert facts.eta_peak == pytest.approx(eta_max, abs=1e-8)
+    assert facts.j_peak == pytest.approx(j_max, abs=1e-5)
+    # Zeros: K_T and K_Q evaluated there are 0 to bisection accuracy.
+    k_t0, k_q0, _ = jp.open_water(b4_70, [facts.j_zero_thrust, facts.j_zero_torque])
+    assert abs(float(k_t0[0])) < 1e-12 and abs(float(k_q0[1])) < 1e-12
+
+
+def test_b4_100_peak_is_its_hump_not_the_torque_zero():
+    # `jaxprop data show b4-100-pd1.0` printed peak eta_0 = 169.68: K_Q vanishes (J = 1.113) before K_T (1.148),
+    # so eta_0 blows up there. The peak is the maximum of the curve's hump (dense-grid oracle below J = 0.9).
+    import warnings
+
+    from jaxprop.open_water import open_water_facts
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+        model = jp.data.load("b4-100-pd1.0")
+    facts = open_water_facts(model)
+    assert facts.j_zero_torque < facts.j_zero_thrust
+    J = np.linspace(0.0, 0.9, 200_001)
+    k_t, k_q, _ = (np.asarray(x) for x in jp.open_water(model, J))
+    eta_max, j_max = _dense_peak(J, k_t, k_q)
+    assert facts.eta_peak == pytest.approx(eta_max, abs=1e-8)
+    assert facts.eta_peak < 1.0
+    assert facts.j_peak == pytest.approx(j_max, abs=1e-5)
+
+
+def test_h_model_efficiency_tends_to_one_at_its_common_zero(models):
+    # H-model: K_T and K_Q vanish together at beta = phi, where eta_0 -> 1 (NOTES: the paper's objection). The
+    # peak is that finite limit (to the grid's resolution), not NaN.
+    from jaxprop.open_water import open_water_facts
+
+    facts = open_water_facts(models["H"])
+    assert facts.j_zero_thrust == pytest.approx(facts.j_zero_torque, rel=1e-9)
+    assert facts.eta_peak == pytest.approx(1.0, abs=1e-3)
