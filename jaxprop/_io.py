@@ -22,7 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "dumps_strict", "strict_json_value"]
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "dumps_strict", "read_json", "strict_json_value"]
 
 
 def _umask() -> int:
@@ -83,3 +83,29 @@ def strict_json_value(value: Any) -> Any:
 def dumps_strict(doc: Any, indent: int | None = 2) -> str:
     """JSON text of `doc` with non-finite floats as null (never the bare NaN of Python's json), newline-terminated."""
     return json.dumps(strict_json_value(doc), indent=indent, allow_nan=False) + "\n"
+
+
+def read_json(path: str | Path, max_bytes: int, what: str) -> Any:
+    """Strict JSON from a regular file of at most `max_bytes`: NaN/Infinity tokens, invalid UTF-8, deep nesting
+    and oversized or special files (a FIFO, /dev/zero) are refused with a ValueError naming the file and `what` was
+    expected."""
+    path = Path(path)
+    try:
+        if not path.is_file():
+            raise ValueError(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
+        with path.open("rb") as f:
+            raw = f.read(max_bytes + 1)
+    except OSError as error:
+        raise ValueError(f"{path}: cannot read ({error.strerror})") from None
+    if len(raw) > max_bytes:
+        raise ValueError(f"{path}: larger than {max_bytes // 2**20} MiB, not {what}")
+
+    def reject(token):
+        raise ValueError(f"{path}: not strict JSON ({token} is not a JSON number; write null)")
+
+    try:
+        return json.loads(raw.decode("utf-8"), parse_constant=reject)
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path}: not {what} (invalid JSON: {error})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: not {what} (JSON nested too deeply)") from None

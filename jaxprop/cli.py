@@ -436,16 +436,6 @@ def _grid(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench(args: argparse.Namespace) -> int:
-    try:
-        import scipy  # noqa: F401  (the fit baseline)
-    except ImportError:
-        raise ValueError("the benchmarks need scipy for their baselines: pip install 'jaxprop[test]'") from None
-    from jaxprop.bench import main as bench_main
-
-    return bench_main([a for a in args.args if a != "--"])
-
-
 def _plot(args: argparse.Namespace) -> int:
     import jaxprop as jp
     from jaxprop import plots, sources
@@ -592,14 +582,6 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--n-max", type=float, default=50.0, help="Fig. 2 shaft speed range in rev/s (50)")
     plot.set_defaults(func=_plot)
 
-    bench = sub.add_parser(
-        "bench",
-        help="benchmarks against NumPy, Python loops, the streaming roofline and scipy (--quick, --smoke, --json OUT)",
-        add_help=False,
-    )
-    bench.add_argument("args", nargs=argparse.REMAINDER, help="the options of the benchmark (see jaxprop bench -h)")
-    bench.set_defaults(func=_bench)
-
     data = sub.add_parser("data", help="bundled and user data: list, show, check")
     data_sub = data.add_subparsers(dest="data_command", required=True)
     data_sub.add_parser(
@@ -636,9 +618,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the `jaxprop` command. Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input (one line
     on stderr naming the file, field or argument); 130 interrupted (Ctrl-C), with nothing written after it."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["bench"]:
-        # The benchmark parses its own options (argparse would take --quick etc. for options of `jaxprop`).
-        argv = ["bench", "--", *argv[1:]]
     args = build_parser().parse_args(argv)
     try:
         configure_jax()

@@ -7,4 +7,4 @@ bash scripts/setup.sh
 .venv/bin/ruff format --check .
 .venv/bin/python -m pytest
 # The benchmark is not a test: a tiny smoke run keeps it working.
-.venv/bin/python scripts/bench.py --smoke
+.venv/bin/python benchmarks/bench.py --smoke

@@ -46,4 +46,5 @@ from ._result import (
     load_fit as load_fit,
     write_fit as write_fit,
 )
+from ._solve import solve as solve, solve_batch as solve_batch
 from ._targets import FitData as FitData, Targets as Targets, fit_data as fit_data

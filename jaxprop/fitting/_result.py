@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from .._io import atomic_write_text, dumps_strict
+from .._io import atomic_write_text, dumps_strict, read_json
 from ..coefficients import CoefficientModel, ScaledModel
 from ..propeller import bollard_correction
 from ._config import FitConfig
@@ -195,28 +194,6 @@ def write_fit(result: FitResult, path: str | Path) -> Path:
     return atomic_write_text(path, dumps_strict(result.to_json()))
 
 
-def _read_json(path: Path) -> Any:
-    try:
-        if not path.is_file():
-            raise ValueError(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
-        with path.open("rb") as f:
-            raw = f.read(MAX_RESULT_BYTES + 1)
-    except OSError as error:
-        raise ValueError(f"{path}: cannot read ({error.strerror})") from None
-    if len(raw) > MAX_RESULT_BYTES:
-        raise ValueError(f"{path}: larger than {MAX_RESULT_BYTES // 2**20} MiB, not a fit result")
-
-    def reject(token):
-        raise ValueError(f"{path}: not strict JSON ({token} is not a JSON number; write null)")
-
-    try:
-        return json.loads(raw.decode("utf-8"), parse_constant=reject)
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise ValueError(f"{path}: not a fit result (invalid JSON: {error})") from None
-    except RecursionError:
-        raise ValueError(f"{path}: not a fit result (JSON nested too deeply)") from None
-
-
 def load_fit(path: str | Path) -> CoefficientModel:
     """The model of a fit result file, wrapped in a `ScaledModel` if the file carries a bollard-pull correction.
 
@@ -224,7 +201,7 @@ def load_fit(path: str | Path) -> CoefficientModel:
     (and no parameters of another kind), every parameter a finite number (not a boolean), `success` the boolean
     true. Errors name the file and the field."""
     path = Path(path)
-    doc = _read_json(path)
+    doc = read_json(path, MAX_RESULT_BYTES, "a fit result")
     if not isinstance(doc, dict) or doc.get("format") != RESULT_FORMAT:
         raise ValueError(f"{path}: not a jaxprop fit result (field 'format' must be {RESULT_FORMAT!r})")
     kind = doc.get("model")

@@ -1,7 +1,8 @@
 """Benchmarks of jaxprop on this machine, each against a baseline measured in the same run.
 
-    jaxprop bench [--quick | --smoke] [--json OUT] [--dtype float64|float32|both]
-    .venv/bin/python scripts/bench.py ...   (the same)
+    .venv/bin/python benchmarks/bench.py [--quick | --smoke] [--json OUT] [--dtype float64|float32|both]
+
+(Outside the package: it needs SciPy for its baselines, which jaxprop does not need at run time.)
 
 1. thrust and torque of the L-model and of a 30-harmonic O-model on 10^6 and 10^7 points: jitted JAX against
    (a) NumPy written as well as NumPy allows (harmonic recurrence for the O-model, trig-free L-model), (b) a
@@ -13,8 +14,11 @@
    over bootstrap resamples) against a loop of 100 scipy fits; and the whole constrained `jp.fit` (18 starts,
    penalty stages, constraint checks, metrics), cold (fresh process, compilation included) and warm;
 4. peak resident memory of the chunked 10^8-point grid (fresh process);
-5. the CLI's cold start, `jaxprop fit` from process start to the result written, with and without the persistent
-   compilation cache.
+5. time to first result of the main job, `jaxprop fit b4-70-pd1.4 --out FILE` from process start: with an empty
+   compilation cache and with a warm persistent cache, against the bare JAX floor (`python -c "import jax;
+   jax.jit(lambda x: x + 1)(1.0)"`) and a plain SciPy least-squares fit script of the same data, each a fresh
+   process in the same run; `import jaxprop` against `import jax`; and a breakdown (imports, tracing, lowering,
+   XLA compilation, the rest of the solve and post-processing, writing) with the number of compilations.
 
 Timings are the minimum over repeats after a warm-up, the implementations interleaved; ratios are within one run.
 Not a test: CI runs only `--smoke` (tiny sizes) to keep the script working.
@@ -39,9 +43,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxprop as jp
-
-from . import fitting
-from ._io import atomic_write_text
+from jaxprop import fitting
+from jaxprop._io import atomic_write_text
 
 
 def best_of(fn, repeats: int) -> float:
@@ -223,17 +226,18 @@ def fits(batch: int) -> dict:
     # Like for like: the same unconstrained residuals, one start, each solver to its own default tolerance.
     # jaxprop's jitted Levenberg-Marquardt (optimistix, the solver inside jp.fit) against scipy's MINPACK LM.
     config = fitting.FitConfig()
-    data, info = fitting.fit_data(name, config)
-    phi = info["pitch_angle"]
+    data, targets = fitting.fit_data(name, config)
+    phi = targets.pitch_angle
     # Both at scipy's default tolerances (ftol = xtol = 1e-8); jp.fit itself solves to 1e-10.
     config = fitting.FitConfig(pitch_angle=phi, constrained=False, rtol=1e-8, atol=1e-8)
     res = jax.jit(lambda v: fitting.residuals(v, data, config))
     jac = jax.jit(jax.jacfwd(lambda v: fitting.residuals(v, data, config)))
     h = jp.HModel.from_model(jp.data.load(name), phi)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
-    z0 = jnp.asarray(
-        fitting._unknowns({**dict(zip(fitting.PARAMETERS["L"], x0, strict=True)), "pitch_angle": phi}, config)
-    )
+    names = config.parametrisation.names
+    start = config.parametrisation.unknowns(dict(zip(names, x0, strict=True)), {}, config.constrained)
+    z0 = jnp.asarray([start[k] for k in config.free])
+    settings = config.settings(phi)
 
     def scipy_fit(weights=None):
         if weights is None:
@@ -243,7 +247,7 @@ def fits(batch: int) -> dict:
                              method="lm")  # fmt: skip
 
     def jax_fit():
-        return jax.block_until_ready(fitting._solve(z0[None], data, config, jnp.asarray(phi), jnp.asarray(0.0)))
+        return jax.block_until_ready(fitting.solve(z0[None], data, settings, jnp.asarray(0.0)))
 
     # Batch: bootstrap resamples (multinomial weights), one vmapped solve against a loop of scipy fits.
     rng = np.random.default_rng(0)
@@ -253,10 +257,10 @@ def fits(batch: int) -> dict:
         jnp.asarray(counts)
     )
     z_batch = jnp.repeat(z0[None, None], batch, axis=0)
-    phis = jnp.full(batch, phi)
+    batch_settings = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), settings)
 
     def jax_batch():
-        return jax.block_until_ready(fitting._solve_many(z_batch, stacked, config, phis, jnp.asarray(0.0)))
+        return jax.block_until_ready(fitting.solve_batch(z_batch, stacked, batch_settings, jnp.asarray(0.0)))
 
     solved, check = jax_fit(), scipy_fit()
     agree = float(np.max(np.abs(np.asarray(solved[0][0]) - check.x)))
@@ -301,28 +305,107 @@ def grid_memory(side: int) -> dict:
     return result
 
 
-def cli_cold_start() -> dict:
-    out = {}
+_SCIPY_FIT = """
+import json, time, importlib.resources as r
+import numpy as np
+from scipy.optimize import least_squares
+doc = json.loads((r.files("jaxprop._bundled") / "fourquadrant" / "b4-70-pd1.4.json").read_text())
+k = np.asarray(doc["k"], float); a_t, b_t, a_q, b_q = (np.asarray(doc[c], float) for c in ("A_T", "B_T", "A_Q", "B_Q"))
+beta = np.linspace(0, np.radians(50), 101)
+c_t = np.cos(np.outer(beta, k)) @ a_t + np.sin(np.outer(beta, k)) @ b_t
+c_q = np.cos(np.outer(beta, k)) @ a_q + np.sin(np.outer(beta, k)) @ b_q
+phi = np.arctan(doc["pitch_ratio"] / np.pi)
+def model(x):
+    cl, cdmin, cdmax, ol, od = x
+    a = phi - beta
+    lift = cl * np.sin(2 * (a - ol)); drag = (cdmax - cdmin) * (1 - np.cos(2 * (a - od))) / 2 + cdmin
+    return lift * np.cos(beta) - drag * np.sin(beta), 0.35 * (lift * np.sin(beta) + drag * np.cos(beta))
+def res(x):
+    t, q = model(x)
+    return np.concatenate([t - c_t, (q - c_q) / 0.35])
+sol = least_squares(res, [0.4, 0.01, 0.8, 0.0, 0.0], method="lm")
+open(__import__("sys").argv[1], "w").write(json.dumps({"x": list(sol.x)}))
+"""
+
+_BREAKDOWN = """
+import json, sys, time
+t0 = time.perf_counter()
+import jax
+t1 = time.perf_counter()
+jax.config.update("jax_enable_x64", True)
+import jaxprop as jp
+t2 = time.perf_counter()
+names = {"/jax/core/compile/jaxpr_trace_duration": "tracing", "/jax/core/compile/jaxpr_to_mlir_module_duration":
+         "lowering", "/jax/core/compile/backend_compile_duration": "compilation"}
+spent = dict.fromkeys(names.values(), 0.0); counts = dict.fromkeys(names.values(), 0)
+def listen(event, duration, **kwargs):
+    if event in names:
+        spent[names[event]] += duration; counts[names[event]] += 1
+jax.monitoring.register_event_duration_secs_listener(listen)
+result = jp.fit("b4-70-pd1.4")
+t3 = time.perf_counter()
+jp.write_fit(result, sys.argv[1])
+t4 = time.perf_counter()
+print(json.dumps({"import_jax_s": t1 - t0, "import_jaxprop_s": t2 - t1, "fit_s": t3 - t2, "write_s": t4 - t3,
+                  **{k + "_s": v for k, v in spent.items()}, "compilations": counts["compilation"],
+                  "traces": counts["tracing"]}))
+"""
+
+
+def _wall(argv: list[str], env: dict | None = None) -> float:
+    t = time.perf_counter()
+    subprocess.run(argv, env=env, check=True, capture_output=True)
+    return time.perf_counter() - t
+
+
+def first_result(repeats: int) -> dict:
+    """Time to first result of the main job against the bare JAX floor and a SciPy script (fresh processes, the
+    minimum over `repeats`, all interleaved in one run)."""
     exe = str(Path(sys.executable).with_name("jaxprop"))
+    py = sys.executable
+    out: dict[str, float | int] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for label, cache in (("without_cache", ""), ("with_cache_first", os.path.join(tmp, "cache")),
-                             ("with_cache_second", os.path.join(tmp, "cache"))):  # fmt: skip
-            env = dict(os.environ, JAXPROP_CACHE_DIR=cache)
-            t = time.perf_counter()
-            subprocess.run([exe, "fit", "b4-70-pd1.4", "--out", os.path.join(tmp, "r.json")], env=env, check=True,
-                           capture_output=True)  # fmt: skip
-            out[label + "_s"] = time.perf_counter() - t
+        result = os.path.join(tmp, "r.json")
+        cache = os.path.join(tmp, "cache")
+        no_cache = dict(os.environ, JAXPROP_CACHE_DIR="")
+        warm = dict(os.environ, JAXPROP_CACHE_DIR=cache)
+        subprocess.run([exe, "fit", "b4-70-pd1.4", "--out", result], env=warm, check=True, capture_output=True)
+        runs: dict[str, list[float]] = {k: [] for k in ("jax_floor", "import_jax", "import_jaxprop", "scipy_script",
+                                                         "cold", "warm_cache")}  # fmt: skip
+        for _ in range(repeats):
+            runs["jax_floor"].append(_wall([py, "-c", "import jax; jax.jit(lambda x: x + 1)(1.0)"]))
+            runs["import_jax"].append(_wall([py, "-c", "import jax"]))
+            runs["import_jaxprop"].append(_wall([py, "-c", "import jaxprop"]))
+            runs["scipy_script"].append(_wall([py, "-c", _SCIPY_FIT, result + ".scipy"]))
+            runs["cold"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], no_cache))
+            runs["warm_cache"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], warm))
+        out.update({f"{k}_s": min(v) for k, v in runs.items()})
+        breakdown = subprocess.run([py, "-c", _BREAKDOWN, result], env=no_cache, check=True, capture_output=True,
+                                   text=True).stdout  # fmt: skip
+        out["breakdown"] = json.loads(breakdown.strip().splitlines()[-1])
+    floor = out["jax_floor_s"]
+    out["cold_vs_floor"] = out["cold_s"] / floor
+    out["warm_vs_floor"] = out["warm_cache_s"] / floor
+    out["import_overhead_s"] = out["import_jaxprop_s"] - out["import_jax_s"]
+    b = out["breakdown"]
     print(
-        f"  jaxprop fit cold start: {out['without_cache_s']:.1f} s without cache, {out['with_cache_second_s']:.1f} s "
-        f"with a warm persistent cache (first run filling it: {out['with_cache_first_s']:.1f} s)"
+        f"  JAX floor {floor:.2f} s, SciPy fit script {out['scipy_script_s']:.2f} s; jaxprop fit: empty cache "
+        f"{out['cold_s']:.2f} s ({out['cold_vs_floor']:.1f}x floor), warm cache {out['warm_cache_s']:.2f} s "
+        f"({out['warm_vs_floor']:.1f}x)\n  import jaxprop {out['import_jaxprop_s']:.2f} s against import jax "
+        f"{out['import_jax_s']:.2f} s (+{out['import_overhead_s']:.2f} s)\n  breakdown (empty cache): imports "
+        f"{b['import_jax_s'] + b['import_jaxprop_s']:.2f} s, tracing {b['tracing_s']:.2f} s, lowering "
+        f"{b['lowering_s']:.2f} s, XLA compilation {b['compilation_s']:.2f} s ({b['compilations']} compilations), "
+        f"the rest of the fit {b['fit_s'] - b['tracing_s'] - b['lowering_s'] - b['compilation_s']:.2f} s, writing "
+        f"{b['write_s'] * 1e3:.1f} ms",
+        flush=True,
     )
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmarks (the arguments of `jaxprop bench`); float64 is switched on here, never on import."""
+    """Run the benchmarks; float64 is switched on here (a script, not the library)."""
     jax.config.update("jax_enable_x64", True)
-    parser = argparse.ArgumentParser(prog="jaxprop bench", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="benchmarks/bench.py", description=__doc__.split("\n\n")[0])
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="10^6 points only, fewer repeats")
     mode.add_argument("--smoke", action="store_true", help="tiny sizes: checks that the script runs (CI)")
@@ -354,9 +437,8 @@ def main(argv: list[str] | None = None) -> int:
     results["fits"] = fits(batch)
     print("4. memory", flush=True)
     results["grid_memory"] = grid_memory(side)
-    if not args.smoke:
-        print("5. CLI cold start", flush=True)
-        results["cli"] = cli_cold_start()
+    print("5. time to first result", flush=True)
+    results["first_result"] = first_result(1 if args.smoke else 3)
     if args.json:
         atomic_write_text(args.json, json.dumps(results, indent=2) + "\n")
         print(f"wrote {args.json}")
