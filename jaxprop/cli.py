@@ -290,7 +290,7 @@ def _data_show(args: argparse.Namespace) -> int:
         if key in meta:
             print(f"  {key}: {meta[key]}")
     base = meta.get("name", args.source.partition(":")[0])
-    for d in meta.get("defects", []):
+    for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
         print(f"  known defect {d['coefficient']}: {jp.data.defect_description(base, d)}")
     if isinstance(obj, jp.FourierModel):
         print(f"  Fourier series, K = {obj.harmonics} harmonics")
@@ -338,6 +338,11 @@ def _data_check(args: argparse.Namespace) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", jp.data.DataDefectWarning)
             obj, meta = entry.load(), entry.info()
+    base = meta.get("name", args.source.partition(":")[0])
+    for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
+        # The load warning's wording, on stderr (the findings below are the check's output).
+        print(f"warning: {base}: known defect in {d['coefficient']}: {jp.data.defect_description(base, d)}",
+              file=sys.stderr)  # fmt: skip
     if not isinstance(obj, jp.FourierModel):
         print(f"{args.source}: read without error (validation checks apply to Fourier series only)")
         return 0
