@@ -455,7 +455,8 @@ def _plot(args: argparse.Namespace) -> int:
     if args.fit:
         fit_model = jp.load_fit(args.fit)
         if not isinstance(fit_model, jp.LModel):
-            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds another model")
+            kind = type(fit_model).__name__
+            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds a {kind}")
         pitch_angle = float(fit_model.pitch_angle)
     else:
         result = jp.fit(source)

@@ -28,6 +28,7 @@ __all__ = [
     "KaNozzlePolynomial",
     "OpenWaterExtension",
     "OpenWaterFacts",
+    "OpenWaterPolynomial",
     "OpenWaterRangeError",
     "coefficient_scale",
     "efficiency_from_angle",
@@ -139,7 +140,7 @@ def _first_root(coefficients: np.ndarray, upper: float = 3.0) -> float:
     return float(real[0]) if real.size else float("nan")
 
 
-class _PolynomialOpenWater(eqx.Module):
+class OpenWaterPolynomial(eqx.Module):
     """Shared part: K_T(J), K_Q(J) as polynomials in J (ascending coefficients), valid on 0 <= J <= J(K_T = 0)."""
 
     # Ascending coefficients in J, as tuples: static (hashable) configuration, not traced leaves.
@@ -190,7 +191,7 @@ class _PolynomialOpenWater(eqx.Module):
         return np.asarray(angle_from_advance_ratio(J)), k_t / scale, k_q / scale
 
 
-class BSeriesPolynomial(_PolynomialOpenWater):
+class BSeriesPolynomial(OpenWaterPolynomial):
     """Wageningen B-series open-water polynomials of Oosterveld & van Oossanen (1975), Rn = 2e6.
 
     `K = sum C J^s (P/D)^t (A_E/A_0)^u Z^v` with 39 terms for K_T and 47 for K_Q. Valid for 0.5 <= P/D <= 1.4,
@@ -227,7 +228,7 @@ class BSeriesPolynomial(_PolynomialOpenWater):
         self.j_max = _first_root(polys[0])
 
 
-class KaNozzlePolynomial(_PolynomialOpenWater):
+class KaNozzlePolynomial(OpenWaterPolynomial):
     """Kaplan Ka 4-70 propeller in nozzle No. 19A, open-water polynomials of Oosterveld (1970).
 
     `K = sum coef (P/D)^x J^y` for the total thrust K_T (propeller + nozzle), the nozzle thrust K_Tn and the torque
@@ -416,7 +417,7 @@ def _eta_peak(J: np.ndarray, k_t: np.ndarray, k_q: np.ndarray, end_counts: bool)
     return nan, nan
 
 
-def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> OpenWaterFacts:
+def open_water_facts(model: CoefficientModel | OpenWaterPolynomial) -> OpenWaterFacts:
     """`OpenWaterFacts` of a model's first-quadrant curves: K_T(0), K_Q(0); the first zeros of K_T and K_Q in J >= 0
     (a zero exactly at the end of the search counts; nan if none below J = 0.7 pi tan 89.9 deg); the peak of eta_0
     where it is defined (J > 0, K_T > 0, K_Q > 0, below both zeros; see `_eta_peak`), from 8001 points refined by a
@@ -425,7 +426,7 @@ def open_water_facts(model: CoefficientModel | _PolynomialOpenWater) -> OpenWate
     Works for a four-quadrant `CoefficientModel` and for an open-water polynomial (which is valid up to its zero
     thrust only: its zero torque is reported where the polynomial reaches it, else nan).
     """
-    if isinstance(model, _PolynomialOpenWater):
+    if isinstance(model, OpenWaterPolynomial):
 
         def curves(J):
             return tuple(np.asarray(x) for x in model.open_water(J))
@@ -538,13 +539,13 @@ class OpenWaterExtension(CoefficientModel):
         self.k_q = jnp.asarray(k_q, dtype=float)
 
     @classmethod
-    def fit_to(cls, model: CoefficientModel | _PolynomialOpenWater, j_max: float | None = None) -> OpenWaterExtension:
+    def fit_to(cls, model: CoefficientModel | OpenWaterPolynomial, j_max: float | None = None) -> OpenWaterExtension:
         """Least-squares quadratic K_T(J), K_Q(J) of a model's first-quadrant curves on 0 <= J <= j_max
         (default: its zero thrust)."""
         if j_max is None:
             j_max = open_water_facts(model).j_zero_thrust
         J = np.linspace(0.0, float(j_max), 200)
-        if isinstance(model, _PolynomialOpenWater):
+        if isinstance(model, OpenWaterPolynomial):
             k_t, k_q, _ = (np.asarray(x) for x in model.open_water(J))
         else:
             k_t, k_q, _ = (np.asarray(x) for x in open_water(model, J))

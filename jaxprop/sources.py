@@ -192,14 +192,14 @@ def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] =
 
 def _wrap(obj: Any) -> Source:
     from . import data as jdata
-    from .open_water import _PolynomialOpenWater
+    from .open_water import OpenWaterPolynomial
 
     name = type(obj).__name__
     if isinstance(obj, FourierModel):
         return Source(name, "fourier", obj)
     if isinstance(obj, CoefficientModel):
         return Source(name, "model", obj)
-    if isinstance(obj, _PolynomialOpenWater):
+    if isinstance(obj, OpenWaterPolynomial):
         return Source(name, "polynomial", obj, pitch_ratio=obj.pitch_ratio)
     if isinstance(obj, jdata.ThrusterData):
         pitch = obj.metadata.get("pitch_ratio")

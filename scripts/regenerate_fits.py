@@ -25,7 +25,10 @@ from jaxprop.fitting import FitConfig, quality  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FITS = ROOT / "fits"
-SOURCES = [*jp.data.names(), "ka4-70-19a-pd1.4"]
+# Every fittable bundled source, a set with a documented correction in its corrected variant (NAME:corrected).
+_ENTRIES = jp.data.catalogue()
+_CORRECTED = {e.base for e in _ENTRIES if e.corrected}
+SOURCES = [e.name for e in _ENTRIES if e.corrected or (e.kind != "fourier" or e.base not in _CORRECTED)]
 PAPER = {"cl_max": 0.5749, "cd_min": 0.0273, "cd_max": 1.0383, "o_l_deg": -1.6157, "o_d_deg": 1.9309}
 
 
@@ -34,7 +37,8 @@ def main() -> int:
     (FITS / "results").mkdir(parents=True, exist_ok=True)
     rows = []
     for source in SOURCES:
-        config_path = FITS / "configs" / f"{source}.json"
+        stem = source.partition(":")[0]
+        config_path = FITS / "configs" / f"{stem}.json"
         if config_path.exists():
             doc = json.loads(config_path.read_text())
             config = FitConfig.from_json(doc["config"])
@@ -42,16 +46,18 @@ def main() -> int:
             config = FitConfig()
             doc = {"source": source, "config": config.to_json()}
             atomic_write_text(config_path, json.dumps(doc, indent=2) + "\n")
-        result = jp.fit(doc["source"], config, on_failure="return")
-        jp.write_fit(result, FITS / "results" / f"{source}.json")
+        # The atlas keeps a fit below the quality gate (b4-70-pd0.5), with the gate's warning in its result file.
+        result = jp.fit(doc["source"], config, on_failure="return", accept_poor=True)
+        jp.write_fit(result, FITS / "results" / f"{stem}.json")
         rows.append((source, result, quality(result)))
         print(f"{source}: {'ok' if result.success else 'FAILED'}", file=sys.stderr)
     # For a fit that misses the bar: the same fit without the constraints, to show which one is in the way.
     unconstrained = {}
     for source, result, q in rows:
-        if not (result.success and all(v["pass"] for v in q.values())):
-            config = FitConfig.from_json(json.loads((FITS / "configs" / f"{source}.json").read_text())["config"])
-            free = jp.fit(source, dataclasses.replace(config, constrained=False), on_failure="return")
+        if not (result.success and all(v.passed for v in q.values())):
+            stem = source.partition(":")[0]
+            config = FitConfig.from_json(json.loads((FITS / "configs" / f"{stem}.json").read_text())["config"])
+            free = jp.fit(source, dataclasses.replace(config, constrained=False), on_failure="return", accept_poor=True)
             unconstrained[source] = (free, quality(free))
     text = readme(rows, unconstrained)
     atomic_write_text(FITS / "README.md", text)
@@ -74,7 +80,8 @@ def readme(rows, unconstrained=None) -> str:
         "efficiency-shape weight 1.25, monotone thrust, passivity, thrust zero before torque zero) to every bundled",
         "four-quadrant set, and to the Ka 4-70 propeller in nozzle 19A at P/D 1.4 (open-water polynomial, first",
         "quadrant only: the nearest data here to the paper's ducted thruster). B4-100 P/D 1.0 is fitted with its",
-        "flagged `B_T[29]` set to 0. Regenerate with `.venv/bin/python scripts/regenerate_fits.py` (deterministic).",
+        "flagged `B_T[29]` set to 0 (source `b4-100-pd1.0:corrected`). Regenerate with",
+        "`.venv/bin/python scripts/regenerate_fits.py` (deterministic).",
         "Configs in `configs/`, results (parameters, metrics, constraint margins, versions) in `results/`.",
         "",
         "## Parameters",
@@ -89,7 +96,7 @@ def readme(rows, unconstrained=None) -> str:
         lines.append(
             f"| {source} | {p['cl_max']:.4f} | {p['cd_min']:.4f} | {p['cd_max']:.4f} | "
             f"{math.degrees(p['o_l']):.4f} | {math.degrees(p['o_d']):.4f} | {math.degrees(p['pitch_angle']):.4f} | "
-            f"{r.metrics['condition_number']:.0f} |"
+            f"{r.metrics.condition_number:.0f} |"
         )
     lines += [
         "",
@@ -106,17 +113,16 @@ def readme(rows, unconstrained=None) -> str:
     for source, r, q in rows:
 
         def cell(key, fmt="+.4f", q=q):
-            v = q[key]["value"]
-            text = format(v, fmt)
-            return text if q[key]["pass"] else f"**{text}**"
+            text = format(q[key].value, fmt)
+            return text if q[key].passed else f"**{text}**"
 
-        passed = all(v["pass"] for v in q.values()) and r.success
+        passed = all(v.passed for v in q.values()) and r.success
         lines.append(
             f"| {source} | {cell('eta_peak')} | {cell('j_peak')} | {cell('j_zero_thrust')} | {cell('j_zero_torque')} | "
             f"{cell('rms_ct', '.4f')} | {cell('rms_cq', '.5f')} | {cell('monotone_thrust', '.3g')} | "
             f"{cell('passive', '.4f')} | {cell('thrust_zero_first', '.2f')} | {'yes' if passed else 'no'} |"
         )
-    n_pass = sum(all(v["pass"] for v in q.values()) and r.success for _, r, q in rows)
+    n_pass = sum(all(v.passed for v in q.values()) and r.success for _, r, q in rows)
     lines += [
         "",
         f"{n_pass} of {len(rows)} fits meet the whole bar. Every fit satisfies every constraint (checked after the",
@@ -124,14 +130,14 @@ def readme(rows, unconstrained=None) -> str:
         "",
     ]
     for source, (free, q) in (unconstrained or {}).items():
-        c = free.metrics["constraints"]
-        misses = [k for k, v in q.items() if not v["pass"]]
+        c = free.metrics.constraints
+        misses = [k for k, v in q.items() if not v.passed]
         lines += [
             f"**{source}** misses the bar with the constraints on. The same fit without them (plain weighted least",
-            f"squares with the efficiency terms) gives d J(K_Q=0) = {q['j_zero_torque']['value']:+.4f}, rms C_T = "
-            f"{q['rms_ct']['value']:.4f}, rms C_Q = {q['rms_cq']['value']:.5f}, d eta_peak = "
-            f"{q['eta_peak']['value']:+.4f}, but its thrust is not monotone in n (min g = "
-            f"{c['monotone_thrust']:.4f} at beta = {c['worst_beta_deg']:.1f} deg); it fails: {', '.join(misses)}.",
+            f"squares with the efficiency terms) gives d J(K_Q=0) = {q['j_zero_torque'].value:+.4f}, rms C_T = "
+            f"{q['rms_ct'].value:.4f}, rms C_Q = {q['rms_cq'].value:.5f}, d eta_peak = "
+            f"{q['eta_peak'].value:+.4f}, but its thrust is not monotone in n (min g = "
+            f"{c.monotone_thrust:.4f} at beta = {c.worst_beta_deg:.1f} deg); it fails: {', '.join(misses)}.",
             "With monotone thrust enforced the five parameters cannot follow this low-pitch propeller's torque",
             "curve as closely: the monotonicity constraint is active at its optimum. Sweeps of the efficiency and",
             "torque weights found no setting that brings rms C_Q under 0.0085 with the efficiency terms and the",

@@ -64,7 +64,7 @@ def test_data_check_published_file(capsys):
 def test_errors_are_one_line(capsys, tmp_path):
     assert main(["data", "show", "b4-70-pd1.7"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("jaxprop data: error: unknown data set") and "Traceback" not in err
+    assert err.startswith("jaxprop data: error: unknown source") and "Traceback" not in err
     bad = tmp_path / "bad.csv"
     bad.write_text("k,A_T,B_T,A_Q,B_Q\n0,1,0,oops,0\n")
     assert main(["data", "show", str(bad)]) == 2
@@ -81,12 +81,8 @@ def test_cli_matches_library(capsys):
     assert np.isfinite(t)
 
 
-def test_bench_command_forwards_its_options(capsys):
-    # `jaxprop bench -h` reaches the benchmark's own parser (its options are not the CLI's).
-    from jaxprop.cli import main
-
+def test_version(capsys):
     with pytest.raises(SystemExit) as exit_info:
-        main(["bench", "-h"])
+        main(["--version"])
     assert exit_info.value.code == 0
-    out = capsys.readouterr().out
-    assert "--smoke" in out and "--dtype" in out
+    assert capsys.readouterr().out.strip() == f"jaxprop {jp.__version__}"

@@ -70,7 +70,7 @@ def test_wrong_fit_file_is_a_clear_error(tmp_path, capsys):
     h_fit = tmp_path / "h.json"
     jp.write_fit(jp.fit("b4-70-pd1.4", model="H"), h_fit)
     assert main(["plot", "b4-70-pd1.4", "--fit", str(h_fit), "--out", str(tmp_path)]) == 2
-    assert "holds an H-model" in capsys.readouterr().err
+    assert "holds a HModel" in capsys.readouterr().err
     assert not any(tmp_path.glob("fig*.png"))
 
 

@@ -16,10 +16,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._conventions import BLADE_SPEED_FACTOR
-from .._numerics import parabolic_vertex, zero_crossings
 from ..coefficients import CoefficientModel
+from ..data import Samples
 from ..kinematics import pitch_angle_from_ratio
-from ..open_water import OpenWaterFacts, _PolynomialOpenWater, coefficient_scale, open_water, open_water_facts
+from ..open_water import OpenWaterFacts, OpenWaterPolynomial, coefficient_scale, open_water, open_water_facts
 from ..sources import Source, resolve
 from ._config import FitConfig
 
@@ -108,7 +108,7 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
     obj = src.obj
     lo, hi = config.beta_range
     dropped = 0
-    if isinstance(obj, CoefficientModel | _PolynomialOpenWater):
+    if isinstance(obj, CoefficientModel | OpenWaterPolynomial):
         facts = open_water_facts(obj)
         if not np.isfinite(facts.j_zero_thrust):
             raise ValueError(f"{src.text}: the thrust of this source does not vanish in the first quadrant")
@@ -147,7 +147,9 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
             j, eta, kq = _efficiency_targets(jj, c_t[q1] * scale, c_q[q1] * scale)
         else:
             j = eta = kq = np.zeros(0)
-        facts = sample_facts(beta, c_t if samples.c_t is not None else None, c_q if samples.c_q is not None else None)
+        # The data's facts from its first-quadrant samples, as an open-water table (interpolated between samples).
+        facts = Samples(beta, samples.c_t[keep] if samples.c_t is not None else None,
+                        samples.c_q[keep] if samples.c_q is not None else None).facts()  # fmt: skip
     w_eta = np.ones_like(j)
     if j.size == 0:  # keep a (switched off) placeholder so that shapes stay non-empty
         j, eta, kq, w_eta = np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1)
@@ -156,42 +158,3 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
         phi = float(pitch_angle_from_ratio(src.pitch_ratio))
     data = FitData(*(jnp.asarray(x, dtype=float) for x in (beta, c_t, c_q, w_t, w_q, j, eta, kq, w_eta)))
     return data, Targets(src, facts, phi, int(beta.size), dropped)
-
-
-def sample_facts(beta: np.ndarray, c_t: np.ndarray | None, c_q: np.ndarray | None) -> OpenWaterFacts:
-    """Open-water facts of sampled data by interpolation between samples (NaN where not determined): K_T(0) and
-    K_Q(0) if beta = 0 is sampled, the first zeros (a sample exactly at zero counts), and the peak of eta_0 refined by
-    the parabola through the largest sample and its neighbours."""
-    nan = float("nan")
-    facts = dict.fromkeys(("kt0", "kq0", "j_zero_thrust", "j_zero_torque", "eta_peak", "j_peak"), nan)
-    q1 = (beta >= 0) & (beta < 0.5 * np.pi)
-    if np.any(q1):
-        order = np.argsort(beta[q1])
-        b = beta[q1][order]
-        j = BLADE_SPEED_FACTOR * np.tan(b)
-        scale = np.asarray(coefficient_scale(j))
-        for name, c in (("thrust", c_t), ("torque", c_q)):
-            if c is None:
-                continue
-            y = c[q1][order]
-            if b[0] == 0:
-                facts["kt0" if name == "thrust" else "kq0"] = float(y[0] * scale[0])
-            zeros = zero_crossings(j, y)
-            if zeros.size:
-                facts[f"j_zero_{name}"] = float(zeros[0])
-        if c_t is not None and c_q is not None:
-            kt, kq = c_t[q1][order] * scale, c_q[q1][order] * scale
-            ok = (kt > 0) & (kq > 0) & (j > 0)
-            if np.any(ok):
-                eta = np.where(ok, j * kt / (2 * np.pi * np.where(kq > 0, kq, 1.0)), -np.inf)
-                i = int(np.argmax(eta))
-                facts["eta_peak"], facts["j_peak"] = float(eta[i]), float(j[i])
-                # Refine on equally spaced interior samples only (the parabola assumes equal spacing in J).
-                if 0 < i < j.size - 1 and ok[i - 1] and ok[i + 1] and np.isclose(j[i] - j[i - 1], j[i + 1] - j[i]):
-                    offset, facts["eta_peak"] = parabolic_vertex(*eta[i - 1 : i + 2])
-                    facts["j_peak"] = float(j[i] + offset * (j[i + 1] - j[i]))
-    degrees = {
-        f"beta_zero_{k}_deg": float(np.rad2deg(np.arctan(facts[f"j_zero_{k}"] / BLADE_SPEED_FACTOR)))
-        for k in ("thrust", "torque")
-    }
-    return OpenWaterFacts(**facts, **degrees)
