@@ -51,11 +51,9 @@ def _positive(flag: str, value: float | None) -> float | None:
 
 def _read_config(path: str) -> dict:
     """The settings of a fit config file, or of a result file (its `config`), as a dict; errors name the file."""
-    from pathlib import Path
+    from jaxprop._io import read_json
 
-    from jaxprop.fitting._result import _read_json
-
-    doc = _read_json(Path(path))
+    doc = read_json(path, 2**20, "a fit config")
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: a fit config must be a JSON object of settings, got {type(doc).__name__}")
     if doc.get("format") is not None:  # a result file: rerun its config
@@ -627,7 +625,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         configure_jax()
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # inside the try: a closed pipe is seen here, not as a traceback at exit
+        return code
     except KeyboardInterrupt:
         # Every writer renames a complete temporary into place, so an interrupt leaves no partial file.
         print(f"jaxprop {args.command}: interrupted", file=sys.stderr)

@@ -35,8 +35,10 @@ from ._targets import FitData, Targets, fit_data
 __all__ = ["POOR_FIT_RATIO", "BootstrapResult", "bootstrap", "fit", "fit_batch"]
 
 #: The quality gate: a fit is poor if its rms error of C_T (or C_Q) over the window exceeds this fraction of the
-#: rms of the data's own C_T (C_Q) there. Measured: the default L fits to the bundled sets stay below 0.3, an H
-#: fit to b4-70-pd1.4 reaches 0.53; random data reach 1.0 and negative C_T throughout 0.69.
+#: rms of the data's own C_T (C_Q) there. Measured on the atlas (fits/README.md): the default L fits reach 0.03-0.28
+#: for C_T and 0.07-0.37 for C_Q, except b4-70-pd0.5, whose small torque in the window the model misses (C_Q 0.80:
+#: flagged poor, as it misses the quality bar); an H fit to b4-70-pd1.4 reaches 0.53; random data 1.0, negative
+#: C_T throughout 0.69.
 POOR_FIT_RATIO = 0.6
 
 
