@@ -175,6 +175,7 @@ def _report(args: argparse.Namespace) -> int:
     import numpy as np
 
     import jaxprop as jp
+    from jaxprop._conventions import rotation_sign
 
     model = jp.LModel.paper()
     print("L-model of Häusler et al. (2013): c_Lmax = 0.5749, c_Dmin = 0.0273, c_Dmax = 1.0383,")
@@ -195,7 +196,7 @@ def _report(args: argparse.Namespace) -> int:
     print(
         f"{'n [1/s]':>8} {'v_a [m/s]':>10} {'beta [deg]':>11} {'quadrant':>12} {'T [N]':>9} {'Q [N m]':>9} {'P [W]':>9}"
     )
-    sign = 1.0 if args.handedness == "right" else -1.0
+    sign = rotation_sign(args.handedness)
     points = [(20.0, 0.0), (20.0, 1.0), (-20.0, 1.0), (-20.0, 0.0), (-20.0, -1.0), (20.0, -1.0), (0.0, 1.0)]
     for n, v_a in points:
         n = sign * n

@@ -35,6 +35,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
 from ._numerics import zero_crossings
 from ._resources import bundled_files, bundled_json, bundled_path
 from .coefficients import FourierModel
@@ -395,7 +396,7 @@ class Samples:
         q1 = beta < 0.5 * np.pi
         if not np.any(q1):
             return OpenWaterFacts(*([float("nan")] * 8))
-        J = np.asarray(0.7 * np.pi * np.tan(beta[q1]))
+        J = np.asarray(BLADE_SPEED_FACTOR * np.tan(beta[q1]))
         scale = np.asarray(coefficient_scale(J))
         k_t = None if self.c_t is None else self.c_t[q1] * scale
         k_q = None if self.c_q is None else self.c_q[q1] * scale
@@ -442,8 +443,8 @@ class ThrusterData:
         """Four-quadrant samples: `C_T = T / (0.5 rho r^2 A)`, `C_Q = s Q / (0.5 rho r^2 A D)` at
         `beta = atan2(v_a, s v_p)`, s = +1 right-handed, -1 left-handed (docs/conventions.md). Rows with
         n = v_a = 0 carry no information and are dropped."""
-        sign = 1.0 if self.handedness == "right" else -1.0
-        x = sign * 0.7 * np.pi * self.n * self.diameter
+        sign = rotation_sign(self.handedness)
+        x = sign * BLADE_SPEED_FACTOR * self.n * self.diameter
         r2 = x**2 + self.v_a**2
         keep = r2 > 0
         dyn = 0.5 * self.rho * r2[keep] * np.pi * self.diameter**2 / 4
@@ -990,7 +991,7 @@ def _polynomial_findings(model: FourierModel, metadata: dict[str, Any], zero_bet
         poly = BSeriesPolynomial(metadata["pitch_ratio"], metadata["area_ratio"], metadata["blades"])
     except (KeyError, OpenWaterRangeError):
         return []
-    j0 = float(0.7 * np.pi * np.tan(zero_beta))
+    j0 = float(BLADE_SPEED_FACTOR * np.tan(zero_beta))
     J = np.linspace(0.0, 0.95 * poly.zero_thrust_advance_ratio, 2000)
     kt_s, kq_s, _ = (np.asarray(x) for x in open_water(model, J))
     kt_p, kq_p, _ = (np.asarray(x) for x in poly.open_water(J))

@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._conventions import BLADE_SPEED_FACTOR
+from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
 from ._io import atomic_write
 from .propeller import Propeller
 
@@ -183,7 +183,7 @@ def beta_va_points(beta: ArrayLike, v_a: ArrayLike, diameter: float, handedness:
     """
     beta_b, v_b = np.broadcast_arrays(np.asarray(beta, dtype=float), np.asarray(v_a, dtype=float))
     sin_b, cos_b = np.sin(beta_b), np.cos(beta_b)
-    sign = 1.0 if handedness == "right" else -1.0
+    sign = rotation_sign(handedness)
     ok = (np.abs(sin_b) > 1e-12) & (np.sign(sin_b) == np.sign(v_b))
     if not np.all(ok):
         i = np.unravel_index(int(np.argmin(ok)), ok.shape)

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ._conventions import TORQUE_ARM
 from ._io import atomic_write
 from .coefficients import CoefficientModel, HModel, lift_drag_coefficients
 from .kinematics import advance_ratio_from_angle
@@ -234,7 +235,7 @@ def fit_figure(result, data, path: str | Path) -> Path:
     ax.set_title("data and model over the fit window")
     ax = axes[0, 1]
     ax.plot(deg[w_t], (c_t[order] - np.asarray(data.c_t)[order])[w_t], color="tab:blue", label="C_T")
-    ax.plot(deg[w_q], (c_q[order] - np.asarray(data.c_q)[order])[w_q] * (2 / 0.7), color="tab:red",
+    ax.plot(deg[w_q], (c_q[order] - np.asarray(data.c_q)[order])[w_q] * TORQUE_ARM, color="tab:red",
             label="(2/0.7) C_Q")  # fmt: skip
     ax.axhline(0, color="black", linewidth=0.8)
     ax.set_xlabel("beta [deg]")

@@ -25,6 +25,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from ._checks import check_nonnegative, check_positive
+from ._conventions import rotation_sign
 from .coefficients import CoefficientModel, ScaledModel
 from .kinematics import angular_velocity
 from .propeller import Propeller, bollard_correction
@@ -159,7 +160,7 @@ class Thruster(eqx.Module):
         thruster = cls(Propeller(model, T200_DIAMETER, rho, handedness=handedness), motor)
         if not correct:
             return thruster
-        sign = 1.0 if handedness == "right" else -1.0
+        sign = rotation_sign(handedness)
         n_max = sign * T200_BOLLARD_16V["n"]
         omega = float(angular_velocity(n_max))
         torque = sign * (
