@@ -168,6 +168,10 @@ def _fit(args: argparse.Namespace) -> int:
 
         data, _ = fitting.fit_data(source, config)
         print(f"wrote {plots.fit_figure(result, data, figure)}")
+        if source.kind in ("open_water", "thruster"):
+            # The data in their own terms too: K_T, 10 K_Q, eta_0 against J, or T and Q against n.
+            own = Path(figure).with_name(f"{Path(figure).stem}-{source.kind.replace('_', '-')}{Path(figure).suffix}")
+            print(f"wrote {plots.data_figure(result, source.obj, own)}")
     return 0
 
 

@@ -21,6 +21,7 @@ from .propeller import Propeller
 __all__ = [
     "STYLE",
     "convergence_figure",
+    "data_figure",
     "figure_2",
     "figure_3",
     "figure_4",
@@ -258,6 +259,56 @@ def fit_figure(result, data, path: str | Path) -> Path:
     ax.set_ylabel("c_D [-]")
     ax.set_title(f"passivity: min c_D = {c_d.min():.3g}")
     fig.suptitle(f"{result.config.model}-model fit to {result.source.get('source')}")
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def data_figure(result, data_set, path: str | Path) -> Path:
+    """A fit drawn in the data's own terms, data points against the fitted model:
+
+    - an open-water table (`jaxprop.data.OpenWaterTable`): K_T, 10 K_Q and eta_0 against J;
+    - thruster measurements (`jaxprop.data.ThrusterData`): thrust T (N) and torque Q (N m) against shaft speed n
+      (rev/s), one curve per measured advance speed, for the data's diameter, density and handedness.
+    """
+    from .data import OpenWaterTable, ThrusterData
+
+    plt = _plt()
+    model = result.corrected_model
+    if isinstance(data_set, OpenWaterTable):
+        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+        J = np.linspace(0.0, float(np.max(data_set.J)), 400)
+        k_t, k_q, eta = (np.asarray(x) for x in open_water(model, J))
+        eta_data = data_set.J * data_set.k_t / (2 * np.pi * data_set.k_q)
+        for label, y_data, y_model, color in (("K_T", data_set.k_t, k_t, "tab:blue"),
+                                              ("10 K_Q", 10 * data_set.k_q, 10 * k_q, "tab:red"),
+                                              ("eta_0", eta_data, eta, "tab:green")):  # fmt: skip
+            ax.plot(data_set.J, y_data, "o", markersize=3, color=color, label=f"data {label}")
+            ax.plot(J, y_model, color=color, label=f"model {label}")
+        ax.set_xlabel("J = v_a / (n D) [-]")
+        ax.set_ylabel("K_T, 10 K_Q, eta_0 [-]")
+        ax.set_ylim(bottom=min(0.0, float(np.min(k_t))))
+        ax.legend(ncol=2)
+    elif isinstance(data_set, ThrusterData):
+        fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8))
+        prop = Propeller(model, data_set.diameter, data_set.rho, handedness=data_set.handedness)
+        n = np.linspace(float(np.min(data_set.n)), float(np.max(data_set.n)), 400)
+        for v_a in np.unique(data_set.v_a):
+            at = data_set.v_a == v_a
+            t, q = (np.asarray(x) for x in prop.thrust_torque(n, np.full_like(n, v_a)))
+            axes[0].plot(data_set.n[at], data_set.thrust[at], "o", markersize=3)
+            axes[0].plot(n, t, label=f"v_a = {v_a:g} m/s")
+            if data_set.torque is not None:
+                axes[1].plot(data_set.n[at], data_set.torque[at], "o", markersize=3)
+            axes[1].plot(n, q, label=f"v_a = {v_a:g} m/s")
+        axes[0].set_ylabel("thrust T [N]")
+        axes[1].set_ylabel("torque Q [N m]" + ("" if data_set.torque is not None else " (model only: not measured)"))
+        for ax in axes:
+            ax.set_xlabel("shaft speed n [rev/s]")
+            ax.legend()
+        fig.suptitle(f"D = {data_set.diameter:g} m, rho = {data_set.rho:g} kg/m^3, {data_set.handedness}-handed")
+    else:
+        raise ValueError(f"data_figure: draws open-water tables and thruster data, not a {type(data_set).__name__}")
+    (fig.axes[0]).set_title(f"{result.config.model}-model fit to {result.source.get('source')}")
     fig.tight_layout()
     return _save(fig, Path(path))
 

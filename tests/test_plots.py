@@ -93,3 +93,20 @@ def test_manoeuvre_and_convergence_figures(tmp_path, paper_l):
     path = plots.convergence_figure({"L newton-tr": [1.0, 1e-2, 1e-6], "L lbfgs": [1.0, 0.5, 0.2]}, tmp_path / "c.png")
     shape, std, ink = pixel_stats(path)
     assert shape[1] >= 500 and std > 0.05 and 0.01 < ink < 0.6
+
+
+def test_data_figures_in_the_data_terms(tmp_path, capsys):
+    # `fit --plot` on an open-water table also draws K_T, 10 K_Q, eta_0 against J; on thruster data T and Q against
+    # n. Each is a real picture (non-blank: pixel spread > 0.05, ink > 2 %), written where asked, names not shared.
+    from jaxprop.cli import main
+
+    table = str(jp.data.example_path("open_water_ka4-70-19a-pd1.4.csv"))
+    assert main(["fit", table, "--plot", str(tmp_path / "ow.png")]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ow-open-water.png", "ow.png"]
+    shape, std, ink = pixel_stats(tmp_path / "ow-open-water.png")
+    assert shape[1] >= 600 and std > 0.05 and ink > 0.02
+    thruster = jp.data.read(jp.data.example_path("thruster_t200_bollard_16V.csv"))
+    result = jp.fit("b4-70-pd1.0")
+    path = plots.data_figure(result, thruster, tmp_path / "t200.png")
+    shape, std, ink = pixel_stats(path)
+    assert shape[1] >= 800 and std > 0.05 and ink > 0.02
