@@ -3,7 +3,8 @@
 The seed paper's motivation, at small scale: choose the motor voltages (piecewise constant) so that the vehicle
 moves a given distance (surge case) or reaches a position and heading (planar case, differential thrust) and comes
 back to rest with its shafts stopped, spending as little electrical energy as possible. Solved twice per model:
-trust-region Newton with exact Hessians, and L-BFGS (optax), from the same start.
+trust-region Newton with exact Hessians (`jaxprop.optimal.ExactNewton`, an optimistix minimiser), and L-BFGS
+(optax), from the same start.
 
 Models (all scaled to the T200's 16 V bollard thrust and torque, Remark 1):
   L   the L-model fitted to Wageningen B4-70 P/D 1.4 (fits/results/b4-70-pd1.4.json),
@@ -20,7 +21,6 @@ prints a table. Default DIR: out/energy_optimal.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import plots  # noqa: E402
-from jaxprop._io import atomic_write_text  # noqa: E402
+from jaxprop._io import atomic_write_text, dumps_strict  # noqa: E402
 from jaxprop.open_water import OpenWaterExtension  # noqa: E402
 from jaxprop.optimal import Manoeuvre, lbfgs, newton_trust_region  # noqa: E402
 from jaxprop.thruster import Thruster  # noqa: E402
@@ -98,18 +98,19 @@ def solve(problem: Manoeuvre, z0: np.ndarray, quick: bool) -> dict:
     runs["lbfgs"] = lbfgs(problem.objective, z0, max_iter=1000 if quick else 2500)
     out = {}
     for method, r in runs.items():
-        report = problem.report(r.x)
         out[method] = {
             "iterations": r.iterations,
             "evaluations": r.evaluations,
+            "hessians": r.hessians,
             "converged": r.converged,
+            "status": r.status,
             "quadratic": r.quadratic,
             "order": r.order,
             "objective": r.value,
             "grad_norm": r.grad_norm,
             "wall_time_s": r.wall_time,
-            **report,
-            "grad_norms": [h["grad_norm"] for h in r.history],
+            **problem.report(r.x).to_json(),
+            "grad_norms": r.grad_norms,
             "x": [float(v) for v in r.x],
         }
     return out
@@ -152,22 +153,25 @@ def main() -> int:
             print(f"[{case_name} {label}: {time.perf_counter() - start:.0f} s]", file=sys.stderr)
             results["cases"][case_name]["models"][label] = solved
             # Written after every model (atomically), so that a long run leaves its results so far.
-            atomic_write_text(out / "energy_optimal.json", json.dumps(results, indent=1) + "\n")
+            atomic_write_text(out / "energy_optimal.json", dumps_strict(results, indent=1))
             trajectories[label] = problem.rollout(np.asarray(solved["newton-tr"]["x"]))
             for method, r in solved.items():
                 histories[f"{label} {method}"] = r["grad_norms"]
                 rows.append((case_name, label, method, r))
         plots.manoeuvre_figure(trajectories, out / f"{case_name}_trajectories.png", spec["label"] + " (Newton)")
         plots.convergence_figure(histories, out / f"{case_name}_convergence.png", spec["label"])
-    atomic_write_text(out / "energy_optimal.json", json.dumps(results, indent=1) + "\n")
-    header = "| case | model | method | iterations | converged | quadratic | energy (J) | |grad| | max terminal error |"
+    atomic_write_text(out / "energy_optimal.json", dumps_strict(results, indent=1))
+    header = (
+        "| case | model | method | iterations | evaluations | status | quadratic | energy (J) | |grad| "
+        "| max terminal error |"
+    )
     print(header)
-    print("|" + "---|" * 9)
+    print("|" + "---|" * 10)
     for case_name, label, method, r in rows:
         terminal = max(r["pose_error"], r["final_speed"])
         print(
-            f"| {case_name} | {label} | {method} | {r['iterations']} | {r['converged']} | {r['quadratic']} "
-            f"| {r['energy_J']:.2f} | {r['grad_norm']:.1e} | {terminal:.1e} |"
+            f"| {case_name} | {label} | {method} | {r['iterations']} | {r['evaluations']} | {r['status']} "
+            f"| {r['quadratic']} | {r['energy_J']:.2f} | {r['grad_norm']:.1e} | {terminal:.1e} |"
         )
     print(f"wrote {out / 'energy_optimal.json'} and figures in {out}")
     return 0
