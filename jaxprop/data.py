@@ -400,7 +400,14 @@ class Samples:
         scale = np.asarray(coefficient_scale(J))
         k_t = None if self.c_t is None else self.c_t[q1] * scale
         k_q = None if self.c_q is None else self.c_q[q1] * scale
-        return table_facts(J, k_t, k_q)
+        # Measurements repeat advance angles (a bollard test has many rows at beta = 0): their mean stands for them.
+        J, index = np.unique(J, return_inverse=True)
+        counts = np.bincount(index)
+
+        def mean(k):
+            return None if k is None else np.bincount(index, weights=k) / counts
+
+        return table_facts(J, mean(k_t), mean(k_q))
 
 
 @dataclasses.dataclass(frozen=True)
