@@ -90,6 +90,26 @@ def _fit_config(args: argparse.Namespace):
     for key in ("thrust_weight", "torque_weight", "efficiency_weight"):
         if getattr(args, key) is not None:
             base[key] = _finite("--" + key.replace("_", "-"), getattr(args, key), 0.0, 1e6)
+    if args.window:
+        windows = []
+        for lo, hi, weight in args.window:
+            lo, hi = (_finite("--window", x, -720.0, 720.0) for x in (lo, hi))
+            if not lo < hi <= lo + 360.0:
+                raise ValueError(f"--window needs LO < HI <= LO + 360 (degrees), got {lo:g} {hi:g}")
+            windows.append([math.radians(lo), math.radians(hi), _finite("--window weight", weight, 0.0, 1e6)])
+        base["windows"] = windows
+        base.pop("windows_deg", None)
+    if args.quadrant_weights:
+        base["quadrant_weights"] = [_finite("--quadrant-weights", w, 0.0, 1e6) for w in args.quadrant_weights]
+    if args.anchor:
+        base["anchors"] = [
+            [math.radians(_finite("--anchor", b, -720.0, 720.0)), _finite("--anchor weight", w, 0.0, 1e6)]
+            for b, w in args.anchor
+        ]
+        base.pop("anchors_deg", None)
+    if args.no_anchors:
+        base["anchors"] = []
+        base.pop("anchors_deg", None)
     if args.fit_pitch_angle:
         base["fit_pitch_angle"] = True
     if args.unconstrained:
@@ -514,6 +534,31 @@ def build_parser() -> argparse.ArgumentParser:
     pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
     pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")
     fit.add_argument("--beta-range", type=float, nargs=2, metavar=("LO", "HI"), help="fit window in degrees (0 50)")
+    fit.add_argument(
+        "--window",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("LO", "HI", "W"),
+        help="a residual window in degrees with its weight (repeatable; default: the model's)",
+    )
+    fit.add_argument(
+        "--quadrant-weights",
+        type=float,
+        nargs=4,
+        metavar=("Q1", "Q2", "Q3", "Q4"),
+        help="residual weight factors of ahead, crash back, back, crash ahead (1 1 1 1)",
+    )
+    fit.add_argument(
+        "--anchor",
+        type=float,
+        nargs=2,
+        action="append",
+        metavar=("BETA", "W"),
+        help="an extra residual point at BETA degrees with weight W, e.g. bollard: --anchor 0 10 "
+        "--anchor 180 10 (repeatable; default: the model's)",
+    )
+    fit.add_argument("--no-anchors", action="store_true", help="no anchor points (overrides the model's default)")
     fit.add_argument("--thrust-weight", type=float, help="weight of the C_T residuals (1)")
     fit.add_argument("--torque-weight", type=float, help="weight of the (2/0.7) C_Q residuals (1)")
     fit.add_argument("--efficiency-weight", type=float, help="weight of the efficiency-shape residuals (1.25 L, 0 H)")

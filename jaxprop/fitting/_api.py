@@ -25,6 +25,7 @@ from ._report import (
     Identifiability,
     constraint_failures,
     constraint_margins,
+    four_quadrant_metrics,
     identifiability,
     metrics,
 )
@@ -186,7 +187,7 @@ def _finish(
         errors, facts, margins = metrics(model, data, targets.facts, p)
         ident = _identifiability(config, data, params)
         m = FitMetrics(**errors, model=facts, data=targets.facts, constraints=margins, identifiability=ident,
-                       **solver)  # fmt: skip
+                       four_quadrant=four_quadrant_metrics(model, targets.source), **solver)  # fmt: skip
         if config.constrained:
             failures.extend(constraint_failures(margins, p))
         if ident.unidentifiable:

@@ -65,7 +65,16 @@ class FitConfig:
     - `fixed`: parameters held at given values, e.g. `{"cd_min": 0.02}`.
     - `fit_pitch_angle`: fit phi too; needs one of o_l, o_d in `fixed` (the phi/offset redundancy of
       docs/derivations.md).
-    - `samples`: residual points in the beta window for model sources (Fourier series, polynomials).
+    - `samples`: residual points in each beta window for model sources (Fourier series, polynomials).
+    - `windows`: residual windows `(lo, hi, weight)` (radians), any number, the full circle included; None takes
+      the model's default: `beta_range` at weight 1 for L and H (the paper's fit), the full circle plus 0-50 deg at
+      weight 3 for the harmonic model. A model source is sampled `samples` times in each window (overlaps add up);
+      a data point counts once, with the largest weight of the windows that hold it.
+    - `quadrant_weights`: factors of the residual weights in the four quadrants (ahead, crash back, back, crash
+      ahead: beta in [0, 90), [90, 180), [180, 270), [270, 360) deg).
+    - `anchors`: extra residual points `(beta, weight)` (radians), e.g. bollard ahead (0) and astern (pi); None takes
+      the model's default (none for L and H, both bollard points at weight 10 for the harmonic model). For data,
+      the samples at an anchor's angle count again with its weight.
     - `max_steps`: Levenberg-Marquardt steps per start; `rtol`, `atol`: its tolerances.
 
     Every value is checked at construction: numbers must be finite real numbers in range (a boolean is not a
@@ -83,6 +92,9 @@ class FitConfig:
     fixed: dict[str, float] = dataclasses.field(default_factory=dict)
     fit_pitch_angle: bool = False
     samples: int = 101
+    windows: tuple[tuple[float, float, float], ...] | None = None
+    quadrant_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    anchors: tuple[tuple[float, float], ...] | None = None
     max_steps: int = 500
     rtol: float = 1e-10
     atol: float = 1e-10
@@ -106,6 +118,11 @@ class FitConfig:
         _whole("efficiency_points", self.efficiency_points, 2, 10_000)
         _whole("samples", self.samples, 5, 100_000)
         _whole("max_steps", self.max_steps, 1, 100_000)
+        if self.windows is not None:
+            object.__setattr__(self, "windows", _windows(self.windows))
+        object.__setattr__(self, "quadrant_weights", _weights("quadrant_weights", self.quadrant_weights, 4))
+        if self.anchors is not None:
+            object.__setattr__(self, "anchors", _anchors(self.anchors))
         for key in ("rtol", "atol"):
             object.__setattr__(self, key, _real(key, getattr(self, key), 0.0, 1.0, strict_low=True))
         _boolean("constrained", self.constrained)
@@ -120,6 +137,19 @@ class FitConfig:
         object.__setattr__(self, "fixed", {k: float(v) for k, v in self.fixed.items()})
         if self.fit_pitch_angle:
             p.check_pitch_angle_fit(self.fixed)
+
+    @property
+    def residual_windows(self) -> tuple[tuple[float, float, float], ...]:
+        """The windows in force: `windows`, or the model's default (see the class docstring)."""
+        if self.windows is not None:
+            return self.windows
+        default = self.parametrisation.default_windows
+        return default if default is not None else ((self.beta_range[0], self.beta_range[1], 1.0),)
+
+    @property
+    def residual_anchors(self) -> tuple[tuple[float, float], ...]:
+        """The anchors in force: `anchors`, or the model's default."""
+        return self.anchors if self.anchors is not None else self.parametrisation.default_anchors
 
     def __hash__(self) -> int:
         values = tuple(getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "fixed")
@@ -166,6 +196,13 @@ class FitConfig:
         out = dataclasses.asdict(self)
         out["beta_range"] = list(self.beta_range)
         out["beta_range_deg"] = [math.degrees(x) for x in self.beta_range]
+        out["quadrant_weights"] = list(self.quadrant_weights)
+        if self.windows is not None:
+            out["windows"] = [list(w) for w in self.windows]
+            out["windows_deg"] = [[math.degrees(lo), math.degrees(hi), w] for lo, hi, w in self.windows]
+        if self.anchors is not None:
+            out["anchors"] = [list(a) for a in self.anchors]
+            out["anchors_deg"] = [[math.degrees(b), w] for b, w in self.anchors]
         if self.pitch_angle is not None:
             out["pitch_angle_deg"] = math.degrees(self.pitch_angle)
         return out
@@ -177,7 +214,7 @@ class FitConfig:
         if not isinstance(doc, dict):
             raise ValueError(f"{where}: expected a JSON object of settings, got {type(doc).__name__}")
         fields = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(doc) - fields - {"beta_range_deg", "pitch_angle_deg"}
+        unknown = set(doc) - fields - {"beta_range_deg", "pitch_angle_deg", "windows_deg", "anchors_deg"}
         if unknown:
             raise ValueError(
                 f"{where}: unknown field(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(fields))})"
@@ -195,12 +232,55 @@ class FitConfig:
             if kwargs.get(name) is not None and not np.allclose(kwargs[name], radians, rtol=0, atol=1e-9):
                 raise ValueError(f"{where}: fields {name!r} and {degrees!r} disagree ({kwargs[name]} rad, {value} deg)")
             kwargs[name] = radians
-        if "beta_range" in kwargs and isinstance(kwargs["beta_range"], list):
-            kwargs["beta_range"] = tuple(kwargs["beta_range"])
+        for name, degrees, angles in (("windows", "windows_deg", (0, 1)), ("anchors", "anchors_deg", (0,))):
+            if doc.get(degrees) is None:
+                continue
+            rows = doc[degrees]
+            if not isinstance(rows, list) or not all(isinstance(r, list) for r in rows):
+                raise ValueError(f"{where}: field {degrees!r} must be a list of lists, got {rows!r}")
+            converted = [[math.radians(_real(degrees, x)) if i in angles else x for i, x in enumerate(r)] for r in rows]
+            given = kwargs.get(name)
+            if given is not None and not np.allclose(np.asarray(given, float), np.asarray(converted, float), atol=1e-9):
+                raise ValueError(f"{where}: fields {name!r} and {degrees!r} disagree")
+            kwargs[name] = converted
+        for name in ("beta_range", "quadrant_weights"):
+            if isinstance(kwargs.get(name), list):
+                kwargs[name] = tuple(kwargs[name])
         try:
             return cls(**kwargs)
         except ValueError as error:
             raise ValueError(f"{where}: {str(error).removeprefix('FitConfig: ')}") from None
+
+
+def _weights(name: str, values: Any, count: int) -> tuple[float, ...]:
+    if not isinstance(values, tuple | list) or len(values) != count:
+        raise ValueError(f"FitConfig: {name} must be {count} numbers, got {values!r}")
+    return tuple(_real(name, v, 0.0, 1e6) for v in values)
+
+
+def _windows(windows: Any) -> tuple[tuple[float, float, float], ...]:
+    if not isinstance(windows, tuple | list) or not windows:
+        raise ValueError(f"FitConfig: windows must be a non-empty list of (lo, hi, weight), got {windows!r}")
+    out = []
+    for w in windows:
+        if not isinstance(w, tuple | list) or len(w) != 3:
+            raise ValueError(f"FitConfig: each window must be (lo, hi, weight) in radians, got {w!r}")
+        lo, hi = _real("window lo", w[0]), _real("window hi", w[1])
+        if not (lo < hi <= lo + 2 * np.pi + 1e-12):
+            raise ValueError(f"FitConfig: a window must have lo < hi <= lo + 2 pi, got {w!r}")
+        out.append((lo, hi, _real("window weight", w[2], 0.0, 1e6)))
+    return tuple(out)
+
+
+def _anchors(anchors: Any) -> tuple[tuple[float, float], ...]:
+    if not isinstance(anchors, tuple | list):
+        raise ValueError(f"FitConfig: anchors must be a list of (beta, weight), got {anchors!r}")
+    out = []
+    for a in anchors:
+        if not isinstance(a, tuple | list) or len(a) != 2:
+            raise ValueError(f"FitConfig: each anchor must be (beta, weight) in radians, got {a!r}")
+        out.append((_real("anchor beta", a[0]), _real("anchor weight", a[1], 0.0, 1e6)))
+    return tuple(out)
 
 
 class Settings(eqx.Module):

@@ -34,6 +34,9 @@ class Parametrisation:
     angles: ClassVar[tuple[str, ...]] = ()
     default_efficiency_weight: ClassVar[float] = 0.0
     zero_order_margin: ClassVar[float] = 0.0
+    #: Residual windows (lo, hi, weight) and anchors (beta, weight) when the config gives none (None: beta_range).
+    default_windows: ClassVar[tuple[tuple[float, float, float], ...] | None] = None
+    default_anchors: ClassVar[tuple[tuple[float, float], ...]] = ()
 
     def build(self, params: Mapping[str, Any]) -> CoefficientModel:
         """The model from physical parameters (names plus `pitch_angle`); raises ValueError if they are invalid."""

@@ -15,7 +15,8 @@ import numpy as np
 from .._io import strict_json_value
 from ..coefficients import CoefficientModel
 from ..constraints import monotonicity, passivity
-from ..open_water import OpenWaterFacts, open_water_facts
+from ..data import Samples
+from ..open_water import OpenWaterFacts, OpenWaterPolynomial, open_water_facts
 from ._parametrisation import Parametrisation
 from ._targets import FitData
 
@@ -23,10 +24,13 @@ __all__ = [
     "QUALITY_BAR",
     "ConstraintMargins",
     "FitMetrics",
+    "FourQuadrantMetrics",
     "Identifiability",
+    "QuadrantErrors",
     "QualityItem",
     "constraint_failures",
     "constraint_margins",
+    "four_quadrant_metrics",
     "identifiability",
     "metrics",
     "quality",
@@ -178,6 +182,134 @@ def identifiability(
 
 
 @dataclasses.dataclass(frozen=True)
+class QuadrantErrors:
+    """Errors model - data of C_T and C_Q over one set of angles: rms and max |error|, and the number of points."""
+
+    rms_ct: float
+    max_ct: float
+    rms_cq: float
+    max_cq: float
+    points: int
+
+    @classmethod
+    def of(cls, e_t: np.ndarray, e_q: np.ndarray) -> QuadrantErrors:
+        nan = float("nan")
+
+        def rms(e):
+            return float(np.sqrt(np.mean(e**2))) if e.size else nan
+
+        def top(e):
+            return float(np.max(np.abs(e))) if e.size else nan
+
+        return cls(rms(e_t), top(e_t), rms(e_q), top(e_q), int(max(e_t.size, e_q.size)))
+
+    def to_json(self) -> dict[str, Any]:
+        return strict_json_value(dataclasses.asdict(self))
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str) -> QuadrantErrors:
+        kw = _from_json(cls, doc, where)
+        return cls(*(_number(kw[k]) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")), int(kw["points"]))
+
+
+_BOLLARD_KEYS = ("bollard_ahead_thrust_pct", "bollard_ahead_torque_pct", "bollard_astern_thrust_pct",
+                 "bollard_astern_torque_pct")  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class FourQuadrantMetrics:
+    """A fit measured over the whole circle, wherever its data reach, not only in the fit window.
+
+    - `quadrants`: `QuadrantErrors` in Q1 ahead, Q2 crash back, Q3 back, Q4 crash ahead (beta in [0, 90), [90, 180),
+      [180, 270), [270, 360) deg); `full_circle`: over all of them. For a model source (a Fourier series) on a
+      0.25 deg grid; for samples at the samples; NaN where the data have no point.
+    - `bollard_ahead_thrust_pct`, `bollard_ahead_torque_pct`, `bollard_astern_thrust_pct`,
+      `bollard_astern_torque_pct`: (model - data) / data in percent at beta = 0 and beta = 180 deg, so > 0 means the
+      model's magnitude is too large, ahead and astern alike (NaN where not determined).
+    - `validated`: the data cover all four quadrants; `note` says what is not validated otherwise.
+    """
+
+    quadrants: tuple[QuadrantErrors, QuadrantErrors, QuadrantErrors, QuadrantErrors]
+    full_circle: QuadrantErrors
+    bollard_ahead_thrust_pct: float
+    bollard_ahead_torque_pct: float
+    bollard_astern_thrust_pct: float
+    bollard_astern_torque_pct: float
+    validated: bool
+    note: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"quadrants": [q.to_json() for q in self.quadrants],
+                               "full_circle": self.full_circle.to_json()}  # fmt: skip
+        for key in (*_BOLLARD_KEYS, "validated", "note"):
+            out[key] = getattr(self, key)
+        return strict_json_value(out)
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str = "four_quadrant") -> FourQuadrantMetrics:
+        kw = _from_json(cls, doc, where)
+        quadrants = tuple(QuadrantErrors.from_json(q, f"{where}.quadrants") for q in kw["quadrants"])
+        if len(quadrants) != 4:
+            raise ValueError(f"{where}: field 'quadrants' must hold 4 entries")
+        return cls(
+            quadrants,  # type: ignore[arg-type]
+            QuadrantErrors.from_json(kw["full_circle"], f"{where}.full_circle"),
+            *(_number(kw[k]) for k in _BOLLARD_KEYS),
+            validated=bool(kw["validated"]),
+            note=str(kw.get("note", "")),
+        )
+
+
+#: The full-circle evaluation grid of four-quadrant metrics (0.25 deg).
+FOUR_QUADRANT_GRID = 1440
+
+
+def _percent(model_value: float, data_value: float) -> float:
+    # Relative to the data's signed value: > 0 means the model's magnitude is too large (ahead and astern alike).
+    return float(100.0 * (model_value - data_value) / data_value) if data_value != 0 else float("nan")
+
+
+def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantMetrics:
+    """`FourQuadrantMetrics` of `model` against a resolved source (`jaxprop.sources.Source`): a model source on the
+    full-circle grid, samples and thruster data at their points, first-quadrant sources (open-water tables and
+    polynomials) in Q1 only, with a note that the other quadrants are not validated."""
+    obj = source.obj
+    nan = float("nan")
+    if isinstance(obj, CoefficientModel):
+        beta = np.linspace(0.0, 2 * np.pi, FOUR_QUADRANT_GRID, endpoint=False)
+        d_t, d_q = (np.asarray(x) for x in _coefficients(obj, beta))
+        has_t = has_q = np.ones(beta.size, dtype=bool)
+    elif isinstance(obj, OpenWaterPolynomial):
+        beta, d_t, d_q = obj.samples(FOUR_QUADRANT_GRID // 4)
+        has_t = has_q = np.ones(beta.size, dtype=bool)
+    else:
+        samples = obj if isinstance(obj, Samples) else obj.samples()  # tables and thruster data
+        beta = np.mod(np.asarray(samples.beta), 2 * np.pi)
+        d_t = np.zeros_like(beta) if samples.c_t is None else np.asarray(samples.c_t)
+        d_q = np.zeros_like(beta) if samples.c_q is None else np.asarray(samples.c_q)
+        has_t = np.full(beta.size, samples.c_t is not None)
+        has_q = np.full(beta.size, samples.c_q is not None)
+    m_t, m_q = (np.asarray(x) for x in _coefficients(model, beta))
+    quadrant = np.minimum((beta // (0.5 * np.pi)).astype(int), 3)
+    quads = tuple(
+        QuadrantErrors.of((m_t - d_t)[(quadrant == k) & has_t], (m_q - d_q)[(quadrant == k) & has_q]) for k in range(4)
+    )
+    full = QuadrantErrors.of((m_t - d_t)[has_t], (m_q - d_q)[has_q])
+    bollard = []
+    for angle in (0.0, np.pi):
+        at = np.flatnonzero(np.abs(np.angle(np.exp(1j * (beta - angle)))) < 1e-9)
+        for values, model_values, has in ((d_t, m_t, has_t), (d_q, m_q, has_q)):
+            use = at[has[at]] if at.size else at
+            bollard.append(_percent(float(np.mean(model_values[use])), float(np.mean(values[use]))) if use.size
+                           else nan)  # fmt: skip
+    validated = all(q.points > 0 for q in quads)
+    missing = [name for q, name in zip(quads, ("ahead", "crash back", "back", "crash ahead"), strict=True)
+               if q.points == 0]  # fmt: skip
+    note = "" if validated else f"no data in {', '.join(missing)}: those quadrants are not validated"
+    return FourQuadrantMetrics(quads, full, *bollard, validated=validated, note=note)  # type: ignore[arg-type]
+
+
+@dataclasses.dataclass(frozen=True)
 class FitMetrics:
     """A fit measured against its data.
 
@@ -206,6 +338,7 @@ class FitMetrics:
     penalty_weight: float
     points: int = 0
     dropped: int = 0
+    four_quadrant: FourQuadrantMetrics | None = None
     wall_time_s: float = float("nan")
 
     @property
@@ -226,6 +359,8 @@ class FitMetrics:
         for key in ("starts", "starts_converged", "iterations", "iterations_total", "penalty_weight", "points",
                     "dropped", "wall_time_s"):  # fmt: skip
             out[key] = getattr(self, key)
+        if self.four_quadrant is not None:
+            out["four_quadrant"] = self.four_quadrant.to_json()
         return strict_json_value(out)
 
     @classmethod
@@ -244,6 +379,9 @@ class FitMetrics:
                 penalty_weight=_number(doc["penalty_weight"]),
                 points=int(doc.get("points", 0)),
                 dropped=int(doc.get("dropped", 0)),
+                four_quadrant=None
+                if doc.get("four_quadrant") is None
+                else FourQuadrantMetrics.from_json(doc["four_quadrant"], f"{where}.four_quadrant"),
                 wall_time_s=_number(doc.get("wall_time_s")),
             )
         except (KeyError, TypeError) as error:

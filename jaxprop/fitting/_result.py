@@ -143,6 +143,17 @@ class FitResult:
         for key, label in (("eta_peak", "peak eta_0"), ("j_peak", "J(peak)"), ("j_zero_thrust", "J(K_T = 0)"),
                            ("j_zero_torque", "J(K_Q = 0)"), ("kt0", "K_T(0)"), ("kq0", "K_Q(0)")):  # fmt: skip
             lines.append(f"  {label:<16}{getattr(m.model, key):9.4f}{getattr(m.data, key):9.4f}{diff[key]:+9.4f}")
+        fq = m.four_quadrant
+        if fq is not None:
+            names = ("Q1 ahead", "Q2 crash back", "Q3 back", "Q4 crash ahead", "full circle")
+            lines.append(f"  four quadrants{'' if fq.validated else ' (' + fq.note + ')'}:")
+            for name, q in zip(names, (*fq.quadrants, fq.full_circle), strict=True):
+                if q.points:
+                    lines.append(f"    {name:<15} rms C_T {q.rms_ct:.4f} (max {q.max_ct:.4f}), "
+                                 f"rms C_Q {q.rms_cq:.5f} (max {q.max_cq:.5f})")  # fmt: skip
+            ahead = f"thrust {fq.bollard_ahead_thrust_pct:+.1f} %, torque {fq.bollard_ahead_torque_pct:+.1f} %"
+            astern = f"thrust {fq.bollard_astern_thrust_pct:+.1f} %, torque {fq.bollard_astern_torque_pct:+.1f} %"
+            lines.append(f"    bollard ahead (beta = 0): {ahead}; astern (beta = 180 deg): {astern}")
         c = m.constraints
         lines.append(
             f"  constraints: monotone thrust margin {c.monotone_thrust:.4g} (worst beta {c.worst_beta_deg:.1f} deg),"

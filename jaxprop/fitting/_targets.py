@@ -100,13 +100,36 @@ def _efficiency_targets(j, k_t, k_q):
     return j[keep], (j * k_t / (2 * np.pi * np.where(k_q > 0, k_q, 1.0)))[keep], k_q[keep]
 
 
+def _quadrant_factor(beta: np.ndarray, weights: tuple[float, ...]) -> np.ndarray:
+    """The quadrant weight of each angle (quadrants of beta modulo 2 pi: [0, 90), [90, 180), ... deg)."""
+    q = np.minimum((np.mod(beta, 2 * np.pi) // (0.5 * np.pi)).astype(int), 3)
+    return np.asarray(weights, dtype=float)[q]
+
+
+def _window_weight(beta: np.ndarray, windows) -> np.ndarray:
+    """For data points: the largest weight of the windows holding each angle (0 outside every window)."""
+    out = np.zeros_like(beta)
+    for lo, hi, w in windows:
+        inside = (np.mod(beta - lo, 2 * np.pi) + lo) <= hi
+        out = np.where(inside, np.maximum(out, w), out)
+    return out
+
+
+def _describe(windows) -> str:
+    return ", ".join(f"{np.rad2deg(lo):.4g}..{np.rad2deg(hi):.4g} deg" for lo, hi, _ in windows)
+
+
 def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Targets]:
     """Fit targets from any source (see `jaxprop.sources` for the grammar, or pass a model, a polynomial or a data
-    set of `jaxprop.data`). Returns the arrays and the `Targets` (source, facts, pitch angle, point counts)."""
+    set of `jaxprop.data`). Returns the arrays and the `Targets` (source, facts, pitch angle, point counts).
+
+    The residual points and their weights follow `config.residual_windows`, `config.quadrant_weights` and
+    `config.residual_anchors`."""
     config = config or FitConfig()
     src = resolve(source)
     obj = src.obj
-    lo, hi = config.beta_range
+    windows = config.residual_windows
+    anchors = config.residual_anchors
     dropped = 0
     if isinstance(obj, CoefficientModel | OpenWaterPolynomial):
         facts = open_water_facts(obj)
@@ -114,42 +137,60 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
             raise ValueError(f"{src.text}: the thrust of this source does not vanish in the first quadrant")
         j = np.linspace(0.0, 0.98 * facts.j_zero_thrust, config.efficiency_points)
         if isinstance(obj, CoefficientModel):
-            beta = np.linspace(lo, hi, config.samples)
+            # `samples` points in each window, then the anchors as points of their own.
+            parts = [np.linspace(lo, hi, config.samples) for lo, hi, _ in windows]
+            weights = [np.full(config.samples, w) for _, _, w in windows]
+            parts.append(np.asarray([b for b, _ in anchors], dtype=float))
+            weights.append(np.asarray([w for _, w in anchors], dtype=float))
+            beta, weight = np.concatenate(parts), np.concatenate(weights)
             c_t, c_q, k_t, k_q = (np.asarray(x) for x in _model_curves(obj, beta, j))
         else:
+            # An open-water polynomial covers the first quadrant only, up to its zero thrust.
             beta, c_t, c_q = obj.samples(config.samples)
-            keep = (beta >= lo) & (beta <= hi)
-            beta, c_t, c_q = beta[keep], c_t[keep], c_q[keep]
+            weight = _window_weight(beta, windows)
+            keep = weight > 0
+            beta, c_t, c_q, weight = beta[keep], c_t[keep], c_q[keep], weight[keep]
+            if not beta.size:
+                raise ValueError(f"{src.text}: no point of this first-quadrant polynomial lies in {_describe(windows)}")
             k_t, k_q, _ = (np.asarray(x) for x in obj.open_water(j))
         j, eta, kq = _efficiency_targets(j, k_t, k_q)
-        w_t = np.ones_like(beta)
-        w_q = np.ones_like(beta)
+        weight = weight * _quadrant_factor(beta, config.quadrant_weights)
+        w_t = weight
+        w_q = weight.copy()
     else:
         samples = obj.samples() if hasattr(obj, "samples") else obj
-        beta = np.mod(samples.beta - lo, 2 * np.pi) + lo  # into [lo, lo + 2 pi)
-        keep = beta <= hi
+        weight = _window_weight(samples.beta, windows)
+        keep = weight > 0
         dropped = int(np.sum(~keep))
         if not np.any(keep):
             raise ValueError(
-                f"{src.text}: no data point lies in the beta window {np.rad2deg(lo):.4g}..{np.rad2deg(hi):.4g} deg "
-                "(give a window that holds the data: --beta-range LO HI in degrees)"
+                f"{src.text}: no data point lies in the beta window(s) {_describe(windows)} (give a window that "
+                "holds the data: --beta-range LO HI or --window LO HI W, in degrees)"
             )
-        beta = beta[keep]
+        beta = samples.beta[keep]
         c_t = samples.c_t[keep] if samples.c_t is not None else np.zeros_like(beta)
         c_q = samples.c_q[keep] if samples.c_q is not None else np.zeros_like(beta)
-        w_t = np.full_like(beta, 1.0 if samples.c_t is not None else 0.0)
-        w_q = np.full_like(beta, 1.0 if samples.c_q is not None else 0.0)
+        weight = weight[keep]
+        # The data's facts from its first-quadrant samples, as an open-water table (interpolated between samples).
+        facts = Samples(beta, samples.c_t[keep] if samples.c_t is not None else None,
+                        samples.c_q[keep] if samples.c_q is not None else None).facts()  # fmt: skip
         # Efficiency targets from first-quadrant samples with thrust and torque.
-        q1 = (beta >= 0) & (beta < 0.5 * np.pi)
+        q1 = np.mod(beta, 2 * np.pi) < 0.5 * np.pi
         if samples.c_t is not None and samples.c_q is not None and np.any(q1):
-            jj = BLADE_SPEED_FACTOR * np.tan(beta[q1])
+            jj = BLADE_SPEED_FACTOR * np.tan(np.mod(beta[q1], 2 * np.pi))
             scale = np.asarray(coefficient_scale(jj))
             j, eta, kq = _efficiency_targets(jj, c_t[q1] * scale, c_q[q1] * scale)
         else:
             j = eta = kq = np.zeros(0)
-        # The data's facts from its first-quadrant samples, as an open-water table (interpolated between samples).
-        facts = Samples(beta, samples.c_t[keep] if samples.c_t is not None else None,
-                        samples.c_q[keep] if samples.c_q is not None else None).facts()  # fmt: skip
+        # Anchors: the samples at an anchor's angle count again, with the anchor's weight.
+        extra = [(np.flatnonzero(np.abs(np.angle(np.exp(1j * (beta - b)))) < 1e-9), w) for b, w in anchors]
+        idx = np.concatenate([i for i, _ in extra]).astype(int) if extra else np.zeros(0, int)
+        beta = np.concatenate([beta, beta[idx]])
+        c_t, c_q = np.concatenate([c_t, c_t[idx]]), np.concatenate([c_q, c_q[idx]])
+        weight = np.concatenate([weight, *[np.full(i.size, w) for i, w in extra]])
+        weight = weight * _quadrant_factor(beta, config.quadrant_weights)
+        w_t = weight * (1.0 if samples.c_t is not None else 0.0)
+        w_q = weight * (1.0 if samples.c_q is not None else 0.0)
     w_eta = np.ones_like(j)
     if j.size == 0:  # keep a (switched off) placeholder so that shapes stay non-empty
         j, eta, kq, w_eta = np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1)
