@@ -412,3 +412,56 @@ def test_published_scaling_file_is_refused_with_the_cause():
     model = jp.data.read(path, scaling="published")
     result = jp.fit(model, pitch_angle=float(jp.pitch_angle_from_ratio(1.0)))
     assert result.success
+
+
+def test_four_quadrant_metrics_against_direct_evaluation(default_fits):
+    # The report's four-quadrant numbers recomputed here from the curves (NumPy on the same 0.25 deg grid), and the
+    # bollard error ahead against the open-water facts (K_T(0) of model and data: the same ratio, another path).
+    result = default_fits["b4-70-pd1.0"]
+    fq = result.metrics.four_quadrant
+    assert fq.validated and fq.note == ""
+    beta = np.linspace(0, 2 * np.pi, 1440, endpoint=False)
+    m_t, m_q = (np.asarray(x) for x in result.model.coefficients(beta))
+    d_t, d_q = (np.asarray(x) for x in jp.data.load("b4-70-pd1.0").coefficients(beta))
+    for k, q in enumerate(fq.quadrants):
+        at = (beta >= k * np.pi / 2) & (beta < (k + 1) * np.pi / 2)
+        assert q.rms_ct == pytest.approx(np.sqrt(np.mean((m_t - d_t)[at] ** 2)), rel=1e-12)
+        assert q.max_cq == pytest.approx(np.max(np.abs(m_q - d_q)[at]), rel=1e-12)
+    assert fq.full_circle.rms_ct == pytest.approx(np.sqrt(np.mean((m_t - d_t) ** 2)), rel=1e-12)
+    m = result.metrics
+    assert fq.bollard_ahead_thrust_pct == pytest.approx(100 * (m.model.kt0 - m.data.kt0) / m.data.kt0, rel=1e-9)
+    # The L-model is point-symmetric: astern C_T(pi) = -C_T(0) of the model, while the data's is -0.179/0.237 of it
+    # (docs/conventions.md check numbers), so the astern magnitude overshoots far more than ahead.
+    assert fq.bollard_astern_thrust_pct > fq.bollard_ahead_thrust_pct > 10
+
+
+def test_first_quadrant_sources_say_what_is_not_validated():
+    result = jp.fit("ka4-70-19a-pd1.4")
+    fq = result.metrics.four_quadrant
+    assert not fq.validated and "crash back, back, crash ahead" in fq.note
+    assert fq.quadrants[1].points == 0 and np.isnan(fq.quadrants[2].rms_ct)
+    assert np.isnan(fq.bollard_astern_thrust_pct) and np.isfinite(fq.bollard_ahead_thrust_pct)
+
+
+def test_windows_quadrant_weights_and_anchors_build_the_targets():
+    # Two windows of `samples` points each plus two anchors: 2 * 21 + 2 points, the weights as given, and a zero
+    # quadrant weight switches its quadrant off.
+    config = FitConfig(
+        samples=21,
+        windows=((-np.pi, np.pi, 1.0), (0.0, math.radians(50), 3.0)),
+        anchors=((0.0, 10.0), (np.pi, 10.0)),
+        quadrant_weights=(1.0, 1.0, 0.0, 1.0),
+    )
+    data, targets = fitting.fit_data("b4-70-pd1.0", config)
+    beta, w = np.asarray(data.beta), np.asarray(data.w_t)
+    assert beta.size == 2 * 21 + 2 == targets.points
+    q3 = (np.mod(beta, 2 * np.pi) >= np.pi) & (np.mod(beta, 2 * np.pi) < 1.5 * np.pi)
+    assert np.all(w[q3] == 0) and np.any(q3)
+    assert w[-2:] == pytest.approx([10.0, 0.0])  # the astern anchor at pi lies in Q3 (weight 0 there)
+    assert np.all(w[21:42] == 3.0) and np.allclose(np.asarray(data.c_t)[-2], 0.2369, atol=5e-4)
+    # Degree twins round-trip through the config's JSON, and a disagreement between them is refused.
+    doc = config.to_json()
+    assert FitConfig.from_json(doc) == config
+    doc["anchors_deg"] = [[0.0, 10.0], [170.0, 10.0]]
+    with pytest.raises(ValueError, match="disagree"):
+        FitConfig.from_json(doc)

@@ -17,7 +17,16 @@ import numpy as np
 
 from ..coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
 
-__all__ = ["HParametrisation", "LParametrisation", "Parametrisation", "parametrisation", "register", "registered"]
+__all__ = [
+    "HARMONIC_ORDERS",
+    "HParametrisation",
+    "HarmonicParametrisation",
+    "LParametrisation",
+    "Parametrisation",
+    "parametrisation",
+    "register",
+    "registered",
+]
 
 
 class Parametrisation:
@@ -164,6 +173,79 @@ class HParametrisation(Parametrisation):
         raise ValueError("FitConfig: the H-model has no offsets; fit_pitch_angle would fit phi itself")
 
 
+class HarmonicParametrisation(Parametrisation):
+    """The harmonic lift/drag model of order K (`jaxprop.harmonic.HarmonicModel`): c_L a trigonometric polynomial
+    of order K in alpha (`a0..aK`, `b1..bK`), c_D = |sum_k z_k e^{i k alpha}|^2 (`zr0..zrK`, `zi1..ziK`), passive
+    by construction. `zi0 = 0` fixes the phase that c_D does not see, and `zr0 >= 0` the sign (canonical form).
+
+    Its defaults fit the whole circle: residuals over -180..180 deg plus 0-50 deg at weight 3, bollard ahead and
+    astern as anchors at weight 10, the efficiency-shape terms at 1.25 and the same penalties as the L-model
+    (monotone thrust, thrust zero before torque zero)."""
+
+    default_efficiency_weight = 1.25
+    zero_order_margin = 0.0
+    default_windows = ((-np.pi, np.pi, 1.0), (0.0, math.radians(50.0), 3.0))
+    default_anchors = ((0.0, 10.0), (np.pi, 10.0))
+
+    def __init__(self, order: int):
+        self.order = order
+        self.kind = f"harmonic-{order}"
+        k = range(order + 1)
+        self.names = (*(f"a{i}" for i in k), *(f"b{i}" for i in k if i), *(f"zr{i}" for i in k),
+                      *(f"zi{i}" for i in k if i))  # fmt: skip
+
+    def _arrays(self, params):
+        import jax.numpy as jnp
+
+        k = range(self.order + 1)
+        zero = 0.0 * params["a0"]
+        return (jnp.stack([params[f"a{i}"] for i in k]),
+                jnp.stack([zero, *(params[f"b{i}"] for i in k if i)]),
+                jnp.stack([params[f"zr{i}"] for i in k]),
+                jnp.stack([zero, *(params[f"zi{i}"] for i in k if i)]))  # fmt: skip
+
+    def build(self, params):
+        from ..harmonic import HarmonicModel
+
+        return HarmonicModel(*self._arrays(params), params["pitch_angle"])
+
+    def starts(self, source_model, lift_drag, phi):
+        # The L-model's starting points, each written exactly as a harmonic model (the L-model is the member with
+        # harmonics 0 and 2 only).
+        from ..harmonic import HarmonicModel
+
+        out = []
+        for start in LParametrisation().starts(source_model, lift_drag, phi):
+            h = HarmonicModel.from_lmodel(LModel(**start, pitch_angle=phi), order=max(self.order, 2))
+            arrays = [np.asarray(x, dtype=float)[: self.order + 1] for x in (h.a, h.b, h.zr, h.zi)]
+            # Orders below 2 cannot hold the L-model's second harmonics: the truncation is only a start.
+            out.append(self._params_of(*arrays))
+        return out
+
+    def _params_of(self, a, b, zr, zi) -> dict[str, float]:
+        k = range(self.order + 1)
+        return {**{f"a{i}": float(a[i]) for i in k}, **{f"b{i}": float(b[i]) for i in k if i},
+                **{f"zr{i}": float(zr[i]) for i in k}, **{f"zi{i}": float(zi[i]) for i in k if i}}  # fmt: skip
+
+    def unknowns(self, params, fixed, constrained):
+        return dict(params)
+
+    def canonical(self, params):
+        # c_D = |h|^2 does not change with h -> -h: keep zr0 >= 0.
+        if params.get("zr0", 0.0) < 0:
+            params = {k: (-v if k.startswith("z") else v) for k, v in params.items()}
+        return params
+
+    def check_pitch_angle_fit(self, fixed):
+        raise ValueError(
+            "FitConfig: the harmonic model's lift and drag harmonics absorb any change of phi (alpha = phi - beta): "
+            "phi cannot be fitted; it stays fixed from P/D"
+        )
+
+
+#: The harmonic model's orders that the registry offers (`harmonic-1` .. `harmonic-8`).
+HARMONIC_ORDERS = range(1, 9)
+
 _REGISTRY: dict[str, Parametrisation] = {}
 
 
@@ -193,3 +275,5 @@ def lift_drag_of(c_t, c_q, beta) -> tuple[np.ndarray, np.ndarray]:
 
 register(LParametrisation())
 register(HParametrisation())
+for _order in HARMONIC_ORDERS:
+    register(HarmonicParametrisation(_order))
