@@ -222,7 +222,8 @@ class FourQuadrantMetrics:
 
     - `quadrants`: `QuadrantErrors` in Q1 ahead, Q2 crash back, Q3 back, Q4 crash ahead (beta in [0, 90), [90, 180),
       [180, 270), [270, 360) deg); `full_circle`: over all of them. For a model source (a Fourier series) on a
-      0.25 deg grid; for samples at the samples; NaN where the data have no point.
+      0.25 deg grid; for samples at the samples; NaN where the data have no point. `primary`: over the seed
+      paper's primary operating region 0 <= beta <= 50 deg (the L-model's default fit window).
     - `bollard_ahead_thrust_pct`, `bollard_ahead_torque_pct`, `bollard_astern_thrust_pct`,
       `bollard_astern_torque_pct`: (model - data) / data in percent at beta = 0 and beta = 180 deg, so > 0 means the
       model's magnitude is too large, ahead and astern alike (NaN where not determined).
@@ -231,6 +232,7 @@ class FourQuadrantMetrics:
 
     quadrants: tuple[QuadrantErrors, QuadrantErrors, QuadrantErrors, QuadrantErrors]
     full_circle: QuadrantErrors
+    primary: QuadrantErrors
     bollard_ahead_thrust_pct: float
     bollard_ahead_torque_pct: float
     bollard_astern_thrust_pct: float
@@ -239,8 +241,8 @@ class FourQuadrantMetrics:
     note: str = ""
 
     def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"quadrants": [q.to_json() for q in self.quadrants],
-                               "full_circle": self.full_circle.to_json()}  # fmt: skip
+        out: dict[str, Any] = {"quadrants": [q.to_json() for q in self.quadrants]}
+        out.update(full_circle=self.full_circle.to_json(), primary=self.primary.to_json())
         for key in (*_BOLLARD_KEYS, "validated", "note"):
             out[key] = getattr(self, key)
         return strict_json_value(out)
@@ -254,6 +256,7 @@ class FourQuadrantMetrics:
         return cls(
             quadrants,  # type: ignore[arg-type]
             QuadrantErrors.from_json(kw["full_circle"], f"{where}.full_circle"),
+            QuadrantErrors.from_json(kw["primary"], f"{where}.primary"),
             *(_number(kw[k]) for k in _BOLLARD_KEYS),
             validated=bool(kw["validated"]),
             note=str(kw.get("note", "")),
@@ -262,6 +265,8 @@ class FourQuadrantMetrics:
 
 #: The full-circle evaluation grid of four-quadrant metrics (0.25 deg).
 FOUR_QUADRANT_GRID = 1440
+#: The seed paper's primary operating region, 0 <= beta <= 50 deg.
+PRIMARY_REGION = math.radians(50.0)
 
 
 def _percent(model_value: float, data_value: float) -> float:
@@ -295,6 +300,8 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
         QuadrantErrors.of((m_t - d_t)[(quadrant == k) & has_t], (m_q - d_q)[(quadrant == k) & has_q]) for k in range(4)
     )
     full = QuadrantErrors.of((m_t - d_t)[has_t], (m_q - d_q)[has_q])
+    inside = beta <= PRIMARY_REGION + 1e-12
+    primary = QuadrantErrors.of((m_t - d_t)[inside & has_t], (m_q - d_q)[inside & has_q])
     bollard = []
     for angle in (0.0, np.pi):
         at = np.flatnonzero(np.abs(np.angle(np.exp(1j * (beta - angle)))) < 1e-9)
@@ -306,7 +313,7 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
     missing = [name for q, name in zip(quads, ("ahead", "crash back", "back", "crash ahead"), strict=True)
                if q.points == 0]  # fmt: skip
     note = "" if validated else f"no data in {', '.join(missing)}: those quadrants are not validated"
-    return FourQuadrantMetrics(quads, full, *bollard, validated=validated, note=note)  # type: ignore[arg-type]
+    return FourQuadrantMetrics(quads, full, primary, *bollard, validated=validated, note=note)  # type: ignore[arg-type]
 
 
 @dataclasses.dataclass(frozen=True)

@@ -132,10 +132,15 @@ class FitResult:
         if m.identifiability is not None:
             lines.append(f"  Jacobian condition number {m.condition_number:.3g}")
             lines += [f"    poorly identified: {name}" for name in m.identifiability.unidentifiable]
-        lo, hi = np.rad2deg(self.config.beta_range)
-        dropped = f", {m.dropped} data points outside it left out" if m.dropped else ""
+        windows = ", ".join(
+            f"{np.rad2deg(lo):.0f}..{np.rad2deg(hi):.0f} deg" + (f" x{w:g}" if w != 1 else "")
+            for lo, hi, w in self.config.residual_windows
+        )
+        anchors = ", ".join(f"{np.rad2deg(b):.0f} deg x{w:g}" for b, w in self.config.residual_anchors)
+        windows += f"; anchors {anchors}" if anchors else ""
+        dropped = f", {m.dropped} data points outside left out" if m.dropped else ""
         lines.append(
-            f"  beta window {lo:.0f}..{hi:.0f} deg ({m.points} points{dropped}):"
+            f"  residuals {windows} ({m.points} points{dropped}):"
             f" rms C_T {m.rms_ct:.4f} (max {m.max_ct:.4f}), rms C_Q {m.rms_cq:.5f} (max {m.max_cq:.5f})"
         )
         lines.append(f"  {'':<16}{'model':>9}{'data':>9}{'diff':>9}")
@@ -145,9 +150,9 @@ class FitResult:
             lines.append(f"  {label:<16}{getattr(m.model, key):9.4f}{getattr(m.data, key):9.4f}{diff[key]:+9.4f}")
         fq = m.four_quadrant
         if fq is not None:
-            names = ("Q1 ahead", "Q2 crash back", "Q3 back", "Q4 crash ahead", "full circle")
+            names = ("Q1 ahead", "Q2 crash back", "Q3 back", "Q4 crash ahead", "full circle", "0..50 deg")
             lines.append(f"  four quadrants{'' if fq.validated else ' (' + fq.note + ')'}:")
-            for name, q in zip(names, (*fq.quadrants, fq.full_circle), strict=True):
+            for name, q in zip(names, (*fq.quadrants, fq.full_circle, fq.primary), strict=True):
                 if q.points:
                     lines.append(f"    {name:<15} rms C_T {q.rms_ct:.4f} (max {q.max_ct:.4f}), "
                                  f"rms C_Q {q.rms_cq:.5f} (max {q.max_cq:.5f})")  # fmt: skip
