@@ -29,6 +29,7 @@ from .fitting import (
     load_fit as load_fit,
     write_fit as write_fit,
 )
+from .harmonic import HarmonicModel as HarmonicModel
 from .kinematics import (
     advance_angle as advance_angle,
     advance_ratio_from_angle as advance_ratio_from_angle,

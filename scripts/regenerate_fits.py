@@ -21,7 +21,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jaxprop as jp  # noqa: E402
 from jaxprop._io import atomic_write_text  # noqa: E402
-from jaxprop.fitting import FitConfig, quality  # noqa: E402
+from jaxprop.fitting import FitConfig, four_quadrant_quality, quality  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FITS = ROOT / "fits"
@@ -29,6 +29,8 @@ FITS = ROOT / "fits"
 _ENTRIES = jp.data.catalogue()
 _CORRECTED = {e.base for e in _ENTRIES if e.corrected}
 SOURCES = [e.name for e in _ENTRIES if e.corrected or (e.kind != "fourier" or e.base not in _CORRECTED)]
+#: The harmonic model's default order (chosen by evidence: fits/README.md, "Order").
+HARMONIC = "harmonic-4"
 PAPER = {"cl_max": 0.5749, "cd_min": 0.0273, "cd_max": 1.0383, "o_l_deg": -1.6157, "o_d_deg": 1.9309}
 
 
@@ -59,17 +61,82 @@ def main() -> int:
             config = FitConfig.from_json(json.loads((FITS / "configs" / f"{stem}.json").read_text())["config"])
             free = jp.fit(source, dataclasses.replace(config, constrained=False), on_failure="return", accept_poor=True)
             unconstrained[source] = (free, quality(free))
-    text = readme(rows, unconstrained)
+    # The harmonic lift/drag model with its defaults (whole circle), all sources in one batch.
+    (FITS / "results" / HARMONIC).mkdir(parents=True, exist_ok=True)
+    harmonic = jp.fit_batch(SOURCES, FitConfig(model=HARMONIC), accept_poor=True)
+    for source, result in zip(SOURCES, harmonic, strict=True):
+        jp.write_fit(result, FITS / "results" / HARMONIC / f"{source.partition(':')[0]}.json")
+        print(f"{source} ({HARMONIC}): {'ok' if result.success else 'FAILED'}", file=sys.stderr)
+    text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic)
     atomic_write_text(FITS / "README.md", text)
     # The parameter table also stands in the main README, between markers.
     main_readme = ROOT / "README.md"
-    begin, end = "<!-- fits:begin -->", "<!-- fits:end -->"
-    current = main_readme.read_text()
-    if begin in current and end in current:
-        table = text[text.index("| source | c_Lmax") : text.index("## Quality")].strip()
-        head, rest = current.split(begin, 1)
-        atomic_write_text(main_readme, f"{head}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}")
+    for (begin, end), (first, last) in (
+        (("<!-- fits:begin -->", "<!-- fits:end -->"), ("| source | c_Lmax", "## Quality")),
+        (("<!-- four-quadrant:begin -->", "<!-- four-quadrant:end -->"), ("| source | model | bollard", "\n\n")),
+    ):
+        current = main_readme.read_text()
+        if begin in current and end in current:
+            start = text.index(first)
+            table = text[start : text.index(last, start)].strip()
+            head, rest = current.split(begin, 1)
+            atomic_write_text(main_readme, f"{head}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}")
     return 0 if all(r.success for _, r, _ in rows) else 1
+
+
+def _pct(value: float) -> str:
+    return "-" if value != value else f"{value:+.1f}"
+
+
+def four_quadrant_section(l_rows, harmonic) -> str:
+    """The L fits (paper defaults) and the harmonic fits (whole circle) side by side, against the four-quadrant bar."""
+    lines = [
+        "",
+        "## Four quadrants and bollard",
+        "",
+        "Both models measured over the whole circle against the data (0.25 deg grid): the L-model with the paper's",
+        f"defaults (0-50 deg window) and the harmonic lift/drag model `{HARMONIC}` with its defaults (full circle,",
+        "0-50 deg at weight 3, bollard ahead and astern as anchors at weight 100). Bollard errors are (model - data) /",
+        "data in percent (> 0: too large a magnitude). The four-quadrant bar: bollard within +-2 %, 0-50 deg rms C_T",
+        "<= 0.025 and C_Q <= 0.006, full circle rms C_T <= 0.08 and C_Q <= 0.03, the L bar's open-water limits, and",
+        "the constraints. A value outside its limit is **bold**; first-quadrant sources cannot be judged in the",
+        "other quadrants (-).",
+        "",
+        "| source | model | bollard T ahead | Q ahead | T astern | Q astern | rms C_T 0-50 | rms C_Q 0-50 |"
+        " rms C_T circle | rms C_Q circle | bar |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    passed = {"L": 0, HARMONIC: 0}
+    for (source, l_fit, _), h_fit in zip(l_rows, harmonic, strict=True):
+        for label, r in (("L", l_fit), (HARMONIC, h_fit)):
+            q = four_quadrant_quality(r)
+
+            def cell(key, fmt, q=q):
+                v = q[key].value
+                text = "-" if v != v else format(v, fmt)
+                return text if q[key].passed or v != v else f"**{text}**"
+
+            ok = r.success and all(item.passed for item in q.values())
+            passed[label] += ok
+            lines.append(
+                f"| {source} | {label} | {cell('bollard_ahead_thrust_pct', '+.1f')} | "
+                f"{cell('bollard_ahead_torque_pct', '+.1f')} | {cell('bollard_astern_thrust_pct', '+.1f')} | "
+                f"{cell('bollard_astern_torque_pct', '+.1f')} | {cell('primary_rms_ct', '.4f')} | "
+                f"{cell('primary_rms_cq', '.5f')} | {cell('full_circle_rms_ct', '.4f')} | "
+                f"{cell('full_circle_rms_cq', '.4f')} | {'yes' if ok else 'no'} |"
+            )
+    lines += [
+        "",
+        f"{passed[HARMONIC]} of {len(harmonic)} harmonic fits and {passed['L']} of {len(l_rows)} L fits meet the whole",
+        "four-quadrant bar.",
+        "",
+    ]
+    for source, r in zip(SOURCES, harmonic, strict=True):
+        misses = [k for k, v in four_quadrant_quality(r).items() if not v.passed]
+        if misses:
+            lines.append(f"- {source} ({HARMONIC}) misses: {', '.join(misses)}.")
+    lines.append("")
+    return "\n".join(lines)
 
 
 def readme(rows, unconstrained=None) -> str:

@@ -22,6 +22,7 @@ from ._api import (
 from ._config import FitConfig as FitConfig, Settings as Settings
 from ._objective import residuals as residuals
 from ._parametrisation import (
+    HarmonicParametrisation as HarmonicParametrisation,
     HParametrisation as HParametrisation,
     LParametrisation as LParametrisation,
     Parametrisation as Parametrisation,
@@ -30,12 +31,15 @@ from ._parametrisation import (
     registered as registered,
 )
 from ._report import (
+    FOUR_QUADRANT_BAR as FOUR_QUADRANT_BAR,
     QUALITY_BAR as QUALITY_BAR,
     ConstraintMargins as ConstraintMargins,
     FitMetrics as FitMetrics,
+    FourQuadrantMetrics as FourQuadrantMetrics,
     Identifiability as Identifiability,
     QualityItem as QualityItem,
     constraint_margins as constraint_margins,
+    four_quadrant_quality as four_quadrant_quality,
     quality as quality,
 )
 from ._result import (

@@ -190,11 +190,16 @@ def _finish(
                        four_quadrant=four_quadrant_metrics(model, targets.source), **solver)  # fmt: skip
         if config.constrained:
             failures.extend(constraint_failures(margins, p))
-        if ident.unidentifiable:
+        if ident.unidentifiable and not p.overparametrised:
             failures.append(
                 f"parameters not identifiable from these data (Jacobian condition number {ident.condition_number:.3g}"
                 f"): {'; '.join(ident.unidentifiable)}. Fix some parameters (fixed=... / --fix), add data, or scale "
                 "a published model with bollard_correction"
+            )
+        if ident.unidentifiable and p.overparametrised:
+            warnings.append(
+                f"some harmonics are poorly determined by these data (Jacobian condition number "
+                f"{ident.condition_number:.3g}); the fitted curves, which the checks and metrics measure, are not"
             )
         poor = _poor(m, data)
         (warnings if accept_poor else failures).extend(poor)

@@ -73,8 +73,9 @@ class FitConfig:
     - `quadrant_weights`: factors of the residual weights in the four quadrants (ahead, crash back, back, crash
       ahead: beta in [0, 90), [90, 180), [180, 270), [270, 360) deg).
     - `anchors`: extra residual points `(beta, weight)` (radians), e.g. bollard ahead (0) and astern (pi); None takes
-      the model's default (none for L and H, both bollard points at weight 10 for the harmonic model). For data,
-      the samples at an anchor's angle count again with its weight.
+      the model's default (none for L and H, both bollard points at weight 100 for the harmonic model). At an
+      anchor thrust and torque count by their relative errors alike. For data, the samples at an anchor's angle
+      count again with its weight.
     - `max_steps`: Levenberg-Marquardt steps per start; `rtol`, `atol`: its tolerances.
 
     Every value is checked at construction: numbers must be finite real numbers in range (a boolean is not a

@@ -46,6 +46,9 @@ class Parametrisation:
     #: Residual windows (lo, hi, weight) and anchors (beta, weight) when the config gives none (None: beta_range).
     default_windows: ClassVar[tuple[tuple[float, float, float], ...] | None] = None
     default_anchors: ClassVar[tuple[tuple[float, float], ...]] = ()
+    #: True for a model with more parameters than the data need by design (an order chosen by evidence): a
+    #: poorly conditioned Jacobian is then a warning, not a failure.
+    overparametrised: ClassVar[bool] = False
 
     def build(self, params: Mapping[str, Any]) -> CoefficientModel:
         """The model from physical parameters (names plus `pitch_angle`); raises ValueError if they are invalid."""
@@ -179,13 +182,14 @@ class HarmonicParametrisation(Parametrisation):
     by construction. `zi0 = 0` fixes the phase that c_D does not see, and `zr0 >= 0` the sign (canonical form).
 
     Its defaults fit the whole circle: residuals over -180..180 deg plus 0-50 deg at weight 3, bollard ahead and
-    astern as anchors at weight 10, the efficiency-shape terms at 1.25 and the same penalties as the L-model
+    astern as anchors at weight 100, the efficiency-shape terms at 1.25 and the same penalties as the L-model
     (monotone thrust, thrust zero before torque zero)."""
 
     default_efficiency_weight = 1.25
     zero_order_margin = 0.0
     default_windows = ((-np.pi, np.pi, 1.0), (0.0, math.radians(50.0), 3.0))
-    default_anchors = ((0.0, 10.0), (np.pi, 10.0))
+    default_anchors = ((0.0, 100.0), (np.pi, 100.0))
+    overparametrised = True
 
     def __init__(self, order: int):
         self.order = order

@@ -21,6 +21,7 @@ from ._parametrisation import Parametrisation
 from ._targets import FitData
 
 __all__ = [
+    "FOUR_QUADRANT_BAR",
     "QUALITY_BAR",
     "ConstraintMargins",
     "FitMetrics",
@@ -31,6 +32,7 @@ __all__ = [
     "constraint_failures",
     "constraint_margins",
     "four_quadrant_metrics",
+    "four_quadrant_quality",
     "identifiability",
     "metrics",
     "quality",
@@ -455,4 +457,40 @@ def quality(result: Any) -> dict[str, QualityItem]:
                        ("thrust_zero_first", c.zero_order_deg)):  # fmt: skip
         ok = value > 0 or (key == "passive" and value == 0)
         out[key] = QualityItem(float(value), 0.0, bool(ok and math.isfinite(value)))
+    return out
+
+
+#: The quality bar of a four-quadrant fit (the harmonic model's defaults, fits/README.md): bollard thrust and torque
+#: ahead and astern within 2 %, rms errors over 0-50 deg and over the full circle, and the L bar's open-water limits.
+FOUR_QUADRANT_BAR = {
+    "bollard_ahead_thrust_pct": 2.0,
+    "bollard_ahead_torque_pct": 2.0,
+    "bollard_astern_thrust_pct": 2.0,
+    "bollard_astern_torque_pct": 2.0,
+    "primary_rms_ct": 0.025,
+    "primary_rms_cq": 0.006,
+    "full_circle_rms_ct": 0.08,
+    "full_circle_rms_cq": 0.03,
+    "eta_peak": 0.03,
+    "j_peak": 0.05,
+    "j_zero_thrust": 0.03,
+    "j_zero_torque": 0.09,
+}
+
+
+def four_quadrant_quality(result: Any) -> dict[str, QualityItem]:
+    """A fit against `FOUR_QUADRANT_BAR` and the constraints (monotone thrust, passive, thrust zero first); items
+    the data cannot determine (NaN) do not pass."""
+    m: FitMetrics = result.metrics
+    fq = m.four_quadrant
+    values = {} if fq is None else {k: getattr(fq, k) for k in _BOLLARD_KEYS}
+    if fq is not None:
+        values.update(primary_rms_ct=fq.primary.rms_ct, primary_rms_cq=fq.primary.rms_cq,
+                      full_circle_rms_ct=fq.full_circle.rms_ct, full_circle_rms_cq=fq.full_circle.rms_cq)  # fmt: skip
+    values.update({k: m.diff[k] for k in ("eta_peak", "j_peak", "j_zero_thrust", "j_zero_torque")})
+    out = {k: QualityItem(float(values.get(k, float("nan"))), limit, bool(abs(values.get(k, float("nan"))) <= limit))
+           for k, limit in FOUR_QUADRANT_BAR.items()}  # fmt: skip
+    for key, item in quality(result).items():
+        if key in ("monotone_thrust", "passive", "thrust_zero_first"):
+            out[key] = item
     return out

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._conventions import BLADE_SPEED_FACTOR
+from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
 from ..coefficients import CoefficientModel
 from ..data import Samples
 from ..kinematics import pitch_angle_from_ratio
@@ -143,6 +143,7 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
             parts.append(np.asarray([b for b, _ in anchors], dtype=float))
             weights.append(np.asarray([w for _, w in anchors], dtype=float))
             beta, weight = np.concatenate(parts), np.concatenate(weights)
+            anchor = np.arange(beta.size) >= beta.size - len(anchors)
             c_t, c_q, k_t, k_q = (np.asarray(x) for x in _model_curves(obj, beta, j))
         else:
             # An open-water polynomial covers the first quadrant only, up to its zero thrust.
@@ -150,6 +151,7 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
             weight = _window_weight(beta, windows)
             keep = weight > 0
             beta, c_t, c_q, weight = beta[keep], c_t[keep], c_q[keep], weight[keep]
+            anchor = np.zeros(beta.size, dtype=bool)  # no point of a polynomial is an anchor
             if not beta.size:
                 raise ValueError(f"{src.text}: no point of this first-quadrant polynomial lies in {_describe(windows)}")
             k_t, k_q, _ = (np.asarray(x) for x in obj.open_water(j))
@@ -185,12 +187,17 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
         # Anchors: the samples at an anchor's angle count again, with the anchor's weight.
         extra = [(np.flatnonzero(np.abs(np.angle(np.exp(1j * (beta - b)))) < 1e-9), w) for b, w in anchors]
         idx = np.concatenate([i for i, _ in extra]).astype(int) if extra else np.zeros(0, int)
+        anchor = np.arange(beta.size + idx.size) >= beta.size
+        weight = np.concatenate([weight, *[np.full(i.size, w) for i, w in extra]])
         beta = np.concatenate([beta, beta[idx]])
         c_t, c_q = np.concatenate([c_t, c_t[idx]]), np.concatenate([c_q, c_q[idx]])
-        weight = np.concatenate([weight, *[np.full(i.size, w) for i, w in extra]])
         weight = weight * _quadrant_factor(beta, config.quadrant_weights)
         w_t = weight * (1.0 if samples.c_t is not None else 0.0)
         w_q = weight * (1.0 if samples.c_q is not None else 0.0)
+    # At an anchor, thrust and torque count by their relative errors alike: the torque weight is scaled by
+    # (C_T / ((2/0.7) C_Q))^2 there (bounded), since (2/0.7) C_Q is several times smaller than C_T at bollard.
+    ratio = np.divide(c_t, TORQUE_ARM * c_q, out=np.ones_like(c_t), where=(c_q != 0) & (c_t != 0))
+    w_q = np.where(anchor, w_q * np.clip(ratio**2, 0.01, 100.0), w_q)
     w_eta = np.ones_like(j)
     if j.size == 0:  # keep a (switched off) placeholder so that shapes stay non-empty
         j, eta, kq, w_eta = np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1)
