@@ -21,10 +21,10 @@ or cos per point.
 
 from __future__ import annotations
 
+import functools
 import numbers
 from typing import Any
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
@@ -204,34 +204,27 @@ class HarmonicModel(CoefficientModel):
         For the drag, `c_D = w_0 + 2 Re sum_{m>=1} w_m e^{i m alpha}` with the autocorrelation
         `w_m = sum_k z_{k+m} conj(z_k)`: `a_D[0] = w_0`, `a_D[m] = 2 Re w_m`, `b_D[m] = -2 Im w_m`.
         """
-        k1 = self.order + 1
-        dtype = self.zr.dtype
-        # lag[m, j, k] = 1 where j - k = m: sums the diagonals of the outer products in one contraction, so that the
-        # graph (and the compile time of Hessians through it) does not grow with K.
-        j, k = np.meshgrid(np.arange(k1), np.arange(k1), indexing="ij")
-        lag = jnp.asarray((j[None] - k[None]) == np.arange(k1)[:, None, None], dtype=dtype)
-        u, v = self.zr, self.zi
-        real = jnp.einsum("mjk,jk->m", lag, jnp.outer(u, u) + jnp.outer(v, v))
-        imag = jnp.einsum("mjk,jk->m", lag, jnp.outer(v, u) - jnp.outer(u, v))
-        twice = jnp.asarray(np.r_[1.0, np.full(k1 - 1, 2.0)], dtype=dtype)
-        return self.a, self._b_effective(), twice * real, -twice * imag
+        z = jnp.stack([self.zr, self.zi])
+        # One contraction with a constant tensor (`_drag_tensor`): the graph, and the compile time of Hessians
+        # through it, does not grow with K.
+        drag = jnp.einsum("cmpjqk,pj,qk->cm", jnp.asarray(_drag_tensor(self.order), dtype=z.dtype), z, z)
+        return self.a, self._b_effective(), drag[0], drag[1]
 
     def fourier_coefficients(self) -> tuple[Array, Array, Array, Array]:
         """The model as Fourier series in beta: `(a_t, b_t, a_q, b_q)`, each of shape `(K + 2,)`, with
         `C_T(beta) = sum_k a_t[k] cos(k beta) + b_t[k] sin(k beta)` and C_Q likewise (`b[0] = 0`).
 
         alpha = phi - beta maps `a cos k alpha + b sin k alpha` to `(a cos k phi + b sin k phi) cos k beta +
-        (a sin k phi - b cos k phi) sin k beta`; multiplying by cos(beta) and sin(beta) shifts harmonic k to k +- 1
-        (product-to-sum), with harmonic -1 folded onto +1. Parameter-only: K + 1 cos and sin calls in all.
+        (a sin k phi - b cos k phi) sin k beta`; the rotation by beta, linear and independent of the parameters, is
+        one constant matrix (`_rotation_matrix`). Parameter-only: K + 1 cos and sin calls in all.
         """
         a_l, b_l, a_d, b_d = self.lift_drag_harmonics()
         k = jnp.arange(self.order + 1, dtype=self.pitch_angle.dtype)
         cos_k, sin_k = jnp.cos(k * self.pitch_angle), jnp.sin(k * self.pitch_angle)
-        lift = (a_l * cos_k + b_l * sin_k, a_l * sin_k - b_l * cos_k)
-        drag = (a_d * cos_k + b_d * sin_k, a_d * sin_k - b_d * cos_k)
-        lc, ls, dc, ds = _times_cos(*lift), _times_sin(*lift), _times_cos(*drag), _times_sin(*drag)
-        a_t, b_t = lc[0] - ds[0], lc[1] - ds[1]
-        a_q, b_q = (ls[0] + dc[0]) / TORQUE_ARM, (ls[1] + dc[1]) / TORQUE_ARM
+        p, q = jnp.stack([a_l, a_d]), jnp.stack([b_l, b_d])
+        in_beta = jnp.concatenate([(p * cos_k + q * sin_k).ravel(), (p * sin_k - q * cos_k).ravel()])
+        out = jnp.asarray(_rotation_matrix(self.order), dtype=in_beta.dtype) @ in_beta
+        a_t, b_t, a_q, b_q = out.reshape(4, self.order + 2)
         return a_t, b_t, a_q, b_q
 
     def to_fourier(self, evaluation: str = "recurrence"):
@@ -252,66 +245,109 @@ class HarmonicModel(CoefficientModel):
 
         As in the L-model's single-pass form, the function is identically 0 inside `r^2 <= sqrt(tiny)` (double
         `where`): value, gradient and Hessian 0 at the origin, finite just outside it (float32 and float64). Where
-        `r^2` overflows, (x, y) are rescaled by a power of 2 to find the direction, so the result is `+-inf` with the
-        sign of C(beta), not NaN.
+        `r^2` overflows (r > 1.8e19 in float32, 1.3e154 in float64), the direction is found from (x, y) scaled by a
+        power of 2, so the result is `+-inf` with the sign of C(beta), not NaN (up to r = 1 / tiny, 8.5e37 and
+        4.5e307, where 1/r itself leaves the normal range).
         """
         x = jnp.asarray(x)
         y = jnp.asarray(y)
         r2 = x * x + y * y
         info = jnp.finfo(r2.dtype)
         ok = r2 > jnp.sqrt(info.tiny)
-        # Direction only: scaling (x, y) by 2^-(maxexp/2 + 1) where r^2 is infinite keeps the squares finite and
-        # leaves (c, s) unchanged; it costs two multiplications, no second square root.
+        # Where r^2 overflows, 1/r is still representable: square (x, y) scaled by 2^-(maxexp/2 + 1) and scale the
+        # reciprocal root back. The scale lives inside the one kernel that computes 1/r (the (c, s) are formed from
+        # x, y and 1/r where they are used), so that XLA materialises only 1/r, as for the L-model.
         shrink = jnp.where(r2 > info.max, 2.0 ** -(info.maxexp // 2 + 1), 1.0).astype(r2.dtype)
         xs, ys = x * shrink, y * shrink
-        inv_r = lax.rsqrt(jnp.where(ok, xs * xs + ys * ys, 1.0))
-        c = jnp.where(ok, xs * inv_r, 1.0)
-        s = jnp.where(ok, ys * inv_r, 0.0)
+        inv_r = lax.rsqrt(jnp.where(ok, xs * xs + ys * ys, 1.0)) * shrink
+        c = jnp.where(ok, x * inv_r, 1.0)
+        s = jnp.where(ok, y * inv_r, 0.0)
         weight = jnp.where(ok, r2, 0.0)
         c_t, c_q = self.coefficients_cs(c, s)
         return weight * c_t, weight * c_q
 
     def _b_effective(self) -> Array:
-        """b with b[0] set to 0 (it multiplies sin 0 in alpha but would leak into harmonic 1 of the rotation)."""
-        return self.b * jnp.asarray(np.r_[0.0, np.ones(self.order)], dtype=self.b.dtype)
+        """b with b[0] set to 0 (it multiplies sin 0 in alpha, and is reported as 0 by `lift_drag_harmonics`)."""
+        return self.b * jnp.asarray(np.arange(self.order + 1) > 0, dtype=self.b.dtype)
 
 
-def _times_cos(a: Array, b: Array) -> tuple[Array, Array]:
+@functools.cache
+def _drag_tensor(order: int) -> np.ndarray:
+    """`T[c, m, p, j, q, k]` with `sum T z[p, j] z[q, k]` = (cosine, sine) coefficient m of `|h|^2` (c = 0, 1), for
+    `z = (zr, zi)`: `Re w_m = sum_k zr_{k+m} zr_k + zi_{k+m} zi_k`, `Im w_m = sum_k zi_{k+m} zr_k - zr_{k+m} zi_k`,
+    cosine coefficient `w_0` at m = 0 and `2 Re w_m` above, sine coefficient `-2 Im w_m`."""
+    n = order + 1
+    t = np.zeros((2, n, 2, n, 2, n))
+    for m in range(n):
+        twice = 1.0 if m == 0 else 2.0
+        for k in range(n - m):
+            j = k + m
+            t[0, m, 0, j, 0, k] += twice  # zr_j zr_k
+            t[0, m, 1, j, 1, k] += twice  # zi_j zi_k
+            if m > 0:
+                t[1, m, 1, j, 0, k] -= twice  # -2 zi_j zr_k
+                t[1, m, 0, j, 1, k] += twice  # +2 zr_j zi_k
+    t.flags.writeable = False
+    return t
+
+
+@functools.cache
+def _rotation_matrix(order: int) -> np.ndarray:
+    """The linear map from the beta-frame coefficients of (c_L, c_D), `[A_L, A_D, B_L, B_D]` (each K + 1), to those
+    of `(C_T, C_Q)`, `[a_t, b_t, a_q, b_q]` (each K + 2): `C_T = c_L cos b - c_D sin b`,
+    `C_Q = (c_L sin b + c_D cos b) / (2/0.7)`, by product-to-sum (`_times_cos`, `_times_sin`), column by column.
+    The columns of B_L[0], B_D[0] (multiplying sin 0) are zero."""
+    n = order + 1
+    columns = []
+    for index in range(4 * n):
+        unit = np.zeros(4 * n)
+        unit[index] = 1.0
+        a_l, a_d, b_l, b_d = unit.reshape(4, n)
+        b_l[0] = b_d[0] = 0.0
+        lc, ls = _times_cos(a_l, b_l), _times_sin(a_l, b_l)
+        dc, ds = _times_cos(a_d, b_d), _times_sin(a_d, b_d)
+        t_cos, t_sin = lc[0] - ds[0], lc[1] - ds[1]
+        q_cos, q_sin = (ls[0] + dc[0]) / TORQUE_ARM, (ls[1] + dc[1]) / TORQUE_ARM
+        columns.append(np.concatenate([t_cos, t_sin, q_cos, q_sin]))
+    matrix = np.stack(columns, axis=1)
+    matrix.flags.writeable = False
+    return matrix
+
+
+def _times_cos(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Coefficients (length n + 1) of `f(beta) cos(beta)`, f with cosine and sine coefficients a, b (length n).
 
     `cos k b cos b = (cos(k+1) b + cos(k-1) b)/2`, `sin k b cos b = (sin(k+1) b + sin(k-1) b)/2`; for k = 0 the
-    harmonic -1 folds onto +1 (`cos(-b) = cos b`, `sin(-b) = -sin b`).
+    harmonic -1 folds onto +1 (`cos(-b) = cos b`, `sin(-b) = -sin b`). The sine coefficient 0 is dropped.
     """
-    up_a, down_a, e1 = _shifts(a)
-    up_b, down_b, _ = _shifts(b)
-    new_a = 0.5 * (up_a + down_a + a[0] * e1)
-    new_b = 0.5 * (up_b + down_b - b[0] * e1)
-    return new_a, new_b * (1.0 - _unit(new_b, 0))
+    up_a, down_a = _shifts(a)
+    up_b, down_b = _shifts(b)
+    new_a = 0.5 * (up_a + down_a)
+    new_a[1] += 0.5 * a[0]
+    new_b = 0.5 * (up_b + down_b)
+    new_b[1] -= 0.5 * b[0]
+    new_b[0] = 0.0
+    return new_a, new_b
 
 
-def _times_sin(a: Array, b: Array) -> tuple[Array, Array]:
+def _times_sin(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Coefficients (length n + 1) of `f(beta) sin(beta)`, f with cosine and sine coefficients a, b (length n).
 
     `cos k b sin b = (sin(k+1) b - sin(k-1) b)/2`, `sin k b sin b = (cos(k-1) b - cos(k+1) b)/2`, harmonic -1 folded.
     """
-    up_a, down_a, e1 = _shifts(a)
-    up_b, down_b, _ = _shifts(b)
-    new_a = 0.5 * (down_b - up_b + b[0] * e1)
-    new_b = 0.5 * (up_a - down_a + a[0] * e1)
-    return new_a, new_b * (1.0 - _unit(new_b, 0))
+    up_a, down_a = _shifts(a)
+    up_b, down_b = _shifts(b)
+    new_a = 0.5 * (down_b - up_b)
+    new_a[1] += 0.5 * b[0]
+    new_b = 0.5 * (up_a - down_a)
+    new_b[1] += 0.5 * a[0]
+    new_b[0] = 0.0
+    return new_a, new_b
 
 
-def _shifts(x: Array) -> tuple[Array, Array, Array]:
-    """`(up, down, e_1)` of length n + 1: `up[m] = x[m - 1]`, `down[m] = x[m + 1]` (zero beyond the ends), and the
-    unit vector at index 1."""
-    zero = jnp.zeros(1, dtype=x.dtype)
-    up = jnp.concatenate([zero, x])
-    down = jnp.concatenate([x[1:], zero, zero])
-    return up, down, _unit(up, 1)
-
-
-def _unit(like: Array, index: int) -> Array:
-    return jnp.asarray(np.arange(like.shape[-1]) == index, dtype=like.dtype)
+def _shifts(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`(up, down)` of length n + 1: `up[m] = x[m - 1]`, `down[m] = x[m + 1]` (zero beyond the ends)."""
+    return np.concatenate([[0.0], x]), np.concatenate([x[1:], [0.0, 0.0]])
 
 
 def _json_number(where: str, field: str, value: Any) -> float:
