@@ -4,10 +4,11 @@
 
 (Outside the package: it needs SciPy for its baselines, which jaxprop does not need at run time.)
 
-1. thrust and torque of the L-model and of a 30-harmonic O-model on 10^6 and 10^7 points: jitted JAX against
-   (a) NumPy written as well as NumPy allows (harmonic recurrence for the O-model, trig-free L-model), (b) a
-   per-point Python loop as peer simulators ship it (timed on a subset, reported per point), and (c) the streaming
-   roofline: reading the same two input arrays and writing two outputs (a fused multiply-add);
+1. thrust and torque of the L-model, of the order-4 harmonic lift/drag model (K4) and of a 30-harmonic O-model on
+   10^6 and 10^7 points: jitted JAX against (a) NumPy written as well as NumPy allows (harmonic recurrence for the
+   O-model and for K4's Fourier equivalent, trig-free L-model), (b) a per-point Python loop as peer simulators ship
+   it (timed on a subset, reported per point), and (c) the streaming roofline: reading the same two input arrays and
+   writing two outputs (a fused multiply-add); and K4's time per point against the L-model's, the two interleaved;
 2. gradients and Hessians with respect to (n, v_a) on 10^6 points;
 3. one L-model fit: jaxprop's jitted Levenberg-Marquardt (the solver inside `jp.fit`), warm, against
    scipy.optimize.least_squares on the same (unconstrained) residuals from the same start; a batch of 100 fits (vmap
@@ -131,21 +132,39 @@ def python_loop(model, n, v_a, d, rho, kind):
     return out_t, out_q
 
 
+def harmonic_k4():
+    """The order-4 harmonic model of the benchmark: the paper's L-model plus small odd and fourth harmonics."""
+    h = jp.HarmonicModel.from_lmodel(jp.LModel.paper(), order=4)
+    extra = np.array([[0.0, 0.03, 0.0, 0.01, 0.005], [0.0, -0.02, 0.0, 0.01, 0.0], [0.0, 0.05, 0.0, 0.02, 0.01],
+                      [0.0, 0.01, 0.0, -0.02, 0.0]])  # fmt: skip
+    return jp.HarmonicModel(*(np.asarray(x) + e for x, e in zip((h.a, h.b, h.zr, h.zi), extra, strict=True)),
+                            h.pitch_angle)  # fmt: skip
+
+
 def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
     rows = []
     d, rho = 0.1, 1025.0
-    models = {"L": jp.LModel.paper(), "O": jp.data.load("b4-70-pd1.4")}
+    k4 = harmonic_k4()
+    models = {"L": jp.LModel.paper(), "K4": k4, "O": jp.data.load("b4-70-pd1.4")}
+    # The NumPy and Python-loop baselines of K4 evaluate its Fourier equivalent (K + 1 = 5 harmonics in beta).
+    baselines = {"L": models["L"], "K4": k4.to_fourier(), "O": models["O"]}
     roof = jax.jit(lambda n, v: (n * 1.5 + v, v * 0.5 - n))
     for size in sizes:
         rng = np.random.default_rng(0)
         n_np = rng.uniform(-30, 30, size).astype(dtype)
         v_np = rng.uniform(-2, 2, size).astype(dtype)
         n_j, v_j = jnp.asarray(n_np), jnp.asarray(v_np)
+        jitted = {}
         for kind, model in models.items():
-            m = jax.tree.map(lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, model)
-            prop = jp.Propeller(m, jnp.asarray(d, dtype), jnp.asarray(rho, dtype))
+            # Cast the whole propeller: its constructor stores D and rho as Python-float (float64) arrays, which
+            # would promote a float32 evaluation to float64.
+            prop = jax.tree.map(lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x,
+                                jp.Propeller(model, d, rho))  # fmt: skip
             f = jax.jit(lambda n, v, prop=prop: prop.thrust_torque(n, v))
-            ref = numpy_fourier if kind == "O" else numpy_l
+            jitted[kind] = f
+            ref = numpy_l if kind == "L" else numpy_fourier
+            loop_kind = "L" if kind == "L" else "O"
+            model = baselines[kind]
             args = (n_j, v_j, n_np, v_np)
             times = interleaved(
                 {
@@ -157,7 +176,7 @@ def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
             )
             k = min(loop_points, size)
             sub = (n_np[:k], v_np[:k])
-            t_loop = best_of(lambda kind=kind, model=model, a=sub: python_loop(model, a[0], a[1], d, rho, kind), 1)
+            t_loop = best_of(lambda k=loop_kind, model=model, a=sub: python_loop(model, a[0], a[1], d, rho, k), 1)
             # Agreement of the JAX result with the NumPy baseline (float64: to rounding).
             t_jax, _ = f(n_j, v_j)
             t_np, _ = ref(model, n_np.astype(float), v_np.astype(float), d, rho)
@@ -183,6 +202,13 @@ def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
                 f"M/s ({100 * row['fraction_of_roofline']:.0f} %)",
                 flush=True,
             )
+        # K4 against L, interleaved in one run: the cost of the harmonic model per point.
+        pair = interleaved(
+            {k: (lambda f=jitted[k], a=(n_j, v_j): jax.block_until_ready(f(*a))) for k in ("L", "K4")}, repeats
+        )
+        ratio = pair["K4"] / pair["L"]
+        next(r for r in rows[::-1] if r["model"] == "K4")["time_per_point_vs_l"] = ratio
+        print(f"  K4 / L time per point {size:>9,} {np.dtype(dtype).name}: {ratio:.2f}", flush=True)
     return rows
 
 
