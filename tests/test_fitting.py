@@ -465,3 +465,53 @@ def test_windows_quadrant_weights_and_anchors_build_the_targets():
     doc["anchors_deg"] = [[0.0, 10.0], [170.0, 10.0]]
     with pytest.raises(ValueError, match="disagree"):
         FitConfig.from_json(doc)
+
+
+def test_harmonic_parametrisation_contains_the_l_model(default_fits):
+    # The L-model is the harmonic model's member with harmonics 0 and 2 only: the L fit written as harmonic-4
+    # parameters (HarmonicModel.from_lmodel, named as the parametrisation names them) gives the same residual vector
+    # to 1e-12, so the harmonic fit's starts (the L-model's starts, converted) begin exactly where L's do.
+    l_fit = default_fits["b4-70-pd1.4"]
+    h = jp.HarmonicModel.from_lmodel(l_fit.model, order=4)
+    a, b, zr, zi = (np.asarray(x) for x in (h.a, h.b, h.zr, h.zi))
+    assert zi[0] == 0 and zr[0] >= 0  # the parametrisation's gauge: zi0 = 0, zr0 >= 0
+    params = {**{f"a{i}": a[i] for i in range(5)}, **{f"b{i}": b[i] for i in range(1, 5)},
+              **{f"zr{i}": zr[i] for i in range(5)}, **{f"zi{i}": zi[i] for i in range(1, 5)},
+              "pitch_angle": l_fit.params["pitch_angle"]}  # fmt: skip
+    config = FitConfig(model="harmonic-4", windows=((0.0, math.radians(50.0), 1.0),), anchors=())
+    data, _ = fitting.fit_data("b4-70-pd1.4", config)
+    r_l = np.asarray(fitting.residuals(l_fit.params, data, FitConfig()))
+    r_h = np.asarray(fitting.residuals(params, data, config))
+    assert np.max(np.abs(r_h - r_l)) < 1e-12
+
+
+def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
+    # The default harmonic-4 fit of B4-70 P/D 1.0 (whole circle, bollard anchors) against the four-quadrant bar
+    # (fits/README.md): 0-50 deg rms C_T <= 0.025 and C_Q <= 0.006, full circle rms C_T <= 0.08 and C_Q <= 0.03,
+    # astern bollard thrust and torque within 2 %, the open-water limits, monotone, passive, thrust zero first. Ahead,
+    # the measured misses of the atlas are within 2.5 % (thrust) and 4 % (torque): the data curve locally at
+    # bollard (their value at beta = 0 lies 2 % off a smooth quartic through +-20 deg), which a smooth model of low
+    # order does not follow.
+    result = jp.fit("b4-70-pd1.0", model="harmonic-4")
+    assert result.success
+    q = fitting.four_quadrant_quality(result)
+    for key in ("primary_rms_ct", "primary_rms_cq", "full_circle_rms_ct", "full_circle_rms_cq",
+                "bollard_astern_thrust_pct", "bollard_astern_torque_pct", "eta_peak", "j_peak", "j_zero_thrust",
+                "j_zero_torque", "monotone_thrust", "passive", "thrust_zero_first"):  # fmt: skip
+        assert q[key].passed, (key, q[key])
+    assert abs(q["bollard_ahead_thrust_pct"].value) <= 2.5 and abs(q["bollard_ahead_torque_pct"].value) <= 4.0
+    # Ahead and astern differ (odd harmonics): the astern bollard thrust is not minus the ahead one, as the data.
+    c_t = np.asarray(result.model.coefficients(np.array([0.0, np.pi]))[0])
+    assert c_t[1] / c_t[0] == pytest.approx(-0.179 / 0.237, rel=0.03)
+    # The result file round-trips through load_fit and works in a Propeller at the origin (finite Hessian).
+    path = tmp_path / "h.json"
+    jp.write_fit(result, path)
+    model = jp.load_fit(path)
+    assert isinstance(model, jp.HarmonicModel)
+    assert np.allclose(np.asarray(model.coefficients(np.linspace(-3, 3, 40))),
+                       np.asarray(result.model.coefficients(np.linspace(-3, 3, 40))), rtol=0, atol=1e-15)  # fmt: skip
+    import jax
+
+    prop = jp.Propeller(model, 0.1)
+    hess = jax.hessian(lambda x: prop.thrust(x[0], x[1]))(jax.numpy.zeros(2))
+    assert np.all(np.isfinite(np.asarray(hess)))
