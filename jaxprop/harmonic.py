@@ -32,7 +32,7 @@ from jax.typing import ArrayLike
 
 from ._checks import check_finite
 from ._conventions import TORQUE_ARM
-from .coefficients import CoefficientModel, LModel, fourier_series
+from .coefficients import CoefficientModel, FourierModel, LModel, fourier_series
 
 Array = jnp.ndarray
 
@@ -48,9 +48,10 @@ class HarmonicModel(CoefficientModel):
     `c_D(alpha) = |sum_{k=0..K} (zr_k + i zi_k) e^{i k alpha}|^2 >= 0`, with `alpha = phi - beta` (radians) and
     `(C_T, (2/0.7) C_Q)` the pair `(c_L, c_D)` rotated by beta (docs/conventions.md, "Lift and drag frame").
 
-    Passive for every parameter value (c_D >= 0 at every angle). `C(beta + pi) = -C(beta)` holds iff the model has
-    no odd harmonics in alpha, i.e. iff `a_k = b_k = 0` for odd k and c_D has even harmonics only (all nonzero z_k of
-    one parity); odd harmonics make ahead and astern running differ.
+    Passive for every parameter value (c_D >= 0 at every angle). `C(beta + pi) = -C(beta)` holds iff c_L and c_D
+    have no odd harmonics in alpha (the rotation by beta is invertible), i.e. iff `a_k = b_k = 0` for odd k and
+    `w_m = sum_k z_{k+m} conj(z_k) = 0` for odd m, as when all nonzero z_k have one parity; odd harmonics make ahead
+    and astern running differ.
 
     **Arguments** (all real; K, the order, is the common length minus 1 and is static):
 
@@ -227,10 +228,8 @@ class HarmonicModel(CoefficientModel):
         a_t, b_t, a_q, b_q = out.reshape(4, self.order + 2)
         return a_t, b_t, a_q, b_q
 
-    def to_fourier(self, evaluation: str = "recurrence"):
+    def to_fourier(self, evaluation: str = "recurrence") -> FourierModel:
         """The same C_T(beta), C_Q(beta) as a `FourierModel` with K + 1 harmonics (equal to rounding)."""
-        from .coefficients import FourierModel
-
         return FourierModel(*self.fourier_coefficients(), evaluation=evaluation)
 
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
@@ -239,9 +238,10 @@ class HarmonicModel(CoefficientModel):
         return c_t, c_q
 
     def scaled_coefficients(self, x: ArrayLike, y: ArrayLike) -> tuple[Array, Array]:
-        """`(r^2 C_T, r^2 C_Q)` at the section velocity `(x, y)` in one fused pass: one reciprocal square root, then
-        the recurrence on `(c, s) = (x, y) / r`, i.e. `r^2 C = r^2 sum_k P_k(x, y) / r^k` with P_k the homogeneous
-        harmonic forms of degree k, evaluated in the normalised variables so that nothing overflows for large K.
+        """`(r^2 C_T, r^2 C_Q)` at the section velocity `(x, y)` without trigonometric functions: one reciprocal square
+        root per point, then the recurrence on `(c, s) = (x, y) / r`, i.e. `r^2 C = r^2 sum_k P_k(x, y) / r^k` with
+        P_k the homogeneous harmonic forms of degree k, evaluated in the normalised variables so that nothing
+        overflows for large K.
 
         As in the L-model's single-pass form, the function is identically 0 inside `r^2 <= sqrt(tiny)` (double
         `where`): value, gradient and Hessian 0 at the origin, finite just outside it (float32 and float64). Where
