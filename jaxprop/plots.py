@@ -28,6 +28,7 @@ __all__ = [
     "figure_5",
     "figure_6",
     "fit_figure",
+    "four_quadrant_figure",
     "manoeuvre_figure",
     "paper_figures",
 ]
@@ -38,6 +39,7 @@ STYLE = {
     "H": {"linestyle": "--", "color": "tab:orange", "linewidth": 1.6},
     "L": {"linestyle": "-", "color": "tab:green", "linewidth": 1.8},
     "L (paper)": {"linestyle": "-.", "color": "tab:gray", "linewidth": 1.2},
+    "harmonic": {"linestyle": "-", "color": "tab:purple", "linewidth": 1.6},
     "1Q": {"linestyle": "-", "color": "tab:red", "linewidth": 1.0},
 }
 _DPI = 110
@@ -309,6 +311,34 @@ def data_figure(result, data_set, path: str | Path) -> Path:
     else:
         raise ValueError(f"data_figure: draws open-water tables and thruster data, not a {type(data_set).__name__}")
     (fig.axes[0]).set_title(f"{result.config.model}-model fit to {result.source.get('source')}")
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def four_quadrant_figure(models: dict[str, CoefficientModel], path: str | Path, title: str = "") -> Path:
+    """C_T and C_Q of several models over the whole circle (beta from -180 to 180 deg), with the bollard points
+    (beta = 0 ahead, 180 deg astern) of each model marked; the first model is the reference (e.g. the data's O-model),
+    drawn dotted."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.4), sharex=True)
+    beta = np.linspace(-np.pi, np.pi, 1441)
+    bollard = np.array([0.0, np.pi])
+    for label, model in models.items():
+        style = _style(label)
+        curves = [np.asarray(x) for x in model.coefficients(beta)]
+        points = [np.asarray(x) for x in model.coefficients(bollard)]
+        for ax, curve, point in zip(axes, curves, points, strict=True):
+            ax.plot(np.rad2deg(beta), curve, label=label, **style)
+            ax.plot([0.0, 180.0], point, "o", color=style["color"], markersize=5)
+            ax.plot([-180.0], point[1:], "o", color=style["color"], markersize=5)
+    for ax, name in zip(axes, ("C_T", "C_Q"), strict=True):
+        ax.axhline(0, color="black", linewidth=0.6)
+        for q in (-90, 0, 90):
+            ax.axvline(q, color="gray", linewidth=0.5, linestyle=":")
+        ax.set_ylabel(f"{name} [-]")
+    axes[0].legend()
+    axes[1].set_xlabel("beta [deg] (bollard ahead at 0, astern at +-180: dots)")
+    axes[0].set_title(title or "the whole circle")
     fig.tight_layout()
     return _save(fig, Path(path))
 

@@ -67,6 +67,16 @@ def main() -> int:
     for source, result in zip(SOURCES, harmonic, strict=True):
         jp.write_fit(result, FITS / "results" / HARMONIC / f"{source.partition(':')[0]}.json")
         print(f"{source} ({HARMONIC}): {'ok' if result.success else 'FAILED'}", file=sys.stderr)
+    # The default propeller over the whole circle: the data (O), the L fit and the harmonic fit.
+    from jaxprop import plots
+
+    default = SOURCES.index("b4-70-pd1.4")
+    plots.four_quadrant_figure(
+        {"O (B4-70 P/D 1.4)": jp.data.load("b4-70-pd1.4"), "L (0-50 deg fit)": rows[default][1].model,
+         f"harmonic (K = {HARMONIC.split('-')[1]}, whole circle)": harmonic[default].model},
+        ROOT / "docs" / "figures" / "four_quadrant.png",
+        "B4-70 P/D 1.4 over the whole circle",
+    )  # fmt: skip
     text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic)
     atomic_write_text(FITS / "README.md", text)
     # The parameter table also stands in the main README, between markers.

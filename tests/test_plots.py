@@ -110,3 +110,14 @@ def test_data_figures_in_the_data_terms(tmp_path, capsys):
     path = plots.data_figure(result, thruster, tmp_path / "t200.png")
     shape, std, ink = pixel_stats(path)
     assert shape[1] >= 800 and std > 0.05 and ink > 0.02
+
+
+def test_four_quadrant_figure(tmp_path):
+    # O, L and the harmonic model over the whole circle with the bollard points: a real picture.
+    model = jp.data.load("b4-70-pd1.0")
+    path = plots.four_quadrant_figure(
+        {"O": model, "L": jp.LModel.paper(), "harmonic": jp.HarmonicModel.from_lmodel(jp.LModel.paper(), order=4)},
+        tmp_path / "fq.png",
+    )
+    shape, std, ink = pixel_stats(path)
+    assert shape[1] >= 800 and std > 0.05 and ink > 0.02
