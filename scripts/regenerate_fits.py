@@ -19,8 +19,11 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+import numpy as np  # noqa: E402
+
 import jaxprop as jp  # noqa: E402
 from jaxprop._io import atomic_write_text  # noqa: E402
+from jaxprop.constraints import monotonicity_criterion  # noqa: E402
 from jaxprop.fitting import FitConfig, four_quadrant_quality, quality  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -141,6 +144,29 @@ def four_quadrant_section(l_rows, harmonic) -> str:
         "four-quadrant bar.",
         "",
     ]
+    lines += [
+        "How much of the full-circle error is the data's own non-monotonicity: the Wageningen series are not",
+        "monotone in n (their g(beta) < 0 on part of the circle, mostly near beta = -95 deg), which a monotone",
+        "model cannot follow. The harmonic fits' full-circle rms C_T over all angles, over the angles where the",
+        "data are monotone, and the share of the squared error that lies where they are not:",
+        "",
+        "| source | data non-monotone [% of circle] | rms C_T circle | rms C_T where data monotone |"
+        " share of squared error |",
+        "|---|---|---|---|---|",
+    ]
+    beta = np.linspace(0.0, 2 * np.pi, 1440, endpoint=False)
+    for source, r in zip(SOURCES, harmonic, strict=True):
+        src = jp.sources.resolve(source)
+        if not src.is_model or r.model is None:
+            continue
+        g = np.asarray(monotonicity_criterion(src.obj, beta, 0))
+        e = np.asarray(r.model.coefficients(beta)[0]) - np.asarray(src.obj.coefficients(beta)[0])
+        bad = g < 0
+        lines.append(
+            f"| {source} | {100 * bad.mean():.0f} | {np.sqrt(np.mean(e**2)):.4f} | "
+            f"{np.sqrt(np.mean(e[~bad] ** 2)):.4f} | {100 * np.sum(e[bad] ** 2) / np.sum(e**2):.0f} % |"
+        )
+    lines.append("")
     for source, r in zip(SOURCES, harmonic, strict=True):
         misses = [k for k, v in four_quadrant_quality(r).items() if not v.passed]
         if misses:
