@@ -603,7 +603,9 @@ def lbfgs(
 def _lbfgs(fun: Callable[[Array], Array], x: Array, *, max_iter: int, gtol: float, memory: int) -> OptimisationResult:
     start = time.perf_counter()
     solver = _optax_lbfgs(memory)
-    state = solver.init(x)
+    # optax's initial state holds weak-typed scalars that its update returns strongly typed: make them strong from
+    # the start, or the step compiles twice (once for the first state, once for every later one).
+    state = jax.tree.map(lambda a: jnp.asarray(a, dtype=jnp.asarray(a).dtype), solver.init(x))
     history: list[dict[str, float]] = []
     status = "max_iter"
     evaluations = 0
