@@ -1,5 +1,7 @@
 """The `jaxprop` command: output, exit status, and clear errors for bad input."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -86,3 +88,20 @@ def test_version(capsys):
         main(["--version"])
     assert exit_info.value.code == 0
     assert capsys.readouterr().out.strip() == f"jaxprop {jp.__version__}"
+
+
+def test_harmonic_result_file_everywhere(tmp_path, capsys):
+    # A fitted harmonic model from the atlas goes through check and grid like any model: passive by construction
+    # (check says yes), exit 1 because, like every unsmoothed model, it is not C^2 at the origin; the grid's thrust
+    # equals the library's Propeller at the same points (1e-12 relative).
+    path = str(Path(__file__).resolve().parents[1] / "fits" / "results" / "harmonic-4" / "b4-70-pd1.4.json")
+    assert main(["check", path, "--points", "11"]) == 1
+    out = capsys.readouterr().out
+    assert "passive (c_D >= 0)" in out and "C^2 at the origin" in out
+    assert next(line for line in out.splitlines() if "passive (c_D >= 0)" in line).split()[4] == "yes"
+    grid = tmp_path / "g.npz"
+    assert main(["grid", path, "--n", "-10", "10", "5", "--va", "-1", "1", "3", "--out", str(grid)]) == 0
+    with np.load(grid) as f:
+        n, v, thrust = f["n"], f["v_a"], f["thrust"]
+    prop = jp.Propeller(jp.load_fit(path), 0.1)
+    assert np.allclose(thrust, np.asarray(prop.thrust(n, v)), rtol=1e-12, atol=0)
