@@ -25,7 +25,8 @@ def configure_jax() -> None:
     cache = os.environ.get("JAXPROP_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jaxprop", "jax"))
     if cache:
         jax.config.update("jax_compilation_cache_dir", cache)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+        # Every compilation, however small: a first fit compiles ~27 functions, most of them in well under 0.2 s.
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
