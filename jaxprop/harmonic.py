@@ -246,8 +246,8 @@ class HarmonicModel(CoefficientModel):
         As in the L-model's single-pass form, the function is identically 0 inside `r^2 <= sqrt(tiny)` (double
         `where`): value, gradient and Hessian 0 at the origin, finite just outside it (float32 and float64). Where
         `r^2` overflows (r > 1.8e19 in float32, 1.3e154 in float64), the direction is found from (x, y) scaled by a
-        power of 2, so the result is `+-inf` with the sign of C(beta), not NaN (up to r = 1 / tiny, 8.5e37 and
-        4.5e307, where 1/r itself leaves the normal range).
+        power of 2, so the result is `+-inf` with the sign of C(beta), or 0 where C(beta) is exactly 0, never NaN
+        (the direction is exact up to r = 1 / tiny, 8.5e37 and 4.5e307, where 1/r itself leaves the normal range).
         """
         x = jnp.asarray(x)
         y = jnp.asarray(y)
@@ -264,7 +264,10 @@ class HarmonicModel(CoefficientModel):
         s = jnp.where(ok, y * inv_r, 0.0)
         weight = jnp.where(ok, r2, 0.0)
         c_t, c_q = self.coefficients_cs(c, s)
-        return weight * c_t, weight * c_q
+        # inf * 0 would be NaN: an overflowing r^2 times an exact zero of C is 0 (only there, so that derivatives
+        # through the zeros of C are untouched elsewhere).
+        overflow = weight == jnp.inf
+        return tuple(jnp.where(overflow & (value == 0), 0.0, weight * value) for value in (c_t, c_q))
 
     def _b_effective(self) -> Array:
         """b with b[0] set to 0 (it multiplies sin 0 in alpha, and is reported as 0 by `lift_drag_harmonics`)."""

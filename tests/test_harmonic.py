@@ -276,7 +276,7 @@ def test_hessian_is_degree_zero_homogeneous():
 
 @pytest.mark.parametrize(("dtype", "size"), [(jnp.float32, 1e30), (jnp.float64, 1e200)])
 def test_overflow_gives_signed_infinity(dtype, size):
-    # Where r^2 overflows, r^2 C_T is +-inf with the sign of C_T(beta) (NumPy oracle), never NaN.
+    # Where r^2 overflows, r^2 C_T is +-inf with the sign of C_T(beta) (NumPy oracle), never NaN, and 0 where C is 0.
     hm = random_model(np.random.default_rng(9), 3)
     m = to_float32(hm) if dtype == jnp.float32 else hm
     beta = np.linspace(-np.pi, np.pi, 37)
@@ -286,6 +286,11 @@ def test_overflow_gives_signed_infinity(dtype, size):
         value = np.asarray(value)
         assert np.all(np.isinf(value))
         assert np.array_equal(np.sign(value), np.sign(ref))
+    # A model that is exactly 0 (all parameters 0) gives 0 there, not inf * 0 = NaN.
+    zero = HarmonicModel(*np.zeros((4, 4)), 0.3)
+    zero = to_float32(zero) if dtype == jnp.float32 else zero
+    for value in zero.scaled_coefficients(jnp.asarray(x), jnp.asarray(y)):
+        assert np.array_equal(np.asarray(value), np.zeros(beta.size))
 
 
 # --- symmetry ---------------------------------------------------------------------------------------------------
