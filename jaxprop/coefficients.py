@@ -30,7 +30,7 @@ from jax.typing import ArrayLike
 from ._checks import check_finite, concrete_value
 from ._conventions import TORQUE_ARM
 from ._numerics import parabolic_vertex
-from .kinematics import pitch_angle_from_ratio, polar_unit
+from .kinematics import origin_disk, pitch_angle_from_ratio, polar_unit, scaled_components
 
 Array = jnp.ndarray
 
@@ -76,8 +76,40 @@ def thrust_torque_to_lift_drag(c_t: ArrayLike, c_q: ArrayLike, beta: ArrayLike) 
 # ---------------------------------------------------------------------------------------------------------------
 
 
+def value_hash(module: eqx.Module) -> int:
+    """Hash of a module by value: its tree structure (static fields included) and the bytes of its array leaves.
+
+    `eqx.Module.__hash__` hashes the fields, and arrays are unhashable, so `jax.jit(model.coefficients)` or
+    `jax.jit(prop.thrust)` (a bound method is an `eqx.Module` holding its instance, and jit hashes the function)
+    failed with "unhashable type: ArrayImpl". Equal modules (`==` is `eqx.tree_equal`) hash equal, so jit's cache
+    is shared between equal copies; -0.0 and 0.0 hash alike. A module holding traced arrays cannot be hashed: the
+    error says to use `eqx.filter_jit`.
+    """
+
+    def key(leaf):
+        if isinstance(leaf, jax.core.Tracer):
+            raise TypeError(
+                f"{type(module).__name__} holds traced arrays and has no hash: pass it as an argument of "
+                "eqx.filter_jit (or as a traced argument of jax.jit), not as a static one"
+            )
+        if isinstance(leaf, (jax.Array, np.ndarray, np.generic)):
+            value = np.asarray(leaf)
+            if value.dtype.kind == "f":
+                value = value + value.dtype.type(0)  # -0.0 -> 0.0: equal values, equal bytes
+            return value.dtype.str, value.shape, value.tobytes()
+        return leaf
+
+    leaves, treedef = jax.tree.flatten(module)
+    return hash((treedef, tuple(key(leaf) for leaf in leaves)))
+
+
 class CoefficientModel(eqx.Module):
-    """A four-quadrant model: thrust and torque coefficients as functions of the advance angle beta."""
+    """A four-quadrant model: thrust and torque coefficients as functions of the advance angle beta.
+
+    Models are hashable by value (`value_hash`), so their bound methods work under plain `jax.jit`.
+    """
+
+    __hash__ = value_hash
 
     @abc.abstractmethod
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
@@ -85,14 +117,23 @@ class CoefficientModel(eqx.Module):
 
     def scaled_coefficients(self, x: ArrayLike, y: ArrayLike) -> tuple[Array, Array]:
         """`(r^2 C_T, r^2 C_Q)` at the section velocity `(x, y)` (beta = atan2(y, x), r^2 = x^2 + y^2): what a
-        propeller multiplies by `0.5 rho A` (and D). Value 0 and gradient 0 at the origin, finite Hessians.
+        propeller multiplies by `0.5 rho A` (and D).
 
-        This default goes through `(cos beta, sin beta)` (`polar_unit`); the H- and L-models override it with a
-        single-pass form (cubic polynomials in x, y times 1/r) that XLA fuses into fewer kernels.
+        The origin (docs/conventions.md, "The origin"): inside the disk `kinematics.origin_disk` (r^2 <= sqrt(tiny)),
+        value, gradient and Hessian are all exactly 0, for every model. Outside it all are finite. Where r^2
+        overflows the value is +-inf with the sign of C(beta), never NaN.
+
+        This default goes through `(cos beta, sin beta)` (`polar_unit`) and multiplies by r^2 set to 0 inside the
+        disk (the true value there is below sqrt(tiny) max|C|); the H- and L-models override it with a single-pass
+        form (cubic polynomials in x, y times 1/r) that XLA fuses into fewer kernels.
         """
         r2, cos_b, sin_b = polar_unit(x, y)
+        r2 = jnp.where(origin_disk(r2), 0.0, r2)
         c_t, c_q = self.coefficients_cs(cos_b, sin_b)
-        return r2 * c_t, r2 * c_q
+        # Where r^2 overflowed, a coefficient that is exactly 0 (e.g. the open-water extension at n = 0) gives 0,
+        # not inf * 0 = NaN; finite r^2 keeps the plain product and its derivatives.
+        overflow = r2 == jnp.inf
+        return tuple(jnp.where(overflow & (c == 0), 0.0, r2 * c) for c in (c_t, c_q))
 
     def coefficients(self, beta: ArrayLike) -> tuple[Array, Array]:
         """`(C_T, C_Q)` at advance angle beta in radians (period 2 pi; right-handed convention)."""
@@ -134,9 +175,9 @@ class FourierModel(CoefficientModel):
 
     Two evaluations, equal to rounding (static, chosen at construction):
 
-    - `"recurrence"` (default, for large batches): the angle-addition recurrence from one `(cos beta, sin beta)`
-      pair per point, unrolled into one fused elementwise kernel, with a custom JVP; no transcendental function
-      per harmonic.
+    - `"recurrence"` (default, for large batches): the harmonics by angle addition from one `(cos beta, sin beta)`
+      pair per point (one complex product each, dependency depth log2 K), unrolled into one fused
+      elementwise kernel, with a custom JVP; no transcendental function per harmonic.
     - `"harmonic"` (for small, deeply differentiated code such as a simulation inside `lax.scan` under
       `jax.hessian`): `beta = atan2(sin, cos)` once, then `cos(k beta)`, `sin(k beta)` as one vector over k. Its
       graph does not grow with K, so second derivatives through many RK4 stages compile in seconds instead of
@@ -207,8 +248,8 @@ def fourier_series(a: Array, b: Array, cos_b: Array, sin_b: Array) -> tuple[Arra
 
     **Returns:** a tuple of m arrays of the broadcast shape of `cos_b` and `sin_b`.
 
-    The harmonics follow from `cos((k+1) b) = c cos(k b) - s sin(k b)`, `sin((k+1) b) = s cos(k b) + c sin(k b)`,
-    unrolled at trace time (K is static) so that XLA fuses the whole sum into one elementwise kernel.
+    The harmonics follow by angle addition (`_harmonics`), unrolled at trace time (K is static) so that XLA fuses the
+    whole sum into one elementwise kernel.
 
     Derivatives are those of `C(atan2(sin_b, cos_b))`: `dC = C'(beta) (c ds - s dc)` with `C'` the series of
     coefficients `(k b_k, -k a_k)`, evaluated by this same function in the same pass as the value. Differentiating
@@ -218,14 +259,35 @@ def fourier_series(a: Array, b: Array, cos_b: Array, sin_b: Array) -> tuple[Arra
     s = jnp.asarray(sin_b)
     shape = jnp.broadcast_shapes(c.shape, s.shape)
     dtype = jnp.result_type(c, s, a, b)
-    harmonics = a.shape[1] - 1
+    order = a.shape[1] - 1
     sums = [jnp.full(shape, a[i, 0], dtype=dtype) for i in range(a.shape[0])]
-    ck, sk = c, s
-    for k in range(1, harmonics + 1):
+    for k, (ck, sk) in enumerate(_harmonics(c, s, order), start=1):
         sums = [total + a[i, k] * ck + b[i, k] * sk for i, total in enumerate(sums)]
-        if k < harmonics:
-            ck, sk = ck * c - sk * s, sk * c + ck * s
     return tuple(sums)
+
+
+def _harmonics(cos_b: Array, sin_b: Array, order: int) -> list[tuple[Array, Array]]:
+    """`[(cos(k beta), sin(k beta)) for k = 1..order]` from `(cos beta, sin beta)`, with no transcendental call.
+
+    Each harmonic is one complex product of two earlier ones, `z^k = z^(k/2) z^(k/2)` (k even) or
+    `z^k = z^p z^(k-p)` (p the largest power of two below k), with `z = cos beta + i sin beta`: as many products
+    as the step-by-step recurrence `z^(k+1) = z^k z`, but a dependency chain of log2(order) products instead of
+    `order`. The chain length matters: XLA's CPU loop fusion can re-evaluate a fused operand once per use, and each
+    product is read twice by the next. It did so for the vmapped `jax.hessian` of a scalar such as
+    `Propeller.thrust` (not for the Hessian of the stacked `(T, Q)`): along the chain of 30 the cost grew by a
+    factor of about 1.7 per harmonic, 39 s to compile and 2.9 s per call at 1000 points, against 2 s and 0.7 ms
+    with this chain of 5. The rounding is that of the recurrence (an angle error of about k eps in z^k).
+    """
+    powers = [(cos_b, sin_b)]
+    for k in range(2, order + 1):
+        if k % 2 == 0:
+            c, s = powers[k // 2 - 1]
+            powers.append((c * c - s * s, 2.0 * c * s))
+        else:
+            p = 1 << (k.bit_length() - 1)
+            (c1, s1), (c2, s2) = powers[p - 1], powers[k - p - 1]
+            powers.append((c1 * c2 - s1 * s2, s1 * c2 + c1 * s2))
+    return powers[:order]
 
 
 def _fourier_series_jvp(primals, tangents):
@@ -233,8 +295,8 @@ def _fourier_series_jvp(primals, tangents):
     da, db, dc, ds = tangents
     m = a.shape[0]
     k = jnp.arange(a.shape[1], dtype=a.dtype)
-    # One recurrence for both the value and the slope C'(beta) (coefficients (k b, -k a)): stacking the rows keeps
-    # the graph of every derivative order to a single unrolled loop, so that Hessians compile fast.
+    # One set of harmonics for both the value and the slope C'(beta) (coefficients (k b, -k a)): stacking the rows
+    # keeps the graph of every derivative order to a single unrolled evaluation, so that Hessians compile fast.
     series = fourier_series(jnp.concatenate([a, k * b]), jnp.concatenate([b, -k * a]), c, s)
     out, slope = series[:m], series[m:]
     # Tangents known to be zero arrive as SymbolicZero: skip their work (the usual case is a derivative with respect
@@ -279,23 +341,29 @@ def _sinusoidal_lift_drag_cs(cl_max, cd_min, cd_max, theta_l, theta_d, cos_b, si
 def _sinusoidal_scaled_xy(cl_max, cd_min, cd_max, theta_l, theta_d, x, y):
     """`(r^2 C_T, r^2 C_Q)` of the H/L form at the section velocity (x, y), in one pass.
 
-    With `r^2 cos 2b = x^2 - y^2` and `r^2 sin 2b = 2 x y`, `r^2 c_L` and `r^2 c_D` are quadratic forms in (x, y), and
-    `r^2 C_T = (r^2 c_L x - r^2 c_D y) / r`, `r^2 C_Q = (r^2 c_L y + r^2 c_D x) / (r TORQUE_ARM)`: one square root and
-    one division per point instead of the three divisions of (cos, sin), and no intermediate array for XLA to
-    materialise (3x the throughput of the (cos, sin) path on this machine). Below `r^2 = sqrt(tiny)` the value is 0
-    (double `where`), as in `polar_unit`; the largest intermediates of the Hessian there are about r^-3.
+    `(cos b, sin b) = (x, y) / r` from one reciprocal square root per point, the double angle by
+    `cos 2b = c^2 - s^2`, `sin 2b = 2 c s`, lift and drag from those, rotated into `C_T = c_L c - c_D s`,
+    `C_Q = (c_L s + c_D c) / TORQUE_ARM`, times r^2. The only array XLA materialises is 1/r (the (cos, sin) path of
+    the base class materialises cos and sin, with two divisions: 3x slower).
+
+    Overflow: 1/r comes from `scaled_components`, so (c, s) is exact where r^2 overflows, and the result is then
+    `inf * C(beta)`: +-inf with the sign of C(beta), never NaN. Origin: inside the disk `origin_disk` 1/r := 0
+    (double `where`), so (c, s) = (0, 0) with zero derivative: value, gradient and Hessian are exactly 0 there.
+    Just outside it the largest intermediates of the Hessian are about r^-3 (1e231 in float64, 3e28 in float32).
     """
-    x = jnp.asarray(x)
-    y = jnp.asarray(y)
-    r2 = x * x + y * y
-    ok = r2 > jnp.sqrt(jnp.finfo(r2.dtype).tiny)
-    inv_r = jnp.where(ok, 1.0 / jnp.sqrt(jnp.where(ok, r2, 1.0)), 0.0)
-    c2 = x * x - y * y
-    s2 = 2.0 * x * y
+    r2, inside, k, u, v = scaled_components(x, y)
+    inv_r = jnp.where(inside, 0.0, k / jnp.sqrt(jnp.where(inside, 1.0, u * u + v * v)))
+    c = x * inv_r
+    s = y * inv_r
+    cos_2b = c * c - s * s
+    sin_2b = 2.0 * c * s
+    # Scalar factors first: one multiplication per term and point.
     half = 0.5 * (cd_max - cd_min)
-    lift = cl_max * (jnp.sin(theta_l) * c2 - jnp.cos(theta_l) * s2)
-    drag = (cd_min + half) * r2 - half * (jnp.cos(theta_d) * c2 + jnp.sin(theta_d) * s2)
-    return (lift * x - drag * y) * inv_r, (lift * y + drag * x) * inv_r / TORQUE_ARM
+    l_c, l_s = cl_max * jnp.sin(theta_l), cl_max * jnp.cos(theta_l)
+    d_0, d_c, d_s = cd_min + half, half * jnp.cos(theta_d), half * jnp.sin(theta_d)
+    c_l = l_c * cos_2b - l_s * sin_2b
+    c_d = d_0 - (d_c * cos_2b + d_s * sin_2b)
+    return r2 * (c_l * c - c_d * s), r2 * ((c_l * s + c_d * c) * (1.0 / TORQUE_ARM))
 
 
 class LModel(CoefficientModel):

@@ -43,25 +43,51 @@ def section_components(
 
 
 def polar_unit(x: ArrayLike, y: ArrayLike) -> tuple[Array, Array, Array]:
-    """`(r^2, cos(beta), sin(beta))` of the vector (x, y), safe for autodiff at and near the origin.
+    """`(r^2, cos(beta), sin(beta))` of the vector (x, y), safe for autodiff at and near the origin and free of
+    overflow far from it.
 
-    `cos(beta) = x / r` and `sin(beta) = y / r` need no transcendental function. Where r is so small that the third
-    derivatives of x / r would overflow (r^2 below the square root of the smallest normal number: about 1e-154 in
-    float64, 1e-19 in float32), the direction is set to beta = 0 through the double-`where` pattern, so that values,
-    gradients and Hessians stay finite. Every quantity built as `r^2 f(cos, sin)` then has value 0 and gradient 0
-    at the origin.
+    `cos(beta) = x / r` and `sin(beta) = y / r` need no transcendental function; they are formed from (x, y) scaled
+    by a power of two (`scaled_components`), so the direction stays exact where `r^2 = x^2 + y^2` overflows (r^2 is
+    then inf, its true value rounded). Inside the origin disk (`origin_disk`: r^2 at most the square root of the
+    smallest normal number, about 1.5e-154 in float64, 1.1e-19 in float32) the direction is set to beta = 0 through
+    the double-`where` pattern, so that values, gradients and Hessians stay finite; the coefficient models multiply
+    by r^2 set to 0 there, so that every model is 0 with all derivatives 0 at the origin (docs/conventions.md,
+    "The origin").
+    """
+    r2, inside, _, u, v = scaled_components(x, y)
+    # Second `where`: the value inside the disk is a fixed direction (beta = 0), with zero derivative.
+    inv_rho = 1.0 / jnp.sqrt(jnp.where(inside, 1.0, u * u + v * v))
+    return r2, jnp.where(inside, 1.0, u * inv_rho), jnp.where(inside, 0.0, v * inv_rho)
+
+
+def origin_disk(r2: ArrayLike) -> Array:
+    """True inside the origin disk, `r^2 <= sqrt(tiny)` (tiny: the smallest normal number of r2's dtype).
+
+    There the direction of (x, y) is not resolved: third derivatives of x / r would overflow. Every coefficient
+    model returns thrust and torque 0, with zero derivatives of every order, inside it. NaN is outside (it
+    propagates).
+    """
+    r2 = jnp.asarray(r2)
+    return r2 <= jnp.sqrt(jnp.finfo(r2.dtype).tiny)
+
+
+def scaled_components(x: ArrayLike, y: ArrayLike) -> tuple[Array, Array, Array, Array, Array]:
+    """`(r^2, inside, k, u, v)`: `r^2 = x^2 + y^2` (inf where it overflows), the origin disk mask (`origin_disk`), and
+    `(u, v) = k (x, y)` with k a power of two: 1 wherever r^2 is finite, 2^-520 (float64; 2^-72 in float32) where
+    it overflows. `u^2 + v^2` is then finite and of order at least 2^-17 where scaled, so `k / sqrt(u^2 + v^2)` is
+    1/r and `(u, v) / sqrt(u^2 + v^2)` the direction, exactly resolved in either case.
+
+    k is a constant in each of the two regimes (one `where` between constants: no division and nothing that XLA
+    would materialise), and it carries no derivative: quantities
+    built from it are homogeneous of degree 0 in k.
     """
     x = jnp.asarray(x)
     y = jnp.asarray(y)
     r2 = x * x + y * y
-    tiny = jnp.sqrt(jnp.finfo(r2.dtype).tiny)
-    # First `where`: keep the division away from r = 0 so that its derivative is not 0 * inf = NaN.
-    ok = r2 > tiny
-    r_safe = jnp.sqrt(jnp.where(ok, r2, 1.0))
-    # Second `where`: the value inside the tiny disk is a fixed direction (beta = 0), with zero derivative.
-    cos_b = jnp.where(ok, x / r_safe, 1.0)
-    sin_b = jnp.where(ok, y / r_safe, 0.0)
-    return r2, cos_b, sin_b
+    # 2^-(maxexp/2 + 8): the largest component, below 2^maxexp, scales below 2^(maxexp/2 - 8), its square is finite.
+    shift = int(jnp.finfo(r2.dtype).maxexp) // 2 + 8
+    k = jnp.where(r2 == jnp.inf, jnp.asarray(2.0**-shift, r2.dtype), 1.0)
+    return r2, origin_disk(r2), k, k * x, k * y
 
 
 def advance_angle(n: ArrayLike, v_a: ArrayLike, diameter: ArrayLike, handedness: Handedness = "right") -> Array:

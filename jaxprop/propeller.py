@@ -15,10 +15,10 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from ._checks import check_positive
-from ._conventions import Handedness, check_handedness, rotation_sign
+from ._conventions import TORQUE_ARM, Handedness, check_handedness, rotation_sign
 from ._numerics import safe_ratio
-from .coefficients import CoefficientModel, thrust_torque_to_lift_drag_cs
-from .kinematics import angular_velocity, polar_unit, section_components
+from .coefficients import CoefficientModel, thrust_torque_to_lift_drag_cs, value_hash
+from .kinematics import angular_velocity, origin_disk, polar_unit, section_components
 
 Array = jnp.ndarray
 
@@ -27,7 +27,10 @@ class Propeller(eqx.Module):
     """Thrust, torque, power and efficiency of a propeller in all four quadrants.
 
     All methods broadcast over `n` and `v_a`, work under `jit`, `vmap`, `grad` and `hessian`, and are finite with
-    finite derivatives everywhere, the origin n = v_a = 0 included (value 0, gradient 0; see `polar_unit`). No
+    finite derivatives everywhere, the origin n = v_a = 0 included (value, gradient and Hessian 0 there, for every
+    model: docs/conventions.md, "The origin"); where T or Q overflow they are +-inf with the right sign. Bound
+    methods are pytrees and hashable by value, so `jax.jit(prop.thrust)` works (the propeller's arrays are then
+    compile-time constants; pass the propeller as an argument of `eqx.filter_jit` to trace them instead). No
     transcendental function is evaluated per point: the direction of the section inflow is taken from
     `(v_p, v_a) / r` directly.
 
@@ -73,16 +76,14 @@ class Propeller(eqx.Module):
         """The same propeller made C^2 at the origin with smoothing radius `origin_radius` (m/s); see the class."""
         return Propeller(self.model, self.diameter, self.rho, self.handedness, origin_radius)
 
+    __hash__ = value_hash
+
     def _scale(self, r2: Array) -> Array:
         """`0.5 rho A`, times the origin smoothing factor `r^2 / (r^2 + epsilon^2)` if epsilon > 0."""
         scale = 0.5 * self.rho * self.disk_area
         if self.origin_radius > 0:
             scale = scale * r2 / (r2 + self.origin_radius**2)
         return scale
-
-    def _dynamic(self, r2: Array) -> Array:
-        """`0.5 rho A r^2`, with the origin smoothing factor (`_scale`)."""
-        return self._scale(r2) * r2
 
     @property
     def disk_area(self) -> Array:
@@ -114,7 +115,10 @@ class Propeller(eqx.Module):
 
     def power(self, n: ArrayLike, v_a: ArrayLike) -> Array:
         """Shaft power `P = 2 pi n Q` in W drawn from the motor (> 0 when the motor drives the propeller)."""
-        return angular_velocity(n) * self.torque(n, v_a)
+        omega = angular_velocity(n)
+        torque = self.torque(n, v_a)
+        # At n = 0 the power is 0 even where Q overflowed (0 * inf would be NaN).
+        return jnp.where((omega == 0) & jnp.isinf(torque), 0.0, omega * torque)
 
     def passivity_margin(self, n: ArrayLike, v_a: ArrayLike) -> Array:
         """`T v_a - Q omega` in W: propulsive power minus shaft power, <= 0 for a passive propeller (eq. 14).
@@ -123,17 +127,23 @@ class Propeller(eqx.Module):
         `-0.5 rho A r^3 c_D(beta)` (docs/derivations.md, "Power balance and passivity"), see `dissipated_power`.
         """
         thrust, torque = self.thrust_torque(n, v_a)
-        return thrust * jnp.asarray(v_a) - torque * angular_velocity(n)
+        p_out = thrust * jnp.asarray(v_a)
+        p_in = torque * angular_velocity(n)
+        # Where T or Q overflowed, inf - inf would be NaN: the closed form overflows to the right infinity instead.
+        overflow = jnp.isinf(p_out) | jnp.isinf(p_in)
+        return jnp.where(overflow, -self.dissipated_power(n, v_a), p_out - p_in)
 
     def dissipated_power(self, n: ArrayLike, v_a: ArrayLike) -> Array:
         """`0.5 rho A r^3 c_D(beta)` in W, from the drag coefficient: equal to `-passivity_margin(n, v_a)`."""
         r2, cos_b, sin_b = self._polar(n, v_a)
         c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)
         c_d = thrust_torque_to_lift_drag_cs(c_t, c_q, cos_b, sin_b)[1]
-        # r^3 through a safe square root: sqrt has no derivative at 0 (double `where`).
+        # 0 inside the origin disk, like T and Q; r^3 through a safe square root: sqrt has no derivative at 0
+        # (double `where`). (r^2 r) c_D: overflows only where the result does.
+        r2 = jnp.where(origin_disk(r2), 0.0, r2)
         positive = r2 > 0
         r = jnp.where(positive, jnp.sqrt(jnp.where(positive, r2, 1.0)), 0.0)
-        return self._dynamic(r2) * r * c_d
+        return self._scale(r2) * (r2 * r) * c_d
 
     def efficiency(self, n: ArrayLike, v_a: ArrayLike) -> Array:
         """Four-quadrant efficiency `eta = T v_a / (Q omega)` (the seed paper's eq. 13), dimensionless.
@@ -142,11 +152,16 @@ class Propeller(eqx.Module):
         `+-inf` with the sign of `T v_a`, and 0 where `T v_a` is 0 as well (no power flows, e.g. at n = v_a = 0).
         Gradients are 0 at those points (double `where`), never NaN. eta < 1 where the motor drives the
         propeller and eta > 1 in windmilling for a passive model.
+
+        Evaluated as `sin(beta) C_T / (TORQUE_ARM cos(beta) C_Q)` (= `T v_a / (Q omega)`, whose common factor
+        `0.5 rho A r^3` and origin smoothing cancel): a function of the direction only, so nothing underflows near
+        the origin (`T v_a` and `Q omega` are of order r^3 there, and the derivatives of their ratio divide by
+        `(Q omega)^2`: NaN in float32 at r ~ 1e-10 before). Inside the origin disk the direction is beta = 0, so
+        eta = 0 with zero derivatives.
         """
-        thrust, torque = self.thrust_torque(n, v_a)
-        p_out = thrust * jnp.asarray(v_a)
-        p_in = torque * angular_velocity(n)
-        return safe_ratio(p_out, p_in)
+        _, cos_b, sin_b = self._polar(n, v_a)
+        c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)
+        return safe_ratio(sin_b * c_t, TORQUE_ARM * cos_b * c_q)
 
 
 def bollard_correction(

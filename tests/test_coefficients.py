@@ -216,3 +216,43 @@ def test_single_pass_form_equals_the_polar_path(models, kind):
         p = jnp.array([0.8 * r, -0.6 * r])
         hess = jax.hessian(lambda p: jnp.stack(model.scaled_coefficients(p[0], p[1])))(p)
         assert np.all(np.isfinite(np.asarray(hess))), r
+    # Far out (r^2 close to overflowing, where 1/r comes from scaled components): still r^2 C(beta), to 1e-13.
+    for r in (1e100, 1e150, 1e153):
+        p = r * np.array([0.8, -0.6])
+        fast = model.scaled_coefficients(p[0], p[1])
+        ref = model.coefficients(np.arctan2(p[1], p[0]))
+        for a, b in zip(fast, ref, strict=True):
+            assert float(a) == pytest.approx(r * r * float(b), rel=1e-13)
+
+
+@pytest.mark.parametrize("kind", ["O", "H", "L"])
+def test_origin_disk_is_zero_to_every_order(models, kind):
+    # Convention (docs/conventions.md, "The origin"): inside r^2 <= sqrt(tiny) every model returns r^2 C = 0 with
+    # zero gradient and Hessian, in both precisions; just outside, the value is r^2 C(beta) (float64, 1e-13).
+    for dtype in (jnp.float32, jnp.float64):
+        model = to_float32(models[kind]) if dtype == jnp.float32 else models[kind]
+        tiny = float(np.sqrt(np.finfo(dtype).tiny))
+
+        def f(p, model=model):
+            return jnp.stack(model.scaled_coefficients(p[0], p[1]))
+
+        for r2 in (0.0, 0.5 * tiny, 0.99 * tiny):
+            p = jnp.asarray(np.sqrt(r2) * np.array([-0.6, 0.8]), dtype=dtype)
+            for g in (f, jax.jacfwd(f), jax.hessian(f)):
+                assert not np.any(np.asarray(g(p))), (dtype, r2)
+    p = np.sqrt(4 * np.sqrt(np.finfo(float).tiny)) * np.array([-0.6, 0.8])
+    ref = np.asarray(models[kind].coefficients(np.arctan2(p[1], p[0])))
+    np.testing.assert_allclose(np.asarray(models[kind].scaled_coefficients(p[0], p[1])), (p @ p) * ref, rtol=1e-13)
+
+
+def test_harmonics_by_angle_addition():
+    # cos(k beta), sin(k beta) from products of earlier harmonics against NumPy's cos and sin, k <= 40: 1e-13
+    # absolute in float64 (error grows like k eps).
+    from jaxprop.coefficients import _harmonics
+
+    beta = np.linspace(-np.pi, np.pi, 997)
+    out = _harmonics(jnp.asarray(np.cos(beta)), jnp.asarray(np.sin(beta)), 40)
+    assert len(out) == 40
+    for k, (c, s) in enumerate(out, start=1):
+        assert np.max(np.abs(np.asarray(c) - np.cos(k * beta))) < 1e-13, k
+        assert np.max(np.abs(np.asarray(s) - np.sin(k * beta))) < 1e-13, k

@@ -159,8 +159,8 @@ def test_gradient_and_hessian_against_finite_differences(models, kind, handednes
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
 def test_origin_is_safe(models, kind, dtype):
     # docs/derivations.md, "Homogeneity and the origin": T and Q are C^1 at n = v_a = 0 with value 0 and gradient 0;
-    # the Hessian has no limit there (it depends on the direction of approach); what is returned is a convention:
-    # the beta = 0 one for the Fourier model, 0 for the single-pass H/L path. Everything finite, in float32 and float64,
+    # the Hessian has no limit there (it depends on the direction of approach); what is returned is a convention,
+    # the same for every model (docs/conventions.md, "The origin"): 0. Everything finite, in float32 and float64,
     # and the derivatives with respect to the model parameters are finite (zero) there too.
     prop = jp.Propeller(models[kind], 0.2)
     if dtype == jnp.float32:
@@ -171,7 +171,7 @@ def test_origin_is_safe(models, kind, dtype):
     assert np.array_equal(np.asarray(jax.jacfwd(f)(x)), np.zeros((2, 2)))
     assert np.array_equal(np.asarray(jax.jacrev(f)(x)), np.zeros((2, 2)))
     hess = np.asarray(jax.hessian(f)(x))
-    assert np.all(np.isfinite(hess)) and hess.dtype == dtype
+    assert np.array_equal(hess, np.zeros((2, 2, 2))) and hess.dtype == dtype
     grads = eqx.filter_jit(eqx.filter_grad(lambda p: p.thrust(x[0], x[1]) + p.torque(x[0], x[1])))(prop)
     hess_p = eqx.filter_jit(eqx.filter_hessian(lambda p: p.thrust(x[0], x[1])))(prop) if kind == "L" else grads
     for leaf in jax.tree.leaves(eqx.filter((grads, hess_p), eqx.is_inexact_array)):
@@ -201,3 +201,103 @@ def test_float32_matches_float64(b4_70):
     scale_t, scale_q = np.abs(np.asarray(t64)).max(), np.abs(np.asarray(q64)).max()
     assert np.max(np.abs(np.asarray(t32, dtype=float) - np.asarray(t64))) < 1e-5 * scale_t
     assert np.max(np.abs(np.asarray(q32, dtype=float) - np.asarray(q64))) < 1e-5 * scale_q
+
+
+# --- traps: jit of bound methods, the neighbourhood of the origin, overflow, vmapped scalar Hessians ------------
+
+
+def _all_models(models):
+    from jaxprop.open_water import OpenWaterExtension
+
+    return {
+        **models,
+        "scaled": jp.ScaledModel(models["O"], 1.1, 0.9),
+        "open-water": OpenWaterExtension.fit_to(models["O"]),
+    }
+
+
+def test_plain_jit_of_bound_methods(b4_70, paper_l):
+    # A bound method of an eqx.Module is a pytree holding the module; jax.jit hashes it: the models and the
+    # propeller hash by value, so this works and equals the eager value (to rounding, 1e-14 relative).
+    prop = jp.Propeller(b4_70, D, RHO)
+    for method, args in ((prop.thrust, (12.0, 1.5)), (prop.efficiency, (12.0, 1.5)), (paper_l.coefficients, (0.4,))):
+        got = np.asarray(jax.jit(method)(*args))
+        assert np.allclose(got, np.asarray(method(*args)), rtol=1e-14, atol=0)
+    # Equal copies hash alike (jit shares the compilation); a changed array changes the hash.
+    assert hash(jp.Propeller(b4_70, D, RHO)) == hash(prop)
+    assert hash(jp.Propeller(b4_70, 0.2, RHO)) != hash(prop)
+    # A traced propeller cannot be hashed: the message names the remedy.
+    with pytest.raises(TypeError, match=r"eqx\.filter_jit"):
+        jax.jit(lambda p: hash(p))(prop)
+
+
+POINTS = [(0.0, 0.0), (1e-10, 0.0), (0.0, 1e-10), (-1e-10, 1e-10), (1e-30, 0.0), (-1e-5, 3e-6)]
+QUANTITIES = ["thrust", "torque", "power", "efficiency", "passivity_margin"]
+
+
+@pytest.mark.parametrize("kind", ["O", "H", "L", "scaled", "open-water"])
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_finite_near_the_origin(models, kind, dtype):
+    # Values, gradients and Hessians of every quantity at and near the origin are finite in both precisions (the
+    # float32 efficiency gradient at (1e-10, 0) was NaN: (Q omega)^2 underflowed), and of the input's dtype.
+    prop = jp.Propeller(_all_models(models)[kind], 0.2)
+    if dtype == jnp.float32:
+        prop = to_float32(prop)
+    for name in QUANTITIES:
+
+        def f(x, name=name):
+            return getattr(prop, name)(x[0], x[1])
+
+        value, grad, hess = jax.jit(f), jax.jit(jax.grad(f)), jax.jit(jax.hessian(f))
+        for point in POINTS:
+            x = jnp.asarray(point, dtype=dtype)
+            for g in (value, grad, hess):
+                out = np.asarray(g(x))
+                assert out.dtype == dtype, (name, point)
+                # The efficiency's value may be the IEEE limit +-inf on n = 0 (documented); never NaN.
+                if name == "efficiency" and g is value:
+                    assert not np.isnan(out), (name, point)
+                else:
+                    assert np.all(np.isfinite(out)), (name, point, out)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_efficiency_near_the_origin_is_that_of_the_direction(models, kind):
+    # eta depends on beta only: at r ~ 1e-10 it equals open_water.efficiency_from_angle (an independent
+    # evaluation through cos/sin of beta) to rounding, 1e-12 relative in float64.
+    prop = jp.Propeller(models[kind], 0.2)
+    for n, v_a in ((-1e-10, 1e-10), (1e-9, 3e-10), (2e-12, -1e-12)):
+        beta = np.arctan2(v_a, 0.7 * np.pi * n * 0.2)
+        ref = float(jp.efficiency_from_angle(models[kind], beta))
+        assert float(prop.efficiency(n, v_a)) == pytest.approx(ref, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["O", "H", "L", "scaled", "open-water"])
+@pytest.mark.parametrize(("dtype", "big"), [(jnp.float64, 1e200), (jnp.float32, 1e30)])
+def test_overflow_gives_signed_infinity(models, kind, dtype, big):
+    # Where T = 0.5 rho A r^2 C_T overflows, the result is +-inf with the sign of C_T(beta) (the model's own
+    # coefficients at beta = atan2, float64), likewise Q; never NaN (the L-model gave NaN: inf - inf).
+    model = _all_models(models)[kind]
+    prop = to_float32(jp.Propeller(model, 0.2)) if dtype == jnp.float32 else jp.Propeller(model, 0.2)
+    n = np.array([big, -big, big, -big / 3, 0.3 * big])
+    v_a = np.array([0.0, 0.0, big, 0.5 * big, -big])
+    t, q = (np.asarray(a, dtype=float) for a in prop.thrust_torque(jnp.asarray(n, dtype), jnp.asarray(v_a, dtype)))
+    c_t, c_q = (np.asarray(a) for a in model.coefficients(np.arctan2(v_a, 0.7 * np.pi * n * 0.2)))
+    assert np.all(np.isinf(t)) and np.all(np.isinf(q))
+    assert np.array_equal(np.sign(t), np.sign(c_t)) and np.array_equal(np.sign(q), np.sign(c_q))
+    margin = np.asarray(prop.passivity_margin(jnp.asarray(n, dtype), jnp.asarray(v_a, dtype)), dtype=float)
+    assert not np.any(np.isnan(margin))
+    if kind in ("H", "L"):
+        assert np.all(margin == -np.inf)  # passive: c_D > 0 at these angles, -0.5 rho A r^3 c_D overflows to -inf
+    # At n = 0 in an overflowing flow the shaft power is 0, not 0 * inf.
+    assert float(prop.power(jnp.asarray(0.0, dtype), jnp.asarray(big, dtype))) == 0.0
+
+
+def test_vmapped_scalar_hessian_equals_the_stacked_one(b4_70):
+    # The vmapped Hessian of the scalar thrust (which took minutes to compile before the harmonics were evaluated
+    # with a dependency chain of log2 K products) is the thrust slice of the stacked (T, Q) Hessian, to rounding.
+    prop = jp.Propeller(b4_70, D, RHO)
+    x = jnp.asarray(np.random.default_rng(6).uniform(-20, 20, (50, 2)))
+    scalar = jax.jit(jax.vmap(jax.hessian(lambda p: prop.thrust(p[0], p[1]))))(x)
+    stacked = jax.jit(jax.vmap(jax.hessian(lambda p: jnp.stack(prop.thrust_torque(p[0], p[1])))))(x)
+    np.testing.assert_allclose(np.asarray(scalar), np.asarray(stacked)[:, 0], rtol=1e-12, atol=1e-12)
