@@ -73,7 +73,7 @@ CASES = [
         2,
         "disagree",
     ),
-    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": '{"windows": [0, 1]}'}, 2, "unknown field"),
+    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": '{"window_list": [0, 1]}'}, 2, "unknown field"),
     (["fit", "b4-70-pd1.4", "--config", "{tmp}/missing.json"], {}, 2, "no such file"),
     (["fit", "b4-70-pd1.4", "--out", "{tmp}"], {}, 2, "is a directory"),
     (["fit", "b4-70-pd1.4", "--out", "{tmp}/r.png"], {}, 2, "must end in .json"),
