@@ -46,6 +46,7 @@ import numpy as np
 import jaxprop as jp
 from jaxprop import fitting
 from jaxprop._io import atomic_write_text
+from jaxprop._progress import text_progress
 
 
 def best_of(fn, repeats: int) -> float:
@@ -398,13 +399,18 @@ def first_result(repeats: int) -> dict:
         subprocess.run([exe, "fit", "b4-70-pd1.4", "--out", result], env=warm, check=True, capture_output=True)
         runs: dict[str, list[float]] = {k: [] for k in ("jax_floor", "import_jax", "import_jaxprop", "scipy_script",
                                                          "cold", "warm_cache")}  # fmt: skip
-        for _ in range(repeats):
+        show = text_progress(unit="rounds of fresh processes")
+        for done in range(repeats):
+            if show is not None:
+                show(done, repeats)
             runs["jax_floor"].append(_wall([py, "-c", "import jax; jax.jit(lambda x: x + 1)(1.0)"]))
             runs["import_jax"].append(_wall([py, "-c", "import jax"]))
             runs["import_jaxprop"].append(_wall([py, "-c", "import jaxprop"]))
             runs["scipy_script"].append(_wall([py, "-c", _SCIPY_FIT, result + ".scipy"]))
             runs["cold"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], no_cache))
             runs["warm_cache"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], warm))
+        if show is not None:
+            show(repeats, repeats)
         out.update({f"{k}_s": min(v) for k, v in runs.items()})
         breakdown = subprocess.run([py, "-c", _BREAKDOWN, result], env=no_cache, check=True, capture_output=True,
                                    text=True).stdout  # fmt: skip

@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import shutil
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -32,6 +31,7 @@ from jax.typing import ArrayLike
 
 from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
 from ._io import atomic_write
+from ._progress import text_progress
 from .propeller import Propeller
 
 __all__ = [
@@ -369,29 +369,6 @@ class GridFile:
     def to_json(self) -> dict[str, Any]:
         return {"path": str(self.path), "shape": list(self.shape), "keys": list(self.keys),
                 "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
-
-
-def text_progress(stream: IO[str] | None = None, width: int = 30) -> Callable[[int, int], None] | None:
-    """A progress bar for `write_grid` on `stream` (default stderr), or None when the stream is not a terminal (no
-    output in pipes, logs and tests). It redraws at most ten times a second and ends its line when done."""
-    stream = sys.stderr if stream is None else stream
-    if not (hasattr(stream, "isatty") and stream.isatty()):
-        return None
-    last = [0.0]
-
-    def show(done: int, total: int) -> None:
-        now = time.monotonic()
-        if done < total and now - last[0] < 0.1:
-            return
-        last[0] = now
-        frac = done / total if total else 1.0
-        bar = "#" * round(frac * width)
-        stream.write(f"\r[{bar:<{width}}] {100 * frac:5.1f} % of {total:,} points")
-        if done >= total:
-            stream.write("\n")
-        stream.flush()
-
-    return show
 
 
 def _free_bytes(folder: Path) -> int:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
 import equinox as eqx
@@ -277,6 +277,7 @@ def fit_batch(
     *,
     on_failure: Literal["raise", "return"] = "return",
     accept_poor: bool = False,
+    progress: Callable[[int, int], None] | None = None,
     **overrides: Any,
 ) -> list[FitResult]:
     """Fit one model kind to each of many data sets, all solved together: one vmapped Levenberg-Marquardt call
@@ -285,6 +286,8 @@ def fit_batch(
     Each result is what `fit(source, config)` gives for that source (same starts, penalty schedule, checks), to the
     solver's tolerance. Data sets of different sizes are padded with zero-weight samples. By default failed fits are
     returned flagged (`success=False`) rather than raised, so that one bad data set does not hide the others.
+    `progress(done, total)` is told how many data sets are finished after each penalty stage (e.g.
+    `jaxprop.grid.text_progress(unit="fits")`).
     """
     _require_x64("fit_batch")
     _check_on_failure(on_failure)
@@ -309,7 +312,7 @@ def fit_batch(
         return solve_batch(z, batch, batch_settings, np.asarray(penalty))
 
     hosts = [_host(s) for s in settings]
-    stages = penalty_schedule(run, z0, config.constrained, lambda b, z: _feasible(config, hosts[b], z))
+    stages = penalty_schedule(run, z0, config.constrained, lambda b, z: _feasible(config, hosts[b], z), progress)
     return [
         _finish(stage, data, targets, config, host, start, on_failure, accept_poor)
         for stage, (data, targets), host in zip(stages, prepared, hosts, strict=True)

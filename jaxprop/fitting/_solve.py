@@ -71,10 +71,12 @@ def penalty_schedule(
     z0: np.ndarray,
     constrained: bool,
     feasible: Callable[[int, np.ndarray], bool],
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[Stage]:
     """The exterior-penalty schedule for a batch of B problems: solve at each penalty weight in turn (all B at
     once), warm-starting every problem from its best start, until `feasible(b, z)` says its constraints hold.
-    `run(z0, penalty)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S)."""
+    `run(z0, penalty)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S);
+    `progress(done, total)`, if given, is told after each stage how many of the B problems are finished."""
     weights: Sequence[float] = PENALTY_WEIGHTS if constrained else (0.0,)
     count = z0.shape[0]
     done: list[Stage | None] = [None] * count
@@ -98,6 +100,8 @@ def penalty_schedule(
             if failures or last or (constrained and feasible(b, z[b, i])):
                 done[b] = Stage(z[b, i], int(steps[b, i]), ok[b], float(penalty), int(iterations[b]), failures)
             rows.append(z[b, i])
+        if progress is not None:
+            progress(sum(d is not None for d in done), count)
         if all(d is not None for d in done):
             break
         z_in = np.stack(rows)[:, None, :]  # warm start with a stiffer penalty
