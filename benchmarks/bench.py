@@ -385,9 +385,9 @@ def _wall(argv: list[str], env: dict | None = None) -> float:
     return time.perf_counter() - t
 
 
-def first_result(repeats: int) -> dict:
+def first_result(repeats: int, smoke: bool = False) -> dict:
     """Time to first result of the main job against the bare JAX floor and a SciPy script (fresh processes, the
-    minimum over `repeats`, all interleaved in one run)."""
+    minimum over `repeats`, all interleaved in one run). `smoke`: one round, the main job only in the breakdown."""
     exe = str(Path(sys.executable).with_name("jaxprop"))
     py = sys.executable
     out: dict[str, float | int] = {}
@@ -396,7 +396,8 @@ def first_result(repeats: int) -> dict:
         cache = os.path.join(tmp, "cache")
         no_cache = dict(os.environ, JAXPROP_CACHE_DIR="")
         warm = dict(os.environ, JAXPROP_CACHE_DIR=cache)
-        subprocess.run([exe, "fit", "b4-70-pd1.4", "--out", result], env=warm, check=True, capture_output=True)
+        if not smoke:
+            subprocess.run([exe, "fit", "b4-70-pd1.4", "--out", result], env=warm, check=True, capture_output=True)
         runs: dict[str, list[float]] = {k: [] for k in ("jax_floor", "import_jax", "import_jaxprop", "scipy_script",
                                                          "cold", "warm_cache")}  # fmt: skip
         show = text_progress(unit="rounds of fresh processes")
@@ -407,11 +408,12 @@ def first_result(repeats: int) -> dict:
             runs["import_jax"].append(_wall([py, "-c", "import jax"]))
             runs["import_jaxprop"].append(_wall([py, "-c", "import jaxprop"]))
             runs["scipy_script"].append(_wall([py, "-c", _SCIPY_FIT, result + ".scipy"]))
-            runs["cold"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], no_cache))
-            runs["warm_cache"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], warm))
+            if not smoke:
+                runs["cold"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], no_cache))
+                runs["warm_cache"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result], warm))
         if show is not None:
             show(repeats, repeats)
-        out.update({f"{k}_s": min(v) for k, v in runs.items()})
+        out.update({f"{k}_s": min(v) if v else float("nan") for k, v in runs.items()})
         breakdown = subprocess.run([py, "-c", _BREAKDOWN, result], env=no_cache, check=True, capture_output=True,
                                    text=True).stdout  # fmt: skip
         out["breakdown"] = json.loads(breakdown.strip().splitlines()[-1])
@@ -470,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     print("4. memory", flush=True)
     results["grid_memory"] = grid_memory(side)
     print("5. time to first result", flush=True)
-    results["first_result"] = first_result(1 if args.smoke else 3)
+    results["first_result"] = first_result(1 if args.smoke else 3, smoke=args.smoke)
     if args.json:
         atomic_write_text(args.json, json.dumps(results, indent=2) + "\n")
         print(f"wrote {args.json}")
