@@ -80,7 +80,7 @@ def main() -> int:
         ROOT / "docs" / "figures" / "four_quadrant.png",
         "B4-70 P/D 1.4 over the whole circle",
     )  # fmt: skip
-    text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic)
+    text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic) + order_section()
     atomic_write_text(FITS / "README.md", text)
     # The parameter table also stands in the main README, between markers.
     main_readme = ROOT / "README.md"
@@ -95,6 +95,51 @@ def main() -> int:
             head, rest = current.split(begin, 1)
             atomic_write_text(main_readme, f"{head}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}")
     return 0 if all(r.success for _, r, _ in rows) else 1
+
+
+def order_section() -> str:
+    """The harmonic model's order by evidence, from fits/harmonic_order.json (scripts/harmonic_order.py)."""
+    path = FITS / "harmonic_order.json"
+    if not path.exists():
+        return ""
+    doc = json.loads(path.read_text())
+    lines = [
+        "## Order of the harmonic model, by evidence",
+        "",
+        "From `scripts/harmonic_order.py` (stored in `harmonic_order.json`): every bundled set fitted at each",
+        "order K with the defaults, and again with each quadrant left out in turn (its residual and anchor weights 0); the",
+        "held-out error is the rms error in the quadrant left out, averaged over sets and quadrants. Parameters: 4K + 2.",
+        "",
+        "| K | parameters | held-out rms C_T | held-out rms C_Q | full-circle rms C_T | full-circle rms C_Q |"
+        " 0-50 deg rms C_T | worst bollard error [%] | cond (median) | batch fit time [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in doc["rows"]:
+        cells = [
+            f"{r['order']}",
+            f"{r['parameters']}",
+            f"{r['held_out_rms_ct']:.4f}",
+            f"{r['held_out_rms_cq']:.4f}",
+            f"{r['full_circle_rms_ct']:.4f}",
+            f"{r['full_circle_rms_cq']:.4f}",
+            f"{r['primary_rms_ct']:.4f}",
+            f"{r['bollard_max_abs_pct']:.1f}",
+            f"{r['condition_number_median']:.3g}",
+            f"{r['fit_time_s']:.0f}",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", ORDER_CHOICE, ""]
+    return "\n".join(lines)
+
+
+#: Why the default order is what it is (read against the table above).
+ORDER_CHOICE = (
+    f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants meet the full-circle bar on"
+    " average and bring every bollard error under about 15 % (K = 2 and 3 leave bollard errors of 58-68 % and a"
+    " 0-50 deg rms C_T above 0.03). Higher orders fit better in sample but extrapolate worse into a quadrant they"
+    " have not seen: the held-out error grows past K = 3. So the harmonic model is a model of data that cover the"
+    " circle; for data of the first quadrant only, the L-model (or a low order) is the safer choice."
+)
 
 
 def _pct(value: float) -> str:
