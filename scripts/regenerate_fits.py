@@ -107,8 +107,9 @@ def order_section() -> str:
         "## Order of the harmonic model, by evidence",
         "",
         "From `scripts/harmonic_order.py` (stored in `harmonic_order.json`): every bundled set fitted at each",
-        "order K with the defaults, and again with each quadrant left out in turn (its residual and anchor weights 0); the",
-        "held-out error is the rms error in the quadrant left out, averaged over sets and quadrants. Parameters: 4K + 2.",
+        "order K with the defaults, and again with each quadrant left out in turn (its residual and anchor",
+        "weights 0); the held-out error is the rms error in the quadrant left out, averaged over sets and",
+        "quadrants. Parameters: 4K + 2.",
         "",
         "| K | parameters | held-out rms C_T | held-out rms C_Q | full-circle rms C_T | full-circle rms C_Q |"
         " 0-50 deg rms C_T | worst bollard error [%] | cond (median) | batch fit time [s] |",
