@@ -138,8 +138,10 @@ ORDER_CHOICE = (
     f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants meet the full-circle bar on"
     " average and bring every bollard error under about 15 % (K = 2 and 3 leave bollard errors of 58-68 % and a"
     " 0-50 deg rms C_T above 0.03). Higher orders fit better in sample but extrapolate worse into a quadrant they"
-    " have not seen: the held-out error grows past K = 3. So the harmonic model is a model of data that cover the"
-    " circle; for data of the first quadrant only, the L-model (or a low order) is the safer choice."
+    " have not seen: the held-out error grows past K = 3 (K = 6 improves the in-sample fit a little, full-circle"
+    " rms C_T 0.056 against 0.063 and the worst bollard error 8.7 % against 13.1 %, with 8 more parameters and"
+    " twice the held-out error). So the harmonic model is a model of data that cover the circle; for data of the"
+    " first quadrant only, the L-model (or a low order) is the safer choice."
 )
 
 
