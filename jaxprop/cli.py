@@ -233,6 +233,23 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _data_source(args: argparse.Namespace):
+    """The `data show/check` source: catalogue names (the bundled sets, NAME:corrected, ka4-70-19a-pd1.4) carry
+    their own metadata, and their known defects are printed by the command, not warned; anything else resolves as
+    a source."""
+    import warnings
+
+    import jaxprop as jp
+
+    try:
+        entry = jp.data.entry(args.source)
+    except KeyError:
+        return _source(args.source, args.scaling)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+        return entry.load(), entry.info()
+
+
 def _source(source: str, scaling: str = "plain"):
     """The `data` commands' view of a source (jaxprop.sources): returns (object, metadata)."""
     from jaxprop import sources
@@ -289,23 +306,13 @@ def _data_list(args: argparse.Namespace) -> int:
 
 
 def _data_show(args: argparse.Namespace) -> int:
-    import warnings
 
     import numpy as np
 
     import jaxprop as jp
     from jaxprop.open_water import open_water_facts
 
-    try:
-        # Catalogue names (the bundled sets, NAME:corrected, ka4-70-19a-pd1.4) carry their own metadata; their known
-        # defects are printed below, not warned.
-        entry = jp.data.entry(args.source)
-    except KeyError:
-        obj, meta = _source(args.source, args.scaling)
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", jp.data.DataDefectWarning)
-            obj, meta = entry.load(), entry.info()
+    obj, meta = _data_source(args)
     print(f"{args.source}:")
     for key in ("title", "series", "blades", "area_ratio", "pitch_ratio", "pitch_angle_deg", "nozzle", "harmonics"):
         if key in meta:
@@ -348,20 +355,10 @@ def _data_show(args: argparse.Namespace) -> int:
 
 
 def _data_check(args: argparse.Namespace) -> int:
-    import warnings
 
     import jaxprop as jp
 
-    try:
-        # Catalogue names (the bundled sets, NAME:corrected, ka4-70-19a-pd1.4) carry their own metadata; their known
-        # defects are printed below, not warned.
-        entry = jp.data.entry(args.source)
-    except KeyError:
-        obj, meta = _source(args.source, args.scaling)
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", jp.data.DataDefectWarning)
-            obj, meta = entry.load(), entry.info()
+    obj, meta = _data_source(args)
     base = meta.get("name", args.source.partition(":")[0])
     for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
         # The load warning's wording, on stderr (the findings below are the check's output).

@@ -40,6 +40,22 @@ def _worst_bollard(fq) -> float:
     return float(np.nanmax(np.abs(values)))
 
 
+def table(rows: list[dict]) -> str:
+    """The evidence as a Markdown table (also used by scripts/regenerate_fits.py for fits/README.md)."""
+    lines = [
+        "| K | parameters | held-out rms C_T | held-out rms C_Q | full-circle rms C_T | full-circle rms C_Q |"
+        " 0-50 deg rms C_T | worst bollard error [%] | cond (median) | batch fit time [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        formats = {"order": "d", "parameters": "d", "held_out_rms_ct": ".4f", "held_out_rms_cq": ".4f",
+                   "full_circle_rms_ct": ".4f", "full_circle_rms_cq": ".4f", "primary_rms_ct": ".4f",
+                   "bollard_max_abs_pct": ".1f", "condition_number_median": ".3g", "fit_time_s": ".0f"}  # fmt: skip
+        cells = [format(r[key], fmt) for key, fmt in formats.items()]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--orders", default="1,2,3,4,5,6,8")
@@ -78,23 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(row, file=sys.stderr, flush=True)
         atomic_write_text(args.out, dumps_strict({"sources": names, "folds": args.folds, "rows": rows}))
-    print("| K | parameters | held-out rms C_T | held-out rms C_Q | full-circle rms C_T | full-circle rms C_Q | "
-          "0-50 deg rms C_T | worst bollard error [%] | cond (median) | batch fit time [s] |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for r in rows:
-        cells = [
-            f"{r['order']}",
-            f"{r['parameters']}",
-            f"{r['held_out_rms_ct']:.4f}",
-            f"{r['held_out_rms_cq']:.4f}",
-            f"{r['full_circle_rms_ct']:.4f}",
-            f"{r['full_circle_rms_cq']:.4f}",
-            f"{r['primary_rms_ct']:.4f}",
-            f"{r['bollard_max_abs_pct']:.1f}",
-            f"{r['condition_number_median']:.3g}",
-            f"{r['fit_time_s']:.0f}",
-        ]
-        print("| " + " | ".join(cells) + " |")
+    print(table(rows))
     return 0
 
 

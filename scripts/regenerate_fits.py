@@ -111,24 +111,10 @@ def order_section() -> str:
         "weights 0); the held-out error is the rms error in the quadrant left out, averaged over sets and",
         "quadrants. Parameters: 4K + 2.",
         "",
-        "| K | parameters | held-out rms C_T | held-out rms C_Q | full-circle rms C_T | full-circle rms C_Q |"
-        " 0-50 deg rms C_T | worst bollard error [%] | cond (median) | batch fit time [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in doc["rows"]:
-        cells = [
-            f"{r['order']}",
-            f"{r['parameters']}",
-            f"{r['held_out_rms_ct']:.4f}",
-            f"{r['held_out_rms_cq']:.4f}",
-            f"{r['full_circle_rms_ct']:.4f}",
-            f"{r['full_circle_rms_cq']:.4f}",
-            f"{r['primary_rms_ct']:.4f}",
-            f"{r['bollard_max_abs_pct']:.1f}",
-            f"{r['condition_number_median']:.3g}",
-            f"{r['fit_time_s']:.0f}",
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
+    from harmonic_order import table  # the same table as the script that measured it
+
+    lines.append(table(doc["rows"]))
     lines += ["", ORDER_CHOICE, ""]
     return "\n".join(lines)
 
