@@ -46,3 +46,20 @@ def numpy_fourier(model, beta):
     c_t = cos @ np.asarray(model.a_t) + sin @ np.asarray(model.b_t)
     c_q = cos @ np.asarray(model.a_q) + sin @ np.asarray(model.b_q)
     return c_t, c_q
+
+
+def check_derivatives(f):
+    """Derivatives of `f(x) -> (T, Q)` away from the origin, both signs of n and v_a: jacfwd equals jacrev (1e-12),
+    the Jacobian matches central differences of the value (h = 1e-6: error ~ h^2 |f3| plus rounding 1e-16 |f| / h,
+    so rtol 1e-6), and the Hessian matches central differences of the autodiff Jacobian (rtol 1e-6)."""
+    jac = jax.jit(jax.jacfwd(f))
+    hess = jax.jit(jax.hessian(f))
+    h = 1e-6
+    for x in ([12.0, 1.3], [-7.0, 2.0], [-3.0, -1.1], [9.0, -2.5], [0.0, 1.0], [4.0, 0.0]):
+        x = jnp.array(x)
+        j = np.asarray(jac(x))
+        assert np.allclose(j, np.asarray(jax.jacrev(f)(x)), rtol=1e-12, atol=1e-12)
+        fd = np.stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in jnp.eye(2)], axis=-1)
+        assert np.allclose(j, np.asarray(fd), rtol=1e-6, atol=1e-7)
+        fd_h = np.stack([(jac(x + h * e) - jac(x - h * e)) / (2 * h) for e in jnp.eye(2)], axis=-1)
+        assert np.allclose(np.asarray(hess(x)), np.asarray(fd_h), rtol=1e-6, atol=1e-6)

@@ -375,7 +375,7 @@ def run_cli(capsys, monkeypatch, *argv):
 
 def test_data_show_b4_100_prints_the_hump_peak(capsys, monkeypatch):
     # It printed "peak eta_0 = 169.68"; the peak of the published curve's hump is 0.7733 (open_water_facts, whose
-    # dense-grid oracle is in test_open_water.py), and K_T(0) = 0.5169 as PROVENANCE.md's table.
+    # dense-grid oracle is in test_open_water.py), and K_T(0) = 0.5169 as docs/provenance.md's cross-check table.
     code, out, _ = run_cli(capsys, monkeypatch, "data", "show", "b4-100-pd1.0")
     assert code == 0
     assert "peak eta_0 = 0.7733 at J = 0.6673" in out and "169.68" not in out
@@ -389,10 +389,10 @@ def test_data_list_and_show_cover_the_variants_and_the_ka_polynomial(capsys, mon
     assert set(rows) == set(jp.data.names(include_variants=True))
     assert "(B_T[29] corrected)" in rows["b4-100-pd1.0:corrected"] and "19A" in rows["ka4-70-19a-pd1.4"]
     code, out, _ = run_cli(capsys, monkeypatch, "data", "show", "b4-100-pd1.0:corrected")
-    # PROVENANCE.md: zeroing B_T[29] gives J0 = 1.046.
+    # docs/provenance.md: zeroing B_T[29] gives J0 = 1.046.
     assert code == 0 and "zero thrust: J = 1.0463" in out and "known defect" not in out
     code, out, _ = run_cli(capsys, monkeypatch, "data", "show", "ka4-70-19a-pd1.4")
-    # PROVENANCE.md's Ka 4-70 / 19A table at P/D 1.4: K_T(0) = 0.866, 10 K_Q(0) = 0.933, eta_max = 0.60.
+    # docs/provenance.md's Ka 4-70 / 19A table at P/D 1.4: K_T(0) = 0.866, 10 K_Q(0) = 0.933, eta_max = 0.60.
     assert code == 0 and "K_T(0) = 0.8657, 10 K_Q(0) = 0.9330" in out and "peak eta_0 = 0.5996" in out
     code, out, _ = run_cli(capsys, monkeypatch, "data", "check", "b4-100-pd1.0:corrected")
     assert code == 0 and "no findings" in out

@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import to_float32
+from conftest import check_derivatives, to_float32
 
 import jaxprop as jp
 from jaxprop.harmonic import HarmonicModel
@@ -222,17 +222,7 @@ def test_gradient_and_hessian_against_finite_differences():
     # ~ h^2 |f'''| + 1e-16 |f| / h) and the Hessian central differences of the Jacobian, rtol 1e-6.
     hm = random_model(np.random.default_rng(6), 5)
     f = jax.jit(lambda x: jnp.stack(jp.Propeller(hm, 0.2).thrust_torque(x[0], x[1])))
-    jac = jax.jit(jax.jacfwd(f))
-    hess = jax.jit(jax.hessian(f))
-    h = 1e-6
-    for x in ([12.0, 1.3], [-7.0, 2.0], [-3.0, -1.1], [9.0, -2.5], [0.0, 1.0], [4.0, 0.0]):
-        x = jnp.array(x)
-        j = np.asarray(jac(x))
-        assert np.allclose(j, np.asarray(jax.jacrev(f)(x)), rtol=1e-12, atol=1e-12)
-        fd = np.stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in jnp.eye(2)], axis=-1)
-        assert np.allclose(j, np.asarray(fd), rtol=1e-6, atol=1e-7)
-        fd_h = np.stack([(jac(x + h * e) - jac(x - h * e)) / (2 * h) for e in jnp.eye(2)], axis=-1)
-        assert np.allclose(np.asarray(hess(x)), np.asarray(fd_h), rtol=1e-6, atol=1e-6)
+    check_derivatives(f)
 
 
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
