@@ -40,6 +40,7 @@ STYLE = {
     "L": {"linestyle": "-", "color": "tab:green", "linewidth": 1.8},
     "L (paper)": {"linestyle": "-.", "color": "tab:gray", "linewidth": 1.2},
     "harmonic": {"linestyle": "-", "color": "tab:purple", "linewidth": 1.6},
+    "K4": {"linestyle": "-", "color": "tab:purple", "linewidth": 1.6},
     "1Q": {"linestyle": "-", "color": "tab:red", "linewidth": 1.0},
 }
 _DPI = 110

@@ -10,9 +10,11 @@ Models (all scaled to the T200's 16 V bollard thrust and torque, Remark 1):
   L   the L-model fitted to Wageningen B4-70 P/D 1.4 (fits/results/b4-70-pd1.4.json),
   O   the published Fourier series it was fitted to (30 harmonics),
   H   Healey's approximation of that series,
-  1Q  the first-quadrant open-water polynomial of that series extended to all quadrants by symmetry.
+  1Q  the first-quadrant open-water polynomial of that series extended to all quadrants by symmetry,
+  K4  the harmonic lift/drag model of order 4 fitted to that series over the whole circle
+      (fits/results/harmonic-4/b4-70-pd1.4.json).
 
-    .venv/bin/python scripts/energy_optimal.py [--quick] [--out DIR] [--models L,O,H,1Q] [--cases surge,planar]
+    .venv/bin/python scripts/energy_optimal.py [--quick] [--out DIR] [--models L,O,H,1Q,K4] [--cases surge,planar]
 
 Writes DIR/energy_optimal.json (every number below), DIR/<case>_trajectories.png, DIR/<case>_convergence.png, and
 prints a table. Default DIR: out/energy_optimal.
@@ -53,6 +55,7 @@ def models() -> dict[str, jp.CoefficientModel]:
         "O": o_model.with_evaluation("harmonic"),
         "H": jp.HModel.from_model(o_model, float(l_model.pitch_angle)),
         "1Q": OpenWaterExtension.fit_to(o_model),
+        "K4": jp.load_fit(ROOT / "fits" / "results" / "harmonic-4" / f"{SET}.json"),
     }
 
 
@@ -120,7 +123,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="coarser control grid (about 4x faster)")
     parser.add_argument("--out", default=str(ROOT / "out" / "energy_optimal"))
-    parser.add_argument("--models", default="L,O,H,1Q")
+    parser.add_argument("--models", default="L,O,H,1Q,K4")
     parser.add_argument("--cases", default="surge,planar")
     args = parser.parse_args()
     all_models = models()
