@@ -429,7 +429,8 @@ def first_result(repeats: int, smoke: bool = False) -> dict:
         f"{out['warm_cache_s']:.2f} s ({out['warm_vs_floor']:.1f}x)"
     )
     print(
-        f"  JAX floor {floor:.2f} s, SciPy fit script {out['scipy_script_s']:.2f} s; {cli}\n  import jaxprop {out['import_jaxprop_s']:.2f} s against import jax "
+        f"  JAX floor {floor:.2f} s, SciPy fit script {out['scipy_script_s']:.2f} s; {cli}\n"
+        f"  import jaxprop {out['import_jaxprop_s']:.2f} s against import jax "
         f"{out['import_jax_s']:.2f} s (+{out['import_overhead_s']:.2f} s)\n  breakdown (empty cache): imports "
         f"{b['import_jax_s'] + b['import_jaxprop_s']:.2f} s, tracing {b['tracing_s']:.2f} s, lowering "
         f"{b['lowering_s']:.2f} s, XLA compilation {b['compilation_s']:.2f} s ({b['compilations']} compilations), "
