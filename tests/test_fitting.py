@@ -489,9 +489,9 @@ def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     # The default harmonic-4 fit of B4-70 P/D 1.0 (whole circle, bollard anchors) against the four-quadrant bar
     # (fits/README.md): 0-50 deg rms C_T <= 0.025 and C_Q <= 0.006, full circle rms C_T <= 0.08 and C_Q <= 0.03,
     # astern bollard thrust and torque within 2 %, the open-water limits, monotone, passive, thrust zero first. Ahead,
-    # the measured misses of the atlas are within 2.5 % (thrust) and 4 % (torque): the data curve locally at
-    # bollard (their value at beta = 0 lies 2 % off a smooth quartic through +-20 deg), which a smooth model of low
-    # order does not follow.
+    # this set's measured misses (fits/README.md: thrust -2.4 %, torque +1.4 %) are held to 2.5 % and 4 %: the thrust
+    # data dip locally near bollard (C_T(0) lies 2.2 % off a smooth quartic through +-20 deg), which a smooth model of
+    # low order does not follow.
     result = jp.fit("b4-70-pd1.0", model="harmonic-4")
     assert result.success
     q = fitting.four_quadrant_quality(result)
