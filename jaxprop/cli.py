@@ -382,7 +382,7 @@ def _model(source: str, scaling: str = "plain"):
     message that says what to give instead."""
     from jaxprop import sources
 
-    return sources.resolve(source, scaling=scaling).model(f"jaxprop with {source}")
+    return sources.resolve(source, scaling=scaling).model("this command")
 
 
 def _check(args: argparse.Namespace) -> int:

@@ -11,6 +11,7 @@ argument here, so that the same words mean the same thing everywhere (docs/data-
 `NAME:openwater`                         its first-quadrant curves extended to four quadrants by symmetry
 `ka4-70-19a-pd<P/D>`                     the Ka 4-70 / nozzle 19A open-water polynomial at that pitch ratio
 `bseries-<Z>-<AE/A0>-pd<P/D>`            the Wageningen B-series open-water polynomial, e.g. `bseries-4-0.70-pd1.0`
+`POLYNOMIAL:openwater`                   a polynomial extended to four quadrants by symmetry (a model)
 `PATH.json`                              a fit result file (`jaxprop fit --out`): its L- or H-model
 `PATH.csv`                               a data file: Fourier coefficients, four-quadrant samples, an open-water
                                          table or thruster measurements (recognised by its header)
@@ -34,7 +35,7 @@ __all__ = ["GRAMMAR", "Source", "resolve"]
 
 GRAMMAR = (
     "paper; a bundled name (jaxprop data list) optionally with :corrected, :H or :openwater; "
-    "ka4-70-19a-pd<P/D>; bseries-<Z>-<AE/A0>-pd<P/D>; a fit result file (.json); "
+    "ka4-70-19a-pd<P/D> or bseries-<Z>-<AE/A0>-pd<P/D>, optionally with :openwater; a fit result file (.json); "
     "a data file (.csv: Fourier coefficients, samples, open-water table or thruster data)"
 )
 
@@ -75,10 +76,15 @@ class Source:
     def model(self, what: str = "this command") -> CoefficientModel:
         """The source's coefficient model; a ValueError says what to give instead if it is data only."""
         if not self.is_model:
+            hint = (
+                f" or {self.text}:openwater (its first quadrant extended by symmetry)"
+                if self.kind == "polynomial"
+                else ""
+            )
             raise ValueError(
                 f"{self.text}: {what} needs a model, and this is {self.kind.replace('_', '-')} data. Give a model "
                 "(paper, a bundled name, a fit result .json, a Fourier .csv), or fit one first: "
-                f"jaxprop fit {self.text}"
+                f"jaxprop fit {self.text}{hint}"
             )
         return self.obj
 
@@ -170,17 +176,24 @@ def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] =
         from .coefficients import LModel
 
         return Source(text, "model", LModel.paper(), pitch_ratio=1.4)
-    if match := _KA.match(lower):
-        pd = float(match["pd"])
-        obj = KaNozzlePolynomial(pd)
-        checksum = jdata.checksum_of_columns([list(obj.kt_poly), list(obj.kq_poly)])
-        return Source(text, "polynomial", obj, pitch_ratio=pd, checksum=checksum)
-    if match := _BSERIES.match(lower):
-        z, ae, pd = int(match["z"]), float(match["ae"]), float(match["pd"])
-        obj = BSeriesPolynomial(pd, ae, z)
-        checksum = jdata.checksum_of_columns([list(obj.kt_poly), list(obj.kq_poly)])
-        return Source(text, "polynomial", obj, pitch_ratio=pd, checksum=checksum)
     name, _, variant = lower.partition(":")
+    polynomial = None
+    if match := _KA.match(name):
+        pd = float(match["pd"])
+        polynomial = KaNozzlePolynomial(pd)
+    elif match := _BSERIES.match(name):
+        pd = float(match["pd"])
+        polynomial = BSeriesPolynomial(pd, float(match["ae"]), int(match["z"]))
+    if polynomial is not None:
+        checksum = jdata.checksum_of_columns([list(polynomial.kt_poly), list(polynomial.kq_poly)])
+        if variant == "":
+            return Source(text, "polynomial", polynomial, pitch_ratio=pd, checksum=checksum)
+        if variant == "openwater":
+            from .open_water import OpenWaterExtension
+
+            model = OpenWaterExtension.fit_to(polynomial)
+            return Source(text, "model", model, pitch_ratio=pd, checksum=checksum)
+        raise ValueError(f"source {text!r}: the only variant of an open-water polynomial is :openwater")
     if name in jdata.names():
         return _bundled(name, variant, text)
     import difflib
