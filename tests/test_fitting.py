@@ -515,3 +515,18 @@ def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     prop = jp.Propeller(model, 0.1)
     hess = jax.hessian(lambda x: prop.thrust(x[0], x[1]))(jax.numpy.zeros(2))
     assert np.all(np.isfinite(np.asarray(hess)))
+
+
+def test_harmonic_bootstrap_and_batch():
+    # The harmonic model goes through bootstrap and fit_batch like L: 4 resamples converge, their spread is positive
+    # and far below the parameters' scale (the data are the smooth series, resampled), and a batch of two equals the
+    # single fits to the solver's tolerance (1e-6 relative on the curves).
+    out = jp.bootstrap("b4-70-pd1.4", resamples=4, seed=2, model="harmonic-4")
+    assert out.converged == 4
+    assert all(0 < s < 0.1 for s in out.std.values())
+    single = out.fit
+    batch = jp.fit_batch(["b4-70-pd1.4", "b4-70-pd1.0"], model="harmonic-4")
+    beta = np.linspace(-np.pi, np.pi, 181)
+    a = np.asarray(single.model.coefficients(beta))
+    b = np.asarray(batch[0].model.coefficients(beta))
+    assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(a))
