@@ -9,6 +9,7 @@ identifiability (condition number) and fit time. Writes fits/harmonic_order.json
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -63,7 +64,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(ROOT / "fits" / "harmonic_order.json"))
     args = parser.parse_args(argv)
     names = sources()
+    # Rows of orders measured before (the same sources and folds) are kept: orders can be added run by run.
     rows = []
+    previous = Path(args.out)
+    if previous.exists():
+        doc = json.loads(previous.read_text())
+        if doc.get("sources") == names and doc.get("folds") == args.folds:
+            rows = [r for r in doc["rows"] if str(r["order"]) not in args.orders.split(",")]
     for order in (int(k) for k in args.orders.split(",")):
         t = time.perf_counter()
         full = jp.fit_batch(names, FitConfig(model=f"harmonic-{order}"), accept_poor=True)
@@ -92,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
             "condition_number_median": float(np.median([r.metrics.condition_number for r in full])),
         }
         rows.append(row)
+        rows.sort(key=lambda r: r["order"])
         print(row, file=sys.stderr, flush=True)
         atomic_write_text(args.out, dumps_strict({"sources": names, "folds": args.folds, "rows": rows}))
     print(table(rows))
