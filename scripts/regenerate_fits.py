@@ -121,13 +121,13 @@ def order_section() -> str:
 
 #: Why the default order is what it is (read against the table above).
 ORDER_CHOICE = (
-    f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants meet the full-circle bar on"
-    " average and bring every bollard error under about 15 % (K = 2 and 3 leave bollard errors of 58-68 % and a"
-    " 0-50 deg rms C_T above 0.03). Higher orders fit better in sample but extrapolate worse into a quadrant they"
-    " have not seen: the held-out error grows past K = 3 (K = 6 improves the in-sample fit a little, full-circle"
-    " rms C_T 0.056 against 0.063 and the worst bollard error 8.7 % against 13.1 %, with 8 more parameters and"
-    " twice the held-out error). So the harmonic model is a model of data that cover the circle; for data of the"
-    " first quadrant only, the L-model (or a low order) is the safer choice."
+    f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants come near the bar (full-circle"
+    " rms C_T 0.063, worst bollard error 13 %); K = 1, 2 and 3 leave bollard errors of 58-170 % and a 0-50 deg rms"
+    " C_T above 0.03. Higher orders fit a little better in sample (K = 8: full-circle rms C_T 0.049, worst bollard"
+    " 7.6 %) with twice the parameters, but extrapolate worse into a quadrant they have not seen: the held-out error"
+    " is smallest at K = 3 (0.124) and grows to 0.18-0.33 for K = 4..8. So the harmonic model is a model of data that"
+    " cover the circle; for data of the first quadrant only, the L-model (or a low order) is the safer choice. K = 7"
+    " was not run."
 )
 
 
