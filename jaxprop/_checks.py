@@ -48,3 +48,20 @@ def check_nonnegative(name: str, x: Any) -> None:
     value = concrete_value(x)
     if value is not None and np.any(value < 0):
         raise ValueError(f"{name} must be >= 0, got {value}")
+
+
+def check_equal_vectors(owner: str, arrays: dict[str, Any], what: str = "coefficient arrays") -> int:
+    """Raise a ValueError naming `owner` and the argument unless every array is 1-D, non-empty, of one length and
+    (where concrete) finite; return that length."""
+    lengths = {}
+    for name, value in arrays.items():
+        shape = np.shape(value)
+        if len(shape) != 1 or shape[0] < 1:
+            raise ValueError(f"{owner}: {name} must be a non-empty 1-D array, got shape {shape}")
+        lengths[name] = shape[0]
+    if len(set(lengths.values())) != 1:
+        listed = ", ".join(f"{k}={v}" for k, v in lengths.items())
+        raise ValueError(f"{owner}: {what} must have equal lengths, got {listed}")
+    for name, value in arrays.items():
+        check_finite(f"{owner}: {name}", value)
+    return next(iter(lengths.values()))

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import check_finite, concrete_value
+from ._checks import check_equal_vectors, check_finite, concrete_value
 from ._conventions import TORQUE_ARM
 from ._numerics import parabolic_vertex
 from .kinematics import origin_disk, pitch_angle_from_ratio, polar_unit, scaled_components
@@ -199,18 +199,7 @@ class FourierModel(CoefficientModel):
         if evaluation not in ("recurrence", "harmonic"):
             raise ValueError(f"FourierModel: evaluation must be 'recurrence' or 'harmonic', got {evaluation!r}")
         self.evaluation = evaluation
-        arrays = {"a_t": a_t, "b_t": b_t, "a_q": a_q, "b_q": b_q}
-        shapes = {}
-        for name, value in arrays.items():
-            shape = np.shape(value)
-            if len(shape) != 1 or shape[0] < 1:
-                raise ValueError(f"FourierModel: {name} must be a non-empty 1-D array, got shape {shape}")
-            shapes[name] = shape[0]
-        if len(set(shapes.values())) != 1:
-            lengths = ", ".join(f"{k}={v}" for k, v in shapes.items())
-            raise ValueError(f"FourierModel: coefficient arrays must have equal lengths, got {lengths}")
-        for name, value in arrays.items():
-            check_finite(f"FourierModel: {name}", value)
+        check_equal_vectors("FourierModel", {"a_t": a_t, "b_t": b_t, "a_q": a_q, "b_q": b_q})
         self.a_t = jnp.asarray(a_t, dtype=float)
         self.b_t = jnp.asarray(b_t, dtype=float)
         self.a_q = jnp.asarray(a_q, dtype=float)

@@ -30,7 +30,7 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
-from ._checks import check_finite
+from ._checks import check_equal_vectors, check_finite
 from ._conventions import TORQUE_ARM
 from .coefficients import CoefficientModel, FourierModel, LModel, fourier_series
 
@@ -72,20 +72,10 @@ class HarmonicModel(CoefficientModel):
     pitch_angle: Array
 
     def __init__(self, a: ArrayLike, b: ArrayLike, zr: ArrayLike, zi: ArrayLike, pitch_angle: ArrayLike):
-        arrays = {"a": a, "b": b, "zr": zr, "zi": zi}
-        lengths = {}
-        for name, value in arrays.items():
-            shape = np.shape(value)
-            if len(shape) != 1 or shape[0] < 1:
-                raise ValueError(f"HarmonicModel: {name} must be a non-empty 1-D array, got shape {shape}")
-            lengths[name] = shape[0]
-        if len(set(lengths.values())) != 1:
-            listed = ", ".join(f"{k}={v}" for k, v in lengths.items())
-            raise ValueError(f"HarmonicModel: a, b, zr, zi must have equal lengths (order + 1), got {listed}")
+        check_equal_vectors("HarmonicModel", {"a": a, "b": b, "zr": zr, "zi": zi}, "a, b, zr, zi (order + 1)")
         if np.ndim(pitch_angle) != 0:
             raise ValueError(f"HarmonicModel: pitch_angle must be a scalar, got shape {np.shape(pitch_angle)}")
-        for name, value in {**arrays, "pitch_angle": pitch_angle}.items():
-            check_finite(f"HarmonicModel: {name}", value)
+        check_finite("HarmonicModel: pitch_angle", pitch_angle)
         self.a = jnp.asarray(a, dtype=float)
         self.b = jnp.asarray(b, dtype=float)
         self.zr = jnp.asarray(zr, dtype=float)
