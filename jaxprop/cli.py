@@ -512,8 +512,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     fit = sub.add_parser(
         "fit",
-        help="fit an L- or H-model to a bundled set or a data file",
-        description="Fit the L-model (or H-model) by constrained least squares. The pitch angle is fixed (from the "
+        help="fit an L-, H- or harmonic model to a bundled set or a data file",
+        description="Fit the L-model (or the H-model, or the harmonic lift/drag model of order K = 1..8, "
+        "harmonic-K) by constrained least squares. The pitch angle is fixed (from the "
         "data's P/D by eq. 6, or --pitch-ratio/--pitch-angle): the L-model depends on it only through phi - o_L and "
         "phi - o_D, so it can be fitted only with one offset fixed (--fit-pitch-angle --fix o_d=0).",
     )
@@ -527,7 +528,11 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument(
         "--accept-poor", action="store_true", help="accept a fit below the quality gate (reported as a warning, exit 0)"
     )
-    fit.add_argument("--model", default=None, help="model kind to fit: L (default) or H")
+    fit.add_argument(
+        "--model",
+        default=None,
+        help="model kind to fit: L (default), H or harmonic-K (K = 1..8; the four-quadrant model)",
+    )
     pitch = fit.add_mutually_exclusive_group()
     pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
     pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")

@@ -485,6 +485,25 @@ def test_harmonic_parametrisation_contains_the_l_model(default_fits):
     assert np.max(np.abs(r_h - r_l)) < 1e-12
 
 
+@pytest.mark.parametrize("order", [1, 3, 5])
+def test_harmonic_spectral_start_recovers_a_harmonic_source(order):
+    # The spectral start (Fourier projection of c_L, Fejér-Riesz factor of c_D) of a harmonic source of the same
+    # order is that source: c_L and c_D agree to 1e-9 at every angle (c_D bounded away from 0, so no lift is
+    # applied), and the factor's gauge is the parametrisation's (zi0 = 0, zr0 >= 0).
+    rng = np.random.default_rng(order)
+    zr = np.concatenate([[0.5], 0.05 * rng.standard_normal(order)])
+    zi = np.concatenate([[0.0], 0.05 * rng.standard_normal(order)])
+    source = jp.HarmonicModel(rng.standard_normal(order + 1), rng.standard_normal(order + 1), zr, zi, 0.6)
+    p = fitting.parametrisation(f"harmonic-{order}")
+    params = p._spectral(source, 0.6)
+    assert params["zr0"] >= 0 and "zi0" not in params
+    model = p.build({**params, "pitch_angle": 0.6})
+    beta = np.linspace(-np.pi, np.pi, 361)
+    want = np.asarray(jp.thrust_torque_to_lift_drag(*source.coefficients(beta), beta))
+    got = np.asarray(jp.thrust_torque_to_lift_drag(*model.coefficients(beta), beta))
+    assert np.max(np.abs(got - want)) < 1e-9
+
+
 def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     # The default harmonic-4 fit of B4-70 P/D 1.0 (whole circle, bollard anchors) against the four-quadrant bar
     # (fits/README.md): 0-50 deg rms C_T <= 0.025 and C_Q <= 0.006, full circle rms C_T <= 0.08 and C_Q <= 0.03,

@@ -215,16 +215,45 @@ class HarmonicParametrisation(Parametrisation):
 
     def starts(self, source_model, lift_drag, phi):
         # The L-model's starting points, each written exactly as a harmonic model (the L-model is the member with
-        # harmonics 0 and 2 only).
+        # harmonics 0 and 2 only); for a source model over the whole circle, also its projection (`_spectral`).
         from ..harmonic import HarmonicModel
 
-        out = []
+        out = [] if source_model is None else [self._spectral(source_model, phi)]
         for start in LParametrisation().starts(source_model, lift_drag, phi):
             h = HarmonicModel.from_lmodel(LModel(**start, pitch_angle=phi), order=max(self.order, 2))
             arrays = [np.asarray(x, dtype=float)[: self.order + 1] for x in (h.a, h.b, h.zr, h.zi)]
             # Orders below 2 cannot hold the L-model's second harmonics: the truncation is only a start.
             out.append(self._params_of(*arrays))
         return out
+
+    def _spectral(self, model, phi) -> dict[str, float]:
+        """The source's lift and drag projected on order K: c_L by its truncated Fourier series, c_D by the
+        Fejér–Riesz factor of its truncated series (lifted to stay positive) taken with all roots inside the unit
+        circle. Near the unconstrained whole-circle optimum, where the L-model's starts (harmonics 0 and 2 only)
+        can leave the solver in a local minimum with bollard errors of several percent."""
+        k_max, n = self.order, 1024
+        alpha = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+        beta = phi - alpha
+        c_t, c_q = (np.asarray(x, dtype=float) for x in model.coefficients(beta))
+        c_l, c_d = (np.asarray(x) for x in thrust_torque_to_lift_drag(c_t, c_q, beta))
+        f_l, f_d = np.fft.fft(c_l) / n, np.fft.fft(c_d) / n
+        a = np.concatenate([[f_l[0].real], 2.0 * f_l[1 : k_max + 1].real])
+        b = np.concatenate([[0.0], -2.0 * f_l[1 : k_max + 1].imag])
+        # p(alpha) = sum_{|k| <= K} p_k e^{ik alpha}; lifted so that its minimum is 5 % of its mean (roots off the
+        # circle, a well-conditioned factor), then z^K p(z) = c^2 h(z) h*(1/z) with h's roots inside the circle.
+        p = np.concatenate([np.conj(f_d[1 : k_max + 1][::-1]), f_d[: k_max + 1]])
+        values = np.real(np.exp(1j * np.outer(alpha, np.arange(-k_max, k_max + 1))) @ p)
+        p[k_max] += max(0.0, 0.05 * max(p[k_max].real, 1e-3) - values.min())
+        if k_max == 0:
+            h = np.asarray([np.sqrt(p[0].real)], dtype=complex)
+        else:
+            roots = np.roots(p[::-1])
+            inside = roots[np.argsort(np.abs(roots))][:k_max]
+            h = np.poly(inside)[::-1]  # lowest power first
+            lifted = np.real(np.exp(1j * np.outer(alpha, np.arange(-k_max, k_max + 1))) @ p)
+            h *= np.sqrt(np.mean(lifted) / np.mean(np.abs(np.polyval(h[::-1], np.exp(1j * alpha))) ** 2))
+        h *= np.exp(-1j * np.angle(h[0]))  # the phase c_D does not see: z_0 real and >= 0
+        return self._params_of(a, b, h.real, h.imag)
 
     def _params_of(self, a, b, zr, zi) -> dict[str, float]:
         k = range(self.order + 1)
