@@ -1,0 +1,61 @@
+"""Export fitted models for other tools: tables (beta, open water, Fourier), C99 code, an FMI 2.0 FMU.
+
+`export(model_or_source, format, path, **options)` dispatches to the per-format functions below; every file is
+written atomically through `jaxprop._io` (never half-written; a directory as the target is refused). Formats and
+their use in the target tools: docs/export.md. Conventions: docs/conventions.md.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ._tables import (
+    BETA_TABLE_FORMAT as BETA_TABLE_FORMAT,
+    FOURIER_FORMAT as FOURIER_FORMAT,
+    OPEN_WATER_FORMAT as OPEN_WATER_FORMAT,
+    ImportedTable as ImportedTable,
+    TabulatedModel as TabulatedModel,
+    export_beta_table as export_beta_table,
+    export_fourier as export_fourier,
+    export_open_water as export_open_water,
+    fourier_coefficients as fourier_coefficients,
+    read_beta_table as read_beta_table,
+    read_fourier_table as read_fourier_table,
+    read_open_water_table as read_open_water_table,
+)
+
+__all__ = [
+    "BETA_TABLE_FORMAT",
+    "FORMATS",
+    "FOURIER_FORMAT",
+    "OPEN_WATER_FORMAT",
+    "ImportedTable",
+    "TabulatedModel",
+    "export",
+    "export_beta_table",
+    "export_fourier",
+    "export_open_water",
+    "fourier_coefficients",
+    "read_beta_table",
+    "read_fourier_table",
+    "read_open_water_table",
+]
+
+_WRITERS = {
+    "beta-table": export_beta_table,
+    "open-water": export_open_water,
+    "fourier": export_fourier,
+}
+
+#: The format names `export` accepts.
+FORMATS: tuple[str, ...] = tuple(_WRITERS)
+
+
+def export(model_or_source: Any, format: str, path: str | Path, **options: Any) -> Any:
+    """Export `model_or_source` (a model, `Propeller`, `Thruster` or any source of `jaxprop.sources.resolve`) in
+    `format` (one of `FORMATS`) to `path`; `options` are the keyword arguments of the per-format function
+    (`export_beta_table`, ...). Returns what that function returns (the path written)."""
+    if format not in _WRITERS:
+        raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
+    return _WRITERS[format](model_or_source, path, **options)

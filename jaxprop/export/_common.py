@@ -1,0 +1,162 @@
+"""What every exporter shares: turning a model, propeller, thruster or source into a model, and describing it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import re
+from pathlib import Path
+from typing import Any
+
+import equinox as eqx
+import jax
+import numpy as np
+
+from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
+from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
+from ..harmonic import HarmonicModel
+from ..propeller import Propeller
+from ..thruster import Thruster
+
+#: The coefficient conventions every exported table states in its metadata (docs/conventions.md).
+CONVENTION = {
+    "beta": "atan2(v_a, s 0.7 pi n D), s = +1 right-handed, -1 left-handed; degrees in *_deg fields",
+    "thrust": "T = 0.5 rho C_T (v_a^2 + (0.7 pi n D)^2) pi D^2 / 4, positive pushing the vessel ahead",
+    "torque": "Q = s 0.5 rho C_Q (v_a^2 + (0.7 pi n D)^2) pi D^3 / 4 about the shaft axis (right-hand rule)",
+    "ahead": "C_T > 0 and C_Q > 0 in ahead running (0 < beta < 90 deg)",
+    "open_water": "J = v_a / (n D) = 0.7 pi tan(beta), K = C (pi / 8) (J^2 + (0.7 pi)^2), eta_0 = J K_T / (2 pi K_Q)",
+    "section": f"0.7 R (blade speed factor 0.7 pi = {BLADE_SPEED_FACTOR!r}, torque arm 2/0.7 = {TORQUE_ARM!r})",
+    "reference": "docs/conventions.md, docs/export.md",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """What an exporter works on: the coefficient `model`, and the `propeller` and `thruster` if one was given."""
+
+    model: CoefficientModel
+    propeller: Propeller | None
+    thruster: Thruster | None
+    label: str
+
+
+def resolve_target(model_or_source: Any, scaling: str = "plain") -> Target:
+    """A `Target` from a `CoefficientModel`, a `Propeller`, a `Thruster`, a `jaxprop.sources.Source` or anything
+    `jaxprop.sources.resolve` accepts (a bundled name, `paper`, a fit result .json, a Fourier .csv). A source that is
+    data (samples, open-water tables, polynomials) is refused with a ValueError that says what to give instead."""
+    if isinstance(model_or_source, Thruster):
+        return Target(model_or_source.propeller.model, model_or_source.propeller, model_or_source, "Thruster")
+    if isinstance(model_or_source, Propeller):
+        return Target(model_or_source.model, model_or_source, None, "Propeller")
+    if isinstance(model_or_source, CoefficientModel):
+        return Target(model_or_source, None, None, type(model_or_source).__name__)
+    from ..sources import Source, resolve
+
+    if not isinstance(model_or_source, str | Source):
+        raise ValueError(
+            "model_or_source must be a CoefficientModel, Propeller, Thruster or a source name/path, got "
+            f"{type(model_or_source).__name__}"
+        )
+    source = resolve(model_or_source, scaling=scaling)  # type: ignore[arg-type]
+    return Target(source.model("export"), None, None, source.text)
+
+
+def describe_model(model: CoefficientModel) -> dict[str, Any]:
+    """A JSON-ready description of a model: its kind and parameters (angles in radians)."""
+    if isinstance(model, LModel):
+        names = ("cl_max", "cd_min", "cd_max", "o_l", "o_d", "pitch_angle")
+        return {"kind": "L", "params": {k: float(getattr(model, k)) for k in names}}
+    if isinstance(model, HModel):
+        return {"kind": "H", "params": {k: float(getattr(model, k)) for k in ("cl_max", "cd_max", "pitch_angle")}}
+    if isinstance(model, HarmonicModel):
+        return {"kind": "harmonic", "params": model.to_json()}
+    if isinstance(model, FourierModel):
+        return {"kind": "O", "harmonics": model.harmonics}
+    if isinstance(model, ScaledModel):
+        return {
+            "kind": "scaled",
+            "thrust_factor": float(model.thrust_factor),
+            "torque_factor": float(model.torque_factor),
+            "model": describe_model(model.model),
+        }
+    return {"kind": type(model).__name__}
+
+
+def model_summary(model: CoefficientModel) -> str:
+    """One line naming the model, for comment headers."""
+    d = describe_model(model)
+    if d["kind"] == "scaled":
+        return f"scaled (k_T = {d['thrust_factor']!r}, k_Q = {d['torque_factor']!r}) {model_summary(model.model)}"
+    if d["kind"] in ("L", "H"):
+        params = ", ".join(f"{k} = {v!r}" for k, v in d["params"].items())
+        return f"{d['kind']}-model ({params})"
+    if d["kind"] == "harmonic":
+        return f"harmonic model of order {d['params']['order']}"
+    if d["kind"] == "O":
+        return f"O-model (Fourier series, K = {d['harmonics']})"
+    return d["kind"]
+
+
+def check_number(name: str, value: Any, low: float | None = None, high: float | None = None,
+                 strict_low: bool = False) -> float:  # fmt: skip
+    """`value` as a float: a finite real number (not a boolean) within the bounds; a ValueError names `name`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    value = float(value)
+    if low is not None and (value <= low if strict_low else value < low):
+        raise ValueError(f"{name} must be {'>' if strict_low else '>='} {low:g}, got {value:g}")
+    if high is not None and value > high:
+        raise ValueError(f"{name} must be <= {high:g}, got {value:g}")
+    return value
+
+
+def check_integer(name: str, value: Any, low: int, high: int) -> int:
+    """`value` as an int in [low, high] (not a boolean); a ValueError names `name`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= int(value) <= high:
+        raise ValueError(f"{name} must be a whole number from {low} to {high}, got {value!r}")
+    return int(value)
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    """`value` if it is one of `choices`; a ValueError names `name` and lists them."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(repr(c) for c in choices)}, got {value!r}")
+    return value
+
+
+_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,62}$")
+
+
+def check_identifier(name: str, value: Any) -> str:
+    """`value` if it is a C identifier (letters, digits, '_', not starting with a digit, at most 63 characters)."""
+    if not isinstance(value, str) or not _IDENTIFIER.match(value):
+        raise ValueError(f"{name} must be a C identifier (letters, digits and '_', not starting with a digit), "
+                         f"got {value!r}")  # fmt: skip
+    return value
+
+
+def check_target(path: Any, name: str = "path") -> Path:
+    """`path` as a Path, refused before any work if it is an existing directory (as `jaxprop._io` would refuse it
+    at the end: an IsADirectoryError, an OSError)."""
+    if not isinstance(path, str | Path) or str(path) == "":
+        raise ValueError(f"{name} must be a file name, got {path!r}")
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{name} {path}: is a directory; give a file name")
+    return path
+
+
+def evaluate(model: CoefficientModel, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`(C_T, C_Q)` of `model` at advance angles `beta` (radians) as float64 NumPy arrays."""
+    c_t, c_q = _coefficients_jit(model, np.asarray(beta, dtype=float))
+    return np.asarray(c_t, dtype=float), np.asarray(c_q, dtype=float)
+
+
+# One compilation per model type and sample count (eager dispatch would compile every operation separately).
+_coefficients_jit = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
+
+
+def precision() -> str:
+    """ "float64" if JAX runs in double precision (`jax_enable_x64`), else "float32": stated in every export."""
+    return "float64" if jax.config.read("jax_enable_x64") else "float32"
