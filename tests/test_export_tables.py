@@ -184,7 +184,7 @@ def test_published_scaling_matches_the_bundled_published_csv(models, tmp_path):
 
 def test_fourier_exact_and_projected(kinds, tmp_path):
     harmonic = kinds["harmonic"]
-    a_t, b_t, a_q, b_q, exact = ex.fourier_coefficients(harmonic)
+    a_t, _, a_q, _, exact = ex.fourier_coefficients(harmonic)
     assert bool(exact) and a_t.size == harmonic.order + 2
     assert np.array_equal(a_q, np.asarray(harmonic.fourier_coefficients()[2]))
     # The L-model is exactly harmonics 0..3; the FFT of samples gives the same to rounding (independent oracle).
