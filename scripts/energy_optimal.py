@@ -14,10 +14,14 @@ Models (all scaled to the T200's 16 V bollard thrust and torque, Remark 1):
   K4  the harmonic lift/drag model of order 4 fitted to that series over the whole circle
       (fits/results/harmonic-4/b4-70-pd1.4.json).
 
-    .venv/bin/python scripts/energy_optimal.py [--quick] [--out DIR] [--models L,O,H,1Q,K4] [--cases surge,planar]
+    .venv/bin/python scripts/energy_optimal.py [--quick | --grids quick,full] [--starts N] [--out DIR]
+        [--models L,O,H,1Q,K4] [--cases surge,planar]
 
-Writes DIR/energy_optimal.json (every number below), DIR/<case>_trajectories.png, DIR/<case>_convergence.png, and
-prints a table. Default DIR: out/energy_optimal.
+Each (case, grid, model) is solved from N starts: the hand-made one (accelerate, then brake) and N - 1 random
+perturbations of it (seeded, so runs repeat). Writes DIR/energy_optimal.json (every number below),
+DIR/<case>_trajectories.png and DIR/<case>_convergence.png (first grid, first start), and prints a table per run and
+a summary: per method, how many starts converged and to which energies (best, median, worst), and how many reached
+the best energy found for that model by any method to 0.5 %. Default DIR: out/energy_optimal.
 """
 
 from __future__ import annotations
@@ -57,6 +61,32 @@ def models() -> dict[str, jp.CoefficientModel]:
         "1Q": OpenWaterExtension.fit_to(o_model),
         "K4": jp.load_fit(ROOT / "fits" / "results" / "harmonic-4" / f"{SET}.json"),
     }
+
+
+def perturbed_starts(z0: np.ndarray, count: int, seed: int = 0) -> list[np.ndarray]:
+    """The hand-made start and `count - 1` random perturbations (normal, 0.15 of the voltage range, clipped)."""
+    rng = np.random.default_rng(seed)
+    out = [np.asarray(z0, dtype=float)]
+    for _ in range(count - 1):
+        out.append(np.clip(z0 + 0.15 * rng.standard_normal(z0.shape), -1.0, 1.0))
+    return out
+
+
+def summary_rows(results: dict) -> list[str]:
+    """Per (case, grid, model, method): converged starts, their energies, and how many found the model's best."""
+    rows = []
+    for case_name, c in results["cases"].items():
+        for grid, g in c["grids"].items():
+            for label, runs in g["models"].items():
+                energies = [r["energy_J"] for start in runs for r in start.values() if r["converged"]]
+                best = min(energies) if energies else float("nan")
+                for method in runs[0]:
+                    e = np.asarray([start[method]["energy_J"] for start in runs if start[method]["converged"]])
+                    near = int(np.sum(np.abs(e - best) <= 0.005 * abs(best))) if e.size else 0
+                    text = f"{e.min():.2f} / {np.median(e):.2f} / {e.max():.2f}" if e.size else "-"
+                    rows.append(f"| {case_name} | {grid} | {label} | {method} | {e.size}/{len(runs)} | {text} "
+                                f"| {near}/{len(runs)} |")  # fmt: skip
+    return rows
 
 
 def case(name: str, quick: bool) -> dict:
@@ -121,61 +151,79 @@ def solve(problem: Manoeuvre, z0: np.ndarray, quick: bool) -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="coarser control grid (about 4x faster)")
+    parser.add_argument("--quick", action="store_true", help="coarser control grid only (about 4x faster)")
+    parser.add_argument("--grids", default=None, help="control grids to run, e.g. quick,full (default: full)")
+    parser.add_argument("--starts", type=int, default=1, help="starts per problem (1: the hand-made one)")
     parser.add_argument("--out", default=str(ROOT / "out" / "energy_optimal"))
     parser.add_argument("--models", default="L,O,H,1Q,K4")
     parser.add_argument("--cases", default="surge,planar")
     args = parser.parse_args()
+    grids = (args.grids or ("quick" if args.quick else "full")).split(",")
+    if set(grids) - {"quick", "full"} or args.starts < 1:
+        raise SystemExit("energy_optimal.py: --grids takes quick and/or full, --starts a positive integer")
     all_models = models()
     chosen = args.models.split(",")
     unknown = sorted(set(chosen) - set(all_models))
     if unknown:
         raise SystemExit(f"energy_optimal.py: unknown models {unknown} (choose from {sorted(all_models)})")
     out = Path(args.out)
-    results: dict = {"set": SET, "quick": args.quick, "cases": {}}
+    results: dict = {"set": SET, "grids": grids, "starts": args.starts, "cases": {}}
     rows = []
     for case_name in args.cases.split(","):
-        spec = case(case_name, args.quick)
-        results["cases"][case_name] = {"label": spec["label"], "models": {}}
-        trajectories, histories = {}, {}
-        for label in chosen:
-            thrusters = [Thruster.t200(all_models[label], handedness=h) for h in spec["hands"]]
-            problem = Manoeuvre(
-                spec["vehicle"],
-                thrusters,
-                spec["target"],
-                horizon=spec["horizon"],
-                intervals=spec["intervals"],
-                substeps=spec["substeps"],
-                penalty=1.0,
-                pose_scale=0.05,
-                speed_scale=0.05,
-            )
-            start = time.perf_counter()
-            solved = solve(problem, spec["z0"], args.quick)
-            print(f"[{case_name} {label}: {time.perf_counter() - start:.0f} s]", file=sys.stderr)
-            results["cases"][case_name]["models"][label] = solved
-            # Written after every model (atomically), so that a long run leaves its results so far.
-            atomic_write_text(out / "energy_optimal.json", dumps_strict(results, indent=1))
-            trajectories[label] = problem.rollout(np.asarray(solved["newton-tr"]["x"]))
-            for method, r in solved.items():
-                histories[f"{label} {method}"] = r["grad_norms"]
-                rows.append((case_name, label, method, r))
-        plots.manoeuvre_figure(trajectories, out / f"{case_name}_trajectories.png", spec["label"] + " (Newton)")
-        plots.convergence_figure(histories, out / f"{case_name}_convergence.png", spec["label"])
+        results["cases"][case_name] = {"grids": {}}
+        for grid in grids:
+            quick = grid == "quick"
+            spec = case(case_name, quick)
+            entry = {"label": spec["label"], "intervals": spec["intervals"], "substeps": spec["substeps"]}
+            entry["models"] = {}
+            results["cases"][case_name]["grids"][grid] = entry
+            trajectories, histories = {}, {}
+            for label in chosen:
+                thrusters = [Thruster.t200(all_models[label], handedness=h) for h in spec["hands"]]
+                problem = Manoeuvre(
+                    spec["vehicle"],
+                    thrusters,
+                    spec["target"],
+                    horizon=spec["horizon"],
+                    intervals=spec["intervals"],
+                    substeps=spec["substeps"],
+                    penalty=1.0,
+                    pose_scale=0.05,
+                    speed_scale=0.05,
+                )
+                entry["models"][label] = []
+                for k, z0 in enumerate(perturbed_starts(spec["z0"], args.starts)):
+                    start = time.perf_counter()
+                    solved = solve(problem, z0, quick)
+                    print(f"[{case_name} {grid} {label} start {k}: {time.perf_counter() - start:.0f} s]",
+                          file=sys.stderr)  # fmt: skip
+                    entry["models"][label].append(solved)
+                    # Written after every run (atomically), so that a long run leaves its results so far.
+                    atomic_write_text(out / "energy_optimal.json", dumps_strict(results, indent=1))
+                    for method, r in solved.items():
+                        rows.append((case_name, grid, label, k, method, r))
+                    if k == 0 and grid == grids[0]:
+                        trajectories[label] = problem.rollout(np.asarray(solved["newton-tr"]["x"]))
+                        for method, r in solved.items():
+                            histories[f"{label} {method}"] = r["grad_norms"]
+            if grid == grids[0]:
+                plots.manoeuvre_figure(trajectories, out / f"{case_name}_trajectories.png",
+                                       spec["label"] + " (Newton)")  # fmt: skip
+                plots.convergence_figure(histories, out / f"{case_name}_convergence.png", spec["label"])
     atomic_write_text(out / "energy_optimal.json", dumps_strict(results, indent=1))
-    header = (
-        "| case | model | method | iterations | evaluations | status | quadratic | energy (J) | |grad| "
-        "| max terminal error |"
-    )
-    print(header)
-    print("|" + "---|" * 10)
-    for case_name, label, method, r in rows:
+    print("| case | grid | model | start | method | iterations | evaluations | status | quadratic | energy (J) "
+          "| |grad| | max terminal error |")  # fmt: skip
+    print("|" + "---|" * 12)
+    for case_name, grid, label, k, method, r in rows:
         terminal = max(r["pose_error"], r["final_speed"])
         print(
-            f"| {case_name} | {label} | {method} | {r['iterations']} | {r['evaluations']} | {r['status']} "
-            f"| {r['quadratic']} | {r['energy_J']:.2f} | {r['grad_norm']:.1e} | {terminal:.1e} |"
+            f"| {case_name} | {grid} | {label} | {k} | {method} | {r['iterations']} | {r['evaluations']} "
+            f"| {r['status']} | {r['quadratic']} | {r['energy_J']:.2f} | {r['grad_norm']:.1e} | {terminal:.1e} |"
         )
+    print()
+    print("| case | grid | model | method | converged | energy best / median / worst (J) | at the model's best |")
+    print("|" + "---|" * 7)
+    print("\n".join(summary_rows(results)))
     print(f"wrote {out / 'energy_optimal.json'} and figures in {out}")
     return 0
 
