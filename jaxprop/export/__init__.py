@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ._c import export_c as export_c, generate_c as generate_c
 from ._tables import (
     BETA_TABLE_FORMAT as BETA_TABLE_FORMAT,
     FOURIER_FORMAT as FOURIER_FORMAT,
@@ -34,9 +35,11 @@ __all__ = [
     "TabulatedModel",
     "export",
     "export_beta_table",
+    "export_c",
     "export_fourier",
     "export_open_water",
     "fourier_coefficients",
+    "generate_c",
     "read_beta_table",
     "read_fourier_table",
     "read_open_water_table",
@@ -46,6 +49,7 @@ _WRITERS = {
     "beta-table": export_beta_table,
     "open-water": export_open_water,
     "fourier": export_fourier,
+    "c": export_c,
 }
 
 #: The format names `export` accepts.
