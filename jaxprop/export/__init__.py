@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ._c import export_c as export_c, generate_c as generate_c
+from ._fmu import export_fmu as export_fmu, fmi_headers_folder as fmi_headers_folder
 from ._tables import (
     BETA_TABLE_FORMAT as BETA_TABLE_FORMAT,
     FOURIER_FORMAT as FOURIER_FORMAT,
@@ -36,8 +37,10 @@ __all__ = [
     "export",
     "export_beta_table",
     "export_c",
+    "export_fmu",
     "export_fourier",
     "export_open_water",
+    "fmi_headers_folder",
     "fourier_coefficients",
     "generate_c",
     "read_beta_table",
@@ -50,6 +53,7 @@ _WRITERS = {
     "open-water": export_open_water,
     "fourier": export_fourier,
     "c": export_c,
+    "fmu": export_fmu,
 }
 
 #: The format names `export` accepts.
