@@ -258,3 +258,21 @@ def test_bad_input(models, tmp_path):
     with pytest.raises(ValueError, match="K_Q_astern"):
         ex.read_open_water_table(tmp_path / "ow.csv")
     assert not list(tmp_path.glob("a.*"))  # nothing half-written
+
+
+def test_cli_runner(models, tmp_path, capsys):
+    """`jaxprop export` as its own parser and runner (jaxprop/export/_cli.py): the file it writes is the library's."""
+    import argparse
+
+    from jaxprop.export import _cli
+
+    parser = argparse.ArgumentParser(prog="jaxprop export")
+    _cli.add_arguments(parser)
+    out = tmp_path / "b.csv"
+    args = parser.parse_args(["b4-70-pd1.0", "--format", "fourier", "--out", str(out), "--scaling", "published"])
+    assert _cli.run(args) == 0
+    assert capsys.readouterr().out.strip() == f"wrote {out}"
+    back = jp.data.read_fourier_csv(out, scaling="published")
+    assert np.allclose(np.asarray(back.a_t), np.asarray(models["O"].a_t), rtol=1e-15, atol=0)
+    with pytest.raises(ValueError, match="--diameter"):
+        _cli.run(parser.parse_args(["paper", "--format", "c", "--out", str(tmp_path / "p.c")]))
