@@ -1,0 +1,365 @@
+"""The inverse thrust map: the shaft speed, and the steady-state motor voltage, that give a demanded thrust.
+
+Conventions (docs/conventions.md): n in rev/s (signed), v_a in m/s, T in N, voltage V in V and current i in A signed
+like n, powers in W. The facts used here are those of docs/derivations.md, "Inverse thrust map" and "Monotonicity
+criterion":
+
+* `T(n, v_a)` is strictly increasing in the section speed `x = s 0.7 pi D n` (s = +1 right-handed, -1 left-handed)
+  wherever `g(beta) = 2 C_T cos(beta) - C_T'(beta) sin(beta) > 0`, with `g(0) = 2 C_T(0) > 0` and
+  `g(pi) = -2 C_T(pi) > 0`, so `n -> T(n, v_a)` is a bijection of the real line and `T(n, v_a) = T*` has exactly one
+  root. A model with `g < 0` somewhere (every Wageningen series) is refused: some demands have several roots.
+* Homogeneity of degree 2 gives the start and the bracket in closed form. At x = 0 the thrust is
+  `F0 = v_a^2 C_T(+-90 deg)` (times `0.5 rho A`), so the sign of the root is the sign of `T* - T(0, v_a)`; the
+  parabola through `(0, F0)` with the slope `F0' = -v_a C_T'(+-90 deg)` and the curvature of the far field
+  (`C_T(0) x^2` ahead, `C_T(180 deg) x^2` astern) is exact at v_a = 0 (`n = sign(T) sqrt(|T| / (0.5 rho A k^2
+  |C_T(0 or 180 deg)|))`, k = 0.7 pi D) and at `T* = T(0, v_a)` (n = 0). Its root starts the iteration.
+* Each step solves the same kind of parabola at the current point (the slope `dT/dx` from one forward-mode
+  evaluation, the far-field curvature): a Newton step to first order, and bounded by `sqrt(|residual| / |C_T|)` where
+  the slope is small (near an inflection of T(n), where the fitted models keep g just above 0, a plain Newton step
+  would jump far). The root stays bracketed (`T(x) - T*` changes sign across `[lo, hi]`); a step that leaves the
+  bracket is replaced by bisection.
+* Derivatives by the implicit function theorem: `dn/dT* = 1 / (dT/dn)`, `dn/dv_a = -(dT/dv_a) / (dT/dn)` and,
+  for the propeller's parameters theta, `dn/dtheta = -(dT/dtheta) / (dT/dn)` (a custom JVP: nothing is
+  differentiated through the iterations, and higher derivatives follow by differentiating the rule).
+
+**The origin** (T* = v_a = 0). The root is n = 0, where `dT/dn = 0`: along v_a = 0, n ~ sign(T*) sqrt|T*|, so
+`dn/dT*` is unbounded there (+inf from both sides). jaxprop returns the value n = 0 and, **by convention, zero
+derivatives** wherever `dT/dn` is exactly 0 at the root: at T* = v_a = 0, and inside the origin disk of
+docs/conventions.md ("The origin"), where T is identically 0 (|T*| below about `0.5 rho A sqrt(tiny) |C_T|`: 1e-154
+in float64, 1e-19 in float32, times the propeller's `0.5 rho A`). This matches the propeller's own convention (all
+derivatives of T are 0 there) and keeps a gradient finite; just outside, the derivative is the true
+`1 / (dT/dn)`, finite and growing like `|T*|^(-1/2)` (e.g. `dn/dT*` = 1.7e3 rev/s/N at T* = 1e-8 N for the paper's
+L-model with D = 0.1 m). A controller that needs a bounded slope near zero thrust should regularise its demand.
+
+**Refusal.** Before solving, the propeller's model is checked (once per distinct model, cached): `g(beta) >= 0` for all
+beta by `jaxprop.constraints.monotonicity` (14400 angles refined by Newton steps). A model with `g < 0` somewhere
+raises a ValueError naming the model and the angle. This runs on the host whenever the model's parameters are
+concrete, which includes `jax.jit(lambda T, v: shaft_speed(prop, T, v))` (checked once, at tracing). When the model
+itself is traced (passed through `eqx.filter_jit`, `vmap` over models, `grad` with respect to its parameters), the
+check runs inside the computation on 3600 angles (0.1 deg) and a violation raises equinox's runtime error
+(`eqx.error_if`) with the same message but no angle; a dip of g below 0 narrower than 0.1 deg could pass it.
+Origin smoothing (`Propeller(..., origin_radius > 0)`) is refused: it breaks homogeneity, and monotonicity in general
+(docs/derivations.md, "Homogeneity and the origin").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+from jax.typing import ArrayLike
+
+from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
+from .coefficients import CoefficientModel
+from .constraints import monotonicity, monotonicity_criterion
+from .kinematics import angular_velocity
+from .propeller import Propeller
+from .thruster import Thruster
+
+Array = jnp.ndarray
+
+__all__ = ["ThrustSetpoint", "check_invertible", "shaft_speed", "voltage_for_thrust"]
+
+#: Iteration cap of the solver. The iteration stops earlier once every point has converged (residual within a few
+#: rounding errors of the thrust evaluation); 60 steps cover the bundled fits whose g dips to 1e-4 (slow, roughly
+#: linear convergence near an inflection of T(n)), in float32 and float64.
+MAX_STEPS = 60
+#: Residual tolerance in units of the machine epsilon, relative to `|T*| + max|C_T| r^2` (the size of the terms of the
+#: thrust evaluation, whose rounding bounds what any root can achieve).
+_TOLERANCE_ULPS = 8.0
+#: Angles of the in-graph monotonicity check (traced models only).
+_TRACED_SAMPLES = 3600
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Refusal of models that are not monotone
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _describe(model: CoefficientModel) -> str:
+    inner = getattr(model, "model", None)
+    if isinstance(inner, CoefficientModel):  # ScaledModel: name what it scales
+        return f"{type(model).__name__}({_describe(inner)})"
+    return type(model).__name__
+
+
+def _is_traced(tree: Any) -> bool:
+    return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(tree))
+
+
+@functools.lru_cache(maxsize=64)
+def _host_margin(model: CoefficientModel) -> tuple[float, float]:
+    """`(min g, beta_deg)` of a concrete model, cached by value (models hash and compare by value)."""
+    # Evaluated now even while a jit is tracing around the call (the model's parameters are constants there).
+    with jax.ensure_compile_time_eval():
+        # In the default float dtype: a float32 model under float64 would mix dtypes in the angle grid.
+        canonical = jax.tree.map(
+            lambda a: jnp.asarray(a, dtype=float) if jnp.issubdtype(jnp.asarray(a).dtype, jnp.floating) else a, model
+        )
+        report = monotonicity(canonical)
+    return report.thrust_margin, report.thrust_worst_beta_deg
+
+
+def _refusal(model: CoefficientModel, where: str) -> str:
+    return (
+        f"shaft_speed: the {_describe(model)} model is not monotone in shaft speed: g(beta) = 2 C_T cos(beta) - "
+        f"C_T'(beta) sin(beta) < 0 {where}, so some thrust demands have several shaft speeds (docs/derivations.md, "
+        "'Inverse thrust map'). Fit a monotone L-, H- or harmonic model (jaxprop fit) and invert that."
+    )
+
+
+def check_invertible(propeller: Propeller) -> float:
+    """Check on the host that `propeller`'s thrust is strictly monotone in n, so that `shaft_speed` has one answer.
+
+    Returns the margin `min over beta of g(beta)` (dimensionless, >= 0). Raises a ValueError naming the model and
+    the advance angle where `g < 0` (or where it is NaN), or if the propeller has origin smoothing. The model's
+    parameters must be concrete (not traced); results are cached per distinct model.
+    """
+    if not isinstance(propeller, Propeller):
+        raise TypeError(f"shaft_speed: propeller must be a Propeller, got {type(propeller).__name__}")
+    if propeller.origin_radius > 0:
+        raise ValueError(
+            f"shaft_speed: the propeller has origin smoothing (origin_radius = {propeller.origin_radius} m/s), which "
+            "breaks the homogeneity the inverse relies on and in general its monotonicity; invert the unsmoothed "
+            "propeller (propeller.smoothed(0.0))"
+        )
+    if _is_traced(propeller.model):
+        raise ValueError("check_invertible: the propeller's model is traced; call it outside jit/vmap/grad")
+    margin, beta_deg = _host_margin(propeller.model)
+    if not (np.isfinite(margin) and margin >= 0):
+        raise ValueError(_refusal(propeller.model, f"at beta = {beta_deg:.2f} deg (min g = {margin:.4g})"))
+    return margin
+
+
+def _traced_check(model: CoefficientModel, n: Array, dtype) -> Array:
+    """`n`, with an equinox runtime error if g < 0 on a grid of angles (for traced models; see the module)."""
+    beta = jnp.linspace(-jnp.pi, jnp.pi, _TRACED_SAMPLES, endpoint=False, dtype=dtype)
+    g_min = jnp.min(monotonicity_criterion(model, beta))
+    return eqx.error_if(n, ~(g_min >= 0), _refusal(model, "on a grid of 0.1 deg"))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The solver, in the section speed x = s 0.7 pi D n and the normalised thrust tau = T / (0.5 rho A)
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _direction_constants(model: CoefficientModel, dtype) -> tuple[Array, Array]:
+    """C_T and dC_T/dbeta at beta = 0, 180, 90, -90 deg (one small evaluation per call)."""
+    c = jnp.asarray([1.0, -1.0, 0.0, 0.0], dtype)
+    s = jnp.asarray([0.0, 0.0, 1.0, -1.0], dtype)
+    # The tangent of the unit circle (-sin, cos) gives the derivative in beta.
+    value, slope = jax.jvp(lambda c, s: model.coefficients_cs(c, s)[0], (c, s), (-s, c))
+    return value, slope
+
+
+def _parabola_step(residual: Array, slope: Array, c_ahead: Array, c_astern: Array) -> Array:
+    """The root nearest 0 of `slope d + c d^2 = residual`, c the far-field curvature on the side the step goes
+    (`C_T(0) > 0` for residual >= 0, `C_T(180 deg) < 0` otherwise, so `c residual >= 0` and the root is real).
+
+    Equal to the Newton step `residual / slope` to first order; where the slope is small it tends to
+    `sign(residual) sqrt(|residual| / |c|)` instead of jumping far. 0 where slope and residual are both 0.
+    """
+    curvature = jnp.where(residual >= 0, c_ahead, c_astern)
+    slope = jnp.maximum(slope, 0.0)
+    den = slope + jnp.sqrt(jnp.maximum(slope * slope + 4.0 * curvature * residual, 0.0))
+    positive = den > 0
+    return jnp.where(positive, 2.0 * residual / jnp.where(positive, den, 1.0), 0.0)
+
+
+def _solve_section_speed(model: CoefficientModel, tau: Array, y: Array) -> Array:
+    """The x with `r^2 C_T(beta) = tau` at the axial component y (both broadcast, one dtype)."""
+    value, slope = _direction_constants(model, tau.dtype)
+    c_ahead, c_astern = value[0], value[1]
+    up = y >= 0
+    f0 = y * y * jnp.where(up, value[2], value[3])
+    df0 = -y * jnp.where(up, slope[2], slope[3])
+    x = _parabola_step(tau - f0, df0, c_ahead, c_astern)
+    # The root is >= 0 iff tau >= T(0, y): monotonicity.
+    ahead = tau >= f0
+    inf = jnp.asarray(jnp.inf, tau.dtype)
+    lo = jnp.where(ahead, 0.0, -inf)
+    hi = jnp.where(ahead, inf, 0.0)
+    c_max = jnp.max(jnp.abs(value))
+    ulps = _TOLERANCE_ULPS * jnp.finfo(tau.dtype).eps
+    y2 = y * y
+    abs_tau = jnp.abs(tau)
+
+    def thrust_and_slope(x):
+        return jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (jnp.ones_like(x),))
+
+    def step(state):
+        i, x, lo, hi, _ = state
+        f, fx = thrust_and_slope(x)
+        residual = tau - f
+        lo = jnp.where(residual >= 0, jnp.maximum(lo, x), lo)
+        hi = jnp.where(residual <= 0, jnp.minimum(hi, x), hi)
+        candidate = x + _parabola_step(residual, fx, c_ahead, c_astern)
+        inside = (candidate >= lo) & (candidate <= hi)
+        # A step can only leave the bracket past a finite end (it goes towards the root), so the bisection is
+        # defined; the guard keeps x if rounding ever says otherwise.
+        finite = jnp.isfinite(lo) & jnp.isfinite(hi)
+        x_next = jnp.where(inside, candidate, jnp.where(finite, 0.5 * (lo + hi), x))
+        converged = jnp.abs(residual) <= ulps * (abs_tau + c_max * (x * x + y2))
+        # A converged point keeps the x whose residual was measured.
+        x_next = jnp.where(converged, x, x_next)
+        return i + 1, x_next, lo, hi, jnp.all(converged)
+
+    def not_done(state):
+        i, _, _, _, done = state
+        return (i < MAX_STEPS) & ~done
+
+    _, x, _, _, _ = lax.while_loop(not_done, step, (0, x, lo, hi, jnp.asarray(False)))
+    return x
+
+
+@eqx.filter_custom_jvp
+def _shaft_speed(propeller: Propeller, thrust: Array, v_a: Array) -> Array:
+    k = BLADE_SPEED_FACTOR * propeller.diameter
+    tau = thrust / (0.5 * propeller.rho * propeller.disk_area)
+    tau, y = jnp.broadcast_arrays(tau, v_a)
+    x = _solve_section_speed(propeller.model, tau, y)
+    return rotation_sign(propeller.handedness) * x / k
+
+
+@_shaft_speed.def_jvp
+def _shaft_speed_jvp(primals, tangents):
+    propeller, thrust, v_a = primals
+    t_prop, t_thrust, t_va = tangents
+    n = _shaft_speed(propeller, thrust, v_a)
+
+    def residual(p, t, v):
+        return p.thrust(n, v) - t
+
+    # dT/dn at the root, and the change of the residual T(n, v_a; theta) - T* at fixed n.
+    dt_dn = jax.jvp(lambda n: propeller.thrust(n, v_a), (n,), (jnp.ones_like(n),))[1]
+    _, d_residual = eqx.filter_jvp(residual, (propeller, thrust, v_a), (t_prop, t_thrust, t_va))
+    if d_residual is None:
+        return n, jnp.zeros_like(n)
+    d_residual = jnp.broadcast_to(d_residual, n.shape).astype(n.dtype)
+    # Where dT/dn = 0 (the origin, and the origin disk, where T is identically 0) the slope is unbounded: the
+    # module's convention is a zero derivative (double `where`, no 1/0).
+    flat = dt_dn == 0
+    dn = jnp.where(flat, 0.0, -d_residual / jnp.where(flat, 1.0, dt_dn))
+    return n, dn
+
+
+def _working_dtype(*arrays: Any):
+    dtype = jnp.result_type(*arrays)
+    return dtype if jnp.issubdtype(dtype, jnp.floating) else jnp.result_type(float)
+
+
+def shaft_speed(propeller: Propeller, thrust: ArrayLike, v_a: ArrayLike) -> Array:
+    """The shaft speed n (rev/s, signed) at which `propeller` gives the thrust `thrust` (N) at advance speed `v_a`
+    (m/s): the unique root of `propeller.thrust(n, v_a) = thrust`.
+
+    Broadcasts `thrust` against `v_a`; works under `jit`, `vmap`, `grad`, `jacfwd`/`jacrev` and `hessian`, with
+    derivatives (also with respect to the propeller's parameters) by the implicit function theorem. Either
+    handedness (a left-handed propeller gives ahead thrust at n < 0). The dtype is that of the inputs and the
+    propeller together (float32 inputs with a float32 propeller stay float32).
+
+    Accuracy: the thrust at the returned n equals `thrust` to within 8 machine epsilons of
+    `|thrust| + max|C_T| 0.5 rho A r^2` (the rounding of one thrust evaluation), r the section inflow speed at the
+    root; measured in tests/test_inverse.py. Finite everywhere it is defined (finite inputs whose r^2 does not
+    overflow): at thrust = 0, at v_a = 0 and across n = 0. At thrust = v_a = 0 the value is n = 0 with zero
+    derivatives (a convention: `dn/dT` is unbounded there; see the module docstring, "The origin").
+
+    Raises a ValueError if the model is not monotone in n (`g(beta) < 0` somewhere: an O-model from Wageningen
+    data, say), naming the model and the angle, or if the propeller has origin smoothing (module docstring,
+    "Refusal", for the behaviour with traced models).
+    """
+    if not isinstance(propeller, Propeller):
+        raise TypeError(f"shaft_speed: propeller must be a Propeller, got {type(propeller).__name__}")
+    dtype = _working_dtype(thrust, v_a, propeller.diameter, propeller.rho)
+    thrust = jnp.asarray(thrust, dtype)
+    v_a = jnp.asarray(v_a, dtype)
+    traced = _is_traced(propeller.model)
+    if traced:
+        if propeller.origin_radius > 0:
+            check_invertible(propeller)  # raises: origin smoothing is refused before anything is traced
+    else:
+        check_invertible(propeller)
+    n = _shaft_speed(propeller, thrust, v_a)
+    if traced:
+        n = _traced_check(propeller.model, n, dtype)
+    return n
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The thruster: the steady-state voltage for a thrust
+# ---------------------------------------------------------------------------------------------------------------
+
+
+class ThrustSetpoint(eqx.Module):
+    """The steady state of a thruster that gives a demanded thrust (`voltage_for_thrust`). A pytree of arrays of
+    the broadcast shape of (thrust, v_a); every field is signed as in docs/conventions.md.
+
+    Fields:
+        thrust: the demanded thrust T in N.
+        v_a: the advance speed in m/s.
+        shaft_speed: n in rev/s with `T(n, v_a) = thrust`.
+        torque: the propeller torque Q in N m at (n, v_a).
+        voltage: the motor voltage V in V at which dn/dt = 0: `V = k omega + R i`.
+        current: the armature current i in A: `k i = Q + tau_f(omega)` (motor torque balances propeller torque and
+            friction).
+        electrical_power: `V i` in W drawn from the supply (< 0 when braking regeneratively).
+        shaft_power: `Q omega` in W delivered to the propeller.
+        copper_power: `i^2 R` in W; friction_power: `tau_f omega` in W. `electrical = copper + friction + shaft`.
+        within_limit: True where `|V| <= max_voltage` of the motor (the setpoint is reachable).
+    """
+
+    thrust: Array
+    v_a: Array
+    shaft_speed: Array
+    torque: Array
+    voltage: Array
+    current: Array
+    electrical_power: Array
+    shaft_power: Array
+    copper_power: Array
+    friction_power: Array
+    within_limit: Array
+
+    def to_json(self) -> dict[str, Any]:
+        """The fields as plain numbers (scalars) or nested lists (arrays)."""
+        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
+
+
+def voltage_for_thrust(thruster: Thruster, thrust: ArrayLike, v_a: ArrayLike) -> ThrustSetpoint:
+    """The steady-state motor voltage, current and powers at which `thruster` gives `thrust` (N) at advance speed
+    `v_a` (m/s).
+
+    `n = shaft_speed(thruster.propeller, thrust, v_a)`, then the torque balance of docs/conventions.md with
+    dn/dt = 0: `k i = Q(n, v_a) + tau_f(omega)` and `V = k omega + R i`. Broadcasts, and works under `jit`, `vmap`
+    and `grad` like `shaft_speed` (the same refusals and the same convention at thrust = v_a = 0, where the
+    derivatives of n are 0). The voltage is not clipped: `within_limit` says whether `|V| <= max_voltage`.
+    """
+    if not isinstance(thruster, Thruster):
+        raise TypeError(f"voltage_for_thrust: thruster must be a Thruster, got {type(thruster).__name__}")
+    prop, motor = thruster.propeller, thruster.motor
+    n = shaft_speed(prop, thrust, v_a)
+    thrust = jnp.broadcast_to(jnp.asarray(thrust, n.dtype), n.shape)
+    v_a = jnp.broadcast_to(jnp.asarray(v_a, n.dtype), n.shape)
+    omega = angular_velocity(n)
+    torque = prop.torque(n, v_a)
+    friction = motor.friction_torque(omega)
+    current = (torque + friction) / motor.torque_constant
+    voltage = motor.torque_constant * omega + motor.resistance * current
+    return ThrustSetpoint(
+        thrust=thrust,
+        v_a=v_a,
+        shaft_speed=n,
+        torque=torque,
+        voltage=voltage,
+        current=current,
+        electrical_power=voltage * current,
+        shaft_power=torque * omega,
+        copper_power=current * current * motor.resistance,
+        friction_power=friction * omega,
+        within_limit=jnp.abs(voltage) <= motor.max_voltage,
+    )
