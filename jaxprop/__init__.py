@@ -5,8 +5,22 @@ setting: enable float64 yourself with `jax.config.update("jax_enable_x64", True)
 you need it (fitting, Hessian checks, comparisons to 1e-12).
 """
 
-from . import constraints as constraints, data as data, fitting as fitting, kinematics as kinematics, sources as sources
+from . import (
+    bollard as bollard,
+    constraints as constraints,
+    data as data,
+    export as export,
+    fitting as fitting,
+    kinematics as kinematics,
+    sources as sources,
+)
 from ._conventions import QUADRANT_NAMES as QUADRANT_NAMES
+from .bollard import (
+    AsymmetricScaledModel as AsymmetricScaledModel,
+    BollardFit as BollardFit,
+    fit_bollard as fit_bollard,
+    nearest_reference as nearest_reference,
+)
 from .coefficients import (
     CoefficientModel as CoefficientModel,
     FourierModel as FourierModel,

@@ -657,6 +657,15 @@ def build_parser() -> argparse.ArgumentParser:
             help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
         )
         cmd.set_defaults(func=func)
+
+    from .export import _cli as export_cli
+
+    exp = sub.add_parser(
+        "export",
+        help="write a model as a beta table, open-water table, Fourier table, C code or an FMU (docs/export.md)",
+    )
+    export_cli.add_arguments(exp)
+    exp.set_defaults(func=export_cli.run)
     return parser
 
 

@@ -26,6 +26,7 @@ from jax.typing import ArrayLike
 
 from ._checks import check_nonnegative, check_positive
 from ._conventions import rotation_sign
+from .bollard import fit_bollard
 from .coefficients import CoefficientModel, ScaledModel
 from .kinematics import angular_velocity
 from .propeller import Propeller, bollard_correction
@@ -42,6 +43,9 @@ T200_KV_RPM_PER_V = 741.0
 T200_RESISTANCE = 0.47
 #: The 16 V full-throttle forward bollard point: shaft speed in rev/s, thrust in N, current in A.
 T200_BOLLARD_16V = {"n": 3533.445 / 60.0, "thrust": 51.436227, "current": 23.83, "voltage": 16.0}
+#: The 16 V full-throttle reverse bollard point (magnitudes): shaft speed in rev/s, thrust in N, current in A.
+T200_BOLLARD_16V_REVERSE = {"n": 3464.71333333333 / 60.0, "thrust": 39.907929, "current": 24.2983333333333,
+                            "voltage": 16.0}  # fmt: skip
 
 
 class DCMotor(eqx.Module):
@@ -140,6 +144,7 @@ class Thruster(eqx.Module):
         inertia: float = 2.0e-5,
         viscous_friction: float = 1.0e-5,
         max_voltage: float = 16.0,
+        astern: bool = False,
     ) -> Thruster:
         """A Blue Robotics T200-class thruster: D = 76 mm and the DC-equivalent motor of its published bollard
         tests (Kv = 741 rev/min/V, R = 0.47 ohm), fresh water.
@@ -149,6 +154,10 @@ class Thruster(eqx.Module):
         propeller torque is what the motor delivers there, `k i - tau_f` at the measured 23.83 A. The rotor inertia
         and the friction are not published: the defaults (2e-5 kg m^2, 1e-5 N m s/rad, about 1 % of the torque at
         full speed) are estimates; pass measured values when you have them.
+
+        With `astern=True` as well, the correction is asymmetric (`jaxprop.bollard.AsymmetricScaledModel`): the
+        16 V full-throttle reverse point (n = -57.7 rev/s, 39.91 N, 24.30 A) is matched too, thrust and torque, so
+        both bollard pulls are the measured ones whatever the reference model's astern/ahead ratio.
         """
         motor = DCMotor.from_kv(
             T200_KV_RPM_PER_V,
@@ -161,12 +170,22 @@ class Thruster(eqx.Module):
         if not correct:
             return thruster
         sign = rotation_sign(handedness)
-        n_max = sign * T200_BOLLARD_16V["n"]
-        omega = float(angular_velocity(n_max))
-        torque = sign * (
-            float(motor.torque_constant) * T200_BOLLARD_16V["current"] - abs(float(motor.friction_torque(omega)))
-        )
-        return thruster.with_bollard_correction(n_max, T200_BOLLARD_16V["thrust"], torque)
+
+        def point(rating: dict[str, float], direction: float) -> tuple[float, float, float]:
+            # Signed (n, T, Q) of a rated point; the motor's torque k i - tau_f is the propeller's at steady state.
+            n = direction * sign * rating["n"]
+            omega = float(angular_velocity(n))
+            shaft = float(motor.torque_constant) * rating["current"] - abs(float(motor.friction_torque(omega)))
+            return n, direction * rating["thrust"], direction * sign * shaft
+
+        n_max, thrust, torque = point(T200_BOLLARD_16V, 1.0)
+        if not astern:
+            return thruster.with_bollard_correction(n_max, thrust, torque)
+        n_rev, thrust_rev, torque_rev = point(T200_BOLLARD_16V_REVERSE, -1.0)
+        p = thruster.propeller
+        fitted = fit_bollard(p.model, [n_rev, n_max], [thrust_rev, thrust], diameter=float(p.diameter),
+                             rho=float(p.rho), handedness=p.handedness, torque=[torque_rev, torque])  # fmt: skip
+        return cls(Propeller(fitted.model, p.diameter, p.rho, p.handedness, p.origin_radius), motor)
 
     def with_bollard_correction(self, n_max: float, thrust: float, torque: float | None = None) -> Thruster:
         """This thruster with its propeller's C_T and C_Q scaled (the seed paper's Remark 1) so that at the shaft
