@@ -82,7 +82,11 @@ class Propeller(eqx.Module):
         """`0.5 rho A`, times the origin smoothing factor `r^2 / (r^2 + epsilon^2)` if epsilon > 0."""
         scale = 0.5 * self.rho * self.disk_area
         if self.origin_radius > 0:
-            scale = scale * r2 / (r2 + self.origin_radius**2)
+            # Where r^2 overflowed the factor is 1 (inf / inf would be NaN); the product is then +-inf as without
+            # smoothing. The double where keeps the derivative of the unused branch finite.
+            inf = jnp.isinf(r2)
+            safe = jnp.where(inf, 1.0, r2)
+            scale = scale * jnp.where(inf, 1.0, safe / (safe + self.origin_radius**2))
         return scale
 
     @property

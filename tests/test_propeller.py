@@ -264,11 +264,14 @@ def test_efficiency_near_the_origin_is_that_of_the_direction(models, kind):
 
 @pytest.mark.parametrize("kind", ["O", "H", "L", "scaled", "open-water"])
 @pytest.mark.parametrize(("dtype", "big"), [(jnp.float64, 1e200), (jnp.float32, 1e30)])
-def test_overflow_gives_signed_infinity(models, kind, dtype, big):
+@pytest.mark.parametrize("origin_radius", [0.0, 0.1])
+def test_overflow_gives_signed_infinity(models, kind, dtype, big, origin_radius):
     # Where T = 0.5 rho A r^2 C_T overflows, the result is +-inf with the sign of C_T(beta) (the model's own
-    # coefficients at beta = atan2, float64), likewise Q; never NaN (the L-model gave NaN: inf - inf).
+    # coefficients at beta = atan2, float64), likewise Q; never NaN (the L-model gave NaN: inf - inf; a smoothed
+    # origin gave NaN: its factor r^2 / (r^2 + eps^2) was inf / inf).
     model = _all_models(models)[kind]
-    prop = to_float32(jp.Propeller(model, 0.2)) if dtype == jnp.float32 else jp.Propeller(model, 0.2)
+    prop = jp.Propeller(model, 0.2, origin_radius=origin_radius)
+    prop = to_float32(prop) if dtype == jnp.float32 else prop
     n = np.array([big, -big, big, -big / 3, 0.3 * big])
     v_a = np.array([0.0, 0.0, big, 0.5 * big, -big])
     t, q = (np.asarray(a, dtype=float) for a in prop.thrust_torque(jnp.asarray(n, dtype), jnp.asarray(v_a, dtype)))
