@@ -80,7 +80,8 @@ def main() -> int:
         ROOT / "docs" / "figures" / "four_quadrant.png",
         "B4-70 P/D 1.4 over the whole circle",
     )  # fmt: skip
-    text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic) + order_section()
+    text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic) + weights_section(harmonic)
+    text += order_section()
     atomic_write_text(FITS / "README.md", text)
     # The parameter table also stands in the main README, between markers.
     main_readme = ROOT / "README.md"
@@ -95,6 +96,67 @@ def main() -> int:
             head, rest = current.split(begin, 1)
             atomic_write_text(main_readme, f"{head}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}")
     return 0 if all(r.success for _, r, _ in rows) else 1
+
+
+_H = jp.fitting.parametrisation(HARMONIC)
+#: The harmonic model's settings before they were chosen by the comparison below (the L-model's efficiency weight).
+FIRST_WEIGHTS = {"efficiency_weight": 1.25, "anchors": ((0.0, 100.0), (math.pi, 100.0)),
+                 "windows": ((-math.pi, math.pi, 1.0), (0.0, math.radians(50.0), 3.0))}  # fmt: skip
+
+
+def weights_section(harmonic: list) -> str:
+    """Why the harmonic model's weights are its defaults: the same batch with the first weights, and with the
+    defaults but no constraints, against the four-quadrant bar; and the set that misses, at a higher order."""
+    four_q = [e for e in SOURCES if jp.data.entry(e.partition(":")[0]).kind == "fourier"]
+    index = [SOURCES.index(s) for s in four_q]
+    runs = {
+        "defaults": [harmonic[i] for i in index],
+        "first weights (efficiency 1.25, anchors 100, 0-50 deg at 3)": jp.fit_batch(
+            four_q, FitConfig(model=HARMONIC, **FIRST_WEIGHTS), accept_poor=True
+        ),
+        "defaults without constraints": jp.fit_batch(
+            four_q, FitConfig(model=HARMONIC, constrained=False), accept_poor=True
+        ),
+    }
+    lines = [
+        "",
+        "### The weights, by comparison",
+        "",
+        f"`{HARMONIC}` on the {len(four_q)} four-quadrant sets with other settings (`scripts/regenerate_fits.py`):",
+        "",
+        "| settings | sets meeting the bar | worst bollard thrust [%] | worst bollard torque [%] | worst rms C_T 0-50 "
+        "| worst rms C_T circle |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, results in runs.items():
+        fq = [r.metrics.four_quadrant for r in results]
+        met = sum(r.success and all(v.passed for v in four_quadrant_quality(r).values()) for r in results)
+        thrust = max(max(abs(f.bollard_ahead_thrust_pct), abs(f.bollard_astern_thrust_pct)) for f in fq)
+        torque = max(max(abs(f.bollard_ahead_torque_pct), abs(f.bollard_astern_torque_pct)) for f in fq)
+        primary, circle = max(f.primary.rms_ct for f in fq), max(f.full_circle.rms_ct for f in fq)
+        lines.append(f"| {label} | {met} of {len(results)} | {thrust:.1f} | {torque:.1f} | {primary:.4f} "
+                     f"| {circle:.4f} |")  # fmt: skip
+    lines += [
+        "",
+        "The efficiency-shape terms pull against the bollard torque ahead (their weight was the L-model's 1.25 at "
+        "first), and light anchors leave the bollard points to the whole-circle residual; without the constraints "
+        "(monotone thrust, thrust zero first) the in-sample errors are smaller, which is the price of a model that "
+        "can be inverted and optimised.",
+    ]
+    misses = [s for s, r in zip(four_q, runs["defaults"], strict=True)
+              if not all(v.passed for v in four_quadrant_quality(r).values())]  # fmt: skip
+    for source in misses:
+        i = four_q.index(source)
+        free = runs["defaults without constraints"][i].metrics.four_quadrant.full_circle.rms_ct
+        k6 = jp.fit(source, model="harmonic-6", on_failure="return", accept_poor=True)
+        verdict = "meets" if all(v.passed for v in four_quadrant_quality(k6).values()) else "misses"
+        own = runs["defaults"][i].metrics.four_quadrant.full_circle.rms_ct
+        lines.append(
+            f"{source} misses with the defaults (full-circle rms C_T {own:.4f}): without the constraints it reaches "
+            f"{free:.4f}, and `harmonic-6` with the same weights {k6.metrics.four_quadrant.full_circle.rms_ct:.4f} "
+            f"({verdict} the bar)."
+        )
+    return "\n".join(lines) + "\n"
 
 
 def order_section() -> str:
@@ -143,7 +205,9 @@ def four_quadrant_section(l_rows, harmonic) -> str:
         "",
         "Both models measured over the whole circle against the data (0.25 deg grid): the L-model with the paper's",
         f"defaults (0-50 deg window) and the harmonic lift/drag model `{HARMONIC}` with its defaults (full circle,",
-        "0-50 deg at weight 3, bollard ahead and astern as anchors at weight 100). Bollard errors are (model - data) /",
+        f"0-50 deg at weight {_H.default_windows[1][2]:g}, bollard ahead and astern as anchors at weight "
+        f"{_H.default_anchors[0][1]:g}, efficiency-shape terms at {_H.default_efficiency_weight:g}). Bollard errors "
+        "are (model - data) /",
         "data in percent (> 0: too large a magnitude). The four-quadrant bar: bollard within +-2 %, 0-50 deg rms C_T",
         "<= 0.025 and C_Q <= 0.006, full circle rms C_T <= 0.08 and C_Q <= 0.03, the L bar's open-water limits, and",
         "the constraints. A value outside its limit is **bold**; first-quadrant sources cannot be judged in the",

@@ -478,7 +478,9 @@ def test_harmonic_parametrisation_contains_the_l_model(default_fits):
     params = {**{f"a{i}": a[i] for i in range(5)}, **{f"b{i}": b[i] for i in range(1, 5)},
               **{f"zr{i}": zr[i] for i in range(5)}, **{f"zi{i}": zi[i] for i in range(1, 5)},
               "pitch_angle": l_fit.params["pitch_angle"]}  # fmt: skip
-    config = FitConfig(model="harmonic-4", windows=((0.0, math.radians(50.0), 1.0),), anchors=())
+    config = FitConfig(
+        model="harmonic-4", windows=((0.0, math.radians(50.0), 1.0),), anchors=(), efficiency_weight=1.25
+    )
     data, _ = fitting.fit_data("b4-70-pd1.4", config)
     r_l = np.asarray(fitting.residuals(l_fit.params, data, FitConfig()))
     r_h = np.asarray(fitting.residuals(params, data, config))

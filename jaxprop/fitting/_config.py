@@ -59,7 +59,8 @@ class FitConfig:
     - `beta_range`: the window of the C_T, C_Q residuals, default (0, 50 deg).
     - `thrust_weight`, `torque_weight`: weights of the C_T and (2/0.7) C_Q residuals.
     - `efficiency_weight`: weight of the efficiency-shape residuals (0 switches them off); None takes the model's
-      default (1.25 for L; 0 for H, whose efficiency reaches 1 at zero thrust by construction).
+      default (1.25 for L; 0 for H, whose efficiency reaches 1 at zero thrust by construction; 0.25 for the
+      harmonic model).
     - `efficiency_points`: number of J points from 0 to 0.98 J(K_T = 0) of the data.
     - `constrained`: False gives the plain least-squares problem (no penalties, parameters used as they are).
     - `fixed`: parameters held at given values, e.g. `{"cd_min": 0.02}`.
@@ -68,12 +69,12 @@ class FitConfig:
     - `samples`: residual points in each beta window for model sources (Fourier series, polynomials).
     - `windows`: residual windows `(lo, hi, weight)` (radians), any number, the full circle included; None takes
       the model's default: `beta_range` at weight 1 for L and H (the paper's fit), the full circle plus 0-50 deg at
-      weight 3 for the harmonic model. A model source is sampled `samples` times in each window (overlaps add up);
+      weight 5 for the harmonic model. A model source is sampled `samples` times in each window (overlaps add up);
       a data point counts once, with the largest weight of the windows that hold it.
     - `quadrant_weights`: factors of the residual weights in the four quadrants (ahead, crash back, back, crash
       ahead: beta in [0, 90), [90, 180), [180, 270), [270, 360) deg).
     - `anchors`: extra residual points `(beta, weight)` (radians), e.g. bollard ahead (0) and astern (pi); None takes
-      the model's default (none for L and H, both bollard points at weight 100 for the harmonic model). At an
+      the model's default (none for L and H, both bollard points at weight 3000 for the harmonic model). At an
       anchor thrust and torque count by their relative errors alike. For data, the samples at an anchor's angle
       count again with its weight.
     - `max_steps`: Levenberg-Marquardt steps per start; `rtol`, `atol`: its tolerances.

@@ -181,14 +181,17 @@ class HarmonicParametrisation(Parametrisation):
     of order K in alpha (`a0..aK`, `b1..bK`), c_D = |sum_k z_k e^{i k alpha}|^2 (`zr0..zrK`, `zi1..ziK`), passive
     by construction. `zi0 = 0` fixes the phase that c_D does not see, and `zr0 >= 0` the sign (canonical form).
 
-    Its defaults fit the whole circle: residuals over -180..180 deg plus 0-50 deg at weight 3, bollard ahead and
-    astern as anchors at weight 100, the efficiency-shape terms at 1.25 and the same penalties as the L-model
-    (monotone thrust, thrust zero before torque zero)."""
+    Its defaults fit the whole circle: residuals over -180..180 deg plus 0-50 deg at weight 5, bollard ahead and
+    astern as anchors at weight 3000, the efficiency-shape terms at 0.25 and the same penalties as the L-model
+    (monotone thrust, thrust zero before torque zero). The weights are a measured compromise (fits/README.md,
+    "Four quadrants and bollard"): the efficiency-shape terms pull against the bollard torque (at the L-model's
+    1.25 the bollard torque ahead missed by up to 13 %), and lighter anchors leave the bollard points to the
+    whole-circle residual, which a monotone order-4 model cannot follow there within 2 %."""
 
-    default_efficiency_weight = 1.25
+    default_efficiency_weight = 0.25
     zero_order_margin = 0.0
-    default_windows = ((-np.pi, np.pi, 1.0), (0.0, math.radians(50.0), 3.0))
-    default_anchors = ((0.0, 100.0), (np.pi, 100.0))
+    default_windows = ((-np.pi, np.pi, 1.0), (0.0, math.radians(50.0), 5.0))
+    default_anchors = ((0.0, 3000.0), (np.pi, 3000.0))
     overparametrised = True
 
     def __init__(self, order: int):
