@@ -73,6 +73,9 @@ MAX_STEPS = 60
 #: Residual tolerance in units of the machine epsilon, relative to `|T*| + max|C_T| r^2` (the size of the terms of the
 #: thrust evaluation, whose rounding bounds what any root can achieve).
 _TOLERANCE_ULPS = 8.0
+#: Unrolled steps before the convergence test (float64, float32); see `_solve_section_speed`.
+_FIXED_STEPS = 5
+_FIXED_STEPS_FLOAT32 = 3
 #: Angles of the in-graph monotonicity check (traced models only).
 _TRACED_SAMPLES = 3600
 
@@ -193,8 +196,7 @@ def _solve_section_speed(model: CoefficientModel, tau: Array, y: Array) -> Array
     def thrust_and_slope(x):
         return jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (jnp.ones_like(x),))
 
-    def step(state):
-        i, x, lo, hi, _ = state
+    def step(x, lo, hi):
         f, fx = thrust_and_slope(x)
         residual = tau - f
         lo = jnp.where(residual >= 0, jnp.maximum(lo, x), lo)
@@ -207,14 +209,25 @@ def _solve_section_speed(model: CoefficientModel, tau: Array, y: Array) -> Array
         x_next = jnp.where(inside, candidate, jnp.where(finite, 0.5 * (lo + hi), x))
         converged = jnp.abs(residual) <= ulps * (abs_tau + c_max * (x * x + y2))
         # A converged point keeps the x whose residual was measured.
-        x_next = jnp.where(converged, x, x_next)
-        return i + 1, x_next, lo, hi, jnp.all(converged)
+        return jnp.where(converged, x, x_next), lo, hi, converged
+
+    # A fixed number of steps, unrolled into one elementwise kernel: enough for a model whose g stays well above 0
+    # (measured: 5 in float64, 3 in float32 for the fits in fits/); then, only while some point has not converged
+    # (near an inflection of T(n), where convergence is slow), more steps up to MAX_STEPS.
+    fixed = _FIXED_STEPS_FLOAT32 if jnp.finfo(tau.dtype).bits <= 32 else _FIXED_STEPS
+    for _ in range(fixed):
+        x, lo, hi, _ = step(x, lo, hi)
+
+    def body(state):
+        i, x, lo, hi, _ = state
+        x, lo, hi, converged = step(x, lo, hi)
+        return i + 1, x, lo, hi, jnp.all(converged)
 
     def not_done(state):
         i, _, _, _, done = state
         return (i < MAX_STEPS) & ~done
 
-    _, x, _, _, _ = lax.while_loop(not_done, step, (0, x, lo, hi, jnp.asarray(False)))
+    _, x, _, _, _ = lax.while_loop(not_done, body, (fixed, x, lo, hi, jnp.asarray(False)))
     return x
 
 
@@ -247,6 +260,11 @@ def _shaft_speed_jvp(primals, tangents):
     flat = dt_dn == 0
     dn = jnp.where(flat, 0.0, -d_residual / jnp.where(flat, 1.0, dt_dn))
     return n, dn
+
+
+# Compiled once per model structure, dtype and shape, so that eager calls do not dispatch the iteration op by op
+# (under an outer jit it is inlined).
+_shaft_speed_jit = eqx.filter_jit(_shaft_speed)
 
 
 def _working_dtype(*arrays: Any):
@@ -284,7 +302,7 @@ def shaft_speed(propeller: Propeller, thrust: ArrayLike, v_a: ArrayLike) -> Arra
             check_invertible(propeller)  # raises: origin smoothing is refused before anything is traced
     else:
         check_invertible(propeller)
-    n = _shaft_speed(propeller, thrust, v_a)
+    n = _shaft_speed_jit(propeller, thrust, v_a)
     if traced:
         n = _traced_check(propeller.model, n, dtype)
     return n
