@@ -187,3 +187,16 @@ def test_t200_astern_matches_both_bollard_points(paper_l, handedness):
     assert float(t.propeller.thrust(-s * rev["n"], 0.0)) == pytest.approx(-rev["thrust"], rel=1e-10)
     assert t.steady_speed(-s * 16.0) == pytest.approx(-s * rev["n"], rel=0.01)
     assert t.steady_speed(s * 16.0) == pytest.approx(s * fwd["n"], rel=0.01)
+
+
+def test_monotonicity_criterion_of_the_blend(paper_l, skewed):
+    # docs/derivations.md, "Asymmetric bollard correction": g_F = k g + (k_ahead - k_astern)/2 C_T sin^2(beta),
+    # against the forward-mode criterion of the corrected model, to 1e-12 on a grid of the circle.
+    from jaxprop.constraints import monotonicity_criterion
+
+    beta = jnp.linspace(-np.pi, np.pi, 721)
+    g = np.asarray(monotonicity_criterion(paper_l, beta, 0))
+    c_t = np.asarray(paper_l.coefficients(beta)[0])
+    k = 0.7 + 0.1 * np.cos(np.asarray(beta))
+    want = k * g + 0.5 * (0.8 - 0.6) * c_t * np.sin(np.asarray(beta)) ** 2
+    assert np.allclose(np.asarray(monotonicity_criterion(skewed, beta, 0)), want, rtol=0, atol=1e-12)
