@@ -9,8 +9,9 @@ The model is the L-model fitted to B4-70 P/D 1.4 (fits/results/b4-70-pd1.4.json)
    the best of R rounds after a warm-up, `block_until_ready` inside the timing. Printed: the time per point of each
    and the ratio inverse/forward throughput.
 2. Accuracy across the (T, v_a) plane: the round trip `T(shaft_speed(T, v_a), v_a) - T` on a polar grid that covers
-   every ratio T / v_a^2 (both signs of each), relative to `|T|` and to `|T| + 0.5 rho A max|C_T| r^2` (the size of
-   the terms of one thrust evaluation, which bounds what rounding allows), the thrust evaluated in float64.
+   every ratio T / v_a^2 (both signs of each), relative to `max(|T|, 0.5 rho A v_a^2)` and to
+   `|T| + 0.5 rho A max|C_T| r^2` (the size of the terms of one thrust evaluation, which bounds what rounding
+   allows), the thrust evaluated in float64.
 
 `--smoke` runs tiny sizes (for CI: it keeps the script working, the numbers mean nothing).
 """
@@ -91,11 +92,11 @@ def accuracy(prop64: jp.Propeller, prop: jp.Propeller, samples: int, dtype) -> d
     c_max = float(jnp.max(jnp.abs(inverse._direction_constants(prop64.model, jnp.float64)[0])))
     r2 = v_a**2 + (0.7 * np.pi * DIAMETER * n) ** 2
     err = np.abs(back - thrust)
-    nonzero = thrust != 0
+    dynamic = np.maximum(np.abs(thrust), half_rho_a * v_a**2)
     return {
         "points": int(thrust.size),
         "all_finite": bool(np.all(np.isfinite(n))),
-        "max_rel_error_of_T": float(np.max(err[nonzero] / np.abs(thrust[nonzero]))),
+        "max_rel_error_of_T": float(np.max(np.divide(err, dynamic, out=err.copy(), where=dynamic > 0))),
         "max_rel_error_of_terms": float(np.max(err / (np.abs(thrust) + half_rho_a * c_max * r2))),
     }
 
@@ -121,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     acc = accuracy(prop64, prop, samples, dtype)
     print(
         f"accuracy, {acc['points']} (T, v_a) points, both signs, T/v_a^2 from 0 to inf: all finite "
-        f"{acc['all_finite']}, max |T(n) - T| / |T| = {acc['max_rel_error_of_T']:.2e}, "
+        f"{acc['all_finite']}, max |T(n) - T| / max(|T|, 0.5 rho A v_a^2) = {acc['max_rel_error_of_T']:.2e}, "
         f"/ (|T| + 0.5 rho A max|C_T| r^2) = {acc['max_rel_error_of_terms']:.2e}"
     )
     if args.smoke:
