@@ -37,6 +37,8 @@ def propellers(models):
         "scaled_o": jp.Propeller(jp.ScaledModel(jp.ScaledModel(o, 1.1, 0.9), 0.8, 1.3), D, RHO),
         "smoothed": jp.Propeller(lm, D, RHO, origin_radius=0.05),
         "t200": Thruster.t200(lm).propeller,
+        # Ahead and astern factors blended by cos(beta): written as the Fourier series it exactly is.
+        "t200_astern": Thruster.t200(harmonic, astern=True).propeller,
     }
 
 
@@ -91,7 +93,7 @@ def magnitudes(prop, n, v_a):
 
 
 @pytest.mark.parametrize(
-    "name", ["l_right", "l_left", "h", "o_right", "o_left", "harmonic", "scaled_o", "smoothed", "t200"]
+    "name", ["l_right", "l_left", "h", "o_right", "o_left", "harmonic", "scaled_o", "smoothed", "t200", "t200_astern"]
 )
 def test_c_agrees_with_jax(propellers, library, name):
     prop = propellers[name]

@@ -7,7 +7,8 @@ The generated functions mirror the single-pass forms of the JAX code operation b
 * O-models (`FourierModel`): `CoefficientModel.scaled_coefficients` through `kinematics.polar_unit` and the
   angle-addition recurrence of `coefficients.fourier_series` (the same dependency tree of complex products);
 * harmonic models: `HarmonicModel.scaled_coefficients` with its Fourier coefficients in beta computed once here;
-* `ScaledModel`: the factors applied to the inner model's result, innermost first.
+* `ScaledModel`: the factors applied to the inner model's result, innermost first;
+* `bollard.AsymmetricScaledModel`: the Fourier series it exactly is (one harmonic more than its inner model's).
 
 No branch on the sign of n: the only conditionals are the origin disk `r^2 <= sqrt(DBL_MIN)` (T, Q and every
 derivative 0 there, docs/conventions.md, "The origin") and the rescaling where `r^2` overflows, as in JAX.
@@ -23,6 +24,7 @@ import numpy as np
 
 from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM, check_handedness, rotation_sign
 from .._io import atomic_write_text
+from ..bollard import AsymmetricScaledModel
 from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
 from ..harmonic import HarmonicModel
 from ._common import check_identifier, check_number, check_target, model_summary, resolve_target
@@ -43,6 +45,14 @@ def _c(x: float) -> str:
 def _unwrap(model: CoefficientModel) -> tuple[CoefficientModel, list[tuple[float, float]]]:
     """The base model and the (k_T, k_Q) factors of the ScaledModels around it, innermost first."""
     factors = []
+    if isinstance(model, AsymmetricScaledModel):
+        # Its factors vary with beta: written as the Fourier series it exactly is (one harmonic more than the inner
+        # model's), if the inner model has one.
+        from ._tables import fourier_coefficients
+
+        a_t, b_t, a_q, b_q, exact = fourier_coefficients(model)
+        if exact:
+            model = FourierModel(a_t, b_t, a_q, b_q)
     while isinstance(model, ScaledModel):
         factors.append((float(model.thrust_factor), float(model.torque_factor)))
         model = model.model

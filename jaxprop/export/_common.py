@@ -14,6 +14,7 @@ import jax
 import numpy as np
 
 from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
+from ..bollard import AsymmetricScaledModel
 from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
 from ..harmonic import HarmonicModel
 from ..propeller import Propeller
@@ -80,6 +81,10 @@ def describe_model(model: CoefficientModel) -> dict[str, Any]:
             "torque_factor": float(model.torque_factor),
             "model": describe_model(model.model),
         }
+    if isinstance(model, AsymmetricScaledModel):
+        factors = ("thrust_ahead", "thrust_astern", "torque_ahead", "torque_astern")
+        return {"kind": "asymmetric-scaled", **{k: float(getattr(model, k)) for k in factors},
+                "model": describe_model(model.model)}  # fmt: skip
     return {"kind": type(model).__name__}
 
 
@@ -88,6 +93,10 @@ def model_summary(model: CoefficientModel) -> str:
     d = describe_model(model)
     if d["kind"] == "scaled":
         return f"scaled (k_T = {d['thrust_factor']!r}, k_Q = {d['torque_factor']!r}) {model_summary(model.model)}"
+    if d["kind"] == "asymmetric-scaled":
+        inner = model_summary(model.model)
+        return (f"asymmetric scaled (k_T = {d['thrust_ahead']!r} ahead, {d['thrust_astern']!r} astern; k_Q = "
+                f"{d['torque_ahead']!r} ahead, {d['torque_astern']!r} astern) {inner}")  # fmt: skip
     if d["kind"] in ("L", "H"):
         params = ", ".join(f"{k} = {v!r}" for k, v in d["params"].items())
         return f"{d['kind']}-model ({params})"

@@ -23,6 +23,7 @@ from jax.typing import ArrayLike
 
 from .._conventions import BLADE_SPEED_FACTOR
 from .._io import atomic_write_text, dumps_strict, read_json
+from ..bollard import AsymmetricScaledModel
 from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
 from ..harmonic import HarmonicModel
 from ._common import (
@@ -411,7 +412,38 @@ def _exact_fourier(model: CoefficientModel) -> list[np.ndarray] | None:
             return None
         k_t, k_q = float(model.thrust_factor), float(model.torque_factor)
         return [k_t * inner[0], k_t * inner[1], k_q * inner[2], k_q * inner[3]]
+    if isinstance(model, AsymmetricScaledModel):
+        # k(beta) C(beta) with k = m + d cos(beta): one harmonic more, exactly (cos b cos kb and cos b sin kb are
+        # half sums of the neighbouring harmonics).
+        inner = _exact_fourier(model.model)
+        if inner is None:
+            return None
+        out = []
+        for (ahead, astern), (a, b) in (((model.thrust_ahead, model.thrust_astern), (inner[0], inner[1])),
+                                        ((model.torque_ahead, model.torque_astern), (inner[2], inner[3]))):  # fmt: skip
+            m, d = 0.5 * (float(ahead) + float(astern)), 0.5 * (float(ahead) - float(astern))
+            out += list(_times_cos_blend(a, b, m, d))
+        return out
     return None
+
+
+def _times_cos_blend(a: np.ndarray, b: np.ndarray, m: float, d: float) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients of `(m + d cos beta) (sum a_k cos k beta + b_k sin k beta)` (b_0 ignored)."""
+    size = a.size + 1
+    ca, cb = np.zeros(size), np.zeros(size)
+    ca[: a.size] += m * a
+    cb[: b.size] += m * b
+    cb[0] = 0.0
+    for k in range(a.size):
+        ca[k + 1] += 0.5 * d * a[k]
+        cb[k + 1] += 0.5 * d * (b[k] if k else 0.0)
+        if k == 0:
+            ca[1] += 0.5 * d * a[0]  # cos(-b) = cos(b): the k - 1 = -1 term lands on harmonic 1
+        else:
+            ca[k - 1] += 0.5 * d * a[k]
+            if k > 1:
+                cb[k - 1] += 0.5 * d * b[k]  # sin(0) = 0: nothing lands on b_0
+    return ca, cb
 
 
 def fourier_max_error(model: CoefficientModel, coef: Sequence[np.ndarray]) -> dict[str, float]:
