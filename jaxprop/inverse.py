@@ -28,8 +28,9 @@ derivatives** wherever `dT/dn` is exactly 0 at the root: at T* = v_a = 0, and in
 docs/conventions.md ("The origin"), where T is identically 0 (|T*| below about `0.5 rho A sqrt(tiny) |C_T|`: 1e-154
 in float64, 1e-19 in float32, times the propeller's `0.5 rho A`). This matches the propeller's own convention (all
 derivatives of T are 0 there) and keeps a gradient finite; just outside, the derivative is the true
-`1 / (dT/dn)`, finite and growing like `|T*|^(-1/2)` (e.g. `dn/dT*` = 1.7e3 rev/s/N at T* = 1e-8 N for the paper's
-L-model with D = 0.1 m). A controller that needs a bounded slope near zero thrust should regularise its demand.
+`1 / (dT/dn)`, finite and growing like `|T*|^(-1/2)` (e.g. `dn/dT*` = 1.69e4 rev/s/N at T* = 1e-8 N, v_a = 0 for
+the paper's L-model with D = 0.1 m). A controller that needs a bounded slope near zero thrust should regularise its
+demand.
 
 **Refusal.** Before solving, the propeller's model is checked (once per distinct model, cached): `g(beta) >= 0` for all
 beta by `jaxprop.constraints.monotonicity` (14400 angles refined by Newton steps). A model with `g < 0` somewhere
