@@ -102,10 +102,14 @@ def _softplus(x: Array) -> Array:
 def _saturate(x: Array, limit: Array, width: Array) -> Array:
     """The smooth clip c(x) of the module docstring: odd, strictly increasing, |c| < limit."""
 
-    def upper(y):  # exact for every y; free of cancellation for y >= 0
-        return limit - width * _softplus((limit - y) / width) + width * _softplus((-y - limit) / width)
+    def upper(y):
+        # Two forms of the same function (sp(a) = a + sp(-a)): the first is exactly 0 at y = 0, the second free of
+        # cancellation for y beyond the corner. Every branch here is the same analytic function, so the derivatives
+        # of the branch taken are the true ones.
+        far = width * _softplus((-y - limit) / width)
+        near = y - width * _softplus((y - limit) / width) + far
+        return jnp.where(y <= limit, near, limit - width * _softplus((limit - y) / width) + far)
 
-    # Both branches are the same analytic function, so the derivatives of the branch taken are the true ones.
     return jnp.where(x >= 0, upper(x), -upper(-x))
 
 
@@ -155,6 +159,11 @@ def _inverse_jvp(primals, tangents):
     inside = (u > -1.0) & (u < 1.0)
     safe = jnp.where(inside, slope, 1.0)
     return u, jnp.where(inside, (dv - dv_dp) / safe, jnp.zeros_like(u))
+
+
+# Compiled once per shape and dtype: called eagerly, the bisection loop would otherwise be traced again every time.
+_voltage_jit = jax.jit(_voltage)
+_inverse_jit = jax.jit(_inverse)
 
 
 class ESC(eqx.Module):
@@ -252,14 +261,14 @@ class ESC(eqx.Module):
         beyond +-1, the pulse widths outside 1100-1900 us, V continues into the smooth saturation).
         Elementwise; C-infinity in u and in the parameters."""
         check_finite("ESC.command_to_voltage: command", command)
-        return _voltage(self._params(), jnp.asarray(command))
+        return _voltage_jit(self._params(), jnp.asarray(command))
 
     __call__ = command_to_voltage
 
     def pwm_to_voltage(self, pwm_us: ArrayLike) -> Array:
         """The motor voltage in V at a pulse width in us (`command_to_voltage(pwm_to_command(pwm_us))`)."""
         check_finite("ESC.pwm_to_voltage: pwm_us", pwm_us)
-        return _voltage(self._params(), pwm_to_command(pwm_us))
+        return _voltage_jit(self._params(), pwm_to_command(pwm_us))
 
     def voltage_to_command(self, voltage: ArrayLike) -> Array:
         """The command u in [-1, 1] that gives the motor voltage `voltage` (V): the exact inverse of
@@ -273,7 +282,7 @@ class ESC(eqx.Module):
         maps to a command anywhere in the band. Found by bisection on [-1, 1] to the float spacing of the dtype.
         """
         check_finite("ESC.voltage_to_command: voltage", voltage)
-        return _inverse(self._params(), jnp.asarray(voltage))
+        return _inverse_jit(self._params(), jnp.asarray(voltage))
 
     def voltage_to_pwm(self, voltage: ArrayLike) -> Array:
         """The pulse width in us, within 1100-1900, that gives the motor voltage `voltage` (`voltage_to_command`)."""
@@ -500,6 +509,20 @@ def _start(u: np.ndarray, v: np.ndarray, supply: float) -> np.ndarray:
     return np.log(np.array([d, gains[0], gains[1]]))
 
 
+@eqx.filter_jit
+def _solve(start: Array, u: Array, v: Array, weight: Array, fixed: Array) -> tuple[Array, Array, Array]:
+    """Levenberg-Marquardt on log(d, g_f, g_r): residuals `weight (V(u) - v)`; `fixed` = (V_s, s, w)."""
+    supply, s, w = fixed[0], fixed[1], fixed[2]
+
+    def residuals(theta, _):
+        d, g_f, g_r = jnp.exp(theta)
+        return weight * (_voltage((supply, d, g_f, g_r, s, w), u) - v)
+
+    solver = optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12)
+    sol = optx.least_squares(residuals, solver, start, max_steps=256, throw=False)
+    return sol.value, sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
+
+
 def fit_esc(
     bench: BenchData | str | Path | None = None,
     supply_voltage: float = 16.0,
@@ -543,18 +566,16 @@ def fit_esc(
     supply = float(supply_voltage)
     start = _start(u, v, supply)
     s = smoothing_us / PWM_HALF_RANGE_US
-    fixed = (s, saturation_smoothing * supply)
-
-    def voltage(theta, x):
-        d, g_f, g_r = jnp.exp(theta)
-        return _voltage((supply, d, g_f, g_r, *fixed), x)
-
-    u_j, v_j = jnp.asarray(u), jnp.asarray(v)
-    solver = optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12)
-    sol = optx.least_squares(
-        lambda theta, _: voltage(theta, u_j) - v_j, solver, jnp.asarray(start), max_steps=256, throw=False
+    # Every row enters with weight 1 (fitted) or 0 (censored), so that test series of one length share one compiled
+    # solver.
+    theta, result, steps = _solve(
+        jnp.asarray(start),
+        jnp.asarray(u_all),
+        jnp.asarray(v_all),
+        jnp.asarray(fitted.astype(float)),
+        jnp.asarray([supply, s, saturation_smoothing * supply]),
     )
-    theta = np.asarray(sol.value)
+    theta = np.asarray(theta)
     if not np.all(np.isfinite(theta)):
         raise ValueError(f"fit_esc: the fit at {supply:g} V did not give finite parameters")
     d, g_f, g_r = (float(x) for x in np.exp(theta))
@@ -588,7 +609,7 @@ def fit_esc(
         measured_full_command_voltage=(measured_at(1100.0), measured_at(1900.0)),
         resistance=float(motor.resistance),
         torque_constant=float(motor.torque_constant),
-        converged=bool(sol.result == optx.RESULTS.successful),
-        steps=int(sol.stats["num_steps"]),
+        converged=bool(result),
+        steps=int(steps),
         source=source,
     )
