@@ -11,6 +11,7 @@ from . import (
     data as data,
     export as export,
     fitting as fitting,
+    inverse as inverse,
     kinematics as kinematics,
     sources as sources,
 )
@@ -44,6 +45,12 @@ from .fitting import (
     write_fit as write_fit,
 )
 from .harmonic import HarmonicModel as HarmonicModel
+from .inverse import (
+    ThrustSetpoint as ThrustSetpoint,
+    check_invertible as check_invertible,
+    shaft_speed as shaft_speed,
+    voltage_for_thrust as voltage_for_thrust,
+)
 from .kinematics import (
     advance_angle as advance_angle,
     advance_ratio_from_angle as advance_ratio_from_angle,

@@ -149,6 +149,14 @@ class Propeller(eqx.Module):
         r = jnp.where(positive, jnp.sqrt(jnp.where(positive, r2, 1.0)), 0.0)
         return self._scale(r2) * (r2 * r) * c_d
 
+    def shaft_speed(self, thrust: ArrayLike, v_a: ArrayLike) -> Array:
+        """The shaft speed n (rev/s) giving `thrust` (N) at advance speed `v_a` (m/s): the inverse thrust map,
+        unique for a model whose thrust is monotone in n (`jaxprop.inverse.shaft_speed`, which documents the
+        derivatives, the origin and the refusal of non-monotone models)."""
+        from .inverse import shaft_speed  # inverse builds on this module
+
+        return shaft_speed(self, thrust, v_a)
+
     def efficiency(self, n: ArrayLike, v_a: ArrayLike) -> Array:
         """Four-quadrant efficiency `eta = T v_a / (Q omega)` (the seed paper's eq. 13), dimensionless.
 

@@ -19,6 +19,8 @@ energy.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -30,6 +32,9 @@ from .bollard import fit_bollard
 from .coefficients import CoefficientModel, ScaledModel
 from .kinematics import angular_velocity
 from .propeller import Propeller, bollard_correction
+
+if TYPE_CHECKING:  # inverse builds on this module
+    from .inverse import ThrustSetpoint
 
 Array = jnp.ndarray
 
@@ -197,6 +202,13 @@ class Thruster(eqx.Module):
         )
         scaled = Propeller(ScaledModel(p.model, k_t, k_q), p.diameter, p.rho, p.handedness, p.origin_radius)
         return Thruster(scaled, self.motor)
+
+    def voltage_for_thrust(self, thrust: ArrayLike, v_a: ArrayLike) -> ThrustSetpoint:
+        """The steady state (voltage, current, shaft speed and powers, a `jaxprop.inverse.ThrustSetpoint`) that gives
+        `thrust` (N) at advance speed `v_a` (m/s); see `jaxprop.inverse.voltage_for_thrust`."""
+        from .inverse import voltage_for_thrust  # inverse builds on this module
+
+        return voltage_for_thrust(self, thrust, v_a)
 
     def shaft_acceleration(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> Array:
         """dn/dt in rev/s^2 at motor voltage V (V), shaft speed n (rev/s) and advance speed v_a (m/s)."""

@@ -8,3 +8,4 @@ bash scripts/setup.sh
 .venv/bin/python -m pytest
 # The benchmark is not a test: a tiny smoke run keeps it working.
 .venv/bin/python benchmarks/bench.py --smoke
+.venv/bin/python benchmarks/inverse_bench.py --smoke
