@@ -13,16 +13,17 @@ The construction (`ESC.command_to_voltage`), with softplus `sp(x) = log(1 + e^x)
   `x(u) = V_s (g_f z_f(u) - g_r z_r(u))`. d is the dead-band half-width, s the width of its rounded corners (both
   in units of u), g_f and g_r the forward and reverse gains. `x(0) = 0` exactly for any gains; `x'(u) = V_s (g_f
   sigmoid((u - d)/s) + g_r sigmoid((-u - d)/s)) > 0`, so x is strictly increasing; inside the band its slope is
-  about `2 sigmoid(-d/s)` of the slope outside, and for |u| - d >> s, `x = +-g V_s (|u| - d)` to within
-  `s e^(-d/s)`. With `g_f = g_r` x is odd; with d = 0 it is exactly linear (`sp(y) - sp(-y) = y`).
+  about `2 sigmoid(-d/s)` of the slope outside, and beyond the band `x = +-g V_s (|u| - d)` to within
+  `g V_s s (e^(-d/s) + e^(-(|u| - d)/s))`. With `g_f = g_r` x is odd, and with d = 0 too it is exactly linear,
+  `x = g V_s u` (`sp(y) - sp(-y) = y`).
 * Saturation: `V = c(x) = L - w sp((L - x)/w) + w sp((-x - L)/w)` for x >= 0 and `-c(-x)` for x < 0 (the same
   function, written without cancellation at large |x|), L = V_s the supply voltage, w its corner width in V.
   `c(0) = 0`, c is odd, `c'(x) = sigmoid((L - x)/w) - sigmoid((-x - L)/w) > 0`, and |c(x)| < L for every x: the
   ESC never exceeds its supply. At the corner `c(L) = L - w log 2`.
 
 Both stages are compositions of softplus, so V(u) is C-infinity (real analytic) with bounded derivatives of every
-order: `0 < V' <= max(g) V_s`, `|V''| <= max(g)^2 V_s / (4 s) + max(g)^2 V_s^2 / (4 w)`. Gradients and Hessians are
-finite everywhere, in float32 and float64, under jit and vmap.
+order: `0 < V' <= max(g) V_s` and `|V''| <= max(g) V_s / (4 s) + (max(g) V_s)^2 / (2 w)`. Gradients and Hessians
+are finite everywhere, in float32 and float64, under jit and vmap.
 
 The defaults and the fit (`fit_esc`) come from the Blue Robotics T200 bench test bundled as
 data/examples/thruster_t200_bench.csv (data/README.md).
