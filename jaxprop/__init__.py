@@ -9,6 +9,7 @@ from . import (
     bollard as bollard,
     constraints as constraints,
     data as data,
+    esc as esc,
     export as export,
     fitting as fitting,
     inverse as inverse,
@@ -32,6 +33,7 @@ from .coefficients import (
     lift_drag_to_thrust_torque as lift_drag_to_thrust_torque,
     thrust_torque_to_lift_drag as thrust_torque_to_lift_drag,
 )
+from .esc import ESC as ESC, ESCFit as ESCFit, fit_esc as fit_esc
 from .fitting import (
     BootstrapResult as BootstrapResult,
     FitConfig as FitConfig,

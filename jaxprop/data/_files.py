@@ -473,6 +473,9 @@ _KINDS = {
 
 def _kind(table: _Table) -> str:
     header = set(table.header)
+    if {"supply_voltage", "pwm_us"} <= header:
+        hint = "read it with jaxprop.esc.read_bench_csv, or fit an ESC to it with jaxprop.esc.fit_esc"
+        raise DataFileError(table.path, f"an ESC bench test (supply_voltage, pwm_us, ...): {hint}", table.header_line)
     for kind, (columns, _) in _KINDS.items():
         if set(columns) <= header:
             return kind
