@@ -1,4 +1,5 @@
-"""Export fitted models for other tools: tables (beta, open water, Fourier), C99 code, an FMI 2.0 FMU.
+"""Export fitted models for other tools: tables (beta, open water, Fourier), C99 code, an FMI 2.0 FMU, and thrust
+maps (the inverse thrust map on a grid, for embedded controllers).
 
 `export(model_or_source, format, path, **options)` dispatches to the per-format functions below; every file is
 written atomically through `jaxprop._io` (never half-written; a directory as the target is refused). Formats and
@@ -26,26 +27,36 @@ from ._tables import (
     read_fourier_table as read_fourier_table,
     read_open_water_table as read_open_water_table,
 )
+from ._thrust_map import (
+    THRUST_MAP_FORMAT as THRUST_MAP_FORMAT,
+    ThrustMap as ThrustMap,
+    export_thrust_map as export_thrust_map,
+    read_thrust_map as read_thrust_map,
+)
 
 __all__ = [
     "BETA_TABLE_FORMAT",
     "FORMATS",
     "FOURIER_FORMAT",
     "OPEN_WATER_FORMAT",
+    "THRUST_MAP_FORMAT",
     "ImportedTable",
     "TabulatedModel",
+    "ThrustMap",
     "export",
     "export_beta_table",
     "export_c",
     "export_fmu",
     "export_fourier",
     "export_open_water",
+    "export_thrust_map",
     "fmi_headers_folder",
     "fourier_coefficients",
     "generate_c",
     "read_beta_table",
     "read_fourier_table",
     "read_open_water_table",
+    "read_thrust_map",
 ]
 
 _WRITERS = {
@@ -54,6 +65,7 @@ _WRITERS = {
     "fourier": export_fourier,
     "c": export_c,
     "fmu": export_fmu,
+    "thrust-map": export_thrust_map,
 }
 
 #: The format names `export` accepts.
