@@ -27,12 +27,14 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh
 from jax.typing import ArrayLike
 
 from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
 from ._io import atomic_write
 from ._progress import text_progress
 from .propeller import Propeller
+from .sharding import check_mesh, gather, pad_rows, put_rows, replicate
 
 __all__ = [
     "QUANTITIES",
@@ -97,6 +99,15 @@ def _run_chunk(prop, n, v_a, quantities, derivatives):
     return _kernel(prop, quantities, derivatives)(n, v_a)
 
 
+def _chunk_runner(prop: Propeller, quantities: tuple[str, ...], derivatives: int, mesh: Mesh | None):
+    """`(n, v_a) -> outputs` of one chunk: on the default device, or split over `mesh` (the model replicated)."""
+    if mesh is None:
+        return lambda n, v_a: _run_chunk(prop, n, v_a, quantities, derivatives)
+    mesh = check_mesh(mesh, "grid")
+    shared = replicate(prop, mesh)
+    return lambda n, v_a: _run_chunk(shared, *put_rows((n, v_a), mesh), quantities, derivatives)
+
+
 def _check(quantities: Sequence[str], derivatives: int, chunk_size: int) -> tuple[str, ...]:
     quantities = tuple(quantities)
     for q in quantities:
@@ -129,12 +140,15 @@ def evaluate(
     derivatives: int = 0,
     chunk_size: int = DEFAULT_CHUNK,
     dtype: Any = None,
+    mesh: Mesh | None = None,
 ) -> dict[str, np.ndarray]:
     """Evaluate `quantities` (and their derivatives) at the points `(n, v_a)` (any broadcastable shapes).
 
     Returns NumPy arrays of the broadcast shape (plus `(2,)` for gradients, `(2, 2)` for Hessians), keyed by the
     quantity name, `grad_<name>` and `hess_<name>`. The result equals point-wise evaluation: chunking changes nothing.
-    `dtype` defaults to JAX's default float (float64 with x64 enabled).
+    `dtype` defaults to JAX's default float (float64 with x64 enabled). With a device `mesh`
+    (`jaxprop.sharding.device_mesh`) every chunk is split over its devices (the chunk size rounded up to a multiple of
+    the device count); the result is the same.
     """
     quantities = _check(quantities, derivatives, chunk_size)
     dtype = jnp.zeros(0, dtype=dtype or float).dtype
@@ -144,11 +158,13 @@ def evaluate(
     total = flat_n.size
     out: dict[str, np.ndarray] = {}
     size = min(chunk_size, max(total, 1))
+    run = _chunk_runner(prop, quantities, derivatives, mesh)
+    if mesh is not None:
+        size = pad_rows(size, mesh)
     for start, stop in _chunks(total, size):
-        res = _run_chunk(prop, _padded(flat_n[start:stop], size), _padded(flat_v[start:stop], size), quantities,
-                         derivatives)  # fmt: skip
+        res = run(_padded(flat_n[start:stop], size), _padded(flat_v[start:stop], size))
         for key, value in res.items():
-            value = np.asarray(value)
+            value = gather(value)
             if key not in out:
                 out[key] = np.empty((total, *value.shape[1:]), dtype=value.dtype)
             out[key][start:stop] = value[: stop - start]
@@ -164,13 +180,15 @@ def evaluate_grid(
     quantities: Sequence[str] = ("thrust", "torque"),
     derivatives: int = 0,
     chunk_size: int = DEFAULT_CHUNK,
+    mesh: Mesh | None = None,
 ) -> dict[str, np.ndarray]:
-    """Evaluate on the n-v_a grid spanned by two 1-D axes: outputs of shape `(len(n_axis), len(v_a_axis), ...)`."""
+    """Evaluate on the n-v_a grid spanned by two 1-D axes: outputs of shape `(len(n_axis), len(v_a_axis), ...)`
+    (`mesh`: as for `evaluate`)."""
     n_axis = np.asarray(n_axis, dtype=float)
     v_a_axis = np.asarray(v_a_axis, dtype=float)
     if n_axis.ndim != 1 or v_a_axis.ndim != 1:
         raise ValueError("evaluate_grid: n_axis and v_a_axis must be 1-D")
-    return evaluate(prop, n_axis[:, None], v_a_axis[None, :], quantities, derivatives, chunk_size)
+    return evaluate(prop, n_axis[:, None], v_a_axis[None, :], quantities, derivatives, chunk_size, mesh=mesh)
 
 
 def beta_va_points(beta: ArrayLike, v_a: ArrayLike, diameter: float, handedness: str = "right"):
@@ -388,6 +406,7 @@ def write_grid(
     progress: Callable[[int, int], None] | None = None,
     max_points: int = MAX_POINTS,
     max_memory: float = MAX_MEMORY,
+    mesh: Mesh | None = None,
 ) -> GridFile:
     """Evaluate the n-v_a grid spanned by `n_axis` (rev/s) and `v_a_axis` (m/s) into `path`, chunk by chunk.
 
@@ -399,7 +418,9 @@ def write_grid(
     Before computing, the grid is refused (ValueError) if it has more than `max_points` points, if one chunk's
     working memory cannot be kept below `max_memory` bytes, or if the target's folder lacks the disk space
     (`estimate_grid`). Memory in use is one chunk; the file appears atomically when complete (an error or an
-    interrupt leaves no partial file). `progress(done, total)` is called after every chunk, if given.
+    interrupt leaves no partial file). `progress(done, total)` is called after every chunk, if given. With a device
+    `mesh`, each chunk is split over its devices (as in `evaluate`); in several processes, every process computes
+    its slice and only process 0 writes the file.
     """
     start_time = time.perf_counter()
     path = Path(path)
@@ -428,6 +449,9 @@ def write_grid(
         raise ValueError(f"{path}: the grid needs about {_gib(est.disk_bytes)} on disk, {_gib(free)} free")
     keys = _keys(quantities, derivatives)
     size = est.chunk_points
+    run = _chunk_runner(prop, quantities, derivatives, mesh)
+    if mesh is not None:
+        size = pad_rows(size, mesh)
 
     def chunks():
         """(start, stop, outputs of the chunk as NumPy arrays trimmed to stop - start) for the whole grid."""
@@ -435,12 +459,17 @@ def write_grid(
             stop = min(begin + size, points)
             index = np.arange(begin, stop)
             n, v = n_axis[index // shape[1]], v_a_axis[index % shape[1]]
-            res = _run_chunk(prop, _padded(n, size), _padded(v, size), quantities, derivatives)
-            out = {k: np.asarray(res[k])[: stop - begin] for k, _ in keys}
+            res = run(_padded(n, size), _padded(v, size))
+            out = {k: gather(res[k])[: stop - begin] for k, _ in keys}
             yield begin, stop, n, v, out
             if progress is not None:
                 progress(stop, points)
 
+    if jax.process_count() > 1 and jax.process_index() != 0:
+        # Several processes: each computes its slice of every chunk (the gather is collective); process 0 writes.
+        for _ in chunks():
+            pass
+        return GridFile(path, shape, ("n", "v_a", *(k for k, _ in keys)), est, time.perf_counter() - start_time)
     if fmt == "csv":
         names = ["n", "v_a"]
         header = ["n", "v_a"]

@@ -16,7 +16,9 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh
 
+from ..sharding import check_mesh, gather, pad_rows, put_rows, replicate
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
 from ._parametrisation import lift_drag_of
@@ -278,6 +280,7 @@ def fit_batch(
     on_failure: Literal["raise", "return"] = "return",
     accept_poor: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    mesh: Mesh | None = None,
     **overrides: Any,
 ) -> list[FitResult]:
     """Fit one model kind to each of many data sets, all solved together: one vmapped Levenberg-Marquardt call
@@ -287,7 +290,9 @@ def fit_batch(
     solver's tolerance. Data sets of different sizes are padded with zero-weight samples. By default failed fits are
     returned flagged (`success=False`) rather than raised, so that one bad data set does not hide the others.
     `progress(done, total)` is told how many data sets are finished after each penalty stage (e.g.
-    `jaxprop.grid.text_progress(unit="fits")`).
+    `jaxprop.grid.text_progress(unit="fits")`). With a device `mesh` (`jaxprop.sharding.device_mesh`) the data sets
+    are split over its devices (padded to a multiple of the device count with copies of the last one); the results
+    are the same.
     """
     _require_x64("fit_batch")
     _check_on_failure(on_failure)
@@ -305,18 +310,35 @@ def fit_batch(
     z0 = np.stack([np.concatenate([z, np.repeat(z[:1], n_starts - len(z), axis=0)]) for z in starts])
     n_beta = max(int(d.beta.shape[0]) for d, _ in prepared)
     n_j = max(int(d.j.shape[0]) for d, _ in prepared)
-    batch = _stack([d.pad(n_beta, n_j) for d, _ in prepared])
-    batch_settings = _stack(settings)
-
-    def run(z, penalty):
-        return solve_batch(z, batch, batch_settings, np.asarray(penalty))
-
+    padded = [d.pad(n_beta, n_j) for d, _ in prepared]
     hosts = [_host(s) for s in settings]
-    stages = penalty_schedule(run, z0, config.constrained, lambda b, z: _feasible(config, hosts[b], z), progress)
+    rows = len(sources) if mesh is None else pad_rows(len(sources), mesh)
+    # Padding rows repeat the last problem (their results are dropped).
+    pick = [min(i, len(sources) - 1) for i in range(rows)]
+    run = _batch_runner(_stack([padded[i] for i in pick]), _stack([settings[i] for i in pick]), mesh)
+    z0 = z0[pick]
+    stages = penalty_schedule(run, z0, config.constrained, lambda b, z: _feasible(config, hosts[pick[b]], z),
+                              None if progress is None else lambda done, total: progress(min(done, len(sources)),
+                                                                                          len(sources)))  # fmt: skip
+    stages = stages[: len(sources)]
     return [
         _finish(stage, data, targets, config, host, start, on_failure, accept_poor)
         for stage, (data, targets), host in zip(stages, prepared, hosts, strict=True)
     ]
+
+
+def _batch_runner(batch: FitData, batch_settings: Settings, mesh: Mesh | None):
+    """`(starts, penalty) -> solve_batch(...)` as host arrays: on the default device, or split over `mesh`."""
+    if mesh is None:
+        return lambda z, penalty: solve_batch(z, batch, batch_settings, np.asarray(penalty))
+    mesh = check_mesh(mesh, "fit_batch")
+    batch, batch_settings = put_rows((batch, batch_settings), mesh)
+
+    def run(z, penalty):
+        out = solve_batch(put_rows(np.asarray(z), mesh), batch, batch_settings, replicate(np.asarray(penalty), mesh))
+        return tuple(gather(x) for x in out)
+
+    return run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -353,11 +375,17 @@ class BootstrapResult:
 
 
 def bootstrap(
-    source: Any, resamples: int = 100, config: FitConfig | None = None, seed: int = 0, **overrides: Any
+    source: Any,
+    resamples: int = 100,
+    config: FitConfig | None = None,
+    seed: int = 0,
+    mesh: Mesh | None = None,
+    **overrides: Any,
 ) -> BootstrapResult:
     """`resamples` fits, solved in one vmapped call, each to the data with its C_T/C_Q samples drawn with
     replacement (as multinomial weights, so that shapes stay fixed), from the full fit's optimum and at its final
-    penalty weight. A second call with the same shapes reuses the compiled solver."""
+    penalty weight. A second call with the same shapes reuses the compiled solver. With a device `mesh` the
+    resamples are split over its devices (the same results)."""
     if isinstance(resamples, bool) or not isinstance(resamples, int) or not 2 <= resamples <= 100_000:
         raise ValueError(f"bootstrap: resamples must be a whole number from 2 to 100000, got {resamples!r}")
     config = dataclasses.replace(config or FitConfig(), **overrides)
@@ -370,15 +398,17 @@ def bootstrap(
     counts = rng.multinomial(n, np.full(n, 1.0 / n), size=resamples).astype(float)
     unknowns = p.unknowns(full.params, config.fixed, config.constrained)
     z_full = np.asarray([unknowns[k] for k in config.free])
-    batch = jax.vmap(lambda w: eqx.tree_at(lambda d: (d.w_t, d.w_q), data, (data.w_t * w, data.w_q * w)))(
-        jnp.asarray(counts)
-    )
+    rows = resamples if mesh is None else pad_rows(resamples, mesh)
+    weights = np.concatenate([counts, np.repeat(counts[-1:], rows - resamples, axis=0)])
+    host_data = jax.tree.map(np.asarray, data)
+    batch = _stack([eqx.tree_at(lambda d: (d.w_t, d.w_q), host_data, (host_data.w_t * w, host_data.w_q * w))
+                    for w in weights])  # fmt: skip
     settings = config.settings(phi)
-    batch_settings = _stack([settings] * resamples)
-    z0 = jnp.broadcast_to(jnp.asarray(z_full), (resamples, 1, z_full.size))
-    z, _, ok, _ = solve_batch(z0, batch, batch_settings, jnp.asarray(full.metrics.penalty_weight))
-    z = np.asarray(z)[:, 0, :]
-    ok = np.asarray(ok)[:, 0]
+    run = _batch_runner(batch, _stack([settings] * rows), mesh)
+    z0 = np.broadcast_to(z_full, (rows, 1, z_full.size))
+    z, _, ok, _ = run(z0, full.metrics.penalty_weight)
+    z = np.asarray(z)[:resamples, 0, :]
+    ok = np.asarray(ok)[:resamples, 0]
     host = _host(settings)
     rows = [p.canonical(_params(host, row)) for row in z[ok]]
     arrays = {k: np.array([r[k] for r in rows]) for k in config.free}

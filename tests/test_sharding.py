@@ -1,0 +1,114 @@
+"""Scale-out: grids, batch fits and bootstraps split over devices (forced host devices) and over two processes
+(jax.distributed on 127.0.0.1) give the single-device results."""
+
+import json
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import numpy as np
+import pytest
+
+import jaxprop as jp
+from jaxprop import grid
+from jaxprop.sharding import device_mesh, pad_rows
+
+WORKER = Path(__file__).with_name("sharding_worker.py")
+
+
+def run_worker(args, env_extra, timeout=240):
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", **env_extra}
+    result = subprocess.run([sys.executable, str(WORKER), *args], capture_output=True, text=True, env=env,
+                            timeout=timeout, check=False)  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+# In this process (one device) --------------------------------------------------------------------------------------
+
+
+def test_one_device_mesh_is_the_plain_run():
+    # A mesh of this process's single device: the same compiled kernel on the same numbers, bit for bit.
+    prop = jp.Propeller(jp.LModel.paper(), 0.2)
+    n, v = np.linspace(-20.0, 20.0, 41), np.linspace(-2.0, 2.0, 5)
+    a = grid.evaluate_grid(prop, n, v, derivatives=1, chunk_size=64)
+    b = grid.evaluate_grid(prop, n, v, derivatives=1, chunk_size=64, mesh=device_mesh())
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key
+
+
+def test_pad_rows():
+    mesh = device_mesh()
+    assert pad_rows(0, mesh) == mesh.size and pad_rows(5, mesh) % mesh.size == 0 and pad_rows(5, mesh) >= 5
+
+
+def test_bad_meshes_are_refused():
+    prop = jp.Propeller(jp.LModel.paper(), 0.2)
+    with pytest.raises(ValueError, match=r"mesh must be a 1-D jax\.sharding\.Mesh"):
+        grid.evaluate(prop, [1.0], [0.0], mesh="all")
+    with pytest.raises(ValueError, match="devices must be 'all', 'local'"):
+        device_mesh("gpu")
+    with pytest.raises(ValueError, match="listed twice"):
+        device_mesh([jax.devices()[0]] * 2)
+
+
+# Forced host devices (a subprocess with XLA_FLAGS) ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def eight_devices():
+    return run_worker(["devices"], {"XLA_FLAGS": "--xla_force_host_platform_device_count=8"})
+
+
+def test_grid_over_1_2_4_8_devices(eight_devices):
+    # The grid on meshes of 1, 2, 4 and 8 devices: values and gradients equal the single-device run to 1e-12 of
+    # each quantity's largest magnitude (measured: 1e-15; XLA compiles each shard's shape separately).
+    assert eight_devices["devices"] == 8
+    assert set(eight_devices["grid"]) == {"1", "2", "4", "8"}
+    assert all(d < 1e-12 for d in eight_devices["grid"].values()), eight_devices["grid"]
+
+
+def test_batch_fit_and_bootstrap_over_devices(eight_devices):
+    # fit_batch over 8 devices (3 sets, so 5 devices carry padding copies) and bootstrap over 4 (6 resamples, 2
+    # padding copies): the same
+    # parameters to 1e-9 relative, the solver's tolerance (its stopping test sees roundings of 1e-16 differently).
+    assert all(d < 1e-9 for d in eight_devices["fit"].values()), eight_devices["fit"]
+    assert eight_devices["bootstrap"] < 1e-9
+    assert eight_devices["bootstrap_converged"][0] == eight_devices["bootstrap_converged"][1] == 6
+    assert eight_devices["finite"]
+
+
+# Two processes (jax.distributed, gloo) ------------------------------------------------------------------------------
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_two_processes():
+    # Two CPU processes joined by jax.distributed (coordinator on 127.0.0.1): the mesh spans both, and the gathered
+    # grid and batch fit equal each process's own single-device run (grid 1e-12, fits 1e-9). Bounded in time; both
+    # processes are killed if either hangs.
+    port = str(_free_port())
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    procs = [subprocess.Popen([sys.executable, str(WORKER), "process", str(i), port], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env=env) for i in range(2)]  # fmt: skip
+    try:
+        outs = [p.communicate(timeout=240) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    for p, (_, err) in zip(procs, outs, strict=True):
+        assert p.returncode == 0, err[-3000:]
+    reports = [json.loads(out.strip().splitlines()[-1]) for out, _ in outs]
+    assert sorted(r["process"] for r in reports) == [0, 1]
+    for r in reports:
+        assert r["processes"] == 2 and r["devices"] == 2
+        assert r["grid"] < 1e-12 and r["fit"] < 1e-9, r
