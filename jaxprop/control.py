@@ -1,0 +1,624 @@
+"""Closed loop in diffrax: thruster and vehicle vector fields, a speed controller with a thrust allocator built on the
+inverse thrust map, and gradients of a closed-loop cost through the whole simulation.
+
+Conventions (docs/conventions.md): SI units; n in rev/s and the motor voltage V in V, both signed (a left-handed
+thruster runs ahead with n < 0 and V < 0); thrust T in N, positive ahead; surge speed u in m/s; energies in J.
+
+**Vector fields.** `ThrusterField` and `VehicleField` are diffrax vector fields `f(t, y, args)` (use them as
+`diffrax.ODETerm(field)`). They call the dynamics of `jaxprop.thruster.Thruster.rates` and of the vehicle module (the
+same function `jaxprop.vehicle.simulate` steps with RK4), so a diffrax solution and `simulate` integrate one set of
+equations, energy accounts included. `RK4` is the classic fixed-step Runge-Kutta method as a diffrax solver: with
+`diffrax.ConstantStepSize` it reproduces `simulate` step for step (tests/test_control.py).
+
+**Closed loop.** `ClosedLoop` is the vector field of a `SurgeVehicle`, its thrusters and a `SpeedController`: at
+every evaluation the controller demands a total thrust from the speed error (PI plus a model-based feed-forward
+of the reference's acceleration and drag), the `ThrustAllocator` shares it among the thrusters and turns each share
+into the steady-state voltage that gives it at the thruster's current advance speed (`jaxprop.inverse.
+voltage_for_thrust`), and a smooth saturation (`soft_limit`) keeps the voltage within the motor's limit while keeping
+every derivative. The shaft dynamics are simulated, not assumed: the allocator's voltage is the steady-state one, the
+shaft reaches it with its own time constant (about 10 ms for a T200).
+
+**Gradients.** `closed_loop_cost` (integrated squared speed error plus a weight times the electrical energy) is
+differentiable with respect to the controller's gains, the vehicle, the plant's thrusters and the reference through
+`diffrax.diffeqsolve` (`diffrax.RecursiveCheckpointAdjoint` by default). The allocator's thrusters are constants of
+the compiled program (see `ThrustAllocator`), not differentiable parameters.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.typing import ArrayLike
+
+from ._checks import check_finite, check_nonnegative, check_positive
+from .inverse import ThrustSetpoint, check_invertible, voltage_for_thrust
+from .thruster import Thruster
+from .vehicle import ENERGY_TERMS, State, SurgeVehicle, Vehicle, _check_thrusters, _rates, initial_state
+
+Array = jnp.ndarray
+
+__all__ = [
+    "RK4",
+    "ClosedLoop",
+    "ClosedLoopResult",
+    "ClosedLoopState",
+    "PiecewiseConstant",
+    "SpeedController",
+    "SpeedProfile",
+    "ThrustAllocator",
+    "ThrusterField",
+    "VehicleField",
+    "closed_loop_cost",
+    "simulate_closed_loop",
+    "soft_limit",
+]
+
+_ELECTRICAL = ENERGY_TERMS.index("electrical")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Inputs and the classic RK4 as a diffrax solver
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _input(value: Any, t: Array) -> Array:
+    """An input given as a constant (array) or as a function of time `value(t)`."""
+    return value(t) if callable(value) else jnp.asarray(value)
+
+
+class PiecewiseConstant(eqx.Module):
+    """A zero-order hold: `values[k]` for `times[k] <= t < times[k + 1]` (right-continuous), `values[0]` before
+    `times[0]` and `values[-1]` after the last time.
+
+    **Arguments:** `times` (K,) strictly increasing switching times in s, the first one the start of the first
+    interval; `values` (K, ...) the held values (voltages in V, say). Pass `jump_ts=hold.times[1:]` to
+    `diffrax.PIDController` so that an adaptive solver steps exactly onto each switch instead of across it.
+    """
+
+    times: Array
+    values: Array
+
+    def __init__(self, times: ArrayLike, values: ArrayLike):
+        times_np = np.asarray(times, dtype=float)
+        if times_np.ndim != 1 or times_np.size < 1:
+            raise ValueError(f"PiecewiseConstant: times must be a non-empty 1-D array, got shape {times_np.shape}")
+        check_finite("PiecewiseConstant: times", times_np)
+        if np.any(np.diff(times_np) <= 0):
+            raise ValueError("PiecewiseConstant: times must be strictly increasing")
+        values = jnp.asarray(values, dtype=float)
+        if values.ndim < 1 or values.shape[0] != times_np.size:
+            raise ValueError(
+                f"PiecewiseConstant: values must have {times_np.size} rows (one per time), got shape {values.shape}"
+            )
+        self.times = jnp.asarray(times_np)
+        self.values = values
+
+    def __call__(self, t: ArrayLike) -> Array:
+        index = jnp.clip(jnp.searchsorted(self.times, t, side="right") - 1, 0, self.times.shape[0] - 1)
+        return self.values[index]
+
+
+_rk4_tableau = diffrax.ButcherTableau(
+    a_lower=(np.array([0.5]), np.array([0.0, 0.5]), np.array([0.0, 0.0, 1.0])),
+    b_sol=np.array([1.0, 2.0, 2.0, 1.0]) / 6.0,
+    # No embedded method: RK4 here is for fixed steps (diffrax.ConstantStepSize or diffrax.StepTo) only.
+    b_error=np.zeros(4),
+    c=np.array([0.5, 0.5, 1.0]),
+)
+
+
+class RK4(diffrax.AbstractERK):
+    """The classic fourth-order Runge-Kutta method (the one of `jaxprop.vehicle.simulate`) as a diffrax solver.
+
+    Fixed steps only (it has no error estimate): use it with `diffrax.ConstantStepSize()` and `dt0`, or
+    `diffrax.StepTo(ts)`. Dense output by third-order Hermite interpolation.
+    """
+
+    tableau: ClassVar[diffrax.ButcherTableau] = _rk4_tableau
+    interpolation_cls: ClassVar[Callable[..., diffrax.ThirdOrderHermitePolynomialInterpolation]] = (
+        diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
+    )
+
+    def order(self, terms: Any) -> int:
+        del terms
+        return 4
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Vector fields of the open-loop dynamics
+# ---------------------------------------------------------------------------------------------------------------
+
+
+class ThrusterField(eqx.Module):
+    """The shaft dynamics of one thruster as a diffrax vector field: `dn/dt = f(t, n, (voltage, v_a))` in rev/s^2.
+
+    State `y`: the shaft speed n in rev/s (a scalar, or any shape that broadcasts with the inputs). `args`: a pair
+    `(voltage, v_a)`, each a constant or a function of time t in s (a `PiecewiseConstant`, a lambda): the motor
+    voltage in V and the advance speed in m/s. Evaluates `Thruster.shaft_acceleration`.
+    """
+
+    thruster: Thruster
+
+    def __init__(self, thruster: Thruster):
+        if not isinstance(thruster, Thruster):
+            raise TypeError(f"ThrusterField: thruster must be a Thruster, got {type(thruster).__name__}")
+        self.thruster = thruster
+
+    def __call__(self, t: ArrayLike, y: ArrayLike, args: tuple[Any, Any]) -> Array:
+        voltage, v_a = args
+        return self.thruster.shaft_acceleration(_input(voltage, t), y, _input(v_a, t))
+
+
+class VehicleField(eqx.Module):
+    """A vehicle with its thrusters (shafts and energy accounts included) as a diffrax vector field.
+
+    State `y`: a `jaxprop.vehicle.State` (pose, velocity, shaft speeds in rev/s, the energy accounts of
+    `jaxprop.vehicle.ENERGY_TERMS` in J; `jaxprop.vehicle.initial_state` makes one). `args`: the motor voltages in V,
+    shape (M,), constant or a function of time t in s. Returns the time derivative of the state: the same rates
+    `jaxprop.vehicle.simulate` integrates by RK4. Any vehicle of `jaxprop.vehicle` (surge or planar).
+    """
+
+    vehicle: Vehicle
+    thrusters: tuple[Thruster, ...]
+
+    def __init__(self, vehicle: Vehicle, thrusters: Sequence[Thruster]):
+        self.vehicle = vehicle
+        self.thrusters = _check_thrusters(thrusters)
+        vehicle.thruster_positions(len(self.thrusters))  # raises for a count the vehicle does not have
+
+    def __call__(self, t: ArrayLike, y: State, args: Any) -> State:
+        return _rates(self.vehicle, self.thrusters, y, _input(args, t))[0]
+
+    def outputs(self, t: ArrayLike, y: State, args: Any) -> dict[str, Array]:
+        """`thrust` (M,) in N and `current` (M,) in A at (t, y) with the voltages `args`."""
+        return _rates(self.vehicle, self.thrusters, y, _input(args, t))[1]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Reference, controller, allocation
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _smootherstep(x: Array) -> tuple[Array, Array]:
+    """`(s, ds/dx)` of the quintic 6x^5 - 15x^4 + 10x^3 on [0, 1], 0 before and 1 after: C^2 in x."""
+    x = jnp.clip(x, 0.0, 1.0)
+    return x * x * x * (x * (6.0 * x - 15.0) + 10.0), 30.0 * x * x * (x - 1.0) * (x - 1.0)
+
+
+class SpeedProfile(eqx.Module):
+    """A reference surge speed: 0 until `start`, up to `speed` over `rise`, held for `hold`, back to 0 over
+    `fall` (times in s, speed in m/s, signed). Each transition is the quintic smootherstep, so the reference is C^2
+    in time and its acceleration is continuous (what a feed-forward and an adaptive step-size controller want).
+    """
+
+    speed: Array
+    start: Array
+    rise: Array
+    hold: Array
+    fall: Array
+
+    def __init__(
+        self, speed: ArrayLike = 1.0, start: ArrayLike = 0.5, rise: ArrayLike = 3.0, hold: ArrayLike = 3.0,
+        fall: ArrayLike = 3.0,
+    ):  # fmt: skip
+        check_finite("SpeedProfile: speed", speed)
+        check_nonnegative("SpeedProfile: start", start)
+        check_positive("SpeedProfile: rise", rise)
+        check_nonnegative("SpeedProfile: hold", hold)
+        check_positive("SpeedProfile: fall", fall)
+        self.speed, self.start, self.rise, self.hold, self.fall = (
+            jnp.asarray(v, dtype=float) for v in (speed, start, rise, hold, fall)
+        )
+
+    @property
+    def end(self) -> Array:
+        """The time in s at which the reference is back to 0."""
+        return self.start + self.rise + self.hold + self.fall
+
+    def __call__(self, t: ArrayLike) -> tuple[Array, Array]:
+        """`(u_ref, du_ref/dt)` at time t (s): the reference speed in m/s and its acceleration in m/s^2."""
+        up, dup = _smootherstep((t - self.start) / self.rise)
+        down, ddown = _smootherstep((t - self.start - self.rise - self.hold) / self.fall)
+        return self.speed * (up - down), self.speed * (dup / self.rise - ddown / self.fall)
+
+
+class SpeedController(eqx.Module):
+    """A PI speed controller with a model-based feed-forward: the total thrust demand in N,
+
+        T_d = kp e + ki integral(e dt) + kff ((m + X_a) du_ref/dt + X(u_ref)),      e = u_ref - u,
+
+    X the vehicle's drag force (`SurgeVehicle.drag_force`). **Arguments** (all differentiable): `kp` in N s/m,
+    `ki` in N/m, `kff` dimensionless (1: the full feed-forward, 0: none).
+    """
+
+    kp: Array
+    ki: Array
+    kff: Array
+
+    def __init__(self, kp: ArrayLike = 200.0, ki: ArrayLike = 100.0, kff: ArrayLike = 1.0):
+        for name, value in (("kp", kp), ("ki", ki), ("kff", kff)):
+            check_finite(f"SpeedController: {name}", value)
+        self.kp, self.ki, self.kff = (jnp.asarray(v, dtype=float) for v in (kp, ki, kff))
+
+    def thrust(self, error: ArrayLike, integral: ArrayLike, feedforward: ArrayLike) -> Array:
+        """The thrust demand in N from the speed error e (m/s), its integral (m) and the feed-forward force (N)."""
+        return self.kp * error + self.ki * integral + self.kff * feedforward
+
+
+def soft_limit(value: ArrayLike, limit: ArrayLike, order: int = 8) -> Array:
+    """A smooth saturation: `value / (1 + |value / limit|^order)^(1 / order)`, odd, increasing, within
+    `(-limit, limit)`, C-infinity (order even), with slope 1 at 0 and slope `(1 + |x|^order)^(-1 - 1/order)` > 0
+    everywhere (gradients never vanish). Order 8 keeps the value within 0.05 % of the input up to half the limit
+    (tanh: 7.6 %) and gives 0.917 limit at the limit. Units those of `value` and `limit` (V for a voltage)."""
+    if not (isinstance(order, int) and order >= 2 and order % 2 == 0):
+        raise ValueError(f"soft_limit: order must be an even integer >= 2, got {order!r}")
+    value = jnp.asarray(value)
+    x = value / limit
+    a = jnp.abs(x)
+    small = a <= 1.0
+    # For |x| > 1 the same expression divided through by |x| (no overflow of |x|^order for huge inputs).
+    a_small = jnp.where(small, a, 1.0)
+    a_large = jnp.where(small, 1.0, a)
+    inside = x / (1.0 + a_small**order) ** (1.0 / order)
+    outside = jnp.sign(x) / (a_large ** (-order) + 1.0) ** (1.0 / order)
+    return limit * jnp.where(small, inside, outside)
+
+
+class _Constant:
+    """A value that jit treats as part of the program (hashed by identity), so that its arrays stay concrete."""
+
+    def __init__(self, value: Any):
+        self.value = value
+
+    def __hash__(self) -> int:
+        return id(self)
+
+    def __eq__(self, other: object) -> bool:
+        return self is other
+
+
+class ThrustAllocator(eqx.Module):
+    """Shares a total thrust demand among thrusters and turns each share into a motor voltage, through the inverse
+    thrust map: the steady-state voltage that gives the share at the thruster's advance speed
+    (`jaxprop.inverse.voltage_for_thrust`), smoothly limited to the motor's `max_voltage` (`soft_limit`).
+
+    **Arguments:** `thrusters` (the allocator's model of the thrusters; each propeller must be invertible, checked
+    now: a ValueError names the model otherwise), `shares` (M,) the fraction of the demand each thruster gives
+    (default equal; they must sum to 1), `order` the order of `soft_limit`.
+
+    The thrusters are held as constants of the compiled program, not as pytree leaves: the inverse's monotonicity
+    check then runs once on the host (cached) instead of inside every evaluation, and gradients flow through the
+    demand and the advance speed (by the implicit function theorem) but not into these thrusters' parameters.
+    """
+
+    _thrusters: _Constant = eqx.field(static=True)
+    shares: Array
+    order: int = eqx.field(static=True)
+
+    def __init__(self, thrusters: Sequence[Thruster], shares: ArrayLike | None = None, order: int = 8):
+        thrusters = _check_thrusters(thrusters)
+        for i, t in enumerate(thrusters):
+            try:
+                check_invertible(t.propeller)
+            except ValueError as error:
+                raise ValueError(f"ThrustAllocator: thruster {i}: {error}") from None
+        count = len(thrusters)
+        if shares is None:
+            shares = np.full(count, 1.0 / count)
+        shares_np = np.asarray(shares, dtype=float)
+        if shares_np.shape != (count,):
+            raise ValueError(f"ThrustAllocator: shares must have shape ({count},), got {shares_np.shape}")
+        check_finite("ThrustAllocator: shares", shares_np)
+        if abs(float(np.sum(shares_np)) - 1.0) > 1e-9:
+            raise ValueError(f"ThrustAllocator: shares must sum to 1, got {shares_np.tolist()}")
+        soft_limit(0.0, 1.0, order)  # validates order
+        self._thrusters = _Constant(thrusters)
+        self.shares = jnp.asarray(shares_np)
+        self.order = order
+
+    @property
+    def thrusters(self) -> tuple[Thruster, ...]:
+        return self._thrusters.value
+
+    def setpoints(self, thrust: ArrayLike, v_a: ArrayLike) -> list[ThrustSetpoint]:
+        """The unsaturated steady state of each thruster (`ThrustSetpoint`) for the total demand `thrust` (N) at
+        the advance speeds `v_a` (M,) in m/s."""
+        v_a = jnp.broadcast_to(jnp.asarray(v_a, dtype=float), self.shares.shape)
+        # The inverse looks its (concrete) model up in a host-side cache; two distinct but equal models make that
+        # lookup compare them with `==`, which under a trace gives a tracer, not a bool. Evaluating what depends on
+        # constants only eagerly (the traced demand is still traced) keeps that comparison concrete.
+        with jax.ensure_compile_time_eval():
+            return [voltage_for_thrust(t, self.shares[i] * thrust, v_a[i]) for i, t in enumerate(self.thrusters)]
+
+    def __call__(self, thrust: ArrayLike, v_a: ArrayLike) -> Array:
+        """The motor voltages (M,) in V for the total thrust demand `thrust` (N) at the advance speeds `v_a` (M,)
+        in m/s: each thruster's steady-state voltage for its share, through `soft_limit` at its `max_voltage`."""
+        setpoints = self.setpoints(thrust, v_a)
+        return jnp.stack(
+            [
+                soft_limit(s.voltage, t.motor.max_voltage, self.order)
+                for s, t in zip(setpoints, self.thrusters, strict=True)
+            ]
+        )
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The closed loop
+# ---------------------------------------------------------------------------------------------------------------
+
+
+class ClosedLoopState(eqx.Module):
+    """The state of a closed loop: `plant` (a `jaxprop.vehicle.State`: position, speed, shaft speeds, energy
+    accounts), `integral` the integral of the speed error in m (the PI state), `squared_error` the integral of the
+    squared speed error in m^2/s (the tracking part of the cost, integrated with the state)."""
+
+    plant: State
+    integral: Array
+    squared_error: Array
+
+
+class ClosedLoop(eqx.Module):
+    """A `SurgeVehicle`, its thrusters, a `SpeedController`, a `ThrustAllocator` and a `SpeedProfile`, as one
+    diffrax vector field `f(t, y, args)` on a `ClosedLoopState` (`args` unused).
+
+    At each evaluation: `e = u_ref(t) - u`; the controller's demand `T_d` from e, the integral state and the
+    feed-forward `(m + X_a) du_ref/dt + X(u_ref)`; the allocator's voltages for `T_d` at the advance speeds
+    `(1 - w) u`; the plant's rates at those voltages (the rates of `jaxprop.vehicle.simulate`).
+
+    **Arguments:** `vehicle` (a `SurgeVehicle`), `thrusters` (the plant's), `controller`, `profile`, and
+    `allocator` (default: `ThrustAllocator(thrusters)`, equal shares; pass one built from other thruster models to
+    study a model mismatch).
+    """
+
+    vehicle: SurgeVehicle
+    thrusters: tuple[Thruster, ...]
+    controller: SpeedController
+    allocator: ThrustAllocator
+    profile: SpeedProfile
+
+    def __init__(
+        self,
+        vehicle: SurgeVehicle,
+        thrusters: Sequence[Thruster],
+        controller: SpeedController,
+        profile: SpeedProfile,
+        allocator: ThrustAllocator | None = None,
+    ):
+        if not isinstance(vehicle, SurgeVehicle):
+            raise TypeError(f"ClosedLoop: vehicle must be a SurgeVehicle, got {type(vehicle).__name__}")
+        if not isinstance(controller, SpeedController):
+            raise TypeError(f"ClosedLoop: controller must be a SpeedController, got {type(controller).__name__}")
+        if not isinstance(profile, SpeedProfile):
+            raise TypeError(f"ClosedLoop: profile must be a SpeedProfile, got {type(profile).__name__}")
+        self.vehicle = vehicle
+        self.thrusters = _check_thrusters(thrusters)
+        self.controller = controller
+        self.profile = profile
+        self.allocator = ThrustAllocator(self.thrusters) if allocator is None else allocator
+        if len(self.allocator.thrusters) != len(self.thrusters):
+            raise ValueError(
+                f"ClosedLoop: the allocator has {len(self.allocator.thrusters)} thrusters, the plant "
+                f"{len(self.thrusters)}"
+            )
+
+    def initial_state(self, speed: ArrayLike = 0.0, shaft_speed: ArrayLike | None = None) -> ClosedLoopState:
+        """At x = 0 with surge speed `speed` (m/s), the given shaft speeds (rev/s; default stopped), zero integrals."""
+        plant = initial_state(self.vehicle, self.thrusters, velocity=jnp.reshape(speed, (1,)), shaft_speed=shaft_speed)
+        zero = jnp.zeros((), dtype=plant.velocity.dtype)
+        return ClosedLoopState(plant=plant, integral=zero, squared_error=zero)
+
+    def control(self, t: ArrayLike, y: ClosedLoopState) -> dict[str, Array]:
+        """The control step at (t, y): `reference` (m/s), `error` (m/s), `demand` (total thrust demand in N) and
+        `voltage` (M,) in V. Pure and jittable (`jax.jit(loop.control)`)."""
+        u_ref, du_ref = self.profile(t)
+        v = self.vehicle
+        feedforward = (v.mass + v.added_mass) * du_ref + v.drag_force(jnp.reshape(u_ref, (1,)))[0]
+        error = u_ref - y.plant.velocity[0]
+        demand = self.controller.thrust(error, y.integral, feedforward)
+        positions = v.thruster_positions(len(self.thrusters))
+        v_a = (1.0 - v.wake_fraction) * v.point_speed(y.plant.velocity, positions)
+        return {"reference": u_ref, "error": error, "demand": demand, "voltage": self.allocator(demand, v_a)}
+
+    def __call__(self, t: ArrayLike, y: ClosedLoopState, args: Any = None) -> ClosedLoopState:
+        c = self.control(t, y)
+        rates, _ = _rates(self.vehicle, self.thrusters, y.plant, c["voltage"])
+        return ClosedLoopState(plant=rates, integral=c["error"], squared_error=c["error"] * c["error"])
+
+    def outputs(self, t: ArrayLike, y: ClosedLoopState) -> dict[str, Array]:
+        """`control(t, y)` with the plant's `thrust` (M,) in N and `current` (M,) in A."""
+        c = self.control(t, y)
+        _, extras = _rates(self.vehicle, self.thrusters, y.plant, c["voltage"])
+        return {**c, **extras}
+
+
+def _solve(
+    loop: ClosedLoop,
+    t1: ArrayLike,
+    saveat: diffrax.SaveAt,
+    y0: ClosedLoopState | None,
+    solver: diffrax.AbstractSolver | None,
+    stepsize_controller: diffrax.AbstractStepSizeController | None,
+    dt0: float | None,
+    rtol: float,
+    atol: float,
+    max_steps: int,
+    adjoint: diffrax.AbstractAdjoint | None,
+) -> diffrax.Solution:
+    if not isinstance(loop, ClosedLoop):
+        raise TypeError(f"closed loop: loop must be a ClosedLoop, got {type(loop).__name__}")
+    check_positive("closed loop: t1", t1)
+    if y0 is None:
+        y0 = loop.initial_state()
+    solver = diffrax.Tsit5() if solver is None else solver
+    if stepsize_controller is None:
+        stepsize_controller = diffrax.PIDController(rtol=rtol, atol=atol)
+    if dt0 is None and isinstance(stepsize_controller, diffrax.ConstantStepSize):
+        raise ValueError("closed loop: dt0 is needed with a constant step size")
+    return diffrax.diffeqsolve(
+        diffrax.ODETerm(loop),
+        solver,
+        t0=0.0,
+        t1=t1,
+        dt0=dt0,
+        y0=y0,
+        saveat=saveat,
+        stepsize_controller=stepsize_controller,
+        max_steps=max_steps,
+        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class ClosedLoopResult:
+    """A closed-loop run sampled at S times (NumPy arrays; M thrusters).
+
+    **Fields:** `time` (S,) in s; `reference` and `speed` (S,) the reference and actual surge speeds in m/s;
+    `error` (S,) `reference - speed` in m/s; `position` (S,) in m; `shaft_speed` (S, M) in rev/s; `demand` (S,) the
+    controller's total thrust demand in N; `thrust` (S, M) the thrusters' actual thrust in N; `voltage` (S, M) the
+    allocator's (limited) voltages in V; `current` (S, M) in A; `energy` (S,) the electrical energy drawn since t = 0
+    in J (`jaxprop.vehicle.ENERGY_TERMS` "electrical"; regeneration counts negative); `squared_error` (S,) the
+    integral of the squared error in m^2/s; `max_voltage` (M,) the motors' limits in V; `steps` the solver's accepted
+    steps.
+    """
+
+    time: np.ndarray
+    reference: np.ndarray
+    speed: np.ndarray
+    error: np.ndarray
+    position: np.ndarray
+    shaft_speed: np.ndarray
+    demand: np.ndarray
+    thrust: np.ndarray
+    voltage: np.ndarray
+    current: np.ndarray
+    energy: np.ndarray
+    squared_error: np.ndarray
+    max_voltage: np.ndarray
+    steps: int
+
+    @property
+    def integrated_squared_error(self) -> float:
+        """`integral of e^2 dt` over the run in m^2/s (integrated with the state, not from the samples)."""
+        return float(self.squared_error[-1])
+
+    @property
+    def rms_error(self) -> float:
+        """Root-mean-square speed error in m/s over the run: `sqrt(integral e^2 dt / duration)`."""
+        return float(np.sqrt(self.squared_error[-1] / (self.time[-1] - self.time[0])))
+
+    @property
+    def max_abs_error(self) -> float:
+        """The largest |e| in m/s among the samples."""
+        return float(np.max(np.abs(self.error)))
+
+    @property
+    def electrical_energy(self) -> float:
+        """Electrical energy drawn over the run in J."""
+        return float(self.energy[-1])
+
+    @property
+    def peak_voltage_fraction(self) -> float:
+        """The largest |V| / max_voltage among the samples (below 1 by construction of `soft_limit`)."""
+        return float(np.max(np.abs(self.voltage) / self.max_voltage))
+
+    def summary(self) -> dict[str, float]:
+        """The scalar figures of the run: errors, energy, peak voltage fraction, steps."""
+        return {
+            "duration_s": float(self.time[-1] - self.time[0]),
+            "integrated_squared_error_m2_per_s": self.integrated_squared_error,
+            "rms_error_m_per_s": self.rms_error,
+            "max_abs_error_m_per_s": self.max_abs_error,
+            "electrical_energy_J": self.electrical_energy,
+            "peak_voltage_fraction": self.peak_voltage_fraction,
+            "steps": self.steps,
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        """The summary and every series as plain numbers and nested lists (for `jaxprop._io.dumps_strict`)."""
+        series = {
+            f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self) if f.name != "steps"
+        }
+        return {"summary": self.summary(), **series}
+
+
+def simulate_closed_loop(
+    loop: ClosedLoop,
+    t1: ArrayLike,
+    *,
+    samples: int = 201,
+    y0: ClosedLoopState | None = None,
+    solver: diffrax.AbstractSolver | None = None,
+    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
+    dt0: float | None = None,
+    rtol: float = 1e-7,
+    atol: float = 1e-9,
+    max_steps: int = 16384,
+) -> ClosedLoopResult:
+    """Integrate `loop` from t = 0 to `t1` (s) with diffrax and sample it at `samples` equally spaced times.
+
+    Defaults: `diffrax.Tsit5()` with `diffrax.PIDController(rtol, atol)` (the state mixes m, m/s, rev/s and J: atol
+    applies to each). Pass `solver=RK4()`, `stepsize_controller=diffrax.ConstantStepSize()` and `dt0` for fixed
+    steps (stable for dt below about 2.8 shaft time constants: 20 ms for a T200). Returns a `ClosedLoopResult`.
+    """
+    if not (isinstance(samples, int) and samples >= 2):
+        raise ValueError(f"simulate_closed_loop: samples must be an integer >= 2, got {samples!r}")
+    ts = jnp.linspace(0.0, t1, samples)
+    sol = _solve_jit(loop, t1, diffrax.SaveAt(ts=ts), y0, solver, stepsize_controller, dt0, rtol, atol, max_steps)
+    outputs = jax.jit(jax.vmap(loop.outputs))(sol.ts, sol.ys)
+    ys = sol.ys
+    return ClosedLoopResult(
+        time=np.asarray(sol.ts),
+        reference=np.asarray(outputs["reference"]),
+        speed=np.asarray(ys.plant.velocity[:, 0]),
+        error=np.asarray(outputs["error"]),
+        position=np.asarray(ys.plant.pose[:, 0]),
+        shaft_speed=np.asarray(ys.plant.shaft_speed),
+        demand=np.asarray(outputs["demand"]),
+        thrust=np.asarray(outputs["thrust"]),
+        voltage=np.asarray(outputs["voltage"]),
+        current=np.asarray(outputs["current"]),
+        energy=np.asarray(ys.plant.energy[:, _ELECTRICAL]),
+        squared_error=np.asarray(ys.squared_error),
+        max_voltage=np.asarray([float(t.motor.max_voltage) for t in loop.thrusters]),
+        steps=int(sol.stats["num_accepted_steps"]),
+    )
+
+
+@eqx.filter_jit
+def _solve_jit(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps):
+    return _solve(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps, None)
+
+
+def closed_loop_cost(
+    loop: ClosedLoop,
+    t1: ArrayLike,
+    energy_weight: ArrayLike,
+    *,
+    y0: ClosedLoopState | None = None,
+    solver: diffrax.AbstractSolver | None = None,
+    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
+    dt0: float | None = None,
+    rtol: float = 1e-7,
+    atol: float = 1e-9,
+    max_steps: int = 16384,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+) -> Array:
+    """The scalar cost `integral_0^t1 e^2 dt + energy_weight E_electrical(t1)` of a closed-loop run, in m^2/s
+    (`energy_weight` in m^2/s per J), e = u_ref - u in m/s.
+
+    Both integrals are integrated with the state, so the cost is read at t1 alone. Differentiable with respect to
+    everything in `loop` but the allocator's thrusters (`eqx.filter_grad`, or `jax.grad` of a function of the gains)
+    through `diffrax.diffeqsolve` with `adjoint` (default `diffrax.RecursiveCheckpointAdjoint()`). Solver
+    arguments as for `simulate_closed_loop`; jit it with `eqx.filter_jit`.
+    """
+    sol = _solve(loop, t1, diffrax.SaveAt(t1=True), y0, solver, stepsize_controller, dt0, rtol, atol, max_steps,
+                 adjoint)  # fmt: skip
+    final = jax.tree.map(lambda a: a[-1], sol.ys)
+    return final.squared_error + energy_weight * final.plant.energy[_ELECTRICAL]
