@@ -289,32 +289,40 @@ def _steepness(propeller: Propeller, thrust: float, v_a: float, n: float) -> dic
             "dT_dn_N_s": scale * math.hypot(x, v_a) * g}  # fmt: skip
 
 
-def measure_interpolation_error(
+def tabulate(
     propeller: Propeller,
     thruster: Thruster | None,
     thrust: np.ndarray,
     v_a: np.ndarray,
-    tables: Mapping[str, np.ndarray],
     thrust_axis: str,
     subdivisions: int = ERROR_SUBDIVISIONS,
-) -> dict[str, Any]:
-    """The error of the bilinear interpolant of `tables` against the exact inverse, on `subdivisions` parts per cell
-    side (in the interpolation coordinates, nodes excluded): max abs and rms per table, where the max is, and the
-    thrust error `T(n_interp, v_a) - T` in N of the interpolated shaft speed; the max abs of each separately in the
-    cells next to (T, v_a) = (0, 0) (`next_to_origin`) and in the others (`away_from_origin`)."""
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """`(tables, error)`: the exact inverse at the nodes `thrust` x `v_a` (arrays of shape (N_T, N_v)), and the error
+    of their bilinear interpolant against the exact inverse on `subdivisions` parts per cell side (in the
+    interpolation coordinates, nodes excluded): max abs and rms per table, where the max is, and the thrust error
+    `T(n_interp, v_a) - T` in N of the interpolated shaft speed; the max abs of each separately in the cells next to
+    (T, v_a) = (0, 0) (`next_to_origin`) and in the others (`away_from_origin`). One evaluation of the inverse for
+    the nodes and the sub-grid together."""
     x_nodes = thrust_coordinate(thrust, thrust_axis)
     x_fine = _refine(x_nodes, subdivisions)
+    t_fine = _from_coordinate(x_fine, thrust_axis)
+    t_fine[::subdivisions] = thrust  # the nodes exactly as tabulated (not through the coordinate and back)
     v_fine = _refine(v_a, subdivisions)
-    xx, vv = np.meshgrid(x_fine, v_fine, indexing="ij")
-    ii, jj = np.meshgrid(np.arange(x_fine.size), np.arange(v_fine.size), indexing="ij")
+    tt, vv = np.meshgrid(t_fine, v_fine, indexing="ij")
+    everything = _exact(propeller, thruster, tt.ravel(), vv.ravel())
+    shape = (t_fine.size, v_fine.size)
+    tables = {name: np.ascontiguousarray(a.reshape(shape)[::subdivisions, ::subdivisions])
+              for name, a in everything.items()}  # fmt: skip
+    ii, jj = np.meshgrid(np.arange(t_fine.size), np.arange(v_fine.size), indexing="ij")
     off_node = (ii % subdivisions != 0) | (jj % subdivisions != 0)
-    x, v = xx[off_node], vv[off_node]
-    t = _from_coordinate(x, thrust_axis)
-    exact = _exact(propeller, thruster, t, v)
+    x = np.broadcast_to(x_fine[:, None], shape)[off_node]
+    t, v = tt[off_node], vv[off_node]
+    exact = {name: a.reshape(shape)[off_node] for name, a in everything.items()}
     out: dict[str, Any] = {
         "method": f"bilinear in ({'T' if thrust_axis == 'linear' else 'sign(T) sqrt|T|'}, v_a)",
         "measured_on": f"{subdivisions} x {subdivisions} parts of every cell in the interpolation coordinates (cell "
-        "centres, edge midpoints and the points between), nodes excluded, against the exact inverse",
+        "centres, edge midpoints and the points between), nodes excluded, against the exact inverse; rms over these "
+        "points (uniform in the interpolation coordinates)",
         "points": int(t.size),
     }
     errors = {}
@@ -353,7 +361,7 @@ def measure_interpolation_error(
         advice = (f"The largest shaft-speed error is at {where}, where n is steepest in T (dT/dn = 0.5 rho A 0.7 pi "
                   "D r g(beta) is small): a finer grid there reduces it (as h^2 where the map is smooth).")  # fmt: skip
     out["recommendation"] = advice
-    return out
+    return tables, out
 
 
 def _target(model_or_source: Any, scaling: str, diameter: Any, rho: Any, handedness: Any):
@@ -433,10 +441,7 @@ def export_thrust_map(
         t_lo, t_hi = _range("thrust_range", thrust_range)
     thrust = _axis(t_lo, t_hi, nt, thrust_axis)
     v_a = _axis(v_lo, v_hi, nv, "linear")
-    tt, vv = np.meshgrid(thrust, v_a, indexing="ij")
-    exact = _exact(propeller, thruster, tt.ravel(), vv.ravel())
-    tables = {name: values.reshape(nt, nv) for name, values in exact.items()}
-    error = measure_interpolation_error(propeller, thruster, thrust, v_a, tables, thrust_axis, subdivisions)
+    tables, error = tabulate(propeller, thruster, thrust, v_a, thrust_axis, subdivisions)
     model = propeller.model
     meta: dict[str, Any] = {
         "format": THRUST_MAP_FORMAT,
@@ -497,6 +502,7 @@ def export_thrust_map(
         "jaxprop.export.read_thrust_map.",
     ]
     columns = [_COLUMNS[k] for k in ("thrust", "v_a", *tables)]
+    tt, vv = np.meshgrid(thrust, v_a, indexing="ij")
     values = np.stack([tt.ravel(), vv.ravel(), *(t.ravel() for t in tables.values())], axis=1)
     return atomic_write_text(path, _csv_text(comments, _flat_meta(meta), columns, values))
 
