@@ -65,7 +65,7 @@ from .thruster import Thruster
 
 Array = jnp.ndarray
 
-__all__ = ["ThrustSetpoint", "check_invertible", "shaft_speed", "voltage_for_thrust"]
+__all__ = ["InverseMap", "ThrustSetpoint", "check_invertible", "inverse_map", "shaft_speed", "voltage_for_thrust"]
 
 #: Iteration cap of the solver. The iteration stops earlier once every point has converged (residual within a few
 #: rounding errors of the thrust evaluation); 60 steps cover the bundled fits whose g dips to 1e-4 (slow, roughly
@@ -232,20 +232,252 @@ def _solve_section_speed(model: CoefficientModel, tau: Array, y: Array) -> Array
     return x
 
 
+# ---------------------------------------------------------------------------------------------------------------
+# The table: the section speed on the unit diamond |y| + |w| = 1, w = sign(tau) sqrt|tau|, as a function of one angle
+# coordinate p (docs/derivations.md, "Inverse thrust map", "The inverse by homogeneity")
+# ---------------------------------------------------------------------------------------------------------------
+
+#: Cells of the coarse uniform grid in p (a multiple of 4: p = 0, 1, 2, 3, 4 are cell boundaries).
+DEFAULT_CELLS = 1024
+#: Largest change of the advance angle over one table segment, in degrees.
+DEFAULT_ANGLE_STEP_DEG = 0.05
+#: Samples of the advance angle (uniform in beta) that decide how finely each cell is subdivided.
+_ANGLE_SAMPLES = 2**16
+#: Most segments per cell, and in all (a model whose g touches 0 would need infinitely many).
+_MAX_PER_CELL = 2**14
+_MAX_SEGMENTS = 2**20
+
+
+def _diamond(p: Array) -> tuple[Array, Array]:
+    """The point (y, w) with |y| + |w| = 1 at the angle coordinate p in [0, 4] (inverse of `_angle_coordinate`)."""
+    upper = p <= 2.0
+    q = jnp.where(upper, p - 1.0, 3.0 - p)
+    y = 1.0 - jnp.abs(q)
+    return jnp.where(upper, y, -y), q
+
+
+def _angle_coordinate_of_beta(model: CoefficientModel, gamma: Array) -> Array:
+    """p at the advance angle beta = pi - gamma, gamma in [0, 2 pi]: the angle coordinate of the direction
+    `(sin beta, sign(C_T) sqrt|C_T|)` (r = 1), increasing with gamma, i.e. with n at fixed v_a."""
+    beta = jnp.pi - gamma
+    c_t = model.coefficients(beta)[0]
+    sigma = jnp.sign(c_t) * jnp.sqrt(jnp.abs(c_t))
+    y = jnp.sin(beta)
+    q = sigma / (jnp.abs(y) + jnp.abs(sigma))
+    return jnp.where(gamma <= jnp.pi, 1.0 + q, 3.0 - q)
+
+
+def _segment_counts(model: CoefficientModel, cells: int, angle_step: float) -> np.ndarray:
+    """Segments per cell so that beta changes by at most `angle_step` (rad) over each segment (uniform in p within
+    a cell): the cell's largest d(gamma)/dp, from samples uniform in beta, times the cell width over the step."""
+    gamma = np.linspace(0.0, 2.0 * np.pi, _ANGLE_SAMPLES + 1)
+    p = np.array(_angle_coordinate_of_beta(model, jnp.asarray(gamma)), dtype=np.float64)
+    p[0], p[-1] = 0.0, 4.0
+    p = np.maximum.accumulate(p)  # rounding only: p is increasing for a monotone model
+    dp = np.diff(p)
+    slope = np.where(dp > 0, np.diff(gamma) / np.where(dp > 0, dp, 1.0), np.inf)  # d(gamma)/dp per interval
+    width = 4.0 / cells
+    need = np.zeros(cells)
+    first = np.clip(np.floor(p[:-1] / width).astype(np.int64), 0, cells - 1)
+    last = np.clip(np.ceil(p[1:] / width).astype(np.int64) - 1, 0, cells - 1)
+    np.maximum.at(need, first, slope)
+    np.maximum.at(need, last, slope)
+    # Cells strictly inside one sample interval (where p is steep in gamma) take that interval's slope.
+    centre = (np.arange(cells) + 0.5) * width
+    cover = np.clip(np.searchsorted(p, centre) - 1, 0, slope.size - 1)
+    need = np.maximum(need, slope[cover])
+    # Safety factor 2 against the variation of the slope between samples.
+    counts = np.ceil(np.minimum(2.0 * need * width / angle_step, _MAX_PER_CELL))
+    return np.maximum(counts, 1).astype(np.int64)
+
+
+def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tuple[np.ndarray, ...]:
+    """`(packed cells, a0, a1, a2, a3)` as NumPy arrays in float64 (see `InverseMap`). Concrete model only."""
+    counts = _segment_counts(model, cells, angle_step)
+    total = int(counts.sum())
+    if total > _MAX_SEGMENTS:
+        raise ValueError(
+            f"inverse_map: the {_describe(model)} model needs {total} table segments (more than {_MAX_SEGMENTS}); "
+            "its g(beta) is too close to 0 somewhere: use a larger angle_step_deg"
+        )
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    cell = np.repeat(np.arange(cells), counts)
+    j = np.arange(total) - offsets[cell]
+    p = np.append((cell + j / counts[cell]) * (4.0 / cells), 4.0)
+    y, w = (np.array(a, dtype=np.float64) for a in _diamond(jnp.asarray(p)))
+    x, fx, fy = (np.asarray(a, dtype=np.float64) for a in _diamond_section_speed(model, jnp.asarray(w), jnp.asarray(y)))
+    # One-sided slopes dx/dp per segment: the direction of increasing p along the diamond is (-sign q, +1) for
+    # y >= 0 and (-sign q, -1) for y < 0, with the signs of the segment's interior (p = 0..4 integers are kinks).
+    ym, wm = (np.asarray(a) for a in _diamond(jnp.asarray(0.5 * (p[:-1] + p[1:]))))
+    dy = -np.sign(wm)
+    dw = np.where(ym >= 0, 1.0, -1.0)
+
+    def slope(i):
+        # x(y, w) solves F(x, y) = w |w|: dx = (-F_y dy + 2 |w| dw) / F_x.
+        return (-fy[i] * dy + 2.0 * np.abs(w[i]) * dw) / fx[i]
+
+    h = np.diff(p)
+    z0, z1 = x[:-1], x[1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m0, m1 = slope(np.arange(total)) * h, slope(np.arange(1, total + 1)) * h
+    secant = z1 - z0
+    # F_x = 0 (g = 0 at a node): the secant instead of an infinite slope.
+    m0 = np.where(np.isfinite(m0), m0, secant)
+    m1 = np.where(np.isfinite(m1), m1, secant)
+    a2 = 3.0 * secant - 2.0 * m0 - m1
+    a3 = -2.0 * secant + m0 + m1
+    shift = int(total + 1).bit_length()
+    packed = (offsets[:-1] << shift) | counts
+    return packed.astype(np.int32), z0, m0, a2, a3, shift
+
+
+@eqx.filter_jit
+def _diamond_section_speed(model: CoefficientModel, w: Array, y: Array) -> tuple[Array, Array, Array]:
+    """x with `F(x, y) = w |w|` (F = r^2 C_T) by the iterative solver, and F_x, F_y there."""
+    x = _solve_section_speed(model, w * jnp.abs(w), y)
+    ones = jnp.ones_like(x)
+    f_x = jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (ones,))[1]
+    f_y = jax.jvp(lambda y: model.scaled_coefficients(x, y)[0], (y,), (ones,))[1]
+    return x, f_x, f_y
+
+
+@functools.lru_cache(maxsize=16)
+def _host_tables(model: CoefficientModel, cells: int, angle_step: float) -> tuple[Any, ...]:
+    """The tables of a concrete model in the default float dtype, cached by value."""
+    with jax.ensure_compile_time_eval():
+        canonical = jax.tree.map(
+            lambda a: jnp.asarray(a, dtype=float) if jnp.issubdtype(jnp.asarray(a).dtype, jnp.floating) else a, model
+        )
+        packed, *coefficients, shift = _build_tables(canonical, cells, angle_step)
+        dtype = jnp.result_type(float)
+        return (jnp.asarray(packed), *(jnp.asarray(c, dtype) for c in coefficients), shift)
+
+
+class InverseMap(eqx.Module):
+    """The inverse thrust map of one propeller as a table, built once by `inverse_map` and reusable by
+    `shaft_speed(inverse_map, thrust, v_a)` (docs/derivations.md, "The inverse by homogeneity").
+
+    By homogeneity the section speed x at the root is `rho_1 Z(p)`, with `w = sign(T) sqrt(|T| / (0.5 rho A))`,
+    `rho_1 = |v_a| + |w|` and p in [0, 4] an angle coordinate of the direction of `(v_a, w)` (`1 + w / rho_1` for
+    v_a >= 0, `3 - w / rho_1` for v_a < 0). Z is tabulated as a piecewise cubic Hermite interpolant on segments
+    whose advance angle changes by at most `angle_step_deg` (uniform in p inside each of the uniform cells, with
+    the number of segments per cell chosen from samples uniform in beta), with exact end slopes from the model.
+
+    Fields:
+        propeller: the propeller (its parameters carry the derivatives; the tables carry none).
+        cells: int32 per cell, `offset << shift | count`: the first segment of the cell and how many it has.
+        a0, a1, a2, a3: the cubic `a0 + t (a1 + t (a2 + t a3))` of each segment, t in [0, 1] (dimensionless: x on
+            the diamond |v_a| + |w| = 1, in m/s per (m/s)).
+        shift: the bit position of the offset in `cells` (static).
+        polish: whether one Newton step on `T(n, v_a) = T` follows the table (static; default True).
+    """
+
+    propeller: Propeller
+    cells: Array
+    a0: Array
+    a1: Array
+    a2: Array
+    a3: Array
+    shift: int = eqx.field(static=True)
+    polish: bool = eqx.field(static=True, default=True)
+
+    @property
+    def segments(self) -> int:
+        """The number of table segments."""
+        return int(self.a0.shape[0])
+
+    def __call__(self, thrust: ArrayLike, v_a: ArrayLike) -> Array:
+        """`shaft_speed(self, thrust, v_a)`."""
+        return shaft_speed(self, thrust, v_a)
+
+
+def inverse_map(
+    propeller: Propeller,
+    *,
+    cells: int = DEFAULT_CELLS,
+    angle_step_deg: float = DEFAULT_ANGLE_STEP_DEG,
+    polish: bool = True,
+) -> InverseMap:
+    """The reusable inverse thrust map of `propeller` (see `InverseMap`); `shaft_speed` builds it itself (once per
+    distinct model, cached) when given a Propeller.
+
+    Checks the model first (`check_invertible`: refuses non-monotone models and origin smoothing). The model's
+    parameters must be concrete. `cells` (a positive multiple of 4) sets the coarse grid and `angle_step_deg` the
+    largest change of the advance angle over one segment (degrees); with the defaults the bundled fits need 1100 to
+    20000 segments (9 to 160 kB per table) and the build takes about 0.5 s (the iterative solver on every node).
+    `polish=False` skips the Newton step: about twice as fast, accurate to about 1e-10 of the thrust terms with the
+    defaults (docs/derivations.md, "The inverse by homogeneity", for the measured numbers).
+    """
+    if isinstance(propeller, InverseMap):
+        propeller = propeller.propeller
+    check_invertible(propeller)
+    if not (isinstance(cells, int) and cells > 0 and cells % 4 == 0):
+        raise ValueError(f"inverse_map: cells must be a positive multiple of 4, got {cells!r}")
+    if not (np.isfinite(angle_step_deg) and 0 < angle_step_deg <= 10):
+        raise ValueError(f"inverse_map: angle_step_deg must be in (0, 10], got {angle_step_deg!r}")
+    packed, a0, a1, a2, a3, shift = _host_tables(propeller.model, cells, float(np.deg2rad(angle_step_deg)))
+    return InverseMap(propeller, packed, a0, a1, a2, a3, shift, bool(polish))
+
+
+def _table_section_speed(imap: InverseMap, tau: Array, y: Array) -> Array:
+    """x from the table at (tau, y) (one dtype), then optionally one Newton step on F(x, y) = tau."""
+    dtype = tau.dtype
+    cells = imap.cells.shape[0]
+    segments = imap.a0.shape[0]
+    w = jnp.sign(tau) * jnp.sqrt(jnp.abs(tau))
+    rho = jnp.abs(y) + jnp.abs(w)
+    ok = rho > 0
+    q = jnp.where(ok, w / jnp.where(ok, rho, 1.0), 0.0)
+    # y = -0.0 counts as y >= 0: p = 0 and p = 4 are the same direction (astern bollard), p = 2 ahead bollard.
+    p = jnp.where(y >= 0, 1.0 + q, 3.0 - q) * (cells / 4)
+    cell = jnp.clip(jnp.floor(p).astype(jnp.int32), 0, cells - 1)  # clipped after the cast: NaN stays in range
+    f = p - cell.astype(dtype)
+    # One gather for the cell: XLA:CPU recomputes a gather's index chain at every use of its result, so every
+    # table value is used once (measured: two int32 tables instead of the packed one cost 1.5x).
+    packed = imap.cells[cell]
+    count = (packed & ((1 << imap.shift) - 1)).astype(dtype)
+    fc = f * count
+    j = jnp.minimum(jnp.floor(fc), count - 1.0)
+    t = fc - j
+    k = jnp.clip((packed >> imap.shift) + j.astype(jnp.int32), 0, segments - 1)
+    a0, a1, a2, a3 = (a.astype(dtype) for a in (imap.a0, imap.a1, imap.a2, imap.a3))
+    x = rho * (a0[k] + t * (a1[k] + t * (a2[k] + t * a3[k])))
+    if imap.polish:
+        model = imap.propeller.model
+        f_val, f_x = jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (jnp.ones_like(x),))
+        # F_x = 0 only in the origin disk (F is 0 there); where F overflows the step is not finite: keep the table's.
+        positive = f_x > 0
+        step = jnp.where(positive, (tau - f_val) / jnp.where(positive, f_x, 1.0), 0.0)
+        x = jnp.where(jnp.isfinite(step), x + step, x)
+    return x
+
+
+def _propeller_of(target: Propeller | InverseMap) -> Propeller:
+    return target.propeller if isinstance(target, InverseMap) else target
+
+
 @eqx.filter_custom_jvp
-def _shaft_speed(propeller: Propeller, thrust: Array, v_a: Array) -> Array:
+def _shaft_speed(target: Propeller | InverseMap, thrust: Array, v_a: Array) -> Array:
+    """n from the table (an InverseMap) or from the iterative solver (a Propeller: traced models only)."""
+    propeller = _propeller_of(target)
     k = BLADE_SPEED_FACTOR * propeller.diameter
     tau = thrust / (0.5 * propeller.rho * propeller.disk_area)
     tau, y = jnp.broadcast_arrays(tau, v_a)
-    x = _solve_section_speed(propeller.model, tau, y)
+    if isinstance(target, InverseMap):
+        x = _table_section_speed(target, tau, y)
+    else:
+        x = _solve_section_speed(propeller.model, tau, y)
     return rotation_sign(propeller.handedness) * x / k
 
 
 @_shaft_speed.def_jvp
 def _shaft_speed_jvp(primals, tangents):
-    propeller, thrust, v_a = primals
-    t_prop, t_thrust, t_va = tangents
-    n = _shaft_speed(propeller, thrust, v_a)
+    target, thrust, v_a = primals
+    t_target, t_thrust, t_va = tangents
+    n = _shaft_speed(target, thrust, v_a)
+    propeller = _propeller_of(target)
+    # The tables are derived data: only the propeller's parameters carry derivatives.
+    t_prop = t_target.propeller if isinstance(target, InverseMap) and t_target is not None else t_target
 
     def residual(p, t, v):
         return p.thrust(n, v) - t
@@ -263,8 +495,8 @@ def _shaft_speed_jvp(primals, tangents):
     return n, dn
 
 
-# Compiled once per model structure, dtype and shape, so that eager calls do not dispatch the iteration op by op
-# (under an outer jit it is inlined).
+# Compiled once per model structure, dtype and shape, so that eager calls are one dispatch (under an outer jit it is
+# inlined).
 _shaft_speed_jit = eqx.filter_jit(_shaft_speed)
 
 
@@ -273,39 +505,54 @@ def _working_dtype(*arrays: Any):
     return dtype if jnp.issubdtype(dtype, jnp.floating) else jnp.result_type(float)
 
 
-def shaft_speed(propeller: Propeller, thrust: ArrayLike, v_a: ArrayLike) -> Array:
+def shaft_speed(propeller: Propeller | InverseMap, thrust: ArrayLike, v_a: ArrayLike) -> Array:
     """The shaft speed n (rev/s, signed) at which `propeller` gives the thrust `thrust` (N) at advance speed `v_a`
     (m/s): the unique root of `propeller.thrust(n, v_a) = thrust`.
+
+    `propeller` is a Propeller or its `InverseMap` (`inverse_map(propeller)`, reusable). Given a Propeller with a
+    concrete model, the map is built (once per distinct model, cached, about 0.5 s; under `jax.jit` with the
+    propeller closed over, once at tracing, its tables then constants of the compiled function) and used: n
+    from the table by homogeneity, then one Newton step (docs/derivations.md, "The inverse by homogeneity").
+    Given a Propeller whose model is traced (passed through `eqx.filter_jit`, `vmap` over models), the table
+    cannot be built (its size depends on the model) and the iterative solver is used (module docstring).
 
     Broadcasts `thrust` against `v_a`; works under `jit`, `vmap`, `grad`, `jacfwd`/`jacrev` and `hessian`, with
     derivatives (also with respect to the propeller's parameters) by the implicit function theorem. Either
     handedness (a left-handed propeller gives ahead thrust at n < 0). The dtype is that of the inputs and the
     propeller together (float32 inputs with a float32 propeller stay float32).
 
-    Accuracy: the thrust at the returned n equals `thrust` to within 8 machine epsilons of
+    Accuracy: the thrust at the returned n equals `thrust` to within a few machine epsilons of
     `|thrust| + max|C_T| 0.5 rho A r^2` (the rounding of one thrust evaluation), r the section inflow speed at the
-    root; measured in tests/test_inverse.py. Finite everywhere it is defined (finite inputs whose r^2 does not
-    overflow): at thrust = 0, at v_a = 0 and across n = 0. At thrust = v_a = 0 the value is n = 0 with zero
-    derivatives (a convention: `dn/dT` is unbounded there; see the module docstring, "The origin").
+    root (measured in tests/test_inverse.py: below 1e-14 in float64, 2e-6 in float32, over the (T, v_a) plane;
+    without the Newton step, `inverse_map(..., polish=False)`, about 1e-10 in float64). Finite everywhere it is
+    defined (finite inputs whose r^2 does not overflow): at thrust = 0, at v_a = 0 and across n = 0. At
+    thrust = v_a = 0 the value is n = 0 with zero derivatives (a convention: `dn/dT` is unbounded there; see the
+    module docstring, "The origin").
 
     Raises a ValueError if the model is not monotone in n (`g(beta) < 0` somewhere: an O-model from Wageningen
     data, say), naming the model and the angle, or if the propeller has origin smoothing (module docstring,
     "Refusal", for the behaviour with traced models).
     """
-    if not isinstance(propeller, Propeller):
-        raise TypeError(f"shaft_speed: propeller must be a Propeller, got {type(propeller).__name__}")
-    dtype = _working_dtype(thrust, v_a, propeller.diameter, propeller.rho)
+    if isinstance(propeller, InverseMap):
+        target = propeller
+        prop = propeller.propeller
+    elif isinstance(propeller, Propeller):
+        target = prop = propeller
+    else:
+        raise TypeError(f"shaft_speed: propeller must be a Propeller or an InverseMap, got {type(propeller).__name__}")
+    dtype = _working_dtype(thrust, v_a, prop.diameter, prop.rho)
     thrust = jnp.asarray(thrust, dtype)
     v_a = jnp.asarray(v_a, dtype)
-    traced = _is_traced(propeller.model)
-    if traced:
-        if propeller.origin_radius > 0:
-            check_invertible(propeller)  # raises: origin smoothing is refused before anything is traced
-    else:
-        check_invertible(propeller)
-    n = _shaft_speed_jit(propeller, thrust, v_a)
-    if traced:
-        n = _traced_check(propeller.model, n, dtype)
+    traced = _is_traced(prop.model)
+    if isinstance(target, Propeller):
+        if traced:
+            if prop.origin_radius > 0:
+                check_invertible(prop)  # raises: origin smoothing is refused before anything is traced
+        else:
+            target = inverse_map(prop)  # checks the model (cached)
+    n = _shaft_speed_jit(target, thrust, v_a)
+    if traced and isinstance(target, Propeller):
+        n = _traced_check(prop.model, n, dtype)
     return n
 
 
