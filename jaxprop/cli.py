@@ -662,7 +662,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     exp = sub.add_parser(
         "export",
-        help="write a model as a beta table, open-water table, Fourier table, C code or an FMU (docs/export.md)",
+        help="write a model as a beta table, open-water table, Fourier table, thrust map, C code or an FMU "
+        "(docs/export.md)",
     )
     export_cli.add_arguments(exp)
     exp.set_defaults(func=export_cli.run)
