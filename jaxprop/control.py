@@ -416,7 +416,7 @@ class ClosedLoop(eqx.Module):
 
     def control(self, t: ArrayLike, y: ClosedLoopState) -> dict[str, Array]:
         """The control step at (t, y): `reference` (m/s), `error` (m/s), `demand` (total thrust demand in N) and
-        `voltage` (M,) in V. Pure and jittable (`jax.jit(loop.control)`)."""
+        `voltage` (M,) in V. Pure and jittable (`eqx.filter_jit(loop.control)`)."""
         u_ref, du_ref = self.profile(t)
         v = self.vehicle
         feedforward = (v.mass + v.added_mass) * du_ref + v.drag_force(jnp.reshape(u_ref, (1,)))[0]
