@@ -233,6 +233,39 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bseries(args: argparse.Namespace) -> int:
+    import re
+
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop.bseries import bseries_lmodel
+
+    match = re.fullmatch(r"[Bb](\d)-(\d{2,3})", args.propeller)
+    if match is None:
+        raise ValueError(f"propeller: expected B<Z>-<100 A_E/A_0>, e.g. B4-70, got {args.propeller!r}")
+    blades, area = int(match[1]), int(match[2]) / 100.0
+    model = bseries_lmodel(blades, area, args.pitch_ratio)
+    reference = jp.BSeriesPolynomial(args.pitch_ratio, area, blades)
+    print(f"L-model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g} (bundled atlas, "
+          "jaxprop.bseries_lmodel):")  # fmt: skip
+    print(f"  c_Lmax = {float(model.cl_max):.4f}, c_Dmin = {float(model.cd_min):.4f}, c_Dmax = "
+          f"{float(model.cd_max):.4f}, o_L = {np.rad2deg(float(model.o_l)):.3f} deg, o_D = "
+          f"{np.rad2deg(float(model.o_d)):.3f} deg, phi = {np.rad2deg(float(model.pitch_angle)):.2f} deg")  # fmt: skip
+    mine, theirs = jp.open_water_facts(model), jp.open_water_facts(reference)
+    print("Against the B-series polynomial (first quadrant):")
+    for name, label in (("kt0", "K_T(0)"), ("kq0", "K_Q(0)"), ("eta_peak", "eta_peak"), ("j_peak", "J(eta_peak)"),
+                        ("j_zero_thrust", "J(K_T = 0)"), ("j_zero_torque", "J(K_Q = 0)")):  # fmt: skip
+        a, b = getattr(mine, name), getattr(theirs, name)
+        print(f"  {label:<12} model {a:8.4f}   polynomial {b:8.4f}   difference {a - b:+8.4f}")
+    j = np.linspace(0.0, 0.98 * theirs.j_zero_thrust, 50)
+    k_t, k_q, _ = (np.asarray(x) for x in jp.open_water(model, j))
+    r_t, r_q, _ = (np.asarray(x) for x in reference.open_water(j))
+    rms_t, rms_q = np.sqrt(np.mean((k_t - r_t) ** 2)), np.sqrt(np.mean((10 * (k_q - r_q)) ** 2))
+    print(f"  rms K_T {rms_t:.4f}, rms 10 K_Q {rms_q:.4f} over 0 <= J <= 0.98 J(K_T = 0)")
+    return 0
+
+
 def _data_source(args: argparse.Namespace):
     """The `data show/check` source: catalogue names (the bundled sets, NAME:corrected, ka4-70-19a-pd1.4) carry
     their own metadata, and their known defects are printed by the command, not warned; anything else resolves as
@@ -454,9 +487,14 @@ def _grid(args: argparse.Namespace) -> int:
     quantities = tuple(q.strip() for q in args.quantities.split(","))
     model = _model(args.source)
     prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
+    mesh = None
+    if args.devices is not None:
+        from jaxprop.sharding import device_mesh
+
+        mesh = device_mesh(args.devices)
     written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives,
                               progress=grid.text_progress(sys.stderr), max_points=args.max_points,
-                              max_memory=args.max_memory * 1024**2)  # fmt: skip
+                              max_memory=args.max_memory * 1024**2, mesh=mesh)  # fmt: skip
     print(f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
           f"{', '.join(written.keys[2:])}")  # fmt: skip
     return 0
@@ -627,6 +665,8 @@ def build_parser() -> argparse.ArgumentParser:
     grd.add_argument("--max-points", type=int, default=10**8, help="refuse grids with more points (default 10^8)")
     grd.add_argument("--max-memory", type=float, default=2048.0, metavar="MIB",
                      help="working memory limit in MiB; the chunk is sized to fit (default 2048)")  # fmt: skip
+    grd.add_argument("--devices", choices=["all", "local"], default=None,
+                     help="split each chunk over all devices or this process's (docs/scale-out.md)")  # fmt: skip
     grd.add_argument("--out", required=True, help="output file, .npz or .csv (streamed, appears atomically)")
     grd.set_defaults(func=_grid)
 
@@ -657,6 +697,14 @@ def build_parser() -> argparse.ArgumentParser:
             help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
         )
         cmd.set_defaults(func=func)
+
+    bs = sub.add_parser(
+        "bseries",
+        help="the L-model of any B-series propeller from the bundled atlas, and its quality against the polynomial",
+    )
+    bs.add_argument("propeller", help="B<Z>-<100 A_E/A_0>, e.g. B4-70 (Z = 2..7, A_E/A_0 = 0.30-1.05)")
+    bs.add_argument("--pitch-ratio", type=float, required=True, help="P/D (0.5-1.4)")
+    bs.set_defaults(func=_bseries)
 
     from .export import _cli as export_cli
 

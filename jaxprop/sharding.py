@@ -71,10 +71,15 @@ def put_rows(tree: Any, mesh: Mesh) -> Any:
     the mesh. The leading size must be a multiple of the mesh size (`pad_rows`)."""
     sharding = NamedSharding(mesh, PartitionSpec(AXIS))
 
+    single = jax.process_count() == 1
+
     def put(leaf):
         x = np.asarray(leaf)
         if x.ndim == 0 or x.shape[0] % mesh.size:
             raise ValueError(f"put_rows: a leading axis of {x.shape[:1]} cannot be split over {mesh.size} devices")
+        # One process: a direct transfer of each slice; several: each process builds its own slices.
+        if single:
+            return jax.device_put(x, sharding)
         return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
 
     return jax.tree.map(put, tree)

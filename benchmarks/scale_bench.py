@@ -1,0 +1,146 @@
+"""Scale-out benchmark: grid throughput and batch-fit time against the number of devices and processes, in one run.
+
+    .venv/bin/python benchmarks/scale_bench.py [--points 10000000] [--smoke] [--out docs/scale_bench.json]
+
+Every configuration runs in its own subprocess (the device count and the process group are fixed when JAX starts):
+
+* one process with 1, 2 and 4 forced host devices (`XLA_FLAGS=--xla_force_host_platform_device_count=N`), both
+  cores: the sharded `grid.evaluate` of the L-model (thrust and torque at `--points` points) and `fit_batch` of the
+  13 four-quadrant sets (L-model, paper defaults), against the same process's single-device run;
+* one process pinned to one core (`taskset -c 0`) against two processes pinned to one core each, joined by
+  `jax.distributed` on 127.0.0.1 (gloo), the grid sharded over both.
+
+Reported: the best of `--repeat` timed runs after a warm-up (compilation excluded), points per second, the ratios
+against the baseline of the same kind measured in the same run, and the working memory per device (the chunk's
+inputs and outputs on each device, computed from the chunk size: XLA:CPU keeps no per-device memory statistics).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CHUNK = 1 << 20
+
+
+def worker(args: argparse.Namespace) -> None:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    if args.process is not None:
+        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+        jax.distributed.initialize(f"127.0.0.1:{args.port}", num_processes=2, process_id=args.process,
+                                   initialization_timeout=120)  # fmt: skip
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop import grid
+    from jaxprop.sharding import device_mesh
+
+    prop = jp.Propeller(jp.LModel.paper(), 0.2)
+    rng = np.random.default_rng(0)
+    n, v = rng.uniform(-40.0, 40.0, args.points), rng.uniform(-4.0, 4.0, args.points)
+    mesh = device_mesh() if (jax.device_count() > 1 or args.mesh) else None
+
+    def timed(f):
+        f()  # warm-up: compilation
+        best = float("inf")
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            f()
+            best = min(best, time.perf_counter() - t)
+        return best
+
+    report = {"devices": jax.device_count(), "processes": jax.process_count()}
+    report["grid_s"] = timed(lambda: grid.evaluate(prop, n, v, chunk_size=CHUNK, mesh=mesh))
+    if mesh is not None and args.process is None:
+        report["grid_single_s"] = timed(lambda: grid.evaluate(prop, n, v, chunk_size=CHUNK))
+    report["chunk_bytes_per_device"] = CHUNK // int(mesh.size if mesh is not None else 1) * 4 * 8
+    if args.fits:
+        entries = jp.data.catalogue()
+        corrected = {e.base for e in entries if e.corrected}
+        sets = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)]
+        report["fit_s"] = timed(lambda: jp.fit_batch(sets, mesh=mesh))
+        if mesh is not None and args.process is None:
+            report["fit_single_s"] = timed(lambda: jp.fit_batch(sets))
+    if args.process is not None:
+        jax.distributed.shutdown()
+    print(json.dumps(report), flush=True)
+
+
+def run(argv: list[str], env: dict[str, str], pin: str | None = None) -> subprocess.Popen:
+    prefix = ["taskset", "-c", pin] if pin is not None and shutil.which("taskset") else []
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", **env}
+    command = [*prefix, sys.executable, __file__, "--worker", *argv]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def result(procs: list[subprocess.Popen], timeout: float) -> list[dict]:
+    try:
+        outs = [p.communicate(timeout=timeout) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    for p, (_, err) in zip(procs, outs, strict=True):
+        if p.returncode != 0:
+            raise SystemExit(f"scale_bench.py: a worker failed:\n{err[-2000:]}")
+    return [json.loads(out.strip().splitlines()[-1]) for out, _ in outs]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--points", type=int, default=10_000_000)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument(
+        "--smoke", action="store_true", help="tiny sizes, one repeat, no fits: keeps the script working"
+    )
+    parser.add_argument("--out", default=None, help="write the JSON report here")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--process", type=int, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--port", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--fits", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--mesh", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        worker(args)
+        return 0
+    points, repeat = (20_000, 1) if args.smoke else (args.points, args.repeat)
+    common = ["--points", str(points), "--repeat", str(repeat)] + ([] if args.smoke else ["--fits"])
+    report: dict = {"points": points, "devices": {}, "processes": {}}
+    for count in (1, 2, 4):
+        flags = {"XLA_FLAGS": f"--xla_force_host_platform_device_count={count}"}
+        (r,) = result([run([*common, "--mesh"], flags)], 1800)
+        report["devices"][count] = r
+        print(f"{count} device(s), both cores: grid {points / r['grid_s'] / 1e6:.1f} M points/s"
+              + (f" ({r['grid_single_s'] / r['grid_s']:.2f}x the single-device run)" if "grid_single_s" in r else "")
+              + (f"; fit_batch (13 sets) {r['fit_s']:.1f} s" if "fit_s" in r else ""), flush=True)  # fmt: skip
+    grid_only = ["--points", str(points), "--repeat", str(repeat)]
+    (one,) = result([run([*grid_only, "--mesh"], {}, pin="0")], 1800)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = str(s.getsockname()[1])
+    two = result([run([*grid_only, "--process", str(i), "--port", port], {}, pin=str(i)) for i in range(2)], 1800)
+    report["processes"] = {"1": one, "2": two[0]}
+    ratio = one["grid_s"] / max(r["grid_s"] for r in two)
+    print(f"1 process on 1 core: grid {points / one['grid_s'] / 1e6:.1f} M points/s; 2 processes on 1 core each: "
+          f"{points / max(r['grid_s'] for r in two) / 1e6:.1f} M points/s ({ratio:.2f}x)", flush=True)  # fmt: skip
+    report["two_process_speedup"] = ratio
+    if args.out:
+        from jaxprop._io import atomic_write_text
+
+        atomic_write_text(Path(args.out), json.dumps(report, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
