@@ -13,6 +13,12 @@ from typing import Any
 
 from ._c import export_c as export_c, generate_c as generate_c
 from ._fmu import export_fmu as export_fmu, fmi_headers_folder as fmi_headers_folder
+from ._polynomial import (
+    POLYNOMIAL_FORMAT as POLYNOMIAL_FORMAT,
+    RegressionPolynomial as RegressionPolynomial,
+    read_polynomial as read_polynomial,
+    write_polynomial as write_polynomial,
+)
 from ._tables import (
     BETA_TABLE_FORMAT as BETA_TABLE_FORMAT,
     FOURIER_FORMAT as FOURIER_FORMAT,
@@ -39,8 +45,10 @@ __all__ = [
     "FORMATS",
     "FOURIER_FORMAT",
     "OPEN_WATER_FORMAT",
+    "POLYNOMIAL_FORMAT",
     "THRUST_MAP_FORMAT",
     "ImportedTable",
+    "RegressionPolynomial",
     "TabulatedModel",
     "ThrustMap",
     "export",
@@ -56,7 +64,9 @@ __all__ = [
     "read_beta_table",
     "read_fourier_table",
     "read_open_water_table",
+    "read_polynomial",
     "read_thrust_map",
+    "write_polynomial",
 ]
 
 _WRITERS = {
