@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 import jaxprop as jp
 from jaxprop import control
@@ -21,6 +22,21 @@ from jaxprop.thruster import Thruster
 from jaxprop.vehicle import ENERGY_TERMS, SurgeVehicle, initial_state, simulate
 
 FIELDS = ("pose", "velocity", "shaft_speed", "energy")
+
+
+_ACCELERATION = {}
+
+
+def steady_speed(thruster, voltage, v_a):
+    """The shaft speed (rev/s) where dn/dt = 0 at constant voltage and advance speed: SciPy's brentq on the jitted
+    shaft acceleration, bracketed by 0 and 1.05 times the no-load speed V / (2 pi k) (an independent root finder)."""
+    if id(thruster) not in _ACCELERATION:  # one compiled function per thruster, its arguments traced
+        _ACCELERATION[id(thruster)] = jax.jit(lambda *a: thruster.shaft_acceleration(*a))
+    acceleration = _ACCELERATION[id(thruster)]
+    free = voltage / (2 * np.pi * float(thruster.motor.torque_constant))
+    lo, hi = sorted((0.0, 1.05 * free))
+    voltage, v_a = np.float64(voltage), np.float64(v_a)
+    return brentq(lambda n: float(acceleration(voltage, np.float64(n), v_a)), lo, hi, xtol=1e-14, rtol=1e-15)
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +132,7 @@ def test_tsit5_agrees_with_rk4_to_rk4s_own_error(single, rk4_runs):
 
 def test_thruster_field_reaches_the_steady_speeds_of_a_step_and_a_reversal(single):
     """One thruster at v_a = 0.5 m/s: +12 V from rest, then -12 V after 0.5 s. The shaft settles (time constant about
-    10 ms) on the speeds where dn/dt = 0, found independently by bisection (`Thruster.steady_speed`): within 1e-7
+    10 ms) on the speeds where dn/dt = 0, found independently by SciPy's brentq: within 1e-7
     rev/s at the end of each interval; and the voltage and advance speed may be functions of time."""
     thruster = single[0]
     v_a = 0.5
@@ -126,7 +142,7 @@ def test_thruster_field_reaches_the_steady_speeds_of_a_step_and_a_reversal(singl
         args=(hold, lambda t: v_a + 0.0 * t), saveat=diffrax.SaveAt(ts=[INTERVAL, 2 * INTERVAL]), max_steps=10_000,
         stepsize_controller=diffrax.PIDController(rtol=1e-10, atol=1e-10, jump_ts=hold.times[1:]),
     )  # fmt: skip
-    ahead, astern = (thruster.steady_speed(v, v_a, tol=1e-13) for v in (12.0, -12.0))
+    ahead, astern = (steady_speed(thruster, v, v_a) for v in (12.0, -12.0))
     assert ahead > 40.0 and astern < -40.0
     np.testing.assert_allclose(np.asarray(sol.ys), [ahead, astern], rtol=0.0, atol=1e-7)
     with pytest.raises(TypeError, match="ThrusterField: thruster must be a Thruster"):
@@ -156,23 +172,26 @@ def test_soft_limit_is_odd_bounded_and_has_its_closed_form_slope():
 
 def test_allocator_voltages_give_the_demanded_thrust_at_steady_state(pair):
     """Jitted allocation of a total demand between the counter-rotating pair (shares 0.4, 0.6), at 0.8 m/s: each
-    thruster, held at its unlimited setpoint voltage, settles (bisection, `Thruster.steady_speed`) on the shaft speed
+    thruster, held at its unlimited setpoint voltage, settles (SciPy's brentq) on the shaft speed
     whose thrust is its share, to 1e-6 N; the left-handed thruster gets the negative voltage; below half the limit
     the allocated (soft-limited) voltage is within 0.05 % of that setpoint. Near the limit the voltage keeps
     increasing with the demand and stays below max_voltage."""
     allocator = control.ThrustAllocator(pair, shares=[0.4, 0.6])
     v_a = jnp.asarray([0.8, 0.8])
-    allocate = jax.jit(lambda demand, v_a: allocator(demand, v_a))
+
+    @jax.jit
+    def allocate(demand, v_a):  # the control step: limited voltages, and the unlimited setpoints they come from
+        return allocator(demand, v_a), jnp.stack([s.voltage for s in allocator.setpoints(demand, v_a)])
+
     for demand in (-15.0, 4.0, 20.0):
-        voltages = np.asarray(allocate(demand, v_a))
+        voltages, setpoints = (np.asarray(a) for a in allocate(demand, v_a))
         assert np.sign(voltages[0]) == -np.sign(voltages[1]) == -np.sign(demand)
-        setpoints = allocator.setpoints(demand, v_a)
         for i, (share, thruster) in enumerate(zip((0.4, 0.6), pair, strict=True)):
-            exact = float(setpoints[i].voltage)
+            exact = float(setpoints[i])
             assert abs(exact) < 8.0 and abs(voltages[i] / exact - 1.0) < 5e-4
-            n = thruster.steady_speed(exact, 0.8, tol=1e-14)
+            n = steady_speed(thruster, exact, 0.8)
             assert abs(float(thruster.propeller.thrust(n, 0.8)) - share * demand) < 1e-6
-    high = np.asarray([allocate(d, v_a)[1] for d in (60.0, 90.0, 200.0)])
+    high = np.asarray([allocate(d, v_a)[0][1] for d in (60.0, 90.0, 200.0)])
     assert np.all(np.diff(high) > 0) and np.all(high < 16.0)
 
 
