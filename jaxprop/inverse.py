@@ -8,6 +8,34 @@ criterion":
   wherever `g(beta) = 2 C_T cos(beta) - C_T'(beta) sin(beta) > 0`, with `g(0) = 2 C_T(0) > 0` and
   `g(pi) = -2 C_T(pi) > 0`, so `n -> T(n, v_a)` is a bijection of the real line and `T(n, v_a) = T*` has exactly one
   root. A model with `g < 0` somewhere (every Wageningen series) is refused: some demands have several roots.
+* Derivatives by the implicit function theorem: `dn/dT* = 1 / (dT/dn)`, `dn/dv_a = -(dT/dv_a) / (dT/dn)` and,
+  for the propeller's parameters theta, `dn/dtheta = -(dT/dtheta) / (dT/dn)` (a custom JVP: nothing is
+  differentiated through the table or the iterations, and higher derivatives follow by differentiating the rule).
+
+**The inverse by homogeneity** (the method for every concrete model). With `tau = T* / (0.5 rho A)`,
+`w = sign(tau) sqrt|tau|` and the section velocity `(x, y) = r (cos beta, sin beta)`, `y = v_a`, the root satisfies
+`y = r sin(beta)` and `w = r sigma(beta)`, `sigma = sign(C_T) sqrt|C_T|`: the point `(y, w)` is homogeneous of degree
+1 in the operating point, and its direction depends on beta only. For a monotone model that direction turns
+monotonically with n at fixed v_a, so the direction of `(y, w)` determines beta, and `x = rho_1 Z` with
+`rho_1 = |y| + |w|` and Z the section speed on the diamond `|y| + |w| = 1`. The direction is measured by the angle
+coordinate `p = 1 + w / rho_1` for y >= 0, `3 - w / rho_1` for y < 0 (p in [0, 4], increasing with n; p = 0 and 4
+are the astern bollard, 2 the ahead bollard, 1 and 3 zero thrust at speed), a division instead of an atan2 (which
+costs 10x more on XLA:CPU). Z(p) is smooth between the integers (x(y, tau) is smooth and tau = +-w^2 on each side).
+`InverseMap` tabulates Z as a piecewise cubic Hermite interpolant with the exact slopes
+`dx/dp = (-F_y dy/dp + 2 |w| dw/dp) / F_x` (F = r^2 C_T): 2048 uniform cells in p (the integers are cell
+boundaries), each cut into equal segments such that beta changes by at most 0.1 deg over every segment (the need is
+read from 65536 samples uniform in beta). Where g is small (1e-4 in several fits) beta changes fast with p, and
+those cells get up to a thousand segments; a uniform grid in p alone would not resolve them. Lookup: one gather of
+the cell's (first segment, count), four of the cubic's coefficients, no search. The nodes are found by bisection in
+beta and two Newton steps onto their exact p. Then one Newton step on `F(x, y) = tau` with the forward-mode slope
+squares the table's error. Measured over the (T, v_a) plane (benchmarks/inverse_bench.py): the table alone is
+within 1.5e-11 of the thrust terms (L and harmonic fits), with the Newton step below 1e-15 (float64) and 3e-7
+(float32). Building a map costs about 0.1 s per model after a first compilation of about 1.5 s (plus the
+monotonicity check); the tables hold 8000 to 25000 segments (32 bytes each) for the bundled fits.
+
+**The iterative solver** (models traced under `eqx.filter_jit` or `vmap` over models, where a table of
+model-dependent size cannot be built):
+
 * Homogeneity of degree 2 gives the start and the bracket in closed form. At x = 0 the thrust is
   `F0 = v_a^2 C_T(+-90 deg)` (times `0.5 rho A`), so the sign of the root is the sign of `T* - T(0, v_a)`; the
   parabola through `(0, F0)` with the slope `F0' = -v_a C_T'(+-90 deg)` and the curvature of the far field
@@ -18,9 +46,6 @@ criterion":
   the slope is small (near an inflection of T(n), where the fitted models keep g just above 0, a plain Newton step
   would jump far). The root stays bracketed (`T(x) - T*` changes sign across `[lo, hi]`); a step that leaves the
   bracket is replaced by bisection.
-* Derivatives by the implicit function theorem: `dn/dT* = 1 / (dT/dn)`, `dn/dv_a = -(dT/dv_a) / (dT/dn)` and,
-  for the propeller's parameters theta, `dn/dtheta = -(dT/dtheta) / (dT/dn)` (a custom JVP: nothing is
-  differentiated through the iterations, and higher derivatives follow by differentiating the rule).
 
 **The origin** (T* = v_a = 0). The root is n = 0, where `dT/dn = 0`: along v_a = 0, n ~ sign(T*) sqrt|T*|, so
 `dn/dT*` is unbounded there (+inf from both sides). jaxprop returns the value n = 0 and, **by convention, zero
@@ -234,13 +259,13 @@ def _solve_section_speed(model: CoefficientModel, tau: Array, y: Array) -> Array
 
 # ---------------------------------------------------------------------------------------------------------------
 # The table: the section speed on the unit diamond |y| + |w| = 1, w = sign(tau) sqrt|tau|, as a function of one angle
-# coordinate p (docs/derivations.md, "Inverse thrust map", "The inverse by homogeneity")
+# coordinate p (module docstring, "The inverse by homogeneity")
 # ---------------------------------------------------------------------------------------------------------------
 
 #: Cells of the coarse uniform grid in p (a multiple of 4: p = 0, 1, 2, 3, 4 are cell boundaries).
-DEFAULT_CELLS = 1024
+DEFAULT_CELLS = 2048
 #: Largest change of the advance angle over one table segment, in degrees.
-DEFAULT_ANGLE_STEP_DEG = 0.05
+DEFAULT_ANGLE_STEP_DEG = 0.1
 #: Samples of the advance angle (uniform in beta) that decide how finely each cell is subdivided.
 _ANGLE_SAMPLES = 2**16
 #: Most segments per cell, and in all (a model whose g touches 0 would need infinitely many).
@@ -248,30 +273,73 @@ _MAX_PER_CELL = 2**14
 _MAX_SEGMENTS = 2**20
 
 
-def _diamond(p: Array) -> tuple[Array, Array]:
-    """The point (y, w) with |y| + |w| = 1 at the angle coordinate p in [0, 4] (inverse of `_angle_coordinate`)."""
+def _diamond(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The point (y, w) with |y| + |w| = 1 at the angle coordinate p in [0, 4] (see `_angle_coordinate`)."""
+    upper = p <= 2.0
+    q = np.where(upper, p - 1.0, 3.0 - p)
+    y = 1.0 - np.abs(q)
+    return np.where(upper, y, -y), q
+
+
+def _diamond_jnp(p: Array) -> tuple[Array, Array]:
     upper = p <= 2.0
     q = jnp.where(upper, p - 1.0, 3.0 - p)
     y = 1.0 - jnp.abs(q)
     return jnp.where(upper, y, -y), q
 
 
-def _angle_coordinate_of_beta(model: CoefficientModel, gamma: Array) -> Array:
-    """p at the advance angle beta = pi - gamma, gamma in [0, 2 pi]: the angle coordinate of the direction
-    `(sin beta, sign(C_T) sqrt|C_T|)` (r = 1), increasing with gamma, i.e. with n at fixed v_a."""
+def _angle_coordinate(model: CoefficientModel, gamma: Array) -> tuple[Array, Array, Array, Array]:
+    """`(p, x, y, w)` at the advance angle beta = pi - gamma, gamma in [0, 2 pi] (increasing with n at fixed v_a):
+    the operating point `(x, y) = (cos beta, sin beta) / rho_1` on the diamond, `w = sign(C_T) sqrt|C_T| / rho_1`,
+    `rho_1 = |sin beta| + sqrt|C_T|`, and its angle coordinate `p = 1 + w` (gamma <= pi, v_a >= 0) or `3 - w`."""
     beta = jnp.pi - gamma
     c_t = model.coefficients(beta)[0]
     sigma = jnp.sign(c_t) * jnp.sqrt(jnp.abs(c_t))
-    y = jnp.sin(beta)
-    q = sigma / (jnp.abs(y) + jnp.abs(sigma))
-    return jnp.where(gamma <= jnp.pi, 1.0 + q, 3.0 - q)
+    cos_b, sin_b = jnp.cos(beta), jnp.sin(beta)
+    rho = jnp.abs(sin_b) + jnp.abs(sigma)
+    w = sigma / rho
+    return jnp.where(gamma <= jnp.pi, 1.0 + w, 3.0 - w), cos_b / rho, sin_b / rho, w
+
+
+@eqx.filter_jit
+def _sample_coordinate(model: CoefficientModel, gamma: Array) -> Array:
+    return _angle_coordinate(model, gamma)[0]
+
+
+@eqx.filter_jit
+def _node_points(model: CoefficientModel, p: Array) -> tuple[Array, Array, Array, Array, Array]:
+    """`(x, y, w, F_x, F_y)` on the diamond at the angle coordinates p: gamma by bisection (p is nondecreasing in
+    gamma), then the point in closed form. An error of gamma moves the point along the curve, so x is consistent
+    with its own p to rounding even where p(gamma) is flat or steep."""
+    lo = jnp.zeros_like(p)
+    hi = jnp.full_like(p, 2.0 * jnp.pi)
+
+    def bisect(_, bracket):
+        lo, hi = bracket
+        mid = 0.5 * (lo + hi)
+        below = _angle_coordinate(model, mid)[0] < p
+        return jnp.where(below, mid, lo), jnp.where(below, hi, mid)
+
+    # 2 pi / 2^64 is below the spacing of float64 numbers near pi: the bracket has closed.
+    lo, hi = lax.fori_loop(0, 64, bisect, (lo, hi))
+    x = _angle_coordinate(model, 0.5 * (lo + hi))[1]
+    # Where p(gamma) is steep (near zero thrust, p = 1 or 3, p - 1 ~ sqrt(gamma - gamma_0)) the bisection leaves the
+    # point off its p by up to 2e-8; two Newton steps on F(x, y) = w |w| at the exact (y, w) of p put it there.
+    y, w = _diamond_jnp(p)
+    ones = jnp.ones_like(x)
+    for _ in range(2):
+        f, f_x = jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (ones,))
+        x = x + jnp.where(f_x > 0, (w * jnp.abs(w) - f) / jnp.where(f_x > 0, f_x, 1.0), 0.0)
+    f_x = jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (ones,))[1]
+    f_y = jax.jvp(lambda y: model.scaled_coefficients(x, y)[0], (y,), (ones,))[1]
+    return x, y, w, f_x, f_y
 
 
 def _segment_counts(model: CoefficientModel, cells: int, angle_step: float) -> np.ndarray:
     """Segments per cell so that beta changes by at most `angle_step` (rad) over each segment (uniform in p within
     a cell): the cell's largest d(gamma)/dp, from samples uniform in beta, times the cell width over the step."""
     gamma = np.linspace(0.0, 2.0 * np.pi, _ANGLE_SAMPLES + 1)
-    p = np.array(_angle_coordinate_of_beta(model, jnp.asarray(gamma)), dtype=np.float64)
+    p = np.array(_sample_coordinate(model, jnp.asarray(gamma)), dtype=np.float64)
     p[0], p[-1] = 0.0, 4.0
     p = np.maximum.accumulate(p)  # rounding only: p is increasing for a monotone model
     dp = np.diff(p)
@@ -291,8 +359,8 @@ def _segment_counts(model: CoefficientModel, cells: int, angle_step: float) -> n
     return np.maximum(counts, 1).astype(np.int64)
 
 
-def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tuple[np.ndarray, ...]:
-    """`(packed cells, a0, a1, a2, a3)` as NumPy arrays in float64 (see `InverseMap`). Concrete model only."""
+def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tuple[Any, ...]:
+    """`(packed cells, a0, a1, a2, a3, shift)`, NumPy arrays in float64 (see `InverseMap`). Concrete model only."""
     counts = _segment_counts(model, cells, angle_step)
     total = int(counts.sum())
     if total > _MAX_SEGMENTS:
@@ -304,11 +372,13 @@ def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tup
     cell = np.repeat(np.arange(cells), counts)
     j = np.arange(total) - offsets[cell]
     p = np.append((cell + j / counts[cell]) * (4.0 / cells), 4.0)
-    y, w = (np.array(a, dtype=np.float64) for a in _diamond(jnp.asarray(p)))
-    x, fx, fy = (np.asarray(a, dtype=np.float64) for a in _diamond_section_speed(model, jnp.asarray(w), jnp.asarray(y)))
+    # Padded to a power of two so that models of one kind share one compilation.
+    padded = np.full(1 << int(p.size - 1).bit_length(), 4.0)
+    padded[: p.size] = p
+    x, _, w, fx, fy = (np.array(a, dtype=np.float64)[: p.size] for a in _node_points(model, jnp.asarray(padded)))
     # One-sided slopes dx/dp per segment: the direction of increasing p along the diamond is (-sign q, +1) for
     # y >= 0 and (-sign q, -1) for y < 0, with the signs of the segment's interior (p = 0..4 integers are kinks).
-    ym, wm = (np.asarray(a) for a in _diamond(jnp.asarray(0.5 * (p[:-1] + p[1:]))))
+    ym, wm = _diamond(0.5 * (p[:-1] + p[1:]))
     dy = -np.sign(wm)
     dw = np.where(ym >= 0, 1.0, -1.0)
 
@@ -331,16 +401,6 @@ def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tup
     return packed.astype(np.int32), z0, m0, a2, a3, shift
 
 
-@eqx.filter_jit
-def _diamond_section_speed(model: CoefficientModel, w: Array, y: Array) -> tuple[Array, Array, Array]:
-    """x with `F(x, y) = w |w|` (F = r^2 C_T) by the iterative solver, and F_x, F_y there."""
-    x = _solve_section_speed(model, w * jnp.abs(w), y)
-    ones = jnp.ones_like(x)
-    f_x = jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (ones,))[1]
-    f_y = jax.jvp(lambda y: model.scaled_coefficients(x, y)[0], (y,), (ones,))[1]
-    return x, f_x, f_y
-
-
 @functools.lru_cache(maxsize=16)
 def _host_tables(model: CoefficientModel, cells: int, angle_step: float) -> tuple[Any, ...]:
     """The tables of a concrete model in the default float dtype, cached by value."""
@@ -355,7 +415,7 @@ def _host_tables(model: CoefficientModel, cells: int, angle_step: float) -> tupl
 
 class InverseMap(eqx.Module):
     """The inverse thrust map of one propeller as a table, built once by `inverse_map` and reusable by
-    `shaft_speed(inverse_map, thrust, v_a)` (docs/derivations.md, "The inverse by homogeneity").
+    `shaft_speed(inverse_map, thrust, v_a)` (module docstring, "The inverse by homogeneity").
 
     By homogeneity the section speed x at the root is `rho_1 Z(p)`, with `w = sign(T) sqrt(|T| / (0.5 rho A))`,
     `rho_1 = |v_a| + |w|` and p in [0, 4] an angle coordinate of the direction of `(v_a, w)` (`1 + w / rho_1` for
@@ -406,7 +466,7 @@ def inverse_map(
     largest change of the advance angle over one segment (degrees); with the defaults the bundled fits need 1100 to
     20000 segments (9 to 160 kB per table) and the build takes about 0.5 s (the iterative solver on every node).
     `polish=False` skips the Newton step: about twice as fast, accurate to about 1e-10 of the thrust terms with the
-    defaults (docs/derivations.md, "The inverse by homogeneity", for the measured numbers).
+    defaults (module docstring, "The inverse by homogeneity", for the measured numbers).
     """
     if isinstance(propeller, InverseMap):
         propeller = propeller.propeller
@@ -443,9 +503,11 @@ def _table_section_speed(imap: InverseMap, tau: Array, y: Array) -> Array:
     a0, a1, a2, a3 = (a.astype(dtype) for a in (imap.a0, imap.a1, imap.a2, imap.a3))
     x = rho * (a0[k] + t * (a1[k] + t * (a2[k] + t * a3[k])))
     if imap.polish:
+        # One Newton step (forward-mode slope; a forward-difference slope measured no faster): the table's error,
+        # about 1e-11 of x, is squared, so the result is at rounding. No step where F_x = 0 (only in the origin disk,
+        # where F is 0) or where the step is not finite (F overflowed).
         model = imap.propeller.model
         f_val, f_x = jax.jvp(lambda x: model.scaled_coefficients(x, y)[0], (x,), (jnp.ones_like(x),))
-        # F_x = 0 only in the origin disk (F is 0 there); where F overflows the step is not finite: keep the table's.
         positive = f_x > 0
         step = jnp.where(positive, (tau - f_val) / jnp.where(positive, f_x, 1.0), 0.0)
         x = jnp.where(jnp.isfinite(step), x + step, x)
@@ -512,7 +574,7 @@ def shaft_speed(propeller: Propeller | InverseMap, thrust: ArrayLike, v_a: Array
     `propeller` is a Propeller or its `InverseMap` (`inverse_map(propeller)`, reusable). Given a Propeller with a
     concrete model, the map is built (once per distinct model, cached, about 0.5 s; under `jax.jit` with the
     propeller closed over, once at tracing, its tables then constants of the compiled function) and used: n
-    from the table by homogeneity, then one Newton step (docs/derivations.md, "The inverse by homogeneity").
+    from the table by homogeneity, then one Newton step (module docstring, "The inverse by homogeneity").
     Given a Propeller whose model is traced (passed through `eqx.filter_jit`, `vmap` over models), the table
     cannot be built (its size depends on the model) and the iterative solver is used (module docstring).
 
