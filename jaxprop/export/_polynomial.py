@@ -236,13 +236,18 @@ class RegressionPolynomial(OpenWaterPolynomial):
         doc: dict[str, Any] = {"format": POLYNOMIAL_FORMAT, **self.metadata}
         doc["form"] = "K = sum C J^s (P/D)^t (A_E/A_0)^u Z^v; columns of each term: C, s, t, u, v"
         if self.validity:
-            doc["validity"] = {name: [low, high] for name, low, high in self.validity}
+            doc["validity"] = {name: [_bound(name, low), _bound(name, high)] for name, low, high in self.validity}
         doc["design"] = {"pitch_ratio": self.pitch_ratio, "area_ratio": self.area_ratio, "blades": self.blades}
         for quantity in QUANTITIES:
             rows = [[c, s, t, u, v] for q, c, s, t, u, v in self.terms if q == quantity]
             if rows:
                 doc[quantity] = rows
         return doc
+
+
+def _bound(name: str, value: float) -> float | int:
+    """A validity bound as written: blade counts as whole numbers."""
+    return int(value) if name == "blades" and value == int(value) else value
 
 
 def _check_validity(label: str, validity: dict[str, Any]) -> tuple[tuple[str, float, float], ...]:
@@ -442,7 +447,7 @@ def write_polynomial(polynomial: RegressionPolynomial, path: str | Path) -> Path
     elif suffix == ".csv":
         lines = [f"# format: {POLYNOMIAL_FORMAT}"]
         lines += [f"# {key}: {_csv_field(value)}" for key, value in polynomial.metadata_items if key.isidentifier()]
-        lines += [f"# {name}: {low!r} {high!r}" for name, low, high in polynomial.validity]
+        lines += [f"# {name}: {_bound(name, low)!r} {_bound(name, high)!r}" for name, low, high in polynomial.validity]
         lines.append(",".join(_CSV_COLUMNS))
         lines += [f"{q},{c!r},{s},{t},{u},{v}" for q, c, s, t, u, v in polynomial.terms]
         text = "\n".join(lines) + "\n"
