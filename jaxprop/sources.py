@@ -12,6 +12,8 @@ argument here, so that the same words mean the same thing everywhere (docs/data-
 `ka4-70-19a-pd<P/D>`                     the Ka 4-70 / nozzle 19A open-water polynomial at that pitch ratio
 `bseries-<Z>-<AE/A0>-pd<P/D>`            the Wageningen B-series open-water polynomial, e.g. `bseries-4-0.70-pd1.0`
 `POLYNOMIAL:openwater`                   a polynomial extended to four quadrants by symmetry (a model)
+`PATH.json|csv:z<Z>-ae<AE>-pd<P/D>`      your regression polynomial file at that design (optionally :openwater);
+                                         z and ae only where its terms use them (`export.read_polynomial`)
 `PATH.json`                              a fit result file (`jaxprop fit --out`): its L- or H-model
 `PATH.csv`                               a data file: Fourier coefficients, four-quadrant samples, an open-water
                                          table or thruster measurements (recognised by its header)
@@ -35,12 +37,15 @@ __all__ = ["GRAMMAR", "Source", "resolve"]
 
 GRAMMAR = (
     "paper; a bundled name (jaxprop data list) optionally with :corrected, :H or :openwater; "
-    "ka4-70-19a-pd<P/D> or bseries-<Z>-<AE/A0>-pd<P/D>, optionally with :openwater; a fit result file (.json); "
+    "ka4-70-19a-pd<P/D> or bseries-<Z>-<AE/A0>-pd<P/D>, optionally with :openwater; a regression polynomial file "
+    "at a design, PATH.json|csv:z<Z>-ae<AE/A0>-pd<P/D>; a fit result file (.json); "
     "a data file (.csv: Fourier coefficients, samples, open-water table or thruster data)"
 )
 
 _KA = re.compile(r"^ka4-70-19a-pd(?P<pd>[0-9]+(\.[0-9]+)?)$")
 _BSERIES = re.compile(r"^bseries-(?P<z>[0-9]+)-(?P<ae>[0-9]+(\.[0-9]+)?)-pd(?P<pd>[0-9]+(\.[0-9]+)?)$")
+_POLYFILE = re.compile(r"^(?P<path>.+\.(json|csv)):(z(?P<z>[0-9]+)-)?(ae(?P<ae>[0-9]+(\.[0-9]+)?)-)?"
+                       r"pd(?P<pd>[0-9]+(\.[0-9]+)?)(?P<ow>:openwater)?$", re.IGNORECASE)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,6 +167,8 @@ def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] =
     key = source.strip()
     if not key:
         raise ValueError(f"empty source; give one of: {GRAMMAR}")
+    if match := _POLYFILE.match(key):
+        return _polynomial_file(match, text)
     path = Path(key)
     if path.suffix.lower() in (".json", ".csv") or path.exists():
         if not path.exists():
@@ -203,6 +210,20 @@ def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] =
     raise ValueError(f"unknown source {text!r}.{hint} A source is one of: {GRAMMAR}")
 
 
+def _polynomial_file(match: re.Match, text: str) -> Source:
+    """A user's regression polynomial file at the design the source names."""
+    from .export import read_polynomial
+
+    pd = float(match["pd"])
+    poly = read_polynomial(match["path"], pd, None if match["ae"] is None else float(match["ae"]),
+                           None if match["z"] is None else int(match["z"]))  # fmt: skip
+    if match["ow"]:
+        from .open_water import OpenWaterExtension
+
+        return Source(text, "model", OpenWaterExtension.fit_to(poly), pitch_ratio=pd, checksum=poly.checksum)
+    return Source(text, "polynomial", poly, pitch_ratio=pd, checksum=poly.checksum, metadata=dict(poly.metadata))
+
+
 def _wrap(obj: Any) -> Source:
     from . import data as jdata
     from .open_water import OpenWaterPolynomial
@@ -213,7 +234,8 @@ def _wrap(obj: Any) -> Source:
     if isinstance(obj, CoefficientModel):
         return Source(name, "model", obj)
     if isinstance(obj, OpenWaterPolynomial):
-        return Source(name, "polynomial", obj, pitch_ratio=obj.pitch_ratio)
+        return Source(getattr(obj, "label", name), "polynomial", obj, pitch_ratio=obj.pitch_ratio,
+                      checksum=getattr(obj, "checksum", None))  # fmt: skip
     if isinstance(obj, jdata.ThrusterData):
         pitch = obj.metadata.get("pitch_ratio")
         return Source(name, "thruster", obj, None if pitch is None else float(pitch), diameter=obj.diameter,

@@ -267,3 +267,21 @@ def test_fit_of_read_polynomial_equals_fit_of_bseries_source():
     assert set(mine.params) == set(ref.params)
     for name, value in ref.params.items():
         assert mine.params[name] == pytest.approx(value, rel=0, abs=1e-8), name
+
+
+def test_source_grammar_names_a_polynomial_file_at_a_design():
+    # jaxprop.sources: PATH.json:z<Z>-ae<AE>-pd<P/D> is the file's polynomial at that design: the same K_T, K_Q as
+    # the bundled B-series source (exactly, 0.0), with the file's checksum; :openwater makes it a model; a design
+    # that the terms need but the source omits is refused naming the argument.
+    from jaxprop.sources import resolve
+
+    path = BSERIES
+    mine = resolve(f"{path}:z4-ae0.70-pd1.0")
+    theirs = resolve("bseries-4-0.70-pd1.0")
+    assert mine.kind == "polynomial" and mine.checksum and mine.pitch_ratio == 1.0
+    j = np.linspace(0.0, 0.9, 19)
+    for a, b in zip(mine.obj.open_water(j)[:2], theirs.obj.open_water(j)[:2], strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    assert resolve(f"{path}:z4-ae0.70-pd1.0:openwater").kind == "model"
+    with pytest.raises(ValueError, match="area_ratio is required"):
+        resolve(f"{path}:z4-pd1.0")
