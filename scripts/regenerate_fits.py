@@ -38,6 +38,13 @@ PAPER = {"cl_max": 0.5749, "cd_min": 0.0273, "cd_max": 1.0383, "o_l_deg": -1.615
 
 
 def main() -> int:
+    if "--order-only" in sys.argv[1:]:
+        # Only the order section of fits/README.md, from fits/harmonic_order.json (after scripts/harmonic_order.py).
+        path = FITS / "README.md"
+        text = path.read_text()
+        head = text.split("## Order of the harmonic model", 1)[0]
+        atomic_write_text(path, head + order_section())
+        return 0
     (FITS / "configs").mkdir(parents=True, exist_ok=True)
     (FITS / "results").mkdir(parents=True, exist_ok=True)
     rows = []
