@@ -5,8 +5,8 @@
 Every configuration runs in its own subprocess (the device count and the process group are fixed when JAX starts):
 
 * one process with 1, 2 and 4 forced host devices (`XLA_FLAGS=--xla_force_host_platform_device_count=N`), both
-  cores: the sharded `grid.evaluate` of the L-model (thrust and torque at `--points` points) and `fit_batch` of the
-  13 four-quadrant sets (L-model, paper defaults), against the same process's single-device run;
+  cores: the sharded `grid.evaluate` of the L-model (thrust and torque at `--points` points) and `fit_batch` of 4 of
+  the four-quadrant sets (L-model, paper defaults), against the same process's single-device run;
 * one process pinned to one core (`taskset -c 0`) against two processes pinned to one core each, joined by
   `jax.distributed` on 127.0.0.1 (gloo), the grid sharded over both.
 
@@ -67,7 +67,7 @@ def worker(args: argparse.Namespace) -> None:
     if args.fits:
         entries = jp.data.catalogue()
         corrected = {e.base for e in entries if e.corrected}
-        sets = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)]
+        sets = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)][:4]
         report["fit_s"] = timed(lambda: jp.fit_batch(sets, mesh=mesh))
         if mesh is not None and args.process is None:
             report["fit_single_s"] = timed(lambda: jp.fit_batch(sets))
@@ -123,7 +123,7 @@ def main() -> int:
         report["devices"][count] = r
         print(f"{count} device(s), both cores: grid {points / r['grid_s'] / 1e6:.1f} M points/s"
               + (f" ({r['grid_single_s'] / r['grid_s']:.2f}x the single-device run)" if "grid_single_s" in r else "")
-              + (f"; fit_batch (13 sets) {r['fit_s']:.1f} s" if "fit_s" in r else ""), flush=True)  # fmt: skip
+              + (f"; fit_batch (4 sets) {r['fit_s']:.1f} s" if "fit_s" in r else ""), flush=True)  # fmt: skip
     grid_only = ["--points", str(points), "--repeat", str(repeat)]
     (one,) = result([run([*grid_only, "--mesh"], {}, pin="0")], 1800)
     with socket.socket() as s:
