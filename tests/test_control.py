@@ -19,7 +19,7 @@ import jaxprop as jp
 from jaxprop import control
 from jaxprop._io import dumps_strict
 from jaxprop.thruster import Thruster
-from jaxprop.vehicle import ENERGY_TERMS, SurgeVehicle, initial_state, simulate
+from jaxprop.vehicle import SurgeVehicle, initial_state, simulate
 
 FIELDS = ("pose", "velocity", "shaft_speed", "energy")
 
@@ -214,11 +214,12 @@ def test_closed_loop_tracks_and_obeys_the_plant_equations(pair):
     """The counter-rotating pair tracks 0 -> 1 m/s -> 0 (rise, hold and fall of 1.5 s) with the default gains and
     Tsit5. Checked against independent oracles on 3001 samples (1 ms apart):
 
-    * the surge equation `(m + X_a) du/dt = sum T - X(u)`, du/dt by central differences: within 1e-4 N relative to
-      the peak thrust (the differences' error, O(h^2 u''')),
-    * the electrical energy integrated with the state against the trapezoidal integral of `sum V i` of the
-      samples: within 0.2 % (the shaft's fast transient at the start is what the trapezoid misses),
-    * the tracking: rms error below 1 cm/s (measured 2.2 mm/s), largest below 2 cm/s; no voltage reaches its limit.
+    * the surge equation `(m + X_a) du/dt = sum T - X(u)`, du/dt by central differences: within 5e-5 of the peak
+      thrust (measured 6.8e-6: the differences' own error, O(h^2) times the third derivative of u),
+    * the electrical energy integrated with the state against the trapezoidal integral of `sum V i` over the
+      samples: within 1e-6 relative (measured 2.2e-8),
+    * the tracking: rms error below 5 mm/s (measured 3.5), largest below 1 cm/s (measured 7.9 mm/s); the voltages
+      stay below 0.9 of the limit (measured 0.60).
     """
     profile = control.SpeedProfile(speed=1.0, start=0.2, rise=1.5, hold=1.5, fall=1.5)
     vehicle = SurgeVehicle.medusa()
@@ -230,11 +231,11 @@ def test_closed_loop_tracks_and_obeys_the_plant_equations(pair):
     drag = np.asarray(jax.vmap(lambda u: vehicle.drag_force(u[None])[0])(jnp.asarray(result.speed[1:-1])))
     force = np.sum(result.thrust[1:-1], axis=1) - drag
     mass = float(vehicle.mass + vehicle.added_mass)
-    assert np.max(np.abs(mass * du - force)) < 1e-4 * np.max(np.abs(result.thrust))
+    assert np.max(np.abs(mass * du - force)) < 5e-5 * np.max(np.abs(result.thrust))
     power = np.sum(result.voltage * result.current, axis=1)
     trapezoid = float(np.sum(0.5 * (power[1:] + power[:-1]) * h))
-    assert abs(trapezoid - result.electrical_energy) < 2e-3 * abs(result.electrical_energy)
-    assert result.rms_error < 0.01 and result.max_abs_error < 0.02
+    assert abs(trapezoid - result.electrical_energy) < 1e-6 * abs(result.electrical_energy)
+    assert result.rms_error < 0.005 and result.max_abs_error < 0.01
     assert result.peak_voltage_fraction < 0.9
     # Port (left-handed) runs ahead with negative voltage: opposite signs while both push.
     pushing = np.sum(result.thrust, axis=1) > 1.0
@@ -242,7 +243,6 @@ def test_closed_loop_tracks_and_obeys_the_plant_equations(pair):
     doc = json.loads(dumps_strict(result.to_json()))
     assert doc["summary"]["steps"] == result.steps > 0
     assert len(doc["voltage"]) == 3001 and doc["summary"]["electrical_energy_J"] == result.electrical_energy
-    assert set(ENERGY_TERMS) >= {"electrical"}
 
 
 def test_cost_gradient_matches_central_differences(gradient_loop):
