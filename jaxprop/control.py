@@ -296,6 +296,8 @@ class ThrustAllocator(eqx.Module):
     The thrusters are held as constants of the compiled program, not as pytree leaves: the inverse's monotonicity
     check then runs once on the host (cached) instead of inside every evaluation, and gradients flow through the
     demand and the advance speed (by the implicit function theorem) but not into these thrusters' parameters.
+    Compiled programs are cached per allocator object: reuse one allocator (`eqx.tree_at` on a `ClosedLoop` keeps
+    it) rather than building equal ones.
     """
 
     _thrusters: _Constant = eqx.field(static=True)
@@ -571,7 +573,7 @@ def simulate_closed_loop(
         raise ValueError(f"simulate_closed_loop: samples must be an integer >= 2, got {samples!r}")
     ts = jnp.linspace(0.0, t1, samples)
     sol = _solve_jit(loop, t1, diffrax.SaveAt(ts=ts), y0, solver, stepsize_controller, dt0, rtol, atol, max_steps)
-    outputs = jax.jit(jax.vmap(loop.outputs))(sol.ts, sol.ys)
+    outputs = _outputs_jit(loop, sol.ts, sol.ys)
     ys = sol.ys
     return ClosedLoopResult(
         time=np.asarray(sol.ts),
@@ -589,6 +591,11 @@ def simulate_closed_loop(
         max_voltage=np.asarray([float(t.motor.max_voltage) for t in loop.thrusters]),
         steps=int(sol.stats["num_accepted_steps"]),
     )
+
+
+@eqx.filter_jit
+def _outputs_jit(loop: ClosedLoop, ts: Array, ys: ClosedLoopState) -> dict[str, Array]:
+    return jax.vmap(loop.outputs)(ts, ys)
 
 
 @eqx.filter_jit
