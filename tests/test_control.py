@@ -248,7 +248,7 @@ def test_closed_loop_tracks_and_obeys_the_plant_equations(pair):
 def test_cost_gradient_matches_central_differences(gradient_loop):
     """d cost / d (kp, ki, kff) through diffeqsolve (RecursiveCheckpointAdjoint, fixed-step RK4, dt = 20 ms, so that
     the cost is one smooth function of the gains) against central differences with relative steps 1e-4 (error
-    O(h^2): measured 5e-7 at 1e-3 and 5e-9 at 1e-4, relative). Asserted: 1e-6 relative per gain."""
+    O(h^2): measured at most 3.8e-7 at 1e-3 and 3.8e-9 at 1e-4, relative). Asserted: 1e-6 relative per gain."""
     solve = dict(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.02)
     weight = 1e-7
 
