@@ -54,7 +54,7 @@ def c_max(prop):
 
 def round_trip_error(prop64, n, thrust, v_a):
     n = np.asarray(n, dtype=np.float64)
-    back = np.asarray(prop64.thrust(n, v_a))
+    back = np.asarray(jax.jit(prop64.thrust)(n, v_a))  # one compilation instead of one per operation
     r2 = v_a**2 + (K * n) ** 2
     scale = np.abs(thrust) + HALF_RHO_A * c_max(prop64) * r2
     err = np.abs(back - thrust)
@@ -154,11 +154,12 @@ def test_derivatives_implicit_function(props, name):
     prop = props[name]
     f = jax.jit(lambda t, v: inverse.shaft_speed(prop, t, v))
     grad = jax.jit(jax.grad(lambda t, v: inverse.shaft_speed(prop, t, v), argnums=(0, 1)))
+    thrust_grad = jax.jit(jax.grad(prop.thrust, argnums=(0, 1)))
     h = 1e-6
     for t, v in POINTS:
         dn_dt, dn_dv = (float(g) for g in grad(t, v))
         n = f(t, v)
-        dt_dn, dt_dv = (float(g) for g in jax.grad(prop.thrust, argnums=(0, 1))(n, v))
+        dt_dn, dt_dv = (float(g) for g in thrust_grad(n, v))
         assert dn_dt == pytest.approx(1.0 / dt_dn, rel=1e-12)
         assert dn_dv == pytest.approx(-dt_dv / dt_dn, rel=1e-12, abs=1e-14)
         # Central differences: error h^2 |n'''| + eps |n| / h, so rtol 1e-6.
@@ -175,7 +176,8 @@ def test_paper_check_numbers(props):
 
 def test_second_derivatives_and_parameters(props):
     """The Hessian in (T, v_a) against central differences of the gradient, and the derivative with respect to a model
-    parameter (c_Lmax) against central differences of the value (the rule differentiates the whole propeller)."""
+    parameter (c_Lmax) against central differences of roots found by SciPy's brentq (the rule differentiates the
+    whole propeller)."""
     prop = props["paper"]
 
     def n_of(x):
@@ -189,14 +191,28 @@ def test_second_derivatives_and_parameters(props):
         fd = np.stack([(jac(x + h * e) - jac(x - h * e)) / (2 * h) for e in jnp.eye(2)], axis=-1)
         np.testing.assert_allclose(np.asarray(hess(x)), fd, rtol=1e-5, atol=1e-7)
 
+    def model_of(cl_max):
+        return jp.LModel(cl_max, 0.0273, 1.0383, np.deg2rad(-1.6157), np.deg2rad(1.9309), prop.model.pitch_angle)
+
+    # Through the paper propeller's map with c_Lmax replaced by the traced value (the table is that of the same
+    # model: only the propeller carries derivatives).
+    im = inverse.inverse_map(prop)
+
     def n_of_cl(cl_max, t, v):
-        model = jp.LModel(cl_max, 0.0273, 1.0383, np.deg2rad(-1.6157), np.deg2rad(1.9309), prop.model.pitch_angle)
-        return inverse.shaft_speed(jp.Propeller(model, D, RHO), t, v)
+        return inverse.shaft_speed(eqx.tree_at(lambda m: m.propeller.model.cl_max, im, cl_max), t, v)
+
+    # The root by SciPy's bracketing solver on the forward thrust (compiled once: the parameter is an argument).
+    thrust = jax.jit(lambda cl, n: jp.Propeller(model_of(cl), D, RHO).thrust(n, 0.5))
+
+    def brentq_root(cl_max):
+        return brentq(lambda n: float(thrust(cl_max, n)) - 5.0, 0.0, 100.0, xtol=1e-15, rtol=1e-15)
 
     cl = prop.model.cl_max
     g = jax.grad(n_of_cl)(cl, 5.0, 0.5)
-    fd = (n_of_cl(cl + 1e-6, 5.0, 0.5) - n_of_cl(cl - 1e-6, 5.0, 0.5)) / 2e-6
-    assert float(g) == pytest.approx(float(fd), rel=1e-6)
+    assert float(n_of_cl(cl, 5.0, 0.5)) == pytest.approx(brentq_root(float(cl)), rel=1e-14)
+    # Central differences of the brentq roots: truncation h^2 |n_3| / 6 and rounding 1e-15 / h, so rtol 1e-6.
+    fd = (brentq_root(float(cl) + 1e-5) - brentq_root(float(cl) - 1e-5)) / 2e-5
+    assert float(g) == pytest.approx(fd, rel=1e-6)
     assert float(g) < 0  # more lift, less shaft speed for the same thrust
 
 
@@ -204,20 +220,82 @@ def test_origin_convention(props):
     """At T* = v_a = 0: n = 0 with zero derivatives (the documented convention); just outside, finite and equal to
     1 / (dT/dn), growing like |T*|^(-1/2)."""
     prop = props["paper"]
-    grad = jax.grad(lambda t, v: inverse.shaft_speed(prop, t, v), argnums=(0, 1))
+    grad = jax.jit(jax.grad(lambda t, v: inverse.shaft_speed(prop, t, v), argnums=(0, 1)))
     assert float(inverse.shaft_speed(prop, 0.0, 0.0)) == 0.0
     assert [float(g) for g in grad(0.0, 0.0)] == [0.0, 0.0]
-    assert np.all(np.asarray(jax.hessian(lambda x: inverse.shaft_speed(prop, x[0], x[1]))(jnp.zeros(2))) == 0.0)
+    assert np.all(
+        np.asarray(jax.jit(jax.hessian(lambda x: inverse.shaft_speed(prop, x[0], x[1])))(jnp.zeros(2))) == 0.0
+    )
     slopes = []
+    grad_thrust = jax.jit(jax.grad(prop.thrust))
     for t in (1e-8, 1e-4):
         dn_dt = float(grad(t, 0.0)[0])
         n = inverse.shaft_speed(prop, t, 0.0)
-        assert dn_dt == pytest.approx(1.0 / float(jax.grad(prop.thrust)(n, 0.0)), rel=1e-12)
+        assert dn_dt == pytest.approx(1.0 / float(grad_thrust(n, 0.0)), rel=1e-12)
         slopes.append(dn_dt)
     assert slopes[0] / slopes[1] == pytest.approx(100.0, rel=1e-9)  # sqrt(1e4): n ~ sqrt(T)
     # Inside the origin disk T is identically 0 (T* = 1e-160 N): value from the start, derivative 0, all finite.
     assert np.isfinite(float(inverse.shaft_speed(prop, 1e-160, 0.0)))
     assert float(grad(1e-160, 0.0)[0]) == 0.0
+
+
+# --- the reusable map ------------------------------------------------------------------------------------------
+
+
+def test_inverse_map_reuse_table_alone_and_segments(props):
+    """A map built once gives the same n as shaft_speed(propeller); without the Newton step the table alone meets
+    1e-10 of the thrust terms (measured 1.3e-11 and 1.0e-11 with the defaults); every segment spans at most 0.1 deg of
+    advance angle unless its cell has the most segments allowed (atan2 of the tabulated operating points: an
+    independent check of the refinement)."""
+    for name in ("L b4-70-pd1.4", "K4 b3-65-pd1.0"):
+        prop = props[name]
+        thrust, v_a = plane(1001)
+        im = inverse.inverse_map(prop)
+        n_map = jax.jit(lambda t, v, im=im: inverse.shaft_speed(im, t, v))(thrust, v_a)
+        n_prop = inverse.shaft_speed(prop, thrust, v_a)
+        np.testing.assert_allclose(np.asarray(n_map), np.asarray(n_prop), rtol=1e-14, atol=1e-300)
+        assert float(im(5.0, 0.5)) == float(inverse.shaft_speed(prop, 5.0, 0.5))
+        table_only = inverse.inverse_map(prop, polish=False)
+        err, _ = round_trip_error(prop, inverse.shaft_speed(table_only, thrust, v_a), thrust, v_a)
+        assert 1e-14 < err.max() <= 1e-10  # not at rounding: the Newton step is what removes the rest
+        # The segments: starts p_k from the packed cells, operating points (x, y) = (a0, y(p)) on the diamond.
+        cells = np.asarray(im.cells)
+        count = cells & ((1 << im.shift) - 1)
+        first = cells >> im.shift
+        assert first[0] == 0 and np.all(first[1:] == first[:-1] + count[:-1]) and count.sum() == im.segments
+        cell = np.repeat(np.arange(cells.size), count)
+        p = (cell + (np.arange(im.segments) - first[cell]) / count[cell]) * (4.0 / cells.size)
+        y = np.where(p <= 2, 1.0 - np.abs(p - 1.0), -(1.0 - np.abs(3.0 - p)))
+        beta = np.unwrap(np.arctan2(y, np.asarray(im.a0)))
+        step = np.rad2deg(np.abs(np.diff(beta)))
+        assert np.all(np.diff(beta) <= 0)  # beta decreases as p (and n at fixed v_a) increases
+        assert 359.9 <= np.rad2deg(beta[0] - beta[-1]) < 360.0  # the whole circle, less the last segment
+        # At most 0.1 deg per segment, except in cells where that would need more than the cap (g ~ 1e-4: one cell
+        # of the K4 fit, whose segments are then 1/16384 of a cell wide, 1.2e-7 in p).
+        capped = count[cell[:-1]] == inverse._MAX_PER_CELL
+        assert step[~capped].max() <= 0.1 * 1.001
+        assert capped.sum() <= 2 * inverse._MAX_PER_CELL
+
+
+def test_inverse_map_derivatives_and_arguments(props):
+    """Derivatives through a map: dn/dT = 1 / (dT/dn), and with respect to the propeller held by the map: at v_a = 0,
+    T is proportional to rho n^2, so dn/drho = -n / (2 rho). Bad arguments are ValueErrors naming them."""
+    prop = props["paper"]
+    im = inverse.inverse_map(prop)
+    n = inverse.shaft_speed(im, 5.0, 0.0)
+    assert float(jax.grad(lambda t: inverse.shaft_speed(im, t, 0.0))(5.0)) == pytest.approx(
+        1.0 / float(jax.grad(prop.thrust)(n, 0.0)), rel=1e-12
+    )
+    dn_drho = jax.grad(lambda rho: inverse.shaft_speed(eqx.tree_at(lambda m: m.propeller.rho, im, rho), 5.0, 0.0))
+    assert float(dn_drho(jnp.asarray(RHO))) == pytest.approx(-float(n) / (2 * RHO), rel=1e-12)
+    with pytest.raises(ValueError, match="cells must be a positive multiple of 4"):
+        inverse.inverse_map(prop, cells=1002)
+    with pytest.raises(ValueError, match="angle_step_deg"):
+        inverse.inverse_map(prop, angle_step_deg=0.0)
+    with pytest.raises(ValueError, match="origin smoothing"):
+        inverse.inverse_map(prop.smoothed(0.05))
+    with pytest.raises(TypeError, match="Propeller or an InverseMap"):
+        inverse.shaft_speed(prop.model, 1.0, 0.0)
 
 
 # --- transformations -----------------------------------------------------------------------------------------------
@@ -258,9 +336,14 @@ def test_refuses_a_non_monotone_model(b4_70):
     assert reported == pytest.approx(np.rad2deg(beta[np.argmin(g)]), abs=0.05)
     with pytest.raises(ValueError, match="not monotone"):  # closed over by jit: checked at tracing
         jax.jit(lambda t: inverse.shaft_speed(prop, t, 0.5))(5.0)
-    # Traced model (passed through filter_jit): the in-graph check raises at run time.
+    # Traced model (passed through filter_jit): the in-graph check raises at run time. The series' first 6 harmonics
+    # (compiled in a third of the time of all 30) are not monotone either: g = -0.36 near -98 deg.
+    a_t, b_t, a_q, b_q = (c[:7] for c in (prop.model.a_t, prop.model.b_t, prop.model.a_q, prop.model.b_q))
+    truncated = jp.Propeller(jp.FourierModel(a_t, b_t, a_q, b_q), D, RHO)
+    c_t = [np.asarray(truncated.model.coefficients(b)[0]) for b in (beta - 1e-6, beta, beta + 1e-6)]
+    assert (2 * c_t[1] * np.cos(beta) - (c_t[2] - c_t[0]) / 2e-6 * np.sin(beta)).min() < -0.3
     with pytest.raises(Exception, match="not monotone"):
-        jax.block_until_ready(eqx.filter_jit(inverse.shaft_speed)(prop, 5.0, 0.5))
+        jax.block_until_ready(eqx.filter_jit(inverse.shaft_speed)(truncated, 5.0, 0.5))
 
 
 def test_traced_monotone_model_passes(props):
@@ -272,7 +355,7 @@ def test_traced_monotone_model_passes(props):
 def test_refuses_origin_smoothing_and_bad_arguments(props):
     with pytest.raises(ValueError, match="origin smoothing"):
         inverse.shaft_speed(props["paper"].smoothed(0.05), 1.0, 0.0)
-    with pytest.raises(TypeError, match="must be a Propeller"):
+    with pytest.raises(TypeError, match="must be a Propeller or an InverseMap"):
         inverse.shaft_speed(jp.LModel.paper(), 1.0, 0.0)
     with pytest.raises(TypeError, match="must be a Thruster"):
         inverse.voltage_for_thrust(props["paper"], 1.0, 0.0)
@@ -287,11 +370,17 @@ def t200():
     return jp.thruster.Thruster.t200(jp.LModel.paper())
 
 
+@pytest.fixture(scope="module")
+def setpoint(t200):
+    """`voltage_for_thrust` of the T200, compiled once for every test of the module."""
+    return jax.jit(lambda t, v: inverse.voltage_for_thrust(t200, t, v))
+
+
 @pytest.mark.parametrize(("thrust", "v_a"), [(30.0, 0.0), (20.0, 1.0), (-15.0, 0.5), (51.436227, 0.0)])
-def test_voltage_round_trip_through_steady_state(t200, thrust, v_a):
+def test_voltage_round_trip_through_steady_state(t200, setpoint, thrust, v_a):
     """The steady state reached at the returned voltage (Thruster.steady_speed, bisection to 1e-10) is the shaft speed
     of the demanded thrust, and gives that thrust; dn/dt = 0 there; the power balance closes."""
-    sp = jax.jit(lambda t, v: inverse.voltage_for_thrust(t200, t, v))(thrust, v_a)
+    sp = setpoint(thrust, v_a)
     n_ss = t200.steady_speed(float(sp.voltage), v_a)
     assert n_ss == pytest.approx(float(sp.shaft_speed), rel=1e-9)
     assert float(t200.propeller.thrust(n_ss, v_a)) == pytest.approx(thrust, rel=1e-8)
