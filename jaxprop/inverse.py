@@ -160,7 +160,9 @@ def check_invertible(propeller: Propeller) -> float:
         )
     if _is_traced(propeller.model):
         raise ValueError("check_invertible: the propeller's model is traced; call it outside jit/vmap/grad")
-    margin, beta_deg = _host_margin(propeller.model)
+    # The cache compares models by value (jnp operations): concretely, also while a jit is tracing around the call.
+    with jax.ensure_compile_time_eval():
+        margin, beta_deg = _host_margin(propeller.model)
     if not (np.isfinite(margin) and margin >= 0):
         raise ValueError(_refusal(propeller.model, f"at beta = {beta_deg:.2f} deg (min g = {margin:.4g})"))
     return margin
@@ -475,7 +477,8 @@ def inverse_map(
         raise ValueError(f"inverse_map: cells must be a positive multiple of 4, got {cells!r}")
     if not (np.isfinite(angle_step_deg) and 0 < angle_step_deg <= 10):
         raise ValueError(f"inverse_map: angle_step_deg must be in (0, 10], got {angle_step_deg!r}")
-    packed, a0, a1, a2, a3, shift = _host_tables(propeller.model, cells, float(np.deg2rad(angle_step_deg)))
+    with jax.ensure_compile_time_eval():  # as in check_invertible: the cache's comparison is concrete
+        packed, a0, a1, a2, a3, shift = _host_tables(propeller.model, cells, float(np.deg2rad(angle_step_deg)))
     return InverseMap(propeller, packed, a0, a1, a2, a3, shift, bool(polish))
 
 
