@@ -311,6 +311,11 @@ def test_vmap_jit_and_no_retrace(props):
     for scale in (1.0, 2.0, -3.0):
         np.testing.assert_allclose(np.asarray(f(scale * thrust, v_a)), inverse.shaft_speed(prop, scale * thrust, v_a))
     assert f._cache_size() == 1
+    # An equal but distinct propeller, closed over by a new jit after eager calls: the caches of the check and of
+    # the map compare models by value concretely, not as traced booleans.
+    copy = jp.Propeller(jp.LModel.paper(), D, RHO)
+    copied = jax.jit(lambda t: inverse.shaft_speed(copy, t, v_a))(thrust)
+    np.testing.assert_allclose(np.asarray(copied), direct, rtol=1e-14)  # an ulp: constants fuse differently
     # Broadcasting: a column of demands against a row of speeds.
     grid = inverse.shaft_speed(prop, thrust[:5, None], v_a[None, :7])
     assert grid.shape == (5, 7)
