@@ -8,6 +8,7 @@ you need it (fitting, Hessian checks, comparisons to 1e-12).
 from . import (
     bollard as bollard,
     constraints as constraints,
+    control as control,
     data as data,
     esc as esc,
     export as export,
