@@ -1,0 +1,272 @@
+"""The `jaxprop` command: a thin face over the library (every number it prints comes from a library call).
+
+The CLI, unlike the library, turns on float64 (`jax_enable_x64`) before it computes anything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from ._commands import _bseries, _check, _data_check, _data_list, _data_show, _grid, _plot, _report
+from ._fit import _fit
+
+
+def configure_jax() -> None:
+    """float64, and JAX's persistent compilation cache (a second run of a command skips most compilation).
+
+    The CLI calls this before it computes anything (the library itself never changes JAX's settings); scripts that
+    want the CLI's behaviour call it too. The cache lives in $JAXPROP_CACHE_DIR, default ~/.cache/jaxprop/jax;
+    JAXPROP_CACHE_DIR="" switches it off.
+    """
+    import os
+
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    cache = os.environ.get("JAXPROP_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jaxprop", "jax"))
+    if cache:
+        jax.config.update("jax_compilation_cache_dir", cache)
+        # Every compilation, however small: a first fit compiles ~27 functions, most of them in well under 0.2 s.
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+SOURCE_HELP = (
+    "paper; a bundled name (jaxprop data list), optionally NAME:corrected, NAME:H or NAME:openwater; "
+    "ka4-70-19a-pd<P/D>; bseries-<Z>-<AE/A0>-pd<P/D>; a fit result .json; a data .csv (docs/data-formats.md)"
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="jaxprop",
+        description="Four-quadrant propeller models in JAX.",
+        epilog="Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input; 130 interrupted.",
+    )
+    parser.add_argument("--version", action="version", version=f"jaxprop {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    report = sub.add_parser("report", help="open-water table and four-quadrant thrust/torque of the paper's L-model")
+    report.add_argument("--diameter", type=float, default=0.1, help="propeller diameter D in m (default 0.1)")
+    report.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
+    report.add_argument("--handedness", choices=["right", "left"], default="right")
+    report.set_defaults(func=_report)
+
+    fit = sub.add_parser(
+        "fit",
+        help="fit an L-, H- or harmonic model to a bundled set or a data file",
+        description="Fit the L-model (or the H-model, or the harmonic lift/drag model of order K = 1..8, "
+        "harmonic-K) by constrained least squares. The pitch angle is fixed (from the "
+        "data's P/D by eq. 6, or --pitch-ratio/--pitch-angle): the L-model depends on it only through phi - o_L and "
+        "phi - o_D, so it can be fitted only with one offset fixed (--fit-pitch-angle --fix o_d=0).",
+    )
+    fit.add_argument("source", help=SOURCE_HELP)
+    fit.add_argument(
+        "--scaling",
+        choices=["plain", "published"],
+        default="plain",
+        help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
+    )
+    fit.add_argument(
+        "--accept-poor", action="store_true", help="accept a fit below the quality gate (reported as a warning, exit 0)"
+    )
+    fit.add_argument(
+        "--model",
+        default=None,
+        help="model kind to fit: L (default), H or harmonic-K (K = 1..8; the four-quadrant model)",
+    )
+    pitch = fit.add_mutually_exclusive_group()
+    pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
+    pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")
+    fit.add_argument("--beta-range", type=float, nargs=2, metavar=("LO", "HI"), help="fit window in degrees (0 50)")
+    fit.add_argument(
+        "--window",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("LO", "HI", "W"),
+        help="a residual window in degrees with its weight (repeatable; default: the model's)",
+    )
+    fit.add_argument(
+        "--quadrant-weights",
+        type=float,
+        nargs=4,
+        metavar=("Q1", "Q2", "Q3", "Q4"),
+        help="residual weight factors of ahead, crash back, back, crash ahead (1 1 1 1)",
+    )
+    fit.add_argument(
+        "--anchor",
+        type=float,
+        nargs=2,
+        action="append",
+        metavar=("BETA", "W"),
+        help="an extra residual point at BETA degrees with weight W, e.g. bollard: --anchor 0 10 "
+        "--anchor 180 10 (repeatable; default: the model's)",
+    )
+    fit.add_argument("--no-anchors", action="store_true", help="no anchor points (overrides the model's default)")
+    fit.add_argument("--thrust-weight", type=float, help="weight of the C_T residuals (1)")
+    fit.add_argument("--torque-weight", type=float, help="weight of the (2/0.7) C_Q residuals (1)")
+    fit.add_argument("--efficiency-weight", type=float, help="weight of the efficiency-shape residuals (1.25 L, 0 H)")
+    fit.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
+    fit.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
+    fit.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
+    fit.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
+    fit.add_argument("--out", help="write the result JSON here (atomically)")
+    fit.add_argument(
+        "--plot",
+        help="write the fit figure (data against model, residuals, margins) to this .png/.svg/.pdf file, "
+        "or into this existing directory as SOURCE-fit.png",
+    )
+    fit.add_argument(
+        "--bollard-speed", type=float, metavar="N", help="Remark 1: maximum shaft speed in rev/s at bollard pull"
+    )
+    fit.add_argument("--bollard-thrust", type=float, metavar="T", help="Remark 1: bollard thrust in N at N")
+    fit.add_argument("--bollard-torque", type=float, metavar="Q", help="Remark 1: bollard torque in N m at N")
+    fit.add_argument("--diameter", type=float, help="propeller diameter in m (for the bollard correction)")
+    fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
+    fit.set_defaults(func=_fit)
+
+    chk = sub.add_parser(
+        "check",
+        help="monotonicity, passivity, efficiency and C^0/C^1/C^2 of a model (exit status 1 if a check says no)",
+        description="Check a coefficient model: thrust and torque monotone in n (exact criterion and an n-v_a grid), "
+        "passive (c_D >= 0), peak open-water efficiency below 1, and C^0, C^1, C^2 over the envelope "
+        "|n| <= N_MAX, |v_a| <= V_MAX.",
+        epilog="Exit status: 0 if every check passes, 1 if a check says no (the failing ones are listed), 2 for bad "
+        "input (an unknown source, a non-finite or out-of-range option).",
+    )
+    chk.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
+    chk.add_argument("--json", help="write the report as strict JSON here (atomically; null for undefined numbers)")
+    chk.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m, > 0 (default 0.1)")
+    chk.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3, > 0 (default 1025)")
+    chk.add_argument("--n-max", type=float, default=30.0, help="envelope |n| <= N_MAX rev/s, > 0 (default 30)")
+    chk.add_argument("--v-max", type=float, default=2.0, help="envelope |v_a| <= V_MAX m/s, > 0 (default 2)")
+    chk.add_argument("--points", type=int, default=41, help="grid points per axis, odd, 5..401 (default 41)")
+    chk.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s, >= 0 (default 0: off)")
+    chk.set_defaults(func=_check)
+
+    grd = sub.add_parser(
+        "grid",
+        help="evaluate T, Q, power, efficiency (and derivatives) on an n-v_a grid into a .npz or .csv file",
+        description="Evaluate a propeller on the n-v_a grid LO..HI x LO..HI (COUNT points each, ends included), "
+        "chunk by chunk, streamed to the output file, which appears atomically when complete. The sizes are "
+        "estimated first: a grid beyond --max-points, or whose working memory cannot be kept below --max-memory, "
+        "is refused before anything is computed. A progress bar is shown on stderr if it is a terminal.",
+        epilog="Exit status: 0 on success, 2 for bad input (non-finite bounds, LO >= HI, a COUNT that is not a whole "
+        "number >= 1, a grid too big, an unknown source or quantity, an output that is not .npz or .csv).",
+    )
+    grd.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
+    grd.add_argument("--n", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-30, 30, 61],
+                     help="shaft speeds in rev/s (default -30 30 61)")  # fmt: skip
+    grd.add_argument("--va", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-2, 2, 41],
+                     help="advance speeds in m/s (default -2 2 41)")  # fmt: skip
+    grd.add_argument("--quantities", default="thrust,torque", help="comma-separated: thrust,torque,power,efficiency")
+    grd.add_argument("--derivatives", type=int, choices=[0, 1, 2], default=0, help="0, 1 (gradients), 2 (Hessians)")
+    grd.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m (default 0.1)")
+    grd.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
+    grd.add_argument("--handedness", choices=["right", "left"], default="right")
+    grd.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s")
+    grd.add_argument("--max-points", type=int, default=10**8, help="refuse grids with more points (default 10^8)")
+    grd.add_argument("--max-memory", type=float, default=2048.0, metavar="MIB",
+                     help="working memory limit in MiB; the chunk is sized to fit (default 2048)")  # fmt: skip
+    grd.add_argument("--devices", choices=["all", "local"], default=None,
+                     help="split each chunk over all devices or this process's (docs/scale-out.md)")  # fmt: skip
+    grd.add_argument("--out", required=True, help="output file, .npz or .csv (streamed, appears atomically)")
+    grd.set_defaults(func=_grid)
+
+    plot = sub.add_parser("plot", help="the seed paper's Figs. 2-6 for a data set, Healey's model and an L-model fit")
+    plot.add_argument("source", help="a bundled name or a Fourier CSV (the O-model)")
+    plot.add_argument("--fit", help="an L-model fit result JSON (default: fit now with default settings)")
+    plot.add_argument("--out", required=True, help="output folder")
+    plot.add_argument("--format", choices=["png", "svg", "pdf"], default="png")
+    plot.add_argument("--diameter", type=float, default=0.076, help="Fig. 2 thruster diameter in m (0.076)")
+    plot.add_argument("--n-max", type=float, default=50.0, help="Fig. 2 shaft speed range in rev/s (50)")
+    plot.set_defaults(func=_plot)
+
+    data = sub.add_parser("data", help="bundled and user data: list, show, check")
+    data_sub = data.add_subparsers(dest="data_command", required=True)
+    data_sub.add_parser(
+        "list", help="list the bundled sources: four-quadrant sets, their corrected variants, ka4-70-19a-pd1.4"
+    ).set_defaults(func=_data_list)
+    for name, func, text in (
+        ("show", _data_show, "metadata and open-water facts of a bundled set or a data file"),
+        ("check", _data_check, "validate a bundled set or a data file (exit status 1 if there are findings)"),
+    ):
+        cmd = data_sub.add_parser(name, help=text)
+        cmd.add_argument("source", help="a bundled name (see 'jaxprop data list'), any source, or a CSV file")
+        cmd.add_argument(
+            "--scaling",
+            choices=["plain", "published"],
+            default="plain",
+            help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
+        )
+        cmd.set_defaults(func=func)
+
+    bs = sub.add_parser(
+        "bseries",
+        help="the L-model of any B-series propeller from the bundled atlas, and its quality against the polynomial",
+    )
+    bs.add_argument("propeller", help="B<Z>-<100 A_E/A_0>, e.g. B4-70 (Z = 2..7, A_E/A_0 = 0.30-1.05)")
+    bs.add_argument("--pitch-ratio", type=float, required=True, help="P/D (0.5-1.4)")
+    bs.set_defaults(func=_bseries)
+
+    from ..export import _cli as export_cli
+
+    exp = sub.add_parser(
+        "export",
+        help="write a model as a beta table, open-water table, Fourier table, thrust map, C code or an FMU "
+        "(docs/export.md)",
+    )
+    export_cli.add_arguments(exp)
+    exp.set_defaults(func=export_cli.run)
+    return parser
+
+
+def _version() -> str:
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version("jaxprop")
+    except importlib.metadata.PackageNotFoundError:
+        from jaxprop import __version__
+
+        return __version__
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the `jaxprop` command. Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input (one line
+    on stderr naming the file, field or argument); 130 interrupted (Ctrl-C), with nothing written after it."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    try:
+        configure_jax()
+        code = args.func(args)
+        sys.stdout.flush()  # inside the try: a closed pipe is seen here, not as a traceback at exit
+        return code
+    except KeyboardInterrupt:
+        # Every writer renames a complete temporary into place, so an interrupt leaves no partial file.
+        print(f"jaxprop {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # A reader that stops early (| head): silence, and no second error when Python flushes stdout at exit.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except MemoryError:
+        print(f"jaxprop {args.command}: error: out of memory (the input or the request is too large)", file=sys.stderr)
+        return 2
+    except RecursionError:
+        print(f"jaxprop {args.command}: error: input nested too deeply", file=sys.stderr)
+        return 2
+    except (ValueError, KeyError, OSError, TypeError) as error:
+        # Bad input: one clear line naming what is wrong, no traceback.
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        print(f"jaxprop {args.command}: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

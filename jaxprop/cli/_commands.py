@@ -1,0 +1,340 @@
+"""The other commands: report, bseries, data, check, grid, plot."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ._fit import _positive
+
+
+def _report(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop._conventions import rotation_sign
+
+    model = jp.LModel.paper()
+    print("L-model of Häusler et al. (2013): c_Lmax = 0.5749, c_Dmin = 0.0273, c_Dmax = 1.0383,")
+    print(f"  o_L = -1.6157 deg, o_D = 1.9309 deg, phi = atan(1.4/pi) = {np.rad2deg(float(model.pitch_angle)):.2f} deg")
+    print()
+    print("Open water (first quadrant)")
+    print(f"{'J':>6} {'K_T':>8} {'10 K_Q':>8} {'eta_0':>8}")
+    J = np.round(np.arange(0.0, 1.1 + 1e-9, 0.1), 10)
+    k_t, k_q, eta = (np.asarray(x) for x in jp.open_water(model, J))
+    for row in zip(J, k_t, 10 * k_q, eta, strict=True):
+        print("{:6.2f} {:8.4f} {:8.4f} {:8.4f}".format(*row))
+    prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness)
+    print()
+    print(
+        f"Four quadrants: D = {args.diameter} m, rho = {args.rho} kg/m^3, {args.handedness}-handed "
+        "(T > 0 pushes ahead; P = 2 pi n Q > 0 when the motor drives)"
+    )
+    print(
+        f"{'n [1/s]':>8} {'v_a [m/s]':>10} {'beta [deg]':>11} {'quadrant':>12} {'T [N]':>9} {'Q [N m]':>9} {'P [W]':>9}"
+    )
+    sign = rotation_sign(args.handedness)
+    points = [(20.0, 0.0), (20.0, 1.0), (-20.0, 1.0), (-20.0, 0.0), (-20.0, -1.0), (20.0, -1.0), (0.0, 1.0)]
+    for n, v_a in points:
+        n = sign * n
+        t, q = (float(x) for x in prop.thrust_torque(n, v_a))
+        beta = float(jp.advance_angle(n, v_a, args.diameter, args.handedness))
+        name = jp.quadrant_name(beta)
+        p = float(prop.power(n, v_a)) + 0.0  # no "-0.00" at n = 0
+        print(f"{n:8.1f} {v_a:10.2f} {np.rad2deg(beta) % 360:11.2f} {name:>12} {t:9.3f} {q:9.4f} {p:9.2f}")
+    return 0
+
+
+def _bseries(args: argparse.Namespace) -> int:
+    import re
+
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop.bseries import bseries_lmodel
+
+    match = re.fullmatch(r"[Bb](\d)-(\d{2,3})", args.propeller)
+    if match is None:
+        raise ValueError(f"propeller: expected B<Z>-<100 A_E/A_0>, e.g. B4-70, got {args.propeller!r}")
+    blades, area = int(match[1]), int(match[2]) / 100.0
+    model = bseries_lmodel(blades, area, args.pitch_ratio)
+    reference = jp.BSeriesPolynomial(args.pitch_ratio, area, blades)
+    print(f"L-model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g} (bundled atlas, "
+          "jaxprop.bseries_lmodel):")  # fmt: skip
+    print(f"  c_Lmax = {float(model.cl_max):.4f}, c_Dmin = {float(model.cd_min):.4f}, c_Dmax = "
+          f"{float(model.cd_max):.4f}, o_L = {np.rad2deg(float(model.o_l)):.3f} deg, o_D = "
+          f"{np.rad2deg(float(model.o_d)):.3f} deg, phi = {np.rad2deg(float(model.pitch_angle)):.2f} deg")  # fmt: skip
+    mine, theirs = jp.open_water_facts(model), jp.open_water_facts(reference)
+    print("Against the B-series polynomial (first quadrant):")
+    for name, label in (("kt0", "K_T(0)"), ("kq0", "K_Q(0)"), ("eta_peak", "eta_peak"), ("j_peak", "J(eta_peak)"),
+                        ("j_zero_thrust", "J(K_T = 0)"), ("j_zero_torque", "J(K_Q = 0)")):  # fmt: skip
+        a, b = getattr(mine, name), getattr(theirs, name)
+        print(f"  {label:<12} model {a:8.4f}   polynomial {b:8.4f}   difference {a - b:+8.4f}")
+    j = np.linspace(0.0, 0.98 * theirs.j_zero_thrust, 50)
+    k_t, k_q, _ = (np.asarray(x) for x in jp.open_water(model, j))
+    r_t, r_q, _ = (np.asarray(x) for x in reference.open_water(j))
+    rms_t, rms_q = np.sqrt(np.mean((k_t - r_t) ** 2)), np.sqrt(np.mean((10 * (k_q - r_q)) ** 2))
+    print(f"  rms K_T {rms_t:.4f}, rms 10 K_Q {rms_q:.4f} over 0 <= J <= 0.98 J(K_T = 0)")
+    return 0
+
+
+def _data_source(args: argparse.Namespace):
+    """The `data show/check` source: catalogue names (the bundled sets, NAME:corrected, ka4-70-19a-pd1.4) carry
+    their own metadata, and their known defects are printed by the command, not warned; anything else resolves as
+    a source."""
+    import warnings
+
+    import jaxprop as jp
+
+    try:
+        entry = jp.data.entry(args.source)
+    except KeyError:
+        return _source(args.source, args.scaling)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+        return entry.load(), entry.info()
+
+
+def _source(source: str, scaling: str = "plain"):
+    """The `data` commands' view of a source (jaxprop.sources): returns (object, metadata)."""
+    from jaxprop import sources
+
+    src = sources.resolve(source, scaling=scaling)
+    meta = dict(src.metadata)
+    if src.checksum:
+        meta.setdefault("checksum", src.checksum)
+    if source.lower().endswith((".csv", ".json")):
+        meta.setdefault("path", source)
+    return src.obj, meta
+
+
+def _print_facts(facts, missing: str = "none in the first quadrant") -> None:
+    """Print an `OpenWaterFacts` (jaxprop.open_water); a NaN fact is printed as `missing` (e.g. "not reached in the
+    table")."""
+    import math
+
+    def number(value: float, fmt: str) -> str:
+        return format(value, fmt) if math.isfinite(value) else missing
+
+    if math.isfinite(facts.kt0) or math.isfinite(facts.kq0):
+        print(f"  K_T(0) = {number(facts.kt0, '.4f')}, 10 K_Q(0) = {number(10 * facts.kq0, '.4f')}")
+    else:
+        print(f"  K_T(0), K_Q(0): {'no J = 0 row in the table' if 'table' in missing else missing}")
+    for what, j, beta in (
+        ("thrust", facts.j_zero_thrust, facts.beta_zero_thrust_deg),
+        ("torque", facts.j_zero_torque, facts.beta_zero_torque_deg),
+    ):
+        at = f"J = {j:.4f} (beta = {beta:.2f} deg)" if math.isfinite(j) else missing
+        print(f"  zero {what}: {at}")
+    if math.isfinite(facts.eta_peak):
+        print(f"  peak eta_0 = {facts.eta_peak:.4f} at J = {facts.j_peak:.4f}")
+    else:
+        print(f"  peak eta_0: {missing}")
+
+
+def _data_list(args: argparse.Namespace) -> int:
+    import math
+
+    import jaxprop as jp
+
+    print(f"{'name':<24} {'kind':<10} {'Z':>2} {'AE/A0':>6} {'P/D':>5} {'phi [deg]':>9} {'nozzle':>6}  defects")
+    for e in jp.data.catalogue():
+        phi = float(jp.pitch_angle_from_ratio(e.pitch_ratio))
+        defects = ", ".join(e.defects) or "-"
+        if e.corrected:
+            defects += f" ({', '.join(e.corrections)} corrected)"
+        print(
+            f"{e.name:<24} {e.kind:<10} {e.blades:>2} {e.area_ratio:>6.2f} {e.pitch_ratio:>5.2f} "
+            f"{math.degrees(phi):>9.2f} {e.nozzle or '-':>6}  {defects}"
+        )
+    return 0
+
+
+def _data_show(args: argparse.Namespace) -> int:
+
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop.open_water import open_water_facts
+
+    obj, meta = _data_source(args)
+    print(f"{args.source}:")
+    for key in ("title", "series", "blades", "area_ratio", "pitch_ratio", "pitch_angle_deg", "nozzle", "harmonics"):
+        if key in meta:
+            print(f"  {key}: {meta[key]}")
+    for key in ("publication", "original_tests", "scaling_undone", "corrections", "path", "checksum"):
+        if key in meta:
+            print(f"  {key}: {meta[key]}")
+    base = meta.get("name", args.source.partition(":")[0])
+    for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
+        print(f"  known defect {d['coefficient']}: {jp.data.defect_description(base, d)}")
+    if isinstance(obj, jp.FourierModel):
+        print(f"  Fourier series, K = {obj.harmonics} harmonics")
+        _print_facts(open_water_facts(obj))
+    elif isinstance(obj, jp.BSeriesPolynomial | jp.KaNozzlePolynomial):
+        print(f"  open-water polynomial, valid for 0 <= J <= {obj.zero_thrust_advance_ratio:.4f} (zero thrust)")
+        _print_facts(open_water_facts(obj), missing="not reached")
+    elif isinstance(obj, jp.data.Samples):
+        b = np.rad2deg(obj.beta)
+        print(f"  {b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg")
+        print("  first quadrant (0 <= beta < 90 deg), interpolated between the samples:")
+        _print_facts(obj.facts(), missing="not reached in the samples")
+    elif isinstance(obj, jp.data.OpenWaterTable):
+        print(f"  open-water table, {obj.J.size} rows, J from {obj.J.min():.3f} to {obj.J.max():.3f}")
+        print("  interpolated between the rows:")
+        _print_facts(obj.facts(), missing="not reached in the table")
+    elif isinstance(obj, jp.data.ThrusterData):
+        kt = obj.thrust / (obj.rho * obj.n**2 * obj.diameter**4)
+        ahead = obj.n > 0
+        print(
+            f"  thruster data, {obj.n.size} rows, D = {obj.diameter} m, rho = {obj.rho} kg/m^3, {obj.handedness}-handed"
+        )
+        print(f"  n: {obj.n.min():.2f} to {obj.n.max():.2f} rev/s, v_a: {obj.v_a.min():.2f} to {obj.v_a.max():.2f} m/s")
+        print(f"  torque {'measured' if obj.torque is not None else 'not measured'}")
+        if np.any(ahead):
+            print(f"  T / (rho n^2 D^4) for n > 0: mean {np.mean(kt[ahead]):.4f}, sd {np.std(kt[ahead]):.4f}")
+    else:
+        print(f"  {type(obj).__name__} model")
+        _print_facts(open_water_facts(obj))
+    return 0
+
+
+def _data_check(args: argparse.Namespace) -> int:
+
+    import jaxprop as jp
+
+    obj, meta = _data_source(args)
+    base = meta.get("name", args.source.partition(":")[0])
+    for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
+        # The load warning's wording, on stderr (the findings below are the check's output).
+        print(f"warning: {base}: known defect in {d['coefficient']}: {jp.data.defect_description(base, d)}",
+              file=sys.stderr)  # fmt: skip
+    if not isinstance(obj, jp.FourierModel):
+        print(f"{args.source}: read without error (validation checks apply to Fourier series only)")
+        return 0
+    findings = jp.data.validate(obj, meta)
+    if not findings:
+        print(f"{args.source}: no findings")
+        return 0
+    print(f"{args.source}: {len(findings)} finding(s)")
+    for f in findings:
+        print(f"  [{f.check}] {f}")
+    return 1
+
+
+def _model(source: str, scaling: str = "plain"):
+    """A coefficient model from a source (the grammar of jaxprop.sources); data-only sources are refused with a
+    message that says what to give instead."""
+    from jaxprop import sources
+
+    return sources.resolve(source, scaling=scaling).model("this command")
+
+
+def _check(args: argparse.Namespace) -> int:
+    from jaxprop._io import atomic_write_text, dumps_strict
+    from jaxprop.smoothness import check
+
+    model = _model(args.source)
+    report = check(model, args.diameter, args.rho, args.n_max, args.v_max, args.smooth, args.points)
+    env, mono, grd, pas = report.envelope, report.monotonicity, report.grid_monotonicity, report.passivity
+    smo = report.smoothness
+    verdict = report.verdicts
+    yes = {True: "yes", False: "NO"}
+
+    def points(p):
+        return str([list(x) for x in p[:3]])
+
+    smoothing = f", origin smoothing {env.origin_radius} m/s" if env.origin_radius else ""
+    print(f"{args.source} ({report.model}); envelope |n| <= {env.n_max} rev/s, |v_a| <= {env.v_max} m/s, "
+          f"D = {env.diameter} m{smoothing}")  # fmt: skip
+    rows = [
+        ("thrust monotone in n (criterion)", yes[mono.monotone_thrust],
+         f"min g = {mono.thrust_margin:.4g} at beta = {mono.thrust_worst_beta_deg:.2f} deg"),
+        ("thrust monotone in n (grid)", yes[verdict["monotone_thrust_grid"]],
+         f"min dT/dn = {grd.min_dthrust_dn:.4g} N s at (n, v_a) = {list(grd.worst_thrust_point)}"),
+        ("torque monotone in n (criterion)", yes[mono.monotone_torque],
+         f"min g = {mono.torque_margin:.4g} at beta = {mono.torque_worst_beta_deg:.2f} deg"),
+    ]  # fmt: skip
+    k4 = report.smoothed_monotonicity
+    if k4 is not None:
+        rows[1:1] = [("  smoothed: thrust g_4 >= 0", yes[k4.monotone_thrust],
+                      f"min g_4 = {k4.thrust_margin:.4g} at beta = {k4.thrust_worst_beta_deg:.2f} deg")]  # fmt: skip
+        rows.append(("  smoothed: torque g_4 >= 0", yes[k4.monotone_torque],
+                     f"min g_4 = {k4.torque_margin:.4g} at beta = {k4.torque_worst_beta_deg:.2f} deg"))  # fmt: skip
+    rows += [
+        ("torque monotone in n (grid)", yes[verdict["monotone_torque_grid"]],
+         f"min dQ/dn = {grd.min_dtorque_dn:.4g} N m s at (n, v_a) = {list(grd.worst_torque_point)}"),
+        ("passive (c_D >= 0)", yes[verdict["passive"]],
+         f"min c_D = {pas.min_drag_coefficient:.4g} at beta = {pas.min_drag_beta_deg:.2f} deg"),
+        ("efficiency below 1", yes[verdict["eta_below_one"]],
+         f"peak eta_0 = {report.eta_peak:.4f} at J = {report.j_peak:.4f}"),
+        ("zero thrust / zero torque", "", f"J = {report.j_zero_thrust:.4f} / {report.j_zero_torque:.4f}"),
+        ("C^0 (continuous)", yes[verdict["continuous"]],
+         f"{smo.discontinuous_count} points jump, e.g. {points(smo.discontinuous_at)}" if smo.discontinuous_count
+         else ""),
+        ("C^1", yes[verdict["c1"]], f"gradient vs FD: {smo.gradient_fd_max_rel_error:.2g} relative"),
+        ("C^2 except at the origin", yes[verdict["c2_except_origin"]],
+         f"Hessian vs FD of gradients: {smo.hessian_fd_max_rel_error:.2g} relative"),
+        ("C^2 at the origin", yes[verdict["c2_at_origin"]],
+         f"not C^2 at {points(smo.not_c2_at)}" if smo.not_c2_count else ""),
+    ]  # fmt: skip
+    if smo.non_finite_points:
+        rows.append(("non-finite values or derivatives", "", f"at {smo.non_finite_points} grid points"))
+    for label, answer, detail in rows:
+        print(f"  {label:<34} {answer:<4} {detail}")
+    print("all checks pass" if report.passed else f"checks that say no: {', '.join(report.failed)}")
+    if args.json:
+        atomic_write_text(args.json, dumps_strict(report.to_json()))
+        print(f"wrote {args.json}")
+    return 0 if report.passed else 1
+
+
+def _grid(args: argparse.Namespace) -> int:
+    import jaxprop as jp
+    from jaxprop import grid
+
+    # Everything cheap is checked before the model is loaded: the axes, the output's suffix and size.
+    n_axis = grid.grid_axis(*args.n, name="--n")
+    v_axis = grid.grid_axis(*args.va, name="--va")
+    quantities = tuple(q.strip() for q in args.quantities.split(","))
+    model = _model(args.source)
+    prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
+    mesh = None
+    if args.devices is not None:
+        from jaxprop.sharding import device_mesh
+
+        mesh = device_mesh(args.devices)
+    written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives,
+                              progress=grid.text_progress(sys.stderr), max_points=args.max_points,
+                              max_memory=args.max_memory * 1024**2, mesh=mesh)  # fmt: skip
+    print(f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
+          f"{', '.join(written.keys[2:])}")  # fmt: skip
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    import jaxprop as jp
+    from jaxprop import plots, sources
+
+    source = sources.resolve(args.source)
+    model = source.model("plot")
+    if not isinstance(model, jp.FourierModel):
+        raise ValueError(
+            f"{args.source}: plot draws the paper's figures of a four-quadrant data set (a bundled name, "
+            "NAME:corrected or a Fourier CSV); for a fitted model use jaxprop fit SOURCE --plot FILE"
+        )
+    if args.fit:
+        fit_model = jp.load_fit(args.fit)
+        if not isinstance(fit_model, jp.LModel):
+            kind = type(fit_model).__name__
+            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds a {kind}")
+        pitch_angle = float(fit_model.pitch_angle)
+    else:
+        result = jp.fit(source)
+        fit_model, pitch_angle = result.model, result.params["pitch_angle"]
+    _positive("--diameter", args.diameter)
+    _positive("--n-max", args.n_max)
+    files = plots.paper_figures(model, pitch_angle, args.out, fit_model, args.format, args.diameter, args.n_max)
+    for f in files:
+        print(f"wrote {f}")
+    return 0

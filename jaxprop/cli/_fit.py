@@ -1,0 +1,172 @@
+"""`jaxprop fit`: its settings from flags and config files, and the command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _finite(flag: str, value: float | None, low: float | None = None, high: float | None = None) -> float | None:
+    """A command-line number: finite and within [low, high] (None passes through)."""
+    import math
+
+    if value is None:
+        return None
+    if not math.isfinite(value):
+        raise ValueError(f"{flag} must be a finite number, got {value}")
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise ValueError(f"{flag} must be from {low:g} to {high:g}, got {value:g}")
+    return value
+
+
+def _positive(flag: str, value: float | None) -> float | None:
+    _finite(flag, value)
+    if value is not None and not value > 0:
+        raise ValueError(f"{flag} must be > 0, got {value:g}")
+    return value
+
+
+def _read_config(path: str) -> dict:
+    """The settings of a fit config file, or of a result file (its `config`), as a dict; errors name the file."""
+    from jaxprop._io import read_json
+
+    doc = read_json(path, 2**20, "a fit config")
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: a fit config must be a JSON object of settings, got {type(doc).__name__}")
+    if doc.get("format") is not None:  # a result file: rerun its config
+        doc = doc.get("config")
+        if not isinstance(doc, dict):
+            raise ValueError(f"{path}: field 'config' must be an object")
+    doc = dict(doc)
+    doc.pop("source", None)
+    return doc
+
+
+def _fit_config(args: argparse.Namespace):
+    import math
+
+    from jaxprop.fitting import FitConfig
+
+    base: dict = _read_config(args.config) if args.config else {}
+    where = args.config or "fit config"
+    if args.model:
+        base["model"] = args.model
+    if args.pitch_angle is not None:
+        base["pitch_angle"] = math.radians(_finite("--pitch-angle", args.pitch_angle, -89.0, 89.0))
+        base.pop("pitch_angle_deg", None)
+    if args.pitch_ratio is not None:
+        # P/D of real propellers lies in 0.3..2 (B-series 0.5..1.4); beyond 0.05..5 it is a typo or garbage.
+        base["pitch_angle"] = math.atan(_finite("--pitch-ratio", args.pitch_ratio, 0.05, 5.0) / math.pi)
+        base.pop("pitch_angle_deg", None)
+    if args.beta_range:
+        lo, hi = (_finite("--beta-range", x, -360.0, 360.0) for x in args.beta_range)
+        if not lo < hi:
+            raise ValueError(f"--beta-range needs LO < HI (degrees), got {lo:g} {hi:g}")
+        base["beta_range"] = [math.radians(lo), math.radians(hi)]
+        base.pop("beta_range_deg", None)
+    for key in ("thrust_weight", "torque_weight", "efficiency_weight"):
+        if getattr(args, key) is not None:
+            base[key] = _finite("--" + key.replace("_", "-"), getattr(args, key), 0.0, 1e6)
+    if args.window:
+        windows = []
+        for lo, hi, weight in args.window:
+            lo, hi = (_finite("--window", x, -720.0, 720.0) for x in (lo, hi))
+            if not lo < hi <= lo + 360.0:
+                raise ValueError(f"--window needs LO < HI <= LO + 360 (degrees), got {lo:g} {hi:g}")
+            windows.append([math.radians(lo), math.radians(hi), _finite("--window weight", weight, 0.0, 1e6)])
+        base["windows"] = windows
+        base.pop("windows_deg", None)
+    if args.quadrant_weights:
+        base["quadrant_weights"] = [_finite("--quadrant-weights", w, 0.0, 1e6) for w in args.quadrant_weights]
+    if args.anchor:
+        base["anchors"] = [
+            [math.radians(_finite("--anchor", b, -720.0, 720.0)), _finite("--anchor weight", w, 0.0, 1e6)]
+            for b, w in args.anchor
+        ]
+        base.pop("anchors_deg", None)
+    if args.no_anchors:
+        base["anchors"] = []
+        base.pop("anchors_deg", None)
+    if args.fit_pitch_angle:
+        base["fit_pitch_angle"] = True
+    if args.unconstrained:
+        base["constrained"] = False
+    fixed = base.get("fixed", {})
+    if not isinstance(fixed, dict):
+        raise ValueError(f"{where}: field 'fixed' must be an object of parameter values")
+    fixed = dict(fixed)
+    for item in args.fix or []:
+        name, sep, value = item.partition("=")
+        try:
+            number = float(value) if value.isascii() and "_" not in value else None
+        except ValueError:
+            number = None
+        if not sep or number is None or not math.isfinite(number):
+            raise ValueError(f"--fix expects NAME=VALUE with a finite number (angles in degrees), got {item!r}")
+        fixed[name] = math.radians(number) if name in ("o_l", "o_d", "pitch_angle") else number
+    base["fixed"] = fixed
+    return FitConfig.from_json(base, where)
+
+
+def _figure_path(plot: str, stem: str) -> str:
+    """`--plot`: a file name (its suffix gives the format), or an existing directory, in which the figure is named
+    after the source (so that fits of different sources never overwrite each other's figures)."""
+    from pathlib import Path
+
+    path = Path(plot)
+    if path.is_dir() or plot.endswith(("/", "\\")):
+        return str(path / f"{stem}-fit.png")
+    if path.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ValueError(f"--plot {plot}: give a .png, .svg or .pdf file name, or an existing directory")
+    return plot
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from jaxprop import fitting, sources
+
+    config = _fit_config(args)
+    bollard = (args.bollard_speed, args.bollard_thrust)
+    if any(v is not None for v in bollard) and not all(v is not None for v in bollard):
+        raise ValueError("--bollard-speed and --bollard-thrust go together (and --bollard-torque with them)")
+    if args.bollard_torque is not None and args.bollard_speed is None:
+        raise ValueError("--bollard-torque needs --bollard-speed and --bollard-thrust")
+    _finite("--bollard-speed", args.bollard_speed)
+    _positive("--bollard-thrust", args.bollard_thrust)
+    _positive("--bollard-torque", args.bollard_torque)
+    _positive("--diameter", args.diameter)
+    _positive("--rho", args.rho)
+    if args.out and Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out}: is a directory; give the result file's name (e.g. {args.out}/fit.json)")
+    if args.out and not args.out.lower().endswith(".json"):
+        raise ValueError(f"--out {args.out}: the result file's name must end in .json")
+    stem = Path(args.source).name
+    stem = stem.rsplit(".", 1)[0] if stem.lower().endswith((".csv", ".json")) else stem
+    figure = _figure_path(args.plot, stem.replace(":", "-")) if args.plot else None
+    source = sources.resolve(args.source, scaling=args.scaling)
+    if args.bollard_speed is not None and args.diameter is None and source.diameter is None:
+        raise ValueError("--bollard-speed: give the propeller --diameter (the data do not state it)")
+    result = fitting.fit(source, config, on_failure="return", accept_poor=args.accept_poor)
+    if result.success and args.bollard_speed is not None:
+        diameter = args.diameter if args.diameter is not None else source.diameter
+        rho = args.rho if args.rho is not None else (source.rho or 1025.0)
+        result = result.with_bollard_correction(
+            diameter, args.bollard_speed, args.bollard_thrust, args.bollard_torque, rho=rho
+        )
+    print(result.report())
+    if not result.success:
+        print(f"jaxprop fit: the fit failed; {'nothing written' if args.out else 'no result'}", file=sys.stderr)
+        return 1
+    if args.out:
+        print(f"wrote {fitting.write_fit(result, args.out)}")
+    if figure:
+        from jaxprop import plots
+
+        data, _ = fitting.fit_data(source, config)
+        print(f"wrote {plots.fit_figure(result, data, figure)}")
+        if source.kind in ("open_water", "thruster"):
+            # The data in their own terms too: K_T, 10 K_Q, eta_0 against J, or T and Q against n.
+            own = Path(figure).with_name(f"{Path(figure).stem}-{source.kind.replace('_', '-')}{Path(figure).suffix}")
+            print(f"wrote {plots.data_figure(result, source.obj, own)}")
+    return 0
