@@ -163,7 +163,7 @@ def weights_section(harmonic: list) -> str:
             f"{free:.4f}, and `harmonic-6` with the same weights {k6.metrics.four_quadrant.full_circle.rms_ct:.4f} "
             f"({verdict} the bar)."
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n\n"
 
 
 def order_section() -> str:
@@ -184,20 +184,43 @@ def order_section() -> str:
     from harmonic_order import table  # the same table as the script that measured it
 
     lines.append(table(doc["rows"]))
-    lines += ["", ORDER_CHOICE, ""]
+    lines += ["", order_choice(doc["rows"]), ""]
     return "\n".join(lines)
 
 
-#: Why the default order is what it is (read against the table above).
-ORDER_CHOICE = (
-    f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants come near the bar (full-circle"
-    " rms C_T 0.063, worst bollard error 13 %); K = 1, 2 and 3 leave bollard errors of 58-170 % and a 0-50 deg rms"
-    " C_T above 0.03. Higher orders fit a little better in sample (K = 8: full-circle rms C_T 0.049, worst bollard"
-    " 7.6 %) with twice the parameters, but extrapolate worse into a quadrant they have not seen: the held-out error"
-    " is smallest at K = 3 (0.124) and grows to 0.18-0.33 for K = 4..8. So the harmonic model is a model of data that"
-    " cover the circle; for data of the first quadrant only, the L-model (or a low order) is the safer choice. K = 7"
-    " was not run."
-)
+def order_choice(rows: list[dict]) -> str:
+    """Why the default order is what it is, read off the evidence (the numbers come from `rows`)."""
+    by = {r["order"]: r for r in rows}
+    k = int(HARMONIC.split("-")[1])
+    if k not in by:
+        return f"The default is `{HARMONIC}`; its order has not been measured here yet."
+    d = by[k]
+    lower = [by[i] for i in sorted(by) if i < k]
+    higher = [by[i] for i in sorted(by) if i > k]
+    best = min(rows, key=lambda r: r["held_out_rms_ct"])
+    text = (f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants come within the "
+            f"bar's 2 % at bollard (worst {d['bollard_max_abs_pct']:.1f} %) with a full-circle rms C_T of "
+            f"{d['full_circle_rms_ct']:.3f} and 0-50 deg rms C_T {d['primary_rms_ct']:.4f}")  # fmt: skip
+    if lower:
+        worst = [r["bollard_max_abs_pct"] for r in lower]
+        circle = min(r["full_circle_rms_ct"] for r in lower)
+        text += (f"; K = {lower[0]['order']}..{lower[-1]['order']} leave worst bollard errors of "
+                 f"{min(worst):.0f}-{max(worst):.0f} % and a full-circle rms C_T of at least {circle:.3f}")  # fmt: skip
+    text += "."
+    if higher:
+        top = higher[-1]
+        text += (f" Higher orders fit a little better in sample (K = {top['order']}: full-circle rms C_T "
+                 f"{top['full_circle_rms_ct']:.3f}, worst bollard {top['bollard_max_abs_pct']:.1f} %) with "
+                 f"{top['parameters']} parameters against {d['parameters']}.")  # fmt: skip
+    text += (f" The held-out error (the rms error in a quadrant left out of the fit) is smallest at K = "
+             f"{best['order']} ({best['held_out_rms_ct']:.3f}) and {d['held_out_rms_ct']:.3f} at K = {k}: every "
+             "order extrapolates poorly into a quadrant it has not seen, so the harmonic model is a model of data "
+             "that cover the circle; for data of the first quadrant only, the L-model (or a low order) is the "
+             "safer choice.")  # fmt: skip
+    missing = [i for i in range(1, 9) if i not in by]
+    if missing:
+        text += f" Not run: K = {', '.join(str(i) for i in missing)}."
+    return text
 
 
 def _pct(value: float) -> str:
