@@ -398,7 +398,13 @@ def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tup
     m1 = np.where(np.isfinite(m1), m1, secant)
     a2 = 3.0 * secant - 2.0 * m0 - m1
     a3 = -2.0 * secant + m0 + m1
-    shift = int(total + 1).bit_length()
+    # Packed in one int32 (one gather per point): the count in the low `shift` bits, the first segment above them.
+    shift = int(counts.max()).bit_length()
+    if int(offsets[-2]) >= 1 << (31 - shift):
+        raise ValueError(
+            f"inverse_map: the {_describe(model)} model needs {total} table segments, up to {int(counts.max())} in "
+            "one cell, more than one int32 can index: use a larger angle_step_deg or fewer cells"
+        )
     packed = (offsets[:-1] << shift) | counts
     return packed.astype(np.int32), z0, m0, a2, a3, shift
 

@@ -244,11 +244,13 @@ def test_origin_convention(props):
 
 def test_inverse_map_reuse_table_alone_and_segments(props):
     """A map built once gives the same n as shaft_speed(propeller); without the Newton step the table alone meets
-    1e-10 of the thrust terms (measured 1.3e-11 and 1.0e-11 with the defaults); every segment spans at most 0.1 deg of
+    1e-10 of the thrust terms (measured 9.4e-12 and 2.2e-11 with the defaults); every segment spans at most 0.1 deg of
     advance angle unless its cell has the most segments allowed (atan2 of the tabulated operating points: an
     independent check of the refinement)."""
-    for name in ("L b4-70-pd1.4", "K4 b3-65-pd1.0"):
-        prop = props[name]
+    # The K4 fit, and the L fit of B4-70 P/D 0.6 (g = 3.5e-5: the most segments of the bundled fits, 41120, whose
+    # offsets need all 31 bits of the packed cells).
+    pd06 = jp.Propeller(jp.load_fit("fits/results/b4-70-pd0.6.json"), D, RHO)
+    for prop in (props["K4 b3-65-pd1.0"], pd06):
         thrust, v_a = plane(1001)
         im = inverse.inverse_map(prop)
         n_map = jax.jit(lambda t, v, im=im: inverse.shaft_speed(im, t, v))(thrust, v_a)
