@@ -146,10 +146,14 @@ def bseries_lmodel(blades: ArrayLike, area_ratio: ArrayLike, pitch_ratio: ArrayL
         if v is not None and (not np.all(np.isfinite(v)) or np.any(v < lo - 1e-12) or np.any(v > hi + 1e-12)):
             raise ValueError(f"bseries_lmodel: {name} must lie in [{lo:g}, {hi:g}] (the atlas's domain), got {v}")
     atlas = bseries_atlas()
-    basis = _basis(jnp.asarray(blades, dtype=float), jnp.asarray(area_ratio, dtype=float),
-                   jnp.asarray(pitch_ratio, dtype=float), atlas.degree, jnp)  # fmt: skip
-    values = basis @ jnp.asarray(atlas.coefficients)
+    # Concrete inputs are evaluated in NumPy (a few hundred operations: no dispatch of small JAX operations, so a
+    # model comes back in about a millisecond); traced ones in JAX, differentiable.
+    concrete = all(concrete_value(x) is not None for x in (blades, area_ratio, pitch_ratio))
+    xp = np if concrete else jnp
+    basis = _basis(*(xp.asarray(x, dtype=float) for x in (blades, area_ratio, pitch_ratio)), atlas.degree, xp)
+    values = basis @ xp.asarray(atlas.coefficients)
     cl_max, cd_min, cd_max, o_l, o_d = (values[..., i] for i in range(len(_NAMES)))
     # The surface of c_Dmin can dip below 0 where the fits sit on the bound: passivity needs c_Dmin >= 0.
-    cd_min = jnp.maximum(cd_min, 0.0)
-    return LModel(cl_max, cd_min, jnp.maximum(cd_max, cd_min), o_l, o_d, pitch_angle_from_ratio(pitch_ratio))
+    cd_min = xp.maximum(cd_min, 0.0)
+    phi = pitch_angle_from_ratio(pitch_ratio)
+    return LModel(cl_max, cd_min, xp.maximum(cd_max, cd_min), o_l, o_d, phi)

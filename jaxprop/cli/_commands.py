@@ -64,16 +64,25 @@ def _bseries(args: argparse.Namespace) -> int:
     print(f"  c_Lmax = {float(model.cl_max):.4f}, c_Dmin = {float(model.cd_min):.4f}, c_Dmax = "
           f"{float(model.cd_max):.4f}, o_L = {np.rad2deg(float(model.o_l)):.3f} deg, o_D = "
           f"{np.rad2deg(float(model.o_d)):.3f} deg, phi = {np.rad2deg(float(model.pitch_angle)):.2f} deg")  # fmt: skip
-    mine, theirs = jp.open_water_facts(model), jp.open_water_facts(reference)
+    # Both curves on one fine J grid, the model's in one compiled call (cached on disk after the first run), the
+    # facts from the tables: a fraction of a second, where eager evaluation took seconds.
+    import jax
+
+    from jaxprop.open_water import table_facts
+
+    j = np.linspace(0.0, 1.3 * reference.zero_thrust_advance_ratio, 400)
+    k_t, k_q, _ = (np.asarray(x) for x in jax.jit(jp.open_water)(model, j))
+    grid_poly = jp.BSeriesPolynomial(args.pitch_ratio, area, blades, extrapolate=True)
+    r_t, r_q, _ = (np.asarray(x) for x in grid_poly.open_water(j))
+    mine, theirs = table_facts(j, k_t, k_q), table_facts(j, r_t, r_q)
     print("Against the B-series polynomial (first quadrant):")
     for name, label in (("kt0", "K_T(0)"), ("kq0", "K_Q(0)"), ("eta_peak", "eta_peak"), ("j_peak", "J(eta_peak)"),
                         ("j_zero_thrust", "J(K_T = 0)"), ("j_zero_torque", "J(K_Q = 0)")):  # fmt: skip
         a, b = getattr(mine, name), getattr(theirs, name)
         print(f"  {label:<12} model {a:8.4f}   polynomial {b:8.4f}   difference {a - b:+8.4f}")
-    j = np.linspace(0.0, 0.98 * theirs.j_zero_thrust, 50)
-    k_t, k_q, _ = (np.asarray(x) for x in jp.open_water(model, j))
-    r_t, r_q, _ = (np.asarray(x) for x in reference.open_water(j))
-    rms_t, rms_q = np.sqrt(np.mean((k_t - r_t) ** 2)), np.sqrt(np.mean((10 * (k_q - r_q)) ** 2))
+    inside = j <= 0.98 * theirs.j_zero_thrust
+    rms_t = np.sqrt(np.mean((k_t - r_t)[inside] ** 2))
+    rms_q = np.sqrt(np.mean((10 * (k_q - r_q))[inside] ** 2))
     print(f"  rms K_T {rms_t:.4f}, rms 10 K_Q {rms_q:.4f} over 0 <= J <= 0.98 J(K_T = 0)")
     return 0
 
