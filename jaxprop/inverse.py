@@ -28,10 +28,13 @@ read from 65536 samples uniform in beta). Where g is small (1e-4 in several fits
 those cells get up to a thousand segments; a uniform grid in p alone would not resolve them. Lookup: one gather of
 the cell's (first segment, count), four of the cubic's coefficients, no search. The nodes are found by bisection in
 beta and two Newton steps onto their exact p. Then one Newton step on `F(x, y) = tau` with the forward-mode slope
-squares the table's error. Measured over the (T, v_a) plane (benchmarks/inverse_bench.py): the table alone is
-within 1.5e-11 of the thrust terms (L and harmonic fits), with the Newton step below 1e-15 (float64) and 3e-7
-(float32). Building a map costs about 0.1 s per model after a first compilation of about 1.5 s (plus the
-monotonicity check); the tables hold 8000 to 25000 segments (32 bytes each) for the bundled fits.
+squares the table's error. Measured over the (T, v_a) plane for all 27 bundled fits (L and harmonic-4, errors
+relative to the thrust terms as in tests/test_inverse.py): the table alone is within 2.2e-11 (float64) and 7.3e-7
+(float32), with the Newton step within 6.6e-16 and 2.7e-7. Cost (benchmarks/inverse_bench.py, 10^6 points, XLA:CPU):
+about 3 forward thrust evaluations for the lookup (a sqrt, a division, five gathers, and XLA materialises the
+intermediates between them) plus about 2 for the Newton step; the forward map itself is memory-bound at 2-3 ns per
+point. A map holds 8200 to 41100 segments (32 bytes each; the fits with g ~ 1e-4 need the most) and takes 0.03 to
+0.1 s to build, after a first compilation of 1 to 3 s per model kind (plus the monotonicity check of the model).
 
 **The iterative solver** (models traced under `eqx.filter_jit` or `vmap` over models, where a table of
 model-dependent size cannot be built):
@@ -471,10 +474,11 @@ def inverse_map(
 
     Checks the model first (`check_invertible`: refuses non-monotone models and origin smoothing). The model's
     parameters must be concrete. `cells` (a positive multiple of 4) sets the coarse grid and `angle_step_deg` the
-    largest change of the advance angle over one segment (degrees); with the defaults the bundled fits need 1100 to
-    20000 segments (9 to 160 kB per table) and the build takes about 0.5 s (the iterative solver on every node).
-    `polish=False` skips the Newton step: about twice as fast, accurate to about 1e-10 of the thrust terms with the
-    defaults (module docstring, "The inverse by homogeneity", for the measured numbers).
+    largest change of the advance angle over one segment (degrees; a cell never gets more than 16384 segments, which
+    bounds the table where g is nearly 0). With the defaults the bundled fits need 8200 to 41100 segments (0.26 to
+    1.3 MB) and a build takes 0.03 to 0.1 s after a first compilation of 1 to 3 s per model kind. `polish=False` skips
+    the Newton step: about 1.5 times as fast, and within 2.2e-11 of the thrust terms in float64 (7.3e-7 in float32)
+    for the bundled fits instead of rounding (module docstring, "The inverse by homogeneity").
     """
     if isinstance(propeller, InverseMap):
         propeller = propeller.propeller
@@ -581,8 +585,9 @@ def shaft_speed(propeller: Propeller | InverseMap, thrust: ArrayLike, v_a: Array
     (m/s): the unique root of `propeller.thrust(n, v_a) = thrust`.
 
     `propeller` is a Propeller or its `InverseMap` (`inverse_map(propeller)`, reusable). Given a Propeller with a
-    concrete model, the map is built (once per distinct model, cached, about 0.5 s; under `jax.jit` with the
-    propeller closed over, once at tracing, its tables then constants of the compiled function) and used: n
+    concrete model, the map is built (once per distinct model, cached, 0.03 to 0.1 s after a first compilation per
+    model kind; under `jax.jit` with the propeller closed over, once at tracing, its tables then constants of the
+    compiled function) and used: n
     from the table by homogeneity, then one Newton step (module docstring, "The inverse by homogeneity").
     Given a Propeller whose model is traced (passed through `eqx.filter_jit`, `vmap` over models), the table
     cannot be built (its size depends on the model) and the iterative solver is used (module docstring).
@@ -594,8 +599,8 @@ def shaft_speed(propeller: Propeller | InverseMap, thrust: ArrayLike, v_a: Array
 
     Accuracy: the thrust at the returned n equals `thrust` to within a few machine epsilons of
     `|thrust| + max|C_T| 0.5 rho A r^2` (the rounding of one thrust evaluation), r the section inflow speed at the
-    root (measured in tests/test_inverse.py: below 1e-14 in float64, 2e-6 in float32, over the (T, v_a) plane;
-    without the Newton step, `inverse_map(..., polish=False)`, about 1e-10 in float64). Finite everywhere it is
+    root (measured over the (T, v_a) plane for the bundled fits: 6.6e-16 in float64, 2.7e-7 in float32; without the
+    Newton step, `inverse_map(..., polish=False)`, 2.2e-11 and 7.3e-7). Finite everywhere it is
     defined (finite inputs whose r^2 does not overflow): at thrust = 0, at v_a = 0 and across n = 0. At
     thrust = v_a = 0 the value is n = 0 with zero derivatives (a convention: `dn/dT` is unbounded there; see the
     module docstring, "The origin").

@@ -85,7 +85,7 @@ def test_round_trip_float32(props, name):
     thrust, v_a = plane(1001)
     n = inverse.shaft_speed(prop32, jnp.asarray(thrust, jnp.float32), jnp.asarray(v_a, jnp.float32))
     assert n.dtype == jnp.float32 and np.all(np.isfinite(np.asarray(n)))
-    # Measured: 1.1e-6 (rounding of n to float32 alone is 6e-8 relative).
+    # Measured: 1.8e-7 (rounding of n to float32 alone is 6e-8 relative).
     err, _ = round_trip_error(props[name], n, thrust, v_a)
     assert err.max() <= 1e-5
 
@@ -253,9 +253,11 @@ def test_inverse_map_reuse_table_alone_and_segments(props):
     for prop in (props["K4 b3-65-pd1.0"], pd06):
         thrust, v_a = plane(1001)
         im = inverse.inverse_map(prop)
-        n_map = jax.jit(lambda t, v, im=im: inverse.shaft_speed(im, t, v))(thrust, v_a)
         n_prop = inverse.shaft_speed(prop, thrust, v_a)
-        np.testing.assert_allclose(np.asarray(n_map), np.asarray(n_prop), rtol=1e-14, atol=1e-300)
+        assert round_trip_error(prop, n_prop, thrust, v_a)[0].max() <= 1e-14  # measured 4.4e-16 and 4.0e-16
+        if prop is not pd06:  # once: the map closed over by jit (its tables constants of the compiled function)
+            n_map = jax.jit(lambda t, v, im=im: inverse.shaft_speed(im, t, v))(thrust, v_a)
+            np.testing.assert_allclose(np.asarray(n_map), np.asarray(n_prop), rtol=1e-14, atol=1e-300)
         assert float(im(5.0, 0.5)) == float(inverse.shaft_speed(prop, 5.0, 0.5))
         table_only = inverse.inverse_map(prop, polish=False)
         err, _ = round_trip_error(prop, inverse.shaft_speed(table_only, thrust, v_a), thrust, v_a)
