@@ -49,8 +49,10 @@ from .fitting import (
 )
 from .harmonic import HarmonicModel as HarmonicModel
 from .inverse import (
+    InverseMap as InverseMap,
     ThrustSetpoint as ThrustSetpoint,
     check_invertible as check_invertible,
+    inverse_map as inverse_map,
     shaft_speed as shaft_speed,
     voltage_for_thrust as voltage_for_thrust,
 )
