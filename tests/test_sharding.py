@@ -59,26 +59,47 @@ def test_bad_meshes_are_refused():
 
 
 @pytest.fixture(scope="module")
+def reference():
+    """This process's single-device results of what the workers compute sharded."""
+    sys.path.insert(0, str(WORKER.parent))
+    import sharding_worker as w
+
+    return {"grid": w.grid_values(), "fit": w.fit_values(), "bootstrap": w.bootstrap_values()}
+
+
+def grid_difference(got, want):
+    # Thrust and torque cross zero: differences relative to each quantity's largest magnitude.
+    return max(float(np.max(np.abs(np.asarray(got[k]) - np.asarray(want[k]))) / np.max(np.abs(np.asarray(want[k]))))
+               for k in want)  # fmt: skip
+
+
+def fit_difference(got, want):
+    return max(abs(a[k] - b[k]) / abs(b[k]) for a, b in zip(got, want, strict=True) for k in b if b[k] != 0)
+
+
+@pytest.fixture(scope="module")
 def eight_devices():
     return run_worker(["devices"], {"XLA_FLAGS": "--xla_force_host_platform_device_count=8"})
 
 
-def test_grid_over_1_2_4_8_devices(eight_devices):
+def test_grid_over_1_2_4_8_devices(eight_devices, reference):
     # The grid on meshes of 1, 2, 4 and 8 devices: values and gradients equal the single-device run to 1e-12 of
     # each quantity's largest magnitude (measured: 1e-15; XLA compiles each shard's shape separately).
     assert eight_devices["devices"] == 8
     assert set(eight_devices["grid"]) == {"1", "2", "4", "8"}
-    assert all(d < 1e-12 for d in eight_devices["grid"].values()), eight_devices["grid"]
+    for k, got in eight_devices["grid"].items():
+        assert grid_difference(got, reference["grid"]) < 1e-12, k
 
 
-def test_batch_fit_and_bootstrap_over_devices(eight_devices):
+def test_batch_fit_and_bootstrap_over_devices(eight_devices, reference):
     # fit_batch over 8 devices (3 sets, so 5 devices carry padding copies) and bootstrap over 4 (6 resamples, 2
-    # padding copies): the same
-    # parameters to 1e-9 relative, the solver's tolerance (its stopping test sees roundings of 1e-16 differently).
-    assert all(d < 1e-9 for d in eight_devices["fit"].values()), eight_devices["fit"]
-    assert eight_devices["bootstrap"] < 1e-9
-    assert eight_devices["bootstrap_converged"][0] == eight_devices["bootstrap_converged"][1] == 6
-    assert eight_devices["finite"]
+    # padding copies): the same parameters to 1e-9 relative, the solver's tolerance (its stopping test sees
+    # roundings of 1e-16 differently).
+    assert fit_difference(eight_devices["fit"], reference["fit"]) < 1e-9
+    got, want = eight_devices["bootstrap"], reference["bootstrap"]
+    assert got["converged"] == want["converged"] == 6
+    for k in want["samples"]:
+        assert np.allclose(got["samples"][k], want["samples"][k], rtol=1e-9, atol=0), k
 
 
 # Two processes (jax.distributed, gloo) ------------------------------------------------------------------------------
@@ -90,10 +111,10 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_two_processes():
+def test_two_processes(reference):
     # Two CPU processes joined by jax.distributed (coordinator on 127.0.0.1): the mesh spans both, and the gathered
-    # grid and batch fit equal each process's own single-device run (grid 1e-12, fits 1e-9). Bounded in time; both
-    # processes are killed if either hangs.
+    # grid and batch fit equal this process's single-device run (grid 1e-12, fits 1e-9) in both processes. Bounded
+    # in time; both processes are killed if either hangs.
     port = str(_free_port())
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
     procs = [subprocess.Popen([sys.executable, str(WORKER), "process", str(i), port], stdout=subprocess.PIPE,
@@ -111,4 +132,5 @@ def test_two_processes():
     assert sorted(r["process"] for r in reports) == [0, 1]
     for r in reports:
         assert r["processes"] == 2 and r["devices"] == 2
-        assert r["grid"] < 1e-12 and r["fit"] < 1e-9, r
+        assert grid_difference(r["grid"], reference["grid"]) < 1e-12
+        assert fit_difference(r["fit"], reference["fit"]) < 1e-9
