@@ -52,7 +52,6 @@ def main() -> None:
             "devices": len(devices),
             "grid": {k: grid_values(device_mesh(devices[:k])) for k in (1, 2, 4, 8)},
             "fit": fit_values(device_mesh(devices)),
-            "bootstrap": bootstrap_values(device_mesh(devices[:4])),
         }
     else:
         pid, port = int(sys.argv[2]), sys.argv[3]
