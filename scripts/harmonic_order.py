@@ -44,13 +44,13 @@ def _worst_bollard(fq) -> float:
 def table(rows: list[dict]) -> str:
     """The evidence as a Markdown table (also used by scripts/regenerate_fits.py for fits/README.md)."""
     lines = [
-        "| K | parameters | held-out rms C_T | held-out rms C_Q | full-circle rms C_T | full-circle rms C_Q |"
-        " 0-50 deg rms C_T | worst bollard error [%] | cond (median) | batch fit time [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| K | parameters | converged | held-out rms C_T | held-out rms C_Q | full-circle rms C_T |"
+        " full-circle rms C_Q | 0-50 deg rms C_T | worst bollard error [%] | cond (median) | batch fit time [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        formats = {"order": "d", "parameters": "d", "held_out_rms_ct": ".4f", "held_out_rms_cq": ".4f",
-                   "full_circle_rms_ct": ".4f", "full_circle_rms_cq": ".4f", "primary_rms_ct": ".4f",
+        formats = {"order": "d", "parameters": "d", "converged": "d", "held_out_rms_ct": ".4f",
+                   "held_out_rms_cq": ".4f", "full_circle_rms_ct": ".4f", "full_circle_rms_cq": ".4f", "primary_rms_ct": ".4f",
                    "bollard_max_abs_pct": ".1f", "condition_number_median": ".3g", "fit_time_s": ".0f"}  # fmt: skip
         cells = [format(r[key], fmt) for key, fmt in formats.items()]
         lines.append("| " + " | ".join(cells) + " |")

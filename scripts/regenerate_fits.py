@@ -212,6 +212,11 @@ def order_choice(rows: list[dict]) -> str:
         text += (f" Higher orders fit a little better in sample (K = {top['order']}: full-circle rms C_T "
                  f"{top['full_circle_rms_ct']:.3f}, worst bollard {top['bollard_max_abs_pct']:.1f} %) with "
                  f"{top['parameters']} parameters against {d['parameters']}.")  # fmt: skip
+        shaky = [r for r in higher if r["converged"] < d["converged"]]
+        if shaky:
+            counts = ", ".join(f"K = {r['order']} on {r['converged']}" for r in shaky)
+            text += (f" But they converge less reliably: {counts} of the {d['converged']} sets that "
+                     f"K = {k} fits (their rows include the fits that did not converge).")  # fmt: skip
     text += (f" The held-out error (the rms error in a quadrant left out of the fit) is smallest at K = "
              f"{best['order']} ({best['held_out_rms_ct']:.3f}) and {d['held_out_rms_ct']:.3f} at K = {k}: every "
              "order extrapolates poorly into a quadrant it has not seen, so the harmonic model is a model of data "
