@@ -50,7 +50,8 @@ def table(rows: list[dict]) -> str:
     ]
     for r in rows:
         formats = {"order": "d", "parameters": "d", "converged": "d", "held_out_rms_ct": ".4f",
-                   "held_out_rms_cq": ".4f", "full_circle_rms_ct": ".4f", "full_circle_rms_cq": ".4f", "primary_rms_ct": ".4f",
+                   "held_out_rms_cq": ".4f", "full_circle_rms_ct": ".4f", "full_circle_rms_cq": ".4f",
+                   "primary_rms_ct": ".4f",
                    "bollard_max_abs_pct": ".1f", "condition_number_median": ".3g", "fit_time_s": ".0f"}  # fmt: skip
         cells = [format(r[key], fmt) for key, fmt in formats.items()]
         lines.append("| " + " | ".join(cells) + " |")
