@@ -400,9 +400,10 @@ def bootstrap(
     z_full = np.asarray([unknowns[k] for k in config.free])
     rows = resamples if mesh is None else pad_rows(resamples, mesh)
     weights = np.concatenate([counts, np.repeat(counts[-1:], rows - resamples, axis=0)])
-    host_data = jax.tree.map(np.asarray, data)
-    batch = _stack([eqx.tree_at(lambda d: (d.w_t, d.w_q), host_data, (host_data.w_t * w, host_data.w_q * w))
-                    for w in weights])  # fmt: skip
+    # The resamples differ in their weights only: the other fields are broadcast views, built on the host.
+    host = jax.tree.map(np.asarray, data)
+    batch = jax.tree.map(lambda x: np.broadcast_to(x, (rows, *x.shape)), host)
+    batch = eqx.tree_at(lambda d: (d.w_t, d.w_q), batch, (host.w_t * weights, host.w_q * weights))
     settings = config.settings(phi)
     run = _batch_runner(batch, _stack([settings] * rows), mesh)
     z0 = np.broadcast_to(z_full, (rows, 1, z_full.size))
