@@ -34,6 +34,7 @@ from jax.typing import ArrayLike
 from ._checks import check_finite, concrete_value
 from ._conventions import Handedness, rotation_sign
 from .coefficients import CoefficientModel
+from .constraints import monotonicity_criterion
 from .kinematics import polar_unit
 from .propeller import Propeller
 
@@ -226,8 +227,6 @@ def fit_bollard(
         stats[f"rms_thrust_pct_{s}"] = float(np.sqrt(np.mean(err[m] ** 2)))
         stats[f"max_thrust_error_pct_{s}"] = float(err[m[-1]])
     i_a, i_s = sides["ahead"][-1], sides["astern"][-1]
-    from .constraints import monotonicity_criterion
-
     beta = jnp.linspace(-jnp.pi, jnp.pi, 1441)
     g = np.asarray(monotonicity_criterion(corrected, beta, 0))
     c_d = np.asarray(corrected.drag_coefficient(beta))
