@@ -8,7 +8,6 @@ you need it (fitting, Hessian checks, comparisons to 1e-12).
 from . import (
     bollard as bollard,
     constraints as constraints,
-    control as control,
     data as data,
     esc as esc,
     export as export,
@@ -82,3 +81,12 @@ from .propeller import Propeller as Propeller, bollard_correction as bollard_cor
 from .sources import Source as Source
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    # `jaxprop.control` imports diffrax (0.3 s): loaded on first use, not with the package.
+    if name == "control":
+        import importlib
+
+        return importlib.import_module(".control", __name__)
+    raise AttributeError(f"module 'jaxprop' has no attribute {name!r}")
