@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import check_finite, concrete_value
+from ._checks import check_positive
 from ._conventions import Handedness, rotation_sign
 from .coefficients import CoefficientModel
 from .constraints import monotonicity_criterion
@@ -79,10 +79,7 @@ class AsymmetricScaledModel(CoefficientModel):
         values = {"thrust_ahead": thrust_ahead, "thrust_astern": thrust_astern, "torque_ahead": torque_ahead,
                   "torque_astern": torque_astern}  # fmt: skip
         for name, value in values.items():
-            check_finite(f"AsymmetricScaledModel: {name}", value)
-            v = concrete_value(value)
-            if v is not None and np.any(v <= 0):
-                raise ValueError(f"AsymmetricScaledModel: {name} must be > 0, got {v}")
+            check_positive(f"AsymmetricScaledModel: {name}", value)
         self.model = model
         self.thrust_ahead = jnp.asarray(thrust_ahead, dtype=float)
         self.thrust_astern = jnp.asarray(thrust_astern, dtype=float)
