@@ -71,7 +71,7 @@ def test_default_range_is_the_16v_bollard_thrust(thruster):
     n = scipy.optimize.brentq(lambda n: float(thruster.shaft_acceleration(16.0, n, 0.0)), 1.0, 200.0, xtol=1e-12)
     t_b = float(thruster.propeller.thrust(n, 0.0))
     assert 51.4 < t_b < 51.7  # the preset matches the measured 51.44 N at 23.83 A (the steady state is at 15.97 V)
-    assert ex._thrust_map.default_thrust_range(thruster) == (-51.5, 51.5)
+    assert ex._thrust_map_build.default_thrust_range(thruster) == (-51.5, 51.5)
 
 
 @pytest.mark.parametrize("axis", ["linear", "sqrt"])

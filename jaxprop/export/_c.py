@@ -48,7 +48,7 @@ def _unwrap(model: CoefficientModel) -> tuple[CoefficientModel, list[tuple[float
     if isinstance(model, AsymmetricScaledModel):
         # Its factors vary with beta: written as the Fourier series it exactly is (one harmonic more than the inner
         # model's), if the inner model has one.
-        from ._tables import fourier_coefficients
+        from ._fourier_table import fourier_coefficients
 
         a_t, b_t, a_q, b_q, exact = fourier_coefficients(model)
         if exact:

@@ -1,0 +1,141 @@
+"""Four-quadrant beta tables: C_T(beta) and C_Q(beta) over the full circle, written and read back.
+
+File format and metadata: `_tables` (docs/export.md); the interpolating model read back: `_tabulated`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from .._io import atomic_write_text, dumps_strict
+from ._common import (
+    CONVENTION,
+    check_choice,
+    check_number,
+    describe_model,
+    evaluate,
+    model_summary,
+    precision,
+    resolve_target,
+)
+from ._tables import (
+    ImportedTable,
+    _csv_text,
+    _flat_meta,
+    _format_of,
+    _json_column,
+    _read_csv_columns,
+    _read_json_doc,
+    _sorted_samples,
+)
+from ._tabulated import _INTERPOLATIONS, TabulatedModel, interpolation_error
+
+BETA_TABLE_FORMAT = "jaxprop-beta-table-1"
+
+
+def _beta_grid(step_deg: float) -> np.ndarray:
+    step = check_number("step_deg", step_deg, 0.0, 90.0, strict_low=True)
+    count = round(360.0 / step)
+    if count < 4 or abs(count * step - 360.0) > 1e-9 * 360.0:
+        raise ValueError(f"step_deg must divide 360 (e.g. 0.5, 1, 2.5, 5), got {step_deg!r}")
+    return 360.0 * np.arange(count) / count
+
+
+def export_beta_table(
+    model_or_source: Any,
+    path: str | Path,
+    *,
+    step_deg: float = 1.0,
+    file_format: Literal["csv", "json"] | None = None,
+    scaling: Literal["plain", "published"] = "plain",
+) -> Path:
+    """Write C_T(beta) and C_Q(beta) over the full circle, beta = 0, step, ..., 360 - step degrees.
+
+    `model_or_source`: a `CoefficientModel`, `Propeller`, `Thruster` (its propeller's model) or any source of
+    `jaxprop.sources.resolve` (`scaling` applies to Fourier CSV sources). `step_deg` must divide 360.
+    `file_format`: "csv" or "json", default from the suffix of `path`. CSV: `beta_deg,C_T,C_Q` with `# key: value`
+    metadata (readable by `jaxprop.data.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
+    `convention`, `model`, `interpolation_error`. The stated interpolation error is the max deviation of the cubic
+    and linear interpolants of the table (`read_beta_table`) from the model, `ERROR_SUBSAMPLES` points per interval.
+    """
+    path = Path(path)
+    fmt = _format_of(path, file_format)
+    model = resolve_target(model_or_source, scaling).model
+    beta_deg = _beta_grid(step_deg)
+    c_t, c_q = evaluate(model, np.deg2rad(beta_deg))
+    error = interpolation_error(model, np.deg2rad(beta_deg), c_t, c_q, [(0.0, 2 * np.pi)])
+    meta = {
+        "format": BETA_TABLE_FORMAT,
+        "step_deg": float(step_deg),
+        "precision": precision(),
+        "convention": CONVENTION,
+        "model": describe_model(model),
+        "interpolation_error": error,
+    }
+    if fmt == "json":
+        return atomic_write_text(path, dumps_strict({**meta, "beta_deg": list(beta_deg), "ct": list(c_t),
+                                                     "cq": list(c_q)}))  # fmt: skip
+    comments = [
+        f"Four-quadrant coefficients of the {model_summary(model)}, every {float(step_deg):g} deg (plain C_T, C_Q).",
+        "Conventions: docs/conventions.md; read back with jaxprop.export.read_beta_table.",
+    ]
+    text = _csv_text(comments, _flat_meta(meta), ("beta_deg", "C_T", "C_Q"), np.stack([beta_deg, c_t, c_q], axis=1))
+    return atomic_write_text(path, text)
+
+
+def _pick(path: Path, available: dict[str, Any] | set[str], options: Sequence[str], what: str) -> str:
+    for name in options:
+        if name in available:
+            return name
+    raise ValueError(f"{path}: no {what} column (expected one of {', '.join(options)})")
+
+
+def read_beta_table(
+    path: str | Path,
+    *,
+    interpolation: Literal["cubic", "linear"] = "cubic",
+    angle_unit: Literal["deg", "rad"] | None = None,
+) -> ImportedTable:
+    """Read a beta table (CSV or JSON, by suffix) into a `TabulatedModel` (periodic, over the full circle).
+
+    Angle column/key `beta_deg` (degrees) or `beta_rad` (radians), or `beta` with `angle_unit` ("deg" or "rad");
+    coefficient columns `C_T`, `C_Q` (CSV) or keys `ct`, `cq` (JSON; `C_T`, `C_Q` accepted). Plain coefficients.
+    Each angle once modulo 360 deg, at least 3 (cubic) or 2 (linear). The file's stated interpolation error (as
+    written by `export_beta_table`) is returned in `stated_error`."""
+    path = Path(path)
+    interpolation = check_choice("interpolation", interpolation, _INTERPOLATIONS)  # type: ignore[assignment]
+    if angle_unit is not None:
+        check_choice("angle_unit", angle_unit, ("deg", "rad"))
+    if path.suffix.lower() == ".json":
+        doc = _read_json_doc(path)
+        meta = {k: v for k, v in doc.items() if not isinstance(v, list)}
+        available = set(doc)
+        col = lambda key: _json_column(path, doc, key)  # noqa: E731
+        names_t, names_q = ("ct", "C_T"), ("cq", "C_Q")
+    elif path.suffix.lower() == ".csv":
+        columns, meta = _read_csv_columns(path)
+        available = set(columns)
+        col = columns.__getitem__
+        names_t, names_q = ("C_T", "ct"), ("C_Q", "cq")
+    else:
+        raise ValueError(f"{path}: a beta table must be a .csv or .json file")
+    angle = _pick(path, available, ("beta_deg", "beta_rad", "beta"), "angle")
+    if angle == "beta" and angle_unit is None:
+        raise ValueError(f"{path}: column 'beta' has no unit; pass angle_unit='deg' or 'rad' (or name it beta_deg)")
+    unit = "deg" if angle == "beta_deg" else "rad" if angle == "beta_rad" else angle_unit
+    if angle_unit is not None and angle != "beta" and angle_unit != unit:
+        raise ValueError(f"angle_unit={angle_unit!r} contradicts the column {angle!r} of {path}")
+    beta = col(angle)
+    c_t, c_q = col(_pick(path, available, names_t, "C_T")), col(_pick(path, available, names_q, "C_Q"))
+    if not beta.size == c_t.size == c_q.size:
+        raise ValueError(f"{path}: the angle, C_T and C_Q columns must have one length")
+    if unit == "deg":
+        beta = np.deg2rad(beta)
+    b, t, q = _sorted_samples(path, beta, c_t, c_q)
+    model = TabulatedModel(b, t, q, interpolation)
+    error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
+    return ImportedTable(model, b, t, q, ((0.0, 2 * np.pi),), error, meta)

@@ -1,0 +1,233 @@
+"""Fourier tables: the coefficients k, A_T, B_T, A_Q, B_Q of C_T(beta) and C_Q(beta), exact where the model is a
+finite Fourier series and a least-squares projection (with its stated error) otherwise, written and read back.
+
+File format and metadata: `_tables` (docs/export.md); plain and published scaling: docs/conventions.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from .._io import atomic_write_text, dumps_strict
+from ..bollard import AsymmetricScaledModel
+from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
+from ..harmonic import HarmonicModel
+from ._common import (
+    CONVENTION,
+    check_choice,
+    check_integer,
+    describe_model,
+    evaluate,
+    model_summary,
+    precision,
+    resolve_target,
+)
+from ._tables import ImportedTable, _csv_text, _flat_meta, _format_of, _json_column, _number, _read_json_doc
+
+FOURIER_FORMAT = "jaxprop-fourier-1"
+#: Samples of the grid on which a non-exact Fourier projection is computed (FFT) and of the grid, offset by half a
+#: sample and twice as fine, on which its error is measured.
+FOURIER_SAMPLES = 4096
+
+
+def fourier_coefficients(model: CoefficientModel, order: int | None = None) -> tuple[np.ndarray, ...]:
+    """`(a_t, b_t, a_q, b_q, exact)`: plain Fourier coefficients k = 0..order of the model's C_T, C_Q, and whether
+    they are exact: O-, L-, H- and harmonic models, and scaled ones of those, when `order` reaches their highest
+    harmonic (L and H have harmonics 0..3, a harmonic model of order K 0..K+1). Otherwise the least-squares
+    projection onto harmonics 0..order: the FFT of `FOURIER_SAMPLES` samples (aliasing below rounding for smooth
+    models). Default order: the model's own if it has one, else 30."""
+    exact = _exact_fourier(model)
+    if order is None:
+        order = 30 if exact is None else exact[0].size - 1
+    order = check_integer("order", order, 0, FOURIER_SAMPLES // 4)
+    if exact is not None:
+        size = exact[0].size
+        coef = [np.pad(c, (0, max(0, order + 1 - size)))[: order + 1] for c in exact]
+        return (*coef, np.bool_(order + 1 >= size))
+    beta = 2 * np.pi * np.arange(FOURIER_SAMPLES) / FOURIER_SAMPLES
+    out = []
+    for c in evaluate(model, beta):
+        f = np.fft.rfft(c) / FOURIER_SAMPLES
+        a = 2 * f.real[: order + 1]
+        b = -2 * f.imag[: order + 1]
+        a[0] /= 2
+        b[0] = 0.0
+        out += [a, b]
+    return out[0], out[1], out[2], out[3], np.bool_(False)
+
+
+def _exact_fourier(model: CoefficientModel) -> list[np.ndarray] | None:
+    if isinstance(model, FourierModel):
+        return [np.asarray(c, dtype=float) for c in (model.a_t, model.b_t, model.a_q, model.b_q)]
+    if isinstance(model, HarmonicModel):
+        return [np.asarray(c, dtype=float) for c in model.fourier_coefficients()]
+    if isinstance(model, LModel | HModel):
+        # Exactly a Fourier series of harmonics 0..3 in beta (the L-model is the harmonic model of order 2).
+        if isinstance(model, HModel):
+            model = LModel(model.cl_max, 0.0, model.cd_max, 0.0, 0.0, model.pitch_angle)
+        return [np.asarray(c, dtype=float) for c in HarmonicModel.from_lmodel(model).fourier_coefficients()]
+    if isinstance(model, ScaledModel):
+        inner = _exact_fourier(model.model)
+        if inner is None:
+            return None
+        k_t, k_q = float(model.thrust_factor), float(model.torque_factor)
+        return [k_t * inner[0], k_t * inner[1], k_q * inner[2], k_q * inner[3]]
+    if isinstance(model, AsymmetricScaledModel):
+        # k(beta) C(beta) with k = m + d cos(beta): one harmonic more, exactly (cos b cos kb and cos b sin kb are
+        # half sums of the neighbouring harmonics).
+        inner = _exact_fourier(model.model)
+        if inner is None:
+            return None
+        out = []
+        for (ahead, astern), (a, b) in (((model.thrust_ahead, model.thrust_astern), (inner[0], inner[1])),
+                                        ((model.torque_ahead, model.torque_astern), (inner[2], inner[3]))):  # fmt: skip
+            m, d = 0.5 * (float(ahead) + float(astern)), 0.5 * (float(ahead) - float(astern))
+            out += list(_times_cos_blend(a, b, m, d))
+        return out
+    return None
+
+
+def _times_cos_blend(a: np.ndarray, b: np.ndarray, m: float, d: float) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients of `(m + d cos beta) (sum a_k cos k beta + b_k sin k beta)` (b_0 ignored)."""
+    size = a.size + 1
+    ca, cb = np.zeros(size), np.zeros(size)
+    ca[: a.size] += m * a
+    cb[: b.size] += m * b
+    cb[0] = 0.0
+    for k in range(a.size):
+        ca[k + 1] += 0.5 * d * a[k]
+        cb[k + 1] += 0.5 * d * (b[k] if k else 0.0)
+        if k == 0:
+            ca[1] += 0.5 * d * a[0]  # cos(-b) = cos(b): the k - 1 = -1 term lands on harmonic 1
+        else:
+            ca[k - 1] += 0.5 * d * a[k]
+            if k > 1:
+                cb[k - 1] += 0.5 * d * b[k]  # sin(0) = 0: nothing lands on b_0
+    return ca, cb
+
+
+def fourier_max_error(model: CoefficientModel, coef: Sequence[np.ndarray]) -> dict[str, float]:
+    """Max |series - model| of C_T and C_Q on `2 FOURIER_SAMPLES` angles offset by half a sample from the FFT grid."""
+    n = 2 * FOURIER_SAMPLES
+    beta = 2 * np.pi * (np.arange(n) + 0.5) / n
+    series = FourierModel(*coef, evaluation="harmonic")
+    got_t, got_q = evaluate(series, beta)
+    ref_t, ref_q = evaluate(model, beta)
+    return {"ct": float(np.max(np.abs(got_t - ref_t))), "cq": float(np.max(np.abs(got_q - ref_q)))}
+
+
+#: Published scaling (docs/conventions.md): the Wageningen tables list 100 C_T* and -1000 C_Q*, A_0 not halved.
+_PUBLISHED = {"A_T": 100.0, "B_T": 100.0, "A_Q": -1000.0, "B_Q": -1000.0}
+
+
+def export_fourier(
+    model_or_source: Any,
+    path: str | Path,
+    *,
+    order: int | None = None,
+    scaling: Literal["plain", "published"] = "plain",
+    file_format: Literal["csv", "json"] | None = None,
+    source_scaling: Literal["plain", "published"] = "plain",
+) -> Path:
+    """Write Fourier coefficients `k, A_T, B_T, A_Q, B_Q`, k = 0..order, of C_T(beta) = sum A_T[k] cos(k beta) +
+    B_T[k] sin(k beta) and C_Q likewise (A_0 is the constant term, not halved).
+
+    `scaling="plain"`: the coefficients of C_T, C_Q; `"published"`: those of the Wageningen tables, `100 C_T*` and
+    `-1000 C_Q*`. Either reads back with `jaxprop.data.read_fourier_csv(path, scaling=...)` (CSV) or
+    `read_fourier_table` (CSV or JSON; the scaling is taken from the file's metadata). Exact for O-, L-, H- and
+    harmonic models (see `fourier_coefficients`); otherwise a least-squares projection whose max error is stated in
+    the metadata (`max_error_ct`, `max_error_cq`, plain C_T and C_Q). `source_scaling` applies to Fourier CSV
+    sources."""
+    path = Path(path)
+    fmt = _format_of(path, file_format)
+    scaling = check_choice("scaling", scaling, ("plain", "published"))  # type: ignore[assignment]
+    model = resolve_target(model_or_source, source_scaling).model
+    a_t, b_t, a_q, b_q, exact = fourier_coefficients(model, order)
+    error = fourier_max_error(model, (a_t, b_t, a_q, b_q))
+    cols = {"A_T": a_t, "B_T": b_t, "A_Q": a_q, "B_Q": b_q}
+    if scaling == "published":
+        cols = {k: v * _PUBLISHED[k] for k, v in cols.items()}
+    k = np.arange(a_t.size, dtype=float)
+    method = "exact coefficients" if exact else f"least-squares projection (FFT of {FOURIER_SAMPLES} samples)"
+    meta = {
+        "format": FOURIER_FORMAT,
+        "scaling": scaling,
+        "harmonics": int(a_t.size - 1),
+        "exact": bool(exact),
+        "method": method,
+        "max_error_ct": error["ct"],
+        "max_error_cq": error["cq"],
+        "error_measured_on": f"{2 * FOURIER_SAMPLES} angles offset from the FFT grid (plain C_T, C_Q)",
+        "precision": precision(),
+        "convention": CONVENTION,
+        "model": describe_model(model),
+    }
+    if fmt == "json":
+        doc = {**meta, "k": [int(x) for x in k], **{c: [float(x) for x in v] for c, v in cols.items()}}
+        return atomic_write_text(path, dumps_strict(doc))
+    what = "as published: the columns are 100 C_T* and -1000 C_Q*" if scaling == "published" else "plain C_T, C_Q"
+    comments = [
+        f"Fourier coefficients of the {model_summary(model)} ({what}).",
+        f"Read with jaxprop.data.read_fourier_csv(path, scaling='{scaling}'); conventions: docs/conventions.md.",
+    ]
+    meta_text = _flat_meta(meta)
+    meta_text["max_error_ct"], meta_text["max_error_cq"] = _number(error["ct"]), _number(error["cq"])
+    values = np.stack([k, *cols.values()], axis=1)
+    return atomic_write_text(path, _csv_text(comments, meta_text, ("k", "A_T", "B_T", "A_Q", "B_Q"), values))
+
+
+def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] | None = None) -> ImportedTable:
+    """Read Fourier coefficients (CSV through `jaxprop.data.read_fourier_csv`, or the JSON of `export_fourier`)
+    into a `FourierModel`. `scaling`: "plain" or "published"; default the file's `scaling` metadata, else plain.
+    A `scaling` that contradicts the file's metadata is refused."""
+    path = Path(path)
+    if scaling is not None:
+        check_choice("scaling", scaling, ("plain", "published"))
+    if path.suffix.lower() == ".json":
+        doc = _read_json_doc(path)
+        meta = {k: v for k, v in doc.items() if not isinstance(v, list)}
+    elif path.suffix.lower() == ".csv":
+        from ..data import file_metadata
+
+        meta = dict(file_metadata(path))
+    else:
+        raise ValueError(f"{path}: a Fourier table must be a .csv or .json file")
+    stated = meta.get("scaling")
+    if stated is not None and stated not in ("plain", "published"):
+        raise ValueError(f"{path}: metadata 'scaling' must be plain or published, got {stated!r}")
+    if scaling is not None and stated is not None and scaling != stated:
+        raise ValueError(f"scaling={scaling!r} contradicts the metadata 'scaling: {stated}' of {path}")
+    scaling = scaling or stated or "plain"
+    if path.suffix.lower() == ".csv":
+        from ..data import read_fourier_csv
+
+        model = read_fourier_csv(path, scaling=scaling)
+    else:
+        cols = {}
+        for key in ("k", "A_T", "B_T", "A_Q", "B_Q"):
+            if key not in doc:
+                raise ValueError(f"{path}: missing field {key!r}")
+            cols[key] = _json_column(path, doc, key)
+        k = cols["k"]
+        if not np.array_equal(k, np.arange(k.size)):
+            raise ValueError(f"{path}: field 'k' must list 0, 1, ..., K in order")
+        if len({c.size for c in cols.values()}) != 1:
+            raise ValueError(f"{path}: fields k, A_T, B_T, A_Q, B_Q must have one length")
+        if scaling == "published":
+            cols = {key: v / _PUBLISHED[key] if key != "k" else v for key, v in cols.items()}
+        model = FourierModel(cols["A_T"], cols["B_T"], cols["A_Q"], cols["B_Q"])
+    error = None
+    if "max_error_ct" in meta:
+        error = {"ct": _meta_float(meta["max_error_ct"]), "cq": _meta_float(meta.get("max_error_cq"))}
+    return ImportedTable(model, None, None, None, ((0.0, 2 * np.pi),), error, meta)
+
+
+def _meta_float(value: Any) -> float | None:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None

@@ -1,0 +1,160 @@
+"""Open-water tables: J, K_T, K_Q, eta_0 of both branches of the double cover (ahead and astern), written and read
+back into a beta-interpolating model.
+
+File format and metadata: `_tables` (docs/export.md); the interpolating model read back: `_tabulated`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from .._conventions import BLADE_SPEED_FACTOR
+from .._io import atomic_write_text, dumps_strict
+from ..coefficients import CoefficientModel
+from ._common import (
+    CONVENTION,
+    check_choice,
+    check_number,
+    describe_model,
+    evaluate,
+    model_summary,
+    precision,
+    resolve_target,
+)
+from ._tables import (
+    ImportedTable,
+    _csv_text,
+    _flat_meta,
+    _format_of,
+    _json_column,
+    _read_csv_columns,
+    _read_json_doc,
+    _sorted_samples,
+)
+from ._tabulated import _INTERPOLATIONS, TabulatedModel, interpolation_error
+
+OPEN_WATER_FORMAT = "jaxprop-open-water-1"
+
+
+def open_water_table(
+    model: CoefficientModel, J: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """`(K_T, K_Q, eta_0)` of the ahead branch (beta = atan(J / 0.7 pi), n > 0 right-handed) and of the astern
+    branch (beta + pi, n < 0) at advance ratios J (any sign), `K = C (pi/8) (J^2 + (0.7 pi)^2)`,
+    `eta_0 = J K_T / (2 pi K_Q)` (inf where K_Q = 0)."""
+    beta = np.arctan(J / BLADE_SPEED_FACTOR)
+    scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
+    out = []
+    for b in (beta, beta + np.pi):
+        c_t, c_q = evaluate(model, b)
+        k_t, k_q = scale * c_t, scale * c_q
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta = np.where(J * k_t == 0, 0.0, J * k_t / (2 * np.pi * k_q))
+        out += [k_t, k_q, eta]
+    return tuple(out)  # type: ignore[return-value]
+
+
+def export_open_water(
+    model_or_source: Any,
+    path: str | Path,
+    *,
+    j_min: float = 0.0,
+    j_max: float | None = None,
+    j_step: float = 0.01,
+    file_format: Literal["csv", "json"] | None = None,
+    scaling: Literal["plain", "published"] = "plain",
+) -> Path:
+    """Write the open-water characteristics `J, K_T, K_Q, eta_0` of both branches of the double cover: ahead
+    (beta = atan(J / 0.7 pi), n > 0 for a right-handed propeller) and astern (beta + pi, n < 0), columns
+    `K_T_astern, K_Q_astern, eta_0_astern`.
+
+    J runs from `j_min` to `j_max` (default: 1.1 times the ahead branch's zero-thrust J, rounded up to a step; 1.5
+    if the model has none) in steps of `j_step`; J may be negative (crash ahead and crash back). The stated
+    interpolation error is that of `read_open_water_table`'s interpolation in beta, within the tabulated J range.
+    """
+    path = Path(path)
+    fmt = _format_of(path, file_format)
+    model = resolve_target(model_or_source, scaling).model
+    j_min = check_number("j_min", j_min, -100.0, 100.0)
+    j_step = check_number("j_step", j_step, 0.0, 10.0, strict_low=True)
+    if j_max is None:
+        from ..open_water import open_water_facts
+
+        j0 = open_water_facts(model).j_zero_thrust
+        j_max = math.ceil(1.1 * j0 / j_step) * j_step if math.isfinite(j0) and j0 > j_min else 1.5
+    j_max = check_number("j_max", j_max, -100.0, 100.0)
+    if not j_max > j_min:
+        raise ValueError(f"j_max must be > j_min, got j_min = {j_min:g}, j_max = {j_max:g}")
+    count = math.floor((j_max - j_min) / j_step + 1e-9) + 1
+    if count < 3 or count > 10**6:
+        raise ValueError(f"j_step gives {count} rows from j_min to j_max; need 3 to 10^6")
+    J = j_min + j_step * np.arange(count)
+    k_t, k_q, eta, k_t_a, k_q_a, eta_a = open_water_table(model, J)
+    beta = np.arctan(J / BLADE_SPEED_FACTOR)
+    ranges = [(beta[0], beta[-1]), (beta[0] + np.pi, beta[-1] + np.pi)]
+    scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
+    both = np.concatenate([beta, beta + np.pi])
+    error = interpolation_error(model, both, np.concatenate([k_t, k_t_a]) / np.tile(scale, 2),
+                                np.concatenate([k_q, k_q_a]) / np.tile(scale, 2), ranges)  # fmt: skip
+    meta = {
+        "format": OPEN_WATER_FORMAT,
+        "branches": "ahead: beta = atan(J / (0.7 pi)) (n > 0 right-handed); astern: beta + pi (n < 0)",
+        "precision": precision(),
+        "convention": CONVENTION,
+        "model": describe_model(model),
+        "interpolation_error": error,
+    }
+    columns = ("J", "K_T", "K_Q", "eta_0", "K_T_astern", "K_Q_astern", "eta_0_astern")
+    values = np.stack([J, k_t, k_q, eta, k_t_a, k_q_a, eta_a], axis=1)
+    if fmt == "json":
+        doc = {**meta, **{c: [float(v) for v in values[:, i]] for i, c in enumerate(columns)}}
+        return atomic_write_text(path, dumps_strict(doc))
+    comments = [
+        f"Open-water characteristics of the {model_summary(model)}, both branches of the double cover.",
+        "Conventions: docs/conventions.md; read back with jaxprop.export.read_open_water_table.",
+    ]
+    return atomic_write_text(path, _csv_text(comments, _flat_meta(meta), columns, values))
+
+
+def read_open_water_table(path: str | Path, *, interpolation: Literal["cubic", "linear"] = "cubic") -> ImportedTable:
+    """Read an open-water table (CSV or JSON) into a `TabulatedModel`: columns `J, K_T, K_Q` (the ahead branch,
+    beta = atan(J / 0.7 pi)) and optionally `K_T_astern, K_Q_astern` (beta + pi); `eta_0` columns are ignored.
+    `C = K / ((pi/8)(J^2 + (0.7 pi)^2))`. The model interpolates in beta; `coverage` gives the tabulated beta
+    ranges: between them (near n = 0, J -> +-inf) it bridges a gap the table does not describe."""
+    path = Path(path)
+    interpolation = check_choice("interpolation", interpolation, _INTERPOLATIONS)  # type: ignore[assignment]
+    if path.suffix.lower() == ".json":
+        doc = _read_json_doc(path)
+        meta = {k: v for k, v in doc.items() if not isinstance(v, list)}
+        available = {k for k, v in doc.items() if isinstance(v, list)} - {"eta_0", "eta_0_astern"}
+        columns = {k: _json_column(path, doc, k) for k in available}
+    elif path.suffix.lower() == ".csv":
+        columns, meta = _read_csv_columns(path)
+    else:
+        raise ValueError(f"{path}: an open-water table must be a .csv or .json file")
+    for name in ("J", "K_T", "K_Q"):
+        if name not in columns:
+            raise ValueError(f"{path}: missing column {name!r} (an open-water table has J, K_T, K_Q and optionally "
+                             "K_T_astern, K_Q_astern)")  # fmt: skip
+    astern = "K_T_astern" in columns or "K_Q_astern" in columns
+    if astern and not ("K_T_astern" in columns and "K_Q_astern" in columns):
+        raise ValueError(f"{path}: the astern branch needs both K_T_astern and K_Q_astern")
+    J = columns["J"]
+    if np.any(np.diff(np.sort(J)) == 0):
+        raise ValueError(f"{path}: column 'J' repeats a value")
+    scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
+    beta = np.arctan(J / BLADE_SPEED_FACTOR)
+    coverage = [(float(beta.min()), float(beta.max()))]
+    b, t, q = beta, columns["K_T"] / scale, columns["K_Q"] / scale
+    if astern:
+        b = np.concatenate([b, beta + np.pi])
+        t = np.concatenate([t, columns["K_T_astern"] / scale])
+        q = np.concatenate([q, columns["K_Q_astern"] / scale])
+        coverage.append((float(beta.min() + np.pi), float(beta.max() + np.pi)))
+    b, t, q = _sorted_samples(path, b, t, q)
+    error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
+    return ImportedTable(TabulatedModel(b, t, q, interpolation), b, t, q, tuple(coverage), error, meta)
