@@ -10,18 +10,18 @@ needs no output arrays at all (10^8 points in a few hundred MiB).
 output size and the working memory first and refuses grids beyond `max_points` or `max_memory` with a clear
 ValueError, streams each chunk to disk (CSV rows; `.npz` arrays through `.npy` memory maps in a temporary folder
 beside the target), and lets the final file appear atomically (`jaxprop._io.atomic_write`).
+
+Every function takes an optional device `mesh` (`jaxprop.sharding.device_mesh`): the points are split over its
+devices. When the mesh spans several processes (`jax.distributed`), each process computes its own contiguous block
+of the points on its own devices without any communication (`evaluate_block` returns just that block); `evaluate`
+then gathers the blocks once at the end, `summary` gathers only each process's partial sums.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
-import shutil
-import tempfile
-import time
-from collections.abc import Callable, Sequence
-from pathlib import Path
-from typing import IO, Any
+from collections.abc import Sequence
+from typing import Any
 
 import equinox as eqx
 import jax
@@ -31,18 +31,21 @@ from jax.sharding import Mesh
 from jax.typing import ArrayLike
 
 from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
-from ._io import atomic_write
+from ._grid_files import GridEstimate, GridFile, estimate_grid, grid_axis, write_grid
+from ._grid_kernel import DEFAULT_CHUNK, QUANTITIES, check_request, sharded_rows
 from ._progress import text_progress
 from .propeller import Propeller
-from .sharding import check_mesh, gather, pad_rows, put_rows, replicate
+from .sharding import block, check_mesh, gather_rows, process_stack
 
 __all__ = [
     "QUANTITIES",
+    "GridBlock",
     "GridEstimate",
     "GridFile",
     "beta_va_points",
     "estimate_grid",
     "evaluate",
+    "evaluate_block",
     "evaluate_grid",
     "grid_axis",
     "summary",
@@ -50,86 +53,11 @@ __all__ = [
     "write_grid",
 ]
 
-QUANTITIES = ("thrust", "torque", "power", "efficiency")
-DEFAULT_CHUNK = 1 << 18
-MAX_POINTS = 10**8  # default limit of write_grid's output
-MAX_MEMORY = 2 * 1024**3  # default limit of write_grid's working memory, bytes
 
-
-def _scalar_function(prop: Propeller, quantity: str) -> Callable[[jax.Array], jax.Array]:
-    if quantity not in QUANTITIES:
-        raise ValueError(f"unknown quantity {quantity!r}; expected one of {', '.join(QUANTITIES)}")
-    method = getattr(prop, quantity)
-    return lambda x: method(x[0], x[1])
-
-
-def _kernel(prop: Propeller, quantities: tuple[str, ...], derivatives: int):
-    """(n, v_a) of one chunk -> dict of outputs, vectorised over the chunk."""
-
-    # All requested quantities are differentiated together as one vector function, with at least two components:
-    # measured on XLA:CPU, a vmapped Hessian of a single scalar through the Fourier series' custom JVP takes ~30 s
-    # to compile, the same Hessian of a 2-vector ~2 s.
-    names = quantities if len(quantities) > 1 else quantities * 2
-
-    def vector(x):
-        return jnp.stack([_scalar_function(prop, q)(x) for q in names])
-
-    def point(x):
-        values = vector(x)
-        out = {q: values[i] for i, q in enumerate(quantities)}
-        if derivatives >= 1:
-            jac = jax.jacrev(vector)(x)
-            out.update({f"grad_{q}": jac[i] for i, q in enumerate(quantities)})
-        if derivatives >= 2:
-            hess = jax.hessian(vector)(x)
-            out.update({f"hess_{q}": hess[i] for i, q in enumerate(quantities)})
-        return out
-
-    def chunk(n, v_a):
-        if derivatives == 0:
-            # Plain broadcasting: one fused elementwise kernel, no per-point stacking.
-            return {q: getattr(prop, q)(n, v_a) for q in quantities}
-        return jax.vmap(point)(jnp.stack([n, v_a], axis=-1))
-
-    return chunk
-
-
-@eqx.filter_jit
-def _run_chunk(prop, n, v_a, quantities, derivatives):
-    return _kernel(prop, quantities, derivatives)(n, v_a)
-
-
-def _chunk_runner(prop: Propeller, quantities: tuple[str, ...], derivatives: int, mesh: Mesh | None):
-    """`(n, v_a) -> outputs` of one chunk: on the default device, or split over `mesh` (the model replicated)."""
-    if mesh is None:
-        return lambda n, v_a: _run_chunk(prop, n, v_a, quantities, derivatives)
-    mesh = check_mesh(mesh, "grid")
-    shared = replicate(prop, mesh)
-    return lambda n, v_a: _run_chunk(shared, *put_rows((n, v_a), mesh), quantities, derivatives)
-
-
-def _check(quantities: Sequence[str], derivatives: int, chunk_size: int) -> tuple[str, ...]:
-    quantities = tuple(quantities)
-    for q in quantities:
-        if q not in QUANTITIES:
-            raise ValueError(f"unknown quantity {q!r}; expected one of {', '.join(QUANTITIES)}")
-    if derivatives not in (0, 1, 2):
-        raise ValueError(f"derivatives must be 0, 1 or 2, got {derivatives}")
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
-    return quantities
-
-
-def _chunks(total: int, chunk_size: int):
-    for start in range(0, total, chunk_size):
-        yield start, min(start + chunk_size, total)
-
-
-def _padded(x: np.ndarray, size: int) -> np.ndarray:
-    """Pad the last chunk to the full chunk size (repeat its last point) so that one compilation serves all."""
-    if x.shape[0] == size:
-        return x
-    return np.concatenate([x, np.repeat(x[-1:], size - x.shape[0], axis=0)])
+def _flat_points(n: ArrayLike, v_a: ArrayLike, dtype: Any) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
+    dtype = jnp.zeros(0, dtype=dtype or float).dtype
+    n_b, v_b = np.broadcast_arrays(np.asarray(n, dtype=dtype), np.asarray(v_a, dtype=dtype))
+    return n_b.shape, n_b.reshape(-1), v_b.reshape(-1)
 
 
 def evaluate(
@@ -146,31 +74,70 @@ def evaluate(
 
     Returns NumPy arrays of the broadcast shape (plus `(2,)` for gradients, `(2, 2)` for Hessians), keyed by the
     quantity name, `grad_<name>` and `hess_<name>`. The result equals point-wise evaluation: chunking changes nothing.
-    `dtype` defaults to JAX's default float (float64 with x64 enabled). With a device `mesh`
-    (`jaxprop.sharding.device_mesh`) every chunk is split over its devices (the chunk size rounded up to a multiple of
-    the device count); the result is the same.
+    `dtype` defaults to JAX's default float (float64 with x64 enabled).
+
+    With a device `mesh` (`jaxprop.sharding.device_mesh`) every chunk is split over its devices (the chunk size
+    rounded up to a multiple of the device count); the result is the same. If the mesh spans several processes,
+    every process must pass the same points: each computes its block of them (`evaluate_block`) and the blocks are
+    gathered once, so that every process returns the whole result.
     """
-    quantities = _check(quantities, derivatives, chunk_size)
-    dtype = jnp.zeros(0, dtype=dtype or float).dtype
-    n_b, v_b = np.broadcast_arrays(np.asarray(n, dtype=dtype), np.asarray(v_a, dtype=dtype))
-    shape = n_b.shape
-    flat_n, flat_v = n_b.reshape(-1), v_b.reshape(-1)
+    quantities = check_request(quantities, derivatives, chunk_size)
+    shape, flat_n, flat_v = _flat_points(n, v_a, dtype)
     total = flat_n.size
-    out: dict[str, np.ndarray] = {}
-    size = min(chunk_size, max(total, 1))
-    run = _chunk_runner(prop, quantities, derivatives, mesh)
-    if mesh is not None:
-        size = pad_rows(size, mesh)
-    for start, stop in _chunks(total, size):
-        res = run(_padded(flat_n[start:stop], size), _padded(flat_v[start:stop], size))
-        for key, value in res.items():
-            value = gather(value)
-            if key not in out:
-                out[key] = np.empty((total, *value.shape[1:]), dtype=value.dtype)
-            out[key][start:stop] = value[: stop - start]
     if total == 0:
-        return {q: np.empty(shape, dtype=dtype) for q in quantities}
+        return {q: np.empty(shape, dtype=flat_n.dtype) for q in quantities}
+    out, where = sharded_rows(prop, flat_n, flat_v, quantities, derivatives, chunk_size, mesh)
+    if where is not None:
+        out = {k: v[:total] for k, v in gather_rows(out, where).items()}
     return {k: v.reshape(shape + v.shape[1:]) for k, v in out.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class GridBlock:
+    """This process's share of an evaluation split over processes (`evaluate_block`).
+
+    - `shape`: the broadcast shape of all the points (of every process);
+    - `start`, `stop`: the flat (C-order) indices `[start, stop)` of the points this process computed (the whole
+      range with one process or no mesh; possibly empty for the last processes when there are fewer points than
+      devices);
+    - `values`: name -> array of `stop - start` rows (plus `(2,)` for gradients, `(2, 2)` for Hessians), the same
+      names and numbers as `evaluate` gives at those points.
+    """
+
+    shape: tuple[int, ...]
+    start: int
+    stop: int
+    values: dict[str, np.ndarray]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"shape": list(self.shape), "start": self.start, "stop": self.stop,
+                "values": {k: v.tolist() for k, v in self.values.items()}}  # fmt: skip
+
+
+def evaluate_block(
+    prop: Propeller,
+    n: ArrayLike,
+    v_a: ArrayLike,
+    quantities: Sequence[str] = ("thrust", "torque"),
+    derivatives: int = 0,
+    chunk_size: int = DEFAULT_CHUNK,
+    dtype: Any = None,
+    mesh: Mesh | None = None,
+) -> GridBlock:
+    """`evaluate` without the final gather: this process's block of the points only, computed on this process's
+    devices of `mesh` with no communication between processes (for work that stays on each host: its own file, its
+    own reduction). Every process passes the same points; with no mesh, or a mesh of one process, the block is all
+    of them."""
+    quantities = check_request(quantities, derivatives, chunk_size)
+    shape, flat_n, flat_v = _flat_points(n, v_a, dtype)
+    total = flat_n.size
+    if total == 0:
+        return GridBlock(shape, 0, 0, {q: np.empty(0, dtype=flat_n.dtype) for q in quantities})
+    out, where = sharded_rows(prop, flat_n, flat_v, quantities, derivatives, chunk_size, mesh)
+    if where is None:
+        return GridBlock(shape, 0, total, out)
+    start, stop = min(where.start, total), min(where.stop, total)
+    return GridBlock(shape, start, stop, {k: v[: stop - start] for k, v in out.items()})
 
 
 def evaluate_grid(
@@ -213,12 +180,11 @@ def beta_va_points(beta: ArrayLike, v_a: ArrayLike, diameter: float, handedness:
 
 
 @eqx.filter_jit
-def _chunk_summary(prop, n_axis, v_a_axis, start, size, quantities):
-    """Summary statistics of one chunk of the n-v_a grid, with the points generated from their flat index (no input
-    arrays for the whole grid)."""
+def _chunk_summary(prop, n_axis, v_a_axis, start, stop, size, quantities):
+    """Summary statistics of the flat grid indices `[start, min(start + size, stop))` of the n-v_a grid, with the
+    points generated from their flat index (no input arrays for the whole grid)."""
     index = start + jnp.arange(size)
-    total = n_axis.shape[0] * v_a_axis.shape[0]
-    valid = index < total
+    valid = index < stop
     safe = jnp.where(valid, index, 0)
     n = n_axis[safe // v_a_axis.shape[0]]
     v_a = v_a_axis[safe % v_a_axis.shape[0]]
@@ -226,13 +192,18 @@ def _chunk_summary(prop, n_axis, v_a_axis, start, size, quantities):
     for q in quantities:
         value = getattr(prop, q)(n, v_a)
         finite = jnp.isfinite(value) & valid
-        out[q] = (
+        out[q] = jnp.stack([
             jnp.min(jnp.where(finite, value, jnp.inf)),
             jnp.max(jnp.where(finite, value, -jnp.inf)),
             jnp.sum(jnp.where(finite, value, 0.0)),
-            jnp.sum(valid & ~jnp.isfinite(value)),
-        )
+            jnp.sum(valid & ~jnp.isfinite(value)).astype(value.dtype),
+        ])  # fmt: skip
     return out
+
+
+def _combine(parts: np.ndarray) -> np.ndarray:
+    """(min, max, sum, non-finite count) rows combined into one."""
+    return np.array([parts[:, 0].min(), parts[:, 1].max(), parts[:, 2].sum(), parts[:, 3].sum()])
 
 
 def summary(
@@ -241,272 +212,42 @@ def summary(
     v_a_axis: ArrayLike,
     quantities: Sequence[str] = ("thrust", "torque"),
     chunk_size: int = 1 << 20,
+    mesh: Mesh | None = None,
 ) -> dict[str, dict[str, float]]:
     """Min, max, mean and the count of non-finite values of each quantity over the n-v_a grid, reduced chunk by
-    chunk: memory independent of the grid size (the grid's points are generated inside the kernel)."""
-    quantities = _check(quantities, 0, chunk_size)
-    n_axis = jnp.asarray(n_axis, dtype=float)
-    v_a_axis = jnp.asarray(v_a_axis, dtype=float)
-    total = int(n_axis.shape[0]) * int(v_a_axis.shape[0])
-    acc = {q: [np.inf, -np.inf, 0.0, 0] for q in quantities}
-    for start in range(0, total, chunk_size):
-        res = _chunk_summary(prop, n_axis, v_a_axis, jnp.asarray(start), chunk_size, quantities)
-        for q, (lo, hi, s, bad) in res.items():
-            a = acc[q]
-            a[0], a[1] = min(a[0], float(lo)), max(a[1], float(hi))
-            a[2] += float(s)
-            a[3] += int(bad)
-    return {
-        q: {"min": a[0], "max": a[1], "mean": a[2] / max(total - a[3], 1), "non_finite": a[3], "points": total}
-        for q, a in acc.items()
-    }
+    chunk: memory independent of the grid size (the grid's points are generated inside the kernel).
 
-
-# ---------------------------------------------------------------------------------------------------------------
-# Grids written to files, chunk by chunk
-# ---------------------------------------------------------------------------------------------------------------
-
-_COMPONENTS = {0: 1, 1: 3, 2: 7}  # values per quantity and point: value, + gradient (2), + Hessian (4)
-_CSV_BYTES_PER_VALUE = 25  # "%.17g" of a float64 with its sign, exponent and comma: at most 25 characters
-# Working bytes per chunk point and output value: JAX's output buffer, its NumPy copy and the stacked CSV block or
-# memory-map write, with room for the kernel's intermediates (a Hessian by forward-over-reverse keeps a few
-# Jacobian-sized tangents per point).
-_WORK_FACTOR = 6
-_MIN_CHUNK = 1024
-
-
-def grid_axis(lo: float, hi: float, count: float, name: str = "axis") -> np.ndarray:
-    """`count` equally spaced values from `lo` to `hi` (both included), after checking them: finite bounds,
-    `count` a whole number >= 1, and `lo < hi` unless `count == 1` (then the axis is `[lo]`). The error names
-    `name` (e.g. "--n")."""
-    try:
-        lo_f, hi_f, count_f = float(lo), float(hi), float(count)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: LO, HI and COUNT must be numbers, got {lo!r}, {hi!r}, {count!r}") from None
-    if not (math.isfinite(lo_f) and math.isfinite(hi_f)):
-        raise ValueError(f"{name}: the bounds must be finite, got LO = {lo_f}, HI = {hi_f}")
-    if not (math.isfinite(count_f) and count_f >= 1 and count_f == int(count_f)):
-        raise ValueError(f"{name}: COUNT must be a whole number >= 1, got {count_f:g}")
-    if int(count_f) > 1 and not lo_f < hi_f:
-        raise ValueError(f"{name}: LO must be < HI (or COUNT 1), got LO = {lo_f}, HI = {hi_f}")
-    return np.linspace(lo_f, hi_f, int(count_f))
-
-
-def _format(path: Path) -> str:
-    suffix = path.suffix.lower()
-    if suffix not in (".npz", ".csv"):
-        raise ValueError(f"{path}: the output file must end in .npz or .csv")
-    return suffix[1:]
-
-
-def _keys(quantities: tuple[str, ...], derivatives: int) -> list[tuple[str, tuple[int, ...]]]:
-    """Output arrays and their per-point shapes, in the kernel's order."""
-    keys = [(q, ()) for q in quantities]
-    if derivatives >= 1:
-        keys += [(f"grad_{q}", (2,)) for q in quantities]
-    if derivatives >= 2:
-        keys += [(f"hess_{q}", (2, 2)) for q in quantities]
-    return keys
-
-
-@dataclasses.dataclass(frozen=True)
-class GridEstimate:
-    """Sizes of an n-v_a grid written by `write_grid`, known before anything is computed.
-
-    Fields: `points` (grid points), `values_per_point` (output values per point, the n and v_a columns included),
-    `output_bytes` (the arrays as float64: points x values_per_point x 8), `file_bytes` (the file's estimated size:
-    the npz is the arrays plus headers, a CSV at most 25 characters a value), `disk_bytes` (what is written to the
-    target's folder at the peak: an npz needs its temporary arrays beside the final file), `chunk_points` (points per
-    compiled call, after fitting the working set into the memory limit) and `memory_bytes` (the estimated working
-    memory of one chunk: what must be held in memory, whatever the grid's size).
-    """
-
-    points: int
-    values_per_point: int
-    output_bytes: int
-    file_bytes: int
-    disk_bytes: int
-    chunk_points: int
-    memory_bytes: int
-
-    def to_json(self) -> dict[str, int]:
-        return dataclasses.asdict(self)
-
-
-def _gib(x: float) -> str:
-    return f"{x / 1024**3:.3g} GiB"
-
-
-def estimate_grid(
-    n_count: int,
-    v_a_count: int,
-    quantities: Sequence[str] = ("thrust", "torque"),
-    derivatives: int = 0,
-    fmt: str = "npz",
-    chunk_size: int = DEFAULT_CHUNK,
-    max_memory: float = MAX_MEMORY,
-) -> GridEstimate:
-    """Output size and working memory of `write_grid` for an `n_count x v_a_count` grid. The chunk is shrunk
-    (to at least 1024 points) until its estimated working memory fits `max_memory`; a ValueError if even that does
-    not fit."""
-    quantities = _check(quantities, derivatives, chunk_size)
-    if fmt not in ("npz", "csv"):
-        raise ValueError(f"fmt must be 'npz' or 'csv', got {fmt!r}")
-    points = int(n_count) * int(v_a_count)
-    values = 2 + len(quantities) * _COMPONENTS[derivatives]
-    output = points * values * 8
-    file_bytes = output + 512 * values if fmt == "npz" else points * values * _CSV_BYTES_PER_VALUE
-    disk = 2 * file_bytes if fmt == "npz" else file_bytes
-    per_point = values * 8 * _WORK_FACTOR + (values * _CSV_BYTES_PER_VALUE * 2 if fmt == "csv" else 0)
-    chunk = max(1, min(int(chunk_size), points))
-    if chunk * per_point > max_memory:
-        chunk = max(min(_MIN_CHUNK, points), int(max_memory // per_point))
-    memory = chunk * per_point
-    if memory > max_memory:
-        raise ValueError(
-            f"a chunk of {chunk} points needs about {_gib(memory)} of memory, more than max_memory = {_gib(max_memory)}"
-        )
-    return GridEstimate(points, values, output, file_bytes, disk, chunk, memory)
-
-
-@dataclasses.dataclass(frozen=True)
-class GridFile:
-    """A grid written by `write_grid`: `path`, `shape` (len(n_axis), len(v_a_axis)), `keys` (the arrays, or the CSV
-    columns' stems, n and v_a first), `estimate` (the sizes checked beforehand) and `seconds` (wall time)."""
-
-    path: Path
-    shape: tuple[int, int]
-    keys: tuple[str, ...]
-    estimate: GridEstimate
-    seconds: float
-
-    @property
-    def points(self) -> int:
-        return self.shape[0] * self.shape[1]
-
-    def to_json(self) -> dict[str, Any]:
-        return {"path": str(self.path), "shape": list(self.shape), "keys": list(self.keys),
-                "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
-
-
-def _free_bytes(folder: Path) -> int:
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    return shutil.disk_usage(folder).free
-
-
-def write_grid(
-    prop: Propeller,
-    n_axis: ArrayLike,
-    v_a_axis: ArrayLike,
-    path: str | Path,
-    quantities: Sequence[str] = ("thrust", "torque"),
-    derivatives: int = 0,
-    chunk_size: int = DEFAULT_CHUNK,
-    progress: Callable[[int, int], None] | None = None,
-    max_points: int = MAX_POINTS,
-    max_memory: float = MAX_MEMORY,
-    mesh: Mesh | None = None,
-) -> GridFile:
-    """Evaluate the n-v_a grid spanned by `n_axis` (rev/s) and `v_a_axis` (m/s) into `path`, chunk by chunk.
-
-    The format follows the suffix. `.npz`: arrays `n`, `v_a` (shape `(len(n_axis), len(v_a_axis))`) and one per
-    output of `evaluate_grid` (same names and shapes, the same numbers: the same compiled kernel). `.csv`: a header
-    line and one row per point (n major, v_a minor), columns `n, v_a`, each quantity, `grad_<q>_n`, `grad_<q>_v_a`,
-    `hess_<q>_n_n`, ..., as `%.17g` (exact float64 round trip).
-
-    Before computing, the grid is refused (ValueError) if it has more than `max_points` points, if one chunk's
-    working memory cannot be kept below `max_memory` bytes, or if the target's folder lacks the disk space
-    (`estimate_grid`). Memory in use is one chunk; the file appears atomically when complete (an error or an
-    interrupt leaves no partial file). `progress(done, total)` is called after every chunk, if given. With a device
-    `mesh`, each chunk is split over its devices (as in `evaluate`); in several processes, every process computes
-    its slice and only process 0 writes the file.
-    """
-    start_time = time.perf_counter()
-    path = Path(path)
-    fmt = _format(path)
-    if isinstance(max_points, bool) or not isinstance(max_points, int | np.integer) or max_points < 1:
-        raise ValueError(f"max_points must be a whole number >= 1, got {max_points!r}")
-    if not (isinstance(max_memory, int | float | np.number) and math.isfinite(max_memory) and max_memory > 0):
-        raise ValueError(f"max_memory must be a finite number of bytes > 0, got {max_memory!r}")
-    quantities = _check(quantities, derivatives, chunk_size)
-    n_axis = np.asarray(n_axis, dtype=float)
-    v_a_axis = np.asarray(v_a_axis, dtype=float)
-    if n_axis.ndim != 1 or v_a_axis.ndim != 1 or not n_axis.size or not v_a_axis.size:
-        raise ValueError("write_grid: n_axis and v_a_axis must be non-empty 1-D arrays")
-    if not (np.all(np.isfinite(n_axis)) and np.all(np.isfinite(v_a_axis))):
-        raise ValueError("write_grid: n_axis and v_a_axis must be finite")
-    shape = (int(n_axis.size), int(v_a_axis.size))
-    points = shape[0] * shape[1]
-    if points > max_points:
-        raise ValueError(
-            f"the grid has {shape[0]} x {shape[1]} = {points:,} points, more than max_points = {max_points:,} "
-            f"(its output alone would be {_gib(points * (2 + len(quantities) * _COMPONENTS[derivatives]) * 8)})"
-        )
-    est = estimate_grid(shape[0], shape[1], quantities, derivatives, fmt, chunk_size, max_memory)
-    free = _free_bytes(path.parent if str(path.parent) else Path("."))
-    if est.disk_bytes > free:
-        raise ValueError(f"{path}: the grid needs about {_gib(est.disk_bytes)} on disk, {_gib(free)} free")
-    keys = _keys(quantities, derivatives)
-    size = est.chunk_points
-    run = _chunk_runner(prop, quantities, derivatives, mesh)
-    if mesh is not None:
-        size = pad_rows(size, mesh)
-
-    def chunks():
-        """(start, stop, outputs of the chunk as NumPy arrays trimmed to stop - start) for the whole grid."""
-        for begin in range(0, points, size):
-            stop = min(begin + size, points)
-            index = np.arange(begin, stop)
-            n, v = n_axis[index // shape[1]], v_a_axis[index % shape[1]]
-            res = run(_padded(n, size), _padded(v, size))
-            out = {k: gather(res[k])[: stop - begin] for k, _ in keys}
-            yield begin, stop, n, v, out
-            if progress is not None:
-                progress(stop, points)
-
-    if jax.process_count() > 1 and jax.process_index() != 0:
-        # Several processes: each computes its slice of every chunk (the gather is collective); process 0 writes.
-        for _ in chunks():
-            pass
-        return GridFile(path, shape, ("n", "v_a", *(k for k, _ in keys)), est, time.perf_counter() - start_time)
-    if fmt == "csv":
-        names = ["n", "v_a"]
-        header = ["n", "v_a"]
-        for key, per in keys:
-            if not per:
-                header.append(key)
-            else:
-                header += [f"{key}_" + "_".join(names[i] for i in idx) for idx in np.ndindex(*per)]
-
-        def write_csv(f: IO[bytes]) -> None:
-            f.write((",".join(header) + "\n").encode())
-            for _, _, n, v, out in chunks():
-                block = np.column_stack([n, v] + [out[k].reshape(len(n), -1) for k, _ in keys])
-                np.savetxt(f, block, delimiter=",", fmt="%.17g")
-
-        atomic_write(path, write_csv)
+    With a device `mesh`, every chunk is split over this process's devices of it (one kernel per device, run
+    concurrently); with a mesh over several processes, each process reduces its own block of the grid and only the
+    partial results (four numbers per quantity and process) are gathered. The mean may differ from the unsharded one
+    by rounding (sums in another order)."""
+    quantities = check_request(quantities, 0, chunk_size)
+    n_host = np.asarray(n_axis, dtype=float)
+    v_host = np.asarray(v_a_axis, dtype=float)
+    total = int(n_host.size) * int(v_host.size)
+    if mesh is None:
+        devices, start, stop = [None], 0, total
     else:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".parts", dir=path.parent))
-        try:
-            arrays: dict[str, np.ndarray] = {}
-            arrays["n"] = np.lib.format.open_memmap(tmp / "n.npy", mode="w+", dtype=float, shape=shape)
-            arrays["v_a"] = np.lib.format.open_memmap(tmp / "v_a.npy", mode="w+", dtype=float, shape=shape)
-            for row in range(shape[0]):
-                arrays["n"][row] = n_axis[row]
-                arrays["v_a"][row] = v_a_axis
-            flat: dict[str, np.ndarray] = {}
-            for key, per in keys:
-                arrays[key] = np.lib.format.open_memmap(tmp / f"{key}.npy", mode="w+", dtype=float, shape=shape + per)
-                flat[key] = arrays[key].reshape(points, *per)
-            for begin, stop, _, _, out in chunks():
-                for key, _ in keys:
-                    flat[key][begin:stop] = out[key]
-            for a in arrays.values():
-                a.flush()
-            # np.savez writes each array into its zip member in buffered pieces (16 MiB), reading the memory maps.
-            atomic_write(path, lambda f: np.savez(f, **arrays))
-            del arrays, flat
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-    return GridFile(path, shape, ("n", "v_a", *(k for k, _ in keys)), est, time.perf_counter() - start_time)
+        where = block(total, check_mesh(mesh, "summary"))
+        devices, start, stop = list(where.mesh.devices.flat), min(where.start, total), min(where.stop, total)
+    axes = [(jax.device_put(n_host, d), jax.device_put(v_host, d)) for d in devices]
+    size = max(1, min(chunk_size, -(-(stop - start) // len(devices))))
+    parts: dict[str, list] = {q: [] for q in quantities}
+    for begin in range(start, stop, size * len(devices)):
+        # One kernel per device, all dispatched before any result is read: they run at the same time.
+        pending = [
+            _chunk_summary(prop, n_d, v_d, jax.device_put(first, d), jax.device_put(stop, d), size, quantities)
+            for (n_d, v_d), d, first in zip(axes, devices, range(begin, begin + size * len(devices), size), strict=True)
+        ]
+        for res in pending:
+            for q in quantities:
+                parts[q].append(np.asarray(res[q]))
+    local = {q: _combine(np.array(p)) if p else np.array([np.inf, -np.inf, 0.0, 0.0]) for q, p in parts.items()}
+    if mesh is not None and len(where.starts) > 1:
+        local = {q: _combine(stacked) for q, stacked in process_stack(local).items()}
+    out = {}
+    for q, (lo, hi, s, bad) in local.items():
+        bad = int(bad)
+        out[q] = {"min": float(lo), "max": float(hi), "mean": float(s) / max(total - bad, 1), "non_finite": bad,
+                  "points": total}  # fmt: skip
+    return out

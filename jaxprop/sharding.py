@@ -20,6 +20,7 @@ several accelerators, or several machines.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -28,7 +29,18 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-__all__ = ["AXIS", "device_mesh", "gather", "pad_rows", "put_rows", "replicate"]
+__all__ = [
+    "AXIS",
+    "Block",
+    "block",
+    "device_mesh",
+    "gather",
+    "gather_rows",
+    "pad_rows",
+    "process_stack",
+    "put_rows",
+    "replicate",
+]
 
 #: The name of the mesh axis that the batch (or point) axis is split over.
 AXIS = "batch"
@@ -97,6 +109,90 @@ def replicate(tree: Any, mesh: Mesh) -> Any:
         return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
 
     return jax.tree.map(put, tree)
+
+
+@dataclasses.dataclass(frozen=True)
+class Block:
+    """This process's share of a batch axis split over a mesh.
+
+    - `rows`: the padded length of the axis (a multiple of the mesh size, `pad_rows`);
+    - `start`, `stop`: the contiguous rows `[start, stop)` of the padded axis that this process's devices hold;
+    - `starts`: the first row of every process's block, by process index (all blocks have `stop - start` rows);
+    - `mesh`: the mesh of this process's devices only, over which the block is split.
+
+    Work on a block needs no communication between processes: they meet only when the results are gathered
+    (`gather_rows`).
+    """
+
+    rows: int
+    start: int
+    stop: int
+    starts: tuple[int, ...]
+    mesh: Mesh
+
+    def to_json(self) -> dict[str, Any]:
+        return {"rows": self.rows, "start": self.start, "stop": self.stop, "starts": list(self.starts),
+                "local_devices": int(self.mesh.size)}  # fmt: skip
+
+
+def block(count: int, mesh: Mesh) -> Block:
+    """The block of `count` rows (padded to `pad_rows(count, mesh)`) that this process's devices hold under
+    `NamedSharding(mesh, PartitionSpec(AXIS))`.
+
+    Every process's devices must form one contiguous run of the mesh (as in `jax.devices()`, which lists them by
+    process) and every process must hold the same number of them: otherwise a ValueError."""
+    rows = pad_rows(count, mesh)
+    per_device = rows // int(mesh.size)
+    devices = list(mesh.devices.flat)
+    owners = [d.process_index for d in devices]
+    positions: dict[int, list[int]] = {}
+    for i, owner in enumerate(owners):
+        positions.setdefault(owner, []).append(i)
+    sizes = {len(p) for p in positions.values()}
+    if len(sizes) != 1 or any(p != list(range(p[0], p[0] + len(p))) for p in positions.values()):
+        raise ValueError("the mesh must hold the same number of devices of every process, each process's devices "
+                         "next to each other (as jax.devices() lists them)")  # fmt: skip
+    me = jax.process_index()
+    if len(positions) > 1 and len(positions) != jax.process_count():
+        raise ValueError(f"the mesh spans {len(positions)} of {jax.process_count()} processes: it must hold the "
+                         "devices of this process only, or of every process")  # fmt: skip
+    if me not in positions:
+        raise ValueError(f"the mesh holds no device of this process (process {me})")
+    mine = positions[me]
+    local = Mesh(np.asarray([devices[i] for i in mine], dtype=object), (AXIS,))
+    starts = tuple(positions[p][0] * per_device for p in sorted(positions))
+    return Block(rows, mine[0] * per_device, (mine[-1] + 1) * per_device, starts, local)
+
+
+def gather_rows(local: Any, where: Block) -> Any:
+    """Every process's block of each array leaf of `local` (host arrays of `where.stop - where.start` rows)
+    assembled into the whole padded axis of `where.rows` rows, the same in every process: one collective per call
+    when there are several processes, none with one."""
+    if len(where.starts) == 1:
+        return jax.tree.map(np.asarray, local)
+    stacked = process_stack(local)
+    width = where.stop - where.start
+
+    def assemble(parts):
+        parts = np.asarray(parts)
+        out = np.empty((where.rows, *parts.shape[2:]), dtype=parts.dtype)
+        for part, first in zip(parts, where.starts, strict=True):
+            out[first : first + width] = part
+        return out
+
+    return jax.tree.map(assemble, stacked)
+
+
+def process_stack(tree: Any) -> Any:
+    """Every array leaf of `tree` (host arrays of the same shape in every process) stacked over the processes by
+    process index (a new leading axis), the same in every process: one all-gather of the whole tree with several
+    processes, a leading axis of 1 with one."""
+    tree = jax.tree.map(np.asarray, tree)
+    if jax.process_count() == 1:
+        return jax.tree.map(lambda x: x[None], tree)
+    from jax.experimental import multihost_utils
+
+    return jax.tree.map(np.asarray, multihost_utils.process_allgather(tree, tiled=False))
 
 
 def gather(x: Any) -> np.ndarray:

@@ -30,6 +30,29 @@ def grid_values(mesh=None):
     return {k: v.tolist() for k, v in out.items()}
 
 
+def block_values(mesh=None):
+    """This process's block of the grid of `grid_values` (thrust only), with its flat index range."""
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop import grid
+
+    prop = jp.Propeller(jp.LModel.paper(), 0.2)
+    n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
+    b = grid.evaluate_block(prop, n[:, None], v[None, :], ("thrust",), chunk_size=1000, mesh=mesh)
+    return {"shape": list(b.shape), "start": b.start, "stop": b.stop, "thrust": b.values["thrust"].tolist()}
+
+
+def summary_values(mesh=None):
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop import grid
+
+    prop = jp.Propeller(jp.LModel.paper(), 0.2)
+    return grid.summary(prop, np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37), chunk_size=999, mesh=mesh)
+
+
 def fit_values(mesh=None):
     import jaxprop as jp
 
@@ -52,6 +75,7 @@ def main() -> None:
             "devices": len(devices),
             "grid": {k: grid_values(device_mesh(devices[:k])) for k in (1, 2, 4, 8)},
             "fit": fit_values(device_mesh(devices)),
+            "summary": {k: summary_values(device_mesh(devices[:k])) for k in (1, 2, 8)},
         }
     else:
         pid, port = int(sys.argv[2]), sys.argv[3]
@@ -59,7 +83,8 @@ def main() -> None:
         jax.distributed.initialize(f"127.0.0.1:{port}", num_processes=2, process_id=pid, initialization_timeout=60)
         mesh = device_mesh()
         report = {"process": jax.process_index(), "processes": jax.process_count(), "devices": jax.device_count(),
-                  "grid": grid_values(mesh), "fit": fit_values(mesh)}  # fmt: skip
+                  "grid": grid_values(mesh), "fit": fit_values(mesh), "block": block_values(mesh),
+                  "summary": summary_values(mesh), "local": block_values(device_mesh("local"))}  # fmt: skip
         jax.distributed.shutdown()
     print(json.dumps(report), flush=True)
 

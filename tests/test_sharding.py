@@ -64,7 +64,7 @@ def reference():
     sys.path.insert(0, str(WORKER.parent))
     import sharding_worker as w
 
-    return {"grid": w.grid_values(), "fit": w.fit_values()}
+    return {"grid": w.grid_values(), "fit": w.fit_values(), "summary": w.summary_values()}
 
 
 def grid_difference(got, want):
@@ -96,6 +96,24 @@ def test_batch_fit_over_devices(eight_devices, reference):
     # solver's tolerance (its stopping test sees roundings of 1e-16 differently). bootstrap goes through the same
     # sharded solver call (`_batch_runner`); its mesh path is checked in this process below.
     assert fit_difference(eight_devices["fit"], reference["fit"]) < 1e-9
+
+
+def summary_difference(got, want):
+    # Min, max and counts are exact; the mean is a sum in another order: 1e-12 relative to the largest magnitude.
+    worst = 0.0
+    for q in want:
+        assert got[q]["non_finite"] == want[q]["non_finite"] == 0 and got[q]["points"] == want[q]["points"], q
+        assert got[q]["min"] == want[q]["min"] and got[q]["max"] == want[q]["max"], q
+        scale = max(abs(want[q]["min"]), abs(want[q]["max"]))
+        worst = max(worst, abs(got[q]["mean"] - want[q]["mean"]) / scale)
+    return worst
+
+
+def test_summary_over_devices(eight_devices, reference):
+    # The summary's chunks split over 1, 2 and 8 devices (one kernel per device): the same extremes, the mean to
+    # 1e-12 of the range (another summation order).
+    for k, got in eight_devices["summary"].items():
+        assert summary_difference(got, reference["summary"]) < 1e-12, k
 
 
 def test_bootstrap_on_a_one_device_mesh():
@@ -142,3 +160,17 @@ def test_two_processes(reference):
         assert r["processes"] == 2 and r["devices"] == 2
         assert grid_difference(r["grid"], reference["grid"]) < 1e-12
         assert fit_difference(r["fit"], reference["fit"]) < 1e-9
+        assert summary_difference(r["summary"], reference["summary"]) < 1e-12
+    # evaluate_block: each process holds its own contiguous block of the 301 x 37 points (no gather), the two blocks
+    # tile the points exactly, and each equals the single-device values there to 1e-12. A mesh of this process's
+    # devices only ("local") gives each process every point.
+    want = np.asarray(reference["grid"]["thrust"]).reshape(-1)
+    blocks = sorted((r["block"] for r in reports), key=lambda b: b["start"])
+    assert [b["shape"] for b in blocks] == [[301, 37]] * 2
+    assert blocks[0]["start"] == 0 and blocks[0]["stop"] == blocks[1]["start"] and blocks[1]["stop"] == want.size
+    assert abs((blocks[0]["stop"] - blocks[0]["start"]) - (blocks[1]["stop"] - blocks[1]["start"])) <= 1
+    for b in blocks + [r["local"] for r in reports]:
+        got = np.asarray(b["thrust"])
+        assert got.size == b["stop"] - b["start"]
+        assert np.max(np.abs(got - want[b["start"] : b["stop"]])) < 1e-12 * np.max(np.abs(want))
+    assert all(r["local"]["start"] == 0 and r["local"]["stop"] == want.size for r in reports)

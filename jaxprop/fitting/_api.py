@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh
 
-from ..sharding import check_mesh, gather, pad_rows, put_rows, replicate
+from ..sharding import block, check_mesh, gather, gather_rows, pad_rows, put_rows, replicate
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
 from ._parametrisation import lift_drag_of
@@ -331,12 +331,19 @@ def _batch_runner(batch: FitData, batch_settings: Settings, mesh: Mesh | None):
     """`(starts, penalty) -> solve_batch(...)` as host arrays: on the default device, or split over `mesh`."""
     if mesh is None:
         return lambda z, penalty: solve_batch(z, batch, batch_settings, np.asarray(penalty))
-    mesh = check_mesh(mesh, "fit_batch")
-    batch, batch_settings = put_rows((batch, batch_settings), mesh)
+    # Each process solves its own block of the problems on its own devices, so that the solver's loop (whose
+    # stopping test looks at every problem of the batch) never waits on another process; the blocks meet once per
+    # call, when the results are gathered.
+    where = block(int(np.shape(jax.tree.leaves(batch)[0])[0]), check_mesh(mesh, "fit_batch"))
+    mine = slice(where.start, where.stop)
+    local = where.mesh
+    batch, batch_settings = put_rows(jax.tree.map(lambda x: np.asarray(x)[mine], (batch, batch_settings)), local)
 
     def run(z, penalty):
-        out = solve_batch(put_rows(np.asarray(z), mesh), batch, batch_settings, replicate(np.asarray(penalty), mesh))
-        return tuple(gather(x) for x in out)
+        out = solve_batch(
+            put_rows(np.asarray(z)[mine], local), batch, batch_settings, replicate(np.asarray(penalty), local)
+        )
+        return gather_rows(tuple(gather(x) for x in out), where)
 
     return run
 
