@@ -59,10 +59,17 @@ def worker(args: argparse.Namespace) -> None:
             best = min(best, time.perf_counter() - t)
         return best
 
+    # The summary's grid: about as many points as the point set, generated inside the kernel.
+    side = round(args.points**0.5)
+    n_axis, v_axis = np.linspace(-40.0, 40.0, side), np.linspace(-4.0, 4.0, side)
     report = {"devices": jax.device_count(), "processes": jax.process_count()}
     report["grid_s"] = timed(lambda: grid.evaluate(prop, n, v, chunk_size=CHUNK, mesh=mesh))
+    report["block_s"] = timed(lambda: grid.evaluate_block(prop, n, v, chunk_size=CHUNK, mesh=mesh))
+    report["summary_s"] = timed(lambda: grid.summary(prop, n_axis, v_axis, chunk_size=CHUNK, mesh=mesh))
+    report["summary_points"] = side * side
     if mesh is not None and args.process is None:
         report["grid_single_s"] = timed(lambda: grid.evaluate(prop, n, v, chunk_size=CHUNK))
+        report["summary_single_s"] = timed(lambda: grid.summary(prop, n_axis, v_axis, chunk_size=CHUNK))
     report["chunk_bytes_per_device"] = CHUNK // int(mesh.size if mesh is not None else 1) * 4 * 8
     if args.fits:
         entries = jp.data.catalogue()
@@ -130,11 +137,16 @@ def main() -> int:
         s.bind(("127.0.0.1", 0))
         port = str(s.getsockname()[1])
     two = result([run([*grid_only, "--process", str(i), "--port", port], {}, pin=str(i)) for i in range(2)], 1800)
-    report["processes"] = {"1": one, "2": two[0]}
-    ratio = one["grid_s"] / max(r["grid_s"] for r in two)
-    print(f"1 process on 1 core: grid {points / one['grid_s'] / 1e6:.1f} M points/s; 2 processes on 1 core each: "
-          f"{points / max(r['grid_s'] for r in two) / 1e6:.1f} M points/s ({ratio:.2f}x)", flush=True)  # fmt: skip
-    report["two_process_speedup"] = ratio
+    report["processes"] = {"1": one, "2": two[0], "2_other": two[1]}
+    # The group's time is its slower process's.
+    speedup = {key: one[key] / max(r[key] for r in two) for key in ("grid_s", "block_s", "summary_s")}
+    for key, what in (("block_s", "evaluate_block (each process its block, no communication)"),
+                      ("summary_s", "summary (partial sums gathered)"),
+                      ("grid_s", "evaluate (blocks gathered to every process)")):  # fmt: skip
+        rate = points / max(r[key] for r in two) / 1e6
+        print(f"{what}: 1 process on 1 core {points / one[key] / 1e6:.1f} M points/s; 2 processes on 1 core each "
+              f"{rate:.1f} M points/s ({speedup[key]:.2f}x)", flush=True)  # fmt: skip
+    report["two_process_speedup"] = {key.removesuffix("_s"): value for key, value in speedup.items()}
     if args.out:
         from jaxprop._io import atomic_write_text
 
