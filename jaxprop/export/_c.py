@@ -3,7 +3,8 @@
 The generated functions mirror the single-pass forms of the JAX code operation by operation, so that they agree with
 `Propeller.thrust_torque` to rounding:
 
-* L- and H-models: `coefficients._sinusoidal_scaled_xy` (one reciprocal square root, the double angle by identities);
+* L- and H-models: `_coefficients_sinusoidal._sinusoidal_scaled_xy` (one reciprocal square root, the double angle
+  by identities);
 * O-models (`FourierModel`): `CoefficientModel.scaled_coefficients` through `kinematics.polar_unit` and the
   angle-addition recurrence of `coefficients.fourier_series` (the same dependency tree of complex products);
 * harmonic models: `HarmonicModel.scaled_coefficients` with its Fourier coefficients in beta computed once here;
@@ -71,7 +72,7 @@ def _array(name: str, values: np.ndarray) -> str:
 
 
 def _split_table(order: int) -> list[int]:
-    """`p[k]`: harmonic k is the complex product of harmonics p and k - p (as `coefficients._harmonics`)."""
+    """`p[k]`: harmonic k is the complex product of harmonics p and k - p (as `_coefficients_fourier._harmonics`)."""
     out = [0, 0]
     for k in range(2, order + 1):
         out.append(k // 2 if k % 2 == 0 else 1 << (k.bit_length() - 1))
