@@ -5,10 +5,14 @@
 Every configuration runs in its own subprocess (the device count and the process group are fixed when JAX starts):
 
 * one process with 1, 2 and 4 forced host devices (`XLA_FLAGS=--xla_force_host_platform_device_count=N`), both
-  cores: the sharded `grid.evaluate` of the L-model (thrust and torque at `--points` points) and `fit_batch` of 4 of
-  the four-quadrant sets (L-model, paper defaults), against the same process's single-device run;
-* one process pinned to one core (`taskset -c 0`) against two processes pinned to one core each, joined by
-  `jax.distributed` on 127.0.0.1 (gloo), the grid sharded over both.
+  cores, against the same process's single-device run: `grid.evaluate` of the L-model (thrust and torque at
+  `--points` random points, gathered to the host), `grid.evaluate_block`, `grid.summary` of a square n-v_a grid of
+  about as many points, and `fit_batch` of 8 of the four-quadrant sets (L-model, paper defaults);
+* one process pinned to one core (`taskset -c 0`, a mesh of its one device) against two processes pinned to one core
+  each, joined by `jax.distributed` on 127.0.0.1 (gloo), the mesh over both: the same four calls. `evaluate_block`
+  keeps each process's block where it is; `summary` gathers four numbers per quantity; `evaluate` gathers every
+  block to every process; `fit_batch` gathers each penalty stage's solutions, and every process prepares and
+  reports all the fits.
 
 Reported: the best of `--repeat` timed runs after a warm-up (compilation excluded), points per second, the ratios
 against the baseline of the same kind measured in the same run, and the working memory per device (the chunk's
@@ -29,6 +33,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CHUNK = 1 << 20
+FITS = 8  # four-quadrant sets in the batch fit
 
 
 def worker(args: argparse.Namespace) -> None:
@@ -74,7 +79,7 @@ def worker(args: argparse.Namespace) -> None:
     if args.fits:
         entries = jp.data.catalogue()
         corrected = {e.base for e in entries if e.corrected}
-        sets = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)][:4]
+        sets = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)][:FITS]
         report["fit_s"] = timed(lambda: jp.fit_batch(sets, mesh=mesh))
         if mesh is not None and args.process is None:
             report["fit_single_s"] = timed(lambda: jp.fit_batch(sets))
@@ -130,22 +135,25 @@ def main() -> int:
         report["devices"][count] = r
         print(f"{count} device(s), both cores: grid {points / r['grid_s'] / 1e6:.1f} M points/s"
               + (f" ({r['grid_single_s'] / r['grid_s']:.2f}x the single-device run)" if "grid_single_s" in r else "")
-              + (f"; fit_batch (4 sets) {r['fit_s']:.1f} s" if "fit_s" in r else ""), flush=True)  # fmt: skip
-    grid_only = ["--points", str(points), "--repeat", str(repeat)]
-    (one,) = result([run([*grid_only, "--mesh"], {}, pin="0")], 1800)
+              + (f"; fit_batch ({FITS} sets) {r['fit_s']:.2f} s" if "fit_s" in r else ""), flush=True)  # fmt: skip
+    (one,) = result([run([*common, "--mesh"], {}, pin="0")], 1800)
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = str(s.getsockname()[1])
-    two = result([run([*grid_only, "--process", str(i), "--port", port], {}, pin=str(i)) for i in range(2)], 1800)
+    two = result([run([*common, "--process", str(i), "--port", port], {}, pin=str(i)) for i in range(2)], 1800)
     report["processes"] = {"1": one, "2": two[0], "2_other": two[1]}
     # The group's time is its slower process's.
-    speedup = {key: one[key] / max(r[key] for r in two) for key in ("grid_s", "block_s", "summary_s")}
+    keys = ("grid_s", "block_s", "summary_s") + (("fit_s",) if "fit_s" in one else ())
+    speedup = {key: one[key] / max(r[key] for r in two) for key in keys}
     for key, what in (("block_s", "evaluate_block (each process its block, no communication)"),
                       ("summary_s", "summary (partial sums gathered)"),
                       ("grid_s", "evaluate (blocks gathered to every process)")):  # fmt: skip
         rate = points / max(r[key] for r in two) / 1e6
         print(f"{what}: 1 process on 1 core {points / one[key] / 1e6:.1f} M points/s; 2 processes on 1 core each "
               f"{rate:.1f} M points/s ({speedup[key]:.2f}x)", flush=True)  # fmt: skip
+    if "fit_s" in one:
+        print(f"fit_batch ({FITS} sets): 1 process on 1 core {one['fit_s']:.2f} s; 2 processes on 1 core each "
+              f"{max(r['fit_s'] for r in two):.2f} s ({speedup['fit_s']:.2f}x)", flush=True)  # fmt: skip
     report["two_process_speedup"] = {key.removesuffix("_s"): value for key, value in speedup.items()}
     if args.out:
         from jaxprop._io import atomic_write_text

@@ -90,7 +90,8 @@ def padded(x: np.ndarray, size: int) -> np.ndarray:
 def chunk_runner(prop: Propeller, quantities: tuple[str, ...], derivatives: int, mesh: Mesh | None):
     """`(n, v_a) -> outputs` of one chunk: on the default device, or split over `mesh` (the model replicated)."""
     if mesh is None:
-        return lambda n, v_a: _run_chunk(prop, n, v_a, quantities, derivatives)
+        # An explicit transfer, as on a mesh: it is dispatched asynchronously like the kernel after it.
+        return lambda n, v_a: _run_chunk(prop, jax.device_put(n), jax.device_put(v_a), quantities, derivatives)
     shared = replicate(prop, mesh)
     return lambda n, v_a: _run_chunk(shared, *put_rows((n, v_a), mesh), quantities, derivatives)
 

@@ -27,7 +27,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from jax.typing import ArrayLike
 
 from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
@@ -35,7 +35,7 @@ from ._grid_files import GridEstimate, GridFile, estimate_grid, grid_axis, write
 from ._grid_kernel import DEFAULT_CHUNK, QUANTITIES, check_request, sharded_rows
 from ._progress import text_progress
 from .propeller import Propeller
-from .sharding import block, check_mesh, gather_rows, process_stack
+from .sharding import AXIS, block, check_mesh, gather_rows, process_stack, replicate
 
 __all__ = [
     "QUANTITIES",
@@ -180,10 +180,13 @@ def beta_va_points(beta: ArrayLike, v_a: ArrayLike, diameter: float, handedness:
 
 
 @eqx.filter_jit
-def _chunk_summary(prop, n_axis, v_a_axis, start, stop, size, quantities):
+def _chunk_summary(prop, n_axis, v_a_axis, start, stop, size, quantities, sharding):
     """Summary statistics of the flat grid indices `[start, min(start + size, stop))` of the n-v_a grid, with the
-    points generated from their flat index (no input arrays for the whole grid)."""
+    points generated from their flat index (no input arrays for the whole grid). With a `sharding`, the indices are
+    split over its devices and XLA partitions the work and the reductions after them."""
     index = start + jnp.arange(size)
+    if sharding is not None:
+        index = jax.lax.with_sharding_constraint(index, sharding)
     valid = index < stop
     safe = jnp.where(valid, index, 0)
     n = n_axis[safe // v_a_axis.shape[0]]
@@ -217,31 +220,32 @@ def summary(
     """Min, max, mean and the count of non-finite values of each quantity over the n-v_a grid, reduced chunk by
     chunk: memory independent of the grid size (the grid's points are generated inside the kernel).
 
-    With a device `mesh`, every chunk is split over this process's devices of it (one kernel per device, run
-    concurrently); with a mesh over several processes, each process reduces its own block of the grid and only the
+    With a device `mesh`, every chunk is split over this process's devices of it (XLA partitions the kernel and its
+    reductions); with a mesh over several processes, each process reduces its own block of the grid and only the
     partial results (four numbers per quantity and process) are gathered. The mean may differ from the unsharded one
     by rounding (sums in another order)."""
     quantities = check_request(quantities, 0, chunk_size)
     n_host = np.asarray(n_axis, dtype=float)
     v_host = np.asarray(v_a_axis, dtype=float)
     total = int(n_host.size) * int(v_host.size)
+    if total >= 2**31 and not jax.config.jax_enable_x64:
+        raise ValueError(f"summary: {total:,} points need 64-bit indices: enable jax_enable_x64 (at most 2^31 - 1 "
+                         "points without)")  # fmt: skip
     if mesh is None:
-        devices, start, stop = [None], 0, total
+        start, stop, sharding, devices = 0, total, None, 1
+        n_dev, v_dev = jnp.asarray(n_host), jnp.asarray(v_host)
     else:
         where = block(total, check_mesh(mesh, "summary"))
-        devices, start, stop = list(where.mesh.devices.flat), min(where.start, total), min(where.stop, total)
-    axes = [(jax.device_put(n_host, d), jax.device_put(v_host, d)) for d in devices]
-    size = max(1, min(chunk_size, -(-(stop - start) // len(devices))))
+        start, stop, devices = min(where.start, total), min(where.stop, total), int(where.mesh.size)
+        sharding = NamedSharding(where.mesh, PartitionSpec(AXIS))
+        n_dev, v_dev = replicate((n_host, v_host), where.mesh)
+    # The chunk: at most `chunk_size` rounded up to a multiple of the device count, at most the block.
+    size = devices * -(-max(1, min(chunk_size, stop - start)) // devices)
     parts: dict[str, list] = {q: [] for q in quantities}
-    for begin in range(start, stop, size * len(devices)):
-        # One kernel per device, all dispatched before any result is read: they run at the same time.
-        pending = [
-            _chunk_summary(prop, n_d, v_d, jax.device_put(first, d), jax.device_put(stop, d), size, quantities)
-            for (n_d, v_d), d, first in zip(axes, devices, range(begin, begin + size * len(devices), size), strict=True)
-        ]
-        for res in pending:
-            for q in quantities:
-                parts[q].append(np.asarray(res[q]))
+    for begin in range(start, stop, size):
+        res = _chunk_summary(prop, n_dev, v_dev, jnp.asarray(begin), jnp.asarray(stop), size, quantities, sharding)
+        for q in quantities:
+            parts[q].append(np.asarray(res[q]))
     local = {q: _combine(np.array(p)) if p else np.array([np.inf, -np.inf, 0.0, 0.0]) for q, p in parts.items()}
     if mesh is not None and len(where.starts) > 1:
         local = {q: _combine(stacked) for q, stacked in process_stack(local).items()}
