@@ -1,21 +1,26 @@
 """Scale-out: the point axis of grids and the batch axis of batch fits and bootstraps split over devices.
 
-jaxprop's batch work is data-parallel: every grid point and every data set of `fit_batch` is independent. Given a
-1-D device mesh (`device_mesh`), `grid.evaluate`, `grid.evaluate_grid`, `grid.write_grid`, `fitting.fit_batch` and
-`fitting.bootstrap` place their leading axis with `NamedSharding(mesh, PartitionSpec("batch"))` (padded to a
-multiple of the mesh size) and their model and settings replicated; the same compiled functions then run on every
-device on its slice (XLA's SPMD partitioner follows the input shardings), and the results are gathered to the host.
-Nothing is communicated between devices during the computation, so the results equal the single-device ones to
-rounding (the same operations on the same numbers: in practice bit for bit, tested to 1e-12).
+jaxprop's batch work is data-parallel: every grid point and every data set of `fit_batch` is independent. Given a 1-D
+device mesh (`device_mesh`), `grid.evaluate`, `grid.evaluate_grid`, `grid.evaluate_block`, `grid.summary`,
+`grid.write_grid`, `fitting.fit_batch` and `fitting.bootstrap` place their leading axis with `NamedSharding(mesh,
+PartitionSpec("batch"))` (padded to a multiple of the mesh size) and their model and settings replicated; the same
+compiled functions then run on every device on its slice (XLA's SPMD partitioner follows the input shardings), and the
+results are gathered to the host.
+Nothing is communicated between devices during the computation (except inside `summary`'s reductions), so the
+results equal the single-device ones to rounding (the same operations on the same numbers: in practice bit for bit,
+tested to 1e-12).
 
-Several processes (hosts, or processes on one machine) work the same way after `jax.distributed.initialize`: the
-mesh spans every process's devices (`jax.devices()`), every process runs the same program on the same host inputs,
-and `gather` collects the slices of all processes (`multihost_utils.process_allgather`). On CPU the processes talk
-through gloo; `docs/scale-out.md` has the launch commands.
+Several processes (hosts, or processes on one machine) join with `jax.distributed.initialize`; the mesh then spans
+every process's devices (`jax.devices()`) and every process runs the same program on the same host inputs. Each
+process takes its own contiguous block of the axis (`block`: the rows its devices hold under the sharding) and works
+on it with its own devices only, as if it were alone, so that nothing waits on another process while it computes;
+the blocks meet once, when the results are gathered (`gather_rows`, `process_stack`: one all-gather). `write_grid`
+is the exception: it splits every chunk over the whole mesh and gathers it (`gather`), so that process 0 can write
+the file in order. On CPU the processes talk through gloo; `docs/scale-out.md` has the launch commands.
 
-On this project's reference machine one XLA:CPU device already uses both cores, so splitting one process into
-several devices (`XLA_FLAGS=--xla_force_host_platform_device_count=N`) buys no speed there: the gain is on hosts with
-several accelerators, or several machines.
+On this project's reference machine one XLA:CPU device already uses both cores for the grid kernels, so splitting one
+process into several devices (`XLA_FLAGS=--xla_force_host_platform_device_count=N`) buys them no speed there (the
+README's "Scale-out" has the measurements): the gain is on hosts with several accelerators, or several machines.
 """
 
 from __future__ import annotations
