@@ -145,20 +145,24 @@ def sharded_rows(
 ) -> tuple[dict[str, np.ndarray], Block | None]:
     """The outputs at this process's rows of the 1-D points `(n, v_a)`, and the block they form.
 
-    Without a mesh: every row, computed on the default device, and no block. With one: the rows of this process's
-    block (`jaxprop.sharding.block` of `len(n)` rows; `block.stop - block.start` of them, the padding past the last
-    point repeating it), each chunk split over this process's devices of the mesh.
+    Without a mesh: every row, computed on the default device, and no block. With a mesh of one process: every row,
+    each chunk split over the mesh. With a mesh over several processes: the `block.stop - block.start` rows of this
+    process's block (`jaxprop.sharding.block` of `len(n)` rows; past the last point, the padding repeats it), so that
+    every process's block has the same shape for the gather.
     """
     total = int(n.shape[0])
     if mesh is None:
         run = chunk_runner(prop, quantities, derivatives, None)
         return evaluate_rows(run, n, v_a, min(chunk_size, max(total, 1))), None
     where = block(total, check_mesh(mesh, "grid"))
-    width = where.stop - where.start
+    if len(where.starts) == 1:
+        # One process: no padding of the whole point set (a copy of it); the last chunk is padded as usual.
+        mine_n, mine_v = n, v_a
+    else:
+        mine_n = padded(n[where.start : min(where.stop, total)], where.stop - where.start)
+        mine_v = padded(v_a[where.start : min(where.stop, total)], where.stop - where.start)
     devices = int(where.mesh.size)
-    # The chunk: at most `chunk_size` (rounded up to a multiple of the local device count), at most the block.
-    size = devices * -(-min(chunk_size, width) // devices)
-    mine_n = padded(n[where.start : min(where.stop, total)], width) if total else np.zeros(width, n.dtype)
-    mine_v = padded(v_a[where.start : min(where.stop, total)], width) if total else np.zeros(width, v_a.dtype)
+    # The chunk: at most `chunk_size` (rounded up to a multiple of the local device count), at most the rows.
+    size = devices * -(-max(1, min(chunk_size, mine_n.shape[0])) // devices)
     run = chunk_runner(prop, quantities, derivatives, where.mesh)
     return evaluate_rows(run, mine_n, mine_v, size), where
