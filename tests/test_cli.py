@@ -105,3 +105,50 @@ def test_harmonic_result_file_everywhere(tmp_path, capsys):
         n, v, thrust = f["n"], f["v_a"], f["thrust"]
     prop = jp.Propeller(jp.load_fit(path), 0.1)
     assert np.allclose(thrust, np.asarray(prop.thrust(n, v)), rtol=1e-12, atol=0)
+
+
+# jaxprop batch -------------------------------------------------------------------------------------------------------
+
+
+def test_batch_writes_what_single_fits_give(tmp_path, capsys):
+    # Two sources in one batched solve (on a one-device mesh): each written result's parameters equal the library's
+    # single fit to 1e-8 relative (the LM tolerance is 1e-10; the batch sees roundings differently), the printed
+    # window rms C_T equals the result's to the 4 printed digits, and the file loads as a model.
+    names = ["b4-70-pd1.4", "b4-100-pd1.0:corrected"]
+    assert main(["batch", *names, "--out-dir", str(tmp_path), "--devices", "local"]) == 0
+    out = capsys.readouterr().out
+    assert "2 of 2 fits succeeded" in out and "over 1 device(s)" in out
+    for name, file in zip(names, ["b4-70-pd1.4.json", "b4-100-pd1.0-corrected.json"], strict=True):
+        single = jp.fit(name)
+        model = jp.load_fit(tmp_path / file)
+        for key in ("cl_max", "cd_min", "cd_max", "o_l", "o_d"):
+            assert float(getattr(model, key)) == pytest.approx(single.params[key], rel=1e-8, abs=1e-12), (name, key)
+        row = next(line.split() for line in out.splitlines() if line.split()[:1] == [name])
+        assert row[1] == "ok" and float(row[2]) == pytest.approx(single.metrics.rms_ct, abs=5e-5)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b4-100-pd1.0-corrected.json", "b4-70-pd1.4.json"]
+
+
+def test_batch_failed_fits_exit_1_and_are_not_written(tmp_path, capsys):
+    # c_Dmax held at 0.05 (a tenth of the fitted value): the fit cannot follow the data, the quality gate fails it,
+    # the exit status is 1 and nothing is written.
+    assert main(["batch", "b4-70-pd1.0", "--fix", "cd_max=0.05", "--out-dir", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert "FAILED" in out and "poor fit" in out and "0 of 1 fits succeeded" in out
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["b4-70-pd1.0", "b4-70-pd1.0"], "is given twice"),
+        (["b4-70-pd1.0", "x/b4-70-pd1.0.json"], "both give b4-70-pd1.0.json"),
+        (["b4-70-pd1.0", "--out-dir", "no/such/folder"], "--out-dir no/such/folder: not an existing folder"),
+        (["b4-70-pd1.7"], "unknown source"),
+        (["b4-70-pd1.0", "--beta-range", "50", "0"], "--beta-range needs LO < HI"),
+    ],
+)
+def test_batch_bad_input(tmp_path, capsys, argv, words):
+    # Bad input: exit 2, one line naming the argument, before anything is fitted or written.
+    assert main(["batch", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("jaxprop batch: error:") and words in err and "Traceback" not in err

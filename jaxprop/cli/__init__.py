@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from ._commands import _bseries, _check, _data_check, _data_list, _data_show, _grid, _plot, _report
-from ._fit import _fit
+from ._fit import _fit, add_config_arguments
 
 
 def configure_jax() -> None:
@@ -62,56 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         "phi - o_D, so it can be fitted only with one offset fixed (--fit-pitch-angle --fix o_d=0).",
     )
     fit.add_argument("source", help=SOURCE_HELP)
-    fit.add_argument(
-        "--scaling",
-        choices=["plain", "published"],
-        default="plain",
-        help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
-    )
-    fit.add_argument(
-        "--accept-poor", action="store_true", help="accept a fit below the quality gate (reported as a warning, exit 0)"
-    )
-    fit.add_argument(
-        "--model",
-        default=None,
-        help="model kind to fit: L (default), H or harmonic-K (K = 1..8; the four-quadrant model)",
-    )
-    pitch = fit.add_mutually_exclusive_group()
-    pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
-    pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")
-    fit.add_argument("--beta-range", type=float, nargs=2, metavar=("LO", "HI"), help="fit window in degrees (0 50)")
-    fit.add_argument(
-        "--window",
-        type=float,
-        nargs=3,
-        action="append",
-        metavar=("LO", "HI", "W"),
-        help="a residual window in degrees with its weight (repeatable; default: the model's)",
-    )
-    fit.add_argument(
-        "--quadrant-weights",
-        type=float,
-        nargs=4,
-        metavar=("Q1", "Q2", "Q3", "Q4"),
-        help="residual weight factors of ahead, crash back, back, crash ahead (1 1 1 1)",
-    )
-    fit.add_argument(
-        "--anchor",
-        type=float,
-        nargs=2,
-        action="append",
-        metavar=("BETA", "W"),
-        help="an extra residual point at BETA degrees with weight W, e.g. bollard: --anchor 0 10 "
-        "--anchor 180 10 (repeatable; default: the model's)",
-    )
-    fit.add_argument("--no-anchors", action="store_true", help="no anchor points (overrides the model's default)")
-    fit.add_argument("--thrust-weight", type=float, help="weight of the C_T residuals (1)")
-    fit.add_argument("--torque-weight", type=float, help="weight of the (2/0.7) C_Q residuals (1)")
-    fit.add_argument("--efficiency-weight", type=float, help="weight of the efficiency-shape residuals (1.25 L, 0 H)")
-    fit.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
-    fit.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
-    fit.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
-    fit.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
+    add_config_arguments(fit)
     fit.add_argument("--out", help="write the result JSON here (atomically)")
     fit.add_argument(
         "--plot",
@@ -126,6 +77,21 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--diameter", type=float, help="propeller diameter in m (for the bollard correction)")
     fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
     fit.set_defaults(func=_fit)
+
+    from . import _batch
+
+    batch = sub.add_parser(
+        "batch",
+        help="fit one model kind to many sources in one batched solve (optionally over several devices)",
+        description="Fit the L-model (or --model H or harmonic-K) to every SOURCE in one vmapped solve "
+        "(jaxprop.fit_batch): each result is what 'jaxprop fit SOURCE' with the same settings gives, to the solver's "
+        "tolerance. Prints one line per source (window errors, whole-circle error, bollard thrust ahead and astern) "
+        "and writes the successful results into --out-dir.",
+        epilog="Exit status: 0 if every fit succeeded, 1 if one failed (the others are still reported and written), "
+        "2 for bad input (an unknown source, two sources with the same result name, a bad setting).",
+    )
+    _batch.add_arguments(batch, SOURCE_HELP)
+    batch.set_defaults(func=_batch.run)
 
     chk = sub.add_parser(
         "check",

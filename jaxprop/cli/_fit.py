@@ -42,6 +42,62 @@ def _read_config(path: str) -> dict:
     return doc
 
 
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """The fit settings' flags, shared by `jaxprop fit` and `jaxprop batch` (read by `_fit_config`)."""
+    parser.add_argument(
+        "--scaling",
+        choices=["plain", "published"],
+        default="plain",
+        help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
+    )
+    parser.add_argument(
+        "--accept-poor", action="store_true", help="accept a fit below the quality gate (reported as a warning, exit 0)"
+    )
+    parser.add_argument(
+        "--model",
+        default=None,
+        help="model kind to fit: L (default), H or harmonic-K (K = 1..8; the four-quadrant model)",
+    )
+    pitch = parser.add_mutually_exclusive_group()
+    pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
+    pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")
+    parser.add_argument("--beta-range", type=float, nargs=2, metavar=("LO", "HI"), help="fit window in degrees (0 50)")
+    parser.add_argument(
+        "--window",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("LO", "HI", "W"),
+        help="a residual window in degrees with its weight (repeatable; default: the model's)",
+    )
+    parser.add_argument(
+        "--quadrant-weights",
+        type=float,
+        nargs=4,
+        metavar=("Q1", "Q2", "Q3", "Q4"),
+        help="residual weight factors of ahead, crash back, back, crash ahead (1 1 1 1)",
+    )
+    parser.add_argument(
+        "--anchor",
+        type=float,
+        nargs=2,
+        action="append",
+        metavar=("BETA", "W"),
+        help="an extra residual point at BETA degrees with weight W, e.g. bollard: --anchor 0 10 "
+        "--anchor 180 10 (repeatable; default: the model's)",
+    )
+    parser.add_argument("--no-anchors", action="store_true", help="no anchor points (overrides the model's default)")
+    parser.add_argument("--thrust-weight", type=float, help="weight of the C_T residuals (1)")
+    parser.add_argument("--torque-weight", type=float, help="weight of the (2/0.7) C_Q residuals (1)")
+    parser.add_argument(
+        "--efficiency-weight", type=float, help="weight of the efficiency-shape residuals (1.25 L, 0 H)"
+    )
+    parser.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
+    parser.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
+    parser.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
+    parser.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
+
+
 def _fit_config(args: argparse.Namespace):
     import math
 
