@@ -76,6 +76,7 @@ def main() -> None:
             "grid": {k: grid_values(device_mesh(devices[:k])) for k in (1, 2, 4, 8)},
             "fit": fit_values(device_mesh(devices)),
             "summary": {k: summary_values(device_mesh(devices[:k])) for k in (1, 2, 8)},
+            "bootstrap": bootstrap_values(device_mesh(devices[:4])),
         }
     else:
         pid, port = int(sys.argv[2]), sys.argv[3]

@@ -93,8 +93,7 @@ def test_grid_over_1_2_4_8_devices(eight_devices, reference):
 
 def test_batch_fit_over_devices(eight_devices, reference):
     # fit_batch over 8 devices (3 sets, so 5 devices carry padding copies): the same parameters to 1e-9 relative, the
-    # solver's tolerance (its stopping test sees roundings of 1e-16 differently). bootstrap goes through the same
-    # sharded solver call (`_batch_runner`); its mesh path is checked in this process below.
+    # solver's tolerance (its stopping test sees roundings of 1e-16 differently).
     assert fit_difference(eight_devices["fit"], reference["fit"]) < 1e-9
 
 
@@ -116,16 +115,31 @@ def test_summary_over_devices(eight_devices, reference):
         assert summary_difference(got, reference["summary"]) < 1e-12, k
 
 
-def test_bootstrap_on_a_one_device_mesh():
-    # The bootstrap's sharded path (placement, solve, gather) on this process's one device, no padding: the same
-    # resamples as the plain run.
+@pytest.fixture(scope="module")
+def plain_bootstrap():
     sys.path.insert(0, str(WORKER.parent))
     import sharding_worker as w
 
-    a, b = w.bootstrap_values(), w.bootstrap_values(device_mesh())
-    assert a["converged"] == b["converged"] == 6
-    for k in a["samples"]:
-        assert np.allclose(b["samples"][k], a["samples"][k], rtol=1e-9, atol=0), k
+    return w.bootstrap_values()
+
+
+def same_bootstrap(got, want):
+    # The same converged resamples, to 1e-9 relative (the solver's tolerance).
+    assert got["converged"] == want["converged"] == 6
+    for k in want["samples"]:
+        assert np.allclose(got["samples"][k], want["samples"][k], rtol=1e-9, atol=0), k
+
+
+def test_bootstrap_over_four_devices(eight_devices, plain_bootstrap):
+    # 6 resamples over 4 devices, padded to 8 with copies of the last.
+    same_bootstrap(eight_devices["bootstrap"], plain_bootstrap)
+
+
+def test_bootstrap_on_a_one_device_mesh(plain_bootstrap):
+    # The bootstrap's sharded path (placement, solve, gather) on this process's one device, no padding.
+    import sharding_worker as w
+
+    same_bootstrap(w.bootstrap_values(device_mesh()), plain_bootstrap)
 
 
 # Two processes (jax.distributed, gloo) ------------------------------------------------------------------------------
