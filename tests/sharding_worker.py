@@ -2,8 +2,10 @@
 starts): evaluates a grid, a batch fit and a bootstrap on device meshes and prints the results as one JSON line, for
 the test to compare with its own single-device run.
 
-    python tests/sharding_worker.py devices            # in a process with forced host devices (XLA_FLAGS)
-    python tests/sharding_worker.py process ID PORT    # one of two processes joined by jax.distributed
+    python tests/sharding_worker.py devices FOLDER            # in a process with forced host devices (XLA_FLAGS)
+    python tests/sharding_worker.py process ID PORT FOLDER    # one of two processes joined by jax.distributed
+
+FOLDER receives the grid files that `write_grid` writes on a mesh.
 """
 
 import json
@@ -28,6 +30,20 @@ def grid_values(mesh=None):
     n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
     out = grid.evaluate_grid(prop, n, v, derivatives=1, chunk_size=4096, mesh=mesh)
     return {k: v.tolist() for k, v in out.items()}
+
+
+def write_values(mesh, path):
+    """`write_grid` of the grid of `grid_values` on `mesh` into `path` (.npz); in the devices mode, the arrays read
+    back. In several processes only process 0 writes; each returns what its `GridFile` says."""
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop import grid
+
+    prop = jp.Propeller(jp.LModel.paper(), 0.2)
+    n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
+    written = grid.write_grid(prop, n, v, path, derivatives=1, chunk_size=4096, mesh=mesh)
+    return {"shape": list(written.shape), "keys": list(written.keys)}
 
 
 def block_values(mesh=None):
@@ -77,6 +93,7 @@ def main() -> None:
             "fit": fit_values(device_mesh(devices)),
             "summary": {k: summary_values(device_mesh(devices[:k])) for k in (1, 2, 8)},
             "bootstrap": bootstrap_values(device_mesh(devices[:4])),
+            "write": write_values(device_mesh(devices[:8]), f"{sys.argv[2]}/grid-8.npz"),
         }
     else:
         pid, port = int(sys.argv[2]), sys.argv[3]
@@ -85,7 +102,8 @@ def main() -> None:
         mesh = device_mesh()
         report = {"process": jax.process_index(), "processes": jax.process_count(), "devices": jax.device_count(),
                   "grid": grid_values(mesh), "fit": fit_values(mesh), "block": block_values(mesh),
-                  "summary": summary_values(mesh), "local": block_values(device_mesh("local"))}  # fmt: skip
+                  "summary": summary_values(mesh), "local": block_values(device_mesh("local")),
+                  "write": write_values(mesh, f"{sys.argv[4]}/grid-2p.npz")}  # fmt: skip
         jax.distributed.shutdown()
     print(json.dumps(report), flush=True)
 

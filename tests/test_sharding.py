@@ -78,8 +78,23 @@ def fit_difference(got, want):
 
 
 @pytest.fixture(scope="module")
-def eight_devices():
-    return run_worker(["devices"], {"XLA_FLAGS": "--xla_force_host_platform_device_count=8"})
+def eight_devices(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("eight_devices")
+    report = run_worker(["devices", str(folder)], {"XLA_FLAGS": "--xla_force_host_platform_device_count=8"})
+    return {**report, "folder": folder}
+
+
+def read_grid(path):
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}
+
+
+def test_write_grid_over_8_devices(eight_devices, reference):
+    # write_grid with every chunk split over 8 devices: the file holds the single-device values and gradients to
+    # 1e-12 (grid_difference), and nothing else was left in the folder (no temporary parts).
+    got = read_grid(eight_devices["folder"] / "grid-8.npz")
+    assert grid_difference({k: got[k] for k in reference["grid"]}, reference["grid"]) < 1e-12
+    assert [p.name for p in eight_devices["folder"].iterdir()] == ["grid-8.npz"]
 
 
 def test_grid_over_1_2_4_8_devices(eight_devices, reference):
@@ -151,14 +166,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_two_processes(reference):
+def test_two_processes(reference, tmp_path):
     # Two CPU processes joined by jax.distributed (coordinator on 127.0.0.1): the mesh spans both, and the gathered
     # grid and batch fit equal this process's single-device run (grid 1e-12, fits 1e-9) in both processes. Bounded
     # in time; both processes are killed if either hangs.
     port = str(_free_port())
+    folder = tmp_path
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    procs = [subprocess.Popen([sys.executable, str(WORKER), "process", str(i), port], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, env=env) for i in range(2)]  # fmt: skip
+    argv = [[sys.executable, str(WORKER), "process", str(i), port, str(folder)] for i in range(2)]
+    procs = [subprocess.Popen(a, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) for a in argv]
     try:
         outs = [p.communicate(timeout=240) for p in procs]
     finally:
@@ -188,3 +204,9 @@ def test_two_processes(reference):
         assert got.size == b["stop"] - b["start"]
         assert np.max(np.abs(got - want[b["start"] : b["stop"]])) < 1e-12 * np.max(np.abs(want))
     assert all(r["local"]["start"] == 0 and r["local"]["stop"] == want.size for r in reports)
+    # write_grid over both processes: one file (process 0 writes it), the single-device values to 1e-12, no
+    # temporary parts left by either process.
+    assert all(r["write"]["shape"] == [301, 37] for r in reports)
+    got = read_grid(folder / "grid-2p.npz")
+    assert grid_difference({k: got[k] for k in reference["grid"]}, reference["grid"]) < 1e-12
+    assert [p.name for p in folder.iterdir()] == ["grid-2p.npz"]
