@@ -107,6 +107,16 @@ def test_harmonic_result_file_everywhere(tmp_path, capsys):
     assert np.allclose(thrust, np.asarray(prop.thrust(n, v)), rtol=1e-12, atol=0)
 
 
+def test_grid_devices_option(tmp_path):
+    # `jaxprop grid --devices all` (here one device) writes the same numbers as the plain run, bit for bit.
+    files = [tmp_path / "plain.npz", tmp_path / "mesh.npz"]
+    common = ["grid", "paper", "--n", "-10", "10", "7", "--va", "-1", "1", "5", "--derivatives", "1"]
+    assert main([*common, "--out", str(files[0])]) == 0
+    assert main([*common, "--devices", "all", "--out", str(files[1])]) == 0
+    with np.load(files[0]) as a, np.load(files[1]) as b:
+        assert a.files == b.files and all(np.array_equal(a[k], b[k]) for k in a.files)
+
+
 # jaxprop batch -------------------------------------------------------------------------------------------------------
 
 
@@ -152,13 +162,3 @@ def test_batch_bad_input(tmp_path, capsys, argv, words):
     assert main(["batch", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("jaxprop batch: error:") and words in err and "Traceback" not in err
-
-
-def test_grid_devices_option(tmp_path):
-    # `jaxprop grid --devices all` (here one device) writes the same numbers as the plain run, bit for bit.
-    files = [tmp_path / "plain.npz", tmp_path / "mesh.npz"]
-    common = ["grid", "paper", "--n", "-10", "10", "7", "--va", "-1", "1", "5", "--derivatives", "1"]
-    assert main([*common, "--out", str(files[0])]) == 0
-    assert main([*common, "--devices", "all", "--out", str(files[1])]) == 0
-    with np.load(files[0]) as a, np.load(files[1]) as b:
-        assert a.files == b.files and all(np.array_equal(a[k], b[k]) for k in a.files)
