@@ -15,8 +15,8 @@ Every configuration runs in its own subprocess (the device count and the process
   reports all the fits.
 
 Reported: the best of `--repeat` timed runs after a warm-up (compilation excluded), points per second, the ratios
-against the baseline of the same kind measured in the same run, and the working memory per device (the chunk's
-inputs and outputs on each device, computed from the chunk size: XLA:CPU keeps no per-device memory statistics).
+against the baseline of the same kind measured in the same run, and the memory per device of a grid chunk and of the
+batch fit's solver call (XLA's statistics of the compiled per-device program: arguments, outputs and temporaries).
 """
 
 from __future__ import annotations
@@ -34,6 +34,50 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CHUNK = 1 << 20
 FITS = 8  # four-quadrant sets in the batch fit
+
+
+def device_bytes(jitted, *call_args) -> int:
+    """XLA's memory statistics of the compiled program that runs on each device (under a sharding: one device's
+    share): its arguments, outputs and temporaries, in bytes."""
+    compiled = jitted.lower(*call_args).compile()
+    stats = getattr(compiled, "compiled", compiled).memory_analysis()  # equinox wraps jax's Compiled
+    return int(stats.argument_size_in_bytes + stats.output_size_in_bytes + stats.temp_size_in_bytes)
+
+
+def grid_memory(prop, n, v, mesh) -> int:
+    """Per-device memory of one grid chunk (CHUNK points) as `grid.evaluate` runs it."""
+    import jax
+
+    from jaxprop import _grid_kernel
+    from jaxprop.sharding import block, put_rows, replicate
+
+    quantities = ("thrust", "torque")
+    if mesh is None:
+        points = jax.device_put(n[:CHUNK]), jax.device_put(v[:CHUNK])
+        return device_bytes(_grid_kernel._run_chunk, prop, *points, quantities, 0)
+    local = block(len(n), mesh).mesh  # each process runs its chunks on its own devices
+    points = put_rows((n[:CHUNK], v[:CHUNK]), local)
+    return device_bytes(_grid_kernel._run_chunk, replicate(prop, local), *points, quantities, 0)
+
+
+def fit_memory(run) -> int:
+    """Per-device memory of the batched solver call of `run()` (a `fit_batch`): its arguments are recorded on the
+    first call and the same call is lowered again for its memory statistics."""
+    from jaxprop.fitting import _api
+
+    recorded = []
+    original = _api.solve_batch
+
+    def recording(*call_args):
+        recorded.append(call_args)
+        return original(*call_args)
+
+    _api.solve_batch = recording
+    try:
+        run()
+    finally:
+        _api.solve_batch = original
+    return device_bytes(original, *recorded[0])
 
 
 def worker(args: argparse.Namespace) -> None:
@@ -75,12 +119,13 @@ def worker(args: argparse.Namespace) -> None:
     if mesh is not None and args.process is None:
         report["grid_single_s"] = timed(lambda: grid.evaluate(prop, n, v, chunk_size=CHUNK))
         report["summary_single_s"] = timed(lambda: grid.summary(prop, n_axis, v_axis, chunk_size=CHUNK))
-    report["chunk_bytes_per_device"] = CHUNK // int(mesh.size if mesh is not None else 1) * 4 * 8
+    report["grid_bytes_per_device"] = grid_memory(prop, n, v, mesh)
     if args.fits:
         entries = jp.data.catalogue()
         corrected = {e.base for e in entries if e.corrected}
         sets = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)][:FITS]
         report["fit_s"] = timed(lambda: jp.fit_batch(sets, mesh=mesh))
+        report["fit_bytes_per_device"] = fit_memory(lambda: jp.fit_batch(sets, mesh=mesh))
         if mesh is not None and args.process is None:
             report["fit_single_s"] = timed(lambda: jp.fit_batch(sets))
     if args.process is not None:

@@ -22,6 +22,15 @@ shaft reaches it with its own time constant (about 10 ms for a T200).
 differentiable with respect to the controller's gains, the vehicle, the plant's thrusters and the reference through
 `diffrax.diffeqsolve` (`diffrax.RecursiveCheckpointAdjoint` by default). The allocator's thrusters are constants of
 the compiled program (see `ThrustAllocator`), not differentiable parameters.
+
+**Planar closed loop** (differential thrust, no rudder). `PlanarClosedLoop` is the vector field of a
+`jaxprop.vehicle.PlanarVehicle`, its thrusters, a surge-speed and a yaw-rate `SpeedController` (each PI plus the
+feed-forward of its reference: `(m + X_a) du_ref/dt + X(u_ref)` in N, `(I_z + N_a) dr_ref/dt + N(r_ref)` in N m)
+and two `SpeedProfile` references (m/s and rad/s). The `DifferentialAllocator` turns the force and moment demands
+into per-thruster thrusts, the minimum-norm solution of `[1 ... 1; -y_1 ... -y_M] T = [X; N]`, then into voltages
+as `ThrustAllocator` does. `simulate_planar_closed_loop` returns a `PlanarClosedLoopResult`;
+`planar_closed_loop_cost` (integrated squared surge and yaw-rate errors plus a weight times the electrical energy)
+is differentiable like `closed_loop_cost`.
 """
 
 from __future__ import annotations
@@ -42,6 +51,14 @@ from ._checks import check_positive
 # The open-loop vector fields and the control law live in their own modules (they and this one load on first use).
 from ._control_fields import RK4, PiecewiseConstant, ThrusterField, VehicleField
 from ._control_law import SpeedController, SpeedProfile, ThrustAllocator, soft_limit
+from ._control_planar import (
+    DifferentialAllocator,
+    PlanarClosedLoop,
+    PlanarClosedLoopResult,
+    PlanarClosedLoopState,
+    planar_closed_loop_cost,
+    simulate_planar_closed_loop,
+)
 from .thruster import Thruster
 from .vehicle import ENERGY_TERMS, State, SurgeVehicle, _check_thrusters, _rates, initial_state
 
@@ -52,14 +69,20 @@ __all__ = [
     "ClosedLoop",
     "ClosedLoopResult",
     "ClosedLoopState",
+    "DifferentialAllocator",
     "PiecewiseConstant",
+    "PlanarClosedLoop",
+    "PlanarClosedLoopResult",
+    "PlanarClosedLoopState",
     "SpeedController",
     "SpeedProfile",
     "ThrustAllocator",
     "ThrusterField",
     "VehicleField",
     "closed_loop_cost",
+    "planar_closed_loop_cost",
     "simulate_closed_loop",
+    "simulate_planar_closed_loop",
     "soft_limit",
 ]
 
