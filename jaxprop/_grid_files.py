@@ -19,7 +19,7 @@ from jax.typing import ArrayLike
 from ._grid_kernel import DEFAULT_CHUNK, check_request, chunk_runner, padded
 from ._io import atomic_write
 from .propeller import Propeller
-from .sharding import check_mesh, gather, pad_rows
+from .sharding import block, check_mesh, gather, pad_rows
 
 MAX_POINTS = 10**8  # default limit of write_grid's output
 MAX_MEMORY = 2 * 1024**3  # default limit of write_grid's working memory, bytes
@@ -153,6 +153,20 @@ def _free_bytes(folder: Path) -> int:
     return shutil.disk_usage(folder).free
 
 
+def _checked_axes(n_axis, v_a_axis, max_points, max_memory, what: str) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(max_points, bool) or not isinstance(max_points, int | np.integer) or max_points < 1:
+        raise ValueError(f"max_points must be a whole number >= 1, got {max_points!r}")
+    if not (isinstance(max_memory, int | float | np.number) and math.isfinite(max_memory) and max_memory > 0):
+        raise ValueError(f"max_memory must be a finite number of bytes > 0, got {max_memory!r}")
+    n_axis = np.asarray(n_axis, dtype=float)
+    v_a_axis = np.asarray(v_a_axis, dtype=float)
+    if n_axis.ndim != 1 or v_a_axis.ndim != 1 or not n_axis.size or not v_a_axis.size:
+        raise ValueError(f"{what}: n_axis and v_a_axis must be non-empty 1-D arrays")
+    if not (np.all(np.isfinite(n_axis)) and np.all(np.isfinite(v_a_axis))):
+        raise ValueError(f"{what}: n_axis and v_a_axis must be finite")
+    return n_axis, v_a_axis
+
+
 def write_grid(
     prop: Propeller,
     n_axis: ArrayLike,
@@ -183,17 +197,8 @@ def write_grid(
     start_time = time.perf_counter()
     path = Path(path)
     fmt = _format(path)
-    if isinstance(max_points, bool) or not isinstance(max_points, int | np.integer) or max_points < 1:
-        raise ValueError(f"max_points must be a whole number >= 1, got {max_points!r}")
-    if not (isinstance(max_memory, int | float | np.number) and math.isfinite(max_memory) and max_memory > 0):
-        raise ValueError(f"max_memory must be a finite number of bytes > 0, got {max_memory!r}")
     quantities = check_request(quantities, derivatives, chunk_size)
-    n_axis = np.asarray(n_axis, dtype=float)
-    v_a_axis = np.asarray(v_a_axis, dtype=float)
-    if n_axis.ndim != 1 or v_a_axis.ndim != 1 or not n_axis.size or not v_a_axis.size:
-        raise ValueError("write_grid: n_axis and v_a_axis must be non-empty 1-D arrays")
-    if not (np.all(np.isfinite(n_axis)) and np.all(np.isfinite(v_a_axis))):
-        raise ValueError("write_grid: n_axis and v_a_axis must be finite")
+    n_axis, v_a_axis = _checked_axes(n_axis, v_a_axis, max_points, max_memory, "write_grid")
     shape = (int(n_axis.size), int(v_a_axis.size))
     points = shape[0] * shape[1]
     if points > max_points:
@@ -268,3 +273,101 @@ def write_grid(
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     return GridFile(path, shape, ("n", "v_a", *(k for k, _ in keys)), est, time.perf_counter() - start_time)
+
+
+@dataclasses.dataclass(frozen=True)
+class GridPart:
+    """This process's part of an n-v_a grid written by `write_block`: `path`, `shape` (of the whole grid:
+    len(n_axis), len(v_a_axis)), `start`, `stop` (the flat, n-major indices of the grid points in this part), `keys`
+    (the file's arrays), `estimate` (the part's sizes, checked beforehand) and `seconds` (wall time)."""
+
+    path: Path
+    shape: tuple[int, int]
+    start: int
+    stop: int
+    keys: tuple[str, ...]
+    estimate: GridEstimate
+    seconds: float
+
+    @property
+    def points(self) -> int:
+        return self.stop - self.start
+
+    def to_json(self) -> dict[str, Any]:
+        return {"path": str(self.path), "shape": list(self.shape), "start": self.start, "stop": self.stop,
+                "keys": list(self.keys), "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
+
+
+def write_block(
+    prop: Propeller,
+    n_axis: ArrayLike,
+    v_a_axis: ArrayLike,
+    path: str | Path,
+    quantities: Sequence[str] = ("thrust", "torque"),
+    derivatives: int = 0,
+    chunk_size: int = DEFAULT_CHUNK,
+    progress: Callable[[int, int], None] | None = None,
+    max_points: int = MAX_POINTS,
+    max_memory: float = MAX_MEMORY,
+    mesh: Mesh | None = None,
+) -> GridPart:
+    """Write this process's block of the n-v_a grid (`jaxprop.sharding.block` of its flat, n-major points) into its
+    own `.npz` file `path`, with no communication between processes: the way to grids too large for one host. Each
+    process passes its own path (e.g. `f"grid-{jax.process_index()}.npz"`); with no mesh, or a mesh of one process,
+    the part is the whole grid.
+
+    The file holds `start` and `stop` (the flat indices `[start, stop)` of its points; point k is
+    `(n_axis[k // len(v_a_axis)], v_a_axis[k % len(v_a_axis)])`), `shape` (the whole grid's), the 1-D arrays `n` and
+    `v_a` of its points and one array per output of `evaluate` (first axis: its points). The checks, the memory
+    bound and the atomic appearance are those of `write_grid`, applied to the part (`max_points` limits the part's
+    points).
+    """
+    start_time = time.perf_counter()
+    path = Path(path)
+    if _format(path) != "npz":
+        raise ValueError(f"{path}: write_block writes .npz files")
+    quantities = check_request(quantities, derivatives, chunk_size)
+    n_axis, v_a_axis = _checked_axes(n_axis, v_a_axis, max_points, max_memory, "write_block")
+    shape = (int(n_axis.size), int(v_a_axis.size))
+    points = shape[0] * shape[1]
+    if mesh is None:
+        start, stop, local = 0, points, None
+    else:
+        where = block(points, check_mesh(mesh, "grid"))
+        start, stop, local = min(where.start, points), min(where.stop, points), where.mesh
+    count = stop - start
+    if count > max_points:
+        raise ValueError(f"this part of the grid has {count:,} points, more than max_points = {max_points:,}")
+    est = estimate_grid(1, max(count, 1), quantities, derivatives, "npz", chunk_size, max_memory)
+    free = _free_bytes(path.parent if str(path.parent) else Path("."))
+    if est.disk_bytes > free:
+        raise ValueError(f"{path}: the part needs about {_gib(est.disk_bytes)} on disk, {_gib(free)} free")
+    keys = _keys(quantities, derivatives)
+    size = est.chunk_points if local is None else pad_rows(est.chunk_points, local)
+    run = chunk_runner(prop, quantities, derivatives, local)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".parts", dir=path.parent))
+    try:
+        arrays: dict[str, np.ndarray] = {"start": np.asarray(start), "stop": np.asarray(stop),
+                                         "shape": np.asarray(shape)}  # fmt: skip
+        for key, per in (("n", ()), ("v_a", ()), *keys):
+            arrays[key] = np.lib.format.open_memmap(tmp / f"{key}.npy", mode="w+", dtype=float, shape=(count, *per))
+        for begin in range(start, stop, size):
+            end = min(begin + size, stop)
+            index = np.arange(begin, end)
+            n, v = n_axis[index // shape[1]], v_a_axis[index % shape[1]]
+            res = run(padded(n, size), padded(v, size))
+            arrays["n"][begin - start : end - start] = n
+            arrays["v_a"][begin - start : end - start] = v
+            for key, _ in keys:
+                arrays[key][begin - start : end - start] = gather(res[key])[: end - begin]
+            if progress is not None:
+                progress(end - start, count)
+        for a in arrays.values():
+            if isinstance(a, np.memmap):
+                a.flush()
+        atomic_write(path, lambda f: np.savez(f, **arrays))
+        arrays.clear()  # the memory maps closed before their folder goes
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    names = ("start", "stop", "shape", "n", "v_a", *(k for k, _ in keys))
+    return GridPart(path, shape, start, stop, names, est, time.perf_counter() - start_time)

@@ -31,7 +31,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from jax.typing import ArrayLike
 
 from ._conventions import BLADE_SPEED_FACTOR, rotation_sign
-from ._grid_files import GridEstimate, GridFile, estimate_grid, grid_axis, write_grid
+from ._grid_files import GridEstimate, GridFile, GridPart, estimate_grid, grid_axis, write_block, write_grid
 from ._grid_kernel import DEFAULT_CHUNK, QUANTITIES, check_request, sharded_rows
 from ._progress import text_progress
 from .propeller import Propeller
@@ -42,6 +42,7 @@ __all__ = [
     "GridBlock",
     "GridEstimate",
     "GridFile",
+    "GridPart",
     "beta_va_points",
     "estimate_grid",
     "evaluate",
@@ -50,6 +51,7 @@ __all__ = [
     "grid_axis",
     "summary",
     "text_progress",
+    "write_block",
     "write_grid",
 ]
 

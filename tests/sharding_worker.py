@@ -46,6 +46,19 @@ def write_values(mesh, path):
     return {"shape": list(written.shape), "keys": list(written.keys)}
 
 
+def write_part(mesh, path):
+    """`write_block` of the grid of `grid_values` (thrust and torque, gradients) on `mesh` into `path`."""
+    import numpy as np
+
+    import jaxprop as jp
+    from jaxprop import grid
+
+    prop = jp.Propeller(jp.LModel.paper(), 0.2)
+    n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
+    part = grid.write_block(prop, n, v, path, derivatives=1, chunk_size=1000, mesh=mesh)
+    return {"start": part.start, "stop": part.stop}
+
+
 def block_values(mesh=None):
     """This process's block of the grid of `grid_values` (thrust only), with its flat index range."""
     import numpy as np
@@ -103,7 +116,8 @@ def main() -> None:
         report = {"process": jax.process_index(), "processes": jax.process_count(), "devices": jax.device_count(),
                   "grid": grid_values(mesh), "fit": fit_values(mesh), "block": block_values(mesh),
                   "summary": summary_values(mesh), "local": block_values(device_mesh("local")),
-                  "write": write_values(mesh, f"{sys.argv[4]}/grid-2p.npz")}  # fmt: skip
+                  "write": write_values(mesh, f"{sys.argv[4]}/grid-2p.npz"),
+                  "part": write_part(mesh, f"{sys.argv[4]}/part-{pid}.npz")}  # fmt: skip
         jax.distributed.shutdown()
     print(json.dumps(report), flush=True)
 

@@ -147,6 +147,30 @@ def test_streamed_file_equals_in_memory_grid(prop, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.csv", "g.npz"]  # no temporaries left
 
 
+def test_write_block_of_one_process_is_the_whole_grid(prop, tmp_path):
+    # One process (no mesh, and a one-device mesh): the part is the whole grid, its flat arrays the evaluate_grid
+    # values in n-major order, bit for bit (the same kernel); chunk_size 7 pads the last chunk.
+    from jaxprop.sharding import device_mesh
+
+    n_axis, v_axis = np.linspace(-20, 20, 11), np.linspace(-2, 2, 9)
+    ref = grid.evaluate_grid(prop, n_axis, v_axis, derivatives=1)
+    for name, mesh in (("plain.npz", None), ("mesh.npz", device_mesh())):
+        part = grid.write_block(prop, n_axis, v_axis, tmp_path / name, derivatives=1, chunk_size=7, mesh=mesh)
+        assert (part.start, part.stop, part.shape, part.points) == (0, 99, (11, 9), 99)
+        with np.load(part.path) as f:
+            assert tuple(f.files) == part.keys
+            assert (int(f["start"]), int(f["stop"]), f["shape"].tolist()) == (0, 99, [11, 9])
+            assert np.array_equal(f["n"], np.repeat(n_axis, 9)) and np.array_equal(f["v_a"], np.tile(v_axis, 11))
+            for key, value in ref.items():
+                assert np.array_equal(f[key], value.reshape(99, *value.shape[2:])), key
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mesh.npz", "plain.npz"]  # no temporaries left
+    with pytest.raises(ValueError, match=r"write_block writes \.npz files"):
+        grid.write_block(prop, n_axis, v_axis, tmp_path / "g.csv")
+    with pytest.raises(ValueError, match="more than max_points = 50"):
+        grid.write_block(prop, n_axis, v_axis, tmp_path / "g.npz", max_points=50)
+    assert not (tmp_path / "g.npz").exists()
+
+
 def test_estimate_and_memory_limit():
     est = grid.estimate_grid(1000, 2000, ("thrust", "torque", "power"), derivatives=1, fmt="npz")
     values = 2 + 3 * (1 + 2)  # n, v_a, and per quantity its value and gradient

@@ -209,4 +209,14 @@ def test_two_processes(reference, tmp_path):
     assert all(r["write"]["shape"] == [301, 37] for r in reports)
     got = read_grid(folder / "grid-2p.npz")
     assert grid_difference({k: got[k] for k in reference["grid"]}, reference["grid"]) < 1e-12
-    assert [p.name for p in folder.iterdir()] == ["grid-2p.npz"]
+    # write_block: each process writes its own part, without communication; the parts tile the grid, and put
+    # together they hold the single-device values to 1e-12.
+    parts = sorted((read_grid(folder / f"part-{i}.npz") for i in range(2)), key=lambda p: int(p["start"]))
+    assert [(int(p["start"]), int(p["stop"])) for p in parts] == sorted((r["part"]["start"], r["part"]["stop"])
+                                                                      for r in reports)  # fmt: skip
+    assert int(parts[0]["start"]) == 0 and int(parts[0]["stop"]) == int(parts[1]["start"])
+    assert int(parts[1]["stop"]) == want.size
+    joined = {k: np.concatenate([p[k] for p in parts]) for k in reference["grid"]}
+    flat = {k: np.asarray(v).reshape(want.size, *np.shape(v)[2:]) for k, v in reference["grid"].items()}
+    assert grid_difference(joined, flat) < 1e-12
+    assert sorted(p.name for p in folder.iterdir()) == ["grid-2p.npz", "part-0.npz", "part-1.npz"]
