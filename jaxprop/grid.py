@@ -13,8 +13,9 @@ beside the target), and lets the final file appear atomically (`jaxprop._io.atom
 
 Every function takes an optional device `mesh` (`jaxprop.sharding.device_mesh`): the points are split over its
 devices. When the mesh spans several processes (`jax.distributed`), each process computes its own contiguous block
-of the points on its own devices without any communication (`evaluate_block` returns just that block); `evaluate`
-then gathers the blocks once at the end, `summary` gathers only each process's partial sums.
+of the points on its own devices without any communication (`evaluate_block` returns just that block, `write_block`
+writes it into the process's own file); `evaluate` then gathers the blocks once at the end, `summary` gathers only
+each process's partial sums.
 """
 
 from __future__ import annotations
