@@ -121,7 +121,8 @@ def test_closed_loop_turn_tracks_the_surge_and_yaw_rate_steps(turn):
     """The turn of the `turn` fixture. Measured: final errors 4.0e-5 m/s and 6.4e-5 rad/s, rms 1.4 mm/s and 2.3
     mrad/s, peak voltage 0.38 of the limit. Asserted: final errors below 1e-3 (m/s, rad/s), rms below 5e-3, peak
     voltage below 0.9. Signs (docs/conventions.md): turning to starboard (r > 0) the port thruster pushes harder,
-    the hull slips to port (v < 0, the centripetal sway), and psi(t) is the trapezoidal integral of r (1e-5 rad)."""
+    the hull skids outward to port (v < 0: the sway drag then supplies the centripetal force), and psi(t) is the
+    trapezoidal integral of r within 1e-5 rad (measured 3.3e-6)."""
     _, result = turn
     final_u, final_r = result.final_errors
     assert abs(final_u) < 1e-3 and abs(final_r) < 1e-3
@@ -142,11 +143,11 @@ def test_closed_loop_turn_obeys_the_yaw_equation_and_the_energy_balance(turn):
     """On the samples of the turn (10 ms apart):
 
     * the yaw equation `(I_z + N_a) dr/dt = (m_u - m_v) u v - N(r) - sum y_i T_i`, dr/dt by central differences:
-      within 1e-3 of the peak moment (measured 1.6e-4: the differences' O(h^2) error);
+      within 1e-3 of the peak thrust moment (measured 3.9e-4: the differences' O(h^2) error);
     * the energy accounts integrated with the state balance (`E_electrical = losses + Delta KE`, as
       `Trajectory.energy_balance`): within 1e-6 of the electrical energy (measured 2.5e-8 of 168 J);
-    * the electrical account against the trapezoidal integral of `sum V i`: within 1e-3 relative (measured
-      1.6e-5: the trapezoid's O(h^2) error through the shafts' fast transients).
+    * the electrical account against the trapezoidal integral of `sum V i` over the samples: within 1e-5 relative
+      (measured 1.5e-7: the trapezoid's O(h^2) error).
     """
     loop, result = turn
     vehicle = loop.vehicle
@@ -164,7 +165,7 @@ def test_closed_loop_turn_obeys_the_yaw_equation_and_the_energy_balance(turn):
     assert np.max(np.abs(result.energy_balance())) < 1e-6 * energy
     power = np.sum(result.voltage * result.current, axis=1)
     trapezoid = float(np.sum(0.5 * (power[1:] + power[:-1]) * h))
-    assert abs(trapezoid - energy) < 1e-3 * energy
+    assert abs(trapezoid - energy) < 1e-5 * energy
 
 
 class _CompileCounter:
@@ -193,14 +194,15 @@ class _CompileCounter:
 
 def test_changing_the_gains_does_not_recompile(turn):
     """After the turn, the same run with other gains of both loops traces and compiles nothing (0 of each,
-    exactly: the gains are pytree leaves, traced), and the changed gains do change the run."""
+    exactly: the gains are pytree leaves, traced), and the changed (softer) gains do change the run: rms errors
+    twice those of the turn at least (measured 5.4 and 3.5 times)."""
     loop, result = turn
     with _CompileCounter() as counter:
         other = control.simulate_planar_closed_loop(
             _gains(loop, (150.0, 300.0, 0.8, 20.0, 60.0, 0.8)), 7.0, samples=701, **RK4_10MS
         )
     assert (counter.traces, counter.compiles) == (0, 0)
-    assert other.rms_errors[0] > 1.2 * result.rms_errors[0] and other.rms_errors[1] > 1.2 * result.rms_errors[1]
+    assert other.rms_errors[0] > 2 * result.rms_errors[0] and other.rms_errors[1] > 2 * result.rms_errors[1]
 
 
 def test_cost_gradient_matches_central_differences(pair):
