@@ -2,13 +2,12 @@
 
 jaxprop's batch work is data-parallel: every grid point and every data set of `fit_batch` is independent. Given a 1-D
 device mesh (`device_mesh`), `grid.evaluate`, `grid.evaluate_grid`, `grid.evaluate_block`, `grid.summary`,
-`grid.write_grid`, `fitting.fit_batch` and `fitting.bootstrap` place their leading axis with `NamedSharding(mesh,
-PartitionSpec("batch"))` (padded to a multiple of the mesh size) and their model and settings replicated; the same
-compiled functions then run on every device on its slice (XLA's SPMD partitioner follows the input shardings), and the
-results are gathered to the host.
-Nothing is communicated between devices during the computation (except inside `summary`'s reductions), so the
-results equal the single-device ones to rounding (the same operations on the same numbers: in practice bit for bit,
-tested to 1e-12).
+`grid.write_grid`, `grid.write_block`, `fitting.fit_batch` and `fitting.bootstrap` place their leading axis with
+`NamedSharding(mesh, PartitionSpec("batch"))` (padded to a multiple of the mesh size) and their model and settings
+replicated; the same compiled functions then run on every device on its slice (XLA's SPMD partitioner follows the input
+shardings), and the results are copied to the host. Nothing is communicated between devices during the computation
+(except inside `summary`'s reductions), so the results equal the single-device ones to rounding (the same operations on
+the same numbers: in practice bit for bit, tested to 1e-12).
 
 Several processes (hosts, or processes on one machine) join with `jax.distributed.initialize`; the mesh then spans
 every process's devices (`jax.devices()`) and every process runs the same program on the same host inputs. Each
