@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import shutil
+import socket
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -19,7 +21,7 @@ from jax.typing import ArrayLike
 from ._grid_kernel import DEFAULT_CHUNK, check_request, chunk_runner, padded
 from ._io import atomic_write
 from .propeller import Propeller
-from .sharding import block, check_mesh, gather, pad_rows
+from .sharding import block, check_mesh, gather, pad_rows, process_stack
 
 MAX_POINTS = 10**8  # default limit of write_grid's output
 MAX_MEMORY = 2 * 1024**3  # default limit of write_grid's working memory, bytes
@@ -298,6 +300,17 @@ class GridPart:
                 "keys": list(self.keys), "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
 
 
+def _check_distinct_targets(path: Path) -> None:
+    """A ValueError in every process if two processes on one host were given the same file: each would silently
+    replace the other's part. One all-gather of 8 bytes per process (a hash of the host name and the absolute
+    path), before anything is computed."""
+    key = hashlib.sha256(f"{socket.gethostname()}\0{path.resolve()}".encode()).digest()[:8]
+    keys = process_stack(np.frombuffer(key, dtype=np.uint8))
+    if len({bytes(k) for k in keys}) < len(keys):
+        raise ValueError(f"{path}: several processes on one host would write this same file; give each process its "
+                         "own path (e.g. with jax.process_index() in the name)")  # fmt: skip
+
+
 def write_block(
     prop: Propeller,
     n_axis: ArrayLike,
@@ -320,7 +333,8 @@ def write_block(
     `(n_axis[k // len(v_a_axis)], v_a_axis[k % len(v_a_axis)])`), `shape` (the whole grid's), the 1-D arrays `n` and
     `v_a` of its points and one array per output of `evaluate` (first axis: its points). The checks, the memory
     bound and the atomic appearance are those of `write_grid`, applied to the part (`max_points` limits the part's
-    points).
+    points). Two processes on one host given the same path are refused (a ValueError in each) before anything is
+    computed.
     """
     start_time = time.perf_counter()
     path = Path(path)
@@ -335,6 +349,8 @@ def write_block(
     else:
         where = block(points, check_mesh(mesh, "grid"))
         start, stop, local = min(where.start, points), min(where.stop, points), where.mesh
+        if len(where.starts) > 1:
+            _check_distinct_targets(path)
     count = stop - start
     if count > max_points:
         raise ValueError(f"this part of the grid has {count:,} points, more than max_points = {max_points:,}")

@@ -56,7 +56,14 @@ def write_part(mesh, path):
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
     part = grid.write_block(prop, n, v, path, derivatives=1, chunk_size=1000, mesh=mesh)
-    return {"start": part.start, "stop": part.stop}
+    # The same file named in both processes: refused in each, before anything is computed or written.
+    shared = path.rsplit("/", 1)[0] + "/shared.npz"
+    try:
+        grid.write_block(prop, n, v, shared, mesh=mesh)
+        refused = ""
+    except ValueError as error:
+        refused = str(error)
+    return {"start": part.start, "stop": part.stop, "refused": refused}
 
 
 def block_values(mesh=None):

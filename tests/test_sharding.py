@@ -220,3 +220,4 @@ def test_two_processes(reference, tmp_path):
     flat = {k: np.asarray(v).reshape(want.size, *np.shape(v)[2:]) for k, v in reference["grid"].items()}
     assert grid_difference(joined, flat) < 1e-12
     assert sorted(p.name for p in folder.iterdir()) == ["grid-2p.npz", "part-0.npz", "part-1.npz"]
+    assert all("several processes on one host would write this same file" in r["part"]["refused"] for r in reports)
