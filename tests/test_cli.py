@@ -117,6 +117,65 @@ def test_grid_devices_option(tmp_path):
         assert a.files == b.files and all(np.array_equal(a[k], b[k]) for k in a.files)
 
 
+def test_grid_in_two_processes(tmp_path):
+    # `jaxprop grid ... --out part-{process}.npz` run by two processes joined by --coordinator on 127.0.0.1: each
+    # writes its own block of the grid (no communication); put together, the parts hold what one process writes,
+    # to 1e-12 of each array's largest magnitude. Bounded in time; both processes are killed if either hangs.
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    common = ["grid", "paper", "--n", "-10", "10", "21", "--va", "-1", "1", "11", "--derivatives", "1"]
+    code = "import sys; from jaxprop.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "JAXPROP_CACHE_DIR": ""}
+    procs = [subprocess.Popen([sys.executable, "-c", code, *common, "--out", str(tmp_path / "part-{process}.npz"),
+                               "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2", "--process-id", str(i)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+             for i in range(2)]  # fmt: skip
+    try:
+        outs = [p.communicate(timeout=180) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert [p.returncode for p in procs] == [0, 0], [err[-2000:] for _, err in outs]
+    assert main([*common, "--out", str(tmp_path / "whole.npz")]) == 0
+    parts = [np.load(tmp_path / f"part-{i}.npz") for i in range(2)]
+    assert (int(parts[0]["start"]), int(parts[0]["stop"]), int(parts[1]["stop"])) == (0, int(parts[1]["start"]), 231)
+    with np.load(tmp_path / "whole.npz") as whole:
+        for key in ("thrust", "torque", "grad_thrust", "grad_torque"):
+            want = whole[key].reshape(231, *whole[key].shape[2:])
+            got = np.concatenate([p[key] for p in parts])
+            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want)), key
+    for p in parts:
+        p.close()
+
+
+@pytest.mark.parametrize(
+    ("flags", "words"),
+    [
+        (["--coordinator", "127.0.0.1:1234"], "--coordinator, --num-processes and --process-id go together"),
+        (["--coordinator", "localhost", "--num-processes", "2", "--process-id", "0"], "must be HOST:PORT"),
+        (["--coordinator", "h:99999", "--num-processes", "2", "--process-id", "0"], "a port from 1 to 65535"),
+        (["--coordinator", "h:1234", "--num-processes", "0", "--process-id", "0"], "--num-processes must be from 1"),
+        (["--coordinator", "h:1234", "--num-processes", "2", "--process-id", "2"], "--process-id must be from 0 to 1"),
+    ],
+)
+def test_process_flags_are_checked_first(tmp_path, capsys, flags, words):
+    # Bad group flags: exit 2 with one line naming the flag, before JAX joins anything or a file is written.
+    assert main(["grid", "paper", "--out", str(tmp_path / "g.npz"), *flags]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("jaxprop grid: error:") and words in err
+    assert main(["batch", "paper", *flags]) == 2
+    assert words in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 # jaxprop batch -------------------------------------------------------------------------------------------------------
 
 

@@ -78,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
     fit.set_defaults(func=_fit)
 
-    from . import _batch
+    from . import _batch, _distributed
 
     batch = sub.add_parser(
         "batch",
@@ -138,7 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="working memory limit in MiB; the chunk is sized to fit (default 2048)")  # fmt: skip
     grd.add_argument("--devices", choices=["all", "local"], default=None,
                      help="split each chunk over all devices or this process's (docs/scale-out.md)")  # fmt: skip
-    grd.add_argument("--out", required=True, help="output file, .npz or .csv (streamed, appears atomically)")
+    grd.add_argument("--out", required=True,
+                     help="output file, .npz or .csv (streamed, appears atomically); with {process} in the name, "
+                     "each process writes its own block of the grid there (.npz)")  # fmt: skip
+    _distributed.add_arguments(grd)
     grd.set_defaults(func=_grid)
 
     plot = sub.add_parser("plot", help="the seed paper's Figs. 2-6 for a data set, Healey's model and an L-model fit")

@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from . import _distributed
 from ._fit import _fit_config, add_config_arguments
 
 MAX_SOURCES = 10_000  # a batch beyond this is a typo or a runaway glob; fit_batch itself has no limit
@@ -21,6 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser, source_help: str) -> None:
     )
     parser.add_argument("--devices", choices=["all", "local"], default=None,
                         help="split the batch over all devices or this process's (docs/scale-out.md)")  # fmt: skip
+    _distributed.add_arguments(parser)
 
 
 def _stem(source: str) -> str:
@@ -40,10 +42,10 @@ def _num(x: float, digits: int) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from jaxprop import fitting, sources
-    from jaxprop._progress import text_progress
+    from jaxprop import sources
 
-    # Everything cheap is checked before any data are read or anything is compiled.
+    # Everything cheap is checked before any data are read, anything is compiled or a group is joined.
+    group = _distributed.requested(args)
     config = _fit_config(args)
     if len(args.sources) > MAX_SOURCES:
         raise ValueError(f"{len(args.sources)} sources: at most {MAX_SOURCES} in one batch")
@@ -59,14 +61,35 @@ def run(args: argparse.Namespace) -> int:
         out_dir = Path(args.out_dir)
         if not out_dir.is_dir():
             raise ValueError(f"--out-dir {args.out_dir}: not an existing folder")
-    resolved = [sources.resolve(s, scaling=args.scaling) for s in args.sources]
+    if not group:
+        resolved = [sources.resolve(s, scaling=args.scaling) for s in args.sources]
+        return _run(args, config, resolved, out_dir, args.devices)
+    # Several processes (joined before JAX makes its first array): each solves its block of the batch; every process
+    # has all the results, process 0 reports and writes them.
+    _distributed.initialize(args)
+    try:
+        resolved = [sources.resolve(s, scaling=args.scaling) for s in args.sources]
+        return _run(args, config, resolved, out_dir, args.devices or "all")
+    finally:
+        import jax
+
+        jax.distributed.shutdown()
+
+
+def _run(args: argparse.Namespace, config, resolved: list, out_dir: Path | None, devices: str | None) -> int:
+    from jaxprop import fitting
+    from jaxprop._progress import text_progress
+
     mesh = None
-    if args.devices is not None:
+    if devices is not None:
         from jaxprop.sharding import device_mesh
 
-        mesh = device_mesh(args.devices)
+        mesh = device_mesh(devices)
     results = fitting.fit_batch(resolved, config, accept_poor=args.accept_poor, mesh=mesh,
                                 progress=text_progress(sys.stderr, unit="fits"))  # fmt: skip
+    failed = [(s, r) for s, r in zip(args.sources, results, strict=True) if not r.success]
+    if not _distributed.is_writer():
+        return 1 if failed else 0
 
     width = max(len("source"), *(len(s) for s in args.sources))
     print(f"{config.model}-model fits to {len(results)} sources in one batch"
@@ -82,7 +105,6 @@ def run(args: argparse.Namespace) -> int:
               f"{_num(r.metrics.rms_cq, 5):>8} {_num(circle, 4):>10} {_pct(ahead):>9} {_pct(astern):>10}")  # fmt: skip
     print("  rms C_T, rms C_Q: over the fit window; circle C_T: rms over the whole circle where the data reach;\n"
           "  T(0 deg), T(180 deg): bollard thrust ahead and astern, (model - data) / data")  # fmt: skip
-    failed = [(s, r) for s, r in zip(args.sources, results, strict=True) if not r.success]
     for source, r in failed:
         print(f"  {source}: " + "; ".join(r.failures or ("failed",)))
     for source, r in zip(args.sources, results, strict=True):

@@ -302,23 +302,47 @@ def _grid(args: argparse.Namespace) -> int:
     import jaxprop as jp
     from jaxprop import grid
 
-    # Everything cheap is checked before the model is loaded: the axes, the output's suffix and size.
+    from . import _distributed
+
+    # Everything cheap is checked before the model is loaded (and before joining a group): the flags, the axes, the
+    # output's suffix.
+    group = _distributed.requested(args)
     n_axis = grid.grid_axis(*args.n, name="--n")
     v_axis = grid.grid_axis(*args.va, name="--va")
     quantities = tuple(q.strip() for q in args.quantities.split(","))
-    model = _model(args.source)
-    prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
-    mesh = None
-    if args.devices is not None:
-        from jaxprop.sharding import device_mesh
+    per_process = "{process}" in args.out
+    if per_process and not args.out.lower().endswith(".npz"):
+        raise ValueError(f"--out {args.out}: a file per process ({{process}} in the name) is written as .npz")
+    if group:
+        _distributed.initialize(args)
+    try:
+        model = _model(args.source)
+        prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
+        mesh = None
+        if args.devices is not None or group:
+            from jaxprop.sharding import device_mesh
 
-        mesh = device_mesh(args.devices)
-    written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives,
-                              progress=grid.text_progress(sys.stderr), max_points=args.max_points,
-                              max_memory=args.max_memory * 1024**2, mesh=mesh)  # fmt: skip
-    print(f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
-          f"{', '.join(written.keys[2:])}")  # fmt: skip
-    return 0
+            mesh = device_mesh(args.devices or "all")
+        options = dict(progress=grid.text_progress(sys.stderr), max_points=args.max_points,
+                       max_memory=args.max_memory * 1024**2, mesh=mesh)  # fmt: skip
+        if per_process:
+            import jax
+
+            out = args.out.replace("{process}", str(jax.process_index()))
+            part = grid.write_block(prop, n_axis, v_axis, out, quantities, args.derivatives, **options)
+            print(f"wrote {part.path}: points {part.start} to {part.stop - 1} of the {part.shape[0]} x "
+                  f"{part.shape[1]} grid (flat, n major), {', '.join(part.keys[5:])}")  # fmt: skip
+            return 0
+        written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives, **options)
+        if _distributed.is_writer():
+            print(f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
+                  f"{', '.join(written.keys[2:])}")  # fmt: skip
+        return 0
+    finally:
+        if group:
+            import jax
+
+            jax.distributed.shutdown()
 
 
 def _plot(args: argparse.Namespace) -> int:
