@@ -117,10 +117,9 @@ def test_grid_devices_option(tmp_path):
         assert a.files == b.files and all(np.array_equal(a[k], b[k]) for k in a.files)
 
 
-def test_grid_in_two_processes(tmp_path):
-    # `jaxprop grid ... --out part-{process}.npz` run by two processes joined by --coordinator on 127.0.0.1: each
-    # writes its own block of the grid (no communication); put together, the parts hold what one process writes,
-    # to 1e-12 of each array's largest magnitude. Bounded in time; both processes are killed if either hangs.
+def in_two_processes(argv: list[str]) -> list[str]:
+    """`jaxprop ARGV` run by two processes joined by --coordinator on 127.0.0.1, bounded in time (both are killed if
+    either hangs); each must exit 0. Returns their standard outputs, by process index."""
     import os
     import socket
     import subprocess
@@ -129,13 +128,11 @@ def test_grid_in_two_processes(tmp_path):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    common = ["grid", "paper", "--n", "-10", "10", "21", "--va", "-1", "1", "11", "--derivatives", "1"]
     code = "import sys; from jaxprop.cli import main; sys.exit(main(sys.argv[1:]))"
     env = {**os.environ, "JAX_PLATFORMS": "cpu", "JAXPROP_CACHE_DIR": ""}
-    procs = [subprocess.Popen([sys.executable, "-c", code, *common, "--out", str(tmp_path / "part-{process}.npz"),
-                               "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2", "--process-id", str(i)],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-             for i in range(2)]  # fmt: skip
+    group = ["--coordinator", f"127.0.0.1:{port}", "--num-processes", "2", "--process-id"]
+    procs = [subprocess.Popen([sys.executable, "-c", code, *argv, *group, str(i)], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env=env) for i in range(2)]  # fmt: skip
     try:
         outs = [p.communicate(timeout=180) for p in procs]
     finally:
@@ -144,6 +141,15 @@ def test_grid_in_two_processes(tmp_path):
                 p.kill()
                 p.wait()
     assert [p.returncode for p in procs] == [0, 0], [err[-2000:] for _, err in outs]
+    return [out for out, _ in outs]
+
+
+def test_grid_in_two_processes(tmp_path):
+    # `jaxprop grid ... --out part-{process}.npz` in two processes: each writes its own block of the grid (no
+    # communication); put together, the parts hold what one process writes, to 1e-12 of each array's largest
+    # magnitude.
+    common = ["grid", "paper", "--n", "-10", "10", "21", "--va", "-1", "1", "11", "--derivatives", "1"]
+    in_two_processes([*common, "--out", str(tmp_path / "part-{process}.npz")])
     assert main([*common, "--out", str(tmp_path / "whole.npz")]) == 0
     parts = [np.load(tmp_path / f"part-{i}.npz") for i in range(2)]
     assert (int(parts[0]["start"]), int(parts[0]["stop"]), int(parts[1]["stop"])) == (0, int(parts[1]["start"]), 231)
@@ -154,6 +160,20 @@ def test_grid_in_two_processes(tmp_path):
             assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want)), key
     for p in parts:
         p.close()
+
+
+def test_batch_in_two_processes(tmp_path):
+    # `jaxprop batch` in two processes: each solves its block of the sources; process 0 alone prints the table and
+    # writes the results, whose parameters equal the library's single fits to 1e-8 relative.
+    names = ["b4-70-pd1.4", "b4-55-pd1.0"]
+    outs = in_two_processes(["batch", *names, "--out-dir", str(tmp_path)])
+    assert "2 of 2 fits succeeded" in outs[0] and "over 2 device(s)" in outs[0]
+    assert "fits succeeded" not in outs[1] and "wrote" not in outs[1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b4-55-pd1.0.json", "b4-70-pd1.4.json"]
+    for name in names:
+        single, model = jp.fit(name), jp.load_fit(tmp_path / f"{name}.json")
+        for key in ("cl_max", "cd_min", "cd_max", "o_l", "o_d"):
+            assert float(getattr(model, key)) == pytest.approx(single.params[key], rel=1e-8, abs=1e-12), (name, key)
 
 
 @pytest.mark.parametrize(
