@@ -9,6 +9,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from . import _batch, _distributed
 from ._commands import _bseries, _check, _data_check, _data_list, _data_show, _grid, _plot, _report
 from ._fit import _fit, add_config_arguments
 
@@ -77,8 +78,6 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--diameter", type=float, help="propeller diameter in m (for the bollard correction)")
     fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
     fit.set_defaults(func=_fit)
-
-    from . import _batch, _distributed
 
     batch = sub.add_parser(
         "batch",
