@@ -22,7 +22,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import check_positive, concrete_value
+from ._checks import concrete_value
+from ._control_fields import solve_loop
 from ._control_law import SpeedController, SpeedProfile, _Constant, soft_limit
 from .inverse import ThrustSetpoint, check_invertible, voltage_for_thrust
 from .thruster import Thruster
@@ -236,21 +237,8 @@ class PlanarClosedLoop(eqx.Module):
 
 
 def _solve(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps, adjoint) -> diffrax.Solution:
-    if not isinstance(loop, PlanarClosedLoop):
-        raise TypeError(f"planar closed loop: loop must be a PlanarClosedLoop, got {type(loop).__name__}")
-    check_positive("planar closed loop: t1", t1)
-    if y0 is None:
-        y0 = loop.initial_state()
-    solver = diffrax.Tsit5() if solver is None else solver
-    if stepsize_controller is None:
-        stepsize_controller = diffrax.PIDController(rtol=rtol, atol=atol)
-    if dt0 is None and isinstance(stepsize_controller, diffrax.ConstantStepSize):
-        raise ValueError("planar closed loop: dt0 is needed with a constant step size")
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(loop), solver, t0=0.0, t1=t1, dt0=dt0, y0=y0, saveat=saveat,
-        stepsize_controller=stepsize_controller, max_steps=max_steps,
-        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
-    )  # fmt: skip
+    return solve_loop(loop, PlanarClosedLoop, "planar closed loop", t1, saveat, y0, solver, stepsize_controller, dt0,
+                      rtol, atol, max_steps, adjoint)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)

@@ -46,10 +46,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ._checks import check_positive
-
 # The open-loop vector fields and the control law live in their own modules (they and this one load on first use).
-from ._control_fields import RK4, PiecewiseConstant, ThrusterField, VehicleField
+from ._control_fields import RK4, PiecewiseConstant, ThrusterField, VehicleField, solve_loop
 from ._control_law import SpeedController, SpeedProfile, ThrustAllocator, soft_limit
 from ._control_planar import (
     DifferentialAllocator,
@@ -178,41 +176,9 @@ class ClosedLoop(eqx.Module):
         return {**c, **extras}
 
 
-def _solve(
-    loop: ClosedLoop,
-    t1: ArrayLike,
-    saveat: diffrax.SaveAt,
-    y0: ClosedLoopState | None,
-    solver: diffrax.AbstractSolver | None,
-    stepsize_controller: diffrax.AbstractStepSizeController | None,
-    dt0: float | None,
-    rtol: float,
-    atol: float,
-    max_steps: int,
-    adjoint: diffrax.AbstractAdjoint | None,
-) -> diffrax.Solution:
-    if not isinstance(loop, ClosedLoop):
-        raise TypeError(f"closed loop: loop must be a ClosedLoop, got {type(loop).__name__}")
-    check_positive("closed loop: t1", t1)
-    if y0 is None:
-        y0 = loop.initial_state()
-    solver = diffrax.Tsit5() if solver is None else solver
-    if stepsize_controller is None:
-        stepsize_controller = diffrax.PIDController(rtol=rtol, atol=atol)
-    if dt0 is None and isinstance(stepsize_controller, diffrax.ConstantStepSize):
-        raise ValueError("closed loop: dt0 is needed with a constant step size")
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(loop),
-        solver,
-        t0=0.0,
-        t1=t1,
-        dt0=dt0,
-        y0=y0,
-        saveat=saveat,
-        stepsize_controller=stepsize_controller,
-        max_steps=max_steps,
-        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
-    )
+def _solve(loop: ClosedLoop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps, adjoint):
+    return solve_loop(loop, ClosedLoop, "closed loop", t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol,
+                      max_steps, adjoint)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
