@@ -155,6 +155,12 @@ def _free_bytes(folder: Path) -> int:
     return shutil.disk_usage(folder).free
 
 
+def _check_disk(path: Path, est: GridEstimate, what: str) -> None:
+    free = _free_bytes(path.parent if str(path.parent) else Path("."))
+    if est.disk_bytes > free:
+        raise ValueError(f"{path}: the {what} needs about {_gib(est.disk_bytes)} on disk, {_gib(free)} free")
+
+
 def _checked_axes(n_axis, v_a_axis, max_points, max_memory, what: str) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(max_points, bool) or not isinstance(max_points, int | np.integer) or max_points < 1:
         raise ValueError(f"max_points must be a whole number >= 1, got {max_points!r}")
@@ -209,9 +215,7 @@ def write_grid(
             f"(its output alone would be {_gib(points * (2 + len(quantities) * _COMPONENTS[derivatives]) * 8)})"
         )
     est = estimate_grid(shape[0], shape[1], quantities, derivatives, fmt, chunk_size, max_memory)
-    free = _free_bytes(path.parent if str(path.parent) else Path("."))
-    if est.disk_bytes > free:
-        raise ValueError(f"{path}: the grid needs about {_gib(est.disk_bytes)} on disk, {_gib(free)} free")
+    _check_disk(path, est, "grid")
     keys = _keys(quantities, derivatives)
     size = est.chunk_points
     run = chunk_runner(prop, quantities, derivatives, None if mesh is None else check_mesh(mesh, "grid"))
@@ -355,9 +359,7 @@ def write_block(
     if count > max_points:
         raise ValueError(f"this part of the grid has {count:,} points, more than max_points = {max_points:,}")
     est = estimate_grid(1, max(count, 1), quantities, derivatives, "npz", chunk_size, max_memory)
-    free = _free_bytes(path.parent if str(path.parent) else Path("."))
-    if est.disk_bytes > free:
-        raise ValueError(f"{path}: the part needs about {_gib(est.disk_bytes)} on disk, {_gib(free)} free")
+    _check_disk(path, est, "part")
     keys = _keys(quantities, derivatives)
     size = est.chunk_points if local is None else pad_rows(est.chunk_points, local)
     run = chunk_runner(prop, quantities, derivatives, local)
