@@ -11,6 +11,7 @@ jax.config.update("jax_numpy_dtype_promotion", "strict")
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from scipy.optimize import brentq  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 
@@ -63,3 +64,50 @@ def check_derivatives(f):
         assert np.allclose(j, np.asarray(fd), rtol=1e-6, atol=1e-7)
         fd_h = np.stack([(jac(x + h * e) - jac(x - h * e)) / (2 * h) for e in jnp.eye(2)], axis=-1)
         assert np.allclose(np.asarray(hess(x)), np.asarray(fd_h), rtol=1e-6, atol=1e-6)
+
+
+class CompileCounter:
+    """Counts JAX traces and XLA compilations while active (jax.monitoring events), so that a test can assert that
+    a changed setting reuses the compiled solver. Traces count too: a hit of the persistent cache skips the XLA
+    compilation but not the retrace that a changed compile key would cause."""
+
+    def __init__(self):
+        self.traces = self.compiles = 0
+        self.active = False
+
+        def listen(event, duration, **kwargs):
+            if self.active and event == "/jax/core/compile/jaxpr_trace_duration":
+                self.traces += 1
+            if self.active and event == "/jax/core/compile/backend_compile_duration":
+                self.compiles += 1
+
+        jax.monitoring.register_event_duration_secs_listener(listen)
+
+    def __enter__(self):
+        self.traces = self.compiles = 0
+        self.active = True
+        return self
+
+    def __exit__(self, *exc):
+        self.active = False
+
+
+_ACCELERATION = {}
+
+
+def steady_speed(thruster, voltage, v_a):
+    """The shaft speed (rev/s) where dn/dt = 0 at constant voltage and advance speed: SciPy's brentq on the jitted
+    shaft acceleration, bracketed by 0 and 1.05 times the no-load speed V / (2 pi k) (an independent root finder)."""
+    if id(thruster) not in _ACCELERATION:  # one compiled function per thruster, its arguments traced
+        _ACCELERATION[id(thruster)] = jax.jit(lambda *a: thruster.shaft_acceleration(*a))
+    acceleration = _ACCELERATION[id(thruster)]
+    free = voltage / (2 * np.pi * float(thruster.motor.torque_constant))
+    lo, hi = sorted((0.0, 1.05 * free))
+    voltage, v_a = np.float64(voltage), np.float64(v_a)
+    return brentq(lambda n: float(acceleration(voltage, np.float64(n), v_a)), lo, hi, xtol=1e-14, rtol=1e-15)
+
+
+@pytest.fixture(scope="session")
+def k4():
+    """The order-4 harmonic fit of B4-70 P/D 1.4: monotone in n, so invertible (the allocator needs it)."""
+    return jp.load_fit("fits/results/harmonic-4/b4-70-pd1.4.json")

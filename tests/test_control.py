@@ -13,7 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.optimize import brentq
+from conftest import steady_speed
 
 import jaxprop as jp
 from jaxprop import control
@@ -22,27 +22,6 @@ from jaxprop.thruster import Thruster
 from jaxprop.vehicle import SurgeVehicle, initial_state, simulate
 
 FIELDS = ("pose", "velocity", "shaft_speed", "energy")
-
-
-_ACCELERATION = {}
-
-
-def steady_speed(thruster, voltage, v_a):
-    """The shaft speed (rev/s) where dn/dt = 0 at constant voltage and advance speed: SciPy's brentq on the jitted
-    shaft acceleration, bracketed by 0 and 1.05 times the no-load speed V / (2 pi k) (an independent root finder)."""
-    if id(thruster) not in _ACCELERATION:  # one compiled function per thruster, its arguments traced
-        _ACCELERATION[id(thruster)] = jax.jit(lambda *a: thruster.shaft_acceleration(*a))
-    acceleration = _ACCELERATION[id(thruster)]
-    free = voltage / (2 * np.pi * float(thruster.motor.torque_constant))
-    lo, hi = sorted((0.0, 1.05 * free))
-    voltage, v_a = np.float64(voltage), np.float64(v_a)
-    return brentq(lambda n: float(acceleration(voltage, np.float64(n), v_a)), lo, hi, xtol=1e-14, rtol=1e-15)
-
-
-@pytest.fixture(scope="module")
-def k4():
-    """The order-4 harmonic fit of B4-70 P/D 1.4: monotone in n, so invertible (the allocator needs it)."""
-    return jp.load_fit("fits/results/harmonic-4/b4-70-pd1.4.json")
 
 
 @pytest.fixture(scope="module")

@@ -13,36 +13,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.optimize import brentq
+from conftest import CompileCounter, steady_speed
 
-import jaxprop as jp
 from jaxprop import control
 from jaxprop._io import dumps_strict
 from jaxprop.thruster import Thruster
 from jaxprop.vehicle import PlanarVehicle, SurgeVehicle
 
 RK4_10MS = dict(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.01)
-
-
-_ACCELERATION = {}
-
-
-def steady_speed(thruster, voltage, v_a):
-    """The shaft speed (rev/s) where dn/dt = 0 at constant voltage and advance speed: SciPy's brentq on the shaft
-    acceleration, bracketed by 0 and 1.05 times the no-load speed V / (2 pi k) (an independent root finder)."""
-    if id(thruster) not in _ACCELERATION:  # one compiled function per thruster, its arguments traced
-        _ACCELERATION[id(thruster)] = jax.jit(lambda *a: thruster.shaft_acceleration(*a))
-    acceleration = _ACCELERATION[id(thruster)]
-    free = voltage / (2 * np.pi * float(thruster.motor.torque_constant))
-    lo, hi = sorted((0.0, 1.05 * free))
-    voltage, v_a = np.float64(voltage), np.float64(v_a)
-    return brentq(lambda n: float(acceleration(voltage, np.float64(n), v_a)), lo, hi, xtol=1e-14, rtol=1e-15)
-
-
-@pytest.fixture(scope="module")
-def k4():
-    """The order-4 harmonic fit of B4-70 P/D 1.4: monotone in n, so invertible (the allocator needs it)."""
-    return jp.load_fit("fits/results/harmonic-4/b4-70-pd1.4.json")
 
 
 @pytest.fixture(scope="module")
@@ -168,36 +146,12 @@ def test_closed_loop_turn_obeys_the_yaw_equation_and_the_energy_balance(turn):
     assert abs(trapezoid - energy) < 1e-5 * energy
 
 
-class _CompileCounter:
-    """Counts JAX traces and XLA compilations while active (jax.monitoring events)."""
-
-    def __init__(self):
-        self.traces = self.compiles = 0
-        self.active = False
-
-        def listen(event, duration, **kwargs):
-            if self.active and event == "/jax/core/compile/jaxpr_trace_duration":
-                self.traces += 1
-            if self.active and event == "/jax/core/compile/backend_compile_duration":
-                self.compiles += 1
-
-        jax.monitoring.register_event_duration_secs_listener(listen)
-
-    def __enter__(self):
-        self.traces = self.compiles = 0
-        self.active = True
-        return self
-
-    def __exit__(self, *exc):
-        self.active = False
-
-
 def test_changing_the_gains_does_not_recompile(turn):
     """After the turn, the same run with other gains of both loops traces and compiles nothing (0 of each,
     exactly: the gains are pytree leaves, traced), and the changed (softer) gains do change the run: rms errors
     twice those of the turn at least (measured 5.4 and 3.5 times)."""
     loop, result = turn
-    with _CompileCounter() as counter:
+    with CompileCounter() as counter:
         other = control.simulate_planar_closed_loop(
             _gains(loop, (150.0, 300.0, 0.8, 20.0, 60.0, 0.8)), 7.0, samples=701, **RK4_10MS
         )

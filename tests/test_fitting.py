@@ -7,6 +7,7 @@ import os
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import CompileCounter
 from scipy.optimize import least_squares
 
 import jaxprop as jp
@@ -278,36 +279,9 @@ def test_cli_fit_with_bollard_correction(tmp_path, capsys):
     assert "--bollard-thrust" in capsys.readouterr().err
 
 
-class _CompileCounter:
-    """Counts JAX traces and XLA compilations while active (jax.monitoring events), so that a test can assert that
-    a changed setting reuses the compiled solver. Traces count too: a hit of the persistent cache skips the XLA
-    compilation but not the retrace that a changed compile key would cause."""
-
-    def __init__(self):
-        self.traces = self.compiles = 0
-        self.active = False
-        import jax
-
-        def listen(event, duration, **kwargs):
-            if self.active and event == "/jax/core/compile/jaxpr_trace_duration":
-                self.traces += 1
-            if self.active and event == "/jax/core/compile/backend_compile_duration":
-                self.compiles += 1
-
-        jax.monitoring.register_event_duration_secs_listener(listen)
-
-    def __enter__(self):
-        self.traces = self.compiles = 0
-        self.active = True
-        return self
-
-    def __exit__(self, *exc):
-        self.active = False
-
-
 @pytest.fixture(scope="module")
 def compile_counter():
-    return _CompileCounter()
+    return CompileCounter()
 
 
 def test_changed_settings_do_not_recompile(compile_counter, default_fits):
