@@ -45,8 +45,8 @@ import numpy as np
 
 import jaxprop as jp
 from jaxprop import fitting
-from jaxprop._io import atomic_write_text
-from jaxprop._progress import text_progress
+from jaxprop.analysis import text_progress
+from jaxprop.io import atomic_write_text
 
 
 def best_of(fn, repeats: int) -> float:
@@ -146,7 +146,7 @@ def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
     rows = []
     d, rho = 0.1, 1025.0
     k4 = harmonic_k4()
-    models = {"L": jp.LModel.paper(), "K4": k4, "O": jp.data.load("b4-70-pd1.4")}
+    models = {"L": jp.LModel.paper(), "K4": k4, "O": jp.io.load("b4-70-pd1.4")}
     # The NumPy and Python-loop baselines of K4 evaluate its Fourier equivalent (K + 1 = 5 harmonics in beta).
     baselines = {"L": models["L"], "K4": k4.to_fourier(), "O": models["O"]}
     roof = jax.jit(lambda n, v: (n * 1.5 + v, v * 0.5 - n))
@@ -217,7 +217,7 @@ def derivatives(size, repeats) -> list[dict]:
     rows = []
     rng = np.random.default_rng(1)
     x = jnp.asarray(np.stack([rng.uniform(-30, 30, size), rng.uniform(-2, 2, size)], axis=1))
-    for kind, model in {"L": jp.LModel.paper(), "O": jp.data.load("b4-70-pd1.4")}.items():
+    for kind, model in {"L": jp.LModel.paper(), "O": jp.io.load("b4-70-pd1.4")}.items():
         prop = jp.Propeller(model, 0.1)
 
         def tq(p, prop=prop):
@@ -245,7 +245,7 @@ def fits(batch: int) -> dict:
     name = "b4-70-pd1.4"
     code = (
         "import time; t = time.perf_counter(); import jax; jax.config.update('jax_enable_x64', True); "
-        f"import jaxprop as jp; jp.fit('{name}'); print(time.perf_counter() - t)"
+        f"import jaxprop as jp; jp.fit(jp.resolve('{name}')); print(time.perf_counter() - t)"
     )
     cold = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     jp.fit(name)
@@ -259,7 +259,7 @@ def fits(batch: int) -> dict:
     config = fitting.FitConfig(pitch_angle=phi, constrained=False, rtol=1e-8, atol=1e-8)
     res = jax.jit(lambda v: fitting.residuals(v, data, config))
     jac = jax.jit(jax.jacfwd(lambda v: fitting.residuals(v, data, config)))
-    h = jp.HModel.from_model(jp.data.load(name), phi)
+    h = jp.HModel.from_model(jp.io.load(name), phi)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
     names = config.parametrisation.names
     start = config.parametrisation.unknowns(dict(zip(names, x0, strict=True)), {}, config.constrained)
@@ -321,7 +321,7 @@ def fits(batch: int) -> dict:
 def grid_memory(side: int) -> dict:
     code = (
         "import jax; jax.config.update('jax_enable_x64', True); import numpy as np, jaxprop as jp, time; "
-        "from jaxprop import grid; prop = jp.Propeller(jp.LModel.paper(), 0.1); t = time.perf_counter(); "
+        "from jaxprop import analysis as grid; prop = jp.Propeller(jp.LModel.paper(), 0.1); t = time.perf_counter(); "
         f"grid.summary(prop, np.linspace(-30, 30, {side}), np.linspace(-2, 2, {side})); "
         "dt = time.perf_counter() - t; "
         "hwm = next(l for l in open('/proc/self/status') if l.startswith('VmHWM')).split()[1]; print(hwm, dt)"
@@ -369,7 +369,7 @@ def listen(event, duration, **kwargs):
     if event in names:
         spent[names[event]] += duration; counts[names[event]] += 1
 jax.monitoring.register_event_duration_secs_listener(listen)
-result = jp.fit("b4-70-pd1.4")
+result = jp.fit(jp.resolve("b4-70-pd1.4"))
 t3 = time.perf_counter()
 jp.write_fit(result, sys.argv[1])
 t4 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Benchmark of the inverse thrust map (`jaxprop.inverse.shaft_speed`) against the forward map, in the same run.
+"""Benchmark of the inverse thrust map (`jaxprop.propeller.shaft_speed`) against the forward map, in the same run.
 
     .venv/bin/python benchmarks/inverse_bench.py [--smoke] [--points N] [--rounds R] [--dtype float64|float32]
         [--fit fits/results/....json]
@@ -36,7 +36,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
-from jaxprop import inverse  # noqa: E402
+from jaxprop import propeller as inverse  # noqa: E402
 
 FIT = Path(__file__).resolve().parent.parent / "fits" / "results" / "b4-70-pd1.4.json"
 DIAMETER = 0.1
@@ -63,7 +63,7 @@ def build_times(prop: jp.Propeller) -> dict[str, float]:
     """Seconds to build the map of `prop`: the first time (with compilation) and again (cache cleared)."""
     times = []
     for _ in range(2):
-        inverse._host_tables.cache_clear()
+        inverse.clear_map_cache()
         t = time.perf_counter()
         imap = inverse.inverse_map(prop)
         jax.block_until_ready(imap.a0)
@@ -113,7 +113,7 @@ def accuracy(prop64: jp.Propeller, prop, samples: int, dtype) -> dict[str, float
     n = np.asarray(n, dtype=np.float64)
     back = np.asarray(prop64.thrust(n, v_a))
     half_rho_a = 0.5 * float(prop64.rho) * float(prop64.disk_area)
-    c_max = float(jnp.max(jnp.abs(inverse._direction_constants(prop64.model, jnp.float64)[0])))
+    c_max = float(jnp.max(jnp.abs(inverse.direction_constants(prop64.model, jnp.float64)[0])))
     r2 = v_a**2 + (0.7 * np.pi * DIAMETER * n) ** 2
     err = np.abs(back - thrust)
     dynamic = np.maximum(np.abs(thrust), half_rho_a * v_a**2)

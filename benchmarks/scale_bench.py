@@ -48,36 +48,32 @@ def grid_memory(prop, n, v, mesh) -> int:
     """Per-device memory of one grid chunk (CHUNK points) as `grid.evaluate` runs it."""
     import jax
 
-    from jaxprop import _grid_kernel
-    from jaxprop.sharding import block, put_rows, replicate
+    from jaxprop.analysis import block, grid_chunk, put_rows, replicate
 
     quantities = ("thrust", "torque")
     if mesh is None:
         points = jax.device_put(n[:CHUNK]), jax.device_put(v[:CHUNK])
-        return device_bytes(_grid_kernel._run_chunk, prop, *points, quantities, 0)
+        return device_bytes(grid_chunk, prop, *points, quantities, 0)
     local = block(len(n), mesh).mesh  # each process runs its chunks on its own devices
     points = put_rows((n[:CHUNK], v[:CHUNK]), local)
-    return device_bytes(_grid_kernel._run_chunk, replicate(prop, local), *points, quantities, 0)
+    return device_bytes(grid_chunk, replicate(prop, local), *points, quantities, 0)
 
 
-def fit_memory(run) -> int:
-    """Per-device memory of the batched solver call of `run()` (a `fit_batch`): its arguments are recorded on the
-    first call and the same call is lowered again for its memory statistics."""
-    from jaxprop.fitting import _api
+def fit_memory(sets, mesh) -> int:
+    """Per-device memory of the batched solver call of `fit_batch(sets, mesh=mesh)`, lowered from the same stacked
+    problem (`fitting.batch_problem`) at the first penalty weight."""
+    import numpy as np
 
-    recorded = []
-    original = _api.solve_batch
+    import jaxprop as jp
+    from jaxprop import fitting
 
-    def recording(*call_args):
-        recorded.append(call_args)
-        return original(*call_args)
-
-    _api.solve_batch = recording
-    try:
-        run()
-    finally:
-        _api.solve_batch = original
-    return device_bytes(original, *recorded[0])
+    rows = None if mesh is None else jp.analysis.pad_rows(len(sets), mesh)
+    problem = fitting.batch_problem(sets, rows=rows)
+    call = (problem.starts, problem.data, problem.settings, np.asarray(fitting.PENALTY_WEIGHTS[0]))
+    if mesh is not None:
+        local = jp.analysis.block(len(problem.pick), mesh).mesh
+        call = (*jp.analysis.put_rows(call[:3], local), jp.analysis.replicate(call[3], local))
+    return device_bytes(fitting.solve_batch, *call)
 
 
 def worker(args: argparse.Namespace) -> None:
@@ -91,8 +87,8 @@ def worker(args: argparse.Namespace) -> None:
     import numpy as np
 
     import jaxprop as jp
-    from jaxprop import grid
-    from jaxprop.sharding import device_mesh
+    from jaxprop import analysis as grid
+    from jaxprop.analysis import device_mesh
 
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     rng = np.random.default_rng(0)
@@ -121,11 +117,12 @@ def worker(args: argparse.Namespace) -> None:
         report["summary_single_s"] = timed(lambda: grid.summary(prop, n_axis, v_axis, chunk_size=CHUNK))
     report["grid_bytes_per_device"] = grid_memory(prop, n, v, mesh)
     if args.fits:
-        entries = jp.data.catalogue()
+        entries = jp.io.catalogue()
         corrected = {e.base for e in entries if e.corrected}
-        sets = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)][:FITS]
+        names = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)][:FITS]
+        sets = [jp.resolve(name) for name in names]
         report["fit_s"] = timed(lambda: jp.fit_batch(sets, mesh=mesh))
-        report["fit_bytes_per_device"] = fit_memory(lambda: jp.fit_batch(sets, mesh=mesh))
+        report["fit_bytes_per_device"] = fit_memory(sets, mesh)
         if mesh is not None and args.process is None:
             report["fit_single_s"] = timed(lambda: jp.fit_batch(sets))
     if args.process is not None:
@@ -201,7 +198,7 @@ def main() -> int:
               f"{max(r['fit_s'] for r in two):.2f} s ({speedup['fit_s']:.2f}x)", flush=True)  # fmt: skip
     report["two_process_speedup"] = {key.removesuffix("_s"): value for key, value in speedup.items()}
     if args.out:
-        from jaxprop._io import atomic_write_text
+        from jaxprop.io import atomic_write_text
 
         atomic_write_text(Path(args.out), json.dumps(report, indent=1) + "\n")
     return 0

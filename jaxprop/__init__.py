@@ -1,92 +1,181 @@
 """jaxprop: four-quadrant propeller models in JAX.
 
-Conventions (units, signs, handedness) are those of docs/conventions.md. Importing jaxprop changes no global JAX
-setting: enable float64 yourself with `jax.config.update("jax_enable_x64", True)` before creating arrays, when
-you need it (fitting, Hessian checks, comparisons to 1e-12).
+The library is a stack of sub-packages, each importing only from those before it (a test holds it to that):
+
+    models -> propeller -> analysis -> fitting | sim -> io -> export -> plots -> cli
+
+* `jaxprop.models`: coefficient models C_T(beta), C_Q(beta) (Fourier, H, L, harmonic, scaled), their constraints;
+* `jaxprop.propeller`: a model at a diameter, density and handedness; kinematics; the inverse thrust map;
+* `jaxprop.analysis`: open-water curves and facts, smoothness checks, grids (sharded), bollard corrections;
+* `jaxprop.fitting`: constrained fits to data (`fit`, `fit_batch`, `bootstrap`), typed data and results;
+* `jaxprop.sim`: motor, ESC, thruster, vehicles, closed loops, optimal control (never imports fitting);
+* `jaxprop.io`: bundled data, readers, the SOURCE grammar (`resolve`), polynomial files;
+* `jaxprop.export`: tables, C, FMU and thrust maps for other tools; `jaxprop.plots`: figures; `jaxprop.cli`.
+
+The most used names are also here (`jaxprop.fit`, `jaxprop.LModel`, `jaxprop.Propeller`, ...). Sub-packages load on
+first use, so `import jaxprop` stays cheap. Conventions (units, signs, handedness) are those of
+docs/conventions.md. Importing jaxprop changes no global JAX setting: enable float64 yourself with
+`jax.config.update("jax_enable_x64", True)` before creating arrays, when you need it (fitting, Hessian checks,
+comparisons to 1e-12).
 """
 
-from . import (
-    bollard as bollard,
-    constraints as constraints,
-    data as data,
-    esc as esc,
-    export as export,
-    fitting as fitting,
-    inverse as inverse,
-    kinematics as kinematics,
-    sources as sources,
-)
-from ._conventions import QUADRANT_NAMES as QUADRANT_NAMES
-from .bollard import (
-    AsymmetricScaledModel as AsymmetricScaledModel,
-    BollardFit as BollardFit,
-    fit_bollard as fit_bollard,
-    nearest_reference as nearest_reference,
-)
-from .coefficients import (
-    CoefficientModel as CoefficientModel,
-    FourierModel as FourierModel,
-    HModel as HModel,
-    LModel as LModel,
-    ScaledModel as ScaledModel,
-    lift_drag_coefficients as lift_drag_coefficients,
-    lift_drag_to_thrust_torque as lift_drag_to_thrust_torque,
-    thrust_torque_to_lift_drag as thrust_torque_to_lift_drag,
-)
-from .esc import ESC as ESC, ESCFit as ESCFit, fit_esc as fit_esc
-from .fitting import (
-    BootstrapResult as BootstrapResult,
-    FitConfig as FitConfig,
-    FitError as FitError,
-    FitMetrics as FitMetrics,
-    FitResult as FitResult,
-    bootstrap as bootstrap,
-    fit as fit,
-    fit_batch as fit_batch,
-    load_fit as load_fit,
-    write_fit as write_fit,
-)
-from .harmonic import HarmonicModel as HarmonicModel
-from .inverse import (
-    InverseMap as InverseMap,
-    ThrustSetpoint as ThrustSetpoint,
-    check_invertible as check_invertible,
-    inverse_map as inverse_map,
-    shaft_speed as shaft_speed,
-    voltage_for_thrust as voltage_for_thrust,
-)
-from .kinematics import (
-    advance_angle as advance_angle,
-    advance_ratio_from_angle as advance_ratio_from_angle,
-    angle_from_advance_ratio as angle_from_advance_ratio,
-    pitch_angle_from_ratio as pitch_angle_from_ratio,
-    pitch_ratio_from_angle as pitch_ratio_from_angle,
-    quadrant as quadrant,
-    quadrant_name as quadrant_name,
-)
-from .open_water import (
-    BSeriesPolynomial as BSeriesPolynomial,
-    KaNozzlePolynomial as KaNozzlePolynomial,
-    OpenWaterFacts as OpenWaterFacts,
-    OpenWaterRangeError as OpenWaterRangeError,
-    efficiency_from_angle as efficiency_from_angle,
-    four_quadrant_efficiency as four_quadrant_efficiency,
-    ideal_efficiency as ideal_efficiency,
-    momentum_thrust_coefficient as momentum_thrust_coefficient,
-    open_water as open_water,
-    open_water_facts as open_water_facts,
-    thrust_loading as thrust_loading,
-)
-from .propeller import Propeller as Propeller, bollard_correction as bollard_correction
-from .sources import Source as Source
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
+#: The sub-packages, in the order their imports run.
+SUBPACKAGES = ("models", "propeller", "analysis", "fitting", "sim", "io", "export", "plots", "cli")
 
-def __getattr__(name: str):
-    # `jaxprop.control` imports diffrax (0.3 s): loaded on first use, not with the package.
-    if name == "control":
-        import importlib
+# The top-level names and the sub-package each comes from (loaded on first access, PEP 562).
+_NAMES = {
+    "models": (
+        "AsymmetricScaledModel",
+        "CoefficientModel",
+        "FourierModel",
+        "HModel",
+        "HarmonicModel",
+        "LModel",
+        "ScaledModel",
+        "bseries_lmodel",
+        "lift_drag_coefficients",
+        "lift_drag_to_thrust_torque",
+        "monotonicity",
+        "passivity",
+        "thrust_torque_to_lift_drag",
+    ),
+    "propeller": (
+        "InverseMap",
+        "Propeller",
+        "advance_angle",
+        "advance_ratio_from_angle",
+        "angle_from_advance_ratio",
+        "bollard_correction",
+        "check_invertible",
+        "inverse_map",
+        "pitch_angle_from_ratio",
+        "pitch_ratio_from_angle",
+        "quadrant",
+        "quadrant_name",
+        "shaft_speed",
+    ),
+    "analysis": (
+        "BSeriesPolynomial",
+        "BollardFit",
+        "KaNozzlePolynomial",
+        "OpenWaterFacts",
+        "OpenWaterRangeError",
+        "efficiency_from_angle",
+        "fit_bollard",
+        "four_quadrant_efficiency",
+        "ideal_efficiency",
+        "momentum_thrust_coefficient",
+        "open_water",
+        "open_water_facts",
+        "thrust_loading",
+    ),
+    "fitting": (
+        "BootstrapResult",
+        "FitConfig",
+        "FitError",
+        "FitMetrics",
+        "FitResult",
+        "OpenWaterTable",
+        "Samples",
+        "Source",
+        "ThrusterData",
+        "bootstrap",
+        "fit",
+        "fit_batch",
+        "load_fit",
+        "write_fit",
+    ),
+    "sim": ("DCMotor", "ESC", "ESCFit", "ThrustSetpoint", "Thruster", "fit_esc", "voltage_for_thrust"),
+    "io": ("nearest_reference", "read", "resolve"),
+}
+_HOME = {name: package for package, names in _NAMES.items() for name in names}
 
-        return importlib.import_module(".control", __name__)
+__all__ = ["SUBPACKAGES", "__version__", *SUBPACKAGES, *sorted(_HOME)]
+
+
+def __getattr__(name: str) -> Any:
+    if name in SUBPACKAGES:
+        return importlib.import_module(f"{__name__}.{name}")
+    if name in _HOME:
+        value = getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+        globals()[name] = value  # later look-ups skip this function
+        return value
     raise AttributeError(f"module 'jaxprop' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
+    from . import analysis, cli, export, fitting, io, models, plots, propeller, sim
+    from .analysis import (
+        BollardFit,
+        BSeriesPolynomial,
+        KaNozzlePolynomial,
+        OpenWaterFacts,
+        OpenWaterRangeError,
+        efficiency_from_angle,
+        fit_bollard,
+        four_quadrant_efficiency,
+        ideal_efficiency,
+        momentum_thrust_coefficient,
+        open_water,
+        open_water_facts,
+        thrust_loading,
+    )
+    from .fitting import (
+        BootstrapResult,
+        FitConfig,
+        FitError,
+        FitMetrics,
+        FitResult,
+        OpenWaterTable,
+        Samples,
+        Source,
+        ThrusterData,
+        bootstrap,
+        fit,
+        fit_batch,
+        load_fit,
+        write_fit,
+    )
+    from .io import nearest_reference, read, resolve
+    from .models import (
+        AsymmetricScaledModel,
+        CoefficientModel,
+        FourierModel,
+        HarmonicModel,
+        HModel,
+        LModel,
+        ScaledModel,
+        bseries_lmodel,
+        lift_drag_coefficients,
+        lift_drag_to_thrust_torque,
+        monotonicity,
+        passivity,
+        thrust_torque_to_lift_drag,
+    )
+    from .propeller import (
+        InverseMap,
+        Propeller,
+        advance_angle,
+        advance_ratio_from_angle,
+        angle_from_advance_ratio,
+        bollard_correction,
+        check_invertible,
+        inverse_map,
+        pitch_angle_from_ratio,
+        pitch_ratio_from_angle,
+        quadrant,
+        quadrant_name,
+        shaft_speed,
+    )
+    from .sim import ESC, DCMotor, ESCFit, Thruster, ThrustSetpoint, fit_esc, voltage_for_thrust

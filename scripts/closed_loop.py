@@ -4,7 +4,7 @@ gradient of a closed-loop cost with respect to the controller's gains through th
 A MEDUSA-like vehicle (surge axis) with a counter-rotating pair of T200-class thrusters (port left-handed, starboard
 right-handed), their propellers the order-4 harmonic model fitted to Wageningen B4-70 P/D 1.4
 (fits/results/harmonic-4/b4-70-pd1.4.json, scaled to the T200's 16 V bollard point). The reference speed goes
-0 -> 1 m/s -> 0 (smooth transitions of 3 s, 3 s hold). The controller (`jaxprop.control.SpeedController`) demands a
+0 -> 1 m/s -> 0 (smooth transitions of 3 s, 3 s hold). The controller (`jaxprop.sim.SpeedController`) demands a
 thrust from a PI law plus a model-based feed-forward; the allocator shares it between the thrusters and turns each
 share into the steady-state voltage at the thruster's advance speed (`jaxprop.voltage_for_thrust`), smoothly
 limited to 16 V. The cost is `integral e^2 dt + w E_electrical`.
@@ -41,10 +41,12 @@ import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
-from jaxprop import control  # noqa: E402
-from jaxprop._io import atomic_write, atomic_write_text, dumps_strict  # noqa: E402
-from jaxprop.thruster import Thruster  # noqa: E402
-from jaxprop.vehicle import SurgeVehicle  # noqa: E402
+from jaxprop import sim as control  # noqa: E402
+from jaxprop.io import atomic_write, atomic_write_text, dumps_strict  # noqa: E402
+from jaxprop.sim import (  # noqa: E402
+    SurgeVehicle,
+    Thruster,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 FIT = ROOT / "fits" / "results" / "harmonic-4" / "b4-70-pd1.4.json"

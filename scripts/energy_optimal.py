@@ -3,7 +3,7 @@
 The seed paper's motivation, at small scale: choose the motor voltages (piecewise constant) so that the vehicle
 moves a given distance (surge case) or reaches a position and heading (planar case, differential thrust) and comes
 back to rest with its shafts stopped, spending as little electrical energy as possible. Solved twice per model:
-trust-region Newton with exact Hessians (`jaxprop.optimal.ExactNewton`, an optimistix minimiser), and L-BFGS
+trust-region Newton with exact Hessians (`jaxprop.sim.ExactNewton`, an optimistix minimiser), and L-BFGS
 (optax), from the same start.
 
 Models (all scaled to the T200's 16 V bollard thrust and torque, Remark 1):
@@ -39,18 +39,23 @@ import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import plots  # noqa: E402
-from jaxprop._io import atomic_write_text, dumps_strict  # noqa: E402
-from jaxprop.open_water import OpenWaterExtension  # noqa: E402
-from jaxprop.optimal import Manoeuvre, lbfgs, newton_trust_region  # noqa: E402
-from jaxprop.thruster import Thruster  # noqa: E402
-from jaxprop.vehicle import PlanarVehicle, SurgeVehicle  # noqa: E402
+from jaxprop.analysis import OpenWaterExtension  # noqa: E402
+from jaxprop.io import atomic_write_text, dumps_strict  # noqa: E402
+from jaxprop.sim import (  # noqa: E402  # noqa: E402
+    Manoeuvre,
+    PlanarVehicle,
+    SurgeVehicle,
+    Thruster,
+    lbfgs,
+    newton_trust_region,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SET = "b4-70-pd1.4"
 
 
 def models() -> dict[str, jp.CoefficientModel]:
-    o_model = jp.data.load(SET)
+    o_model = jp.io.load(SET)
     stored = ROOT / "fits" / "results" / f"{SET}.json"
     l_model = jp.load_fit(stored) if stored.exists() else jp.fit(SET).model
     return {

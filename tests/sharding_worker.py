@@ -24,7 +24,7 @@ def grid_values(mesh=None):
     import numpy as np
 
     import jaxprop as jp
-    from jaxprop import grid
+    from jaxprop import analysis as grid
 
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
@@ -38,7 +38,7 @@ def write_values(mesh, path):
     import numpy as np
 
     import jaxprop as jp
-    from jaxprop import grid
+    from jaxprop import analysis as grid
 
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
@@ -51,7 +51,7 @@ def write_part(mesh, path):
     import numpy as np
 
     import jaxprop as jp
-    from jaxprop import grid
+    from jaxprop import analysis as grid
 
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
@@ -71,7 +71,7 @@ def block_values(mesh=None):
     import numpy as np
 
     import jaxprop as jp
-    from jaxprop import grid
+    from jaxprop import analysis as grid
 
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     n, v = np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37)
@@ -83,7 +83,7 @@ def summary_values(mesh=None):
     import numpy as np
 
     import jaxprop as jp
-    from jaxprop import grid
+    from jaxprop import analysis as grid
 
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     return grid.summary(prop, np.linspace(-30.0, 30.0, 301), np.linspace(-3.0, 3.0, 37), chunk_size=999, mesh=mesh)
@@ -92,18 +92,18 @@ def summary_values(mesh=None):
 def fit_values(mesh=None):
     import jaxprop as jp
 
-    return [r.params for r in jp.fit_batch(SETS, model="H", mesh=mesh)]
+    return [r.params for r in jp.fit_batch([jp.resolve(s) for s in SETS], model="H", mesh=mesh)]
 
 
 def bootstrap_values(mesh=None):
     import jaxprop as jp
 
-    b = jp.bootstrap("b4-70-pd1.4", **BOOTSTRAP, mesh=mesh)
+    b = jp.bootstrap(jp.resolve("b4-70-pd1.4"), **BOOTSTRAP, mesh=mesh)
     return {"converged": b.converged, "samples": {k: v.tolist() for k, v in b.samples.items()}}
 
 
 def main() -> None:
-    from jaxprop.sharding import device_mesh
+    from jaxprop.analysis import device_mesh
 
     if sys.argv[1] == "devices":
         devices = jax.devices()

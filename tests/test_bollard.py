@@ -7,9 +7,10 @@ import pytest
 from conftest import to_float32
 
 import jaxprop as jp
-from jaxprop.bollard import AsymmetricScaledModel, fit_bollard, nearest_reference
-from jaxprop.data import read_thruster_csv
-from jaxprop.thruster import T200_BOLLARD_16V, T200_BOLLARD_16V_REVERSE, Thruster
+from jaxprop.analysis import fit_bollard
+from jaxprop.io import nearest_reference, read_thruster_csv
+from jaxprop.models import AsymmetricScaledModel
+from jaxprop.sim import T200_BOLLARD_16V, T200_BOLLARD_16V_REVERSE, Thruster
 
 T200_CSV = "data/examples/thruster_t200_bollard_16V.csv"
 
@@ -192,7 +193,7 @@ def test_t200_astern_matches_both_bollard_points(paper_l, handedness):
 def test_monotonicity_criterion_of_the_blend(paper_l, skewed):
     # docs/derivations.md, "Asymmetric bollard correction": g_F = k g + (k_ahead - k_astern)/2 C_T sin^2(beta),
     # against the forward-mode criterion of the corrected model, to 1e-12 on a grid of the circle.
-    from jaxprop.constraints import monotonicity_criterion
+    from jaxprop.models import monotonicity_criterion
 
     beta = jnp.linspace(-np.pi, np.pi, 721)
     g = np.asarray(monotonicity_criterion(paper_l, beta, 0))

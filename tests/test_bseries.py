@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.bseries import bseries_atlas, bseries_lmodel
 from jaxprop.cli import main
 from jaxprop.fitting import quality
+from jaxprop.models import bseries_atlas, bseries_lmodel
 
 
 def test_atlas_covers_the_design_space():
@@ -39,7 +39,7 @@ def test_between_grid_points_against_a_direct_fit():
     # direct fit to the polynomial there, by the open-water numbers of the L bar (fits/README.md: |d eta_peak| <=
     # 0.03, |d J(peak)| <= 0.05, |d J(K_T = 0)| <= 0.03, |d J(K_Q = 0)| <= 0.09, against the polynomial).
     model = bseries_lmodel(4, 0.55, 0.93)
-    direct = jp.fit("bseries-4-0.55-pd0.93", accept_poor=True)
+    direct = jp.fit(jp.resolve("bseries-4-0.55-pd0.93"), accept_poor=True)
     reference = jp.open_water_facts(jp.BSeriesPolynomial(0.93, 0.55, 4))
     mine, theirs = jp.open_water_facts(model), jp.open_water_facts(direct.model)
     for key, limit in (("eta_peak", 0.03), ("j_peak", 0.05), ("j_zero_thrust", 0.03), ("j_zero_torque", 0.09)):

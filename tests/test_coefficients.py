@@ -248,10 +248,10 @@ def test_origin_disk_is_zero_to_every_order(models, kind):
 def test_harmonics_by_angle_addition():
     # cos(k beta), sin(k beta) from products of earlier harmonics against NumPy's cos and sin, k <= 40: 1e-13
     # absolute in float64 (error grows like k eps).
-    from jaxprop.coefficients import _harmonics
+    from jaxprop.models import angle_harmonics
 
     beta = np.linspace(-np.pi, np.pi, 997)
-    out = _harmonics(jnp.asarray(np.cos(beta)), jnp.asarray(np.sin(beta)), 40)
+    out = angle_harmonics(jnp.asarray(np.cos(beta)), jnp.asarray(np.sin(beta)), 40)
     assert len(out) == 40
     for k, (c, s) in enumerate(out, start=1):
         assert np.max(np.abs(np.asarray(c) - np.cos(k * beta))) < 1e-13, k

@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
+from jaxprop.analysis import CheckReport, check, grid_monotonicity, smoothed_monotonicity, smoothness
 from jaxprop.cli import main
-from jaxprop.coefficients import CoefficientModel
-from jaxprop.constraints import MonotonicityReport, PassivityReport, monotonicity, passivity
-from jaxprop.smoothness import CheckReport, check, grid_monotonicity, smoothed_monotonicity, smoothness
+from jaxprop.models import CoefficientModel, MonotonicityReport, PassivityReport, monotonicity, passivity
 
 # A first-harmonic O-model that passes every check once smoothed at the origin (exact, by hand):
 # C_T = cos b - 0.3 sin b, (2/0.7) C_Q = cos b + sin b, so c_D = 0.3 sin^2 b + cos^2 b >= 0.3,
@@ -56,7 +55,7 @@ def test_reports_are_typed_and_frozen(paper_l):
     assert p.min_drag_alpha_deg + p.min_drag_beta_deg == pytest.approx(phi, abs=1e-12)
     # The margin is the minimum of g over a 20x finer independent sampling (NumPy over the jitted criterion).
     beta = np.linspace(-np.pi, np.pi, 288000, endpoint=False)
-    g = np.asarray(jp.constraints.monotonicity_criterion(paper_l, jnp.asarray(beta), 0))
+    g = np.asarray(jp.models.monotonicity_criterion(paper_l, jnp.asarray(beta), 0))
     assert m.thrust_margin == pytest.approx(g.min(), abs=1e-9) and m.thrust_margin <= g.min() + 1e-12
     assert m.to_json()["monotone_thrust"] is True and set(p.to_json()) == {
         "min_drag_coefficient", "min_drag_beta_deg", "min_drag_alpha_deg", "passive"}  # fmt: skip
@@ -93,7 +92,7 @@ def test_smoothed_criterion_is_dT_dn(paper_l):
     v_p, v_a = r * np.cos(beta), r * np.sin(beta)
     n = v_p / (0.7 * np.pi * d)
     dt_dn = np.asarray(jax.vmap(jax.grad(prop.thrust, argnums=0))(jnp.asarray(n), jnp.asarray(v_a)))
-    g2 = np.asarray(jp.constraints.monotonicity_criterion(paper_l, jnp.asarray(beta), 0))
+    g2 = np.asarray(jp.models.monotonicity_criterion(paper_l, jnp.asarray(beta), 0))
     c_t = np.asarray(paper_l.coefficients(jnp.asarray(beta))[0])
     g3 = g2 + c_t * np.cos(beta)  # k = 3
     h = r**4 / (r**2 + eps**2)

@@ -1,4 +1,4 @@
-"""Closed loop in diffrax (jaxprop.control): vector fields against the built-in RK4 of jaxprop.vehicle.simulate and
+"""Closed loop in diffrax (jaxprop.control): vector fields against the built-in RK4 of jaxprop.sim.simulate and
 against steady states found by bisection, the smooth voltage limit against its closed-form slope, the thrust
 allocator against the thruster's steady state, the closed loop against the plant's equation of motion and the
 energy drawn, and the gradient of the closed-loop cost against central finite differences.
@@ -16,10 +16,9 @@ import pytest
 from conftest import steady_speed
 
 import jaxprop as jp
-from jaxprop import control
-from jaxprop._io import dumps_strict
-from jaxprop.thruster import Thruster
-from jaxprop.vehicle import SurgeVehicle, initial_state, simulate
+from jaxprop import sim as control
+from jaxprop.io import dumps_strict
+from jaxprop.sim import SurgeVehicle, Thruster, initial_state, simulate
 
 FIELDS = ("pose", "velocity", "shaft_speed", "energy")
 
@@ -182,7 +181,7 @@ def test_allocator_refusals(b4_70, pair):
     with pytest.raises(ValueError, match=r"shares must have shape \(2,\)"):
         control.ThrustAllocator(pair, shares=[1.0])
     with pytest.raises(TypeError, match="ClosedLoop: vehicle must be a SurgeVehicle"):
-        control.ClosedLoop(jp.vehicle.PlanarVehicle.medusa(), pair, control.SpeedController(), control.SpeedProfile())
+        control.ClosedLoop(jp.sim.PlanarVehicle.medusa(), pair, control.SpeedController(), control.SpeedProfile())
     with pytest.raises(ValueError, match="SpeedProfile: rise must be > 0"):
         control.SpeedProfile(rise=0.0)
     with pytest.raises(ValueError, match="PiecewiseConstant: times must be strictly increasing"):

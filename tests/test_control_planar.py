@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 from conftest import CompileCounter, steady_speed
 
-from jaxprop import control
-from jaxprop._io import dumps_strict
-from jaxprop.thruster import Thruster
-from jaxprop.vehicle import PlanarVehicle, SurgeVehicle
+from jaxprop import sim as control
+from jaxprop.io import dumps_strict
+from jaxprop.sim import PlanarVehicle, SurgeVehicle, Thruster
 
 RK4_10MS = dict(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.01)
 

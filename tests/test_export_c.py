@@ -11,7 +11,7 @@ import pytest
 
 import jaxprop as jp
 from jaxprop import export as ex
-from jaxprop.thruster import Thruster
+from jaxprop.sim import Thruster
 
 GCC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the generated C code cannot be compiled")

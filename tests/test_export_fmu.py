@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop import export as ex, vehicle as jv
-from jaxprop.thruster import Thruster
+from jaxprop import export as ex, sim as jv
+from jaxprop.sim import Thruster
 
 fmpy = pytest.importorskip("fmpy")
 validation = pytest.importorskip("fmpy.validation")
@@ -69,7 +69,7 @@ def test_fmu_validates(fmu):
 
 
 def test_fmu_matches_jaxprop_simulation(thruster, fmpy_result):
-    """Same RK4 and the same step as jaxprop.vehicle.simulate (a surge vehicle so heavy that its speed, hence v_a,
+    """Same RK4 and the same step as jaxprop.sim.simulate (a surge vehicle so heavy that its speed, hence v_a,
     stays constant): the shaft speed agrees to rounding (1e-10 of its range), the outputs likewise."""
     res = fmpy_result
     steps = round(STOP / INTERVAL)

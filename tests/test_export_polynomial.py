@@ -1,4 +1,4 @@
-"""jaxprop.export.read_polynomial: user regression polynomials against the bundled B-series and Ka polynomials, a
+"""jaxprop.io.read_polynomial: user regression polynomials against the bundled B-series and Ka polynomials, a
 direct NumPy sum of the file's terms, CSV/JSON round trips, refusals, and a fit."""
 
 import json
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.export import RegressionPolynomial, read_polynomial, write_polynomial
-from jaxprop.open_water import BSeriesPolynomial, KaNozzlePolynomial, OpenWaterRangeError, open_water_facts
+from jaxprop.analysis import BSeriesPolynomial, KaNozzlePolynomial, OpenWaterRangeError, open_water_facts
+from jaxprop.io import RegressionPolynomial, read_polynomial, write_polynomial
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "openwater"
 BSERIES = DATA / "wageningen-b-1975.json"
@@ -262,7 +262,7 @@ def test_constructor_validates_terms_too():
 
 def test_fit_of_read_polynomial_equals_fit_of_bseries_source():
     mine = jp.fit(read_polynomial(BSERIES, pitch_ratio=1.0, area_ratio=0.7, blades=4))
-    ref = jp.fit("bseries-4-0.70-pd1.0")
+    ref = jp.fit(jp.resolve("bseries-4-0.70-pd1.0"))
     assert mine.success and ref.success
     assert set(mine.params) == set(ref.params)
     for name, value in ref.params.items():
@@ -273,7 +273,7 @@ def test_source_grammar_names_a_polynomial_file_at_a_design():
     # jaxprop.sources: PATH.json:z<Z>-ae<AE>-pd<P/D> is the file's polynomial at that design: the same K_T, K_Q as
     # the bundled B-series source (exactly, 0.0), with the file's checksum; :openwater makes it a model; a design
     # that the terms need but the source omits is refused naming the argument.
-    from jaxprop.sources import resolve
+    from jaxprop.io import resolve
 
     path = BSERIES
     mine = resolve(f"{path}:z4-ae0.70-pd1.0")

@@ -13,7 +13,7 @@ import scipy.optimize
 import jaxprop as jp
 from jaxprop import export as ex
 from jaxprop.cli import main
-from jaxprop.thruster import Thruster
+from jaxprop.sim import Thruster
 
 REPO = Path(__file__).resolve().parents[1]
 L_FIT = str(REPO / "fits" / "results" / "b4-70-pd1.4.json")
@@ -23,7 +23,7 @@ RNG = np.random.default_rng(16)
 @pytest.fixture(scope="module")
 def thruster():
     """The T200 preset of the bundled B4-70 P/D 1.4 L-fit (what `jaxprop export L_FIT --format thrust-map` maps)."""
-    return Thruster.t200(jp.sources.resolve(L_FIT).model())
+    return Thruster.t200(jp.io.resolve(L_FIT).model())
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_default_range_is_the_16v_bollard_thrust(thruster):
     n = scipy.optimize.brentq(lambda n: float(thruster.shaft_acceleration(16.0, n, 0.0)), 1.0, 200.0, xtol=1e-12)
     t_b = float(thruster.propeller.thrust(n, 0.0))
     assert 51.4 < t_b < 51.7  # the preset matches the measured 51.44 N at 23.83 A (the steady state is at 15.97 V)
-    assert ex._thrust_map_build.default_thrust_range(thruster) == (-51.5, 51.5)
+    assert ex.default_thrust_range(thruster) == (-51.5, 51.5)
 
 
 @pytest.mark.parametrize("axis", ["linear", "sqrt"])

@@ -33,10 +33,10 @@ def test_unconstrained_fit_agrees_with_scipy():
     # The plain C_T/C_Q least-squares problem (no efficiency terms, no constraints): the library's LM optimum and
     # scipy's least_squares (MINPACK LM) on the same residual function agree to 1e-6 relative.
     config = FitConfig(efficiency_weight=0.0, constrained=False)
-    result = jp.fit("b4-70-pd1.0", config)
-    data, info = fitting.fit_data("b4-70-pd1.0", config)
+    result = jp.fit(jp.resolve("b4-70-pd1.0"), config)
+    data, info = fitting.fit_data(jp.resolve("b4-70-pd1.0"), config)
     config = FitConfig(efficiency_weight=0.0, constrained=False, pitch_angle=info.pitch_angle)
-    h = jp.HModel.from_model(jp.data.load("b4-70-pd1.0"), info.pitch_angle)
+    h = jp.HModel.from_model(jp.io.load("b4-70-pd1.0"), info.pitch_angle)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
 
     def fun(x):
@@ -66,7 +66,7 @@ def test_quality_bar(default_fits, name):
     assert {k: v.passed for k, v in q.items()} == dict.fromkeys(q, True)
     # rms recomputed here from the curves on a finer grid agrees with the report's (101 points) to 10 %.
     beta = np.linspace(0, math.radians(50), 1001)
-    data = jp.data.load(name)
+    data = jp.io.load(name)
     err = np.asarray(result.model.coefficients(beta)[0]) - np.asarray(data.coefficients(beta)[0])
     assert np.sqrt(np.mean(err**2)) == pytest.approx(result.metrics.rms_ct, rel=0.1)
 
@@ -75,9 +75,9 @@ def test_efficiency_terms_are_what_fix_the_shape():
     # The reference case: a plain C_T/C_Q fit (passivity kept) misses the efficiency shape: peak eta_0 off by
     # about 0.08 on b4-70-pd1.0, and c_Dmin driven to 0 on b4-55-pd1.0, where eta_0 then reaches 1 (the H defect).
     plain = FitConfig(efficiency_weight=0.0)
-    r = jp.fit("b4-70-pd1.0", plain)
+    r = jp.fit(jp.resolve("b4-70-pd1.0"), plain)
     assert r.metrics.diff["eta_peak"] == pytest.approx(0.08, abs=0.01)
-    r = jp.fit("b4-55-pd1.0", plain)
+    r = jp.fit(jp.resolve("b4-55-pd1.0"), plain)
     assert r.params["cd_min"] < 1e-6
     assert r.metrics.model.eta_peak > 0.95
 
@@ -99,7 +99,7 @@ def test_every_returned_fit_satisfies_the_constraints(default_fits):
 def test_monotonicity_active_is_enforced():
     # On the Ka 4-70 / 19A polynomial data the monotonicity constraint is active: the returned margin is >= 0 but
     # small, and the worst angle lies in the reverse-flow region.
-    result = jp.fit("ka4-70-19a-pd1.4")
+    result = jp.fit(jp.resolve("ka4-70-19a-pd1.4"))
     margin = result.metrics.constraints.monotone_thrust
     assert 0 <= margin < 1e-3
 
@@ -107,15 +107,15 @@ def test_monotonicity_active_is_enforced():
 def test_infeasible_request_is_a_failed_fit():
     # c_Dmin forced negative violates passivity: FitError by default, success False on request.
     with pytest.raises(FitError, match="cd_min must be >= 0"):
-        jp.fit("b4-70-pd1.0", fixed={"cd_min": -0.01})
-    result = jp.fit("b4-70-pd1.0", fixed={"cd_min": -0.01}, on_failure="return")
+        jp.fit(jp.resolve("b4-70-pd1.0"), fixed={"cd_min": -0.01})
+    result = jp.fit(jp.resolve("b4-70-pd1.0"), fixed={"cd_min": -0.01}, on_failure="return")
     assert not result.success and result.model is None
 
 
 def test_unidentifiable_data_are_named():
     # Bollard-only thruster data (beta = 0 and 180 deg, no torque) cannot determine five parameters: the fit fails
     # and names the directions the data do not determine.
-    path = jp.data.example_path("thruster_t200_bollard_16V.csv")
+    path = jp.io.example_path("thruster_t200_bollard_16V.csv")
     result = jp.fit(str(path), pitch_angle=math.atan(1.0 / math.pi), on_failure="return")
     assert not result.success
     assert result.metrics.identifiability.unidentifiable
@@ -127,8 +127,8 @@ def test_pitch_angle_redundancy():
     # equal those of the default fit (the model depends on phi - o_L and phi - o_D only).
     with pytest.raises(ValueError, match="phi - o_L and phi - o_D"):
         FitConfig(fit_pitch_angle=True)
-    default = jp.fit("b4-70-pd1.4")
-    shifted = jp.fit("b4-70-pd1.4", fit_pitch_angle=True, fixed={"o_d": 0.0})
+    default = jp.fit(jp.resolve("b4-70-pd1.4"))
+    shifted = jp.fit(jp.resolve("b4-70-pd1.4"), fit_pitch_angle=True, fixed={"o_d": 0.0})
     beta = np.linspace(-np.pi, np.pi, 361)
     a = np.asarray(default.model.coefficients(beta))
     b = np.asarray(shifted.model.coefficients(beta))
@@ -140,7 +140,7 @@ def test_pitch_angle_redundancy():
 
 def test_h_model_fit():
     # H-model: passive with minimum drag 0 by construction, thrust and torque vanish together (zero order 0).
-    result = jp.fit("b4-70-pd1.4", model="H")
+    result = jp.fit(jp.resolve("b4-70-pd1.4"), model="H")
     assert isinstance(result.model, jp.HModel)
     c = result.metrics.constraints
     assert c.monotone_thrust >= 0 and abs(c.zero_order_deg) < 1e-6
@@ -205,7 +205,7 @@ def test_identifiability_report(default_fits):
 
 def test_bootstrap_spread():
     # 16 bootstrap resamples in one vmapped solve: converged, spread positive and small against the values.
-    out = jp.bootstrap("b4-70-pd1.4", resamples=16, seed=1)
+    out = jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=16, seed=1)
     assert out.converged == 16
     full = out.fit.params
     for name, std in out.std.items():
@@ -220,9 +220,9 @@ def test_fit_batch_matches_single_fits(default_fits, tmp_path):
     # set comes back flagged.
     names = ["b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0"]
     thruster = tmp_path / "t200.csv"
-    text = jp.data.example_path("thruster_t200_bollard_16V.csv").read_text()
+    text = jp.io.example_path("thruster_t200_bollard_16V.csv").read_text()
     thruster.write_text("# pitch_ratio: 1.0\n" + text)
-    results = jp.fit_batch([*names, str(thruster)])
+    results = jp.fit_batch([jp.resolve(s) for s in [*names, str(thruster)]])
     for name, result in zip(names, results, strict=False):
         assert result.success, name
         for key, value in default_fits[name].params.items():
@@ -288,22 +288,24 @@ def test_changed_settings_do_not_recompile(compile_counter, default_fits):
     # Weights, tolerances, fixed values and the pitch angle are traced: after one fit of b4-70-pd1.4 (module
     # fixture), fits with other values of them trace and compile nothing (0 of each, exactly).
     base = default_fits["b4-70-pd1.4"]
-    jp.fit("b4-70-pd1.4", fixed={"cd_min": 0.01})  # the first fit with one fixed parameter: compiles once
+    jp.fit(jp.resolve("b4-70-pd1.4"), fixed={"cd_min": 0.01})  # the first fit with one fixed parameter: compiles once
     with compile_counter as counter:
-        changed = jp.fit("b4-70-pd1.4", thrust_weight=1.1, torque_weight=0.9, efficiency_weight=1.0, rtol=1e-9)
-        jp.fit("b4-70-pd1.4", fixed={"cd_min": 0.02})
-        jp.fit("b4-70-pd1.0")  # another set of the same shapes, another pitch angle
+        changed = jp.fit(
+            jp.resolve("b4-70-pd1.4"), thrust_weight=1.1, torque_weight=0.9, efficiency_weight=1.0, rtol=1e-9
+        )
+        jp.fit(jp.resolve("b4-70-pd1.4"), fixed={"cd_min": 0.02})
+        jp.fit(jp.resolve("b4-70-pd1.0"))  # another set of the same shapes, another pitch angle
     assert (counter.traces, counter.compiles) == (0, 0)
     # The changed weights did change the fit (so they really reach the solver).
     assert abs(changed.params["cl_max"] - base.params["cl_max"]) > 1e-6
 
 
 def test_second_bootstrap_and_batch_do_not_recompile(compile_counter):
-    jp.bootstrap("b4-70-pd1.4", resamples=4, seed=0)
-    jp.fit_batch(["b4-70-pd1.0", "b4-55-pd1.0"])
+    jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=4, seed=0)
+    jp.fit_batch([jp.resolve("b4-70-pd1.0"), jp.resolve("b4-55-pd1.0")])
     with compile_counter as counter:
-        jp.bootstrap("b4-70-pd1.4", resamples=4, seed=1)
-        jp.fit_batch(["b4-70-pd1.4", "b4-85-pd1.0"], thrust_weight=1.2)
+        jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=4, seed=1)
+        jp.fit_batch([jp.resolve("b4-70-pd1.4"), jp.resolve("b4-85-pd1.0")], thrust_weight=1.2)
     assert (counter.traces, counter.compiles) == (0, 0)
 
 
@@ -380,10 +382,10 @@ def test_poor_fit_can_be_accepted(tmp_path):
 def test_published_scaling_file_is_refused_with_the_cause():
     # The bundled example holds the published tables' 100 C_T* and -1000 C_Q*: read as plain coefficients it fails
     # validation before any solve, and the message names --scaling published; with that scaling it fits.
-    path = str(jp.data.example_path("fourier_b4-70-pd1.0_published.csv"))
+    path = str(jp.io.example_path("fourier_b4-70-pd1.0_published.csv"))
     with pytest.raises(ValueError, match="--scaling published"):
         jp.fit(path)
-    model = jp.data.read(path, scaling="published")
+    model = jp.io.read(path, scaling="published")
     result = jp.fit(model, pitch_angle=float(jp.pitch_angle_from_ratio(1.0)))
     assert result.success
 
@@ -396,7 +398,7 @@ def test_four_quadrant_metrics_against_direct_evaluation(default_fits):
     assert fq.validated and fq.note == ""
     beta = np.linspace(0, 2 * np.pi, 1440, endpoint=False)
     m_t, m_q = (np.asarray(x) for x in result.model.coefficients(beta))
-    d_t, d_q = (np.asarray(x) for x in jp.data.load("b4-70-pd1.0").coefficients(beta))
+    d_t, d_q = (np.asarray(x) for x in jp.io.load("b4-70-pd1.0").coefficients(beta))
     for k, q in enumerate(fq.quadrants):
         at = (beta >= k * np.pi / 2) & (beta < (k + 1) * np.pi / 2)
         assert q.rms_ct == pytest.approx(np.sqrt(np.mean((m_t - d_t)[at] ** 2)), rel=1e-12)
@@ -410,7 +412,7 @@ def test_four_quadrant_metrics_against_direct_evaluation(default_fits):
 
 
 def test_first_quadrant_sources_say_what_is_not_validated():
-    result = jp.fit("ka4-70-19a-pd1.4")
+    result = jp.fit(jp.resolve("ka4-70-19a-pd1.4"))
     fq = result.metrics.four_quadrant
     assert not fq.validated and "crash back, back, crash ahead" in fq.note
     assert fq.quadrants[1].points == 0 and np.isnan(fq.quadrants[2].rms_ct)
@@ -426,7 +428,7 @@ def test_windows_quadrant_weights_and_anchors_build_the_targets():
         anchors=((0.0, 10.0), (np.pi, 10.0)),
         quadrant_weights=(1.0, 1.0, 0.0, 1.0),
     )
-    data, targets = fitting.fit_data("b4-70-pd1.0", config)
+    data, targets = fitting.fit_data(jp.resolve("b4-70-pd1.0"), config)
     beta, w = np.asarray(data.beta), np.asarray(data.w_t)
     assert beta.size == 2 * 21 + 2 == targets.points
     q3 = (np.mod(beta, 2 * np.pi) >= np.pi) & (np.mod(beta, 2 * np.pi) < 1.5 * np.pi)
@@ -455,7 +457,7 @@ def test_harmonic_parametrisation_contains_the_l_model(default_fits):
     config = FitConfig(
         model="harmonic-4", windows=((0.0, math.radians(50.0), 1.0),), anchors=(), efficiency_weight=1.25
     )
-    data, _ = fitting.fit_data("b4-70-pd1.4", config)
+    data, _ = fitting.fit_data(jp.resolve("b4-70-pd1.4"), config)
     r_l = np.asarray(fitting.residuals(l_fit.params, data, FitConfig()))
     r_h = np.asarray(fitting.residuals(params, data, config))
     assert np.max(np.abs(r_h - r_l)) < 1e-12
@@ -487,7 +489,7 @@ def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     # this set's measured misses (fits/README.md: thrust -2.4 %, torque +1.4 %) are held to 2.5 % and 4 %: the thrust
     # data dip locally near bollard (C_T(0) lies 2.2 % off a smooth quartic through +-20 deg), which a smooth model of
     # low order does not follow.
-    result = jp.fit("b4-70-pd1.0", model="harmonic-4")
+    result = jp.fit(jp.resolve("b4-70-pd1.0"), model="harmonic-4")
     assert result.success
     q = fitting.four_quadrant_quality(result)
     for key in ("primary_rms_ct", "primary_rms_cq", "full_circle_rms_ct", "full_circle_rms_cq",
@@ -516,11 +518,11 @@ def test_harmonic_bootstrap_and_batch():
     # The harmonic model goes through bootstrap and fit_batch like L: 4 resamples converge, their spread is positive
     # and far below the parameters' scale (the data are the smooth series, resampled), and a batch of two equals the
     # single fits to the solver's tolerance (1e-6 relative on the curves).
-    out = jp.bootstrap("b4-70-pd1.4", resamples=4, seed=2, model="harmonic-4")
+    out = jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=4, seed=2, model="harmonic-4")
     assert out.converged == 4
     assert all(0 < s < 0.1 for s in out.std.values())
     single = out.fit
-    batch = jp.fit_batch(["b4-70-pd1.4", "b4-70-pd1.0"], model="harmonic-4")
+    batch = jp.fit_batch([jp.resolve("b4-70-pd1.4"), jp.resolve("b4-70-pd1.0")], model="harmonic-4")
     beta = np.linspace(-np.pi, np.pi, 181)
     a = np.asarray(single.model.coefficients(beta))
     b = np.asarray(batch[0].model.coefficients(beta))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop import grid
+from jaxprop import analysis as grid
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_hundred_million_points_in_bounded_memory():
         import jax
         jax.config.update("jax_enable_x64", True)
         import numpy as np, jaxprop as jp
-        from jaxprop import grid
+        from jaxprop import analysis as grid
         prop = jp.Propeller(jp.LModel.paper(), 0.1)
         s = grid.summary(prop, np.linspace(-30, 30, 10000), np.linspace(-2, 2, 10000))
         hwm = next(line for line in open("/proc/self/status") if line.startswith("VmHWM"))
@@ -150,7 +150,7 @@ def test_streamed_file_equals_in_memory_grid(prop, tmp_path):
 def test_write_block_of_one_process_is_the_whole_grid(prop, tmp_path):
     # One process (no mesh, and a one-device mesh): the part is the whole grid, its flat arrays the evaluate_grid
     # values in n-major order, bit for bit (the same kernel); chunk_size 7 pads the last chunk.
-    from jaxprop.sharding import device_mesh
+    from jaxprop.analysis import device_mesh
 
     n_axis, v_axis = np.linspace(-20, 20, 11), np.linspace(-2, 2, 9)
     ref = grid.evaluate_grid(prop, n_axis, v_axis, derivatives=1)

@@ -90,8 +90,8 @@ CASES = [
     (["fit", "b4-70-pd1.4:X"], {}, 2, "the suffix after ':' must be corrected, H or openwater"),
     (["fit", "b4-70-pd1.0:corrected"], {}, 2, "has no documented correction"),
     (["fit", "{tmp}/random.csv", "--out", "{tmp}/r.json"], {"random.csv": None}, 1, "poor fit"),
-    (["fit", str(jp.data.example_path("fourier_b4-70-pd1.0_published.csv"))], {}, 2, "--scaling published"),
-    (["grid", str(jp.data.example_path("samples_b4-70-pd1.4.csv")), "--out", "{tmp}/g.npz"], {}, 2, "needs a model"),
+    (["fit", str(jp.io.example_path("fourier_b4-70-pd1.0_published.csv"))], {}, 2, "--scaling published"),
+    (["grid", str(jp.io.example_path("samples_b4-70-pd1.4.csv")), "--out", "{tmp}/g.npz"], {}, 2, "needs a model"),
     (["check", "nonsense-name"], {}, 2, "A source is one of: paper"),
     (["check", "ka4-70-19a-pd1.4"], {}, 2, "or ka4-70-19a-pd1.4:openwater"),
     (["check", "ka4-70-19a-pd1.4:H"], {}, 2, "the only variant of an open-water polynomial is :openwater"),
@@ -121,7 +121,7 @@ def test_bad_input_gives_one_line_and_no_output(tmp_path, capsys, argv, files, c
 @pytest.fixture(scope="module")
 def result_doc(tmp_path_factory):
     path = tmp_path_factory.mktemp("fit") / "r.json"
-    jp.write_fit(jp.fit("b4-70-pd1.4"), path)
+    jp.write_fit(jp.fit(jp.resolve("b4-70-pd1.4")), path)
     return json.loads(path.read_text())
 
 

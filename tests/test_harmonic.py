@@ -11,7 +11,7 @@ import pytest
 from conftest import check_derivatives, to_float32
 
 import jaxprop as jp
-from jaxprop.harmonic import HarmonicModel
+from jaxprop.models import HarmonicModel
 
 ANGLES = np.linspace(-2 * np.pi, 2 * np.pi, 10_000)
 
@@ -91,12 +91,12 @@ def test_library_reports_agree_with_the_l_model(paper_l):
     # c_D minimised over the same 14400 angles (NumPy, 1e-12); that lies within 2e-7 of c_Dmin = 0.0273 (spacing
     # 0.025 deg: (h/2)^2 c_D''/2 with c_D'' = 2 (c_Dmax - c_Dmin)).
     hm = HarmonicModel.from_lmodel(paper_l, order=4)
-    ours, theirs = jp.constraints.monotonicity(hm), jp.constraints.monotonicity(paper_l)
+    ours, theirs = jp.models.monotonicity(hm), jp.models.monotonicity(paper_l)
     assert abs(ours.thrust_margin - theirs.thrust_margin) < 1e-9
     assert abs(ours.torque_margin - theirs.torque_margin) < 1e-9
     assert ours.monotone_thrust == theirs.monotone_thrust
-    sampled = jp.constraints.passivity(hm).min_drag_coefficient
-    beta = np.linspace(-np.pi, np.pi, jp.constraints.DEFAULT_SAMPLES, endpoint=False)
+    sampled = jp.models.passivity(hm).min_drag_coefficient
+    beta = np.linspace(-np.pi, np.pi, jp.models.DEFAULT_SAMPLES, endpoint=False)
     alpha = float(paper_l.pitch_angle) - beta
     oracle = np.min(0.0273 + 0.5 * (1.0383 - 0.0273) * (1 - np.cos(2 * (alpha - float(paper_l.o_d)))))
     assert abs(sampled - oracle) < 1e-12

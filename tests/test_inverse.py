@@ -16,7 +16,7 @@ from conftest import numpy_fourier, to_float32
 from scipy.optimize import brentq
 
 import jaxprop as jp
-from jaxprop import inverse
+from jaxprop import propeller as inverse
 
 D = 0.1
 RHO = 1025.0
@@ -48,7 +48,7 @@ def plane(samples: int = 2001):
 
 
 def c_max(prop):
-    value = inverse._direction_constants(prop.model, jnp.float64)[0]
+    value = inverse.direction_constants(prop.model, jnp.float64)[0]
     return float(jnp.max(jnp.abs(value)))
 
 
@@ -276,9 +276,9 @@ def test_inverse_map_reuse_table_alone_and_segments(props):
         assert 359.9 <= np.rad2deg(beta[0] - beta[-1]) < 360.0  # the whole circle, less the last segment
         # At most 0.1 deg per segment, except in cells where that would need more than the cap (g ~ 1e-4: one cell
         # of the K4 fit, whose segments are then 1/16384 of a cell wide, 1.2e-7 in p).
-        capped = count[cell[:-1]] == inverse._MAX_PER_CELL
+        capped = count[cell[:-1]] == inverse.MAX_SEGMENTS_PER_CELL
         assert step[~capped].max() <= 0.1 * 1.001
-        assert capped.sum() <= 2 * inverse._MAX_PER_CELL
+        assert capped.sum() <= 2 * inverse.MAX_SEGMENTS_PER_CELL
 
 
 def test_inverse_map_derivatives_and_arguments(props):
@@ -333,7 +333,7 @@ def test_vmap_jit_and_no_retrace(props):
 
 def test_refuses_a_non_monotone_model(b4_70):
     """The Wageningen B4-70 P/D 1.0 series has g < 0 near beta = -100 deg: refused, naming the model and the angle."""
-    prop = jp.Propeller(jp.sources.resolve("b4-70-pd1.0").model(), D, RHO)
+    prop = jp.Propeller(jp.io.resolve("b4-70-pd1.0").model(), D, RHO)
     # NumPy oracle: g = 2 C_T cos - C_T' sin, C_T' by central differences of the NumPy series (h = 1e-6).
     beta = np.linspace(-np.pi, np.pi, 36000, endpoint=False)
     slope = (numpy_fourier(b4_70, beta + 1e-6)[0] - numpy_fourier(b4_70, beta - 1e-6)[0]) / 2e-6
@@ -376,7 +376,7 @@ def test_refuses_origin_smoothing_and_bad_arguments(props):
 
 @pytest.fixture(scope="module")
 def t200():
-    return jp.thruster.Thruster.t200(jp.LModel.paper())
+    return jp.sim.Thruster.t200(jp.LModel.paper())
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import stat
 import pytest
 
 from jaxprop import plots
-from jaxprop._io import atomic_write, atomic_write_text, dumps_strict
+from jaxprop.io import atomic_write, atomic_write_text, dumps_strict
 
 
 def test_symlink_beside_the_target_is_never_followed(tmp_path):
@@ -25,7 +25,7 @@ def test_symlink_beside_the_target_is_never_followed(tmp_path):
     import matplotlib.pyplot as plt
 
     fig = plt.figure()
-    plots._save(fig, out / "fig2.png")
+    plots.save_figure(fig, out / "fig2.png")
     assert victim.read_text() == "precious"
     assert (out / "fig2.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # a real PNG, written where asked
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop import kinematics as kin
+from jaxprop import propeller as kin
 
 
 def test_section_speed_and_omega():

@@ -114,7 +114,7 @@ def test_open_water_facts_is_a_typed_record_with_strict_json():
     import json
     import math
 
-    from jaxprop.open_water import OpenWaterFacts, open_water_facts
+    from jaxprop.analysis import OpenWaterFacts, open_water_facts
 
     names = [f.name for f in dataclasses.fields(OpenWaterFacts)]
     assert names == ["kt0", "kq0", "j_zero_thrust", "j_zero_torque", "eta_peak", "j_peak",
@@ -142,7 +142,7 @@ def test_open_water_facts_is_a_typed_record_with_strict_json():
 
 
 def test_zero_crossings_closed_interval():
-    from jaxprop._numerics import zero_crossings
+    from jaxprop.analysis import zero_crossings
 
     x = np.array([0.0, 1.0, 2.0, 3.0])
     # A sample exactly 0 counts once (not also as a crossing of the intervals beside it), at either end too.
@@ -166,7 +166,7 @@ def _dense_peak(J, k_t, k_q):
 
 
 def test_table_facts_interpolate_between_rows():
-    from jaxprop.open_water import table_facts
+    from jaxprop.analysis import table_facts
 
     # Quadratic K_T and K_Q: the table's facts are the curves' own (hand-computed zeros, dense-grid peak).
     def curves(J):
@@ -193,7 +193,7 @@ def test_table_facts_interpolate_between_rows():
 
 
 def test_table_facts_exact_zero_rows_and_tables_that_end_early():
-    from jaxprop.open_water import table_facts
+    from jaxprop.analysis import table_facts
 
     J = np.round(np.arange(0.0, 1.0001, 0.1), 10)
     k_t = 0.4 * (1.0 - J)  # exactly 0 at the last row
@@ -218,7 +218,7 @@ def test_table_facts_exact_zero_rows_and_tables_that_end_early():
 
 
 def test_efficiency_peaks_only_where_defined():
-    from jaxprop.open_water import table_facts
+    from jaxprop.analysis import table_facts
 
     # K_Q reaches 0 before K_T (a defect): eta_0 -> +inf there. The peak is the hump before it, not the blow-up.
     def curves(J):
@@ -239,7 +239,7 @@ def test_efficiency_peaks_only_where_defined():
 
 
 def test_model_facts_against_a_dense_grid(b4_70):
-    from jaxprop.open_water import open_water_facts
+    from jaxprop.analysis import open_water_facts
 
     facts = open_water_facts(b4_70)
     J = np.linspace(0.0, facts.j_zero_thrust, 400_001)
@@ -257,11 +257,11 @@ def test_b4_100_peak_is_its_hump_not_the_torque_zero():
     # so eta_0 blows up there. The peak is the maximum of the curve's hump (dense-grid oracle below J = 0.9).
     import warnings
 
-    from jaxprop.open_water import open_water_facts
+    from jaxprop.analysis import open_water_facts
 
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
-        model = jp.data.load("b4-100-pd1.0")
+        warnings.simplefilter("ignore", jp.io.DataDefectWarning)
+        model = jp.io.load("b4-100-pd1.0")
     facts = open_water_facts(model)
     assert facts.j_zero_torque < facts.j_zero_thrust
     J = np.linspace(0.0, 0.9, 200_001)
@@ -275,7 +275,7 @@ def test_b4_100_peak_is_its_hump_not_the_torque_zero():
 def test_h_model_efficiency_tends_to_one_at_its_common_zero(models):
     # H-model: K_T and K_Q vanish together at beta = phi, where eta_0 -> 1 (NOTES: the paper's objection). The
     # peak is that finite limit (to the grid's resolution), not NaN.
-    from jaxprop.open_water import open_water_facts
+    from jaxprop.analysis import open_water_facts
 
     facts = open_water_facts(models["H"])
     assert facts.j_zero_thrust == pytest.approx(facts.j_zero_torque, rel=1e-9)

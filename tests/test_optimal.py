@@ -9,18 +9,18 @@ import optimistix as optx
 import pytest
 from scipy.optimize import minimize
 
-from jaxprop._io import dumps_strict
-from jaxprop.optimal import (
+from jaxprop.io import dumps_strict
+from jaxprop.sim import (
     ExactNewton,
     Manoeuvre,
-    _trust_region_step,
+    SurgeVehicle,
+    Thruster,
     convergence_order,
     lbfgs,
     newton_trust_region,
     quadratic_steps,
+    trust_region_step,
 )
-from jaxprop.thruster import Thruster
-from jaxprop.vehicle import SurgeVehicle
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -31,7 +31,7 @@ def test_trust_region_step_is_the_constrained_minimiser(seed):
     H = a + a.T
     g = rng.normal(size=5)
     radius = 0.7
-    p = np.asarray(_trust_region_step(g, H, radius))
+    p = np.asarray(trust_region_step(g, H, radius))
 
     def model(x):
         return g @ x + 0.5 * x @ H @ x
@@ -52,7 +52,7 @@ def test_trust_region_step_is_the_constrained_minimiser(seed):
 def test_trust_region_step_is_newton_inside():
     H = np.diag([2.0, 5.0, 9.0])
     g = np.array([0.1, -0.2, 0.3])
-    np.testing.assert_allclose(_trust_region_step(g, H, 10.0), -np.linalg.solve(H, g), rtol=1e-14)
+    np.testing.assert_allclose(trust_region_step(g, H, 10.0), -np.linalg.solve(H, g), rtol=1e-14)
 
 
 def test_trust_region_step_hard_case():
@@ -63,7 +63,7 @@ def test_trust_region_step_hard_case():
     H = rotation @ np.diag([-1.0, 2.0, 3.0]) @ rotation.T
     g = rotation @ np.array([0.0, 1.0, 1.0])
     radius = 2.0
-    p = np.asarray(_trust_region_step(g, H, radius))
+    p = np.asarray(trust_region_step(g, H, radius))
     assert np.linalg.norm(p) == pytest.approx(radius, rel=1e-12)
     np.testing.assert_allclose((H + np.eye(3)) @ p, -g, atol=1e-12)
 

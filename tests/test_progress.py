@@ -4,7 +4,7 @@ import io
 import itertools
 
 import jaxprop as jp
-from jaxprop._progress import text_progress
+from jaxprop.analysis import text_progress
 
 
 class _Terminal(io.StringIO):
@@ -25,6 +25,8 @@ def test_bar_on_a_terminal_and_silence_elsewhere():
 def test_fit_batch_reports_progress_per_stage():
     # Two sets: after the last stage both are finished (2 of 2); the counts never decrease.
     calls = []
-    jp.fit_batch(["b4-70-pd1.0", "b4-70-pd1.4"], progress=lambda done, total: calls.append((done, total)))
+    jp.fit_batch(
+        [jp.resolve("b4-70-pd1.0"), jp.resolve("b4-70-pd1.4")], progress=lambda done, total: calls.append((done, total))
+    )
     assert calls and calls[-1] == (2, 2)
     assert all(a[0] <= b[0] for a, b in itertools.pairwise(calls))

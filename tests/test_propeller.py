@@ -197,7 +197,7 @@ def test_float32_matches_float64(b4_70):
 
 
 def _all_models(models):
-    from jaxprop.open_water import OpenWaterExtension
+    from jaxprop.analysis import OpenWaterExtension
 
     return {
         **models,

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop import grid
-from jaxprop.sharding import device_mesh, pad_rows
+from jaxprop import analysis as grid
+from jaxprop.analysis import device_mesh, pad_rows
 
 WORKER = Path(__file__).with_name("sharding_worker.py")
 

@@ -6,14 +6,13 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.constraints import monotonicity, monotonicity_criterion, passivity
-from jaxprop.open_water import OpenWaterExtension
-from jaxprop.smoothness import check, smoothness
+from jaxprop.analysis import OpenWaterExtension, check, smoothness
+from jaxprop.models import monotonicity, monotonicity_criterion, passivity
 
 
 @pytest.fixture(scope="module")
 def b4_70_14():
-    return jp.data.load("b4-70-pd1.4")
+    return jp.io.load("b4-70-pd1.4")
 
 
 def test_paper_l_model(paper_l):
@@ -32,7 +31,7 @@ def test_paper_l_model(paper_l):
 
 
 def test_h_model_is_passive_with_zero_minimum_drag(b4_70_14):
-    h = jp.HModel.from_model(b4_70_14, jp.data.info("b4-70-pd1.4")["pitch_angle"])
+    h = jp.HModel.from_model(b4_70_14, jp.io.info("b4-70-pd1.4")["pitch_angle"])
     p = passivity(h)
     assert p.passive and p.min_drag_coefficient == 0.0
     # ... at alpha = 0, where its efficiency reaches 1 (the paper's objection).

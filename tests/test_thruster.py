@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.thruster import T200_BOLLARD_16V, DCMotor, Thruster
+from jaxprop.sim import T200_BOLLARD_16V, DCMotor, Thruster
 
 
 @pytest.fixture(scope="module")

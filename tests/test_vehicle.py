@@ -6,15 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxprop.thruster import Thruster
-from jaxprop.vehicle import (
-    ENERGY_TERMS,
-    PlanarVehicle,
-    SurgeVehicle,
-    final_state,
-    initial_state,
-    simulate,
-)
+from jaxprop.sim import ENERGY_TERMS, PlanarVehicle, SurgeVehicle, Thruster, final_state, initial_state, simulate
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +165,7 @@ def test_errors_name_the_argument(paper_l, pair):
 @pytest.mark.parametrize("kind", ["O", "O-harmonic", "H", "1Q"])
 def test_any_model_balances_energy(models, kind):
     # The energy identity holds for any coefficient model (it does not need passivity), both handednesses.
-    from jaxprop.open_water import OpenWaterExtension
+    from jaxprop.analysis import OpenWaterExtension
 
     base = models["O"]
     model = {
@@ -198,8 +190,8 @@ def test_float32_simulation_in_a_fresh_process():
 
     code = """
 import jax, jax.numpy as jnp, numpy as np, jaxprop as jp
-from jaxprop.thruster import Thruster
-from jaxprop.vehicle import PlanarVehicle, simulate, final_state
+from jaxprop.sim import Thruster
+from jaxprop.sim import PlanarVehicle, simulate, final_state
 ths = [Thruster.t200(jp.LModel.paper(), handedness="left"), Thruster.t200(jp.LModel.paper())]
 V = np.stack([np.linspace(-8, 4, 6), np.linspace(10, -4, 6)], axis=1)
 tr = simulate(PlanarVehicle.medusa(), ths, V, 0.02, 25)

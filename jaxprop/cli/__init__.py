@@ -13,6 +13,14 @@ from . import _batch, _distributed
 from ._commands import _bseries, _check, _data_check, _data_list, _data_show, _grid, _plot, _report
 from ._fit import _fit, add_config_arguments
 
+__all__ = [
+    "SOURCE_HELP",
+    "add_config_arguments",
+    "build_parser",
+    "configure_jax",
+    "main",
+]
+
 
 def configure_jax() -> None:
     """float64, and JAX's persistent compilation cache (a second run of a command skips most compilation).
@@ -179,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     bs.add_argument("--pitch-ratio", type=float, required=True, help="P/D (0.5-1.4)")
     bs.set_defaults(func=_bseries)
 
-    from ..export import _cli as export_cli
+    from . import _export as export_cli
 
     exp = sub.add_parser(
         "export",
@@ -197,7 +205,7 @@ def _version() -> str:
     try:
         return importlib.metadata.version("jaxprop")
     except importlib.metadata.PackageNotFoundError:
-        from jaxprop import __version__
+        from .. import __version__
 
         return __version__
 

@@ -42,7 +42,7 @@ def _num(x: float, digits: int) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from jaxprop import sources
+    from .. import io as sources
 
     # Everything cheap is checked before any data are read, anything is compiled or a group is joined.
     group = _distributed.requested(args)
@@ -77,12 +77,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, config, resolved: list, out_dir: Path | None, devices: str | None) -> int:
-    from jaxprop import fitting
-    from jaxprop._progress import text_progress
+    from .. import fitting
+    from .._core import text_progress
 
     mesh = None
     if devices is not None:
-        from jaxprop.sharding import device_mesh
+        from ..analysis import device_mesh
 
         mesh = device_mesh(devices)
     results = fitting.fit_batch(resolved, config, accept_poor=args.accept_poor, mesh=mesh,

@@ -11,20 +11,20 @@ from ._fit import _positive
 def _report(args: argparse.Namespace) -> int:
     import numpy as np
 
-    import jaxprop as jp
-    from jaxprop._conventions import rotation_sign
+    from .. import analysis, models, propeller
+    from .._core import rotation_sign
 
-    model = jp.LModel.paper()
+    model = models.LModel.paper()
     print("L-model of Häusler et al. (2013): c_Lmax = 0.5749, c_Dmin = 0.0273, c_Dmax = 1.0383,")
     print(f"  o_L = -1.6157 deg, o_D = 1.9309 deg, phi = atan(1.4/pi) = {np.rad2deg(float(model.pitch_angle)):.2f} deg")
     print()
     print("Open water (first quadrant)")
     print(f"{'J':>6} {'K_T':>8} {'10 K_Q':>8} {'eta_0':>8}")
     J = np.round(np.arange(0.0, 1.1 + 1e-9, 0.1), 10)
-    k_t, k_q, eta = (np.asarray(x) for x in jp.open_water(model, J))
+    k_t, k_q, eta = (np.asarray(x) for x in analysis.open_water(model, J))
     for row in zip(J, k_t, 10 * k_q, eta, strict=True):
         print("{:6.2f} {:8.4f} {:8.4f} {:8.4f}".format(*row))
-    prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness)
+    prop = propeller.Propeller(model, args.diameter, args.rho, handedness=args.handedness)
     print()
     print(
         f"Four quadrants: D = {args.diameter} m, rho = {args.rho} kg/m^3, {args.handedness}-handed "
@@ -38,8 +38,8 @@ def _report(args: argparse.Namespace) -> int:
     for n, v_a in points:
         n = sign * n
         t, q = (float(x) for x in prop.thrust_torque(n, v_a))
-        beta = float(jp.advance_angle(n, v_a, args.diameter, args.handedness))
-        name = jp.quadrant_name(beta)
+        beta = float(propeller.advance_angle(n, v_a, args.diameter, args.handedness))
+        name = propeller.quadrant_name(beta)
         p = float(prop.power(n, v_a)) + 0.0  # no "-0.00" at n = 0
         print(f"{n:8.1f} {v_a:10.2f} {np.rad2deg(beta) % 360:11.2f} {name:>12} {t:9.3f} {q:9.4f} {p:9.2f}")
     return 0
@@ -50,15 +50,15 @@ def _bseries(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    import jaxprop as jp
-    from jaxprop.bseries import bseries_lmodel
+    from .. import analysis
+    from ..models import bseries_lmodel
 
     match = re.fullmatch(r"[Bb](\d)-(\d{2,3})", args.propeller)
     if match is None:
         raise ValueError(f"propeller: expected B<Z>-<100 A_E/A_0>, e.g. B4-70, got {args.propeller!r}")
     blades, area = int(match[1]), int(match[2]) / 100.0
     model = bseries_lmodel(blades, area, args.pitch_ratio)
-    reference = jp.BSeriesPolynomial(args.pitch_ratio, area, blades)
+    reference = analysis.BSeriesPolynomial(args.pitch_ratio, area, blades)
     print(f"L-model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g} (bundled atlas, "
           "jaxprop.bseries_lmodel):")  # fmt: skip
     print(f"  c_Lmax = {float(model.cl_max):.4f}, c_Dmin = {float(model.cd_min):.4f}, c_Dmax = "
@@ -68,11 +68,11 @@ def _bseries(args: argparse.Namespace) -> int:
     # facts from the tables: a fraction of a second, where eager evaluation took seconds.
     import jax
 
-    from jaxprop.open_water import table_facts
+    from ..analysis import table_facts
 
     j = np.linspace(0.0, 1.3 * reference.zero_thrust_advance_ratio, 400)
-    k_t, k_q, _ = (np.asarray(x) for x in jax.jit(jp.open_water)(model, j))
-    grid_poly = jp.BSeriesPolynomial(args.pitch_ratio, area, blades, extrapolate=True)
+    k_t, k_q, _ = (np.asarray(x) for x in jax.jit(analysis.open_water)(model, j))
+    grid_poly = analysis.BSeriesPolynomial(args.pitch_ratio, area, blades, extrapolate=True)
     r_t, r_q, _ = (np.asarray(x) for x in grid_poly.open_water(j))
     mine, theirs = table_facts(j, k_t, k_q), table_facts(j, r_t, r_q)
     print("Against the B-series polynomial (first quadrant):")
@@ -93,20 +93,20 @@ def _data_source(args: argparse.Namespace):
     a source."""
     import warnings
 
-    import jaxprop as jp
+    from .. import io
 
     try:
-        entry = jp.data.entry(args.source)
+        entry = io.entry(args.source)
     except KeyError:
         return _source(args.source, args.scaling)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+        warnings.simplefilter("ignore", io.DataDefectWarning)
         return entry.load(), entry.info()
 
 
 def _source(source: str, scaling: str = "plain"):
     """The `data` commands' view of a source (jaxprop.sources): returns (object, metadata)."""
-    from jaxprop import sources
+    from .. import io as sources
 
     src = sources.resolve(source, scaling=scaling)
     meta = dict(src.metadata)
@@ -144,11 +144,11 @@ def _print_facts(facts, missing: str = "none in the first quadrant") -> None:
 def _data_list(args: argparse.Namespace) -> int:
     import math
 
-    import jaxprop as jp
+    from .. import io, propeller
 
     print(f"{'name':<24} {'kind':<10} {'Z':>2} {'AE/A0':>6} {'P/D':>5} {'phi [deg]':>9} {'nozzle':>6}  defects")
-    for e in jp.data.catalogue():
-        phi = float(jp.pitch_angle_from_ratio(e.pitch_ratio))
+    for e in io.catalogue():
+        phi = float(propeller.pitch_angle_from_ratio(e.pitch_ratio))
         defects = ", ".join(e.defects) or "-"
         if e.corrected:
             defects += f" ({', '.join(e.corrections)} corrected)"
@@ -163,8 +163,8 @@ def _data_show(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    import jaxprop as jp
-    from jaxprop.open_water import open_water_facts
+    from .. import analysis, io, models
+    from ..analysis import open_water_facts
 
     obj, meta = _data_source(args)
     print(f"{args.source}:")
@@ -176,23 +176,23 @@ def _data_show(args: argparse.Namespace) -> int:
             print(f"  {key}: {meta[key]}")
     base = meta.get("name", args.source.partition(":")[0])
     for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
-        print(f"  known defect {d['coefficient']}: {jp.data.defect_description(base, d)}")
-    if isinstance(obj, jp.FourierModel):
+        print(f"  known defect {d['coefficient']}: {io.defect_description(base, d)}")
+    if isinstance(obj, models.FourierModel):
         print(f"  Fourier series, K = {obj.harmonics} harmonics")
         _print_facts(open_water_facts(obj))
-    elif isinstance(obj, jp.BSeriesPolynomial | jp.KaNozzlePolynomial):
+    elif isinstance(obj, analysis.BSeriesPolynomial | analysis.KaNozzlePolynomial):
         print(f"  open-water polynomial, valid for 0 <= J <= {obj.zero_thrust_advance_ratio:.4f} (zero thrust)")
         _print_facts(open_water_facts(obj), missing="not reached")
-    elif isinstance(obj, jp.data.Samples):
+    elif isinstance(obj, io.Samples):
         b = np.rad2deg(obj.beta)
         print(f"  {b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg")
         print("  first quadrant (0 <= beta < 90 deg), interpolated between the samples:")
         _print_facts(obj.facts(), missing="not reached in the samples")
-    elif isinstance(obj, jp.data.OpenWaterTable):
+    elif isinstance(obj, io.OpenWaterTable):
         print(f"  open-water table, {obj.J.size} rows, J from {obj.J.min():.3f} to {obj.J.max():.3f}")
         print("  interpolated between the rows:")
         _print_facts(obj.facts(), missing="not reached in the table")
-    elif isinstance(obj, jp.data.ThrusterData):
+    elif isinstance(obj, io.ThrusterData):
         kt = obj.thrust / (obj.rho * obj.n**2 * obj.diameter**4)
         ahead = obj.n > 0
         print(
@@ -210,18 +210,18 @@ def _data_show(args: argparse.Namespace) -> int:
 
 def _data_check(args: argparse.Namespace) -> int:
 
-    import jaxprop as jp
+    from .. import io, models
 
     obj, meta = _data_source(args)
     base = meta.get("name", args.source.partition(":")[0])
     for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
         # The load warning's wording, on stderr (the findings below are the check's output).
-        print(f"warning: {base}: known defect in {d['coefficient']}: {jp.data.defect_description(base, d)}",
+        print(f"warning: {base}: known defect in {d['coefficient']}: {io.defect_description(base, d)}",
               file=sys.stderr)  # fmt: skip
-    if not isinstance(obj, jp.FourierModel):
+    if not isinstance(obj, models.FourierModel):
         print(f"{args.source}: read without error (validation checks apply to Fourier series only)")
         return 0
-    findings = jp.data.validate(obj, meta)
+    findings = io.validate(obj, meta)
     if not findings:
         print(f"{args.source}: no findings")
         return 0
@@ -234,14 +234,14 @@ def _data_check(args: argparse.Namespace) -> int:
 def _model(source: str, scaling: str = "plain"):
     """A coefficient model from a source (the grammar of jaxprop.sources); data-only sources are refused with a
     message that says what to give instead."""
-    from jaxprop import sources
+    from .. import io as sources
 
     return sources.resolve(source, scaling=scaling).model("this command")
 
 
 def _check(args: argparse.Namespace) -> int:
-    from jaxprop._io import atomic_write_text, dumps_strict
-    from jaxprop.smoothness import check
+    from .._core import atomic_write_text, dumps_strict
+    from ..analysis import check
 
     model = _model(args.source)
     report = check(model, args.diameter, args.rho, args.n_max, args.v_max, args.smooth, args.points)
@@ -299,9 +299,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _grid(args: argparse.Namespace) -> int:
-    import jaxprop as jp
-    from jaxprop import grid
-
+    from .. import analysis as grid, propeller
     from . import _distributed
 
     # Everything cheap is checked before the model is loaded (and before joining a group): the flags, the axes, the
@@ -317,10 +315,12 @@ def _grid(args: argparse.Namespace) -> int:
         _distributed.initialize(args)
     try:
         model = _model(args.source)
-        prop = jp.Propeller(model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth)
+        prop = propeller.Propeller(
+            model, args.diameter, args.rho, handedness=args.handedness, origin_radius=args.smooth
+        )
         mesh = None
         if args.devices is not None or group:
-            from jaxprop.sharding import device_mesh
+            from ..analysis import device_mesh
 
             mesh = device_mesh(args.devices or "all")
         options = dict(progress=grid.text_progress(sys.stderr), max_points=args.max_points,
@@ -346,24 +346,23 @@ def _grid(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    import jaxprop as jp
-    from jaxprop import plots, sources
+    from .. import fitting, io as sources, models, plots
 
     source = sources.resolve(args.source)
     model = source.model("plot")
-    if not isinstance(model, jp.FourierModel):
+    if not isinstance(model, models.FourierModel):
         raise ValueError(
             f"{args.source}: plot draws the paper's figures of a four-quadrant data set (a bundled name, "
             "NAME:corrected or a Fourier CSV); for a fitted model use jaxprop fit SOURCE --plot FILE"
         )
     if args.fit:
-        fit_model = jp.load_fit(args.fit)
-        if not isinstance(fit_model, jp.LModel):
+        fit_model = fitting.load_fit(args.fit)
+        if not isinstance(fit_model, models.LModel):
             kind = type(fit_model).__name__
             raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds a {kind}")
         pitch_angle = float(fit_model.pitch_angle)
     else:
-        result = jp.fit(source)
+        result = fitting.fit(source)
         fit_model, pitch_angle = result.model, result.params["pitch_angle"]
     _positive("--diameter", args.diameter)
     _positive("--n-max", args.n_max)

@@ -28,7 +28,7 @@ def _positive(flag: str, value: float | None) -> float | None:
 
 def _read_config(path: str) -> dict:
     """The settings of a fit config file, or of a result file (its `config`), as a dict; errors name the file."""
-    from jaxprop._io import read_json
+    from .._core import read_json
 
     doc = read_json(path, 2**20, "a fit config")
     if not isinstance(doc, dict):
@@ -101,7 +101,7 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
 def _fit_config(args: argparse.Namespace):
     import math
 
-    from jaxprop.fitting import FitConfig
+    from ..fitting import FitConfig
 
     base: dict = _read_config(args.config) if args.config else {}
     where = args.config or "fit config"
@@ -180,7 +180,7 @@ def _figure_path(plot: str, stem: str) -> str:
 def _fit(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from jaxprop import fitting, sources
+    from .. import fitting, io as sources
 
     config = _fit_config(args)
     bollard = (args.bollard_speed, args.bollard_thrust)
@@ -217,7 +217,7 @@ def _fit(args: argparse.Namespace) -> int:
     if args.out:
         print(f"wrote {fitting.write_fit(result, args.out)}")
     if figure:
-        from jaxprop import plots
+        from .. import plots
 
         data, _ = fitting.fit_data(source, config)
         print(f"wrote {plots.fit_figure(result, data, figure)}")

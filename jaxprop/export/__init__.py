@@ -11,46 +11,27 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ._beta_table import (
-    BETA_TABLE_FORMAT as BETA_TABLE_FORMAT,
-    export_beta_table as export_beta_table,
-    read_beta_table as read_beta_table,
-)
-from ._c import export_c as export_c, generate_c as generate_c
-from ._fmu import export_fmu as export_fmu, fmi_headers_folder as fmi_headers_folder
-from ._fourier_table import (
-    FOURIER_FORMAT as FOURIER_FORMAT,
-    export_fourier as export_fourier,
-    fourier_coefficients as fourier_coefficients,
-    read_fourier_table as read_fourier_table,
-)
-from ._open_water_table import (
-    OPEN_WATER_FORMAT as OPEN_WATER_FORMAT,
-    export_open_water as export_open_water,
-    read_open_water_table as read_open_water_table,
-)
-from ._polynomial import (
-    POLYNOMIAL_FORMAT as POLYNOMIAL_FORMAT,
-    RegressionPolynomial as RegressionPolynomial,
-    read_polynomial as read_polynomial,
-    write_polynomial as write_polynomial,
-)
-from ._tables import ImportedTable as ImportedTable
-from ._tabulated import TabulatedModel as TabulatedModel
-from ._thrust_map import THRUST_MAP_FORMAT as THRUST_MAP_FORMAT, ThrustMap as ThrustMap
-from ._thrust_map_files import export_thrust_map as export_thrust_map, read_thrust_map as read_thrust_map
+from ._beta_table import BETA_TABLE_FORMAT, export_beta_table, read_beta_table
+from ._c import export_c, generate_c
+from ._fmu import export_fmu, fmi_headers_folder
+from ._fourier_table import FOURIER_FORMAT, export_fourier, fourier_coefficients, read_fourier_table
+from ._open_water_table import OPEN_WATER_FORMAT, export_open_water, read_open_water_table
+from ._tables import ImportedTable
+from ._tabulated import TabulatedModel
+from ._thrust_map import THRUST_MAP_FORMAT, ThrustMap
+from ._thrust_map_build import default_thrust_range
+from ._thrust_map_files import export_thrust_map, read_thrust_map
 
 __all__ = [
     "BETA_TABLE_FORMAT",
     "FORMATS",
     "FOURIER_FORMAT",
     "OPEN_WATER_FORMAT",
-    "POLYNOMIAL_FORMAT",
     "THRUST_MAP_FORMAT",
     "ImportedTable",
-    "RegressionPolynomial",
     "TabulatedModel",
     "ThrustMap",
+    "default_thrust_range",
     "export",
     "export_beta_table",
     "export_c",
@@ -64,9 +45,7 @@ __all__ = [
     "read_beta_table",
     "read_fourier_table",
     "read_open_water_table",
-    "read_polynomial",
     "read_thrust_map",
-    "write_polynomial",
 ]
 
 _WRITERS = {

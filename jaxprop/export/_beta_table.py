@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._io import atomic_write_text, dumps_strict
+from .._core import atomic_write_text, dumps_strict
 from ._common import (
     CONVENTION,
     check_choice,

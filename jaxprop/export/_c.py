@@ -23,12 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM, check_handedness, rotation_sign
-from .._io import atomic_write_text
-from ..bollard import AsymmetricScaledModel
-from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
-from ..harmonic import HarmonicModel
+from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, atomic_write_text, check_handedness, rotation_sign
+from ..models import AsymmetricScaledModel, CoefficientModel, FourierModel, HarmonicModel, HModel, LModel, ScaledModel
 from ._common import check_identifier, check_number, check_target, model_summary, resolve_target
+from ._fourier_table import fourier_coefficients
 
 #: Model kinds the C generator supports (a `ScaledModel` of any of them too).
 SUPPORTED = (LModel, HModel, HarmonicModel, FourierModel)
@@ -49,8 +47,6 @@ def _unwrap(model: CoefficientModel) -> tuple[CoefficientModel, list[tuple[float
     if isinstance(model, AsymmetricScaledModel):
         # Its factors vary with beta: written as the Fourier series it exactly is (one harmonic more than the inner
         # model's), if the inner model has one.
-        from ._fourier_table import fourier_coefficients
-
         a_t, b_t, a_q, b_q, exact = fourier_coefficients(model)
         if exact:
             model = FourierModel(a_t, b_t, a_q, b_q)
@@ -72,7 +68,7 @@ def _array(name: str, values: np.ndarray) -> str:
 
 
 def _split_table(order: int) -> list[int]:
-    """`p[k]`: harmonic k is the complex product of harmonics p and k - p (as `_coefficients_fourier._harmonics`)."""
+    """`p[k]`: harmonic k is the complex product of harmonics p and k - p (as `jaxprop.models.angle_harmonics`)."""
     out = [0, 0]
     for k in range(2, order + 1):
         out.append(k // 2 if k % 2 == 0 else 1 << (k.bit_length() - 1))

@@ -13,12 +13,12 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
-from ..bollard import AsymmetricScaledModel
-from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
-from ..harmonic import HarmonicModel
+from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM
+from ..fitting import Source
+from ..io import resolve
+from ..models import AsymmetricScaledModel, CoefficientModel, FourierModel, HarmonicModel, HModel, LModel, ScaledModel
 from ..propeller import Propeller
-from ..thruster import Thruster
+from ..sim import Thruster
 
 #: The coefficient conventions every exported table states in its metadata (docs/conventions.md).
 CONVENTION = {
@@ -52,8 +52,6 @@ def resolve_target(model_or_source: Any, scaling: str = "plain") -> Target:
         return Target(model_or_source.model, model_or_source, None, "Propeller")
     if isinstance(model_or_source, CoefficientModel):
         return Target(model_or_source, None, None, type(model_or_source).__name__)
-    from ..sources import Source, resolve
-
     if not isinstance(model_or_source, str | Source):
         raise ValueError(
             "model_or_source must be a CoefficientModel, Propeller, Thruster or a source name/path, got "

@@ -26,10 +26,10 @@ from pathlib import Path
 from typing import IO, Any
 from xml.sax.saxutils import escape
 
-from .._io import atomic_write
-from ..coefficients import CoefficientModel
+from .._core import atomic_write
+from ..models import CoefficientModel
 from ..propeller import Propeller
-from ..thruster import Thruster
+from ..sim import Thruster
 from ._c import _c, generate_c
 from ._common import check_identifier, check_number, check_target, model_summary, resolve_target
 

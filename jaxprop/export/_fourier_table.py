@@ -12,10 +12,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._io import atomic_write_text, dumps_strict
-from ..bollard import AsymmetricScaledModel
-from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
-from ..harmonic import HarmonicModel
+from .._core import atomic_write_text, dumps_strict
+from ..io import file_metadata, read_fourier_csv
+from ..models import AsymmetricScaledModel, CoefficientModel, FourierModel, HarmonicModel, HModel, LModel, ScaledModel
 from ._common import (
     CONVENTION,
     check_choice,
@@ -191,8 +190,6 @@ def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] 
         doc = _read_json_doc(path)
         meta = {k: v for k, v in doc.items() if not isinstance(v, list)}
     elif path.suffix.lower() == ".csv":
-        from ..data import file_metadata
-
         meta = dict(file_metadata(path))
     else:
         raise ValueError(f"{path}: a Fourier table must be a .csv or .json file")
@@ -203,8 +200,6 @@ def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] 
         raise ValueError(f"scaling={scaling!r} contradicts the metadata 'scaling: {stated}' of {path}")
     scaling = scaling or stated or "plain"
     if path.suffix.lower() == ".csv":
-        from ..data import read_fourier_csv
-
         model = read_fourier_csv(path, scaling=scaling)
     else:
         cols = {}

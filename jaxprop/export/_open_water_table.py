@@ -12,9 +12,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._conventions import BLADE_SPEED_FACTOR
-from .._io import atomic_write_text, dumps_strict
-from ..coefficients import CoefficientModel
+from .._core import BLADE_SPEED_FACTOR, atomic_write_text, dumps_strict
+from ..analysis import open_water_facts
+from ..models import CoefficientModel
 from ._common import (
     CONVENTION,
     check_choice,
@@ -82,8 +82,6 @@ def export_open_water(
     j_min = check_number("j_min", j_min, -100.0, 100.0)
     j_step = check_number("j_step", j_step, 0.0, 10.0, strict_low=True)
     if j_max is None:
-        from ..open_water import open_water_facts
-
         j0 = open_water_facts(model).j_zero_thrust
         j_max = math.ceil(1.1 * j0 / j_step) * j_step if math.isfinite(j0) and j0 > j_min else 1.5
     j_max = check_number("j_max", j_max, -100.0, 100.0)

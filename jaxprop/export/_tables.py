@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .._io import read_json
-from ..coefficients import CoefficientModel
+from .._core import read_json
+from ..io import read_table, table_column
+from ..models import CoefficientModel
 from ._common import check_choice, check_target, describe_model
 
 _MAX_JSON_BYTES = 64 * 2**20
@@ -99,9 +100,7 @@ class ImportedTable:
 
 def _read_csv_columns(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """The numeric columns and the metadata of a CSV in the format of docs/data-formats.md ("User files")."""
-    from ..data._files import _column, _read_table
-
-    table = _read_table(path)
+    table = read_table(path)
     meta: dict[str, Any] = dict(table.metadata)
     for key, value in list(meta.items()):
         if value.startswith(("{", "[")):
@@ -113,7 +112,7 @@ def _read_csv_columns(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]
     for name in table.header:
         if name.startswith("eta_0"):
             continue  # derived (and possibly infinite where K_Q = 0); recomputed from K_T, K_Q when needed
-        columns[name] = _column(table, name)
+        columns[name] = table_column(table, name)
     return columns, meta
 
 

@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..coefficients import CoefficientModel
+from ..models import CoefficientModel
 from ._common import check_choice, evaluate
 
 Array = jnp.ndarray

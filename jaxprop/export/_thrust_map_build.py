@@ -13,8 +13,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ..propeller import Propeller
-from ..thruster import Thruster
+from ..propeller import Propeller, check_invertible, shaft_speed
+from ..sim import Thruster, voltage_for_thrust
 from ._common import check_choice, check_number, resolve_target
 from ._thrust_map import ERROR_SUBDIVISIONS, _from_coordinate, bilinear, thrust_coordinate
 from ._thrust_map_error import interpolation_error
@@ -26,8 +26,6 @@ from ._thrust_map_error import interpolation_error
 
 @eqx.filter_jit
 def _thruster_setpoints(thruster: Thruster, thrust, v_a):
-    from ..inverse import voltage_for_thrust
-
     s = voltage_for_thrust(thruster, thrust, v_a)
     return s.shaft_speed, s.voltage, s.current
 
@@ -47,8 +45,6 @@ def _padded(values: np.ndarray) -> tuple[np.ndarray, int]:
 
 def _exact(propeller: Propeller, thruster: Thruster | None, thrust: np.ndarray, v_a: np.ndarray) -> dict[str, Any]:
     """The exact inverse at the points `(thrust, v_a)` (1-D): shaft speed, and voltage and current for a thruster."""
-    from ..inverse import check_invertible, shaft_speed
-
     # On the host first: a model that is not monotone is refused with the inverse's ValueError (naming the model and
     # the angle) before anything is compiled.
     check_invertible(propeller)

@@ -11,6 +11,8 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
+from .._core import BLADE_SPEED_FACTOR, rotation_sign
+from ..models import monotonicity_criterion
 from ..propeller import Propeller
 from ._thrust_map import _UNITS, _from_coordinate
 
@@ -37,9 +39,6 @@ def _steepness(propeller: Propeller, thrust: float, v_a: float, n: float) -> dic
     """Where the map is steep: the advance angle beta (deg), the section inflow speed r (m/s) and `g(beta)` at the
     point, with `dT/dn = 0.5 rho A 0.7 pi D r g(beta)` (in N s, signed by the handedness): small near the origin
     (r -> 0) and where the model's monotonicity margin g is small."""
-    from .._conventions import BLADE_SPEED_FACTOR, rotation_sign
-    from ..constraints import monotonicity_criterion
-
     x = rotation_sign(propeller.handedness) * BLADE_SPEED_FACTOR * float(propeller.diameter) * n
     beta = math.atan2(v_a, x)
     g = float(monotonicity_criterion(propeller.model, jnp.asarray(beta)))

@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._io import atomic_write_text, dumps_strict
+from .._core import atomic_write_text, dumps_strict
 from ._common import CONVENTION, check_choice, check_integer, check_target, describe_model, model_summary, precision
 from ._tables import _csv_text, _flat_meta, _format_of, _read_csv_columns, _read_json_doc
 from ._thrust_map import (

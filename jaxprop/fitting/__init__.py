@@ -12,43 +12,78 @@ The package's modules, in the one direction their imports run: `_parametrisation
 `_report` (typed metrics) -> `_result` (`FitResult`, files) -> `_api` (`fit`, `fit_batch`, `bootstrap`).
 """
 
-from ._api import (
-    POOR_FIT_RATIO as POOR_FIT_RATIO,
-    BootstrapResult as BootstrapResult,
-    bootstrap as bootstrap,
-    fit as fit,
-    fit_batch as fit_batch,
-)
-from ._config import FitConfig as FitConfig, Settings as Settings
-from ._objective import residuals as residuals
+from ._api import POOR_FIT_RATIO, BatchProblem, BootstrapResult, batch_problem, bootstrap, fit, fit_batch
+from ._config import FitConfig, Settings
+from ._data import OpenWaterTable, Samples, ThrusterData
+from ._objective import residuals
 from ._parametrisation import (
-    HarmonicParametrisation as HarmonicParametrisation,
-    HParametrisation as HParametrisation,
-    LParametrisation as LParametrisation,
-    Parametrisation as Parametrisation,
-    parametrisation as parametrisation,
-    register as register,
-    registered as registered,
+    HarmonicParametrisation,
+    HParametrisation,
+    LParametrisation,
+    Parametrisation,
+    parametrisation,
+    register,
+    registered,
 )
 from ._report import (
-    FOUR_QUADRANT_BAR as FOUR_QUADRANT_BAR,
-    QUALITY_BAR as QUALITY_BAR,
-    ConstraintMargins as ConstraintMargins,
-    FitMetrics as FitMetrics,
-    FourQuadrantMetrics as FourQuadrantMetrics,
-    Identifiability as Identifiability,
-    QualityItem as QualityItem,
-    constraint_margins as constraint_margins,
-    four_quadrant_quality as four_quadrant_quality,
-    quality as quality,
+    FOUR_QUADRANT_BAR,
+    QUALITY_BAR,
+    ConstraintMargins,
+    FitMetrics,
+    FourQuadrantMetrics,
+    Identifiability,
+    QualityItem,
+    constraint_margins,
+    four_quadrant_quality,
+    quality,
 )
-from ._result import (
-    RESULT_FORMAT as RESULT_FORMAT,
-    BollardCorrection as BollardCorrection,
-    FitError as FitError,
-    FitResult as FitResult,
-    load_fit as load_fit,
-    write_fit as write_fit,
-)
-from ._solve import solve as solve, solve_batch as solve_batch
-from ._targets import FitData as FitData, Targets as Targets, fit_data as fit_data
+from ._result import RESULT_FORMAT, BollardCorrection, FitError, FitResult, load_fit, write_fit
+from ._solve import PENALTY_WEIGHTS, solve, solve_batch
+from ._source import Source
+from ._targets import FitData, Targets, fit_data
+
+__all__ = [
+    "FOUR_QUADRANT_BAR",
+    "PENALTY_WEIGHTS",
+    "POOR_FIT_RATIO",
+    "QUALITY_BAR",
+    "RESULT_FORMAT",
+    "BatchProblem",
+    "BollardCorrection",
+    "BootstrapResult",
+    "ConstraintMargins",
+    "FitConfig",
+    "FitData",
+    "FitError",
+    "FitMetrics",
+    "FitResult",
+    "FourQuadrantMetrics",
+    "HParametrisation",
+    "HarmonicParametrisation",
+    "Identifiability",
+    "LParametrisation",
+    "OpenWaterTable",
+    "Parametrisation",
+    "QualityItem",
+    "Samples",
+    "Settings",
+    "Source",
+    "Targets",
+    "ThrusterData",
+    "batch_problem",
+    "bootstrap",
+    "constraint_margins",
+    "fit",
+    "fit_batch",
+    "fit_data",
+    "four_quadrant_quality",
+    "load_fit",
+    "parametrisation",
+    "quality",
+    "register",
+    "registered",
+    "residuals",
+    "solve",
+    "solve_batch",
+    "write_fit",
+]

@@ -18,11 +18,13 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh
 
-from ..sharding import block, check_mesh, gather, gather_rows, pad_rows, put_rows, replicate
+from .._core import strict_json_value
+from ..analysis import OpenWaterFacts, block, check_mesh, gather, gather_rows, pad_rows, put_rows, replicate
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
 from ._parametrisation import lift_drag_of
 from ._report import (
+    ConstraintMargins,
     FitMetrics,
     Identifiability,
     constraint_failures,
@@ -64,18 +66,14 @@ def _validate_source(targets: Targets) -> None:
     """Data validation before a fit: a Fourier file with findings (e.g. the published 100 C_T* scaling read as
     plain coefficients) is refused with the findings, as `jaxprop data check` reports them. Bundled sets carry
     documented defects (docs/provenance.md) and are fitted as published."""
-    from .. import data as jdata
-
     src = targets.source
-    if src.kind != "fourier" or not src.text.lower().endswith(".csv"):
-        return
-    findings = jdata.validate(src.obj, src.metadata)
+    findings = src.findings
     if findings:
-        listed = "; ".join(str(f) for f in findings[:3])
+        listed = "; ".join(findings[:3])
         raise ValueError(
             f"{src.text}: the data fail validation ({len(findings)} finding(s): {listed}). If the file holds the "
             "published tables' 100 C_T* and -1000 C_Q*, give --scaling published (library: "
-            "jaxprop.data.read(path, scaling='published')); 'jaxprop data check' lists every finding"
+            "jaxprop.io.read(path, scaling='published')); 'jaxprop data check' lists every finding"
         )
 
 
@@ -209,9 +207,6 @@ def _finish(
     else:
         failures.append(f"the fitted parameters are not a valid model: {invalid}")
         nan = float("nan")
-        from ..open_water import OpenWaterFacts
-        from ._report import ConstraintMargins
-
         empty = OpenWaterFacts(*([nan] * 8))
         m = FitMetrics(nan, nan, nan, nan, empty, targets.facts, ConstraintMargins(nan, nan, nan, nan, nan), None,
                        **solver)  # fmt: skip
@@ -296,10 +291,50 @@ def fit_batch(
     """
     _require_x64("fit_batch")
     _check_on_failure(on_failure)
-    if len(sources) == 0:
-        raise ValueError("fit_batch: sources is empty")
     config = dataclasses.replace(config or FitConfig(), **overrides)
     start = time.perf_counter()
+    problem = batch_problem(sources, config, None if mesh is None or not sources else pad_rows(len(sources), mesh))
+    prepared, hosts, pick = problem.prepared, problem.hosts, problem.pick
+    run = _batch_runner(problem.data, problem.settings, mesh)
+    feasible = lambda b, z: _feasible(config, hosts[pick[b]], z)  # noqa: E731
+    stages = penalty_schedule(run, problem.starts, config.constrained, feasible,
+                              None if progress is None else lambda done, total: progress(min(done, len(sources)),
+                                                                                          len(sources)))  # fmt: skip
+    stages = stages[: len(sources)]
+    return [
+        _finish(stage, data, targets, config, host, start, on_failure, accept_poor)
+        for stage, (data, targets), host in zip(stages, prepared, hosts, strict=True)
+    ]
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchProblem:
+    """The stacked problem that `fit_batch` hands to the batched solver (`jaxprop.fitting.solve_batch`), one row
+    per data set, `rows >= len(sources)` (padding rows repeat the last data set; their results are dropped).
+
+    - `starts`: the solver's starting unknowns, shape `(rows, starts, parameters)` (padded with copies of the first
+      start where data sets have fewer).
+    - `data`: the `FitData` of every row stacked on a leading axis, each padded with zero-weight samples to the
+      largest data set; `settings`: their `Settings`, stacked likewise.
+    - `prepared`, `hosts`, `pick`: per data set, its `(FitData, Targets)`, its settings as host numbers, and the data
+      set behind each row.
+    """
+
+    starts: np.ndarray
+    data: FitData
+    settings: Settings
+    prepared: list[tuple[FitData, Targets]]
+    hosts: list[Any]
+    pick: list[int]
+
+
+def batch_problem(sources: Sequence[Any], config: FitConfig | None = None, rows: int | None = None) -> BatchProblem:
+    """The stacked problem of `fit_batch(sources, config)` (see `BatchProblem`), with `rows` rows (at least one per
+    source; more rows repeat the last source, as a device mesh needs). The sources are checked as `fit` checks
+    them. For benchmarks and for callers that drive `solve_batch` themselves."""
+    if len(sources) == 0:
+        raise ValueError("fit_batch: sources is empty")
+    config = config or FitConfig()
     prepared = [fit_data(source, config) for source in sources]
     for _, targets in prepared:
         _validate_source(targets)
@@ -312,19 +347,11 @@ def fit_batch(
     n_j = max(int(d.j.shape[0]) for d, _ in prepared)
     padded = [d.pad(n_beta, n_j) for d, _ in prepared]
     hosts = [_host(s) for s in settings]
-    rows = len(sources) if mesh is None else pad_rows(len(sources), mesh)
+    rows = max(len(sources), rows or 0)
     # Padding rows repeat the last problem (their results are dropped).
     pick = [min(i, len(sources) - 1) for i in range(rows)]
-    run = _batch_runner(_stack([padded[i] for i in pick]), _stack([settings[i] for i in pick]), mesh)
-    z0 = z0[pick]
-    stages = penalty_schedule(run, z0, config.constrained, lambda b, z: _feasible(config, hosts[pick[b]], z),
-                              None if progress is None else lambda done, total: progress(min(done, len(sources)),
-                                                                                          len(sources)))  # fmt: skip
-    stages = stages[: len(sources)]
-    return [
-        _finish(stage, data, targets, config, host, start, on_failure, accept_poor)
-        for stage, (data, targets), host in zip(stages, prepared, hosts, strict=True)
-    ]
+    return BatchProblem(z0[pick], _stack([padded[i] for i in pick]), _stack([settings[i] for i in pick]), prepared,
+                        hosts, pick)  # fmt: skip
 
 
 def _batch_runner(batch: FitData, batch_settings: Settings, mesh: Mesh | None):
@@ -366,8 +393,6 @@ class BootstrapResult:
     percentiles: dict[str, tuple[float, float]]
 
     def to_json(self) -> dict[str, Any]:
-        from .._io import strict_json_value
-
         return strict_json_value(
             {
                 "fit": self.fit.to_json(),

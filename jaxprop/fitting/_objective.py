@@ -9,11 +9,10 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from .._conventions import TORQUE_ARM
-from ..coefficients import CoefficientModel
-from ..constraints import monotonicity_criterion
-from ..open_water import open_water
-from ._config import Settings
+from .._core import TORQUE_ARM
+from ..analysis import open_water
+from ..models import CoefficientModel, monotonicity_criterion
+from ._config import FitConfig, Settings
 from ._targets import FitData
 
 __all__ = ["PENALTY_GRID", "PENALTY_MARGIN", "residual_vector", "residuals"]
@@ -61,8 +60,6 @@ def residuals(params: dict[str, Any] | Any, data: FitData, config: Any = None) -
     without constraint penalties: the function that a plain least-squares solver (e.g. scipy's) would minimise.
     The pitch angle comes from `params`, `config.fixed` or `config.pitch_angle`, in that order."""
     import dataclasses
-
-    from ._config import FitConfig
 
     config = config or FitConfig()
     if not isinstance(params, dict):

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..coefficients import CoefficientModel, HModel, LModel, thrust_torque_to_lift_drag
+from ..models import CoefficientModel, HarmonicModel, HModel, LModel, thrust_torque_to_lift_drag
 
 __all__ = [
     "HARMONIC_ORDERS",
@@ -212,15 +212,11 @@ class HarmonicParametrisation(Parametrisation):
                 jnp.stack([zero, *(params[f"zi{i}"] for i in k if i)]))  # fmt: skip
 
     def build(self, params):
-        from ..harmonic import HarmonicModel
-
         return HarmonicModel(*self._arrays(params), params["pitch_angle"])
 
     def starts(self, source_model, lift_drag, phi):
         # The L-model's starting points, each written exactly as a harmonic model (the L-model is the member with
         # harmonics 0 and 2 only); for a source model over the whole circle, also its projection (`_spectral`).
-        from ..harmonic import HarmonicModel
-
         out = [] if source_model is None else [self._spectral(source_model, phi)]
         for start in LParametrisation().starts(source_model, lift_drag, phi):
             h = HarmonicModel.from_lmodel(LModel(**start, pitch_angle=phi), order=max(self.order, 2))

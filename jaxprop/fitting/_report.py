@@ -12,11 +12,10 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from .._io import strict_json_value
-from ..coefficients import CoefficientModel
-from ..constraints import monotonicity, passivity
-from ..data import Samples
-from ..open_water import OpenWaterFacts, OpenWaterPolynomial, open_water_facts
+from .._core import strict_json_value
+from ..analysis import OpenWaterFacts, OpenWaterPolynomial, open_water_facts
+from ..models import CoefficientModel, monotonicity, passivity
+from ._data import Samples
 from ._parametrisation import Parametrisation
 from ._targets import FitData
 

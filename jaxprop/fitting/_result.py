@@ -9,8 +9,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._io import atomic_write_text, dumps_strict, read_json
-from ..coefficients import CoefficientModel, ScaledModel
+from .._core import atomic_write_text, dumps_strict, read_json
+from ..models import CoefficientModel, ScaledModel
 from ..propeller import bollard_correction
 from ._config import FitConfig
 from ._parametrisation import parametrisation, registered

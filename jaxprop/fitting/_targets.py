@@ -15,13 +15,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
-from ..coefficients import CoefficientModel
-from ..data import Samples
-from ..kinematics import pitch_angle_from_ratio
-from ..open_water import OpenWaterFacts, OpenWaterPolynomial, coefficient_scale, open_water, open_water_facts
-from ..sources import Source, resolve
+from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, pitch_angle_from_ratio
+from ..analysis import OpenWaterFacts, OpenWaterPolynomial, coefficient_scale, open_water, open_water_facts
+from ..models import CoefficientModel
 from ._config import FitConfig
+from ._data import Samples
+from ._source import Source
 
 __all__ = ["FitData", "Targets", "fit_data"]
 
@@ -126,7 +125,7 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
     The residual points and their weights follow `config.residual_windows`, `config.quadrant_weights` and
     `config.residual_anchors`."""
     config = config or FitConfig()
-    src = resolve(source)
+    src = Source.of(source)
     obj = src.obj
     windows = config.residual_windows
     anchors = config.residual_anchors

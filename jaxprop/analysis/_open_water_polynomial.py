@@ -1,0 +1,160 @@
+"""The first-quadrant regression polynomials of `jaxprop.open_water`: K_T(J) and K_Q(J) of the Wageningen B-series
+and the Kaplan Ka 4-70 in nozzle No. 19A (`BSeriesPolynomial`, `KaNozzlePolynomial`), refused outside their ranges
+(`OpenWaterRangeError`) unless asked to extrapolate."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jax.typing import ArrayLike
+
+from .._core import angle_from_advance_ratio, bundled_json, concrete_value, safe_ratio
+from ._open_water_curves import coefficient_scale
+
+Array = jnp.ndarray
+
+# ---------------------------------------------------------------------------------------------------------------
+# First-quadrant regression polynomials
+# ---------------------------------------------------------------------------------------------------------------
+
+
+class OpenWaterRangeError(ValueError):
+    """An argument lies outside the range in which an open-water regression is valid."""
+
+
+def check_regression_range(what: str, name: str, value: float, low: float, high: float, extrapolate: bool) -> None:
+    if not extrapolate and not (low <= value <= high):
+        raise OpenWaterRangeError(
+            f"{what}: {name} = {value} is outside the regression's range [{low}, {high}]; "
+            "pass extrapolate=True to evaluate anyway"
+        )
+
+
+def first_positive_root(coefficients: np.ndarray, upper: float = 3.0) -> float:
+    """Smallest real root in (0, upper] of the polynomial with ascending coefficients; nan if none."""
+    roots = np.roots(coefficients[::-1])
+    real = np.sort(roots[(np.abs(roots.imag) < 1e-9) & (roots.real > 0) & (roots.real <= upper)].real)
+    return float(real[0]) if real.size else float("nan")
+
+
+class OpenWaterPolynomial(eqx.Module):
+    """Shared part: K_T(J), K_Q(J) as polynomials in J (ascending coefficients), valid on 0 <= J <= J(K_T = 0)."""
+
+    # Ascending coefficients in J, as tuples: static (hashable) configuration, not traced leaves.
+    kt_poly: tuple[float, ...] = eqx.field(static=True)
+    kq_poly: tuple[float, ...] = eqx.field(static=True)
+    j_max: float = eqx.field(static=True)
+    extrapolate: bool = eqx.field(static=True)
+
+    def _check_j(self, J: ArrayLike) -> None:
+        value = concrete_value(J)
+        if value is None or self.extrapolate:
+            return
+        if value.size and (value.min() < 0 or value.max() > self.j_max * (1 + 1e-12)):
+            raise OpenWaterRangeError(
+                f"{type(self).__name__}: J must lie in [0, {self.j_max:.4f}] (zero thrust), got "
+                f"[{value.min():.4f}, {value.max():.4f}]; pass extrapolate=True to evaluate anyway"
+            )
+
+    @staticmethod
+    def _poly(coefficients: tuple[float, ...], J: Array) -> Array:
+        return jnp.polyval(jnp.asarray(coefficients[::-1], dtype=J.dtype), J)
+
+    def open_water(self, J: ArrayLike) -> tuple[Array, Array, Array]:
+        """`(K_T, K_Q, eta_0)` at advance ratios J in the valid range [0, J(K_T = 0)]."""
+        self._check_j(J)
+        return self._evaluate(J)
+
+    def _evaluate(self, J: ArrayLike) -> tuple[Array, Array, Array]:
+        J = jnp.asarray(J, dtype=float)
+        k_t = self._poly(self.kt_poly, J)
+        k_q = self._poly(self.kq_poly, J)
+        return k_t, k_q, safe_ratio(J * k_t, 2.0 * jnp.pi * k_q)
+
+    @property
+    def zero_thrust_advance_ratio(self) -> float:
+        """J at which K_T = 0 (the end of the valid range)."""
+        return self.j_max
+
+    def samples(self, num: int = 60, j_max: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Four-quadrant samples `(beta, C_T, C_Q)` over `0 <= J <= j_max` (default: zero thrust), for fitting.
+
+        `beta = atan(J / 0.7 pi)` in radians and `C = K / ((pi/8)(J^2 + 0.49 pi^2))`.
+        """
+        upper = self.j_max if j_max is None else float(j_max)
+        J = np.linspace(0.0, upper, int(num))
+        k_t, k_q, _ = (np.asarray(x) for x in self.open_water(J))
+        scale = np.asarray(coefficient_scale(J))
+        return np.asarray(angle_from_advance_ratio(J)), k_t / scale, k_q / scale
+
+
+class BSeriesPolynomial(OpenWaterPolynomial):
+    """Wageningen B-series open-water polynomials of Oosterveld & van Oossanen (1975), Rn = 2e6.
+
+    `K = sum C J^s (P/D)^t (A_E/A_0)^u Z^v` with 39 terms for K_T and 47 for K_Q. Valid for 0.5 <= P/D <= 1.4,
+    0.30 <= A_E/A_0 <= 1.05, 2 <= Z <= 7 and 0 <= J <= J(K_T = 0); outside, a `OpenWaterRangeError` is raised unless
+    `extrapolate=True`.
+
+    **Arguments:** `pitch_ratio` P/D, `area_ratio` A_E/A_0, `blades` Z, `extrapolate` (default False).
+    """
+
+    pitch_ratio: float = eqx.field(static=True)
+    area_ratio: float = eqx.field(static=True)
+    blades: int = eqx.field(static=True)
+
+    def __init__(self, pitch_ratio: float, area_ratio: float, blades: int, extrapolate: bool = False):
+        doc = bundled_json("openwater", "wageningen-b-1975.json")
+        limits = doc["validity"]
+        for name, value in (("pitch_ratio", pitch_ratio), ("area_ratio", area_ratio), ("blades", blades)):
+            if not np.isfinite(value):
+                raise ValueError(f"BSeriesPolynomial: {name} must be finite, got {value}")
+            check_regression_range("BSeriesPolynomial", name, float(value), *limits[name], extrapolate)
+        self.pitch_ratio = float(pitch_ratio)
+        self.area_ratio = float(area_ratio)
+        self.blades = int(blades)
+        self.extrapolate = bool(extrapolate)
+        polys = []
+        for quantity in ("K_T", "K_Q"):
+            poly = np.zeros(4)
+            for c, s, t, u, v in doc[quantity]:
+                poly[int(s)] += c * pitch_ratio**t * area_ratio**u * blades**v
+            polys.append(poly)
+        self.kt_poly, self.kq_poly = (tuple(p.tolist()) for p in polys)
+        self.j_max = first_positive_root(polys[0])
+
+
+class KaNozzlePolynomial(OpenWaterPolynomial):
+    """Kaplan Ka 4-70 propeller in nozzle No. 19A, open-water polynomials of Oosterveld (1970).
+
+    `K = sum coef (P/D)^x J^y` for the total thrust K_T (propeller + nozzle), the nozzle thrust K_Tn and the torque
+    K_Q. Valid for 0.6 <= P/D <= 1.4 and 0 <= J <= J(K_T = 0) (else `OpenWaterRangeError`, unless
+    `extrapolate=True`). The nearest data here to the seed paper's ducted thruster is P/D 1.4.
+    """
+
+    pitch_ratio: float = eqx.field(static=True)
+    ktn_poly: tuple[float, ...] = eqx.field(static=True)
+
+    def __init__(self, pitch_ratio: float, extrapolate: bool = False):
+        doc = bundled_json("openwater", "ka4-70-19a-1970.json")
+        if not np.isfinite(pitch_ratio):
+            raise ValueError(f"KaNozzlePolynomial: pitch_ratio must be finite, got {pitch_ratio}")
+        check_regression_range(
+            "KaNozzlePolynomial", "pitch_ratio", float(pitch_ratio), *doc["validity"]["pitch_ratio"], extrapolate
+        )
+        self.pitch_ratio = float(pitch_ratio)
+        self.extrapolate = bool(extrapolate)
+        polys = []
+        for quantity in ("K_T", "K_Q", "K_Tn"):
+            poly = np.zeros(1 + max(int(y) for _, _, y in doc[quantity]))
+            for c, x, y in doc[quantity]:
+                poly[int(y)] += c * pitch_ratio**x
+            polys.append(poly)
+        self.kt_poly, self.kq_poly, self.ktn_poly = (tuple(p.tolist()) for p in polys)
+        self.j_max = first_positive_root(polys[0])
+
+    def nozzle_thrust(self, J: ArrayLike) -> Array:
+        """Nozzle thrust coefficient K_Tn(J) (part of the total K_T)."""
+        self._check_j(J)
+        J = jnp.asarray(J, dtype=float)
+        return self._poly(self.ktn_poly, J)

@@ -1,0 +1,104 @@
+"""The `jaxprop export` command: parser (`add_arguments`) and runner (`run`), wired into jaxprop/cli.py.
+
+    jaxprop export SOURCE --format {beta-table,open-water,fourier,c,fmu,thrust-map} --out PATH [options]
+
+Errors are ValueErrors (bad input) or OSErrors (a missing compiler or FMI headers, a directory as --out), which the
+`jaxprop` command prints as one line with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+FORMATS = ("beta-table", "open-water", "fourier", "c", "fmu", "thrust-map")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `jaxprop export` to `parser` (a sub-parser)."""
+    parser.add_argument("source", help="a bundled name, NAME:H, NAME:openwater, paper, a fit result .json, a Fourier "
+                        ".csv (docs/data-formats.md, 'Sources')")  # fmt: skip
+    parser.add_argument("--format", required=True, choices=FORMATS, help="what to write (docs/export.md)")
+    parser.add_argument("--out", required=True, help="output file: .csv/.json (tables), .c (C; the .h beside it), .fmu")
+    parser.add_argument("--scaling", choices=["plain", "published"], default="plain",
+                        help="fourier: the coefficients' scaling ('published': 100 C_T* and -1000 C_Q*)")  # fmt: skip
+    parser.add_argument("--source-scaling", choices=["plain", "published"], default="plain",
+                        help="for a Fourier CSV source: the scaling it is written in")  # fmt: skip
+    parser.add_argument("--step", type=float, default=1.0, metavar="DEG", help="beta-table: step in degrees (1)")
+    parser.add_argument("--order", type=int, help="fourier: highest harmonic K (default: the model's, else 30)")
+    parser.add_argument("--j-min", type=float, default=0.0, help="open-water: first J (0)")
+    parser.add_argument("--j-max", type=float, help="open-water: last J (default 1.1 times the zero-thrust J)")
+    parser.add_argument("--j-step", type=float, default=0.01, help="open-water: J step (0.01)")
+    parser.add_argument("--thruster", choices=["t200"], help="c: the propeller of this thruster preset (fmu, "
+                        "thrust-map: the default)")  # fmt: skip
+    parser.add_argument("--diameter", type=float, help="c: propeller diameter in m (unless --thruster); thrust-map: a "
+                        "bare propeller of this diameter instead of the T200 preset")  # fmt: skip
+    parser.add_argument("--rho", type=float, help="c, thrust-map: water density in kg/m^3 (default 1025; the T200 "
+                        "preset: 1000)")  # fmt: skip
+    parser.add_argument("--handedness", choices=["right", "left"], help="c, fmu, thrust-map: handedness (default "
+                        "right)")  # fmt: skip
+    parser.add_argument("--prefix", help="c: the C identifier starting every public name (default: the file stem)")
+    parser.add_argument("--max-step", type=float, default=1e-4, help="fmu: largest RK4 substep in s (1e-4)")
+    parser.add_argument("--fmi-headers", help="fmu: folder with the FMI 2.0 headers (default: the installed FMPy's)")
+    parser.add_argument("--thrust-min", type=float, metavar="N", help="thrust-map: lowest thrust in N (with "
+                        "--thrust-max; default -+ the thruster's bollard thrust at its max voltage)")  # fmt: skip
+    parser.add_argument("--thrust-max", type=float, metavar="N", help="thrust-map: highest thrust in N")
+    parser.add_argument("--thrust-count", type=int, default=41, help="thrust-map: thrust nodes (41)")
+    parser.add_argument("--thrust-axis", choices=["linear", "sqrt"], default="linear",
+                        help="thrust-map: nodes uniform in T, or in sign(T) sqrt|T| (finer at T = 0)")  # fmt: skip
+    parser.add_argument("--v-a-min", type=float, default=-2.0, metavar="M_S", help="thrust-map: lowest v_a in m/s (-2)")
+    parser.add_argument("--v-a-max", type=float, default=2.0, metavar="M_S", help="thrust-map: highest v_a in m/s (2)")
+    parser.add_argument("--v-a-count", type=int, default=21, help="thrust-map: advance-speed nodes (21)")
+
+
+def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    source: Any = args.source
+    fmt = args.format
+    if fmt == "beta-table":
+        return source, {"step_deg": args.step, "scaling": args.source_scaling}
+    if fmt == "open-water":
+        return source, {"j_min": args.j_min, "j_max": args.j_max, "j_step": args.j_step,
+                        "scaling": args.source_scaling}  # fmt: skip
+    if fmt == "fourier":
+        return source, {"order": args.order, "scaling": args.scaling, "source_scaling": args.source_scaling}
+    if fmt == "c":
+        options: dict[str, Any] = {"prefix": args.prefix, "scaling": args.source_scaling}
+        if args.thruster:
+            from ..io import resolve
+            from ..sim import Thruster
+
+            if args.diameter is not None or args.rho is not None:
+                raise ValueError("--diameter/--rho: --thruster t200 sets them; leave them out")
+            model = resolve(source, scaling=args.source_scaling).model("export")
+            return Thruster.t200(model, handedness=args.handedness or "right"), {"prefix": args.prefix}
+        options.update(diameter=args.diameter, rho=args.rho, handedness=args.handedness)
+        if args.diameter is None:
+            raise ValueError("--diameter: give the propeller diameter in m, or --thruster t200")
+        return source, options
+    if fmt == "thrust-map":
+        return source, _thrust_map_options(args)
+    return source, {"max_step": args.max_step, "handedness": args.handedness or "right",
+                    "scaling": args.source_scaling, "fmi_headers": args.fmi_headers}  # fmt: skip
+
+
+def _thrust_map_options(args: argparse.Namespace) -> dict[str, Any]:
+    if (args.thrust_min is None) != (args.thrust_max is None):
+        raise ValueError("--thrust-min/--thrust-max: give both (N), or neither for the thruster's default range")
+    if args.thruster and args.diameter is not None:
+        raise ValueError("--diameter: --thruster t200 sets it; leave one of them out")
+    thrust_range = None if args.thrust_min is None else (args.thrust_min, args.thrust_max)
+    return {"thrust_range": thrust_range, "v_a_range": (args.v_a_min, args.v_a_max), "thrust_count": args.thrust_count,
+            "v_a_count": args.v_a_count, "thrust_axis": args.thrust_axis, "scaling": args.source_scaling,
+            "diameter": args.diameter, "rho": args.rho, "handedness": args.handedness}  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run `jaxprop export`: write the file and print its path. Returns the exit status (0)."""
+    from ..export import export
+
+    source, options = _options(args)
+    path = export(source, args.format, args.out, **options)
+    print(f"wrote {path}")
+    if args.format == "c":
+        print(f"wrote {path.with_suffix('.h')}")
+    return 0

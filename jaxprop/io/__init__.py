@@ -1,0 +1,94 @@
+"""Bundled published propeller data, user data files, and their validation.
+
+Bundled four-quadrant sets (the 13 Wageningen B-series Fourier series of Roddy, Hess & Faller 2006, from the MARIN
+tests of van Lammeren et al. 1969) have readable names `b<Z>-<100 A_E/A_0>-pd<P/D>`, e.g. `b4-70-pd1.4`.
+`catalogue()` lists every fittable bundled source: those sets, `NAME:corrected` where a set has a documented
+correction, and the Ka 4-70 / nozzle 19A polynomial at P/D 1.4 (`ka4-70-19a-pd1.4`).
+
+User files are CSV (comma separated fields, '.' decimals, one header line). Lines starting with `#` are comments; a
+comment of the form `# key: value` before the header is metadata (e.g. `# diameter: 0.076`). The four kinds, told
+apart by their columns (see docs/data-formats.md and the examples in data/examples/):
+
+* Fourier coefficients: `k, A_T, B_T, A_Q, B_Q` (`read_fourier_csv`), harmonics k = 0..K with K <= `MAX_HARMONIC`;
+* four-quadrant samples: `beta_deg, C_T, C_Q` (`read_samples_csv`);
+* open-water table: `J, K_T, K_Q` (`read_open_water_csv`);
+* measured thruster data: `n, v_a, T` and optionally `Q`, with metadata `diameter` (m) and `rho` (kg/m^3)
+  (`read_thruster_csv`).
+
+Inputs are strict. A file must be a regular file (symlinks to one are followed; devices, pipes and directories are
+refused) of at most `MAX_FILE_BYTES` (64 MiB), UTF-8. Numbers are ASCII decimals (`-1.5`, `2e-3`; not `1_000`,
+not digits of other scripts, not `0,5`); every value finite. Metadata values named in `METADATA_LIMITS` must lie in
+their plausible range. Every error is one line naming the file and, where it applies, the line and the column.
+"""
+
+from .._core import atomic_write, atomic_write_text, dumps_strict, read_json
+from ._bench import read_bench_csv
+from ._common import MAX_FILE_BYTES, MAX_HARMONIC, METADATA_LIMITS, DataDefectWarning, DataFileError
+from ._files import (
+    file_kind,
+    file_metadata,
+    read,
+    read_fourier_csv,
+    read_open_water_csv,
+    read_samples_csv,
+    read_table,
+    read_thruster_csv,
+    table_column,
+)
+from ._polynomial import POLYNOMIAL_FORMAT, RegressionPolynomial, read_polynomial, write_polynomial
+from ._registry import (
+    CatalogueEntry,
+    catalogue,
+    checksum,
+    checksum_of_columns,
+    defect_description,
+    entry,
+    example_path,
+    info,
+    load,
+    names,
+    nearest_reference,
+)
+from ._sources import GRAMMAR, resolve
+from ._validation import Finding, validate
+
+__all__ = [
+    "GRAMMAR",
+    "MAX_FILE_BYTES",
+    "MAX_HARMONIC",
+    "METADATA_LIMITS",
+    "POLYNOMIAL_FORMAT",
+    "CatalogueEntry",
+    "DataDefectWarning",
+    "DataFileError",
+    "Finding",
+    "RegressionPolynomial",
+    "atomic_write",
+    "atomic_write_text",
+    "catalogue",
+    "checksum",
+    "checksum_of_columns",
+    "defect_description",
+    "dumps_strict",
+    "entry",
+    "example_path",
+    "file_kind",
+    "file_metadata",
+    "info",
+    "load",
+    "names",
+    "nearest_reference",
+    "read",
+    "read_bench_csv",
+    "read_fourier_csv",
+    "read_json",
+    "read_open_water_csv",
+    "read_polynomial",
+    "read_samples_csv",
+    "read_table",
+    "read_thruster_csv",
+    "resolve",
+    "table_column",
+    "validate",
+    "write_polynomial",
+]

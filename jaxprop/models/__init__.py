@@ -1,0 +1,49 @@
+"""Coefficient models C_T(beta), C_Q(beta): the base class and lift/drag frame rotation, the Fourier (O-) model,
+Healey's H-model, the L-model, the harmonic lift/drag model, scaled and asymmetric variants, the constraints every
+fit checks (monotone thrust in n, passivity), and the B-series L-model atlas. Angles in radians, conventions in
+docs/conventions.md.
+"""
+
+from ._asymmetric import AsymmetricScaledModel
+from ._base import (
+    CoefficientModel,
+    lift_drag_coefficients,
+    lift_drag_to_thrust_torque,
+    lift_drag_to_thrust_torque_cs,
+    thrust_torque_to_lift_drag,
+    thrust_torque_to_lift_drag_cs,
+    value_hash,
+)
+from ._bseries import DEGREE, BSeriesAtlas, bseries_atlas, bseries_lmodel
+from ._constraints import MonotonicityReport, PassivityReport, monotonicity, monotonicity_criterion, passivity
+from ._fourier import FourierModel, angle_harmonics, fourier_series
+from ._harmonic import HarmonicModel
+from ._scaled import ScaledModel
+from ._sinusoidal import HModel, LModel
+
+__all__ = [
+    "DEGREE",
+    "AsymmetricScaledModel",
+    "BSeriesAtlas",
+    "CoefficientModel",
+    "FourierModel",
+    "HModel",
+    "HarmonicModel",
+    "LModel",
+    "MonotonicityReport",
+    "PassivityReport",
+    "ScaledModel",
+    "angle_harmonics",
+    "bseries_atlas",
+    "bseries_lmodel",
+    "fourier_series",
+    "lift_drag_coefficients",
+    "lift_drag_to_thrust_torque",
+    "lift_drag_to_thrust_torque_cs",
+    "monotonicity",
+    "monotonicity_criterion",
+    "passivity",
+    "thrust_torque_to_lift_drag",
+    "thrust_torque_to_lift_drag_cs",
+    "value_hash",
+]

@@ -1,0 +1,186 @@
+"""Model-level constraint checks shared by fitting and `jaxprop check`: monotonicity in n and passivity.
+
+* Monotonicity in shaft speed, by an exact one-dimensional criterion: at fixed v_a,
+  `dT/dn = 0.5 rho A (0.7 pi D) r g(beta)` with `g = 2 C_T cos(beta) - C_T'(beta) sin(beta)`, so T increases with n
+  for every v_a iff `g >= 0` for all beta (likewise Q with C_Q).
+* Passivity: `T v_a - Q omega = -0.5 rho A r^3 c_D(beta)` (docs/conventions.md, power balance), so the propeller is
+  passive everywhere iff the minimum of c_D over all angles is >= 0.
+
+Both are properties of the coefficient model alone (no diameter, density or envelope). The reports are frozen
+dataclasses; a verdict is True only when its evidence is a finite number that satisfies the constraint (a NaN or
+infinite margin is never "monotone" or "passive").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._base import CoefficientModel, thrust_torque_to_lift_drag
+from ._sinusoidal import HModel, LModel
+
+__all__ = [
+    "MonotonicityReport",
+    "PassivityReport",
+    "monotonicity",
+    "monotonicity_criterion",
+    "passivity",
+]
+
+DEFAULT_SAMPLES = 14400  # 0.025 deg
+
+
+def _nonnegative(value: float) -> bool:
+    """`value >= 0` for a finite value; False for NaN and +-inf (no evidence)."""
+    return bool(math.isfinite(value) and value >= 0)
+
+
+def _wrap_deg(angle: float) -> float:
+    """An angle in radians as degrees in [-180, 180)."""
+    return float(np.rad2deg(np.mod(angle + np.pi, 2 * np.pi) - np.pi))
+
+
+def _check_samples(samples: int) -> int:
+    if isinstance(samples, bool) or not isinstance(samples, int | np.integer) or samples < 16:
+        raise ValueError(f"samples must be a whole number >= 16, got {samples!r}")
+    return int(samples)
+
+
+def monotonicity_criterion(model: CoefficientModel, beta: jax.Array, index: int = 0) -> jax.Array:
+    """`g(beta) = 2 C cos(beta) - C'(beta) sin(beta)` (dimensionless) with C = C_T (index 0) or C_Q (index 1) and
+    beta in radians: the sign of dT/dn (dQ/dn) at fixed v_a at advance angle beta."""
+    value, slope = jax.jvp(lambda b: model.coefficients(b)[index], (beta,), (jnp.ones_like(beta),))
+    return 2.0 * value * jnp.cos(beta) - slope * jnp.sin(beta)
+
+
+@eqx.filter_jit
+def _criterion_derivatives(model: CoefficientModel, beta: jax.Array, index: int):
+    def g(b):
+        return monotonicity_criterion(model, b, index)
+
+    dg = jax.grad(g)
+    return g(beta), dg(beta), jax.grad(dg)(beta)
+
+
+@eqx.filter_jit
+def _curves(model: CoefficientModel, beta: jax.Array):
+    c_t, c_q = model.coefficients(beta)
+    c_d = thrust_torque_to_lift_drag(c_t, c_q, beta)[1]
+    return monotonicity_criterion(model, beta, 0), monotonicity_criterion(model, beta, 1), c_d
+
+
+def _refine_minimum(model: CoefficientModel, index: int, beta0: float, g0: float, step: float) -> tuple[float, float]:
+    """Local minimum of g near beta0 by Newton steps on g' = 0; keeps the grid value if Newton wanders off."""
+    b, best_b, best_g = beta0, beta0, g0
+    for _ in range(8):
+        value, d1, d2 = (float(x) for x in _criterion_derivatives(model, jnp.asarray(b), index))
+        if value < best_g:
+            best_b, best_g = b, value
+        if not (d2 > 0) or abs(d1) < 1e-15:
+            break
+        b = b - d1 / d2
+        if abs(b - beta0) > 2 * step:
+            break
+    return best_b, best_g
+
+
+def _argmin(values: np.ndarray) -> int:
+    """Index of the minimum, or of the first NaN if there is one (a NaN must not hide behind a finite minimum)."""
+    bad = np.flatnonzero(np.isnan(values))
+    return int(bad[0]) if bad.size else int(np.argmin(values))
+
+
+@dataclasses.dataclass(frozen=True)
+class MonotonicityReport:
+    """Monotonicity of thrust and torque in shaft speed n at fixed v_a, over all advance angles.
+
+    Fields:
+        thrust_margin: min over beta of `g_T(beta) = 2 C_T cos(beta) - C_T'(beta) sin(beta)` (dimensionless);
+            NaN if the model gives NaN somewhere.
+        thrust_worst_beta_deg: the advance angle of that minimum, degrees in [-180, 180).
+        monotone_thrust: True iff `thrust_margin` is finite and >= 0 (T non-decreasing in n for every v_a).
+        torque_margin, torque_worst_beta_deg, monotone_torque: the same for C_Q (Q non-decreasing in n).
+    """
+
+    thrust_margin: float
+    thrust_worst_beta_deg: float
+    monotone_thrust: bool
+    torque_margin: float
+    torque_worst_beta_deg: float
+    monotone_torque: bool
+
+    def to_json(self) -> dict[str, Any]:
+        """The fields as a dict (floats may be NaN: write it with `jaxprop._io.dumps_strict`)."""
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class PassivityReport:
+    """Passivity (`T v_a - Q omega <= 0` everywhere) from the minimum of the drag coefficient over all angles.
+
+    Fields:
+        min_drag_coefficient: min over beta of c_D (dimensionless); exact for the L-model (c_Dmin) and the H-model
+            (0 at alpha = 0), sampled (`samples` angles) otherwise; NaN if the model gives NaN somewhere.
+        min_drag_beta_deg: the advance angle of that minimum, degrees in [-180, 180).
+        min_drag_alpha_deg: the angle of attack there, `alpha = phi - beta` in degrees, for models with a pitch angle
+            phi (H, L); None otherwise.
+        passive: True iff `min_drag_coefficient` is finite and >= 0.
+    """
+
+    min_drag_coefficient: float
+    min_drag_beta_deg: float
+    min_drag_alpha_deg: float | None
+    passive: bool
+
+    def to_json(self) -> dict[str, Any]:
+        """The fields as a dict (floats may be NaN: write it with `jaxprop._io.dumps_strict`)."""
+        return dataclasses.asdict(self)
+
+
+def monotonicity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> MonotonicityReport:
+    """Thrust and torque monotonicity in n by the exact criterion, over all beta: the minimum of g for thrust and
+    torque (refined by Newton steps from the best of `samples` equally spaced angles), where it occurs, and the
+    verdicts."""
+    samples = _check_samples(samples)
+    beta = jnp.linspace(-jnp.pi, jnp.pi, samples, endpoint=False)
+    beta_np = np.asarray(beta)
+    g_t, g_q, _ = (np.asarray(x) for x in _curves(model, beta))
+    out: dict[str, float | bool] = {}
+    for label, index, g in (("thrust", 0, g_t), ("torque", 1, g_q)):
+        i = _argmin(g)
+        if math.isfinite(float(g[i])):
+            b, value = _refine_minimum(model, index, float(beta_np[i]), float(g[i]), 2 * np.pi / samples)
+        else:
+            b, value = float(beta_np[i]), float(g[i])
+        out[f"{label}_margin"] = float(value)
+        out[f"{label}_worst_beta_deg"] = _wrap_deg(b)
+        out[f"monotone_{label}"] = _nonnegative(float(value))
+    return MonotonicityReport(**out)  # type: ignore[arg-type]
+
+
+def passivity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> PassivityReport:
+    """Minimum of the drag coefficient over all angles and where it occurs (beta, and alpha = phi - beta for models
+    with a pitch angle); passive iff it is finite and >= 0. Exact for the L-model (c_Dmin at alpha = o_D) and the
+    H-model (0 at alpha = 0); the minimum over `samples` equally spaced angles otherwise."""
+    samples = _check_samples(samples)
+    beta = jnp.linspace(-jnp.pi, jnp.pi, samples, endpoint=False)
+    c_d = np.asarray(_curves(model, beta)[2])
+    i = _argmin(c_d)
+    value, where = float(c_d[i]), float(np.asarray(beta)[i])
+    phi = getattr(model, "pitch_angle", None)
+    if isinstance(model, LModel):
+        value, where = float(model.cd_min), float(model.pitch_angle - model.o_d)
+    elif isinstance(model, HModel):
+        value, where = 0.0, float(model.pitch_angle)
+    return PassivityReport(
+        min_drag_coefficient=value,
+        min_drag_beta_deg=_wrap_deg(where),
+        min_drag_alpha_deg=None if phi is None else float(np.rad2deg(float(phi) - where)),
+        passive=_nonnegative(value),
+    )

@@ -1,0 +1,55 @@
+"""A propeller: a coefficient model at a diameter, a water density and a handedness; the blade-section kinematics
+(advance angle, advance ratio); the inverse thrust map n(T, v_a). Units: n in rev/s, v_a in m/s, T in N, Q in N m.
+"""
+
+from .._core import (
+    BLADE_SPEED_FACTOR,
+    QUADRANT_NAMES,
+    TORQUE_ARM,
+    Handedness,
+    advance_angle,
+    advance_ratio,
+    advance_ratio_from_angle,
+    angle_from_advance_ratio,
+    angular_velocity,
+    flow_speed_squared,
+    pitch_angle_from_ratio,
+    pitch_ratio_from_angle,
+    quadrant,
+    quadrant_name,
+    section_speed,
+    wrap_angle,
+)
+from ._inverse import shaft_speed
+from ._inverse_check import check_invertible
+from ._inverse_solver import direction_constants
+from ._inverse_table import MAX_SEGMENTS_PER_CELL, InverseMap, clear_map_cache, inverse_map
+from ._propeller import Propeller, bollard_correction
+
+__all__ = [
+    "BLADE_SPEED_FACTOR",
+    "MAX_SEGMENTS_PER_CELL",
+    "QUADRANT_NAMES",
+    "TORQUE_ARM",
+    "Handedness",
+    "InverseMap",
+    "Propeller",
+    "advance_angle",
+    "advance_ratio",
+    "advance_ratio_from_angle",
+    "angle_from_advance_ratio",
+    "angular_velocity",
+    "bollard_correction",
+    "check_invertible",
+    "clear_map_cache",
+    "direction_constants",
+    "flow_speed_squared",
+    "inverse_map",
+    "pitch_angle_from_ratio",
+    "pitch_ratio_from_angle",
+    "quadrant",
+    "quadrant_name",
+    "section_speed",
+    "shaft_speed",
+    "wrap_angle",
+]

@@ -1,0 +1,181 @@
+"""The open-loop dynamics of `jaxprop.control` as diffrax vector fields (`ThrusterField`, `VehicleField`), their
+time-dependent inputs (`PiecewiseConstant`), and the classic RK4 as a diffrax solver (`RK4`), with which a diffrax
+solution reproduces `jaxprop.vehicle.simulate` step for step (`jaxprop.control` module docstring, "Vector fields").
+
+Imports diffrax: only `jaxprop.control`, itself loaded on first use, imports this module."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar
+
+import diffrax
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jax.typing import ArrayLike
+
+from .._core import check_finite, check_positive
+from ._thruster import Thruster
+from ._vehicle import State, Vehicle, _check_thrusters, _rates
+
+Array = jnp.ndarray
+
+# ---------------------------------------------------------------------------------------------------------------
+# Inputs and the classic RK4 as a diffrax solver
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _input(value: Any, t: Array) -> Array:
+    """An input given as a constant (array) or as a function of time `value(t)`."""
+    return value(t) if callable(value) else jnp.asarray(value)
+
+
+class PiecewiseConstant(eqx.Module):
+    """A zero-order hold: `values[k]` for `times[k] <= t < times[k + 1]` (right-continuous), `values[0]` before
+    `times[0]` and `values[-1]` after the last time.
+
+    **Arguments:** `times` (K,) strictly increasing switching times in s, the first one the start of the first
+    interval; `values` (K, ...) the held values (voltages in V, say). Pass `jump_ts=hold.times[1:]` to
+    `diffrax.PIDController` so that an adaptive solver steps exactly onto each switch instead of across it.
+    """
+
+    times: Array
+    values: Array
+
+    def __init__(self, times: ArrayLike, values: ArrayLike):
+        times_np = np.asarray(times, dtype=float)
+        if times_np.ndim != 1 or times_np.size < 1:
+            raise ValueError(f"PiecewiseConstant: times must be a non-empty 1-D array, got shape {times_np.shape}")
+        check_finite("PiecewiseConstant: times", times_np)
+        if np.any(np.diff(times_np) <= 0):
+            raise ValueError("PiecewiseConstant: times must be strictly increasing")
+        values = jnp.asarray(values, dtype=float)
+        if values.ndim < 1 or values.shape[0] != times_np.size:
+            raise ValueError(
+                f"PiecewiseConstant: values must have {times_np.size} rows (one per time), got shape {values.shape}"
+            )
+        self.times = jnp.asarray(times_np)
+        self.values = values
+
+    def __call__(self, t: ArrayLike) -> Array:
+        index = jnp.clip(jnp.searchsorted(self.times, t, side="right") - 1, 0, self.times.shape[0] - 1)
+        return self.values[index]
+
+
+_rk4_tableau = diffrax.ButcherTableau(
+    a_lower=(np.array([0.5]), np.array([0.0, 0.5]), np.array([0.0, 0.0, 1.0])),
+    b_sol=np.array([1.0, 2.0, 2.0, 1.0]) / 6.0,
+    # No embedded method: RK4 here is for fixed steps (diffrax.ConstantStepSize or diffrax.StepTo) only.
+    b_error=np.zeros(4),
+    c=np.array([0.5, 0.5, 1.0]),
+)
+
+
+class RK4(diffrax.AbstractERK):
+    """The classic fourth-order Runge-Kutta method (the one of `jaxprop.vehicle.simulate`) as a diffrax solver.
+
+    Fixed steps only (it has no error estimate): use it with `diffrax.ConstantStepSize()` and `dt0`, or
+    `diffrax.StepTo(ts)`. Dense output by third-order Hermite interpolation.
+    """
+
+    tableau: ClassVar[diffrax.ButcherTableau] = _rk4_tableau
+    interpolation_cls: ClassVar[Callable[..., diffrax.ThirdOrderHermitePolynomialInterpolation]] = (
+        diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
+    )
+
+    def order(self, terms: Any) -> int:
+        del terms
+        return 4
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Vector fields of the open-loop dynamics
+# ---------------------------------------------------------------------------------------------------------------
+
+
+class ThrusterField(eqx.Module):
+    """The shaft dynamics of one thruster as a diffrax vector field: `dn/dt = f(t, n, (voltage, v_a))` in rev/s^2.
+
+    State `y`: the shaft speed n in rev/s (a scalar, or any shape that broadcasts with the inputs). `args`: a pair
+    `(voltage, v_a)`, each a constant or a function of time t in s (a `PiecewiseConstant`, a lambda): the motor
+    voltage in V and the advance speed in m/s. Evaluates `Thruster.shaft_acceleration`.
+    """
+
+    thruster: Thruster
+
+    def __init__(self, thruster: Thruster):
+        if not isinstance(thruster, Thruster):
+            raise TypeError(f"ThrusterField: thruster must be a Thruster, got {type(thruster).__name__}")
+        self.thruster = thruster
+
+    def __call__(self, t: ArrayLike, y: ArrayLike, args: tuple[Any, Any]) -> Array:
+        voltage, v_a = args
+        return self.thruster.shaft_acceleration(_input(voltage, t), y, _input(v_a, t))
+
+
+class VehicleField(eqx.Module):
+    """A vehicle with its thrusters (shafts and energy accounts included) as a diffrax vector field.
+
+    State `y`: a `jaxprop.vehicle.State` (pose, velocity, shaft speeds in rev/s, the energy accounts of
+    `jaxprop.vehicle.ENERGY_TERMS` in J; `jaxprop.vehicle.initial_state` makes one). `args`: the motor voltages in V,
+    shape (M,), constant or a function of time t in s. Returns the time derivative of the state: the same rates
+    `jaxprop.vehicle.simulate` integrates by RK4. Any vehicle of `jaxprop.vehicle` (surge or planar).
+    """
+
+    vehicle: Vehicle
+    thrusters: tuple[Thruster, ...]
+
+    def __init__(self, vehicle: Vehicle, thrusters: Sequence[Thruster]):
+        self.vehicle = vehicle
+        self.thrusters = _check_thrusters(thrusters)
+        vehicle.thruster_positions(len(self.thrusters))  # raises for a count the vehicle does not have
+
+    def __call__(self, t: ArrayLike, y: State, args: Any) -> State:
+        return _rates(self.vehicle, self.thrusters, y, _input(args, t))[0]
+
+    def outputs(self, t: ArrayLike, y: State, args: Any) -> dict[str, Array]:
+        """`thrust` (M,) in N and `current` (M,) in A at (t, y) with the voltages `args`."""
+        return _rates(self.vehicle, self.thrusters, y, _input(args, t))[1]
+
+
+def solve_loop(
+    loop: Any,
+    kind: type,
+    what: str,
+    t1: ArrayLike,
+    saveat: diffrax.SaveAt,
+    y0: Any,
+    solver: diffrax.AbstractSolver | None,
+    stepsize_controller: diffrax.AbstractStepSizeController | None,
+    dt0: float | None,
+    rtol: float,
+    atol: float,
+    max_steps: int,
+    adjoint: diffrax.AbstractAdjoint | None,
+) -> diffrax.Solution:
+    """`diffrax.diffeqsolve` of a closed-loop vector field `loop` (an instance of `kind`; errors name `what`) from
+    t = 0 (default `loop.initial_state()`) to `t1` s, with the closed loops' defaults: Tsit5 with a PID step-size
+    controller at (rtol, atol), and `diffrax.RecursiveCheckpointAdjoint()`."""
+    if not isinstance(loop, kind):
+        raise TypeError(f"{what}: loop must be a {kind.__name__}, got {type(loop).__name__}")
+    check_positive(f"{what}: t1", t1)
+    if y0 is None:
+        y0 = loop.initial_state()
+    solver = diffrax.Tsit5() if solver is None else solver
+    if stepsize_controller is None:
+        stepsize_controller = diffrax.PIDController(rtol=rtol, atol=atol)
+    if dt0 is None and isinstance(stepsize_controller, diffrax.ConstantStepSize):
+        raise ValueError(f"{what}: dt0 is needed with a constant step size")
+    return diffrax.diffeqsolve(
+        diffrax.ODETerm(loop),
+        solver,
+        t0=0.0,
+        t1=t1,
+        dt0=dt0,
+        y0=y0,
+        saveat=saveat,
+        stepsize_controller=stepsize_controller,
+        max_steps=max_steps,
+        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
+    )

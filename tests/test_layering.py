@@ -1,0 +1,231 @@
+"""The house by layer: imports run one way, no cycle, no private name outside its package, no oversized module.
+
+Read from the source with `ast` (nothing is imported), over every import statement, the ones inside functions too:
+a function-level import cannot hide a cycle or an upward import from these checks. The layer order is the one of
+`jaxprop/__init__.py` (docs/package.md draws it):
+
+    _core -> models -> propeller -> analysis -> fitting | sim -> io -> export -> plots -> cli
+
+A package may import from its own layer's package and from any earlier layer, never from a later one; `fitting` and
+`sim` share a layer and never import each other.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "jaxprop"
+
+LAYERS = {"_core": 0, "models": 1, "propeller": 2, "analysis": 3, "fitting": 4, "sim": 4, "io": 5, "export": 6,
+          "plots": 7, "cli": 8}  # fmt: skip
+MAX_LINES = 520  # "no file over ~500 lines"
+MAX_MODULES = 15  # "no folder of more than ~15 modules"
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _imports(path: Path) -> list[tuple[str, str, int, bool]]:
+    """(imported module, imported name or '', line, inside a function) for every import of a jaxprop module."""
+    module = _module_name(path) if path.is_relative_to(PACKAGE) else ""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    tree = ast.parse(path.read_text(), str(path))
+    nested = {
+        id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef | ast.AsyncFunctionDef) for n in ast.walk(f)
+    }
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if target == "jaxprop" or target.startswith("jaxprop."):
+                for alias in node.names:
+                    out.append((target, alias.name, node.lineno, id(node) in nested))
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name == "jaxprop" or alias.name.startswith("jaxprop."):
+                    out.append((alias.name, "", node.lineno, id(node) in nested))
+    return out
+
+
+def _library_files() -> list[Path]:
+    return sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def _resolve(target: str, name: str, modules: set[str]) -> str:
+    """The module an import statement loads: `from a import b` loads `a.b` when that is a module."""
+    return f"{target}.{name}" if f"{target}.{name}" in modules else target
+
+
+def _layer(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in LAYERS else None
+
+
+def _graph() -> dict[str, set[str]]:
+    modules = {_module_name(p) for p in _library_files()}
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    for path in _library_files():
+        me = _module_name(path)
+        if me == "jaxprop":
+            continue  # the top level loads its sub-packages lazily (PEP 562); it is no layer
+        for target, name, _, _ in _imports(path):
+            dep = _resolve(target, name, modules)
+            if dep != me and dep != "jaxprop":
+                graph[me].add(dep)
+    return graph
+
+
+def test_every_library_module_is_in_a_layer():
+    """Every module below jaxprop/ lives in one of the layers' packages (the top level holds only __init__)."""
+    stray = [
+        _module_name(p) for p in _library_files() if _module_name(p) != "jaxprop" and _layer(_module_name(p)) is None
+    ]
+    assert stray == []
+
+
+def test_imports_run_down_the_layers():
+    """No import, at module level or inside a function, reaches a later layer, and fitting and sim never meet."""
+    modules = {_module_name(p) for p in _library_files()}
+    wrong = []
+    for path in _library_files():
+        me = _module_name(path)
+        mine = _layer(me)
+        if mine is None:
+            continue
+        for target, name, line, _ in _imports(path):
+            theirs = _layer(_resolve(target, name, modules))
+            if target == "jaxprop" and name == "__version__":
+                continue  # the version string, not a layer
+            if theirs is None and target == "jaxprop":
+                wrong.append(f"{path.relative_to(ROOT)}:{line} imports the top-level jaxprop ({name})")
+            elif theirs is not None and (
+                LAYERS[theirs] > LAYERS[mine] or (theirs != mine and LAYERS[theirs] == LAYERS[mine])
+            ):
+                wrong.append(f"{path.relative_to(ROOT)}:{line}: {mine} imports {theirs}")
+    assert wrong == []
+
+
+def test_no_import_cycle():
+    """The module graph (every import statement, function-level ones included) has no cycle."""
+    graph = _graph()
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(node: str, stack: list[str]) -> None:
+        state[node] = 1
+        stack.append(node)
+        for dep in sorted(graph.get(node, ())):
+            if state.get(dep) == 1:
+                cycles.append(" -> ".join([*stack[stack.index(dep) :], dep]))
+            elif dep not in state:
+                visit(dep, stack)
+        stack.pop()
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [])
+    assert cycles == []
+
+
+def test_function_level_imports_only_where_start_up_needs_them():
+    """Inside the library, imports sit at the top of their module. The command line is the one exception: it
+    parses and checks its arguments before loading JAX (a bad flag answers in milliseconds)."""
+    nested = [
+        f"{p.relative_to(ROOT)}:{line}"
+        for p in _library_files()
+        for _, _, line, inside in _imports(p)
+        if inside and _layer(_module_name(p)) != "cli"
+    ]
+    assert nested == []
+
+
+@pytest.mark.parametrize("folder", ["jaxprop", "scripts", "benchmarks", "tests"])
+def test_no_private_name_outside_its_package(folder):
+    """A private module (`_x`) or a private name (`_y`) is imported only from inside the package that holds it.
+    Scripts, benchmarks and tests use public names only."""
+    modules = {_module_name(p) for p in _library_files()}
+    wrong = []
+    for path in sorted((ROOT / folder).rglob("*.py")):
+        me = _module_name(path) if folder == "jaxprop" else ""
+        for target, name, line, _ in _imports(path):
+            dep = _resolve(target, name, modules)
+            parts = dep.split(".")
+            private = [i for i, part in enumerate(parts) if part.startswith("_") and part != "__init__"]
+            # The package that owns the first private part; the importer must be inside it.
+            owners = [".".join(parts[:i]) for i in private]
+            if name.startswith("_") and name != "__version__" and f"{target}.{name}" not in modules:
+                owners.append(target.rpartition(".")[0] if target.rpartition(".")[2].startswith("_") else target)
+            for owner in owners:
+                if not (me == owner or me.startswith(owner + ".")):
+                    wrong.append(f"{path.relative_to(ROOT)}:{line}: {dep}{'' if dep.endswith(name) else '.' + name}")
+    assert wrong == []
+
+
+def _private_attributes(path: Path) -> list[str]:
+    """`m._x` where m is a name bound to a jaxprop module (`import jaxprop as jp`, `from jaxprop import io`),
+    also through a chain (`jp.io._x`)."""
+    tree = ast.parse(path.read_text(), str(path))
+    aliases: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            aliases |= {a.asname or a.name.split(".")[0] for a in node.names if a.name.split(".")[0] == "jaxprop"}
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "jaxprop" and not node.level:
+            aliases |= {a.asname or a.name for a in node.names if a.name in LAYERS or a.name in {"jaxprop"}}
+
+    def rooted(node: ast.expr) -> bool:
+        while isinstance(node, ast.Attribute):
+            node = node.value
+        return isinstance(node, ast.Name) and node.id in aliases
+
+    return [
+        f"{path.relative_to(ROOT)}:{node.lineno}: .{node.attr}"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute)
+        and node.attr.startswith("_")
+        and not node.attr.startswith("__")
+        and rooted(node.value)
+    ]
+
+
+@pytest.mark.parametrize("folder", ["scripts", "benchmarks", "tests"])
+def test_no_private_attribute_of_the_library(folder):
+    """Outside the library nothing reaches a private name through a module object either."""
+    wrong = [hit for path in sorted((ROOT / folder).rglob("*.py")) for hit in _private_attributes(path)]
+    assert wrong == []
+
+
+def test_module_and_folder_sizes():
+    """No module over ~500 lines, no folder of more than ~15 modules."""
+    long = [
+        f"{p.relative_to(ROOT)}: {n}" for p in _library_files() if (n := len(p.read_text().splitlines())) > MAX_LINES
+    ]
+    crowded = {
+        str(d.relative_to(ROOT)): n
+        for d in [PACKAGE, *[p for p in PACKAGE.rglob("*") if p.is_dir() and p.name != "__pycache__"]]
+        if (n := len(list(d.glob("*.py")))) > MAX_MODULES
+    }
+    assert long == [] and crowded == {}
+
+
+def test_every_package_states_its_public_names():
+    """Each layer's package has one public face: an `__init__` with `__all__`, every listed name defined there."""
+    import importlib
+
+    for layer in LAYERS:
+        module = importlib.import_module(f"jaxprop.{layer}")
+        assert isinstance(module.__all__, list) and module.__all__, layer
+        missing = [n for n in module.__all__ if not hasattr(module, n)]
+        assert missing == [], (layer, missing)
