@@ -3,13 +3,14 @@
 The generated functions mirror the single-pass forms of the JAX code operation by operation, so that they agree with
 `Propeller.thrust_torque` to rounding:
 
-* L- and H-models: `_coefficients_sinusoidal._sinusoidal_scaled_xy` (one reciprocal square root, the double angle
-  by identities);
-* O-models (`FourierModel`): `CoefficientModel.scaled_coefficients` through `kinematics.polar_unit` and the
-  angle-addition recurrence of `coefficients.fourier_series` (the same dependency tree of complex products);
-* harmonic models: `HarmonicModel.scaled_coefficients` with its Fourier coefficients in beta computed once here;
-* `ScaledModel`: the factors applied to the inner model's result, innermost first;
-* `bollard.AsymmetricScaledModel`: the Fourier series it exactly is (one harmonic more than its inner model's).
+* a model with a second-harmonic lift and drag (`CoefficientModel.sinusoidal_form`: the H- and L-models): their
+  single-pass form (one reciprocal square root, the double angle by identities);
+* any other model with an exact Fourier series (`CoefficientModel.fourier_series`: O-, harmonic, scaled and
+  asymmetric-scaled models of them): `CoefficientModel.scaled_coefficients` through `polar_unit` and the
+  angle-addition recurrence of `jaxprop.models.fourier_series` (the same dependency tree of complex products), with
+  the series computed once here.
+
+The generator asks the model, not its class: a new model kind with an exact Fourier series exports as it is.
 
 No branch on the sign of n: the only conditionals are the origin disk `r^2 <= sqrt(DBL_MIN)` (T, Q and every
 derivative 0 there, docs/conventions.md, "The origin") and the rescaling where `r^2` overflows, as in JAX.
@@ -24,12 +25,8 @@ from typing import Any
 import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, atomic_write_text, check_handedness, rotation_sign
-from ..models import AsymmetricScaledModel, CoefficientModel, FourierModel, HarmonicModel, HModel, LModel, ScaledModel
+from ..models import CoefficientModel
 from ._common import check_identifier, check_number, check_target, model_summary, resolve_target
-from ._fourier_table import fourier_coefficients
-
-#: Model kinds the C generator supports (a `ScaledModel` of any of them too).
-SUPPORTED = (LModel, HModel, HarmonicModel, FourierModel)
 
 
 def _c(x: float) -> str:
@@ -41,25 +38,19 @@ def _c(x: float) -> str:
     return text if any(ch in text for ch in ".en") else text + ".0"
 
 
-def _unwrap(model: CoefficientModel) -> tuple[CoefficientModel, list[tuple[float, float]]]:
-    """The base model and the (k_T, k_Q) factors of the ScaledModels around it, innermost first."""
-    factors = []
-    if isinstance(model, AsymmetricScaledModel):
-        # Its factors vary with beta: written as the Fourier series it exactly is (one harmonic more than the inner
-        # model's), if the inner model has one.
-        a_t, b_t, a_q, b_q, exact = fourier_coefficients(model)
-        if exact:
-            model = FourierModel(a_t, b_t, a_q, b_q)
-    while isinstance(model, ScaledModel):
-        factors.append((float(model.thrust_factor), float(model.torque_factor)))
-        model = model.model
-    if not isinstance(model, SUPPORTED):
-        raise ValueError(
-            f"model_or_source: C code can be generated for L-, H-, harmonic and Fourier (O) models and ScaledModels of "
-            f"them, not for a {type(model).__name__} (export its Fourier projection with format 'fourier' and read "
-            "it back with jaxprop.export.read_fourier_table first)"
-        )
-    return model, factors[::-1]
+def _kernel(model: CoefficientModel) -> tuple[str, tuple[Any, ...]]:
+    """What the model says it is: ("sinusoidal", its constants) or ("fourier", its exact series); else refused."""
+    form = model.sinusoidal_form()
+    if form is not None:
+        return "sinusoidal", form
+    series = model.fourier_series()
+    if series is not None:
+        return "fourier", series
+    raise ValueError(
+        f"model_or_source: C code is generated for models with an exact Fourier series (L, H, harmonic, O and their "
+        f"scaled forms), not for a {type(model).__name__} (export its Fourier projection with format 'fourier' and "
+        "read it back with jaxprop.export.read_fourier_table first)"
+    )
 
 
 def _array(name: str, values: np.ndarray) -> str:
@@ -125,29 +116,16 @@ _GRADIENT = """    /* d(r^2 C)/dx = 2 x C - y C'(beta), d(r^2 C)/dy = 2 y C + x 
 """
 
 
-def _scaled_code(p: str, model: CoefficientModel) -> str:
+def _scaled_code(p: str, kernel: tuple[str, tuple[Any, ...]]) -> str:
     """`{p}_scaled(x, y, a, g)`: `a = (r^2 C_T, r^2 C_Q)` at the section velocity (x, y) and
     `g = (d a_T/dx, d a_T/dy, d a_Q/dx, d a_Q/dy)`."""
     head = f"static void {p}_scaled(double x, double y, double a[2], double g[4])\n{{\n"
     common = """    const double r2 = x * x + y * y;
     const int inside = r2 <= sqrt(DBL_MIN);
 """
-    if isinstance(model, LModel | HModel):
-        if isinstance(model, LModel):
-            cl_max, cd_min, cd_max = float(model.cl_max), float(model.cd_min), float(model.cd_max)
-            theta_l = 2.0 * (float(model.pitch_angle) - float(model.o_l))
-            theta_d = 2.0 * (float(model.pitch_angle) - float(model.o_d))
-        else:
-            cl_max, cd_min, cd_max = float(model.cl_max), 0.0, float(model.cd_max)
-            theta_l = theta_d = 2.0 * float(model.pitch_angle)
-        half = 0.5 * (cd_max - cd_min)
-        consts = {
-            "l_c": cl_max * math.sin(theta_l),
-            "l_s": cl_max * math.cos(theta_l),
-            "d_0": cd_min + half,
-            "d_c": half * math.cos(theta_d),
-            "d_s": half * math.sin(theta_d),
-        }
+    kind, values = kernel
+    if kind == "sinusoidal":
+        consts = dict(zip(("l_c", "l_s", "d_0", "d_c", "d_s"), (float(v) for v in values), strict=True))
         decl = "".join(f"    const double {k} = {_c(v)};\n" for k, v in consts.items())
         return (
             head
@@ -173,27 +151,7 @@ def _scaled_code(p: str, model: CoefficientModel) -> str:
             + _GRADIENT
             + "}\n\n"
         )
-    if isinstance(model, HarmonicModel):
-        a_t, b_t, a_q, b_q = (np.asarray(v, dtype=float) for v in model.fourier_coefficients())
-        return (
-            _fourier_code(p, a_t, b_t, a_q, b_q)
-            + head
-            + common
-            + f"""    /* HarmonicModel.scaled_coefficients: (x, y) shrunk by 2^-513 where r^2 overflows. */
-    const double shrink = r2 > DBL_MAX ? {_c(2.0**-513)} : 1.0;
-    const double xs = x * shrink, ys = y * shrink;
-    const double inv_r = (1.0 / sqrt(inside ? 1.0 : xs * xs + ys * ys)) * shrink;
-    const double c = inside ? 1.0 : x * inv_r, s = inside ? 0.0 : y * inv_r;
-    const double w = inside ? 0.0 : r2;
-    double ct, cq, dct, dcq;
-    {p}_series(c, s, &ct, &cq, &dct, &dcq);
-    a[0] = (isinf(w) && ct == 0.0) ? 0.0 : w * ct;
-    a[1] = (isinf(w) && cq == 0.0) ? 0.0 : w * cq;
-"""
-            + _GRADIENT
-            + "}\n\n"
-        )
-    a_t, b_t, a_q, b_q = (np.asarray(v, dtype=float) for v in (model.a_t, model.b_t, model.a_q, model.b_q))
+    a_t, b_t, a_q, b_q = (np.asarray(v, dtype=float) for v in values)
     return (
         _fourier_code(p, a_t, b_t, a_q, b_q)
         + head
@@ -257,7 +215,7 @@ def generate_c(
     target = resolve_target(model_or_source, scaling)
     diameter, rho, handedness, origin_radius = _propeller_parameters(target, diameter, rho, handedness,
                                                                      origin_radius)  # fmt: skip
-    base, factors = _unwrap(target.model)
+    kernel = _kernel(target.model)
     header_name = header_name or f"{prefix}.h"
     sign = rotation_sign(handedness)  # type: ignore[arg-type]
     scale0 = 0.5 * rho * (0.25 * math.pi * diameter**2)
@@ -299,13 +257,7 @@ void {prefix}_thrust_torque_array(size_t count, const double *n, const double *v
 #endif
 """
     p = f"{prefix}_m"
-    scaled = _scaled_code(p, base)
-    factor_code = "".join(
-        f"    a[0] = {_c(kt)} * a[0];\n    a[1] = {_c(kq)} * a[1];\n"
-        f"    g[0] = {_c(kt)} * g[0];\n    g[1] = {_c(kt)} * g[1];\n"
-        f"    g[2] = {_c(kq)} * g[2];\n    g[3] = {_c(kq)} * g[3];\n"
-        for kt, kq in factors
-    )
+    scaled = _scaled_code(p, kernel)
     if origin_radius > 0:
         e2 = origin_radius**2
         smoothing = f"""    /* Origin smoothing (Propeller origin_radius): scale r^2 / (r^2 + eps^2), 1 where r^2
@@ -334,7 +286,7 @@ void {prefix}_thrust_torque_array(size_t count, const double *n, const double *v
     const double y = v_a;
     double a[2], g[4];
 {smoothing}    {p}_scaled(x, y, a, g);
-{factor_code}    /* T = 0.5 rho A r^2 C_T, Q = s 0.5 rho A D r^2 C_Q (docs/conventions.md). */
+    /* T = 0.5 rho A r^2 C_T, Q = s 0.5 rho A D r^2 C_Q (docs/conventions.md). */
     *thrust = scale * a[0];
     *torque = {_c(sign)} * scale * {_c(diameter)} * a[1];
     if (grad != NULL) {{

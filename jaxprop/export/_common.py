@@ -16,7 +16,7 @@ import numpy as np
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM
 from ..fitting import Source
 from ..io import resolve
-from ..models import AsymmetricScaledModel, CoefficientModel, FourierModel, HarmonicModel, HModel, LModel, ScaledModel
+from ..models import CoefficientModel
 from ..propeller import Propeller
 from ..sim import Thruster
 
@@ -62,47 +62,13 @@ def resolve_target(model_or_source: Any, scaling: str = "plain") -> Target:
 
 
 def describe_model(model: CoefficientModel) -> dict[str, Any]:
-    """A JSON-ready description of a model: its kind and parameters (angles in radians)."""
-    if isinstance(model, LModel):
-        names = ("cl_max", "cd_min", "cd_max", "o_l", "o_d", "pitch_angle")
-        return {"kind": "L", "params": {k: float(getattr(model, k)) for k in names}}
-    if isinstance(model, HModel):
-        return {"kind": "H", "params": {k: float(getattr(model, k)) for k in ("cl_max", "cd_max", "pitch_angle")}}
-    if isinstance(model, HarmonicModel):
-        return {"kind": "harmonic", "params": model.to_json()}
-    if isinstance(model, FourierModel):
-        return {"kind": "O", "harmonics": model.harmonics}
-    if isinstance(model, ScaledModel):
-        return {
-            "kind": "scaled",
-            "thrust_factor": float(model.thrust_factor),
-            "torque_factor": float(model.torque_factor),
-            "model": describe_model(model.model),
-        }
-    if isinstance(model, AsymmetricScaledModel):
-        factors = ("thrust_ahead", "thrust_astern", "torque_ahead", "torque_astern")
-        return {"kind": "asymmetric-scaled", **{k: float(getattr(model, k)) for k in factors},
-                "model": describe_model(model.model)}  # fmt: skip
-    return {"kind": type(model).__name__}
+    """A JSON-ready description of a model for file headers: the model's own (`CoefficientModel.describe`)."""
+    return model.describe()
 
 
 def model_summary(model: CoefficientModel) -> str:
-    """One line naming the model, for comment headers."""
-    d = describe_model(model)
-    if d["kind"] == "scaled":
-        return f"scaled (k_T = {d['thrust_factor']!r}, k_Q = {d['torque_factor']!r}) {model_summary(model.model)}"
-    if d["kind"] == "asymmetric-scaled":
-        inner = model_summary(model.model)
-        return (f"asymmetric scaled (k_T = {d['thrust_ahead']!r} ahead, {d['thrust_astern']!r} astern; k_Q = "
-                f"{d['torque_ahead']!r} ahead, {d['torque_astern']!r} astern) {inner}")  # fmt: skip
-    if d["kind"] in ("L", "H"):
-        params = ", ".join(f"{k} = {v!r}" for k, v in d["params"].items())
-        return f"{d['kind']}-model ({params})"
-    if d["kind"] == "harmonic":
-        return f"harmonic model of order {d['params']['order']}"
-    if d["kind"] == "O":
-        return f"O-model (Fourier series, K = {d['harmonics']})"
-    return d["kind"]
+    """One line naming the model, for comment headers: the model's own (`CoefficientModel.summary`)."""
+    return model.summary()
 
 
 def check_number(name: str, value: Any, low: float | None = None, high: float | None = None,

@@ -14,7 +14,7 @@ import numpy as np
 
 from .._core import atomic_write_text, dumps_strict
 from ..io import file_metadata, read_fourier_csv
-from ..models import AsymmetricScaledModel, CoefficientModel, FourierModel, HarmonicModel, HModel, LModel, ScaledModel
+from ..models import CoefficientModel, FourierModel
 from ._common import (
     CONVENTION,
     check_choice,
@@ -39,7 +39,7 @@ def fourier_coefficients(model: CoefficientModel, order: int | None = None) -> t
     harmonic (L and H have harmonics 0..3, a harmonic model of order K 0..K+1). Otherwise the least-squares
     projection onto harmonics 0..order: the FFT of `FOURIER_SAMPLES` samples (aliasing below rounding for smooth
     models). Default order: the model's own if it has one, else 30."""
-    exact = _exact_fourier(model)
+    exact = model.fourier_series()
     if order is None:
         order = 30 if exact is None else exact[0].size - 1
     order = check_integer("order", order, 0, FOURIER_SAMPLES // 4)
@@ -57,56 +57,6 @@ def fourier_coefficients(model: CoefficientModel, order: int | None = None) -> t
         b[0] = 0.0
         out += [a, b]
     return out[0], out[1], out[2], out[3], np.bool_(False)
-
-
-def _exact_fourier(model: CoefficientModel) -> list[np.ndarray] | None:
-    if isinstance(model, FourierModel):
-        return [np.asarray(c, dtype=float) for c in (model.a_t, model.b_t, model.a_q, model.b_q)]
-    if isinstance(model, HarmonicModel):
-        return [np.asarray(c, dtype=float) for c in model.fourier_coefficients()]
-    if isinstance(model, LModel | HModel):
-        # Exactly a Fourier series of harmonics 0..3 in beta (the L-model is the harmonic model of order 2).
-        if isinstance(model, HModel):
-            model = LModel(model.cl_max, 0.0, model.cd_max, 0.0, 0.0, model.pitch_angle)
-        return [np.asarray(c, dtype=float) for c in HarmonicModel.from_lmodel(model).fourier_coefficients()]
-    if isinstance(model, ScaledModel):
-        inner = _exact_fourier(model.model)
-        if inner is None:
-            return None
-        k_t, k_q = float(model.thrust_factor), float(model.torque_factor)
-        return [k_t * inner[0], k_t * inner[1], k_q * inner[2], k_q * inner[3]]
-    if isinstance(model, AsymmetricScaledModel):
-        # k(beta) C(beta) with k = m + d cos(beta): one harmonic more, exactly (cos b cos kb and cos b sin kb are
-        # half sums of the neighbouring harmonics).
-        inner = _exact_fourier(model.model)
-        if inner is None:
-            return None
-        out = []
-        for (ahead, astern), (a, b) in (((model.thrust_ahead, model.thrust_astern), (inner[0], inner[1])),
-                                        ((model.torque_ahead, model.torque_astern), (inner[2], inner[3]))):  # fmt: skip
-            m, d = 0.5 * (float(ahead) + float(astern)), 0.5 * (float(ahead) - float(astern))
-            out += list(_times_cos_blend(a, b, m, d))
-        return out
-    return None
-
-
-def _times_cos_blend(a: np.ndarray, b: np.ndarray, m: float, d: float) -> tuple[np.ndarray, np.ndarray]:
-    """Coefficients of `(m + d cos beta) (sum a_k cos k beta + b_k sin k beta)` (b_0 ignored)."""
-    size = a.size + 1
-    ca, cb = np.zeros(size), np.zeros(size)
-    ca[: a.size] += m * a
-    cb[: b.size] += m * b
-    cb[0] = 0.0
-    for k in range(a.size):
-        ca[k + 1] += 0.5 * d * a[k]
-        cb[k + 1] += 0.5 * d * (b[k] if k else 0.0)
-        if k == 0:
-            ca[1] += 0.5 * d * a[0]  # cos(-b) = cos(b): the k - 1 = -1 term lands on harmonic 1
-        else:
-            ca[k - 1] += 0.5 * d * a[k]
-            if k > 1:
-                cb[k - 1] += 0.5 * d * b[k]  # sin(0) = 0: nothing lands on b_0
-    return ca, cb
 
 
 def fourier_max_error(model: CoefficientModel, coef: Sequence[np.ndarray]) -> dict[str, float]:

@@ -4,7 +4,10 @@ correction"): `k(beta) = (k_ahead + k_astern) / 2 + (k_ahead - k_astern) / 2 cos
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import check_positive, polar_unit
@@ -32,6 +35,8 @@ class AsymmetricScaledModel(CoefficientModel):
     `torque_astern`: the factors, > 0 (dimensionless).
     """
 
+    kind: ClassVar[str] = "asymmetric-scaled"
+
     model: CoefficientModel
     thrust_ahead: Array
     thrust_astern: Array
@@ -58,6 +63,24 @@ class AsymmetricScaledModel(CoefficientModel):
         self.torque_ahead = jnp.asarray(torque_ahead, dtype=float)
         self.torque_astern = jnp.asarray(torque_astern, dtype=float)
 
+    def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        # k(beta) C(beta) with k = m + d cos(beta): one harmonic more than the inner model's, exactly (cos b cos kb
+        # and cos b sin kb are half sums of the neighbouring harmonics).
+        inner = self.model.fourier_series()
+        if inner is None:
+            return None
+        out = []
+        for (ahead, astern), (a, b) in (((self.thrust_ahead, self.thrust_astern), (inner[0], inner[1])),
+                                        ((self.torque_ahead, self.torque_astern), (inner[2], inner[3]))):  # fmt: skip
+            m, d = 0.5 * (float(ahead) + float(astern)), 0.5 * (float(ahead) - float(astern))
+            out += list(_times_cos_blend(a, b, m, d))
+        return out[0], out[1], out[2], out[3]
+
+    def summary(self) -> str:
+        return (f"asymmetric scaled (k_T = {float(self.thrust_ahead)!r} ahead, {float(self.thrust_astern)!r} astern; "
+                f"k_Q = {float(self.torque_ahead)!r} ahead, {float(self.torque_astern)!r} astern) "
+                f"{self.model.summary()}")  # fmt: skip
+
     def factors_cs(self, cos_b: ArrayLike) -> tuple[Array, Array]:
         """`(k_T, k_Q)` at the advance angle whose cosine is `cos_b`."""
         return (_blend(self.thrust_ahead, self.thrust_astern, cos_b),
@@ -75,3 +98,22 @@ class AsymmetricScaledModel(CoefficientModel):
         _, cos_b, _ = polar_unit(x, y)
         k_t, k_q = self.factors_cs(cos_b)
         return k_t * a_t, k_q * a_q
+
+
+def _times_cos_blend(a: np.ndarray, b: np.ndarray, m: float, d: float) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients of `(m + d cos beta) (sum a_k cos k beta + b_k sin k beta)` (b_0 ignored)."""
+    size = a.size + 1
+    ca, cb = np.zeros(size), np.zeros(size)
+    ca[: a.size] += m * a
+    cb[: b.size] += m * b
+    cb[0] = 0.0
+    for k in range(a.size):
+        ca[k + 1] += 0.5 * d * a[k]
+        cb[k + 1] += 0.5 * d * (b[k] if k else 0.0)
+        if k == 0:
+            ca[1] += 0.5 * d * a[0]  # cos(-b) = cos(b): the k - 1 = -1 term lands on harmonic 1
+        else:
+            ca[k - 1] += 0.5 * d * a[k]
+            if k > 1:
+                cb[k - 1] += 0.5 * d * b[k]  # sin(0) = 0: nothing lands on b_0
+    return ca, cb

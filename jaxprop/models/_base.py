@@ -1,10 +1,18 @@
-"""The base of `jaxprop.coefficients`: the frame rotation between (C_T, C_Q) and (c_L, c_D), the abstract
+"""The base of `jaxprop.models`: the frame rotation between (C_T, C_Q) and (c_L, c_D), the abstract
 `CoefficientModel` every model derives from, and the lift and drag of any model over the angle of attack
-(conventions in the `jaxprop.coefficients` module docstring)."""
+(conventions in docs/conventions.md).
+
+A model kind carries its own behaviour: besides its coefficients, each kind answers what export, constraint and
+report code asks of it (its exact Fourier series where it has one, its JSON form and back, a description, an exact
+drag minimum where it knows one), so that a new kind is one class here and one parametrisation in `jaxprop.fitting`.
+"""
 
 from __future__ import annotations
 
 import abc
+import dataclasses
+import math
+from typing import Any, ClassVar
 
 import equinox as eqx
 import jax
@@ -88,9 +96,90 @@ class CoefficientModel(eqx.Module):
     """A four-quadrant model: thrust and torque coefficients as functions of the advance angle beta.
 
     Models are hashable by value (`value_hash`), so their bound methods work under plain `jax.jit`.
+
+    Each concrete kind sets `kind`, the name its JSON form carries (unique: `model_from_json` reads it back). The
+    methods below have defaults that suit any kind; a kind overrides those it can answer better.
     """
 
     __hash__ = value_hash
+
+    #: The kind's name in files and reports ("L", "H", "O", "harmonic", ...); "" for abstract classes.
+    kind: ClassVar[str] = ""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        kind = cls.__dict__.get("kind", "")
+        if kind:
+            known = _KINDS.get(kind)
+            if known is not None and known.__qualname__ != cls.__qualname__:
+                raise TypeError(f"model kind {kind!r} is taken by {known.__qualname__}")
+            _KINDS[kind] = cls
+
+    # --- what a kind says about itself ----------------------------------------------------------------------------
+
+    def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The model's exact Fourier series in beta, `(a_t, b_t, a_q, b_q)` as float64 arrays of equal length
+        (`C_T = sum_k a_t[k] cos k beta + b_t[k] sin k beta`, C_Q likewise), or None if it has none (a tabulated or
+        open-water-extended model). Needs concrete parameters."""
+        return None
+
+    def sinusoidal_form(self) -> tuple[float, float, float, float, float] | None:
+        """For models whose lift and drag are single second harmonics in beta (H and L): the constants
+        `(l_c, l_s, d_0, d_c, d_s)` of `c_L = l_c cos 2 beta - l_s sin 2 beta`,
+        `c_D = d_0 - (d_c cos 2 beta + d_s sin 2 beta)`; None for every other kind."""
+        return None
+
+    def exact_drag_minimum(self) -> tuple[float, float] | None:
+        """`(min c_D, beta at the minimum in radians)` where the kind knows it in closed form, else None (then
+        `jaxprop.models.passivity` samples the circle)."""
+        return None
+
+    def to_json(self) -> dict[str, Any]:
+        """The model as a JSON-ready dict: `{"kind": kind, field: value, ...}` with arrays as (nested) lists of
+        floats and inner models as their own JSON form. `model_from_json` reads it back."""
+        if not self.kind:
+            raise TypeError(f"{type(self).__name__} has no model kind; it cannot be written")
+        out: dict[str, Any] = {"kind": self.kind}
+        for field in dataclasses.fields(self):
+            out[field.name] = _encode(getattr(self, field.name), f"{self.kind}.{field.name}")
+        return out
+
+    @classmethod
+    def from_json(cls, doc: Any) -> CoefficientModel:
+        """Inverse of `to_json` for this kind (or, on the base class, for the kind the document names). Unknown or
+        missing fields and non-finite values raise a ValueError naming the field."""
+        if not isinstance(doc, dict):
+            raise ValueError(f"model: expected a JSON object, got {type(doc).__name__}")
+        kind = doc.get("kind")
+        target = _KINDS.get(kind) if isinstance(kind, str) else None
+        if target is None:
+            raise ValueError(f"model.kind: unknown model kind {kind!r}; known: {', '.join(sorted(_KINDS))}")
+        if cls is not CoefficientModel and target is not cls:
+            raise ValueError(f"model.kind: expected {cls.kind!r}, got {kind!r}")
+        return target._from_fields(doc)
+
+    @classmethod
+    def _from_fields(cls, doc: dict[str, Any]) -> CoefficientModel:
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(str(k) for k in doc if k != "kind" and k not in names)
+        if unknown:
+            raise ValueError(f"{cls.kind}: unknown field(s) {', '.join(unknown)}; expected {', '.join(names)}")
+        values = {name: _decode(doc[name], f"{cls.kind}.{name}") for name in names if name in doc}
+        try:
+            return cls(**values)
+        except TypeError as error:  # a missing field
+            raise ValueError(f"{cls.kind}: {error}; expected the fields {', '.join(names)}") from None
+
+    def describe(self) -> dict[str, Any]:
+        """A short JSON-ready description for file headers and reports: the kind and its scalar parameters (the
+        full `to_json` unless a kind says less)."""
+        return self.to_json()
+
+    def summary(self) -> str:
+        """One line naming the model and its parameters, for reports and comment headers."""
+        scalars = {k: v for k, v in self.describe().items() if k != "kind" and isinstance(v, float)}
+        params = ", ".join(f"{k} = {v!r}" for k, v in scalars.items())
+        return f"{self.kind or type(self).__name__} model" + (f" ({params})" if params else "")
 
     @abc.abstractmethod
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
@@ -146,3 +235,51 @@ def lift_drag_coefficients(model: CoefficientModel, alpha: ArrayLike, pitch_angl
 # One compilation per model type and sample count (HModel.from_model runs on concrete models, where eager dispatch
 # would compile every operation of the model separately).
 _lift_drag_jit = eqx.filter_jit(lambda model, alpha, pitch_angle: lift_drag_coefficients(model, alpha, pitch_angle))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The model codec: kinds by name, fields by annotation
+# ---------------------------------------------------------------------------------------------------------------
+
+_KINDS: dict[str, type[CoefficientModel]] = {}
+
+
+def model_kinds() -> dict[str, type[CoefficientModel]]:
+    """The registered model kinds by name (every subclass of `CoefficientModel` that sets `kind`)."""
+    return dict(_KINDS)
+
+
+def model_from_json(doc: Any) -> CoefficientModel:
+    """The model a `CoefficientModel.to_json` document describes (its `kind` picks the class)."""
+    return CoefficientModel.from_json(doc)
+
+
+def _encode(value: Any, where: str) -> Any:
+    if isinstance(value, CoefficientModel):
+        return value.to_json()
+    if isinstance(value, str | bool | int) and not isinstance(value, np.integer):
+        return value
+    array = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{where}: holds a non-finite value; a model with one cannot be written")
+    return float(array) if array.ndim == 0 else array.tolist()
+
+
+def _decode(value: Any, where: str) -> Any:
+    if isinstance(value, dict):
+        return model_from_json(value)
+    if isinstance(value, str | bool):
+        return value
+    if isinstance(value, int | float):
+        if not math.isfinite(float(value)):
+            raise ValueError(f"{where}: must be a finite number, got {value!r}")
+        return float(value)
+    if isinstance(value, list):
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"{where}: must be a list of numbers") from None
+        if array.dtype == object or not np.all(np.isfinite(array)):
+            raise ValueError(f"{where}: must be a list of finite numbers")
+        return array
+    raise ValueError(f"{where}: unexpected {type(value).__name__}")

@@ -23,7 +23,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._base import CoefficientModel, thrust_torque_to_lift_drag
-from ._sinusoidal import HModel, LModel
 
 __all__ = [
     "MonotonicityReport",
@@ -166,18 +165,18 @@ def monotonicity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> Mon
 
 def passivity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> PassivityReport:
     """Minimum of the drag coefficient over all angles and where it occurs (beta, and alpha = phi - beta for models
-    with a pitch angle); passive iff it is finite and >= 0. Exact for the L-model (c_Dmin at alpha = o_D) and the
-    H-model (0 at alpha = 0); the minimum over `samples` equally spaced angles otherwise."""
+    with a pitch angle); passive iff it is finite and >= 0. Exact where the model knows its minimum
+    (`CoefficientModel.exact_drag_minimum`: c_Dmin at alpha = o_D for the L-model, 0 at alpha = 0 for the H-model);
+    the minimum over `samples` equally spaced angles otherwise."""
     samples = _check_samples(samples)
     beta = jnp.linspace(-jnp.pi, jnp.pi, samples, endpoint=False)
     c_d = np.asarray(_curves(model, beta)[2])
     i = _argmin(c_d)
     value, where = float(c_d[i]), float(np.asarray(beta)[i])
     phi = getattr(model, "pitch_angle", None)
-    if isinstance(model, LModel):
-        value, where = float(model.cd_min), float(model.pitch_angle - model.o_d)
-    elif isinstance(model, HModel):
-        value, where = 0.0, float(model.pitch_angle)
+    exact = model.exact_drag_minimum()
+    if exact is not None:
+        value, where = exact
     return PassivityReport(
         min_drag_coefficient=value,
         min_drag_beta_deg=_wrap_deg(where),

@@ -3,9 +3,12 @@ with the harmonics by recurrence, and `fourier_series` with its hand-written JVP
 
 from __future__ import annotations
 
+from typing import Any, ClassVar
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import check_equal_vectors
@@ -36,6 +39,8 @@ class FourierModel(CoefficientModel):
     - `evaluation`: `"recurrence"` or `"harmonic"`.
     """
 
+    kind: ClassVar[str] = "O"
+
     a_t: Array
     b_t: Array
     a_q: Array
@@ -56,6 +61,15 @@ class FourierModel(CoefficientModel):
     def harmonics(self) -> int:
         """The highest harmonic K."""
         return self.a_t.shape[0] - 1
+
+    def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return tuple(np.asarray(c, dtype=float) for c in (self.a_t, self.b_t, self.a_q, self.b_q))  # type: ignore
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": self.kind, "harmonics": self.harmonics}
+
+    def summary(self) -> str:
+        return f"O-model (Fourier series, K = {self.harmonics})"
 
     def with_evaluation(self, evaluation: str) -> FourierModel:
         """The same series evaluated by `evaluation` (`"recurrence"` or `"harmonic"`, see the class)."""

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 import numbers
-from typing import Any
+from typing import Any, ClassVar
 
 import jax.numpy as jnp
 import numpy as np
@@ -65,6 +65,8 @@ class HarmonicModel(CoefficientModel):
     (`n_parameters`): `b[0]` has no effect and c_D does not change when every z_k is multiplied by the same phase
     `e^{i t}`.
     """
+
+    kind: ClassVar[str] = "harmonic"
 
     a: Array
     b: Array
@@ -126,8 +128,10 @@ class HarmonicModel(CoefficientModel):
         return 4 * self.order + 2
 
     def to_json(self) -> dict[str, Any]:
-        """The parameters as a JSON-ready dict `{"order", "a", "b", "zr", "zi", "pitch_angle"}` (angles in radians)."""
+        """The parameters as a JSON-ready dict `{"kind": "harmonic", "order", "a", "b", "zr", "zi", "pitch_angle"}`
+        (angles in radians)."""
         return {
+            "kind": self.kind,
             "order": self.order,
             "a": [float(x) for x in np.asarray(self.a)],
             "b": [float(x) for x in np.asarray(self.b)],
@@ -137,13 +141,11 @@ class HarmonicModel(CoefficientModel):
         }
 
     @classmethod
-    def from_json(cls, doc: Any) -> HarmonicModel:
-        """Inverse of `to_json`. Missing or unknown keys, an order that does not match the array lengths, and values
-        that are not finite numbers raise a ValueError naming the field."""
+    def _from_fields(cls, doc: dict[str, Any]) -> HarmonicModel:
+        """Inverse of `to_json` (through `from_json`). Missing or unknown keys, an order that does not match the
+        array lengths, and values that are not finite numbers raise a ValueError naming the field."""
         where = "HarmonicModel.from_json"
-        if not isinstance(doc, dict):
-            raise ValueError(f"{where}: expected a JSON object, got {type(doc).__name__}")
-        unknown = sorted(str(k) for k in set(doc) - set(_JSON_KEYS))
+        unknown = sorted(str(k) for k in set(doc) - set(_JSON_KEYS) - {"kind"})
         missing = [k for k in _JSON_KEYS if k not in doc]
         if unknown or missing:
             parts = ([f"unknown {', '.join(unknown)}"] if unknown else []) + (
@@ -218,6 +220,15 @@ class HarmonicModel(CoefficientModel):
         out = jnp.asarray(_rotation_matrix(self.order), dtype=in_beta.dtype) @ in_beta
         a_t, b_t, a_q, b_q = out.reshape(4, self.order + 2)
         return a_t, b_t, a_q, b_q
+
+    def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return tuple(np.asarray(c, dtype=float) for c in self.fourier_coefficients())  # type: ignore[return-value]
+
+    def describe(self) -> dict[str, Any]:
+        return self.to_json()
+
+    def summary(self) -> str:
+        return f"harmonic model of order {self.order}"
 
     def to_fourier(self, evaluation: str = "recurrence") -> FourierModel:
         """The same C_T(beta), C_Q(beta) as a `FourierModel` with K + 1 harmonics (equal to rounding)."""

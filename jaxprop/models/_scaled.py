@@ -19,6 +19,8 @@ angle of the H- and L-models by the identities `cos 2b = c^2 - s^2`, `sin 2b = 2
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -45,6 +47,8 @@ class ScaledModel(CoefficientModel):
     **Arguments:** `model` (any `CoefficientModel`), `thrust_factor` k_T > 0, `torque_factor` k_Q > 0.
     """
 
+    kind: ClassVar[str] = "scaled"
+
     model: CoefficientModel
     thrust_factor: Array
     torque_factor: Array
@@ -60,6 +64,17 @@ class ScaledModel(CoefficientModel):
         self.model = model
         self.thrust_factor = jnp.asarray(thrust_factor, dtype=float)
         self.torque_factor = jnp.asarray(torque_factor, dtype=float)
+
+    def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        inner = self.model.fourier_series()
+        if inner is None:
+            return None
+        k_t, k_q = float(self.thrust_factor), float(self.torque_factor)
+        return k_t * inner[0], k_t * inner[1], k_q * inner[2], k_q * inner[3]
+
+    def summary(self) -> str:
+        k_t, k_q = float(self.thrust_factor), float(self.torque_factor)
+        return f"scaled (k_T = {k_t!r}, k_Q = {k_q!r}) {self.model.summary()}"
 
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
         c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)

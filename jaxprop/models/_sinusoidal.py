@@ -3,6 +3,9 @@ one evaluation of the H/L form from (cos beta, sin beta) (double angle by identi
 
 from __future__ import annotations
 
+import math
+from typing import ClassVar
+
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -81,6 +84,8 @@ class LModel(CoefficientModel):
     - `pitch_angle`: phi.
     """
 
+    kind: ClassVar[str] = "L"
+
     cl_max: Array
     cd_min: Array
     cd_max: Array
@@ -130,6 +135,22 @@ class LModel(CoefficientModel):
             pitch_angle=float(pitch_angle_from_ratio(1.4)),
         )
 
+    def sinusoidal_form(self) -> tuple[float, float, float, float, float]:
+        theta_l = 2.0 * (float(self.pitch_angle) - float(self.o_l))
+        theta_d = 2.0 * (float(self.pitch_angle) - float(self.o_d))
+        return _sinusoidal_constants(float(self.cl_max), float(self.cd_min), float(self.cd_max), theta_l, theta_d)
+
+    def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return _sinusoidal_fourier(*self.sinusoidal_form())
+
+    def exact_drag_minimum(self) -> tuple[float, float]:
+        # c_D = c_Dmin at alpha = o_D, i.e. beta = phi - o_D.
+        return float(self.cd_min), float(self.pitch_angle - self.o_d)
+
+    def summary(self) -> str:
+        names = ("cl_max", "cd_min", "cd_max", "o_l", "o_d", "pitch_angle")
+        return "L-model (" + ", ".join(f"{k} = {float(getattr(self, k))!r}" for k in names) + ")"
+
     def lift_drag(self, alpha: ArrayLike) -> tuple[Array, Array]:
         """`(c_L, c_D)` at angle of attack alpha in radians."""
         alpha = jnp.asarray(alpha)
@@ -162,6 +183,8 @@ class HModel(CoefficientModel):
     **Arguments:** `cl_max`, `cd_max`, `pitch_angle` (radians).
     """
 
+    kind: ClassVar[str] = "H"
+
     cl_max: Array
     cd_max: Array
     pitch_angle: Array
@@ -189,6 +212,21 @@ class HModel(CoefficientModel):
         c_l, c_d = (np.asarray(x) for x in _lift_drag_jit(model, alpha, pitch_angle))
         return cls(cl_max=_periodic_max(c_l), cd_max=_periodic_max(c_d), pitch_angle=pitch_angle)
 
+    def sinusoidal_form(self) -> tuple[float, float, float, float, float]:
+        theta = 2.0 * float(self.pitch_angle)
+        return _sinusoidal_constants(float(self.cl_max), 0.0, float(self.cd_max), theta, theta)
+
+    def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return _sinusoidal_fourier(*self.sinusoidal_form())
+
+    def exact_drag_minimum(self) -> tuple[float, float]:
+        # c_D = 0 at alpha = 0, i.e. beta = phi.
+        return 0.0, float(self.pitch_angle)
+
+    def summary(self) -> str:
+        names = ("cl_max", "cd_max", "pitch_angle")
+        return "H-model (" + ", ".join(f"{k} = {float(getattr(self, k))!r}" for k in names) + ")"
+
     def lift_drag(self, alpha: ArrayLike) -> tuple[Array, Array]:
         """`(c_L, c_D)` at angle of attack alpha in radians."""
         alpha = jnp.asarray(alpha)
@@ -204,6 +242,28 @@ class HModel(CoefficientModel):
     def scaled_coefficients(self, x: ArrayLike, y: ArrayLike) -> tuple[Array, Array]:
         theta = 2.0 * self.pitch_angle
         return _sinusoidal_scaled_xy(self.cl_max, 0.0, self.cd_max, theta, theta, x, y)
+
+
+def _sinusoidal_constants(
+    cl_max: float, cd_min: float, cd_max: float, theta_l: float, theta_d: float
+) -> tuple[float, float, float, float, float]:
+    """`(l_c, l_s, d_0, d_c, d_s)` of `c_L = l_c cos 2b - l_s sin 2b`, `c_D = d_0 - (d_c cos 2b + d_s sin 2b)`, the
+    constants `_sinusoidal_lift_drag_cs` evaluates (theta_L = 2 (phi - o_L), theta_D = 2 (phi - o_D))."""
+    half = 0.5 * (cd_max - cd_min)
+    return (cl_max * math.sin(theta_l), cl_max * math.cos(theta_l), cd_min + half, half * math.cos(theta_d),
+            half * math.sin(theta_d))  # fmt: skip
+
+
+def _sinusoidal_fourier(l_c: float, l_s: float, d_0: float, d_c: float, d_s: float):
+    """The exact Fourier series (harmonics 0..3) of `C_T = c_L cos b - c_D sin b`, `(2/0.7) C_Q = c_L sin b + c_D
+    cos b` for the second-harmonic lift and drag of `_sinusoidal_constants`: products of harmonics 2 and 1 are half
+    sums of harmonics 1 and 3 (e.g. `cos 2b cos b = (cos 3b + cos b) / 2`)."""
+    a_t, b_t, a_q, b_q = (np.zeros(4) for _ in range(4))
+    a_t[1], a_t[3] = 0.5 * (l_c + d_s), 0.5 * (l_c - d_s)
+    b_t[1], b_t[3] = -0.5 * l_s - d_0 - 0.5 * d_c, -0.5 * l_s + 0.5 * d_c
+    a_q[1], a_q[3] = -0.5 * l_s + d_0 - 0.5 * d_c, 0.5 * l_s - 0.5 * d_c
+    b_q[1], b_q[3] = -0.5 * l_c - 0.5 * d_s, 0.5 * l_c - 0.5 * d_s
+    return a_t, b_t, a_q / TORQUE_ARM, b_q / TORQUE_ARM
 
 
 def _periodic_max(values: np.ndarray) -> float:
