@@ -90,8 +90,7 @@ def main() -> int:
     text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic) + weights_section(harmonic)
     text += order_section()
     atomic_write_text(FITS / "README.md", text)
-    # The parameter table also stands in the main README, between markers.
-    main_readme = ROOT / "README.md"
+    main_readme = ROOT / "docs" / "results.md"  # the tables stand there too, between markers
     for (begin, end), (first, last) in (
         (("<!-- fits:begin -->", "<!-- fits:end -->"), ("| source | c_Lmax", "## Quality")),
         (("<!-- four-quadrant:begin -->", "<!-- four-quadrant:end -->"), ("| source | model | bollard", "\n\n")),
