@@ -10,6 +10,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import equinox as eqx
+import interpax
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -27,19 +29,26 @@ _INTERPOLATIONS = ("cubic", "linear")
 class TabulatedModel(CoefficientModel):
     """C_T(beta) and C_Q(beta) interpolated periodically (period 2 pi) between tabulated advance angles.
 
-    `"cubic"`: the periodic cubic spline (C^2, second derivatives continuous across the wrap); `"linear"`: piecewise
-    linear (C^0). Equal to the table at its points (to rounding of the angle recovered from `(cos beta, sin beta)`).
+    `"linear"`: piecewise linear (C^0), what table-driven simulators compute (FrYDoM/acme, Simscape lookup tables);
+    `"cubic"`: the periodic cubic spline (C^2, second derivatives continuous across the wrap), interpax's `"cubic2"`
+    with `bc_type="periodic"` on the table closed by its first point at `beta[0] + 2 pi` (the same spline as
+    `scipy.interpolate.CubicSpline(bc_type="periodic")`). Equal to the table at its points (to rounding of the angle
+    recovered from `(cos beta, sin beta)`).
 
     **Arguments:**
 
-    - `beta`: tabulated angles in radians, strictly increasing, spanning less than 2 pi (any start).
-    - `c_t`, `c_q`: the coefficients at those angles.
+    - `beta`: tabulated angles in radians, strictly increasing, spanning less than 2 pi (any start); shape `(N,)`.
+    - `c_t`, `c_q`: the coefficients at those angles (plain, dimensionless); shape `(N,)`.
     - `interpolation`: `"cubic"` (at least 3 points) or `"linear"` (at least 2).
+
+    **Fields:** `knots` (radians, shape `(N + 1,)`: `beta` closed by `beta[0] + 2 pi`), `values` (shape `(N + 1, 2)`:
+    C_T and C_Q at the knots), `slopes` (shape `(N + 1, 2)`: dC/dbeta per radian at the knots, from interpax; zero
+    for linear interpolation).
     """
 
     knots: Array
-    coef_t: Array
-    coef_q: Array
+    values: Array
+    slopes: Array
     interpolation: str = eqx.field(static=True)
 
     def __init__(self, beta: ArrayLike, c_t: ArrayLike, c_q: ArrayLike, interpolation: str = "cubic"):
@@ -63,11 +72,16 @@ class TabulatedModel(CoefficientModel):
             raise ValueError("TabulatedModel: beta must be strictly increasing")
         if beta[-1] - beta[0] >= 2 * np.pi:
             raise ValueError("TabulatedModel: beta must span less than 2 pi (each angle once, modulo 2 pi)")
-        knots = np.append(beta, beta[0] + 2 * np.pi)
+        knots = jnp.asarray(np.append(beta, beta[0] + 2 * np.pi))
+        values = jnp.asarray(np.stack([np.append(c_t, c_t[0]), np.append(c_q, c_q[0])], axis=1))
         self.interpolation = interpolation
-        self.knots = jnp.asarray(knots)
-        self.coef_t = jnp.asarray(_piecewise(knots, c_t, interpolation))
-        self.coef_q = jnp.asarray(_piecewise(knots, c_q, interpolation))
+        self.knots = knots
+        self.values = values
+        if interpolation == "cubic":
+            # The closed table has equal first and last rows, as bc_type="periodic" requires.
+            self.slopes = interpax.approx_df(knots, values, "cubic2", axis=0, bc_type="periodic")
+        else:
+            self.slopes = jnp.zeros_like(values)
 
     @property
     def beta(self) -> np.ndarray:
@@ -77,71 +91,14 @@ class TabulatedModel(CoefficientModel):
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
         beta = jnp.arctan2(jnp.asarray(sin_b), jnp.asarray(cos_b))
         start = self.knots[0]
+        # Into [start, start + 2 pi]; extrap=True keeps a rounding just past the last knot on the last piece.
         u = jnp.mod(beta - start, 2 * jnp.pi) + start
-        i = jnp.clip(jnp.searchsorted(self.knots, u, side="right") - 1, 0, self.knots.shape[0] - 2)
-        t = u - self.knots[i]
-
-        def horner(coef):
-            c = coef[i]
-            return c[..., 0] + t * (c[..., 1] + t * (c[..., 2] + t * c[..., 3]))
-
-        return horner(self.coef_t), horner(self.coef_q)
-
-
-def _piecewise(knots: np.ndarray, y: np.ndarray, interpolation: str) -> np.ndarray:
-    """Coefficients `(a, b, c, d)` per interval of `a + b t + c t^2 + d t^3`, t = beta - knots[i]; y periodic."""
-    h = np.diff(knots)
-    y_next = np.roll(y, -1)
-    slope = (y_next - y) / h
-    if interpolation == "linear":
-        return np.stack([y, slope, np.zeros_like(y), np.zeros_like(y)], axis=1)
-    m = _periodic_second_derivatives(h, slope)
-    m_next = np.roll(m, -1)
-    return np.stack([y, slope - h * (2 * m + m_next) / 6, m / 2, (m_next - m) / (6 * h)], axis=1)
-
-
-def _periodic_second_derivatives(h: np.ndarray, slope: np.ndarray) -> np.ndarray:
-    """Second derivatives M of the periodic cubic spline: the cyclic tridiagonal system
-    `h[i-1] M[i-1] + 2 (h[i-1] + h[i]) M[i] + h[i] M[i+1] = 6 (slope[i] - slope[i-1])`, by the Thomas algorithm with
-    the Sherman-Morrison correction for the two corner entries (O(n); the matrix is diagonally dominant)."""
-    n = h.size
-    h_prev = np.roll(h, 1)
-    lower, diag, upper = h_prev.copy(), 2 * (h_prev + h), h.copy()
-    rhs = 6 * (slope - np.roll(slope, 1))
-    if n == 3:
-        # Too small for the corner correction's assumptions; solve directly.
-        a = np.zeros((3, 3))
-        for i in range(3):
-            a[i, i] = diag[i]
-            a[i, (i - 1) % 3] += lower[i]
-            a[i, (i + 1) % 3] += upper[i]
-        return np.linalg.solve(a, rhs)
-    gamma = -diag[0]
-    d = diag.copy()
-    d[0] -= gamma
-    d[-1] -= upper[-1] * lower[0] / gamma
-    u = np.zeros(n)
-    u[0], u[-1] = gamma, upper[-1]
-    x = _thomas(lower, d, upper, rhs)
-    z = _thomas(lower, d, upper, u)
-    factor = (x[0] + lower[0] * x[-1] / gamma) / (1 + z[0] + lower[0] * z[-1] / gamma)
-    return x - factor * z
-
-
-def _thomas(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    n = diag.size
-    c = np.zeros(n)
-    d = np.zeros(n)
-    c[0], d[0] = upper[0] / diag[0], rhs[0] / diag[0]
-    for i in range(1, n):
-        denom = diag[i] - lower[i] * c[i - 1]
-        c[i] = upper[i] / denom
-        d[i] = (rhs[i] - lower[i] * d[i - 1]) / denom
-    x = np.zeros(n)
-    x[-1] = d[-1]
-    for i in range(n - 2, -1, -1):
-        x[i] = d[i] - c[i] * x[i + 1]
-    return x
+        method = "cubic2" if self.interpolation == "cubic" else "linear"
+        # interpax multiplies by an integer matrix (its Hermite basis): under a caller's strict dtype promotion
+        # (jax_numpy_dtype_promotion="strict", as in the tests) that is an error, so promote as standard here.
+        with jax.numpy_dtype_promotion("standard"):
+            out = interpax.interp1d(u.ravel(), self.knots, self.values, method=method, extrap=True, fx=self.slopes)
+        return out[:, 0].reshape(u.shape), out[:, 1].reshape(u.shape)
 
 
 def interpolation_error(
