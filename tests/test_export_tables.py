@@ -129,6 +129,7 @@ def test_open_water_round_trip(kinds, kind, tmp_path):
         assert np.allclose(data[:, column + 2], J * scale * c_t / (2 * np.pi * scale * c_q), rtol=1e-12)
     # Read back: the model at the table points (1e-12), and within the stated error inside the covered range.
     table = ex.read_open_water_table(path)
+    assert (table.report.interpolation, table.report.interpolation_from) == ("linear", "default")
     assert len(table.coverage) == 2
     assert table.beta.size == 2 * J.size
     for g, r in zip(table.model.coefficients(table.beta), model.coefficients(table.beta), strict=True):
@@ -136,7 +137,7 @@ def test_open_water_round_trip(kinds, kind, tmp_path):
     lo, hi = table.coverage[0]
     b = RNG.uniform(lo, hi, 1000)
     b = np.concatenate([b, b + np.pi])
-    stated = table.stated_error["cubic"]
+    stated = table.stated_error["linear"]
     for g, r, key in zip(table.model.coefficients(b), model.coefficients(b), ("ct", "cq"), strict=True):
         assert np.max(np.abs(np.asarray(g) - np.asarray(r))) <= 1.01 * stated[key] + 1e-15
     if kind == "O":
@@ -251,8 +252,9 @@ def test_bad_input(models, tmp_path):
         ex.export("ka4-70-19a-pd1.4", "beta-table", tmp_path / "a.csv")
     with pytest.raises(IsADirectoryError):
         ex.export_beta_table(m, tmp_path)
-    (tmp_path / "dup.csv").write_text("beta_deg,C_T,C_Q\n0,1,1\n360,1,1\n90,0,0\n")
-    with pytest.raises(ValueError, match="twice"):
+    # 0 and 360 deg are one angle: two rows of it must agree (tests/test_export_peers.py: the agreeing case).
+    (tmp_path / "dup.csv").write_text("beta_deg,C_T,C_Q\n0,1,1\n360,1,2\n90,0,0\n")
+    with pytest.raises(ValueError, match=r"twice .*as 0 and 360 deg.*C_Q 1\.0 and 2\.0"):
         ex.read_beta_table(tmp_path / "dup.csv")
     (tmp_path / "ow.csv").write_text("J,K_T,K_Q,K_T_astern\n0,1,1,1\n0.1,1,1,1\n0.2,1,1,1\n")
     with pytest.raises(ValueError, match="K_Q_astern"):

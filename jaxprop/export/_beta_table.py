@@ -27,12 +27,14 @@ from ._tables import (
     _csv_text,
     _flat_meta,
     _format_of,
+    _interpolation,
     _json_column,
     _read_csv_columns,
     _read_json_doc,
+    _report,
     _sorted_samples,
 )
-from ._tabulated import _INTERPOLATIONS, TabulatedModel, interpolation_error
+from ._tabulated import TabulatedModel, interpolation_error
 
 BETA_TABLE_FORMAT = "jaxprop-beta-table-1"
 
@@ -53,7 +55,9 @@ def export_beta_table(
     file_format: Literal["csv", "json"] | None = None,
     scaling: Literal["plain", "published"] = "plain",
 ) -> Path:
-    """Write C_T(beta) and C_Q(beta) over the full circle, beta = 0, step, ..., 360 - step degrees.
+    """Write C_T(beta) and C_Q(beta) over the full circle: CSV at beta = 0, step, ..., 360 - step degrees (each
+    angle once, a samples file); JSON at beta = -180, -180 + step, ..., +180 degrees, ascending with both endpoints
+    (the two rows equal), as FrYDoM/acme's four-quadrant propeller reads it (a linear lookup over [-180, 180] deg).
 
     `model_or_source`: a `CoefficientModel`, `Propeller`, `Thruster` (its propeller's model) or any source of
     `jaxprop.sources.resolve` (`scaling` applies to Fourier CSV sources). `step_deg` must divide 360.
@@ -65,20 +69,22 @@ def export_beta_table(
     path = Path(path)
     fmt = _format_of(path, file_format)
     model = resolve_target(model_or_source, scaling).model
-    beta_deg = _beta_grid(step_deg)
+    beta_deg = _beta_grid(step_deg) - (180.0 if fmt == "json" else 0.0)
     c_t, c_q = evaluate(model, np.deg2rad(beta_deg))
     error = interpolation_error(model, np.deg2rad(beta_deg), c_t, c_q, [(0.0, 2 * np.pi)])
     meta = {
         "format": BETA_TABLE_FORMAT,
         "step_deg": float(step_deg),
+        "beta_range_deg": [-180.0, 180.0] if fmt == "json" else [0.0, 360.0 - float(step_deg)],
         "precision": precision(),
         "convention": CONVENTION,
         "model": describe_model(model),
         "interpolation_error": error,
     }
     if fmt == "json":
-        return atomic_write_text(path, dumps_strict({**meta, "beta_deg": list(beta_deg), "ct": list(c_t),
-                                                     "cq": list(c_q)}))  # fmt: skip
+        # +180 deg as a copy of the -180 deg row (one angle: the same values exactly).
+        return atomic_write_text(path, dumps_strict({**meta, "beta_deg": [*beta_deg, 180.0], "ct": [*c_t, c_t[0]],
+                                                     "cq": [*c_q, c_q[0]]}))  # fmt: skip
     comments = [
         f"Four-quadrant coefficients of the {model_summary(model)}, every {float(step_deg):g} deg (plain C_T, C_Q).",
         "Conventions: docs/conventions.md; read back with jaxprop.export.read_beta_table.",
@@ -97,17 +103,25 @@ def _pick(path: Path, available: dict[str, Any] | set[str], options: Sequence[st
 def read_beta_table(
     path: str | Path,
     *,
-    interpolation: Literal["cubic", "linear"] = "cubic",
+    interpolation: Literal["cubic", "linear"] | None = None,
     angle_unit: Literal["deg", "rad"] | None = None,
 ) -> ImportedTable:
     """Read a beta table (CSV or JSON, by suffix) into a `TabulatedModel` (periodic, over the full circle).
 
     Angle column/key `beta_deg` (degrees) or `beta_rad` (radians), or `beta` with `angle_unit` ("deg" or "rad");
     coefficient columns `C_T`, `C_Q` (CSV) or keys `ct`, `cq` (JSON; `C_T`, `C_Q` accepted). Plain coefficients.
-    Each angle once modulo 360 deg, at least 3 (cubic) or 2 (linear). The file's stated interpolation error (as
-    written by `export_beta_table`) is returned in `stated_error`."""
+    Any order and start (0..360 or -180..180 deg). Each angle once modulo 360 deg, except that a repeated angle
+    (a peer's -180 and +180 deg rows) is accepted when both rows agree, and refused, naming both, when they do not;
+    at least 3 angles (cubic) or 2 (linear).
+
+    `interpolation`: `"linear"` or `"cubic"` (the periodic spline); default the file's metadata `interpolation`
+    (CSV `# interpolation: cubic`, a JSON key), else linear, as table-driven simulators read tables. The result's
+    `report` (a `TableReport`) states the method and its origin, the table's spacing and how far the cubic and
+    linear readings differ; the file's stated interpolation error (as written by `export_beta_table`) is in
+    `stated_error`."""
     path = Path(path)
-    interpolation = check_choice("interpolation", interpolation, _INTERPOLATIONS)  # type: ignore[assignment]
+    if interpolation is not None:
+        check_choice("interpolation", interpolation, ("cubic", "linear"))
     if angle_unit is not None:
         check_choice("angle_unit", angle_unit, ("deg", "rad"))
     if path.suffix.lower() == ".json":
@@ -135,7 +149,12 @@ def read_beta_table(
         raise ValueError(f"{path}: the angle, C_T and C_Q columns must have one length")
     if unit == "deg":
         beta = np.deg2rad(beta)
-    b, t, q = _sorted_samples(path, beta, c_t, c_q)
-    model = TabulatedModel(b, t, q, interpolation)
+    b, t, q, repeated = _sorted_samples(path, beta, c_t, c_q, "deg" if unit == "deg" else "rad")
+    method = _interpolation(path, interpolation, meta)
+    if b.size < (3 if method[0] == "cubic" else 2):
+        raise ValueError(f"{path}: {method[0]} interpolation needs at least {3 if method[0] == 'cubic' else 2} "
+                         f"distinct angles, the table has {b.size}")  # fmt: skip
+    model = TabulatedModel(b, t, q, method[0])
     error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
-    return ImportedTable(model, b, t, q, ((0.0, 2 * np.pi),), error, meta)
+    coverage = ((0.0, 2 * np.pi),)
+    return ImportedTable(model, b, t, q, coverage, error, meta, _report(b, t, q, coverage, method, repeated))

@@ -30,12 +30,14 @@ from ._tables import (
     _csv_text,
     _flat_meta,
     _format_of,
+    _interpolation,
     _json_column,
     _read_csv_columns,
     _read_json_doc,
+    _report,
     _sorted_samples,
 )
-from ._tabulated import _INTERPOLATIONS, TabulatedModel, interpolation_error
+from ._tabulated import TabulatedModel, interpolation_error
 
 OPEN_WATER_FORMAT = "jaxprop-open-water-1"
 
@@ -120,13 +122,19 @@ def export_open_water(
     return atomic_write_text(path, _csv_text(comments, _flat_meta(meta), columns, values))
 
 
-def read_open_water_table(path: str | Path, *, interpolation: Literal["cubic", "linear"] = "cubic") -> ImportedTable:
+def read_open_water_table(
+    path: str | Path, *, interpolation: Literal["cubic", "linear"] | None = None
+) -> ImportedTable:
     """Read an open-water table (CSV or JSON) into a `TabulatedModel`: columns `J, K_T, K_Q` (the ahead branch,
     beta = atan(J / 0.7 pi)) and optionally `K_T_astern, K_Q_astern` (beta + pi); `eta_0` columns are ignored.
     `C = K / ((pi/8)(J^2 + (0.7 pi)^2))`. The model interpolates in beta; `coverage` gives the tabulated beta
-    ranges: between them (near n = 0, J -> +-inf) it bridges a gap the table does not describe."""
+    ranges: between them (near n = 0, J -> +-inf) it bridges a gap the table does not describe.
+
+    `interpolation`: as `read_beta_table` (default the file's metadata `interpolation`, else linear); the result's
+    `report` states the method, the spacing in beta within the covered ranges and the cubic-linear difference."""
     path = Path(path)
-    interpolation = check_choice("interpolation", interpolation, _INTERPOLATIONS)  # type: ignore[assignment]
+    if interpolation is not None:
+        check_choice("interpolation", interpolation, ("cubic", "linear"))
     if path.suffix.lower() == ".json":
         doc = _read_json_doc(path)
         meta = {k: v for k, v in doc.items() if not isinstance(v, list)}
@@ -155,6 +163,8 @@ def read_open_water_table(path: str | Path, *, interpolation: Literal["cubic", "
         t = np.concatenate([t, columns["K_T_astern"] / scale])
         q = np.concatenate([q, columns["K_Q_astern"] / scale])
         coverage.append((float(beta.min() + np.pi), float(beta.max() + np.pi)))
-    b, t, q = _sorted_samples(path, b, t, q)
+    b, t, q, repeated = _sorted_samples(path, b, t, q)
+    method = _interpolation(path, interpolation, meta)
     error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
-    return ImportedTable(TabulatedModel(b, t, q, interpolation), b, t, q, tuple(coverage), error, meta)
+    report = _report(b, t, q, tuple(coverage), method, repeated)
+    return ImportedTable(TabulatedModel(b, t, q, method[0]), b, t, q, tuple(coverage), error, meta, report)

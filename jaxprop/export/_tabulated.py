@@ -101,6 +101,19 @@ class TabulatedModel(CoefficientModel):
         return out[:, 0].reshape(u.shape), out[:, 1].reshape(u.shape)
 
 
+def fine_grid(beta: np.ndarray, ranges: Sequence[tuple[float, float]]) -> np.ndarray:
+    """`ERROR_SUBSAMPLES` points per table interval (the table points included) of the sorted angles `beta`
+    (radians, in [0, 2 pi), the interval across the wrap included), kept where they lie within `ranges`."""
+    b = np.asarray(beta, dtype=float)
+    frac = np.linspace(0, 1, ERROR_SUBSAMPLES + 1)[None, :-1]
+    gaps = np.diff(np.append(b, b[0] + 2 * np.pi))
+    fine = (b[:, None] + gaps[:, None] * frac).ravel()
+    inside = np.zeros(fine.shape, dtype=bool)
+    for lo, hi in ranges:
+        inside |= np.mod(fine - lo, 2 * np.pi) <= (hi - lo) + 1e-12
+    return fine[inside]
+
+
 def interpolation_error(
     model: CoefficientModel, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray, ranges: Sequence[tuple[float, float]]
 ) -> dict[str, Any]:
@@ -108,17 +121,7 @@ def interpolation_error(
     measured on `ERROR_SUBSAMPLES` points per table interval within `ranges` (radian intervals)."""
     order = np.argsort(np.mod(beta, 2 * np.pi))
     b = np.mod(beta, 2 * np.pi)[order]
-    fine = np.concatenate(
-        [
-            b[:-1, None] + np.diff(b)[:, None] * np.linspace(0, 1, ERROR_SUBSAMPLES + 1)[None, :-1],
-            (b[-1] + (b[0] + 2 * np.pi - b[-1]) * np.linspace(0, 1, ERROR_SUBSAMPLES + 1)[:-1])[None],
-        ]
-    )
-    fine = fine.ravel()
-    inside = np.zeros(fine.shape, dtype=bool)
-    for lo, hi in ranges:
-        inside |= np.mod(fine - lo, 2 * np.pi) <= (hi - lo) + 1e-12
-    fine = fine[inside]
+    fine = fine_grid(b, ranges)
     ref_t, ref_q = evaluate(model, fine)
     out: dict[str, Any] = {"measured_on": f"{ERROR_SUBSAMPLES} points per table interval", "points": int(fine.size)}
     for kind in _INTERPOLATIONS:
@@ -126,3 +129,19 @@ def interpolation_error(
         got_t, got_q = evaluate(tab, fine)
         out[kind] = {"ct": float(np.max(np.abs(got_t - ref_t))), "cq": float(np.max(np.abs(got_q - ref_q)))}
     return out
+
+
+def reading_difference(
+    beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray, ranges: Sequence[tuple[float, float]]
+) -> tuple[float, float, float] | None:
+    """`(ct, cq, at)`: max |cubic - linear| of C_T and of C_Q between the points of a sorted table (beta in radians,
+    in [0, 2 pi)), on `ERROR_SUBSAMPLES` points per interval within `ranges`, and the angle (radians) where C_T
+    differs most; None for a table of fewer than 3 points (no cubic reading)."""
+    if beta.size < 3:
+        return None
+    fine = fine_grid(beta, ranges)
+    cubic = evaluate(TabulatedModel(beta, c_t, c_q, "cubic"), fine)
+    linear = evaluate(TabulatedModel(beta, c_t, c_q, "linear"), fine)
+    d_t, d_q = np.abs(cubic[0] - linear[0]), np.abs(cubic[1] - linear[1])
+    k = int(np.argmax(d_t))
+    return float(d_t[k]), float(np.max(d_q)), float(fine[k])
