@@ -33,7 +33,7 @@ def maps(thruster, tmp_path_factory):
     out = {}
     for axis in ("linear", "sqrt"):
         for suffix in ("json", "csv"):
-            path = ex.export(L_FIT, "thrust-map", folder / f"{axis}.{suffix}", thrust_axis=axis)
+            path = ex.export(L_FIT, "thrust-map", folder / f"{axis}.{suffix}", thrust_axis=axis, preset="t200")
             out[axis, suffix] = ex.read_thrust_map(path)
     return out
 
@@ -223,21 +223,21 @@ def test_bad_options(tmp_path):
         ({"error_subdivisions": 1}, "error_subdivisions"),
     ):
         with pytest.raises(ValueError, match=match):
-            ex.export_thrust_map(L_FIT, tmp_path / "x.json", **options)
+            ex.export_thrust_map(L_FIT, tmp_path / "x.json", preset="t200", **options)
     with pytest.raises(ValueError, match="diameter"):
         ex.export_thrust_map(Thruster.t200(jp.LModel.paper()), tmp_path / "x.json", diameter=0.1)
 
 
 def test_reader_refusals(maps, tmp_path):
     src = tmp_path / "m.csv"
-    ex.export(L_FIT, "thrust-map", src)
+    ex.export(L_FIT, "thrust-map", src, preset="t200")
     lines = src.read_text().splitlines()
     missing = tmp_path / "missing.csv"
     missing.write_text("\n".join(lines[:-1]) + "\n")  # one node left out
     with pytest.raises(ValueError, match="full grid"):
         ex.read_thrust_map(missing)
     doc_path = tmp_path / "m.json"
-    ex.export(L_FIT, "thrust-map", doc_path)
+    ex.export(L_FIT, "thrust-map", doc_path, preset="t200")
     doc = json.loads(doc_path.read_text())
     for change, match in (
         (lambda d: d.update(format="jaxprop-beta-table-1"), "format"),
@@ -254,7 +254,7 @@ def test_reader_refusals(maps, tmp_path):
 
 def test_cli(tmp_path, capsys):
     out = tmp_path / "t200.csv"
-    assert main(["export", L_FIT, "--format", "thrust-map", "--out", str(out)]) == 0
+    assert main(["export", L_FIT, "--format", "thrust-map", "--out", str(out), "--thruster", "t200"]) == 0
     assert capsys.readouterr().out.strip() == f"wrote {out}"
     tm = ex.read_thrust_map(out)
     assert tm.tables["shaft_speed"].shape == (41, 21) and tm.thrust_axis == "linear"
@@ -265,14 +265,15 @@ def test_cli(tmp_path, capsys):
     assert any(line.startswith("# interpolation_error: {") for line in header)
     out2 = tmp_path / "p.json"
     argv = ["export", L_FIT, "--format", "thrust-map", "--out", str(out2), "--thrust-min", "-40", "--thrust-max",
-            "40", "--thrust-axis", "sqrt", "--v-a-min", "-1", "--v-a-max", "1"]  # fmt: skip
+            "40", "--thrust-axis", "sqrt", "--v-a-min", "-1", "--v-a-max", "1", "--thruster", "t200"]  # fmt: skip
     assert main(argv) == 0
     capsys.readouterr()
     back = ex.read_thrust_map(out2)
     assert back.thrust_axis == "sqrt" and (back.thrust[0], back.thrust[-1], back.v_a[-1]) == (-40.0, 40.0, 1.0)
     for bad, word in ((["--thrust-count", "1"], "thrust_count"), (["--thrust-min", "-5"], "--thrust-max"),
                       (["--v-a-min", "3"], "v_a_range")):  # fmt: skip
-        assert main(["export", L_FIT, "--format", "thrust-map", "--out", str(tmp_path / "b.csv"), *bad]) == 2
+        argv = ["export", L_FIT, "--format", "thrust-map", "--out", str(tmp_path / "b.csv"), "--thruster", "t200"]
+        assert main([*argv, *bad]) == 2
         err = capsys.readouterr().err
         assert len(err.strip().splitlines()) == 1 and word in err
     assert not (tmp_path / "b.csv").exists()

@@ -29,14 +29,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--j-min", type=float, default=0.0, help="open-water: first J (0)")
     parser.add_argument("--j-max", type=float, help="open-water: last J (default 1.1 times the zero-thrust J)")
     parser.add_argument("--j-step", type=float, default=0.01, help="open-water: J step (0.01)")
-    parser.add_argument("--thruster", choices=["t200"], help="c: the propeller of this thruster preset (fmu, "
-                        "thrust-map: the default)")  # fmt: skip
-    parser.add_argument("--diameter", type=float, help="c: propeller diameter in m (unless --thruster); thrust-map: a "
-                        "bare propeller of this diameter instead of the T200 preset")  # fmt: skip
-    parser.add_argument("--rho", type=float, help="c, thrust-map: water density in kg/m^3 (default 1025; the T200 "
-                        "preset: 1000)")  # fmt: skip
-    parser.add_argument("--handedness", choices=["right", "left"], help="c, fmu, thrust-map: handedness (default "
-                        "right)")  # fmt: skip
+    parser.add_argument("--thruster", choices=["t200"], help="c, fmu, thrust-map: the T200 thruster preset around "
+                        "the model (D = 0.076 m, its motor, bollard-corrected; --rho default 1000); fmu needs it, "
+                        "thrust-map needs it or --diameter")  # fmt: skip
+    parser.add_argument("--diameter", type=float, help="c, thrust-map: a bare propeller of this diameter in m (not "
+                        "with --thruster, which sets it)")  # fmt: skip
+    parser.add_argument("--rho", type=float, help="c, fmu, thrust-map: water density in kg/m^3 (default 1025 for a "
+                        "bare propeller, 1000 for --thruster t200)")  # fmt: skip
+    parser.add_argument("--handedness", choices=["right", "left"], help="c, fmu, thrust-map: handedness of the "
+                        "propeller (default right)")  # fmt: skip
     parser.add_argument("--prefix", help="c: the C identifier starting every public name (default: the file stem)")
     parser.add_argument("--max-step", type=float, default=1e-4, help="fmu: largest RK4 substep in s (1e-4)")
     parser.add_argument("--fmi-headers", help="fmu: folder with the FMI 2.0 headers (default: the installed FMPy's)")
@@ -51,9 +52,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--v-a-count", type=int, default=21, help="thrust-map: advance-speed nodes (21)")
 
 
+#: The formats that describe a propeller of a given size in given water (the others are dimensionless tables).
+_DIMENSIONAL = ("c", "fmu", "thrust-map")
+
+
+def _check_propeller_flags(args: argparse.Namespace) -> None:
+    """The propeller flags mean the same in every format: refused where they mean nothing (the dimensionless
+    tables), `--diameter` refused with `--thruster` (the preset sets it), and `fmu` and `thrust-map` need the
+    thruster or propeller named explicitly (never a T200 invented around the model)."""
+    fmt = args.format
+    if fmt not in _DIMENSIONAL:
+        for flag, value in (("--thruster", args.thruster), ("--diameter", args.diameter), ("--rho", args.rho),
+                            ("--handedness", args.handedness)):  # fmt: skip
+            if value is not None:
+                raise ValueError(f"{flag}: the {fmt} format is dimensionless (plain C_T, C_Q); leave {flag} out")
+        return
+    if args.thruster and args.diameter is not None:
+        raise ValueError("--diameter: --thruster t200 sets the diameter (0.076 m); leave one of them out")
+    if fmt == "fmu" and not args.thruster:
+        raise ValueError(
+            "--thruster: an FMU simulates a motor and its propeller; give --thruster t200 (the "
+            "T200 preset around this model), or call jaxprop.export.export_fmu with your Thruster"
+        )
+    if fmt == "thrust-map" and not args.thruster and args.diameter is None:
+        raise ValueError(
+            "--thruster: give --thruster t200 (shaft speed, voltage and current of the T200 preset) "
+            "or --diameter D (a bare propeller: shaft speed only, with --thrust-min/--thrust-max)"
+        )
+    if fmt == "c" and not args.thruster and args.diameter is None:
+        raise ValueError("--diameter: give the propeller diameter in m, or --thruster t200")
+
+
 def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     source: Any = args.source
     fmt = args.format
+    _check_propeller_flags(args)
     if fmt == "beta-table":
         return source, {"step_deg": args.step, "scaling": args.source_scaling}
     if fmt == "open-water":
@@ -67,29 +100,25 @@ def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
             from ..sources import resolve
             from ..thruster import Thruster
 
-            if args.diameter is not None or args.rho is not None:
-                raise ValueError("--diameter/--rho: --thruster t200 sets them; leave them out")
             model = resolve(source, scaling=args.source_scaling).model("export")
-            return Thruster.t200(model, handedness=args.handedness or "right"), {"prefix": args.prefix}
+            preset = {"handedness": args.handedness or "right"} | ({} if args.rho is None else {"rho": args.rho})
+            return Thruster.t200(model, **preset), {"prefix": args.prefix}
         options.update(diameter=args.diameter, rho=args.rho, handedness=args.handedness)
-        if args.diameter is None:
-            raise ValueError("--diameter: give the propeller diameter in m, or --thruster t200")
         return source, options
     if fmt == "thrust-map":
         return source, _thrust_map_options(args)
-    return source, {"max_step": args.max_step, "handedness": args.handedness or "right",
-                    "scaling": args.source_scaling, "fmi_headers": args.fmi_headers}  # fmt: skip
+    return source, {"max_step": args.max_step, "preset": args.thruster, "handedness": args.handedness,
+                    "rho": args.rho, "scaling": args.source_scaling, "fmi_headers": args.fmi_headers}  # fmt: skip
 
 
 def _thrust_map_options(args: argparse.Namespace) -> dict[str, Any]:
     if (args.thrust_min is None) != (args.thrust_max is None):
         raise ValueError("--thrust-min/--thrust-max: give both (N), or neither for the thruster's default range")
-    if args.thruster and args.diameter is not None:
-        raise ValueError("--diameter: --thruster t200 sets it; leave one of them out")
     thrust_range = None if args.thrust_min is None else (args.thrust_min, args.thrust_max)
     return {"thrust_range": thrust_range, "v_a_range": (args.v_a_min, args.v_a_max), "thrust_count": args.thrust_count,
             "v_a_count": args.v_a_count, "thrust_axis": args.thrust_axis, "scaling": args.source_scaling,
-            "diameter": args.diameter, "rho": args.rho, "handedness": args.handedness}  # fmt: skip
+            "preset": args.thruster, "diameter": args.diameter, "rho": args.rho,
+            "handedness": args.handedness}  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:

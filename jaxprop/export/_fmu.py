@@ -31,7 +31,7 @@ from ..coefficients import CoefficientModel
 from ..propeller import Propeller
 from ..thruster import Thruster
 from ._c import _c, generate_c
-from ._common import check_identifier, check_number, check_target, model_summary, resolve_target
+from ._common import check_choice, check_identifier, check_number, check_target, model_summary, resolve_target
 
 #: (name, value reference, causality, unit, description) of the FMU's variables.
 VARIABLES = (
@@ -377,17 +377,28 @@ def model_description(mid: str, guid: str, description: str, max_step: float, n_
 """
 
 
-def _thruster_of(thruster_or_source: Any, scaling: str, handedness: str) -> Thruster:
+def _thruster_of(thruster_or_source: Any, scaling: str, preset: Any, handedness: Any, rho: Any) -> Thruster:
     if isinstance(thruster_or_source, Thruster):
+        for name, value in (("preset", preset), ("handedness", handedness), ("rho", rho)):
+            if value is not None:
+                raise ValueError(f"{name}: given a Thruster, its own is used; leave {name} out")
         return thruster_or_source
     if isinstance(thruster_or_source, Propeller):
         raise ValueError(
             "thruster_or_source: a Propeller has no motor; give a jaxprop.thruster.Thruster, or a model or source "
-            "for the T200 preset (Thruster.t200)"
+            "with preset='t200' (Thruster.t200)"
         )
+    if preset is None:
+        raise ValueError(
+            "preset: a model or source has no motor; give a jaxprop.thruster.Thruster, or preset='t200' for the "
+            "T200 preset around the model (CLI: --thruster t200)"
+        )
+    check_choice("preset", preset, ("t200",))
     target = resolve_target(thruster_or_source, scaling)
     model: CoefficientModel = target.model
-    return Thruster.t200(model, handedness=handedness)
+    hand = check_choice("handedness", "right" if handedness is None else handedness, ("right", "left"))
+    water = {} if rho is None else {"rho": check_number("rho", rho, 0.0, strict_low=True)}
+    return Thruster.t200(model, handedness=hand, **water)
 
 
 def export_fmu(
@@ -397,15 +408,19 @@ def export_fmu(
     model_identifier: str = "jaxprop_thruster",
     max_step: float = 1e-4,
     n_start: float = 0.0,
-    handedness: str = "right",
+    preset: str | None = None,
+    handedness: str | None = None,
+    rho: float | None = None,
     scaling: str = "plain",
     fmi_headers: str | Path | None = None,
     compiler: str | None = None,
 ) -> Path:
     """Build an FMI 2.0 co-simulation FMU of a thruster and write it to `path` (.fmu), atomically.
 
-    `thruster_or_source`: a `Thruster`, or a coefficient model / source of `jaxprop.sources.resolve` for the T200
-    preset (`Thruster.t200(model, handedness=handedness)`, bollard-corrected). `model_identifier`: a C identifier,
+    `thruster_or_source`: a `Thruster`, or a coefficient model / source of `jaxprop.sources.resolve` with
+    `preset="t200"` (`Thruster.t200(model, handedness=handedness, rho=rho)`: D = 0.076 m, its motor,
+    bollard-corrected; handedness default right, rho default 1000 kg/m^3); a model without a preset is refused
+    (an export never invents a thruster). `model_identifier`: a C identifier,
     the name of the binary. `max_step` (s, > 0) and `n_start` (rev/s): defaults of the FMU's parameters of the same
     names. `fmi_headers`: a folder with the FMI 2.0 headers (default: the installed FMPy's). `compiler`: the C
     compiler (default $CC, else cc or gcc on PATH). The FMU holds the binary for this platform and the C sources.
@@ -416,7 +431,7 @@ def export_fmu(
     mid = check_identifier("model_identifier", model_identifier)
     max_step = check_number("max_step", max_step, 0.0, 1.0, strict_low=True)
     n_start = check_number("n_start", n_start)
-    thruster = _thruster_of(thruster_or_source, scaling, handedness)
+    thruster = _thruster_of(thruster_or_source, scaling, preset, handedness, rho)
     headers = fmi_headers_folder(fmi_headers)
     cc = _compiler(compiler)
     folder, suffix = _platform()

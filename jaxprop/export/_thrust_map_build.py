@@ -119,9 +119,9 @@ def default_thrust_range(thruster: Thruster) -> tuple[float, float]:
     return -t_b, t_b
 
 
-def _target(model_or_source: Any, scaling: str, diameter: Any, rho: Any, handedness: Any):
+def _target(model_or_source: Any, scaling: str, diameter: Any, rho: Any, handedness: Any, preset: Any = None):
     if isinstance(model_or_source, Thruster | Propeller):
-        for name, value in (("diameter", diameter), ("rho", rho), ("handedness", handedness)):
+        for name, value in (("preset", preset), ("diameter", diameter), ("rho", rho), ("handedness", handedness)):
             if value is not None:
                 raise ValueError(f"{name}: given a {type(model_or_source).__name__}, its own is used; leave {name} out")
     target = resolve_target(model_or_source, scaling)
@@ -130,12 +130,18 @@ def _target(model_or_source: Any, scaling: str, diameter: Any, rho: Any, handedn
     if target.propeller is not None:
         return target.propeller, None, "propeller"
     hand = check_choice("handedness", handedness or "right", ("right", "left"))
-    if diameter is None:
-        if rho is not None:
-            thruster = Thruster.t200(target.model, handedness=hand, rho=check_number("rho", rho, 0.0, strict_low=True))
-        else:
-            thruster = Thruster.t200(target.model, handedness=hand)
+    if preset is not None:
+        check_choice("preset", preset, ("t200",))
+        if diameter is not None:
+            raise ValueError("diameter: preset='t200' sets the diameter (0.076 m); leave one of them out")
+        water = {} if rho is None else {"rho": check_number("rho", rho, 0.0, strict_low=True)}
+        thruster = Thruster.t200(target.model, handedness=hand, **water)
         return thruster.propeller, thruster, "T200 thruster preset (bollard-corrected, jaxprop.Thruster.t200)"
+    if diameter is None:
+        raise ValueError(
+            "diameter: a coefficient model is no propeller; give diameter (m) for a bare propeller map "
+            "(shaft speed only), or preset='t200' for the T200 thruster (CLI: --thruster t200)"
+        )
     d = check_number("diameter", diameter, 0.0, strict_low=True)
     r = 1025.0 if rho is None else check_number("rho", rho, 0.0, strict_low=True)
     return Propeller(target.model, d, r, hand), None, "propeller"
