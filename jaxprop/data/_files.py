@@ -425,7 +425,9 @@ def read_samples_csv(path: str | Path) -> Samples:
 
 def _open_water_table(table: _Table) -> OpenWaterTable:
     path = table.path
-    _require_columns(table, ("J", "K_T", "K_Q"))
+    # eta_0 (derived) and the astern branch are the other columns of jaxprop's own open-water export
+    # (docs/export.md): accepted and not read (this is the first-quadrant table).
+    _require_columns(table, ("J", "K_T", "K_Q"), ("eta_0", "K_T_astern", "K_Q_astern", "eta_0_astern"))
     J = _column(table, "J")
     if np.any(J < 0):
         bad = int(np.flatnonzero(J < 0)[0])
