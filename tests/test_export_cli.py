@@ -4,6 +4,7 @@ and every exported table read back through the library's readers."""
 import json
 import re
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -105,3 +106,71 @@ def test_every_table_reads_back(capsys, tmp_path, models, suffix):
     else:
         doc = json.loads(paths["beta-table"].read_text())
         assert (doc["beta_deg"][0], doc["beta_deg"][-1]) == (-180.0, 180.0)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--format", "beta-table", "--out", "t.csv", "--step", "1e-6"], "step_deg must be >= 0.01 deg"),
+        (["--format", "fourier", "--out", "f.csv", "--order", "1024"], "order must be at most 200"),
+        (["--format", "c", "--out", "p.c", "--diameter", "1e308"], "diameter must be from 0.005 to 20 m"),
+        (["--format", "c", "--out", "p.c", "--diameter", "1e-300"], "diameter must be from 0.005 to 20 m"),
+        (["--format", "c", "--out", "p.c", "--diameter", "0.1", "--rho", "1e308"], "rho must be from 500 to 2000"),
+        (
+            [
+                "--format",
+                "thrust-map",
+                "--out",
+                "m.csv",
+                "--diameter",
+                "1e-300",
+                "--thrust-min",
+                "-1",
+                "--thrust-max",
+                "1",
+            ],
+            "diameter must be from 0.005 to 20 m",
+        ),
+        (
+            ["--format", "fmu", "--out", "t.fmu", "--thruster", "t200", "--max-step", "1e-300"],
+            "max_step must be from 1e-06 to 1 s",
+        ),
+        (
+            ["--format", "fmu", "--out", "t.fmu", "--thruster", "t200", "--max-step", "1e-12"],
+            "max_step must be from 1e-06 to 1 s",
+        ),
+    ],
+)
+def test_bounded_work_and_range(capsys, tmp_path, monkeypatch, argv, words):
+    """Inputs that made the exports take gigabytes, write files their own readers refuse, overflow or hang: one
+    line, exit 2, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    status, err = run(capsys, "paper", *argv)
+    assert status == 2 and len(err.strip().splitlines()) == 1 and words in err
+    assert "Traceback" not in err and not list(tmp_path.iterdir())
+
+
+class NanAhead(jp.CoefficientModel):
+    """A broken model: NaN within 2.6 deg of beta = 0, finite elsewhere."""
+
+    def coefficients_cs(self, cos_b, sin_b):
+        cos_b, sin_b = jnp.asarray(cos_b), jnp.asarray(sin_b)
+        c_t = jnp.where(cos_b > 0.999, jnp.nan, 0.2 * cos_b)
+        return c_t, 0.03 * cos_b + 0.01 * sin_b
+
+
+@pytest.mark.parametrize(("fmt", "suffix"), [("beta-table", "csv"), ("beta-table", "json"), ("open-water", "csv"),
+                                             ("open-water", "json"), ("fourier", "csv")])  # fmt: skip
+def test_no_nan_is_written(tmp_path, fmt, suffix):
+    with pytest.raises(ValueError, match="non-finite value") as info:
+        ex.export(NanAhead(), fmt, tmp_path / f"t.{suffix}", **({"j_max": 1.0} if fmt == "open-water" else {}))
+    assert "nothing was written" in str(info.value)
+    assert not list(tmp_path.iterdir())
+
+
+def test_finite_check_names_the_key():
+    from jaxprop.export._common import check_finite_tree
+
+    with pytest.raises(ValueError, match=r"^metadata\.interpolation_error\.linear\.ct: the model gives"):
+        check_finite_tree("metadata", {"interpolation_error": {"linear": {"ct": float("nan"), "cq": 0.0}}})
+    check_finite_tree("metadata", {"a": [1.0, 2], "b": "text", "c": np.zeros(3)})  # finite: no error

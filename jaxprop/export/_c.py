@@ -28,7 +28,14 @@ from .._io import atomic_write_text
 from ..bollard import AsymmetricScaledModel
 from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
 from ..harmonic import HarmonicModel
-from ._common import check_identifier, check_number, check_target, model_summary, resolve_target
+from ._common import (
+    check_identifier,
+    check_number,
+    check_propeller_value,
+    check_target,
+    model_summary,
+    resolve_target,
+)
 
 #: Model kinds the C generator supports (a `ScaledModel` of any of them too).
 SUPPORTED = (LModel, HModel, HarmonicModel, FourierModel)
@@ -225,11 +232,13 @@ def _propeller_parameters(target, diameter, rho, handedness, origin_radius) -> t
                             ("origin_radius", origin_radius)):  # fmt: skip
             if value is not None:
                 raise ValueError(f"{name}: given a {target.label}, its propeller sets the {name}; leave it out")
-        return float(prop.diameter), float(prop.rho), prop.handedness, float(prop.origin_radius)
+        # The propeller's own values, checked like given ones (a Propeller of D = 1e308 would overflow D^5).
+        return (check_propeller_value("diameter", float(prop.diameter)), check_propeller_value("rho", float(prop.rho)),
+                prop.handedness, float(prop.origin_radius))  # fmt: skip
     if diameter is None:
         raise ValueError("diameter: a coefficient model needs the propeller diameter in m (e.g. diameter=0.076)")
-    diameter = check_number("diameter", diameter, 0.0, None, strict_low=True)
-    rho = check_number("rho", 1025.0 if rho is None else rho, 0.0, None, strict_low=True)
+    diameter = check_propeller_value("diameter", diameter)
+    rho = check_propeller_value("rho", 1025.0 if rho is None else rho)
     handedness = check_handedness("right" if handedness is None else handedness)
     origin_radius = check_number("origin_radius", 0.0 if origin_radius is None else origin_radius, 0.0)
     return diameter, rho, handedness, origin_radius

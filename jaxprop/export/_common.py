@@ -16,6 +16,7 @@ import numpy as np
 from .._conventions import BLADE_SPEED_FACTOR, TORQUE_ARM
 from ..bollard import AsymmetricScaledModel
 from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
+from ..data import METADATA_LIMITS
 from ..harmonic import HarmonicModel
 from ..propeller import Propeller
 from ..thruster import Thruster
@@ -118,6 +119,32 @@ def check_number(name: str, value: Any, low: float | None = None, high: float | 
     if high is not None and value > high:
         raise ValueError(f"{name} must be <= {high:g}, got {value:g}")
     return value
+
+
+def check_propeller_value(name: str, value: Any) -> float:
+    """`value` (the propeller's `"diameter"` in m or the water's `"rho"` in kg/m^3) as a float within the range of
+    `jaxprop.data.METADATA_LIMITS` (diameter 0.005 to 20 m, rho 500 to 2000 kg/m^3): outside it an export's numbers
+    are no propeller's (and overflow: D^5 of 1e308), so it is refused with a ValueError naming `name`."""
+    low, high, unit = METADATA_LIMITS[name]
+    value = check_number(name, value)
+    if not low <= value <= high:
+        raise ValueError(f"{name} must be from {low:g} to {high:g} {unit} (jaxprop.data.METADATA_LIMITS), got "
+                         f"{value:g}")  # fmt: skip
+    return value
+
+
+def check_finite_tree(name: str, value: Any) -> None:
+    """Refuse (ValueError naming the dotted key under `name`) any non-finite number in `value` (dicts, lists,
+    tuples, floats, NumPy scalars and arrays): an export never writes NaN or inf as if it were a result."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            check_finite_tree(f"{name}.{key}", item)
+    elif isinstance(value, list | tuple):
+        for i, item in enumerate(value):
+            check_finite_tree(f"{name}[{i}]", item)
+    elif isinstance(value, float | np.floating | np.ndarray) and not np.all(np.isfinite(value)):
+        raise ValueError(f"{name}: the model gives a non-finite value (NaN or inf) here; nothing was written "
+                         "(check the model's parameters and the export's options)")  # fmt: skip
 
 
 def check_integer(name: str, value: Any, low: int, high: int) -> int:

@@ -15,10 +15,12 @@ import numpy as np
 from .._io import atomic_write_text, dumps_strict
 from ..bollard import AsymmetricScaledModel
 from ..coefficients import CoefficientModel, FourierModel, HModel, LModel, ScaledModel
+from ..data import MAX_HARMONIC
 from ..harmonic import HarmonicModel
 from ._common import (
     CONVENTION,
     check_choice,
+    check_finite_tree,
     check_integer,
     describe_model,
     evaluate,
@@ -43,14 +45,19 @@ def fourier_coefficients(model: CoefficientModel, order: int | None = None) -> t
     exact = _exact_fourier(model)
     if order is None:
         order = 30 if exact is None else exact[0].size - 1
-    order = check_integer("order", order, 0, FOURIER_SAMPLES // 4)
+    if isinstance(order, int) and not isinstance(order, bool) and order > MAX_HARMONIC:
+        raise ValueError(f"order must be at most {MAX_HARMONIC} (jaxprop.data.MAX_HARMONIC: the readers refuse a "
+                         f"higher harmonic), got {order}")  # fmt: skip
+    order = check_integer("order", order, 0, min(FOURIER_SAMPLES // 4, MAX_HARMONIC))
     if exact is not None:
         size = exact[0].size
         coef = [np.pad(c, (0, max(0, order + 1 - size)))[: order + 1] for c in exact]
         return (*coef, np.bool_(order + 1 >= size))
     beta = 2 * np.pi * np.arange(FOURIER_SAMPLES) / FOURIER_SAMPLES
     out = []
-    for c in evaluate(model, beta):
+    samples = evaluate(model, beta)
+    check_finite_tree("C_T, C_Q", list(samples))
+    for c in samples:
         f = np.fft.rfft(c) / FOURIER_SAMPLES
         a = 2 * f.real[: order + 1]
         b = -2 * f.imag[: order + 1]
@@ -166,6 +173,8 @@ def export_fourier(
         "convention": CONVENTION,
         "model": describe_model(model),
     }
+    check_finite_tree("metadata", meta)
+    check_finite_tree("coefficients", list(cols.values()))
     if fmt == "json":
         doc = {**meta, "k": [int(x) for x in k], **{c: [float(x) for x in v] for c, v in cols.items()}}
         return atomic_write_text(path, dumps_strict(doc))

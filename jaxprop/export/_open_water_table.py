@@ -18,6 +18,7 @@ from ..coefficients import CoefficientModel
 from ._common import (
     CONVENTION,
     check_choice,
+    check_finite_tree,
     check_number,
     describe_model,
     evaluate,
@@ -96,6 +97,7 @@ def export_open_water(
         raise ValueError(f"j_step gives {count} rows from j_min to j_max; need 3 to 10^6")
     J = j_min + j_step * np.arange(count)
     k_t, k_q, eta, k_t_a, k_q_a, eta_a = open_water_table(model, J)
+    check_finite_tree("K_T, K_Q", [k_t, k_q, k_t_a, k_q_a])
     beta = np.arctan(J / BLADE_SPEED_FACTOR)
     ranges = [(beta[0], beta[-1]), (beta[0] + np.pi, beta[-1] + np.pi)]
     scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
@@ -110,6 +112,7 @@ def export_open_water(
         "model": describe_model(model),
         "interpolation_error": error,
     }
+    check_finite_tree("metadata", meta)
     columns = ("J", "K_T", "K_Q", "eta_0", "K_T_astern", "K_Q_astern", "eta_0_astern")
     values = np.stack([J, k_t, k_q, eta, k_t_a, k_q_a, eta_a], axis=1)
     if fmt == "json":

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._io import read_json
 from ..coefficients import CoefficientModel
-from ._common import check_choice, check_target, describe_model
+from ._common import check_choice, check_finite_tree, check_target, describe_model
 from ._tabulated import _INTERPOLATIONS, reading_difference
 
 _MAX_JSON_BYTES = 64 * 2**20
@@ -59,8 +59,11 @@ def _csv_text(comments: Sequence[str], meta: dict[str, str], columns: Sequence[s
 
 
 def _flat_meta(doc: dict[str, Any]) -> dict[str, str]:
-    """Metadata values as one-line strings for `# key: value` comments (objects as compact JSON)."""
-    return {k: v if isinstance(v, str) else json.dumps(v, separators=(",", ":")) for k, v in doc.items()}
+    """Metadata values as one-line strings for `# key: value` comments (objects as compact JSON); a non-finite
+    number anywhere is refused (`check_finite_tree`: never a bare NaN in a file)."""
+    check_finite_tree("metadata", doc)
+    return {k: v if isinstance(v, str) else json.dumps(v, separators=(",", ":"), allow_nan=False)
+            for k, v in doc.items()}  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------------------------

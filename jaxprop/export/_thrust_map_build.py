@@ -15,7 +15,7 @@ import numpy as np
 
 from ..propeller import Propeller
 from ..thruster import Thruster
-from ._common import check_choice, check_number, resolve_target
+from ._common import check_choice, check_number, check_propeller_value, resolve_target
 from ._thrust_map import ERROR_SUBDIVISIONS, _from_coordinate, bilinear, thrust_coordinate
 from ._thrust_map_error import interpolation_error
 
@@ -134,7 +134,7 @@ def _target(model_or_source: Any, scaling: str, diameter: Any, rho: Any, handedn
         check_choice("preset", preset, ("t200",))
         if diameter is not None:
             raise ValueError("diameter: preset='t200' sets the diameter (0.076 m); leave one of them out")
-        water = {} if rho is None else {"rho": check_number("rho", rho, 0.0, strict_low=True)}
+        water = {} if rho is None else {"rho": check_propeller_value("rho", rho)}
         thruster = Thruster.t200(target.model, handedness=hand, **water)
         return thruster.propeller, thruster, "T200 thruster preset (bollard-corrected, jaxprop.Thruster.t200)"
     if diameter is None:
@@ -142,8 +142,8 @@ def _target(model_or_source: Any, scaling: str, diameter: Any, rho: Any, handedn
             "diameter: a coefficient model is no propeller; give diameter (m) for a bare propeller map "
             "(shaft speed only), or preset='t200' for the T200 thruster (CLI: --thruster t200)"
         )
-    d = check_number("diameter", diameter, 0.0, strict_low=True)
-    r = 1025.0 if rho is None else check_number("rho", rho, 0.0, strict_low=True)
+    d = check_propeller_value("diameter", diameter)
+    r = 1025.0 if rho is None else check_propeller_value("rho", rho)
     return Propeller(target.model, d, r, hand), None, "propeller"
 
 

@@ -12,7 +12,16 @@ from typing import Any, Literal
 import numpy as np
 
 from .._io import atomic_write_text, dumps_strict
-from ._common import CONVENTION, check_choice, check_integer, check_target, describe_model, model_summary, precision
+from ._common import (
+    CONVENTION,
+    check_choice,
+    check_finite_tree,
+    check_integer,
+    check_target,
+    describe_model,
+    model_summary,
+    precision,
+)
 from ._tables import _csv_text, _flat_meta, _format_of, _read_csv_columns, _read_json_doc
 from ._thrust_map import (
     _COLUMNS,
@@ -128,6 +137,8 @@ def export_thrust_map(
         }
         meta["nodes_beyond_max_voltage"] = beyond
     meta["interpolation_error"] = error
+    check_finite_tree("metadata", meta)
+    check_finite_tree("tables", list(tables.values()))
     if fmt == "json":
         doc = {
             **meta,
