@@ -142,3 +142,18 @@ def test_default_preset_and_bad_input(tmp_path):
     with pytest.raises(ValueError, match="preset"):
         ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=HEADERS)  # a model alone: no thruster invented
     assert not list(tmp_path.glob("a.*"))
+
+
+def test_fmu_refuses_a_substep_out_of_range(fmu):
+    """A master setting max_step outside [1e-6, 1] s (1e-300 froze the shaft with fmi2OK, 1e-12 hung), or a
+    communication step of more than 10^8 substeps, gets an error from the FMU, not a frozen or endless run."""
+    variable = next(v for v in fmpy.read_model_description(str(fmu)).modelVariables if v.name == "max_step")
+    assert (float(variable.min), float(variable.max)) == (1e-6, 1.0)
+    for value in (1e-300, 1e-12, 2.0):
+        with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2ExitInitializationMode failed"):
+            fmpy.simulate_fmu(str(fmu), stop_time=1e-3, output_interval=1e-3, start_values={"max_step": value},
+                              validate=False)  # fmt: skip
+    # 1e-6 s substeps and a 200 s communication step: 2e8 substeps, refused by fmi2DoStep.
+    with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2DoStep failed"):
+        fmpy.simulate_fmu(str(fmu), stop_time=200.0, output_interval=200.0, start_values={"max_step": 1e-6},
+                          validate=False)  # fmt: skip

@@ -31,7 +31,15 @@ from ..coefficients import CoefficientModel
 from ..propeller import Propeller
 from ..thruster import Thruster
 from ._c import _c, generate_c
-from ._common import check_choice, check_identifier, check_number, check_target, model_summary, resolve_target
+from ._common import (
+    check_choice,
+    check_identifier,
+    check_number,
+    check_propeller_value,
+    check_target,
+    model_summary,
+    resolve_target,
+)
 
 #: (name, value reference, causality, unit, description) of the FMU's variables.
 VARIABLES = (
@@ -46,6 +54,13 @@ VARIABLES = (
     ("n_start", 8, "parameter", "rev/s", "shaft speed at the start time"),
     ("max_step", 9, "parameter", "s", "largest RK4 substep inside a communication step"),
 )
+
+#: The range of `max_step` in s: below 1e-6 every simulated second costs more than 10^6 RK4 substeps (1e-12: a
+#: hang), and far below it `ceil(h / max_step)` overflows the substep count (1e-300: the shaft froze at 0 with
+#: fmi2OK). The FMU checks the same range when a master sets the parameter, and refuses a communication step of
+#: more than `MAX_SUBSTEPS` substeps with fmi2Error.
+MAX_STEP_RANGE = (1e-6, 1.0)
+MAX_SUBSTEPS = 10**8
 
 _UNITS = {  # SI base-unit exponents of each unit (FMI 2.0 UnitDefinitions)
     "V": 'kg="1" m="2" s="-3" A="-1"',
@@ -114,6 +129,9 @@ def _thruster_source(mid: str, thruster: Thruster) -> str:
 
 #define GUID "@GUID@"
 #define N_REALS 10
+#define MIN_MAX_STEP {MAX_STEP_RANGE[0]!r}
+#define MAX_MAX_STEP {MAX_STEP_RANGE[1]!r}
+#define MAX_SUBSTEPS {float(MAX_SUBSTEPS)!r}
 
 typedef struct {{
     double r[N_REALS];  /* by value reference */
@@ -207,8 +225,8 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {{
     Instance *m = (Instance *)c;
-    if (!(m->r[9] > 0.0) || !isfinite(m->r[8])) {{
-        return fmi2Error;  /* max_step must be > 0 and n_start finite */
+    if (!(m->r[9] >= MIN_MAX_STEP && m->r[9] <= MAX_MAX_STEP) || !isfinite(m->r[8])) {{
+        return fmi2Error;  /* max_step in [MIN_MAX_STEP, MAX_MAX_STEP] s and n_start finite */
     }}
     m->r[2] = m->r[8];
     outputs(m);
@@ -274,6 +292,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         return fmi2Error;
     }}
     steps = ceil(h / m->r[9] - 1e-9);
+    if (!(steps <= MAX_SUBSTEPS)) {{
+        return fmi2Error;  /* h / max_step substeps: too many for one communication step (and for a long) */
+    }}
     count = steps < 1.0 ? 1 : (long)steps;
     dt = h / (double)count;
     for (i = 0; i < count; ++i) {{
@@ -344,6 +365,8 @@ def model_description(mid: str, guid: str, description: str, max_step: float, n_
         else:
             start = max_step if name == "max_step" else n_start
             attrs, real = 'causality="parameter" variability="fixed" initial="exact"', f'start="{start!r}"'
+            if name == "max_step":
+                real += f' min="{MAX_STEP_RANGE[0]!r}" max="{MAX_STEP_RANGE[1]!r}"'
         rows.append(
             f'    <ScalarVariable name="{name}" valueReference="{vr}" description="{escape(text)}" {attrs}>'
             f'<Real unit="{escape(unit)}" {real}/></ScalarVariable>'
@@ -397,7 +420,7 @@ def _thruster_of(thruster_or_source: Any, scaling: str, preset: Any, handedness:
     target = resolve_target(thruster_or_source, scaling)
     model: CoefficientModel = target.model
     hand = check_choice("handedness", "right" if handedness is None else handedness, ("right", "left"))
-    water = {} if rho is None else {"rho": check_number("rho", rho, 0.0, strict_low=True)}
+    water = {} if rho is None else {"rho": check_propeller_value("rho", rho)}
     return Thruster.t200(model, handedness=hand, **water)
 
 
@@ -429,7 +452,10 @@ def export_fmu(
     if path.suffix.lower() != ".fmu":
         raise ValueError(f"path must end in .fmu, got {path}")
     mid = check_identifier("model_identifier", model_identifier)
-    max_step = check_number("max_step", max_step, 0.0, 1.0, strict_low=True)
+    max_step = check_number("max_step", max_step)
+    if not MAX_STEP_RANGE[0] <= max_step <= MAX_STEP_RANGE[1]:
+        raise ValueError(f"max_step must be from {MAX_STEP_RANGE[0]:g} to {MAX_STEP_RANGE[1]:g} s (smaller: more "
+                         f"than 10^6 RK4 substeps per simulated second), got {max_step:g}")  # fmt: skip
     n_start = check_number("n_start", n_start)
     thruster = _thruster_of(thruster_or_source, scaling, preset, handedness, rho)
     headers = fmi_headers_folder(fmi_headers)
