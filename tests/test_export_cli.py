@@ -11,6 +11,7 @@ import pytest
 import jaxprop as jp
 from jaxprop import export as ex
 from jaxprop.cli import main
+from jaxprop.export._common import check_finite_tree
 
 
 def run(capsys, *argv):
@@ -169,8 +170,6 @@ def test_no_nan_is_written(tmp_path, fmt, suffix):
 
 
 def test_finite_check_names_the_key():
-    from jaxprop.export._common import check_finite_tree
-
     with pytest.raises(ValueError, match=r"^metadata\.interpolation_error\.linear\.ct: the model gives"):
         check_finite_tree("metadata", {"interpolation_error": {"linear": {"ct": float("nan"), "cq": 0.0}}})
     check_finite_tree("metadata", {"a": [1.0, 2], "b": "text", "c": np.zeros(3)})  # finite: no error
