@@ -123,19 +123,37 @@ def test_fmu_matches_an_adaptive_solver(thruster, fmpy_result):
 
 
 def test_default_preset_and_bad_input(tmp_path):
-    path = ex.export("paper", "fmu", tmp_path / "paper.fmu", fmi_headers=HEADERS, model_identifier="paper_t200")
+    path = ex.export("paper", "fmu", tmp_path / "paper.fmu", fmi_headers=HEADERS, model_identifier="paper_t200",
+                     preset="t200")  # fmt: skip
     assert validation.validate_fmu(str(path)) == []
     assert "L-model" in fmpy.read_model_description(str(path)).description
     with pytest.raises(FileNotFoundError, match=r"fmi2Functions\.h"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=tmp_path)
+        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=tmp_path, preset="t200")
     with pytest.raises(FileNotFoundError, match="compiler"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=HEADERS, compiler="no-such-cc-jaxprop")
+        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=HEADERS, compiler="no-such-cc-jaxprop", preset="t200")
     with pytest.raises(ValueError, match="max_step"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", max_step=0.0)
+        ex.export_fmu("paper", tmp_path / "a.fmu", max_step=0.0, preset="t200")
     with pytest.raises(ValueError, match="model_identifier"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", model_identifier="my thruster")
+        ex.export_fmu("paper", tmp_path / "a.fmu", model_identifier="my thruster", preset="t200")
     with pytest.raises(ValueError, match="motor"):
         ex.export_fmu(jp.Propeller(jp.LModel.paper(), 0.076), tmp_path / "a.fmu")
     with pytest.raises(ValueError, match=r"\.fmu"):
-        ex.export_fmu("paper", tmp_path / "a.zip")
+        ex.export_fmu("paper", tmp_path / "a.zip", preset="t200")
+    with pytest.raises(ValueError, match="preset"):
+        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=HEADERS)  # a model alone: no thruster invented
     assert not list(tmp_path.glob("a.*"))
+
+
+def test_fmu_refuses_a_substep_out_of_range(fmu):
+    """A master setting max_step outside [1e-6, 1] s (1e-300 froze the shaft with fmi2OK, 1e-12 hung), or a
+    communication step of more than 10^8 substeps, gets an error from the FMU, not a frozen or endless run."""
+    variable = next(v for v in fmpy.read_model_description(str(fmu)).modelVariables if v.name == "max_step")
+    assert (float(variable.min), float(variable.max)) == (1e-6, 1.0)
+    for value in (1e-300, 1e-12, 2.0):
+        with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2ExitInitializationMode failed"):
+            fmpy.simulate_fmu(str(fmu), stop_time=1e-3, output_interval=1e-3, start_values={"max_step": value},
+                              validate=False)  # fmt: skip
+    # 1e-6 s substeps and a 200 s communication step: 2e8 substeps, refused by fmi2DoStep.
+    with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2DoStep failed"):
+        fmpy.simulate_fmu(str(fmu), stop_time=200.0, output_interval=200.0, start_values={"max_step": 1e-6},
+                          validate=False)  # fmt: skip

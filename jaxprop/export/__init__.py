@@ -13,6 +13,7 @@ from typing import Any
 
 from ._beta_table import BETA_TABLE_FORMAT, export_beta_table, read_beta_table
 from ._c import export_c, generate_c
+from ._common import check_finite_tree
 from ._fmu import export_fmu, fmi_headers_folder
 from ._fourier_table import FOURIER_FORMAT, export_fourier, fourier_coefficients, read_fourier_table
 from ._open_water_table import OPEN_WATER_FORMAT, export_open_water, read_open_water_table
@@ -31,6 +32,7 @@ __all__ = [
     "ImportedTable",
     "TabulatedModel",
     "ThrustMap",
+    "check_finite_tree",
     "default_thrust_range",
     "export",
     "export_beta_table",
