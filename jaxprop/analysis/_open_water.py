@@ -7,6 +7,8 @@ D^5, `eta_0 = J K_T / (2 pi K_Q)`. Each J is reached by two advance angles, beta
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -43,6 +45,8 @@ class OpenWaterExtension(CoefficientModel):
 
     **Arguments:** `k_t`, `k_q`: ascending coefficients (a0, a1, a2) of K_T(J) and K_Q(J).
     """
+
+    kind: ClassVar[str] = "open-water-extension"
 
     k_t: Array
     k_q: Array

@@ -7,7 +7,7 @@ deviation from the exported model, the error a table states in its metadata (doc
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import equinox as eqx
 import interpax
@@ -46,6 +46,8 @@ class TabulatedModel(CoefficientModel):
     for linear interpolation).
     """
 
+    kind: ClassVar[str] = "tabulated"
+
     knots: Array
     values: Array
     slopes: Array
@@ -82,6 +84,28 @@ class TabulatedModel(CoefficientModel):
             self.slopes = interpax.approx_df(knots, values, "cubic2", axis=0, bc_type="periodic")
         else:
             self.slopes = jnp.zeros_like(values)
+
+    def to_json(self) -> dict[str, Any]:
+        """`{"kind": "tabulated", "beta", "c_t", "c_q", "interpolation"}`: the table itself (angles in radians)."""
+        values = np.asarray(self.values)[:-1]
+        return {"kind": self.kind, "beta": self.beta.tolist(), "c_t": values[:, 0].tolist(),
+                "c_q": values[:, 1].tolist(), "interpolation": self.interpolation}  # fmt: skip
+
+    @classmethod
+    def _from_fields(cls, doc: dict[str, Any]) -> TabulatedModel:
+        unknown = sorted(set(doc) - {"kind", "beta", "c_t", "c_q", "interpolation"})
+        if unknown:
+            raise ValueError(f"tabulated: unknown field(s) {', '.join(unknown)}")
+        missing = [k for k in ("beta", "c_t", "c_q") if k not in doc]
+        if missing:
+            raise ValueError(f"tabulated: missing field(s) {', '.join(missing)}")
+        return cls(doc["beta"], doc["c_t"], doc["c_q"], doc.get("interpolation", "linear"))
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": self.kind, "points": int(self.beta.size), "interpolation": self.interpolation}
+
+    def summary(self) -> str:
+        return f"tabulated model ({self.beta.size} points, {self.interpolation} in beta)"
 
     @property
     def beta(self) -> np.ndarray:
