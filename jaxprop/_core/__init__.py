@@ -5,6 +5,7 @@ conventions.
 """
 
 from ._checks import check_equal_vectors, check_finite, check_nonnegative, check_positive, concrete_value
+from ._codec import JsonCodec, decode, encode
 from ._conventions import BLADE_SPEED_FACTOR, QUADRANT_NAMES, TORQUE_ARM, Handedness, check_handedness, rotation_sign
 from ._io import atomic_write, atomic_write_text, dumps_strict, read_json, strict_json_value
 from ._kinematics import (
@@ -34,6 +35,7 @@ __all__ = [
     "QUADRANT_NAMES",
     "TORQUE_ARM",
     "Handedness",
+    "JsonCodec",
     "advance_angle",
     "advance_ratio",
     "advance_ratio_from_angle",
@@ -50,7 +52,9 @@ __all__ = [
     "check_nonnegative",
     "check_positive",
     "concrete_value",
+    "decode",
     "dumps_strict",
+    "encode",
     "flow_speed_squared",
     "origin_disk",
     "parabolic_vertex",

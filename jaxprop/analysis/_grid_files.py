@@ -18,7 +18,7 @@ import numpy as np
 from jax.sharding import Mesh
 from jax.typing import ArrayLike
 
-from .._core import atomic_write
+from .._core import JsonCodec, atomic_write
 from ..propeller import Propeller
 from ._grid_kernel import DEFAULT_CHUNK, check_request, chunk_runner, padded
 from ._sharding import block, check_mesh, gather, pad_rows, process_stack
@@ -70,7 +70,7 @@ def _keys(quantities: tuple[str, ...], derivatives: int) -> list[tuple[str, tupl
 
 
 @dataclasses.dataclass(frozen=True)
-class GridEstimate:
+class GridEstimate(JsonCodec):
     """Sizes of an n-v_a grid written by `write_grid`, known before anything is computed.
 
     Fields: `points` (grid points), `values_per_point` (output values per point, the n and v_a columns included),
@@ -88,9 +88,6 @@ class GridEstimate:
     disk_bytes: int
     chunk_points: int
     memory_bytes: int
-
-    def to_json(self) -> dict[str, int]:
-        return dataclasses.asdict(self)
 
 
 def _gib(x: float) -> str:

@@ -5,15 +5,13 @@ table (`table_facts`)."""
 from __future__ import annotations
 
 import dataclasses
-import math
-from typing import Any
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import BLADE_SPEED_FACTOR, parabolic_vertex, strict_json_value, zero_crossings
+from .._core import BLADE_SPEED_FACTOR, JsonCodec, parabolic_vertex, zero_crossings
 from ..models import CoefficientModel
 from ._open_water_curves import open_water
 from ._open_water_polynomial import OpenWaterPolynomial
@@ -58,7 +56,7 @@ _coefficients_jit = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
 
 
 @dataclasses.dataclass(frozen=True)
-class OpenWaterFacts:
+class OpenWaterFacts(JsonCodec):
     """Characteristic numbers of a first-quadrant open-water curve (NaN where a number is undefined or not reached).
 
     - `kt0`, `kq0`: K_T and K_Q at J = 0 (bollard pull), dimensionless.
@@ -86,25 +84,6 @@ class OpenWaterFacts:
             except (TypeError, ValueError):
                 raise ValueError(f"OpenWaterFacts: {field.name} must be a number, got {value!r}") from None
             object.__setattr__(self, field.name, number)
-
-    def to_json(self) -> dict[str, float | None]:
-        """The facts as a JSON-ready dict, field by field; NaN (undefined) becomes None (JSON null)."""
-        return strict_json_value(dataclasses.asdict(self))
-
-    @classmethod
-    def from_json(cls, doc: dict[str, Any]) -> OpenWaterFacts:
-        """Inverse of `to_json`: null (None) becomes NaN. Missing or unknown keys raise a ValueError."""
-        if not isinstance(doc, dict):
-            raise ValueError(f"OpenWaterFacts: expected a JSON object, got {type(doc).__name__}")
-        names = [f.name for f in dataclasses.fields(cls)]
-        unknown = sorted(set(doc) - set(names))
-        missing = [n for n in names if n not in doc]
-        if unknown or missing:
-            parts = ([f"unknown {', '.join(unknown)}"] if unknown else []) + (
-                [f"missing {', '.join(missing)}"] if missing else []
-            )
-            raise ValueError(f"OpenWaterFacts: {'; '.join(parts)}")
-        return cls(**{n: (math.nan if doc[n] is None else doc[n]) for n in names})
 
 
 def _beta_deg(j: float) -> float:

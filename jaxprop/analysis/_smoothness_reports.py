@@ -7,12 +7,12 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from .._core import strict_json_value
+from .._core import JsonCodec, strict_json_value
 from ..models import MonotonicityReport, PassivityReport
 
 
 @dataclasses.dataclass(frozen=True)
-class Envelope:
+class Envelope(JsonCodec):
     """The operating envelope and the propeller of a check.
 
     Fields: `n_max` (rev/s) and `v_max` (m/s): the box |n| <= n_max, |v_a| <= v_max; `points`: grid points per
@@ -30,9 +30,6 @@ class Envelope:
     rho: float
     handedness: str
     origin_radius: float
-
-    def to_json(self) -> dict[str, Any]:
-        return strict_json_value(dataclasses.asdict(self))
 
 
 def _points_json(points: tuple[tuple[float, float], ...]) -> list[list[float | None]]:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .._core import read_json
+from .._core import JsonCodec, read_json
 from ..io import read_table, table_column
 from ..models import CoefficientModel
 from ._common import check_choice, check_finite_tree, check_target, describe_model
@@ -80,7 +80,7 @@ SAME_ROW_RTOL = 1e-9
 
 
 @dataclasses.dataclass(frozen=True)
-class TableReport:
+class TableReport(JsonCodec):
     """What the import of a beta or open-water table did and how much the choice of interpolation matters.
 
     - `interpolation`: the method the model uses, `"linear"` or `"cubic"`.
@@ -105,9 +105,6 @@ class TableReport:
     difference_cq: float | None
     difference_at_deg: float | None
     difference_ct_relative: float | None
-
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
 
     def summary(self) -> str:
         """One line: the method and where it came from, the spacing and the cubic-linear difference."""

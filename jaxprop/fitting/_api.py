@@ -184,10 +184,13 @@ def _finish(
                   dropped=targets.dropped)  # fmt: skip
     warnings: list[str] = []
     if model is not None:
-        errors, facts, margins = metrics(model, data, targets.facts, p)
+        measured = metrics(model, data, p)
+        margins = measured.constraints
         ident = _identifiability(config, data, params)
-        m = FitMetrics(**errors, model=facts, data=targets.facts, constraints=margins, identifiability=ident,
-                       four_quadrant=four_quadrant_metrics(model, targets.source), **solver)  # fmt: skip
+        m = FitMetrics(rms_ct=measured.rms_ct, max_ct=measured.max_ct, rms_cq=measured.rms_cq,
+                       max_cq=measured.max_cq, model=measured.facts, data=targets.facts, constraints=margins,
+                       identifiability=ident, four_quadrant=four_quadrant_metrics(model, targets.source),
+                       **solver)  # fmt: skip
         if config.constrained:
             failures.extend(constraint_failures(margins, p))
         if ident.unidentifiable and not p.overparametrised:

@@ -6,13 +6,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar
 
 import equinox as eqx
 import jax
 import numpy as np
 
-from .._core import strict_json_value
+from .._core import JsonCodec, strict_json_value
 from ..analysis import OpenWaterFacts, OpenWaterPolynomial, open_water_facts
 from ..models import CoefficientModel, monotonicity, passivity
 from ._data import Samples
@@ -26,6 +26,7 @@ __all__ = [
     "FitMetrics",
     "FourQuadrantMetrics",
     "Identifiability",
+    "ModelMetrics",
     "QuadrantErrors",
     "QualityItem",
     "constraint_failures",
@@ -64,7 +65,7 @@ def _number(value: Any) -> float:
 
 
 @dataclasses.dataclass(frozen=True)
-class ConstraintMargins:
+class ConstraintMargins(JsonCodec):
     """Margins of the fit constraints on a fine grid (>= 0 means satisfied; NaN means not determined):
 
     - `monotone_thrust`: min over beta of `g(beta) = 2 C_T cos - C_T' sin` (docs/derivations.md), at
@@ -78,18 +79,9 @@ class ConstraintMargins:
     monotone_torque: float
     passivity: float
     zero_order_deg: float
-    drag_order: float | None = None
+    drag_order: float | None = dataclasses.field(default=None, metadata={"json_omit_none": True})
 
-    def to_json(self) -> dict[str, Any]:
-        out = strict_json_value(dataclasses.asdict(self))
-        if self.drag_order is None:
-            out.pop("drag_order")
-        return out
-
-    @classmethod
-    def from_json(cls, doc: Any, where: str = "constraints") -> ConstraintMargins:
-        kw = _from_json(cls, doc, where)
-        return cls(**{k: (v if k == "drag_order" and v is None else _number(v)) for k, v in kw.items()})
+    json_unknown: ClassVar[str] = "ignore"  # result files of later versions may carry more margins
 
 
 def constraint_margins(model: CoefficientModel, p: Parametrisation | None = None) -> ConstraintMargins:
@@ -183,7 +175,7 @@ def identifiability(
 
 
 @dataclasses.dataclass(frozen=True)
-class QuadrantErrors:
+class QuadrantErrors(JsonCodec):
     """Errors model - data of C_T and C_Q over one set of angles: rms and max |error|, and the number of points."""
 
     rms_ct: float
@@ -204,13 +196,7 @@ class QuadrantErrors:
 
         return cls(rms(e_t), top(e_t), rms(e_q), top(e_q), int(max(e_t.size, e_q.size)))
 
-    def to_json(self) -> dict[str, Any]:
-        return strict_json_value(dataclasses.asdict(self))
-
-    @classmethod
-    def from_json(cls, doc: Any, where: str) -> QuadrantErrors:
-        kw = _from_json(cls, doc, where)
-        return cls(*(_number(kw[k]) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")), int(kw["points"]))
+    json_unknown: ClassVar[str] = "ignore"
 
 
 _BOLLARD_KEYS = ("bollard_ahead_thrust_pct", "bollard_ahead_torque_pct", "bollard_astern_thrust_pct",
@@ -400,23 +386,38 @@ class FitMetrics:
 _coefficients = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
 
 
-def metrics(
-    model: CoefficientModel, data: FitData, data_facts: OpenWaterFacts, p: Parametrisation, **solver: Any
-) -> tuple[dict[str, Any], OpenWaterFacts, ConstraintMargins]:
-    """The error measures of `model` against `data` (a dict of the rms/max fields of `FitMetrics`), its open-water
-    facts and its constraint margins."""
+@dataclasses.dataclass(frozen=True)
+class ModelMetrics(JsonCodec):
+    """What `metrics` measures of a model against the points of a fit.
+
+    - `rms_ct`, `max_ct`, `rms_cq`, `max_cq`: rms and largest absolute error of C_T and C_Q over the points with a
+      positive weight (dimensionless; NaN where there is none);
+    - `facts`: the model's open-water facts; `constraints`: its constraint margins.
+    """
+
+    rms_ct: float
+    max_ct: float
+    rms_cq: float
+    max_cq: float
+    facts: OpenWaterFacts
+    constraints: ConstraintMargins
+
+
+def metrics(model: CoefficientModel, data: FitData, p: Parametrisation) -> ModelMetrics:
+    """The error measures of `model` against `data`, its open-water facts and its constraint margins."""
     c_t, c_q = (np.asarray(x) for x in _coefficients(model, data.beta))
     w_t, w_q = np.asarray(data.w_t) > 0, np.asarray(data.w_q) > 0
     e_t = (c_t - np.asarray(data.c_t))[w_t]
     e_q = (c_q - np.asarray(data.c_q))[w_q]
     nan = float("nan")
-    errors = {
-        "rms_ct": float(np.sqrt(np.mean(e_t**2))) if e_t.size else nan,
-        "max_ct": float(np.max(np.abs(e_t))) if e_t.size else nan,
-        "rms_cq": float(np.sqrt(np.mean(e_q**2))) if e_q.size else nan,
-        "max_cq": float(np.max(np.abs(e_q))) if e_q.size else nan,
-    }
-    return errors, open_water_facts(model), constraint_margins(model, p)
+    return ModelMetrics(
+        rms_ct=float(np.sqrt(np.mean(e_t**2))) if e_t.size else nan,
+        max_ct=float(np.max(np.abs(e_t))) if e_t.size else nan,
+        rms_cq=float(np.sqrt(np.mean(e_q**2))) if e_q.size else nan,
+        max_cq=float(np.max(np.abs(e_q))) if e_q.size else nan,
+        facts=open_water_facts(model),
+        constraints=constraint_margins(model, p),
+    )
 
 
 #: Largest allowed |model - data| of each metric with default settings (fits/README.md, "Quality bar").

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._core import JsonCodec
 from ._base import CoefficientModel, thrust_torque_to_lift_drag
 
 __all__ = [
@@ -96,7 +96,7 @@ def _argmin(values: np.ndarray) -> int:
 
 
 @dataclasses.dataclass(frozen=True)
-class MonotonicityReport:
+class MonotonicityReport(JsonCodec):
     """Monotonicity of thrust and torque in shaft speed n at fixed v_a, over all advance angles.
 
     Fields:
@@ -114,13 +114,9 @@ class MonotonicityReport:
     torque_worst_beta_deg: float
     monotone_torque: bool
 
-    def to_json(self) -> dict[str, Any]:
-        """The fields as a dict (floats may be NaN: write it with `jaxprop._io.dumps_strict`)."""
-        return dataclasses.asdict(self)
-
 
 @dataclasses.dataclass(frozen=True)
-class PassivityReport:
+class PassivityReport(JsonCodec):
     """Passivity (`T v_a - Q omega <= 0` everywhere) from the minimum of the drag coefficient over all angles.
 
     Fields:
@@ -136,10 +132,6 @@ class PassivityReport:
     min_drag_beta_deg: float
     min_drag_alpha_deg: float | None
     passive: bool
-
-    def to_json(self) -> dict[str, Any]:
-        """The fields as a dict (floats may be NaN: write it with `jaxprop._io.dumps_strict`)."""
-        return dataclasses.asdict(self)
 
 
 def monotonicity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> MonotonicityReport:
