@@ -229,3 +229,18 @@ def test_every_package_states_its_public_names():
         assert isinstance(module.__all__, list) and module.__all__, layer
         missing = [n for n in module.__all__ if not hasattr(module, n)]
         assert missing == [], (layer, missing)
+
+
+def test_import_jaxprop_loads_no_sub_package():
+    """`import jaxprop` is cheap: in a fresh process it loads none of the sub-packages (nor equinox, which they
+    need); the first attribute access loads just what it names (PEP 562)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, jaxprop; first = sorted(m for m in sys.modules if m.startswith('jaxprop.')); "
+        "eqx = 'equinox' in sys.modules; jaxprop.LModel; "
+        "print(first, eqx, 'jaxprop.models' in sys.modules, 'jaxprop.fitting' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[] False True False"
