@@ -46,7 +46,7 @@ from jax.typing import ArrayLike
 from . import data as jdata
 from ._resources import bundled_json
 from .coefficients import CoefficientModel, FourierModel
-from .fitting import parametrisation
+from .fitting._parametrisation import parametrisation
 
 __all__ = [
     "DESIGN_RANGE",

@@ -30,6 +30,13 @@ from ._parametrisation import (
     register as register,
     registered as registered,
 )
+from ._posterior import (
+    Posterior as Posterior,
+    PosteriorFit as PosteriorFit,
+    fit_with_prior as fit_with_prior,
+    laplace_hessian as laplace_hessian,
+    posterior_model as posterior_model,
+)
 from ._report import (
     FOUR_QUADRANT_BAR as FOUR_QUADRANT_BAR,
     QUALITY_BAR as QUALITY_BAR,

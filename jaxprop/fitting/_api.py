@@ -228,6 +228,18 @@ def _feasible(config: FitConfig, settings: Settings, z: np.ndarray) -> bool:
                                                         config.parametrisation)  # fmt: skip
 
 
+def _refuse_one_quadrant(config: FitConfig, data: FitData, targets: Targets) -> None:
+    """A harmonic model is not determined by first-quadrant data alone (its other quadrants would be free)."""
+    beta = np.mod(np.asarray(data.beta)[(np.asarray(data.w_t) > 0) | (np.asarray(data.w_q) > 0)], 2 * np.pi)
+    if config.model.startswith("harmonic") and not targets.source.is_model and np.all(beta < 0.5 * np.pi):
+        raise ValueError(
+            f"{targets.source.text}: these data cover the first quadrant only (beta {np.rad2deg(beta.min()):.0f}.."
+            f"{np.rad2deg(beta.max()):.0f} deg), which does not determine the {config.model} model's other quadrants. "
+            "Fit it with a four-quadrant prior (--prior wageningen; library: jaxprop.fitting.fit_with_prior), or fit "
+            "the L-model (--model L), which extends the first quadrant by point symmetry"
+        )
+
+
 def _check_on_failure(on_failure: str) -> None:
     if on_failure not in ("raise", "return"):
         raise ValueError(f"on_failure must be 'raise' or 'return', got {on_failure!r}")
@@ -256,6 +268,7 @@ def fit(
     start = time.perf_counter()
     data, targets = fit_data(source, config)
     _validate_source(targets)
+    _refuse_one_quadrant(config, data, targets)
     phi = _pitch_angle(config, targets)
     settings = config.settings(phi)
     z0 = _starts(config, data, targets, phi)

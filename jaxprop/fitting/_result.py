@@ -80,6 +80,7 @@ class FitResult:
       data points outside the window).
     - `metrics`: `FitMetrics`; `config`: the `FitConfig`; `source`: what the result file records of the source.
     - `correction`: the bollard-pull correction of Remark 1 if applied (`with_bollard_correction`).
+    - `uncertainty`: for a fit with a prior, its Laplace posterior (`Posterior.to_json`), written under that key.
     """
 
     model: CoefficientModel | None
@@ -91,6 +92,7 @@ class FitResult:
     source: dict[str, Any]
     warnings: tuple[str, ...] = ()
     correction: BollardCorrection | None = None
+    uncertainty: dict[str, Any] | None = None
 
     @property
     def corrected_model(self) -> CoefficientModel | None:
@@ -201,6 +203,7 @@ class FitResult:
             "config": self.config.to_json(),
             "metrics": self.metrics.to_json(),
             **({} if self.correction is None else {"correction": self.correction.to_json()}),
+            **({} if self.uncertainty is None else {"uncertainty": self.uncertainty}),
             "versions": versions,
         }
 

@@ -1,0 +1,278 @@
+"""A fit with a prior, and its Laplace posterior: data of any window plus the Wageningen prior as one objective.
+
+The objective is the fit's own residual vector (`residual_vector`: C_T and (2/0.7) C_Q residuals, normalised by
+`n = sqrt(sum of the weights)`, the anchors, the constraint penalties) with one more block,
+`prior_weight * L^{-1} (c(theta) - mean)`, where `c(theta)` are the harmonic-4 model's 22 curve coefficients
+(`jaxprop.prior.curve_coefficients`) and `covariance = L L^T` the prior's. It is solved by the same multistart
+Levenberg-Marquardt under the same exterior-penalty schedule and checked by the same independent constraint checks
+as every fit; `prior_weight` is a traced argument (a new weight does not recompile).
+
+Reading the objective as a negative log posterior: with data noise `sigma` per unit-weight point (C_T units, and
+(2/0.7) C_Q), `-log p(theta | data) = J(theta) / (2 prior_weight^2)` for `prior_weight = sigma / n`, where `J` is the
+sum of squares (no penalties: they vanish at a feasible optimum). The Laplace posterior covariance of the free
+parameters is then `2 prior_weight^2 H^{-1}`, `H = jax.hessian(J)` at the optimum, propagated linearly to the
+curve coefficients and from them to C_T(beta), C_Q(beta) over the whole circle. The bands add the prior's measured
+model-form error of the harmonic-4 curves in quadrature.
+
+What it ignores: the posterior is Gaussian around one optimum (other local optima and the constraints' truncation
+are not in it); the prior's form (a regression linear in Z and A_E/A_0, quadratic in P/D) and the model's order are
+taken as given beyond the measured model-form error; the noise `sigma` is set, not estimated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import lineax as lx
+import numpy as np
+import optimistix as optx
+
+from ..prior import DATA_SIGMA, GaussianPrior, coefficient_model, curve_coefficients
+from ._api import _feasible, _finish, _host, _pitch_angle, _require_x64, _starts
+from ._config import FitConfig, Settings
+from ._objective import residual_vector
+from ._result import FitResult
+from ._solve import penalty_schedule
+from ._targets import FitData, fit_data
+
+__all__ = ["BollardPrediction", "Posterior", "PosteriorFit", "fit_with_prior", "laplace_hessian", "posterior_model"]
+
+#: Angles (radians) of the predictions the report lists: bollard ahead and astern, shaft stopped moving ahead,
+#: crash back at J = -0.7 pi (beta = 135 deg).
+PREDICTION_ANGLES = {"bollard ahead": 0.0, "bollard astern": math.pi, "shaft stopped (90 deg)": 0.5 * math.pi,
+                     "crash back (135 deg)": 0.75 * math.pi}  # fmt: skip
+
+
+class PriorTerm(eqx.Module):
+    """The prior block's arrays: `mean` (22,) and `whitening` `L^{-1}` (22, 22)."""
+
+    mean: jax.Array
+    whitening: jax.Array
+
+
+def _objective(z, data: FitData, settings: Settings, penalty, term: PriorTerm, prior_weight):
+    model = settings.parametrisation.build(settings.physical(z))
+    r_data = residual_vector(model, data, settings, penalty)
+    r_prior = prior_weight * (term.whitening @ (curve_coefficients(model) - term.mean))
+    return jnp.concatenate([r_data, r_prior])
+
+
+def _solve(z0, data: FitData, settings: Settings, penalty, term: PriorTerm, prior_weight):
+    solver = optx.LevenbergMarquardt(rtol=settings.rtol, atol=settings.atol, linear_solver=lx.Normal(lx.Cholesky()))
+
+    def fn(z, args):
+        return _objective(z, data, settings, penalty, term, prior_weight)
+
+    def one(start):
+        sol = optx.least_squares(fn, solver, start, max_steps=settings.max_steps, throw=False)
+        r = fn(sol.value, None)
+        ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
+        return sol.value, jnp.sum(r**2), ok, sol.stats["num_steps"]
+
+    return jax.vmap(one)(z0)
+
+
+solve_with_prior = eqx.filter_jit(_solve)
+
+
+@eqx.filter_jit
+def laplace_hessian(z, data: FitData, settings: Settings, term: PriorTerm, prior_weight):
+    """`(H, F)`: the Hessian of the sum of squares `J` (penalties off) in the free unknowns at `z`, and the Jacobian
+    of the 22 curve coefficients in them."""
+
+    def cost(v):
+        r = _objective(v, data, settings, jnp.asarray(0.0), term, prior_weight)
+        return r @ r
+
+    def coefficients(v):
+        return curve_coefficients(settings.parametrisation.build(settings.physical(v)))
+
+    return jax.hessian(cost)(z), jax.jacfwd(coefficients)(z)
+
+
+@dataclasses.dataclass(frozen=True)
+class BollardPrediction:
+    """A predicted point of the curves: `beta_deg`, `c_t`, `c_q` (posterior mean) with standard deviations `sd_t`,
+    `sd_q` (coefficient covariance and model form), and `k_t`, `k_q` = `(pi/8) C (J^2 + 0.49 pi^2)` at J = 0 for the
+    bollard points (NaN elsewhere)."""
+
+    beta_deg: float
+    c_t: float
+    sd_t: float
+    c_q: float
+    sd_q: float
+    k_t: float
+    k_q: float
+
+
+class Posterior(eqx.Module):
+    """The Laplace posterior of a fit with a prior, as what reproduces its bands.
+
+    - `mean` (22,): curve coefficients at the optimum; `covariance` (22, 22): their posterior covariance.
+    - `form_sd_t`, `form_sd_q`: the prior's model-form error (see `jaxprop.prior.GaussianPrior`).
+    - `parameter_covariance`: of the free parameters `free` (the fit's unknowns), `2 prior_weight^2 H^{-1}`.
+    """
+
+    mean: jax.Array
+    covariance: jax.Array
+    form_sd_t: jax.Array
+    form_sd_q: jax.Array
+    parameter_covariance: jax.Array
+    free: tuple[str, ...] = eqx.field(static=True)
+
+    def bands(self, beta) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+        """`(C_T mean, C_T sd, C_Q mean, C_Q sd)` at beta (radians)."""
+        return GaussianPrior(self.mean, self.covariance, self.form_sd_t, self.form_sd_q).bands(beta)
+
+    def predictions(self) -> dict[str, BollardPrediction]:
+        """The points of `PREDICTION_ANGLES` with their standard deviations."""
+        beta = np.asarray(list(PREDICTION_ANGLES.values()))
+        m_t, s_t, m_q, s_q = (np.asarray(v) for v in self.bands(beta))
+        scale = np.pi / 8 * 0.49 * np.pi**2
+        out = {}
+        for i, (name, b) in enumerate(PREDICTION_ANGLES.items()):
+            bollard = name.startswith("bollard")
+            out[name] = BollardPrediction(math.degrees(b), float(m_t[i]), float(s_t[i]), float(m_q[i]),
+                                          float(s_q[i]), float(m_t[i] * scale) if bollard else math.nan,
+                                          float(m_q[i] * scale) if bollard else math.nan)  # fmt: skip
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """The `uncertainty` block of a result file: what reproduces the bands (and the predictions)."""
+        return {
+            "kind": "laplace",
+            "coefficients": "[a_t0..a_t5, b_t1..b_t5, a_q0..a_q5, b_q1..b_q5] of C_T, C_Q in beta",
+            "mean": np.asarray(self.mean).tolist(),
+            "covariance": np.asarray(self.covariance).tolist(),
+            "form_sd_t": np.asarray(self.form_sd_t).tolist(),
+            "form_sd_q": np.asarray(self.form_sd_q).tolist(),
+            "free": list(self.free),
+            "parameter_covariance": np.asarray(self.parameter_covariance).tolist(),
+            "predictions": {k: dataclasses.asdict(v) for k, v in self.predictions().items()},
+        }
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str = "uncertainty") -> Posterior:
+        if not isinstance(doc, dict) or doc.get("kind") != "laplace":
+            raise ValueError(f"{where}: expected an object with kind 'laplace'")
+        try:
+            arrays = [np.asarray(doc[k], dtype=float) for k in ("mean", "covariance", "form_sd_t", "form_sd_q",
+                                                                "parameter_covariance")]  # fmt: skip
+        except (KeyError, TypeError, ValueError) as error:
+            raise ValueError(f"{where}: missing or malformed field ({error})") from None
+        if arrays[0].shape != (22,) or arrays[1].shape != (22, 22) or not all(np.all(np.isfinite(a)) for a in arrays):
+            raise ValueError(f"{where}: 'mean' must hold 22 and 'covariance' 22 x 22 finite numbers")
+        return cls(*(jnp.asarray(a) for a in arrays), tuple(doc.get("free", ())))
+
+
+@dataclasses.dataclass(frozen=True)
+class PosteriorFit:
+    """A fit with a prior.
+
+    - `result`: the `FitResult` (model, parameters, metrics, constraint checks) with `uncertainty` set.
+    - `prior`: the `GaussianPrior` used; `posterior`: the `Posterior`.
+    - `prior_weight`, `data_sigma`: the weight of the prior block and the data noise it stands for (C_T units).
+    - `coverage`: what the data covered (beta range in degrees, points, bollard points).
+    """
+
+    result: FitResult
+    prior: GaussianPrior
+    posterior: Posterior
+    prior_weight: float
+    data_sigma: float
+    coverage: str
+
+    def report(self) -> str:
+        """The fit's report with the prior, the data's coverage and the predictions with +-1 sigma."""
+        lines = [self.result.report(), f"  prior: {self.prior.label}"]
+        lines += [f"    prior warning: {w}" for w in self.prior.warnings]
+        lines.append(f"  data covered: {self.coverage}; data noise {self.data_sigma:g}, prior weight "
+                     f"{self.prior_weight:.4g}")  # fmt: skip
+        lines.append("  predicted (posterior mean +- 1 sigma, model-form error included):")
+        for name, p in self.posterior.predictions().items():
+            kt = f"; K_T {p.k_t:.4f}, 10 K_Q {10 * p.k_q:.4f}" if math.isfinite(p.k_t) else ""
+            lines.append(f"    {name:<24} C_T {p.c_t:+.4f} +- {p.sd_t:.4f}, C_Q {p.c_q:+.5f} +- {p.sd_q:.5f}{kt}")
+        return "\n".join(lines)
+
+
+def _coverage(data: FitData) -> str:
+    used = (np.asarray(data.w_t) > 0) | (np.asarray(data.w_q) > 0)
+    beta = np.rad2deg(np.angle(np.exp(1j * np.asarray(data.beta)[used])))
+    bollard = [name for name, b in (("ahead", 0.0), ("astern", 180.0)) if np.any(np.abs(np.abs(beta) - b) < 1e-6)]
+    pts = np.unique(np.round(beta, 9)).size
+    return (f"beta {beta.min():.1f}..{beta.max():.1f} deg, {pts} points, bollard "
+            f"{' and '.join(bollard) if bollard else 'none'}")  # fmt: skip
+
+
+def fit_with_prior(
+    source: Any,
+    prior: GaussianPrior,
+    config: FitConfig | None = None,
+    *,
+    data_sigma: float = DATA_SIGMA,
+    prior_weight: float | None = None,
+    accept_poor: bool = True,
+    **overrides: Any,
+) -> PosteriorFit:
+    """Fit the harmonic-4 model to `source` (any source: open-water tables, polynomials, samples in any beta range,
+    thruster data with bollard pulls) together with `prior` (`jaxprop.prior`), and its Laplace posterior.
+
+    Defaults: the harmonic-4 model's windows and bollard anchors (`FitConfig`), efficiency-shape weight 0 (the
+    efficiency targets are the same data again). `data_sigma` (> 0, C_T units) is the noise of one unit-weight
+    data point; `prior_weight` defaults to `data_sigma / sqrt(sum of the data weights)` (module docstring). Failed
+    fits come back with `result.success = False`. Requires float64.
+    """
+    _require_x64("fit_with_prior")
+    if not isinstance(prior, GaussianPrior):
+        raise TypeError(f"fit_with_prior: prior must be a jaxprop.prior.GaussianPrior, got {type(prior).__name__}")
+    if isinstance(data_sigma, bool) or not isinstance(data_sigma, int | float) or not data_sigma > 0:
+        raise ValueError(f"fit_with_prior: data_sigma must be a number > 0, got {data_sigma!r}")
+    base = config or FitConfig(model="harmonic-4", efficiency_weight=0.0)
+    config = dataclasses.replace(base, **overrides)
+    if config.model != "harmonic-4":
+        raise ValueError(f"fit_with_prior: the prior is on the harmonic-4 model; config.model is {config.model!r}")
+    start = time.perf_counter()
+    data, targets = fit_data(source, config)
+    phi = _pitch_angle(config, targets)
+    settings = config.settings(phi)
+    n = math.sqrt(max(float(np.sum(data.w_t) + np.sum(data.w_q)), 1.0))
+    weight = data_sigma / n if prior_weight is None else prior_weight
+    if isinstance(weight, bool) or not isinstance(weight, int | float) or not weight > 0:
+        raise ValueError(f"fit_with_prior: prior_weight must be a number > 0, got {prior_weight!r}")
+    term = PriorTerm(jnp.asarray(prior.mean), prior.whitening())
+    # Starts: the fit's own, plus the prior mean projected on the harmonic-4 parameters (near the optimum).
+    p = config.parametrisation
+    spectral = p.unknowns({**p._spectral(prior.model(), phi), "pitch_angle": phi}, config.fixed, config.constrained)
+    z0 = np.unique(np.vstack([_starts(config, data, targets, phi), [[spectral[k] for k in config.free]]]), axis=0)
+    w = np.asarray(weight, dtype=float)
+
+    def run(z, penalty):
+        return tuple(np.asarray(x)[None] for x in solve_with_prior(z[0], data, settings, np.asarray(penalty), term, w))
+
+    host = _host(settings)
+    stage = penalty_schedule(run, z0[None], config.constrained, lambda b, z: _feasible(config, host, z))[0]
+    result = _finish(stage, data, targets, config, host, start, "return", accept_poor)
+    hess, jac = (np.asarray(x) for x in laplace_hessian(jnp.asarray(stage.z), data, settings, term, w))
+    hess = 0.5 * (hess + hess.T)
+    cov_z = 2.0 * weight**2 * np.linalg.inv(hess)
+    cov_z = 0.5 * (cov_z + cov_z.T)
+    cov_c = jac @ cov_z @ jac.T
+    mean = np.asarray(curve_coefficients(config.parametrisation.build(host.physical(stage.z))))
+    posterior = Posterior(jnp.asarray(mean), jnp.asarray(0.5 * (cov_c + cov_c.T)), prior.form_sd_t, prior.form_sd_q,
+                          jnp.asarray(cov_z), config.free)  # fmt: skip
+    if np.linalg.eigvalsh(hess).min() <= 0:
+        note = "the Hessian at the optimum is not positive definite: the Laplace posterior is not valid there"
+        result = dataclasses.replace(result, warnings=(*result.warnings, note))
+    result = dataclasses.replace(result, uncertainty=posterior.to_json())
+    return PosteriorFit(result, prior, posterior, float(weight), float(data_sigma), _coverage(data))
+
+
+def posterior_model(posterior: Posterior):
+    """The posterior mean curves as a Fourier model (harmonics 0..5)."""
+    return coefficient_model(posterior.mean)

@@ -1,0 +1,131 @@
+"""The fit with the Wageningen prior and its Laplace posterior: Hessian, covariance, bands, result file."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxprop as jp
+from jaxprop import fitting, prior as jpr
+
+HELD_OUT = "b4-70-pd1.0"
+BETA = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
+
+
+def open_water_table(name, rows=21):
+    """The set's open-water table from J = 0 to zero thrust, as `jaxprop fit` reads one."""
+    series = jp.data.load(name)
+    j0 = float(jp.open_water_facts(series).j_zero_thrust)
+    J = np.linspace(0.0, j0, rows)
+    k_t, k_q, _ = (np.asarray(v) for v in jp.open_water(series, J))
+    return jp.data.OpenWaterTable(J, k_t, k_q, {"pitch_ratio": jp.data.info(name)["pitch_ratio"]})
+
+
+@pytest.fixture(scope="module")
+def posterior_fit():
+    prior = jpr.wageningen_prior(exclude=HELD_OUT).for_design(4, 0.7, 1.0)
+    return fitting.fit_with_prior(open_water_table(HELD_OUT), prior)
+
+
+def _problem(pf):
+    config = pf.result.config
+    data, _ = fitting.fit_data(open_water_table(HELD_OUT), config)
+    settings = config.settings(pf.result.params["pitch_angle"])
+    term = fitting._posterior.PriorTerm(jnp.asarray(pf.prior.mean), pf.prior.whitening())
+    z = jnp.asarray([pf.result.params[k] for k in config.free])
+    return data, settings, term, z, np.asarray(pf.prior_weight)
+
+
+def test_fit_succeeds_and_the_optimum_is_stationary(posterior_fit):
+    assert posterior_fit.result.success
+    data, settings, term, z, w = _problem(posterior_fit)
+
+    def cost(v):
+        r = fitting._posterior._objective(v, data, settings, jnp.asarray(0.0), term, w)
+        return r @ r
+
+    # At the optimum the gradient is small against the cost's curvature scale (measured: |g| / |H z| ~ 1e-8).
+    hess, _ = fitting.laplace_hessian(z, data, settings, term, w)
+    assert float(jnp.linalg.norm(jax.grad(cost)(z))) < 1e-5 * float(jnp.linalg.norm(hess @ z))
+
+
+def test_hessian_against_finite_differences(posterior_fit):
+    data, settings, term, z, w = _problem(posterior_fit)
+
+    def cost(v):
+        r = fitting._posterior._objective(v, data, settings, jnp.asarray(0.0), term, w)
+        return r @ r
+
+    hess, _ = (np.asarray(x) for x in fitting.laplace_hessian(z, data, settings, term, w))
+    grad = jax.jit(jax.grad(cost))
+    h = 1e-6
+    fd = np.stack([(np.asarray(grad(z.at[i].add(h))) - np.asarray(grad(z.at[i].add(-h)))) / (2 * h)
+                   for i in range(z.size)])  # fmt: skip
+    # Central differences of the exact gradient: error O(h^2) plus rounding ~ 1e-16 |g| / h, far below 1e-6 |H|.
+    assert np.max(np.abs(fd - hess)) < 1e-6 * np.max(np.abs(hess))
+
+
+def test_posterior_covariance_is_symmetric_positive_definite(posterior_fit):
+    post = posterior_fit.posterior
+    for c in (np.asarray(post.parameter_covariance), np.asarray(post.covariance)):
+        np.testing.assert_allclose(c, c.T, atol=1e-14 * np.max(np.abs(c)))
+    assert np.linalg.eigvalsh(np.asarray(post.parameter_covariance)).min() > 0
+    # The curve covariance has rank <= 18 (the free parameters) in 22 dimensions: positive semidefinite.
+    assert np.linalg.eigvalsh(np.asarray(post.covariance)).min() > -1e-12 * np.max(np.asarray(post.covariance))
+
+
+def test_bands_against_monte_carlo(posterior_fit):
+    # Draw the free parameters from a Gaussian around the optimum and evaluate the curves: in the small-noise limit
+    # (the covariance scaled by 1e-2) their spread matches the linearly propagated bands (without the model-form
+    # term) within 5 % wherever the band is not tiny. At the full posterior the drag's quadratic dependence on the
+    # parameters shows: measured median deviation 2 %, largest 61 % where the band is narrowest.
+    pf = posterior_fit
+    config = pf.result.config
+    settings = config.settings(pf.result.params["pitch_angle"])
+    z = np.asarray([pf.result.params[k] for k in config.free])
+    cov = np.asarray(pf.posterior.parameter_covariance)
+
+    @jax.jit
+    @jax.vmap
+    def curves(v):
+        return config.parametrisation.build(settings.physical(v)).coefficients(jnp.asarray(BETA))
+
+    a_t, a_q = jpr.curve_basis(BETA, np)
+    c = np.asarray(pf.posterior.covariance)
+    for scale, worst, median in ((1e-2, 0.05, 0.02), (1.0, 1.0, 0.05)):
+        draws = np.random.default_rng(0).multivariate_normal(z, scale * cov, size=4000)
+        c_t, c_q = (np.asarray(x) for x in curves(jnp.asarray(draws)))
+        for mc, a in ((c_t.std(axis=0), a_t), (c_q.std(axis=0), a_q)):
+            linear = np.sqrt(scale * np.einsum("bi,ij,bj->b", a, c, a))
+            big = linear > 0.05 * linear.max()
+            deviation = np.abs(mc[big] / linear[big] - 1.0)
+            assert np.max(deviation) < worst and np.median(deviation) < median
+
+
+def test_result_file_stores_the_posterior(posterior_fit, tmp_path):
+    path = fitting.write_fit(posterior_fit.result, tmp_path / "fit.json")
+    doc = json.loads(path.read_text())
+    post = fitting.Posterior.from_json(doc["uncertainty"])
+    m0, s0, _, _ = (np.asarray(v) for v in posterior_fit.posterior.bands(BETA))
+    m1, s1, _, _ = (np.asarray(v) for v in post.bands(BETA))
+    np.testing.assert_allclose(m1, m0, atol=1e-12)
+    np.testing.assert_allclose(s1, s0, rtol=1e-10)
+    model = fitting.load_fit(path)
+    np.testing.assert_allclose(np.asarray(model.coefficients(BETA)[0]), m0, atol=1e-12)
+    assert "bollard astern" in doc["uncertainty"]["predictions"]
+    assert "prior: wageningen" in posterior_fit.report()
+
+
+def test_bad_input_names_the_argument():
+    prior = jpr.wageningen_prior().for_design(4, 0.7, 1.0)
+    with pytest.raises(ValueError, match="data_sigma"):
+        fitting.fit_with_prior(open_water_table(HELD_OUT), prior, data_sigma=-1.0)
+    with pytest.raises(TypeError, match="prior"):
+        fitting.fit_with_prior(open_water_table(HELD_OUT), "wageningen")
+
+
+def test_first_quadrant_harmonic_fit_without_a_prior_is_refused():
+    with pytest.raises(ValueError, match=r"--prior wageningen.*--model L"):
+        fitting.fit(open_water_table(HELD_OUT), model="harmonic-4")
