@@ -129,3 +129,27 @@ def test_bad_input_names_the_argument():
 def test_first_quadrant_harmonic_fit_without_a_prior_is_refused():
     with pytest.raises(ValueError, match=r"--prior wageningen.*--model L"):
         fitting.fit(open_water_table(HELD_OUT), model="harmonic-4")
+
+
+def test_cli_fit_with_prior(tmp_path, capsys):
+    from jaxprop.cli import main
+
+    table = open_water_table(HELD_OUT)
+    path = tmp_path / "ow.csv"
+    rows = "\n".join(f"{j:.6f},{t:.6f},{q:.7f}" for j, t, q in zip(table.J, table.k_t, table.k_q, strict=True))
+    path.write_text(f"# pitch_ratio: 1.0\n# blades: 4\n# area_ratio: 0.7\nJ,K_T,K_Q\n{rows}\n")
+    assert main(["fit", str(path), "--model", "harmonic-4"]) == 2
+    assert "--prior wageningen" in capsys.readouterr().err
+    out, fig = tmp_path / "fit.json", tmp_path / "fit.png"
+    assert main(["fit", str(path), "--model", "harmonic-4", "--prior", "wageningen", "--out", str(out),
+                 "--plot", str(fig)]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    assert "prior: wageningen (Z 4, A_E/A_0 0.7, P/D 1; 13 sets)" in text
+    assert "data covered: beta 0.0..25." in text and "bollard astern" in text and "crash back" in text
+    doc = json.loads(out.read_text())
+    # The stored prediction of bollard astern thrust lies within 10 % of the series' C_T(180 deg) = -0.179.
+    astern = doc["uncertainty"]["predictions"]["bollard astern"]
+    assert abs(astern["c_t"] / -0.1791 - 1.0) < 0.10 and astern["sd_t"] > 0
+    assert fig.stat().st_size > 10_000
+    model = fitting.load_fit(out)
+    assert abs(float(model.coefficients(0.0)[0]) - 0.2369) < 0.005

@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--bollard-torque", type=float, metavar="Q", help="Remark 1: bollard torque in N m at N")
     fit.add_argument("--diameter", type=float, help="propeller diameter in m (for the bollard correction)")
     fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
+    fit.add_argument("--prior", choices=["wageningen"], help="fit harmonic-4 with the four-quadrant Wageningen prior")
+    fit.add_argument("--blades", type=float, help="with --prior: blade number Z (default: the data's metadata)")
+    fit.add_argument("--area-ratio", type=float, help="with --prior: A_E/A_0 (default: the data's metadata)")
     fit.set_defaults(func=_fit)
 
     batch = sub.add_parser(

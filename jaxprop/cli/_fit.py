@@ -203,6 +203,8 @@ def _fit(args: argparse.Namespace) -> int:
     source = sources.resolve(args.source, scaling=args.scaling)
     if args.bollard_speed is not None and args.diameter is None and source.diameter is None:
         raise ValueError("--bollard-speed: give the propeller --diameter (the data do not state it)")
+    if getattr(args, "prior", None) is not None:
+        return _fit_prior(args, config, source, figure)
     result = fitting.fit(source, config, on_failure="return", accept_poor=args.accept_poor)
     if result.success and args.bollard_speed is not None:
         diameter = args.diameter if args.diameter is not None else source.diameter
@@ -225,4 +227,49 @@ def _fit(args: argparse.Namespace) -> int:
             # The data in their own terms too: K_T, 10 K_Q, eta_0 against J, or T and Q against n.
             own = Path(figure).with_name(f"{Path(figure).stem}-{source.kind.replace('_', '-')}{Path(figure).suffix}")
             print(f"wrote {plots.data_figure(result, source.obj, own)}")
+    return 0
+
+
+def _fit_prior(args: argparse.Namespace, config, source, figure: str | None) -> int:
+    """`jaxprop fit SOURCE --model harmonic-4 --prior wageningen [--blades Z] [--area-ratio A] [--pitch-ratio P]`:
+    the design from the flags or the data's metadata; without Z and A_E/A_0 the prior is weighted by the evidence
+    of the data (`jaxprop.prior`)."""
+    import dataclasses
+
+    from jaxprop import fitting, prior as jprior
+
+    if config.model != "harmonic-4":
+        raise ValueError(
+            f"--prior wageningen is a prior on the harmonic-4 model: give --model harmonic-4, not {config.model}"
+        )
+    if args.bollard_speed is not None:
+        raise ValueError(
+            "--prior: the bollard-pull correction (--bollard-speed) does not apply; give bollard pulls as data"
+        )
+    if args.efficiency_weight is None:
+        config = dataclasses.replace(config, efficiency_weight=0.0)
+    meta = source.metadata or {}
+    blades = args.blades if args.blades is not None else meta.get("blades")
+    area = args.area_ratio if args.area_ratio is not None else meta.get("area_ratio")
+    pitch = args.pitch_ratio if args.pitch_ratio is not None else source.pitch_ratio
+    _finite("--blades", None if blades is None else float(blades), 2.0, 10.0)
+    _finite("--area-ratio", None if area is None else float(area), 0.1, 2.0)
+    base = jprior.wageningen_prior()
+    data, _ = fitting.fit_data(source, config)
+    if blades is not None and area is not None and pitch is not None:
+        prior = base.for_design(float(blades), float(area), float(pitch))
+    else:
+        used = (data.w_t > 0) | (data.w_q > 0)
+        prior = base.for_data(data.beta[used], data.c_t[used], data.c_q[used])
+    pf = fitting.fit_with_prior(source, prior, config, accept_poor=args.accept_poor)
+    print(pf.report())
+    if not pf.result.success:
+        print(f"jaxprop fit: the fit failed; {'nothing written' if args.out else 'no result'}", file=sys.stderr)
+        return 1
+    if args.out:
+        print(f"wrote {fitting.write_fit(pf.result, args.out)}")
+    if figure:
+        from jaxprop._prior_plots import posterior_figure
+
+        print(f"wrote {posterior_figure(pf, data, figure)}")
     return 0

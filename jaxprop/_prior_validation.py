@@ -1,0 +1,166 @@
+"""Leave-one-set-out validation of the Wageningen prior and the fit with it (`scripts/prior_validation.py`).
+
+For a held-out set: its first-quadrant data only (an open-water table from J = 0 to zero thrust, 21 rows, as
+`jaxprop fit` reads one) and its design; the prior from the other sets alone. Each method's C_T, C_Q are measured
+against the set's own four-quadrant series on a 0.5 deg grid (right-handed, docs/conventions.md):
+
+- `L`: today's L fit to the table (default settings);
+- `nearest`: the other set nearest to the data: its series scaled by one factor on C_T and one on C_Q fitted to
+  the table by linear least squares, the set whose scaled series fits the table best;
+- `prior`: the prior mean; `posterior`: the fit with the prior (`fit_with_prior`);
+- `prior (no design)`, `posterior (no design)`: the same with the design withheld (evidence-weighted prior).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from . import data as jdata
+from .fitting import fit, fit_with_prior
+from .open_water import open_water, open_water_facts
+from .prior import _sets, wageningen_prior
+
+__all__ = ["TARGETS", "CaseResult", "MethodErrors", "leave_one_out_case", "open_water_table"]
+
+#: The targets of the posterior with the design given (issue 23), and astern with the design withheld.
+TARGETS = {"rms_ct": 0.08, "rms_cq": 0.02, "bollard_ahead_pct": 2.0, "bollard_astern_pct": 10.0,
+           "band1": (0.55, 0.80), "band2": (0.85, 0.99), "astern_no_design_pct": 15.0}  # fmt: skip
+GRID = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodErrors:
+    """One method against the series: `rms_ct`, `rms_cq` per quadrant (ahead, crash back, back, crash ahead) and
+    over the full circle; bollard errors in percent of the series (`ahead_t`, `ahead_q`, `astern_t`, `astern_q`);
+    `band1_t`, `band2_t`, `band1_q`, `band2_q`: share of the circle where the series lies within 1 and 2 sigma
+    (NaN for methods without bands)."""
+
+    rms_ct: tuple[float, ...]
+    rms_cq: tuple[float, ...]
+    full_ct: float
+    full_cq: float
+    ahead_t: float
+    ahead_q: float
+    astern_t: float
+    astern_q: float
+    band1_t: float = math.nan
+    band2_t: float = math.nan
+    band1_q: float = math.nan
+    band2_q: float = math.nan
+
+
+@dataclasses.dataclass(frozen=True)
+class CaseResult:
+    """A held-out set: `name`, `design` (Z, A_E/A_0, P/D), `methods` (label -> `MethodErrors`), `nearest` (the set
+    the nearest-set method used), `notes` (fit warnings and failures that matter)."""
+
+    name: str
+    design: tuple[float, float, float]
+    methods: dict[str, MethodErrors]
+    nearest: str
+    notes: tuple[str, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "design": list(self.design), "nearest": self.nearest, "notes": list(self.notes),
+                "methods": {k: dataclasses.asdict(v) for k, v in self.methods.items()}}  # fmt: skip
+
+
+def open_water_table(series, pitch_ratio: float, rows: int = 21) -> jdata.OpenWaterTable:
+    """The series' open-water table from J = 0 to its zero thrust (`rows` rows)."""
+    j0 = float(open_water_facts(series).j_zero_thrust)
+    J = np.linspace(0.0, j0, rows)
+    k_t, k_q, _ = (np.asarray(v) for v in open_water(series, J))
+    return jdata.OpenWaterTable(J, k_t, k_q, {"pitch_ratio": pitch_ratio})
+
+
+def _errors(m_t, m_q, d_t, d_q, sd_t=None, sd_q=None) -> MethodErrors:
+    quadrant = np.minimum((GRID // (0.5 * np.pi)).astype(int), 3)
+    e_t, e_q = m_t - d_t, m_q - d_q
+
+    def rms(e, k):
+        return float(np.sqrt(np.mean(e[quadrant == k] ** 2)))
+
+    def pct(i, m, d):
+        return float(100.0 * (m[i] / d[i] - 1.0))
+
+    bands = {}
+    if sd_t is not None:
+        for label, e, sd in (("t", e_t, sd_t), ("q", e_q, sd_q)):
+            bands[f"band1_{label}"] = float(np.mean(np.abs(e) <= sd))
+            bands[f"band2_{label}"] = float(np.mean(np.abs(e) <= 2 * sd))
+    astern = GRID.size // 2
+    return MethodErrors(tuple(rms(e_t, k) for k in range(4)), tuple(rms(e_q, k) for k in range(4)),
+                        float(np.sqrt(np.mean(e_t**2))), float(np.sqrt(np.mean(e_q**2))), pct(0, m_t, d_t),
+                        pct(0, m_q, d_q), pct(astern, m_t, d_t), pct(astern, m_q, d_q), **bands)  # fmt: skip
+
+
+def _nearest(name: str, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray) -> tuple[Any, float, float]:
+    """The other set nearest to the data: the one whose series, scaled by least-squares factors on C_T and on C_Q,
+    leaves the smallest sum of squared residuals of C_T and (2/0.7) C_Q at the data's points; with its factors."""
+    best = None
+    for s in _sets():
+        if s.name == name:
+            continue
+        n_t, n_q = (np.asarray(v) for v in s.series.coefficients(beta))
+        k_t, k_q = float(c_t @ n_t / (n_t @ n_t)), float(c_q @ n_q / (n_q @ n_q))
+        cost = float(np.sum((k_t * n_t - c_t) ** 2) + (2 / 0.7) ** 2 * np.sum((k_q * n_q - c_q) ** 2))
+        if best is None or cost < best[0]:
+            best = (cost, s, k_t, k_q)
+    return best[1:]
+
+
+def leave_one_out_case(name: str, with_design_withheld: bool = True) -> CaseResult:
+    """The validation of one held-out set (module docstring). Requires float64."""
+    held = next((s for s in _sets() if s.name == name), None)
+    if held is None:
+        raise ValueError(f"leave_one_out_case: name must be one of {', '.join(s.name for s in _sets())}, got {name!r}")
+    d_t, d_q = (np.asarray(v) for v in held.series.coefficients(GRID))
+    table = open_water_table(held.series, held.design[2])
+    samples = table.samples()
+    methods: dict[str, MethodErrors] = {}
+    notes: list[str] = []
+    lfit = fit(table, model="L", on_failure="return", accept_poor=True)
+    if lfit.model is not None:
+        methods["L"] = _errors(*(np.asarray(v) for v in lfit.model.coefficients(GRID)), d_t, d_q)
+    notes += [f"L: {f}" for f in lfit.failures]
+    near, k_t, k_q = _nearest(name, samples.beta, samples.c_t, samples.c_q)
+    g_t, g_q = (np.asarray(v) for v in near.series.coefficients(GRID))
+    methods["nearest"] = _errors(k_t * g_t, k_q * g_q, d_t, d_q)
+    base = wageningen_prior(exclude=name)
+    priors = {"": base.for_design(*held.design)}
+    if with_design_withheld:
+        priors[" (no design)"] = base.for_data(samples.beta, samples.c_t, samples.c_q)
+    for suffix, prior in priors.items():
+        m_t, s_t, m_q, s_q = (np.asarray(v) for v in prior.bands(GRID))
+        methods["prior" + suffix] = _errors(m_t, m_q, d_t, d_q, s_t, s_q)
+        pf = fit_with_prior(table, prior)
+        m_t, s_t, m_q, s_q = (np.asarray(v) for v in pf.posterior.bands(GRID))
+        methods["posterior" + suffix] = _errors(m_t, m_q, d_t, d_q, s_t, s_q)
+        notes += [f"posterior{suffix}: {f}" for f in pf.result.failures]
+        notes += [f"posterior{suffix}: {w}" for w in pf.result.warnings if "Hessian" in w]
+    return CaseResult(name, held.design, methods, near.name, tuple(notes))
+
+
+def target_misses(case: CaseResult) -> list[str]:
+    """The targets the posterior misses on this set (with the design given, and astern with it withheld)."""
+    t = TARGETS
+    p = case.methods["posterior"]
+    out = []
+    if p.full_ct > t["rms_ct"]:
+        out.append(f"full-circle rms C_T {p.full_ct:.3f} > {t['rms_ct']}")
+    if p.full_cq > t["rms_cq"]:
+        out.append(f"full-circle rms C_Q {p.full_cq:.4f} > {t['rms_cq']}")
+    for label, value in (("ahead thrust", p.ahead_t), ("ahead torque", p.ahead_q)):
+        if abs(value) > t["bollard_ahead_pct"]:
+            out.append(f"bollard {label} {value:+.1f} %")
+    for label, value in (("astern thrust", p.astern_t), ("astern torque", p.astern_q)):
+        if abs(value) > t["bollard_astern_pct"]:
+            out.append(f"bollard {label} {value:+.1f} %")
+    w = case.methods.get("posterior (no design)")
+    if w is not None and max(abs(w.astern_t), abs(w.astern_q)) > t["astern_no_design_pct"]:
+        out.append(f"design withheld: astern thrust {w.astern_t:+.1f} %, torque {w.astern_q:+.1f} %")
+    return out
