@@ -153,3 +153,19 @@ def test_cli_fit_with_prior(tmp_path, capsys):
     assert fig.stat().st_size > 10_000
     model = fitting.load_fit(out)
     assert abs(float(model.coefficients(0.0)[0]) - 0.2369) < 0.005
+
+
+def test_one_leave_one_set_out_case_meets_the_targets():
+    # b4-70-pd1.2 held out: its open-water table and design, the prior from the other 12 sets (measured:
+    # rms C_T 0.077, C_Q 0.0149, bollard ahead 0.0 %, astern -0.8 % / -1.5 %, 1-sigma 66 % / 73 %).
+    from jaxprop import _prior_validation as pv
+
+    case = pv.leave_one_out_case("b4-70-pd1.2", with_design_withheld=False)
+    assert "b4-70-pd1.2" not in jpr.wageningen_prior(exclude="b4-70-pd1.2").names
+    assert pv.target_misses(case) == []
+    p = case.methods["posterior"]
+    assert 0.55 <= p.band1_t <= 0.80 and 0.55 <= p.band1_q <= 0.80
+    # One set's series may lie inside 2 sigma everywhere; the 85-99 % bound is for the mean over the 13 sets.
+    assert p.band2_t >= 0.85 and p.band2_q >= 0.85
+    # Against today's L fit to the same table: the posterior's full-circle C_T error is less than half.
+    assert p.full_ct < 0.5 * case.methods["L"].full_ct
