@@ -22,9 +22,17 @@ import numpy as np
 from . import data as jdata
 from .fitting import fit, fit_with_prior
 from .open_water import open_water, open_water_facts
-from .prior import _sets, wageningen_prior
+from .prior import _sets, curve_basis, wageningen_prior
 
-__all__ = ["TARGETS", "CaseResult", "MethodErrors", "leave_one_out_case", "open_water_table"]
+__all__ = [
+    "TARGETS",
+    "CaseResult",
+    "MethodErrors",
+    "leave_one_out_case",
+    "miss_causes",
+    "open_water_table",
+    "target_misses",
+]
 
 #: The targets of the posterior with the design given (issue 23), and astern with the design withheld.
 TARGETS = {"rms_ct": 0.08, "rms_cq": 0.02, "bollard_ahead_pct": 2.0, "bollard_astern_pct": 10.0,
@@ -56,16 +64,20 @@ class MethodErrors:
 @dataclasses.dataclass(frozen=True)
 class CaseResult:
     """A held-out set: `name`, `design` (Z, A_E/A_0, P/D), `methods` (label -> `MethodErrors`), `nearest` (the set
-    the nearest-set method used), `notes` (fit warnings and failures that matter)."""
+    the nearest-set method used), `notes` (fit warnings and failures that matter), `facts` (what `miss_causes`
+    reads: the set's astern/ahead ratios against the other sets' range, where its design lies, its own harmonic-4
+    fit's full-circle error)."""
 
     name: str
     design: tuple[float, float, float]
     methods: dict[str, MethodErrors]
     nearest: str
     notes: tuple[str, ...]
+    facts: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "design": list(self.design), "nearest": self.nearest, "notes": list(self.notes),
+                "facts": self.facts,
                 "methods": {k: dataclasses.asdict(v) for k, v in self.methods.items()}}  # fmt: skip
 
 
@@ -142,7 +154,52 @@ def leave_one_out_case(name: str, with_design_withheld: bool = True) -> CaseResu
         methods["posterior" + suffix] = _errors(m_t, m_q, d_t, d_q, s_t, s_q)
         notes += [f"posterior{suffix}: {f}" for f in pf.result.failures]
         notes += [f"posterior{suffix}: {w}" for w in pf.result.warnings if "Hessian" in w]
-    return CaseResult(name, held.design, methods, near.name, tuple(notes))
+    return CaseResult(name, held.design, methods, near.name, tuple(notes), _facts(held))
+
+
+def _facts(held) -> dict[str, Any]:
+    others = [s for s in _sets() if s.name != held.name]
+
+    def ratios(s):
+        c_t, c_q = (np.asarray(v) for v in s.series.coefficients(np.asarray([0.0, np.pi])))
+        return float(c_t[1] / c_t[0]), float(c_q[1] / c_q[0])
+
+    own, rest = ratios(held), np.asarray([ratios(s) for s in others])
+    out: dict[str, Any] = {"ratio_t": own[0], "ratio_q": own[1]}
+    out["others_ratio_t"] = [float(rest[:, 0].min()), float(rest[:, 0].max())]
+    out["others_ratio_q"] = [float(rest[:, 1].min()), float(rest[:, 1].max())]
+    p = held.design[2]
+    line = [s.design for s in others if (s.design[2] == 1.0 if p == 1.0 else s.design[:2] == (4.0, 0.7))]
+    extrapolated = []
+    for i, label in ((0, "Z"), (1, "A_E/A_0"), (2, "P/D")):
+        values = [d[i] for d in line]
+        if held.design[i] < min(values) - 1e-9 or held.design[i] > max(values) + 1e-9:
+            extrapolated.append(f"{label} {held.design[i]:g} outside the other sets' {min(values):g}..{max(values):g}")
+    out["extrapolated"] = extrapolated
+    a_t, a_q = curve_basis(GRID, np)
+    d_t, d_q = (np.asarray(v) for v in held.series.coefficients(GRID))
+    out["own_h4_rms_ct"] = float(np.sqrt(np.mean((a_t @ held.coefficients - d_t) ** 2)))
+    out["own_h4_rms_cq"] = float(np.sqrt(np.mean((a_q @ held.coefficients - d_q) ** 2)))
+    return out
+
+
+def miss_causes(case: CaseResult) -> list[str]:
+    """Measured causes of the misses of `target_misses`: where the design lies against the other 12 sets, whether
+    the set's own astern/ahead ratio lies outside theirs, whether the prior alone misses alike, and whether the
+    set's own harmonic-4 fit to its whole circle already misses the rms target (the model's order)."""
+    f, out = case.facts, []
+    if f["extrapolated"]:
+        out.append("extrapolated: " + ", ".join(f["extrapolated"]))
+    for key, label in (("t", "thrust"), ("q", "torque")):
+        lo, hi = f[f"others_ratio_{key}"]
+        if not lo <= f[f"ratio_{key}"] <= hi:
+            out.append(f"its astern/ahead {label} ratio {f[f'ratio_{key}']:.2f} lies outside the other sets' "
+                       f"{lo:.2f}..{hi:.2f}")  # fmt: skip
+    pr = case.methods["prior"]
+    out.append(f"prior alone: astern {pr.astern_t:+.1f} % / {pr.astern_q:+.1f} %, rms C_T {pr.full_ct:.3f}")
+    if f["own_h4_rms_ct"] > 0.8 * TARGETS["rms_ct"]:
+        out.append(f"its own whole-circle harmonic-4 fit has rms C_T {f['own_h4_rms_ct']:.3f} (the order's floor)")
+    return out
 
 
 def target_misses(case: CaseResult) -> list[str]:

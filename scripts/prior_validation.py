@@ -97,7 +97,7 @@ def main() -> None:
     ]
     for case in cases:
         misses = pv.target_misses(case)
-        text = "; ".join(misses) if misses else "none"
+        text = "; ".join(misses) + ". Causes (measured): " + "; ".join(pv.miss_causes(case)) if misses else "none"
         lines.append(f"- **{case.name}** (Z {case.design[0]:g}, A_E/A_0 {case.design[1]:g}, P/D {case.design[2]:g};"
                      f" nearest {case.nearest}): {text}")  # fmt: skip
     lines += [
