@@ -22,9 +22,9 @@ minus their own harmonic-4 fit, is added to the variance of every band (`form_sd
 Leave-one-set-out. `wageningen_prior(exclude=("b4-70-pd1.0",))` builds everything (regression, covariance,
 model-form error) from the other sets alone; `WageningenPrior.names` lists the sets it used.
 
-Unknown design. `WageningenPrior.for_data` weights the prior at every design of a grid over the series' range by
-the evidence of first-quadrant data (the exact Gaussian marginal likelihood: the curves are linear in the 22
-coefficients) and returns the moment-matched mixture.
+Unknown design. `WageningenPrior.for_data` weights the prior at every design of a grid along the sets' two lines
+(`candidate_designs`) by the evidence of the data (the exact Gaussian marginal likelihood: the curves are linear in
+the 22 coefficients) and returns the moment-matched mixture.
 
 Units and conventions: C_T and C_Q as in docs/conventions.md (right-handed, beta = atan2(v_a, 0.7 pi n D), radians).
 """
@@ -254,11 +254,16 @@ class WageningenPrior(eqx.Module):
                              self.form_sd_q, label, notes)  # fmt: skip
 
     def candidate_designs(self) -> np.ndarray:
-        """The designs the evidence weighs (n, 3): Z 3..7, A_E/A_0 0.40..1.00 by 0.05, P/D 0.5..1.4 by 0.05."""
+        """The designs the evidence weighs (n, 3), on the two lines the sets span: P/D 1.0 with Z 3..7 and
+        A_E/A_0 0.40..1.00 by 0.05, and B4-70 with P/D 0.5..1.4 by 0.05. Designs off the lines are additive
+        extrapolations that no set tests (a first validation run with the whole box as candidates averaged Z and
+        A_E/A_0 over it: astern within 15 % on 5 of 13 sets, against 8 measured here; docs/prior-validation.md)."""
         z = np.arange(3.0, 7.5)
         a = np.round(np.arange(0.40, 1.0001, 0.05), 4)
         p = np.round(np.arange(0.5, 1.4001, 0.05), 4)
-        return np.stack([g.ravel() for g in np.meshgrid(z, a, p, indexing="ij")], axis=-1)
+        at_pd1 = np.stack([g.ravel() for g in np.meshgrid(z, a, [1.0], indexing="ij")], axis=-1)
+        b4_70 = np.stack([np.full(p.size, 4.0), np.full(p.size, 0.7), p], axis=-1)
+        return np.concatenate([at_pd1, b4_70])
 
     def evidence(self, beta: ArrayLike, c_t: ArrayLike, c_q: ArrayLike, sigma: float = DATA_SIGMA) -> np.ndarray:
         """Log marginal likelihood of data (beta, C_T, C_Q; radians) at each `candidate_designs` row: the curves are

@@ -169,3 +169,15 @@ def test_one_leave_one_set_out_case_meets_the_targets():
     assert p.band2_t >= 0.85 and p.band2_q >= 0.85
     # Against today's L fit to the same table: the posterior's full-circle C_T error is less than half.
     assert p.full_ct < 0.5 * case.methods["L"].full_ct
+
+
+def test_prior_weight_is_traced_not_a_compile_key(posterior_fit):
+    from conftest import CompileCounter
+
+    counter = CompileCounter()
+    table = open_water_table(HELD_OUT)
+    with counter:
+        again = fitting.fit_with_prior(table, posterior_fit.prior, prior_weight=3.0 * posterior_fit.prior_weight)
+    assert counter.compiles == 0
+    # A heavier prior moves the optimum toward the prior mean (a larger data misfit in the window).
+    assert again.result.metrics.rms_ct > posterior_fit.result.metrics.rms_ct
