@@ -58,7 +58,8 @@ def main() -> None:
     c0, cpi = (float(np.mean(samples.c_t[np.abs(np.cos(samples.beta) - s) < 1e-9])) for s in (1.0, -1.0))
     lines += [
         "",
-        f"Measured bollard C_T: ahead {c0:+.4f}, astern {cpi:+.4f}. Posterior monotone-thrust margin {margin:.3g};",
+        f"Measured bollard C_T (mean over the rows): ahead {c0:+.4f}, astern {cpi:+.4f}.",
+        f"Posterior monotone-thrust margin {margin:.3g};",
         f"AsymmetricScaledModel margin {bf.monotone_margin:.3g}. The posterior's torque is the prior's alone (no",
         "torque was measured); the asymmetric scaling keeps the reference's torque (factor 1).",
         "",
