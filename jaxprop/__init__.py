@@ -2,14 +2,15 @@
 
 The library is a stack of sub-packages, each importing only from those before it (a test holds it to that):
 
-    models -> propeller -> analysis -> fitting | sim -> io -> export -> plots -> cli
+    models -> propeller -> analysis -> fitting | sim -> io -> validation -> export -> plots -> cli
 
 * `jaxprop.models`: coefficient models C_T(beta), C_Q(beta) (Fourier, H, L, harmonic, scaled), their constraints;
 * `jaxprop.propeller`: a model at a diameter, density and handedness; kinematics; the inverse thrust map;
 * `jaxprop.analysis`: open-water curves and facts, smoothness checks, grids (sharded), bollard corrections;
 * `jaxprop.fitting`: constrained fits to data (`fit`, `fit_batch`, `bootstrap`), typed data and results;
 * `jaxprop.sim`: motor, ESC, thruster, vehicles, closed loops, optimal control (never imports fitting);
-* `jaxprop.io`: bundled data, readers, the SOURCE grammar (`resolve`), polynomial files;
+* `jaxprop.io`: bundled data, readers, the SOURCE grammar (`resolve`), polynomial files, the Wageningen prior;
+* `jaxprop.validation`: how far the models can be trusted (the prior's leave-one-set-out validation);
 * `jaxprop.export`: tables, C, FMU and thrust maps for other tools; `jaxprop.plots`: figures; `jaxprop.cli`.
 
 The most used names are also here (`jaxprop.fit`, `jaxprop.LModel`, `jaxprop.Propeller`, ...). Sub-packages load on
@@ -27,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 #: The sub-packages, in the order their imports run.
-SUBPACKAGES = ("models", "propeller", "analysis", "fitting", "sim", "io", "export", "plots", "cli")
+SUBPACKAGES = ("models", "propeller", "analysis", "fitting", "sim", "io", "validation", "export", "plots", "cli")
 
 # The top-level names and the sub-package each comes from (loaded on first access, PEP 562).
 _NAMES = {
@@ -89,11 +90,12 @@ _NAMES = {
         "bootstrap",
         "fit",
         "fit_batch",
+        "fit_with_prior",
         "load_fit",
         "write_fit",
     ),
     "sim": ("DCMotor", "ESC", "ESCFit", "ThrustSetpoint", "Thruster", "fit_esc", "voltage_for_thrust"),
-    "io": ("nearest_reference", "read", "resolve"),
+    "io": ("nearest_reference", "read", "resolve", "wageningen_prior"),
 }
 _HOME = {name: package for package, names in _NAMES.items() for name in names}
 
@@ -115,7 +117,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
-    from . import analysis, cli, export, fitting, io, models, plots, propeller, sim
+    from . import analysis, cli, export, fitting, io, models, plots, propeller, sim, validation
     from .analysis import (
         BollardFit,
         BSeriesPolynomial,
@@ -144,10 +146,11 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
         bootstrap,
         fit,
         fit_batch,
+        fit_with_prior,
         load_fit,
         write_fit,
     )
-    from .io import nearest_reference, read, resolve
+    from .io import nearest_reference, read, resolve, wageningen_prior
     from .models import (
         AsymmetricScaledModel,
         CoefficientModel,

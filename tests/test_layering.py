@@ -4,7 +4,7 @@ Read from the source with `ast` (nothing is imported), over every import stateme
 a function-level import cannot hide a cycle or an upward import from these checks. The layer order is the one of
 `jaxprop/__init__.py` (docs/package.md draws it):
 
-    _core -> models -> propeller -> analysis -> fitting | sim -> io -> export -> plots -> cli
+    _core -> models -> propeller -> analysis -> fitting | sim -> io -> validation -> export -> plots -> cli
 
 A package may import from its own layer's package and from any earlier layer, never from a later one; `fitting` and
 `sim` share a layer and never import each other.
@@ -20,8 +20,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "jaxprop"
 
-LAYERS = {"_core": 0, "models": 1, "propeller": 2, "analysis": 3, "fitting": 4, "sim": 4, "io": 5, "export": 6,
-          "plots": 7, "cli": 8}  # fmt: skip
+LAYERS = {"_core": 0, "models": 1, "propeller": 2, "analysis": 3, "fitting": 4, "sim": 4, "io": 5, "validation": 6,
+          "export": 7, "plots": 8, "cli": 9}  # fmt: skip
 MAX_LINES = 520  # "no file over ~500 lines"
 MAX_MODULES = 15  # "no folder of more than ~15 modules"
 

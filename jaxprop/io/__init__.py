@@ -36,6 +36,7 @@ from ._files import (
     table_column,
 )
 from ._polynomial import POLYNOMIAL_FORMAT, RegressionPolynomial, read_polynomial, write_polynomial
+from ._prior_sets import wageningen_prior, wageningen_set_names, wageningen_sets
 from ._registry import (
     CatalogueEntry,
     catalogue,
@@ -90,5 +91,8 @@ __all__ = [
     "resolve",
     "table_column",
     "validate",
+    "wageningen_prior",
+    "wageningen_set_names",
+    "wageningen_sets",
     "write_polynomial",
 ]

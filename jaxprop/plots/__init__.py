@@ -15,6 +15,7 @@ from ._figures import (
     paper_figures,
     save_figure,
 )
+from ._prior import posterior_figure
 
 __all__ = [
     "STYLE",
@@ -29,5 +30,6 @@ __all__ = [
     "four_quadrant_figure",
     "manoeuvre_figure",
     "paper_figures",
+    "posterior_figure",
     "save_figure",
 ]

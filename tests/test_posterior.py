@@ -1,0 +1,183 @@
+"""The fit with the Wageningen prior and its Laplace posterior: Hessian, covariance, bands, result file."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxprop as jp
+from jaxprop import fitting
+
+HELD_OUT = "b4-70-pd1.0"
+BETA = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
+
+
+def open_water_table(name, rows=21):
+    """The set's open-water table from J = 0 to zero thrust, as `jaxprop fit` reads one."""
+    series = jp.io.load(name)
+    j0 = float(jp.open_water_facts(series).j_zero_thrust)
+    J = np.linspace(0.0, j0, rows)
+    k_t, k_q, _ = (np.asarray(v) for v in jp.open_water(series, J))
+    return jp.fitting.OpenWaterTable(J, k_t, k_q, {"pitch_ratio": jp.io.info(name)["pitch_ratio"]})
+
+
+@pytest.fixture(scope="module")
+def posterior_fit():
+    prior = jp.io.wageningen_prior(exclude=HELD_OUT).for_design(4, 0.7, 1.0)
+    return fitting.fit_with_prior(open_water_table(HELD_OUT), prior)
+
+
+def _problem(pf):
+    config = pf.result.config
+    data, _ = fitting.fit_data(open_water_table(HELD_OUT), config)
+    settings = config.settings(pf.result.params["pitch_angle"])
+    term = fitting.PriorTerm(jnp.asarray(pf.prior.mean), pf.prior.whitening())
+    z = jnp.asarray([pf.result.params[k] for k in config.free])
+    return data, settings, term, z, np.asarray(pf.prior_weight)
+
+
+def test_fit_succeeds_and_the_optimum_is_stationary(posterior_fit):
+    assert posterior_fit.result.success
+    data, settings, term, z, w = _problem(posterior_fit)
+
+    def cost(v):
+        r = fitting.prior_objective(v, data, settings, jnp.asarray(0.0), term, w)
+        return r @ r
+
+    # At the optimum the gradient is small against the cost's curvature scale (measured: |g| / |H z| ~ 1e-8).
+    hess, _ = fitting.laplace_hessian(z, data, settings, term, w)
+    assert float(jnp.linalg.norm(jax.grad(cost)(z))) < 1e-5 * float(jnp.linalg.norm(hess @ z))
+
+
+def test_hessian_against_finite_differences(posterior_fit):
+    data, settings, term, z, w = _problem(posterior_fit)
+
+    def cost(v):
+        r = fitting.prior_objective(v, data, settings, jnp.asarray(0.0), term, w)
+        return r @ r
+
+    hess, _ = (np.asarray(x) for x in fitting.laplace_hessian(z, data, settings, term, w))
+    grad = jax.jit(jax.grad(cost))
+    h = 1e-6
+    fd = np.stack([(np.asarray(grad(z.at[i].add(h))) - np.asarray(grad(z.at[i].add(-h)))) / (2 * h)
+                   for i in range(z.size)])  # fmt: skip
+    # Central differences of the exact gradient: error O(h^2) plus rounding ~ 1e-16 |g| / h, far below 1e-6 |H|.
+    assert np.max(np.abs(fd - hess)) < 1e-6 * np.max(np.abs(hess))
+
+
+def test_posterior_covariance_is_symmetric_positive_definite(posterior_fit):
+    post = posterior_fit.posterior
+    for c in (np.asarray(post.parameter_covariance), np.asarray(post.covariance)):
+        np.testing.assert_allclose(c, c.T, atol=1e-14 * np.max(np.abs(c)))
+    assert np.linalg.eigvalsh(np.asarray(post.parameter_covariance)).min() > 0
+    # The curve covariance has rank <= 18 (the free parameters) in 22 dimensions: positive semidefinite.
+    assert np.linalg.eigvalsh(np.asarray(post.covariance)).min() > -1e-12 * np.max(np.asarray(post.covariance))
+
+
+def test_bands_against_monte_carlo(posterior_fit):
+    # Draw the free parameters from a Gaussian around the optimum and evaluate the curves: in the small-noise limit
+    # (the covariance scaled by 1e-2) their spread matches the linearly propagated bands (without the model-form
+    # term) within 5 % wherever the band is not tiny. At the full posterior the drag's quadratic dependence on the
+    # parameters shows: measured median deviation 2 %, largest 61 % where the band is narrowest.
+    pf = posterior_fit
+    config = pf.result.config
+    settings = config.settings(pf.result.params["pitch_angle"])
+    z = np.asarray([pf.result.params[k] for k in config.free])
+    cov = np.asarray(pf.posterior.parameter_covariance)
+
+    @jax.jit
+    @jax.vmap
+    def curves(v):
+        return config.parametrisation.build(settings.physical(v)).coefficients(jnp.asarray(BETA))
+
+    a_t, a_q = jp.fitting.curve_basis(BETA, np)
+    c = np.asarray(pf.posterior.covariance)
+    for scale, worst, median in ((1e-2, 0.05, 0.02), (1.0, 1.0, 0.05)):
+        draws = np.random.default_rng(0).multivariate_normal(z, scale * cov, size=4000)
+        c_t, c_q = (np.asarray(x) for x in curves(jnp.asarray(draws)))
+        for mc, a in ((c_t.std(axis=0), a_t), (c_q.std(axis=0), a_q)):
+            linear = np.sqrt(scale * np.einsum("bi,ij,bj->b", a, c, a))
+            big = linear > 0.05 * linear.max()
+            deviation = np.abs(mc[big] / linear[big] - 1.0)
+            assert np.max(deviation) < worst and np.median(deviation) < median
+
+
+def test_result_file_stores_the_posterior(posterior_fit, tmp_path):
+    path = fitting.write_fit(posterior_fit.result, tmp_path / "fit.json")
+    doc = json.loads(path.read_text())
+    post = fitting.Posterior.from_json(doc["uncertainty"])
+    m0, s0, _, _ = (np.asarray(v) for v in posterior_fit.posterior.bands(BETA))
+    m1, s1, _, _ = (np.asarray(v) for v in post.bands(BETA))
+    np.testing.assert_allclose(m1, m0, atol=1e-12)
+    np.testing.assert_allclose(s1, s0, rtol=1e-10)
+    model = fitting.load_fit(path)
+    np.testing.assert_allclose(np.asarray(model.coefficients(BETA)[0]), m0, atol=1e-12)
+    assert "bollard astern" in doc["uncertainty"]["predictions"]
+    assert "prior: wageningen" in posterior_fit.report()
+
+
+def test_bad_input_names_the_argument():
+    prior = jp.io.wageningen_prior().for_design(4, 0.7, 1.0)
+    with pytest.raises(ValueError, match="data_sigma"):
+        fitting.fit_with_prior(open_water_table(HELD_OUT), prior, data_sigma=-1.0)
+    with pytest.raises(TypeError, match="prior"):
+        fitting.fit_with_prior(open_water_table(HELD_OUT), "wageningen")
+
+
+def test_first_quadrant_harmonic_fit_without_a_prior_is_refused():
+    with pytest.raises(ValueError, match=r"--prior wageningen.*--model L"):
+        fitting.fit(open_water_table(HELD_OUT), model="harmonic-4")
+
+
+def test_cli_fit_with_prior(tmp_path, capsys):
+    from jaxprop.cli import main
+
+    table = open_water_table(HELD_OUT)
+    path = tmp_path / "ow.csv"
+    rows = "\n".join(f"{j:.6f},{t:.6f},{q:.7f}" for j, t, q in zip(table.J, table.k_t, table.k_q, strict=True))
+    path.write_text(f"# pitch_ratio: 1.0\n# blades: 4\n# area_ratio: 0.7\nJ,K_T,K_Q\n{rows}\n")
+    assert main(["fit", str(path), "--model", "harmonic-4"]) == 2
+    assert "--prior wageningen" in capsys.readouterr().err
+    out, fig = tmp_path / "fit.json", tmp_path / "fit.png"
+    assert main(["fit", str(path), "--model", "harmonic-4", "--prior", "wageningen", "--out", str(out),
+                 "--plot", str(fig)]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    assert "prior: wageningen (Z 4, A_E/A_0 0.7, P/D 1; 13 sets)" in text
+    assert "data covered: beta 0.0..25." in text and "bollard astern" in text and "crash back" in text
+    doc = json.loads(out.read_text())
+    # The stored prediction of bollard astern thrust lies within 10 % of the series' C_T(180 deg) = -0.179.
+    astern = doc["uncertainty"]["predictions"]["bollard astern"]
+    assert abs(astern["c_t"] / -0.1791 - 1.0) < 0.10 and astern["sd_t"] > 0
+    assert fig.stat().st_size > 10_000
+    model = fitting.load_fit(out)
+    assert abs(float(model.coefficients(0.0)[0]) - 0.2369) < 0.005
+
+
+def test_one_leave_one_set_out_case_meets_the_targets():
+    # b4-70-pd1.2 held out: its open-water table and design, the prior from the other 12 sets (measured:
+    # rms C_T 0.077, C_Q 0.0149, bollard ahead 0.0 %, astern -0.8 % / -1.5 %, 1-sigma 66 % / 73 %).
+    from jaxprop import validation as pv
+
+    case = pv.leave_one_out_case("b4-70-pd1.2", with_design_withheld=False)
+    assert "b4-70-pd1.2" not in jp.io.wageningen_prior(exclude="b4-70-pd1.2").names
+    assert pv.target_misses(case) == []
+    p = case.methods["posterior"]
+    assert 0.55 <= p.band1_t <= 0.80 and 0.55 <= p.band1_q <= 0.80
+    # One set's series may lie inside 2 sigma everywhere; the 85-99 % bound is for the mean over the 13 sets.
+    assert p.band2_t >= 0.85 and p.band2_q >= 0.85
+    # Against today's L fit to the same table: the posterior's full-circle C_T error is less than half.
+    assert p.full_ct < 0.5 * case.methods["L"].full_ct
+
+
+def test_prior_weight_is_traced_not_a_compile_key(posterior_fit):
+    from conftest import CompileCounter
+
+    counter = CompileCounter()
+    table = open_water_table(HELD_OUT)
+    with counter:
+        again = fitting.fit_with_prior(table, posterior_fit.prior, prior_weight=3.0 * posterior_fit.prior_weight)
+    assert counter.compiles == 0
+    # A heavier prior moves the optimum toward the prior mean (a larger data misfit in the window).
+    assert again.result.metrics.rms_ct > posterior_fit.result.metrics.rms_ct
