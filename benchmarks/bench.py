@@ -253,7 +253,7 @@ def fits(batch: int) -> dict:
     # Like for like: the same unconstrained residuals, one start, each solver to its own default tolerance.
     # jaxprop's jitted Levenberg-Marquardt (optimistix, the solver inside jp.fit) against scipy's MINPACK LM.
     config = fitting.FitConfig()
-    data, targets = fitting.fit_data(name, config)
+    data, targets = fitting.fit_data(jp.resolve(name), config)
     phi = targets.pitch_angle
     # Both at scipy's default tolerances (ftol = xtol = 1e-8); jp.fit itself solves to 1e-10.
     config = fitting.FitConfig(pitch_angle=phi, constrained=False, rtol=1e-8, atol=1e-8)

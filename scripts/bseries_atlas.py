@@ -57,7 +57,7 @@ def main() -> int:
     start = time.perf_counter()
     for i, z in enumerate(blades):
         # One Z per batch: the same shapes every time (one compilation), results written as they come.
-        sources = [source(int(z), ae, pd) for ae in area for pd in pitch]
+        sources = [jp.resolve(source(int(z), ae, pd)) for ae in area for pd in pitch]
         t0 = time.perf_counter()
         results = jp.fit_batch(sources, FitConfig(), accept_poor=True, mesh=mesh)
         for k, r in enumerate(results):

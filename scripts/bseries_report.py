@@ -102,7 +102,7 @@ def main() -> int:
     rng = np.random.default_rng(0)
     designs = [(int(rng.integers(3, 7)), float(rng.uniform(0.4, 1.0)), float(rng.uniform(0.55, 1.35)))
                for _ in range(args.held_out)]  # fmt: skip
-    sources = [f"bseries-{d[0]}-{d[1]:.4f}-pd{d[2]:.4f}" for d in designs]
+    sources = [jp.resolve(f"bseries-{d[0]}-{d[1]:.4f}-pd{d[2]:.4f}") for d in designs]
     fits = jp.fit_batch(sources, accept_poor=True)
     lines += ["", "## Between the grid points: the interpolant against direct fits", "",
               f"{len(designs)} random designs off the grid, each fitted directly; the open-water numbers of the "

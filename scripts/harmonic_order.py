@@ -65,6 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(ROOT / "fits" / "harmonic_order.json"))
     args = parser.parse_args(argv)
     names = sources()
+    resolved = [jp.resolve(name) for name in names]
     # Rows of orders measured before (the same sources and folds) are kept: orders can be added run by run.
     rows = []
     previous = Path(args.out)
@@ -74,12 +75,14 @@ def main(argv: list[str] | None = None) -> int:
             rows = [r for r in doc["rows"] if str(r["order"]) not in args.orders.split(",")]
     for order in (int(k) for k in args.orders.split(",")):
         t = time.perf_counter()
-        full = jp.fit_batch(names, FitConfig(model=f"harmonic-{order}"), accept_poor=True)
+        full = jp.fit_batch(resolved, FitConfig(model=f"harmonic-{order}"), accept_poor=True)
         elapsed = time.perf_counter() - t
         held = {"ct": [], "cq": []}
         for q in range(args.folds):
             weights = tuple(0.0 if k == q else 1.0 for k in range(4))
-            fits = jp.fit_batch(names, FitConfig(model=f"harmonic-{order}", quadrant_weights=weights), accept_poor=True)
+            fits = jp.fit_batch(
+                resolved, FitConfig(model=f"harmonic-{order}", quadrant_weights=weights), accept_poor=True
+            )
             for r in fits:
                 if r.model is not None:
                     out = r.metrics.four_quadrant.quadrants[q]

@@ -59,7 +59,7 @@ def main() -> int:
             doc = {"source": source, "config": config.to_json()}
             atomic_write_text(config_path, json.dumps(doc, indent=2) + "\n")
         # The atlas keeps a fit below the quality gate (b4-70-pd0.5), with the gate's warning in its result file.
-        result = jp.fit(doc["source"], config, on_failure="return", accept_poor=True)
+        result = jp.fit(jp.resolve(doc["source"]), config, on_failure="return", accept_poor=True)
         jp.write_fit(result, FITS / "results" / f"{stem}.json")
         rows.append((source, result, quality(result)))
         print(f"{source}: {'ok' if result.success else 'FAILED'}", file=sys.stderr)
@@ -69,11 +69,16 @@ def main() -> int:
         if not (result.success and all(v.passed for v in q.values())):
             stem = source.partition(":")[0]
             config = FitConfig.from_json(json.loads((FITS / "configs" / f"{stem}.json").read_text())["config"])
-            free = jp.fit(source, dataclasses.replace(config, constrained=False), on_failure="return", accept_poor=True)
+            free = jp.fit(
+                jp.resolve(source),
+                dataclasses.replace(config, constrained=False),
+                on_failure="return",
+                accept_poor=True,
+            )
             unconstrained[source] = (free, quality(free))
     # The harmonic lift/drag model with its defaults (whole circle), all sources in one batch.
     (FITS / "results" / HARMONIC).mkdir(parents=True, exist_ok=True)
-    harmonic = jp.fit_batch(SOURCES, FitConfig(model=HARMONIC), accept_poor=True)
+    harmonic = jp.fit_batch([jp.resolve(s) for s in SOURCES], FitConfig(model=HARMONIC), accept_poor=True)
     for source, result in zip(SOURCES, harmonic, strict=True):
         jp.write_fit(result, FITS / "results" / HARMONIC / f"{source.partition(':')[0]}.json")
         print(f"{source} ({HARMONIC}): {'ok' if result.success else 'FAILED'}", file=sys.stderr)
@@ -118,10 +123,10 @@ def weights_section(harmonic: list) -> str:
     runs = {
         "defaults": [harmonic[i] for i in index],
         "first weights (efficiency 1.25, anchors 100, 0-50 deg at 3)": jp.fit_batch(
-            four_q, FitConfig(model=HARMONIC, **FIRST_WEIGHTS), accept_poor=True
+            [jp.resolve(s) for s in four_q], FitConfig(model=HARMONIC, **FIRST_WEIGHTS), accept_poor=True
         ),
         "defaults without constraints": jp.fit_batch(
-            four_q, FitConfig(model=HARMONIC, constrained=False), accept_poor=True
+            [jp.resolve(s) for s in four_q], FitConfig(model=HARMONIC, constrained=False), accept_poor=True
         ),
     }
     lines = [
@@ -154,7 +159,7 @@ def weights_section(harmonic: list) -> str:
     for source in misses:
         i = four_q.index(source)
         free = runs["defaults without constraints"][i].metrics.four_quadrant.full_circle.rms_ct
-        k6 = jp.fit(source, model="harmonic-6", on_failure="return", accept_poor=True)
+        k6 = jp.fit(jp.resolve(source), model="harmonic-6", on_failure="return", accept_poor=True)
         verdict = "meets" if all(v.passed for v in four_quadrant_quality(k6).values()) else "misses"
         own = runs["defaults"][i].metrics.four_quadrant.full_circle.rms_ct
         lines.append(

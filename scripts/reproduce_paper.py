@@ -30,7 +30,7 @@ def main() -> int:
     for path in plots.paper_figures(data_model, phi, out, fit_model):
         print("wrote", path)
     result = jp.fit(name)
-    data, _ = fitting.fit_data(name)
+    data, _ = fitting.fit_data(jp.resolve(name))
     print("wrote", plots.fit_figure(result, data, out / "fit.png"))
     return 0
 

@@ -171,7 +171,7 @@ def test_batch_in_two_processes(tmp_path):
     assert "fits succeeded" not in outs[1] and "wrote" not in outs[1]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b4-55-pd1.0.json", "b4-70-pd1.4.json"]
     for name in names:
-        single, model = jp.fit(name), jp.load_fit(tmp_path / f"{name}.json")
+        single, model = jp.fit(jp.resolve(name)), jp.load_fit(tmp_path / f"{name}.json")
         for key in ("cl_max", "cd_min", "cd_max", "o_l", "o_d"):
             assert float(getattr(model, key)) == pytest.approx(single.params[key], rel=1e-8, abs=1e-12), (name, key)
 
@@ -208,7 +208,7 @@ def test_batch_writes_what_single_fits_give(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "2 of 2 fits succeeded" in out and "over 1 device(s)" in out
     for name, file in zip(names, ["b4-70-pd1.4.json", "b4-100-pd1.0-corrected.json"], strict=True):
-        single = jp.fit(name)
+        single = jp.fit(jp.resolve(name))
         model = jp.load_fit(tmp_path / file)
         for key in ("cl_max", "cd_min", "cd_max", "o_l", "o_d"):
             assert float(getattr(model, key)) == pytest.approx(single.params[key], rel=1e-8, abs=1e-12), (name, key)

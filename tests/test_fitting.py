@@ -17,7 +17,7 @@ from jaxprop.fitting import FitConfig, FitError, constraint_margins, quality
 
 @pytest.fixture(scope="module")
 def default_fits():
-    return {name: jp.fit(name) for name in ("b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0")}
+    return {name: jp.fit(jp.resolve(name)) for name in ("b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0")}
 
 
 def test_synthetic_recovery():
