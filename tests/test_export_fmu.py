@@ -88,8 +88,8 @@ def test_fmu_matches_jaxprop_simulation(thruster, fmpy_result):
     applied = np.concatenate([voltages[:1, 0], voltages[:, 0]])
     _, flows = thruster.rates(applied, n_ref, V_A)
     torque = np.asarray(thruster.propeller.torque(n_ref, V_A))
-    for name, ref in (("thrust", flows["thrust"]), ("current", flows["current"]),
-                      ("electrical_power", flows["electrical"]), ("shaft_power", flows["shaft"]),
+    for name, ref in (("thrust", flows.thrust), ("current", flows.current),
+                      ("electrical_power", flows.electrical), ("shaft_power", flows.shaft),
                       ("torque", torque)):  # fmt: skip
         ref = np.asarray(ref)
         assert np.max(np.abs(res[name] - ref)) <= 1e-9 * np.max(np.abs(ref)), name

@@ -397,7 +397,7 @@ def test_voltage_round_trip_through_steady_state(t200, setpoint, thrust, v_a):
     assert abs(accel) <= 1e-9 * float(sp.shaft_speed) ** 2
     balance = sp.copper_power + sp.friction_power + sp.shaft_power
     assert float(sp.electrical_power) == pytest.approx(float(balance), rel=1e-12)
-    assert float(sp.current) == pytest.approx(float(t200.powers(sp.voltage, sp.shaft_speed, v_a)["current"]), rel=1e-12)
+    assert float(sp.current) == pytest.approx(float(t200.powers(sp.voltage, sp.shaft_speed, v_a).current), rel=1e-12)
     assert np.sign(float(sp.voltage)) == np.sign(thrust)
     assert bool(sp.within_limit) == (abs(float(sp.voltage)) <= 16.0)
     if thrust == 51.436227:  # the T200's 16 V bollard point, to which Thruster.t200 corrects the model

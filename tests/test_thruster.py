@@ -29,10 +29,10 @@ def test_t200_reproduces_its_16v_bollard_point(t200):
     n = t200.steady_speed(16.0, 0.0)
     assert n == pytest.approx(T200_BOLLARD_16V["n"], rel=5e-3)
     flows = t200.powers(16.0, T200_BOLLARD_16V["n"], 0.0)
-    assert float(flows["thrust"]) == pytest.approx(T200_BOLLARD_16V["thrust"], rel=1e-12)
+    assert float(flows.thrust) == pytest.approx(T200_BOLLARD_16V["thrust"], rel=1e-12)
     # Current at the measured speed: within 1 % of the measured 23.83 A; electrical power V i within 1 % of 381 W.
-    assert float(flows["current"]) == pytest.approx(T200_BOLLARD_16V["current"], rel=1e-2)
-    assert float(flows["electrical"]) == pytest.approx(381.28, rel=1e-2)
+    assert float(flows.current) == pytest.approx(T200_BOLLARD_16V["current"], rel=1e-2)
+    assert float(flows.electrical) == pytest.approx(381.28, rel=1e-2)
 
 
 def test_power_balance_at_every_point(t200, paper_l):
@@ -45,11 +45,11 @@ def test_power_balance_at_every_point(t200, paper_l):
     dn, flows = t200.rates(voltage, n, v_a)
     omega = 2 * np.pi * n
     rotor = float(t200.motor.inertia) * omega * 2 * np.pi * np.asarray(dn)
-    balance = flows["copper"] + flows["friction"] + flows["shaft"] + rotor
-    np.testing.assert_allclose(flows["electrical"], balance, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(flows["dissipated"], t200.propeller.dissipated_power(n, v_a), rtol=1e-10, atol=1e-9)
-    assert np.all(np.asarray(flows["dissipated"]) >= -1e-12)
-    assert np.all(np.asarray(flows["copper"]) >= 0)
+    balance = flows.copper + flows.friction + flows.shaft + rotor
+    np.testing.assert_allclose(flows.electrical, balance, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(flows.dissipated, t200.propeller.dissipated_power(n, v_a), rtol=1e-10, atol=1e-9)
+    assert np.all(np.asarray(flows.dissipated) >= -1e-12)
+    assert np.all(np.asarray(flows.copper) >= 0)
 
 
 def test_left_handed_mirror(paper_l):
@@ -59,10 +59,10 @@ def test_left_handed_mirror(paper_l):
     left = Thruster.t200(paper_l, handedness="left")
     dn_r, fr = right.rates(9.0, 30.0, 0.7)
     dn_l, fl = left.rates(-9.0, -30.0, 0.7)
-    assert float(fl["thrust"]) == pytest.approx(float(fr["thrust"]), rel=1e-13)
+    assert float(fl.thrust) == pytest.approx(float(fr.thrust), rel=1e-13)
     assert float(dn_l) == pytest.approx(-float(dn_r), rel=1e-13)
     for key in ("electrical", "copper", "shaft", "dissipated"):
-        assert float(fl[key]) == pytest.approx(float(fr[key]), rel=1e-13), key
+        assert float(getattr(fl, key)) == pytest.approx(float(getattr(fr, key)), rel=1e-13), key
 
 
 def test_derivatives_finite_at_rest(t200):

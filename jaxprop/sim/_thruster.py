@@ -116,6 +116,26 @@ class DCMotor(eqx.Module):
         return self.viscous_friction * omega + self.coulomb_friction * jnp.tanh(omega / self.coulomb_speed)
 
 
+class PowerFlows(eqx.Module):
+    """The power flows of a thruster at one operating point (`Thruster.powers`), each of the broadcast shape of
+    (V, n, v_a).
+
+    **Fields:** `electrical` `V i` in W (< 0 when braking regeneratively); `copper` `i^2 R` in W; `friction`
+    `tau_f omega` in W; `shaft` `Q omega` in W; `propulsive` `T v_a` in W; `dissipated` `Q omega - T v_a` in W
+    (>= 0 for a passive propeller); `thrust` T in N; `current` i in A. At every instant
+    `electrical = copper + friction + shaft + d/dt(J omega^2 / 2)`.
+    """
+
+    electrical: Array
+    copper: Array
+    friction: Array
+    shaft: Array
+    propulsive: Array
+    dissipated: Array
+    thrust: Array
+    current: Array
+
+
 class Thruster(eqx.Module):
     """A propeller on the shaft of a DC motor: shaft-speed dynamics, thrust, and every power flow.
 
@@ -208,15 +228,12 @@ class Thruster(eqx.Module):
         """dn/dt in rev/s^2 at motor voltage V (V), shaft speed n (rev/s) and advance speed v_a (m/s)."""
         return self.rates(voltage, n, v_a)[0]
 
-    def powers(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> dict[str, Array]:
-        """Every power flow in W at (V, n, v_a): `electrical` (V i), `copper` (i^2 R), `friction` (tau_f omega),
-        `shaft` (Q omega), `propulsive` (T v_a), `dissipated` (Q omega - T v_a, >= 0 for a passive propeller), and
-        `thrust` (T, in N) and `current` (i, in A) with them. `electrical = copper + friction + shaft +
-        d/dt(J omega^2 / 2)` at every instant."""
+    def powers(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> PowerFlows:
+        """Every power flow at (V, n, v_a), with the thrust and current: a `PowerFlows`."""
         return self.rates(voltage, n, v_a)[1]
 
-    def rates(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> tuple[Array, dict[str, Array]]:
-        """`(dn/dt, powers)`: the shaft acceleration in rev/s^2 and the power flows of `powers`, from one
+    def rates(self, voltage: ArrayLike, n: ArrayLike, v_a: ArrayLike) -> tuple[Array, PowerFlows]:
+        """`(dn/dt, powers)`: the shaft acceleration in rev/s^2 and the `PowerFlows` of `powers`, from one
         evaluation of the propeller (what a simulation step needs)."""
         m = self.motor
         omega = angular_velocity(n)
@@ -226,16 +243,16 @@ class Thruster(eqx.Module):
         acceleration = (m.torque_constant * current - friction - torque) / (2.0 * jnp.pi * m.inertia)
         shaft = torque * omega
         propulsive = thrust * jnp.asarray(v_a)
-        powers = {
-            "electrical": jnp.asarray(voltage) * current,
-            "copper": current * current * m.resistance,
-            "friction": friction * omega,
-            "shaft": shaft,
-            "propulsive": propulsive,
-            "dissipated": shaft - propulsive,
-            "thrust": thrust,
-            "current": current,
-        }
+        powers = PowerFlows(
+            electrical=jnp.asarray(voltage) * current,
+            copper=current * current * m.resistance,
+            friction=friction * omega,
+            shaft=shaft,
+            propulsive=propulsive,
+            dissipated=shaft - propulsive,
+            thrust=thrust,
+            current=current,
+        )
         return acceleration, powers
 
     def rotor_energy(self, n: ArrayLike) -> Array:

@@ -301,14 +301,14 @@ def _rates(vehicle: Vehicle, thrusters: tuple[Thruster, ...], state: State, volt
     rates = [t.rates(voltage[i], state.shaft_speed[i], v_a[i]) for i, t in enumerate(thrusters)]
     dn = jnp.stack([r[0] for r in rates])
     flows = [r[1] for r in rates]
-    thrusts = jnp.stack([f["thrust"] for f in flows])
+    thrusts = jnp.stack([f.thrust for f in flows])
     # Power of the thrust on the hull at each thruster (velocity of the thruster point along x: u - y r), minus the
     # propulsive power T v_a the propeller delivers: what the wake gives back.
     wake = jnp.sum(thrusts * (point_speed - v_a))
     hull = jnp.sum(vehicle.drag_force(state.velocity) * state.velocity)
 
     def total(key):
-        return jnp.sum(jnp.stack([f[key] for f in flows]))
+        return jnp.sum(jnp.stack([getattr(f, key) for f in flows]))
 
     energy_rate = jnp.stack([total("electrical"), total("copper"), total("friction"), total("dissipated"), hull, wake])
     rates = State(
@@ -317,7 +317,7 @@ def _rates(vehicle: Vehicle, thrusters: tuple[Thruster, ...], state: State, volt
         shaft_speed=dn,
         energy=energy_rate,
     )
-    extras = {"thrust": thrusts, "current": jnp.stack([f["current"] for f in flows])}
+    extras = {"thrust": thrusts, "current": jnp.stack([f.current for f in flows])}
     return rates, extras
 
 
