@@ -33,7 +33,6 @@ from jaxprop.cli import configure_jax
 
 configure_jax()  # float64 and the persistent compilation cache, as for the `jaxprop` command
 
-import diffrax  # noqa: E402
 import equinox as eqx  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
@@ -67,10 +66,11 @@ def with_gains(loop: control.ClosedLoop, gains: jax.Array) -> control.ClosedLoop
     return eqx.tree_at(lambda c: (c.controller.kp, c.controller.ki, c.controller.kff), loop, tuple(gains))
 
 
-def solver_options(name: str) -> dict:
+def solver_options(name: str) -> control.SolveOptions:
+    """The integration of the cost and its gradient: fixed-step RK4 at 10 ms, or adaptive Tsit5."""
     if name == "rk4":
-        return dict(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.01, max_steps=2048)
-    return dict(dt0=1e-3, rtol=1e-8, atol=1e-10, max_steps=16384)
+        return control.SolveOptions.fixed(0.01, max_steps=2048)
+    return control.SolveOptions(dt0=1e-3, rtol=1e-8, atol=1e-10, max_steps=16384)
 
 
 def figure(runs: dict[str, control.ClosedLoopResult], path: Path) -> Path:
@@ -126,14 +126,14 @@ def main(argv: list[str] | None = None) -> int:
     doc: dict = {"fit": str(FIT.relative_to(ROOT)), "solver": args.solver, "energy_weight": args.weight}
 
     def cost(gains):
-        return control.closed_loop_cost(with_gains(loop, gains), HORIZON, args.weight, **options)
+        return control.closed_loop_cost(with_gains(loop, gains), HORIZON, args.weight, options=options)
 
     value_and_grad = jax.jit(jax.value_and_grad(cost))
     forward = jax.jit(cost)
 
     # 1. A run with the poor start gains.
     tick = time.perf_counter()
-    start = control.simulate_closed_loop(loop, HORIZON, samples=1101, dt0=1e-3)
+    start = control.simulate_closed_loop(loop, HORIZON, samples=1101, options=control.SolveOptions(dt0=1e-3))
     print(f"start gains {dict(zip(GAIN_NAMES, START_GAINS, strict=True))}: rms error {1e3 * start.rms_error:.2f} "
           f"mm/s, max {1e3 * start.max_abs_error:.2f} mm/s, electrical energy {start.electrical_energy:.1f} J, "
           f"{start.steps} Tsit5 steps ({time.perf_counter() - tick:.1f} s with compilation)")  # fmt: skip
@@ -179,7 +179,9 @@ def main(argv: list[str] | None = None) -> int:
     tuned_gains = history[-1]["gains"]
 
     # 4. The tuned run, and the outputs.
-    tuned = control.simulate_closed_loop(with_gains(loop, jnp.asarray(tuned_gains)), HORIZON, samples=1101, dt0=1e-3)
+    tuned = control.simulate_closed_loop(
+        with_gains(loop, jnp.asarray(tuned_gains)), HORIZON, samples=1101, options=control.SolveOptions(dt0=1e-3)
+    )
     print(
         f"tuned gains: rms error {1e3 * tuned.rms_error:.2f} mm/s, max {1e3 * tuned.max_abs_error:.2f} mm/s, "
         f"electrical energy {tuned.electrical_energy:.1f} J"

@@ -227,12 +227,12 @@ def test_cost_gradient_matches_central_differences(gradient_loop):
     """d cost / d (kp, ki, kff) through diffeqsolve (RecursiveCheckpointAdjoint, fixed-step RK4, dt = 20 ms, so that
     the cost is one smooth function of the gains) against central differences with relative steps 1e-4 (error
     O(h^2): measured at most 3.8e-7 at 1e-3 and 3.8e-9 at 1e-4, relative). Asserted: 1e-6 relative per gain."""
-    solve = dict(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.02)
+    options = control.SolveOptions(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.02)
     weight = 1e-7
 
     def cost(gains):
         loop = eqx.tree_at(lambda c: (c.controller.kp, c.controller.ki, c.controller.kff), gradient_loop, tuple(gains))
-        return control.closed_loop_cost(loop, 2.0, weight, **solve)
+        return control.closed_loop_cost(loop, 2.0, weight, options=options)
 
     gains = jnp.asarray([50.0, 10.0, 0.5])
     value, grad = jax.jit(jax.value_and_grad(cost))(gains)

@@ -19,7 +19,7 @@ from jaxprop import sim as control
 from jaxprop.io import dumps_strict
 from jaxprop.sim import PlanarVehicle, SurgeVehicle, Thruster
 
-RK4_10MS = dict(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.01)
+RK4_10MS = control.SolveOptions.fixed(0.01)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +46,7 @@ def turn(pair):
         control.SpeedController(40.0, 120.0, 1.0), control.SpeedProfile(0.6, start=0.2, rise=1.5, hold=10.0),
         control.SpeedProfile(0.3, start=1.5, rise=1.5, hold=10.0),
     )  # fmt: skip
-    return loop, control.simulate_planar_closed_loop(loop, 7.0, samples=701, **RK4_10MS)
+    return loop, control.simulate_closed_loop(loop, 7.0, samples=701, options=RK4_10MS)
 
 
 def test_allocator_thrusts_are_the_minimum_norm_solution(pair, k4):
@@ -151,8 +151,8 @@ def test_changing_the_gains_does_not_recompile(turn):
     twice those of the turn at least (measured 5.4 and 3.5 times)."""
     loop, result = turn
     with CompileCounter() as counter:
-        other = control.simulate_planar_closed_loop(
-            _gains(loop, (150.0, 300.0, 0.8, 20.0, 60.0, 0.8)), 7.0, samples=701, **RK4_10MS
+        other = control.simulate_closed_loop(
+            _gains(loop, (150.0, 300.0, 0.8, 20.0, 60.0, 0.8)), 7.0, samples=701, options=RK4_10MS
         )
     assert (counter.traces, counter.compiles) == (0, 0)
     assert other.rms_errors[0] > 2 * result.rms_errors[0] and other.rms_errors[1] > 2 * result.rms_errors[1]
@@ -169,11 +169,12 @@ def test_cost_gradient_matches_central_differences(pair):
         control.SpeedProfile(0.3, start=0.3, rise=0.8, hold=1.0, fall=1.0),
     )  # fmt: skip
     # Every one of the 100 steps a checkpoint (no recomputation): the same gradient, 2 s less compilation.
-    solve = dict(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.02, max_steps=100,
-                 adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=100))  # fmt: skip
+    options = control.SolveOptions.fixed(
+        0.02, max_steps=100, adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=100)
+    )
 
     def cost(gains):
-        return control.planar_closed_loop_cost(_gains(loop, gains), 2.0, 1e-6, yaw_weight=1.0, **solve)
+        return control.closed_loop_cost(_gains(loop, gains), 2.0, 1e-6, error_weights=(1.0, 1.0), options=options)
 
     gains = jnp.asarray([50.0, 10.0, 0.5, 5.0, 2.0, 0.5])
     value, grad = jax.jit(jax.value_and_grad(cost))(gains)
@@ -214,12 +215,19 @@ def test_refusals(pair, k4, b4_70):
     with pytest.raises(TypeError, match="thrusters must be a non-empty sequence of Thruster"):
         control.DifferentialAllocator(["T200", "T200"], (-0.25, 0.25))
     loop = control.PlanarClosedLoop(vehicle, pair, surge, yaw, profile, profile)
-    with pytest.raises(ValueError, match="simulate_planar_closed_loop: samples must be an integer >= 2"):
-        control.simulate_planar_closed_loop(loop, 1.0, samples=1)
-    with pytest.raises(ValueError, match="planar closed loop: dt0 is needed with a constant step size"):
-        control.planar_closed_loop_cost(loop, 1.0, 0.0, solver=control.RK4(),
-                                        stepsize_controller=diffrax.ConstantStepSize())  # fmt: skip
-    with pytest.raises(ValueError, match="planar closed loop: t1 must be > 0"):
-        control.planar_closed_loop_cost(loop, -1.0, 0.0)
-    with pytest.raises(TypeError, match="planar closed loop: loop must be a PlanarClosedLoop, got ClosedLoop"):
-        control.planar_closed_loop_cost(control.ClosedLoop(SurgeVehicle.medusa(), pair[1:], surge, profile), 1.0, 0.0)
+    with pytest.raises(ValueError, match="simulate_closed_loop: samples must be an integer >= 2"):
+        control.simulate_closed_loop(loop, 1.0, samples=1)
+    with pytest.raises(ValueError, match="SolveOptions: dt0 is needed with a constant step size"):
+        control.SolveOptions(solver=control.RK4(), stepsize_controller=diffrax.ConstantStepSize())
+    with pytest.raises(ValueError, match="SolveOptions: max_steps must be an integer >= 1"):
+        control.SolveOptions(max_steps=0)
+    with pytest.raises(TypeError, match="SolveOptions: solver must be a AbstractSolver, got str"):
+        control.SolveOptions(solver="rk4")
+    with pytest.raises(ValueError, match="closed_loop_cost: t1 must be > 0"):
+        control.closed_loop_cost(loop, -1.0, 0.0)
+    with pytest.raises(ValueError, match=r"closed_loop_cost: error_weights must have shape \(2,\)"):
+        control.closed_loop_cost(loop, 1.0, 0.0, error_weights=1.0)
+    with pytest.raises(TypeError, match="closed_loop_cost: options must be a SolveOptions, got dict"):
+        control.closed_loop_cost(loop, 1.0, 0.0, options={"dt0": 0.01})
+    with pytest.raises(TypeError, match=r"simulate_closed_loop: loop must be a closed loop .*, got PlanarVehicle"):
+        control.simulate_closed_loop(vehicle, 1.0)

@@ -2,17 +2,19 @@
 surge and planar) and optimal control. Builds on models, propeller and analysis; never on fitting.
 """
 
-from ._control import ClosedLoop, ClosedLoopResult, ClosedLoopState, closed_loop_cost, simulate_closed_loop
+from ._control import ClosedLoop, ClosedLoopResult
 from ._control_fields import RK4, PiecewiseConstant, ThrusterField, VehicleField
 from ._control_law import SpeedController, SpeedProfile, ThrustAllocator, soft_limit
-from ._control_planar import (
-    DifferentialAllocator,
-    PlanarClosedLoop,
-    PlanarClosedLoopResult,
-    PlanarClosedLoopState,
-    planar_closed_loop_cost,
-    simulate_planar_closed_loop,
+from ._control_loop import (
+    AbstractClosedLoop,
+    ClosedLoopOutputs,
+    ClosedLoopState,
+    ControlStep,
+    SolveOptions,
+    closed_loop_cost,
+    simulate_closed_loop,
 )
+from ._control_planar import DifferentialAllocator, PlanarClosedLoop, PlanarClosedLoopResult
 from ._esc_bench import BENCH_COLUMNS, PWM_LIMITS_US, T200_BENCH_FILE, BenchData
 from ._esc_fit import ESCFit, effective_voltage, fit_esc
 from ._esc_model import (
@@ -75,10 +77,13 @@ __all__ = [
     "T200_DIAMETER",
     "T200_KV_RPM_PER_V",
     "T200_RESISTANCE",
+    "AbstractClosedLoop",
     "BenchData",
     "ClosedLoop",
+    "ClosedLoopOutputs",
     "ClosedLoopResult",
     "ClosedLoopState",
+    "ControlStep",
     "DCMotor",
     "DifferentialAllocator",
     "ESCFit",
@@ -91,9 +96,9 @@ __all__ = [
     "PiecewiseConstant",
     "PlanarClosedLoop",
     "PlanarClosedLoopResult",
-    "PlanarClosedLoopState",
     "PlanarVehicle",
     "PowerFlows",
+    "SolveOptions",
     "SpeedController",
     "SpeedProfile",
     "State",
@@ -115,12 +120,10 @@ __all__ = [
     "kinetic_energy",
     "lbfgs",
     "newton_trust_region",
-    "planar_closed_loop_cost",
     "pwm_to_command",
     "quadratic_steps",
     "simulate",
     "simulate_closed_loop",
-    "simulate_planar_closed_loop",
     "soft_limit",
     "trust_region_step",
     "voltage_for_thrust",

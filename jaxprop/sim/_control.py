@@ -18,7 +18,11 @@ voltage_for_thrust`), and a smooth saturation (`soft_limit`) keeps the voltage w
 every derivative. The shaft dynamics are simulated, not assumed: the allocator's voltage is the steady-state one, the
 shaft reaches it with its own time constant (about 10 ms for a T200).
 
-**Gradients.** `closed_loop_cost` (integrated squared speed error plus a weight times the electrical energy) is
+**One core.** Every kind of closed loop (this surge loop, the planar one) is an `AbstractClosedLoop`
+(`_control_loop.py`) and goes through the one `simulate_closed_loop` and the one `closed_loop_cost`, integrated as
+the one `SolveOptions` says (default Tsit5 with a PID step-size controller; `SolveOptions.fixed(dt)` for RK4).
+
+**Gradients.** `closed_loop_cost` (integrated squared speed errors plus a weight times the electrical energy) is
 differentiable with respect to the controller's gains, the vehicle, the plant's thrusters and the reference through
 `diffrax.diffeqsolve` (`diffrax.RecursiveCheckpointAdjoint` by default). The allocator's thrusters are constants of
 the compiled program (see `ThrustAllocator`), not differentiable parameters.
@@ -28,129 +32,30 @@ the compiled program (see `ThrustAllocator`), not differentiable parameters.
 feed-forward of its reference: `(m + X_a) du_ref/dt + X(u_ref)` in N, `(I_z + N_a) dr_ref/dt + N(r_ref)` in N m)
 and two `SpeedProfile` references (m/s and rad/s). The `DifferentialAllocator` turns the force and moment demands
 into per-thruster thrusts, the minimum-norm solution of `[1 ... 1; -y_1 ... -y_M] T = [X; N]`, then into voltages
-as `ThrustAllocator` does. `simulate_planar_closed_loop` returns a `PlanarClosedLoopResult`;
-`planar_closed_loop_cost` (integrated squared surge and yaw-rate errors plus a weight times the electrical energy)
-is differentiable like `closed_loop_cost`.
+as `ThrustAllocator` does. `simulate_closed_loop` of a `PlanarClosedLoop` returns a `PlanarClosedLoopResult`;
+its `closed_loop_cost` weighs the integrated squared surge and yaw-rate errors by `error_weights`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
-import diffrax
-import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-# The open-loop vector fields and the control law live in their own modules (they and this one load on first use).
-from ._control_fields import solve_loop
 from ._control_law import SpeedController, SpeedProfile, ThrustAllocator
+from ._control_loop import AbstractClosedLoop, ClosedLoopOutputs, ClosedLoopState, ControlStep
 from ._thruster import Thruster
-from ._vehicle import ENERGY_TERMS, State, SurgeVehicle, _check_thrusters, _rates, initial_state
+from ._vehicle import ENERGY_TERMS, SurgeVehicle, _check_thrusters, initial_state
 
 Array = jnp.ndarray
 
-__all__ = ["ClosedLoop", "ClosedLoopResult", "ClosedLoopState", "closed_loop_cost", "simulate_closed_loop"]
+__all__ = ["ClosedLoop", "ClosedLoopResult"]
 
 _ELECTRICAL = ENERGY_TERMS.index("electrical")
-
-
-# ---------------------------------------------------------------------------------------------------------------
-# The closed loop
-# ---------------------------------------------------------------------------------------------------------------
-
-
-class ClosedLoopState(eqx.Module):
-    """The state of a closed loop: `plant` (a `jaxprop.vehicle.State`: position, speed, shaft speeds, energy
-    accounts), `integral` the integral of the speed error in m (the PI state), `squared_error` the integral of the
-    squared speed error in m^2/s (the tracking part of the cost, integrated with the state)."""
-
-    plant: State
-    integral: Array
-    squared_error: Array
-
-
-class ClosedLoop(eqx.Module):
-    """A `SurgeVehicle`, its thrusters, a `SpeedController`, a `ThrustAllocator` and a `SpeedProfile`, as one
-    diffrax vector field `f(t, y, args)` on a `ClosedLoopState` (`args` unused).
-
-    At each evaluation: `e = u_ref(t) - u`; the controller's demand `T_d` from e, the integral state and the
-    feed-forward `(m + X_a) du_ref/dt + X(u_ref)`; the allocator's voltages for `T_d` at the advance speeds
-    `(1 - w) u`; the plant's rates at those voltages (the rates of `jaxprop.vehicle.simulate`).
-
-    **Arguments:** `vehicle` (a `SurgeVehicle`), `thrusters` (the plant's), `controller`, `profile`, and
-    `allocator` (default: `ThrustAllocator(thrusters)`, equal shares; pass one built from other thruster models to
-    study a model mismatch).
-    """
-
-    vehicle: SurgeVehicle
-    thrusters: tuple[Thruster, ...]
-    controller: SpeedController
-    allocator: ThrustAllocator
-    profile: SpeedProfile
-
-    def __init__(
-        self,
-        vehicle: SurgeVehicle,
-        thrusters: Sequence[Thruster],
-        controller: SpeedController,
-        profile: SpeedProfile,
-        allocator: ThrustAllocator | None = None,
-    ):
-        if not isinstance(vehicle, SurgeVehicle):
-            raise TypeError(f"ClosedLoop: vehicle must be a SurgeVehicle, got {type(vehicle).__name__}")
-        if not isinstance(controller, SpeedController):
-            raise TypeError(f"ClosedLoop: controller must be a SpeedController, got {type(controller).__name__}")
-        if not isinstance(profile, SpeedProfile):
-            raise TypeError(f"ClosedLoop: profile must be a SpeedProfile, got {type(profile).__name__}")
-        self.vehicle = vehicle
-        self.thrusters = _check_thrusters(thrusters)
-        self.controller = controller
-        self.profile = profile
-        self.allocator = ThrustAllocator(self.thrusters) if allocator is None else allocator
-        if len(self.allocator.thrusters) != len(self.thrusters):
-            raise ValueError(
-                f"ClosedLoop: the allocator has {len(self.allocator.thrusters)} thrusters, the plant "
-                f"{len(self.thrusters)}"
-            )
-
-    def initial_state(self, speed: ArrayLike = 0.0, shaft_speed: ArrayLike | None = None) -> ClosedLoopState:
-        """At x = 0 with surge speed `speed` (m/s), the given shaft speeds (rev/s; default stopped), zero integrals."""
-        plant = initial_state(self.vehicle, self.thrusters, velocity=jnp.reshape(speed, (1,)), shaft_speed=shaft_speed)
-        zero = jnp.zeros((), dtype=plant.velocity.dtype)
-        return ClosedLoopState(plant=plant, integral=zero, squared_error=zero)
-
-    def control(self, t: ArrayLike, y: ClosedLoopState) -> dict[str, Array]:
-        """The control step at (t, y): `reference` (m/s), `error` (m/s), `demand` (total thrust demand in N) and
-        `voltage` (M,) in V. Pure and jittable (`eqx.filter_jit(loop.control)`)."""
-        u_ref, du_ref = self.profile(t)
-        v = self.vehicle
-        feedforward = (v.mass + v.added_mass) * du_ref + v.drag_force(jnp.reshape(u_ref, (1,)))[0]
-        error = u_ref - y.plant.velocity[0]
-        demand = self.controller.thrust(error, y.integral, feedforward)
-        positions = v.thruster_positions(len(self.thrusters))
-        v_a = (1.0 - v.wake_fraction) * v.point_speed(y.plant.velocity, positions)
-        return {"reference": u_ref, "error": error, "demand": demand, "voltage": self.allocator(demand, v_a)}
-
-    def __call__(self, t: ArrayLike, y: ClosedLoopState, args: Any = None) -> ClosedLoopState:
-        c = self.control(t, y)
-        rates, _ = _rates(self.vehicle, self.thrusters, y.plant, c["voltage"])
-        return ClosedLoopState(plant=rates, integral=c["error"], squared_error=c["error"] * c["error"])
-
-    def outputs(self, t: ArrayLike, y: ClosedLoopState) -> dict[str, Array]:
-        """`control(t, y)` with the plant's `thrust` (M,) in N and `current` (M,) in A."""
-        c = self.control(t, y)
-        _, extras = _rates(self.vehicle, self.thrusters, y.plant, c["voltage"])
-        return {**c, **extras}
-
-
-def _solve(loop: ClosedLoop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps, adjoint):
-    return solve_loop(loop, ClosedLoop, "closed loop", t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol,
-                      max_steps, adjoint)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,83 +130,96 @@ class ClosedLoopResult:
         }
         return {"summary": self.summary(), **series}
 
+    @classmethod
+    def from_run(
+        cls, loop: ClosedLoop, time: np.ndarray, states: ClosedLoopState, outputs: ClosedLoopOutputs, steps: int
+    ) -> ClosedLoopResult:
+        """The result of `simulate_closed_loop(loop, ...)` from its samples (NumPy leaves)."""
+        c = outputs.control
+        return cls(
+            time=time,
+            reference=c.reference[:, 0],
+            speed=states.plant.velocity[:, 0],
+            error=c.error[:, 0],
+            position=states.plant.pose[:, 0],
+            shaft_speed=states.plant.shaft_speed,
+            demand=c.demand[:, 0],
+            thrust=outputs.thrust,
+            voltage=c.voltage,
+            current=outputs.current,
+            energy=states.plant.energy[:, _ELECTRICAL],
+            squared_error=states.squared_error[:, 0],
+            max_voltage=np.asarray([float(t.motor.max_voltage) for t in loop.thrusters]),
+            steps=steps,
+        )
 
-def simulate_closed_loop(
-    loop: ClosedLoop,
-    t1: ArrayLike,
-    *,
-    samples: int = 201,
-    y0: ClosedLoopState | None = None,
-    solver: diffrax.AbstractSolver | None = None,
-    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
-    dt0: float | None = None,
-    rtol: float = 1e-7,
-    atol: float = 1e-9,
-    max_steps: int = 16384,
-) -> ClosedLoopResult:
-    """Integrate `loop` from t = 0 to `t1` (s) with diffrax and sample it at `samples` equally spaced times.
 
-    Defaults: `diffrax.Tsit5()` with `diffrax.PIDController(rtol, atol)` (the state mixes m, m/s, rev/s and J: atol
-    applies to each). Pass `solver=RK4()`, `stepsize_controller=diffrax.ConstantStepSize()` and `dt0` for fixed
-    steps (stable for dt below about 2.8 shaft time constants: 20 ms for a T200). Returns a `ClosedLoopResult`.
+class ClosedLoop(AbstractClosedLoop):
+    """A `SurgeVehicle`, its thrusters, a `SpeedController`, a `ThrustAllocator` and a `SpeedProfile`, as one
+    diffrax vector field `f(t, y, args)` on a `ClosedLoopState` (`args` unused).
+
+    At each evaluation: `e = u_ref(t) - u`; the controller's demand `T_d` from e, the integral state and the
+    feed-forward `(m + X_a) du_ref/dt + X(u_ref)`; the allocator's voltages for `T_d` at the advance speeds
+    `(1 - w) u`; the plant's rates at those voltages (the rates of `jaxprop.vehicle.simulate`).
+
+    **Arguments:** `vehicle` (a `SurgeVehicle`), `thrusters` (the plant's), `controller`, `profile`, and
+    `allocator` (default: `ThrustAllocator(thrusters)`, equal shares; pass one built from other thruster models to
+    study a model mismatch).
     """
-    if not (isinstance(samples, int) and samples >= 2):
-        raise ValueError(f"simulate_closed_loop: samples must be an integer >= 2, got {samples!r}")
-    ts = jnp.linspace(0.0, t1, samples)
-    sol = _solve_jit(loop, t1, diffrax.SaveAt(ts=ts), y0, solver, stepsize_controller, dt0, rtol, atol, max_steps)
-    outputs = _outputs_jit(loop, sol.ts, sol.ys)
-    ys = sol.ys
-    return ClosedLoopResult(
-        time=np.asarray(sol.ts),
-        reference=np.asarray(outputs["reference"]),
-        speed=np.asarray(ys.plant.velocity[:, 0]),
-        error=np.asarray(outputs["error"]),
-        position=np.asarray(ys.plant.pose[:, 0]),
-        shaft_speed=np.asarray(ys.plant.shaft_speed),
-        demand=np.asarray(outputs["demand"]),
-        thrust=np.asarray(outputs["thrust"]),
-        voltage=np.asarray(outputs["voltage"]),
-        current=np.asarray(outputs["current"]),
-        energy=np.asarray(ys.plant.energy[:, _ELECTRICAL]),
-        squared_error=np.asarray(ys.squared_error),
-        max_voltage=np.asarray([float(t.motor.max_voltage) for t in loop.thrusters]),
-        steps=int(sol.stats["num_accepted_steps"]),
-    )
 
+    vehicle: SurgeVehicle
+    thrusters: tuple[Thruster, ...]
+    controller: SpeedController
+    allocator: ThrustAllocator
+    profile: SpeedProfile
+    errors: ClassVar[tuple[str, ...]] = ("surge_speed",)
+    result_type: ClassVar[type] = ClosedLoopResult
 
-@eqx.filter_jit
-def _outputs_jit(loop: ClosedLoop, ts: Array, ys: ClosedLoopState) -> dict[str, Array]:
-    return jax.vmap(loop.outputs)(ts, ys)
+    def __init__(
+        self,
+        vehicle: SurgeVehicle,
+        thrusters: Sequence[Thruster],
+        controller: SpeedController,
+        profile: SpeedProfile,
+        allocator: ThrustAllocator | None = None,
+    ):
+        if not isinstance(vehicle, SurgeVehicle):
+            raise TypeError(f"ClosedLoop: vehicle must be a SurgeVehicle, got {type(vehicle).__name__}")
+        if not isinstance(controller, SpeedController):
+            raise TypeError(f"ClosedLoop: controller must be a SpeedController, got {type(controller).__name__}")
+        if not isinstance(profile, SpeedProfile):
+            raise TypeError(f"ClosedLoop: profile must be a SpeedProfile, got {type(profile).__name__}")
+        self.vehicle = vehicle
+        self.thrusters = _check_thrusters(thrusters)
+        self.controller = controller
+        self.profile = profile
+        self.allocator = ThrustAllocator(self.thrusters) if allocator is None else allocator
+        if len(self.allocator.thrusters) != len(self.thrusters):
+            raise ValueError(
+                f"ClosedLoop: the allocator has {len(self.allocator.thrusters)} thrusters, the plant "
+                f"{len(self.thrusters)}"
+            )
 
+    def initial_state(self, speed: ArrayLike = 0.0, shaft_speed: ArrayLike | None = None) -> ClosedLoopState:
+        """At x = 0 with surge speed `speed` (m/s), the given shaft speeds (rev/s; default stopped), zero integrals."""
+        plant = initial_state(self.vehicle, self.thrusters, velocity=jnp.reshape(speed, (1,)), shaft_speed=shaft_speed)
+        zero = jnp.zeros(1, dtype=plant.velocity.dtype)
+        return ClosedLoopState(plant=plant, integral=zero, squared_error=zero)
 
-@eqx.filter_jit
-def _solve_jit(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps):
-    return _solve(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps, None)
-
-
-def closed_loop_cost(
-    loop: ClosedLoop,
-    t1: ArrayLike,
-    energy_weight: ArrayLike,
-    *,
-    y0: ClosedLoopState | None = None,
-    solver: diffrax.AbstractSolver | None = None,
-    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
-    dt0: float | None = None,
-    rtol: float = 1e-7,
-    atol: float = 1e-9,
-    max_steps: int = 16384,
-    adjoint: diffrax.AbstractAdjoint | None = None,
-) -> Array:
-    """The scalar cost `integral_0^t1 e^2 dt + energy_weight E_electrical(t1)` of a closed-loop run, in m^2/s
-    (`energy_weight` in m^2/s per J), e = u_ref - u in m/s.
-
-    Both integrals are integrated with the state, so the cost is read at t1 alone. Differentiable with respect to
-    everything in `loop` but the allocator's thrusters (`eqx.filter_grad`, or `jax.grad` of a function of the gains)
-    through `diffrax.diffeqsolve` with `adjoint` (default `diffrax.RecursiveCheckpointAdjoint()`). Solver
-    arguments as for `simulate_closed_loop`; jit it with `eqx.filter_jit`.
-    """
-    sol = _solve(loop, t1, diffrax.SaveAt(t1=True), y0, solver, stepsize_controller, dt0, rtol, atol, max_steps,
-                 adjoint)  # fmt: skip
-    final = jax.tree.map(lambda a: a[-1], sol.ys)
-    return final.squared_error + energy_weight * final.plant.energy[_ELECTRICAL]
+    def control(self, t: ArrayLike, y: ClosedLoopState) -> ControlStep:
+        """The control step at (t, y), a `ControlStep` with one tracked error (the surge speed, m/s) and one demand
+        (the total thrust, N). Pure and jittable (`eqx.filter_jit(loop.control)`)."""
+        u_ref, du_ref = self.profile(t)
+        v = self.vehicle
+        feedforward = (v.mass + v.added_mass) * du_ref + v.drag_force(jnp.reshape(u_ref, (1,)))[0]
+        error = u_ref - y.plant.velocity[0]
+        demand = self.controller.thrust(error, y.integral[0], feedforward)
+        positions = v.thruster_positions(len(self.thrusters))
+        v_a = (1.0 - v.wake_fraction) * v.point_speed(y.plant.velocity, positions)
+        return ControlStep(
+            reference=jnp.reshape(u_ref, (1,)),
+            error=jnp.reshape(error, (1,)),
+            demand=jnp.reshape(demand, (1,)),
+            thrust_demand=self.allocator.shares * demand,
+            voltage=self.allocator(demand, v_a),
+        )

@@ -1,8 +1,9 @@
-"""The open-loop dynamics of `jaxprop.control` as diffrax vector fields (`ThrusterField`, `VehicleField`), their
+"""The open-loop dynamics of `jaxprop.sim` as diffrax vector fields (`ThrusterField`, `VehicleField`), their
 time-dependent inputs (`PiecewiseConstant`), and the classic RK4 as a diffrax solver (`RK4`), with which a diffrax
-solution reproduces `jaxprop.vehicle.simulate` step for step (`jaxprop.control` module docstring, "Vector fields").
+solution reproduces `jaxprop.vehicle.simulate` step for step (`jaxprop.sim` closed-loop docstring, "Vector fields").
 
-Imports diffrax: only `jaxprop.control`, itself loaded on first use, imports this module."""
+The closed loops built on these fields are in `_control_loop.py` (the core), `_control.py` and
+`_control_planar.py`."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_finite, check_positive
+from .._core import check_finite
 from ._thruster import Thruster
 from ._vehicle import State, Vehicle, _check_thrusters, _rates
 
@@ -137,45 +138,3 @@ class VehicleField(eqx.Module):
     def outputs(self, t: ArrayLike, y: State, args: Any) -> dict[str, Array]:
         """`thrust` (M,) in N and `current` (M,) in A at (t, y) with the voltages `args`."""
         return _rates(self.vehicle, self.thrusters, y, _input(args, t))[1]
-
-
-def solve_loop(
-    loop: Any,
-    kind: type,
-    what: str,
-    t1: ArrayLike,
-    saveat: diffrax.SaveAt,
-    y0: Any,
-    solver: diffrax.AbstractSolver | None,
-    stepsize_controller: diffrax.AbstractStepSizeController | None,
-    dt0: float | None,
-    rtol: float,
-    atol: float,
-    max_steps: int,
-    adjoint: diffrax.AbstractAdjoint | None,
-) -> diffrax.Solution:
-    """`diffrax.diffeqsolve` of a closed-loop vector field `loop` (an instance of `kind`; errors name `what`) from
-    t = 0 (default `loop.initial_state()`) to `t1` s, with the closed loops' defaults: Tsit5 with a PID step-size
-    controller at (rtol, atol), and `diffrax.RecursiveCheckpointAdjoint()`."""
-    if not isinstance(loop, kind):
-        raise TypeError(f"{what}: loop must be a {kind.__name__}, got {type(loop).__name__}")
-    check_positive(f"{what}: t1", t1)
-    if y0 is None:
-        y0 = loop.initial_state()
-    solver = diffrax.Tsit5() if solver is None else solver
-    if stepsize_controller is None:
-        stepsize_controller = diffrax.PIDController(rtol=rtol, atol=atol)
-    if dt0 is None and isinstance(stepsize_controller, diffrax.ConstantStepSize):
-        raise ValueError(f"{what}: dt0 is needed with a constant step size")
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(loop),
-        solver,
-        t0=0.0,
-        t1=t1,
-        dt0=dt0,
-        y0=y0,
-        saveat=saveat,
-        stepsize_controller=stepsize_controller,
-        max_steps=max_steps,
-        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
-    )

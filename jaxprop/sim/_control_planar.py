@@ -1,21 +1,20 @@
 """The planar closed loop of `jaxprop.control`: a `PlanarVehicle` steered by differential thrust (no rudder), with a
 surge-speed loop and a yaw-rate loop, a `DifferentialAllocator` that turns their force and moment demands into
-per-thruster voltages through the inverse thrust map, and the simulation and differentiable cost of the whole loop
-in diffrax (`jaxprop.control` module docstring, "Planar closed loop").
+per-thruster voltages through the inverse thrust map, and the result of its simulation; it is simulated and
+differentiated by the one closed-loop core (`simulate_closed_loop`, `closed_loop_cost`; `jaxprop.sim` closed-loop
+docstring, "Planar closed loop").
 
 Conventions (docs/conventions.md, "Thrusters and vehicles"): thruster i at lateral position y_i (m, > 0 starboard)
 gives the surge force T_i and the yaw moment `-y_i T_i`; the yaw rate r (rad/s) is positive turning to starboard.
 So a positive moment demand (turn to starboard) asks more of the port thrusters (y < 0).
-
-Imports diffrax: only `jaxprop.control`, itself loaded on first use, imports this module."""
+"""
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -24,10 +23,10 @@ from jax.typing import ArrayLike
 
 from .._core import concrete_value
 from ..propeller import check_invertible
-from ._control_fields import solve_loop
 from ._control_law import SpeedController, SpeedProfile, _Constant, soft_limit
+from ._control_loop import AbstractClosedLoop, ClosedLoopOutputs, ClosedLoopState, ControlStep
 from ._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
-from ._vehicle import ENERGY_TERMS, PlanarVehicle, State, _check_thrusters, _rates, initial_state, kinetic_energy
+from ._vehicle import ENERGY_TERMS, PlanarVehicle, _check_thrusters, initial_state
 
 Array = jnp.ndarray
 
@@ -122,125 +121,6 @@ class DifferentialAllocator(eqx.Module):
         return self.voltages(self.thrusts(force, moment), v_a)
 
 
-class PlanarClosedLoopState(eqx.Module):
-    """The state of a planar closed loop: `plant` (a `jaxprop.vehicle.State`: pose (x, y, psi), velocity (u, v, r),
-    shaft speeds, energy accounts), `integral` (2,) the integrals of the surge-speed error (m) and of the yaw-rate
-    error (rad), the PI states, and `squared_error` (2,) the integrals of their squares (m^2/s, rad^2/s)."""
-
-    plant: State
-    integral: Array
-    squared_error: Array
-
-
-class PlanarClosedLoop(eqx.Module):
-    """A `PlanarVehicle`, its thrusters, a surge-speed and a yaw-rate controller, a `DifferentialAllocator` and the
-    two references, as one diffrax vector field `f(t, y, args)` on a `PlanarClosedLoopState` (`args` unused).
-
-    At each evaluation, with `e_u = u_ref(t) - u` and `e_r = r_ref(t) - r`:
-
-        X_d = surge_controller.thrust(e_u, integral e_u, (m + X_a) du_ref/dt + X(u_ref))      in N,
-        N_d = yaw_controller.thrust(e_r, integral e_r, (I_z + N_a) dr_ref/dt + N(r_ref))      in N m,
-
-    X and N the hull's surge drag and yaw drag moment (`PlanarVehicle.drag_force`); the feed-forward leaves out the
-    sway coupling (Coriolis terms), which the integral actions take up. The allocator's voltages for (X_d, N_d) at
-    the advance speeds `(1 - w)(u - y_i r)`, then the plant's rates (those of `jaxprop.vehicle.simulate`).
-
-    **Arguments:** `vehicle` (a `PlanarVehicle`), `thrusters` (the plant's, one per `thruster_y`),
-    `surge_controller` and `yaw_controller` (`SpeedController`s; for the yaw loop its law gives a moment: kp in
-    N m s/rad, ki in N m/rad), `surge_profile` (m/s) and `yaw_profile` (rad/s) (`SpeedProfile`s), and `allocator`
-    (default `DifferentialAllocator(thrusters, vehicle.thruster_y)`).
-    """
-
-    vehicle: PlanarVehicle
-    thrusters: tuple[Thruster, ...]
-    surge_controller: SpeedController
-    yaw_controller: SpeedController
-    surge_profile: SpeedProfile
-    yaw_profile: SpeedProfile
-    allocator: DifferentialAllocator
-
-    def __init__(
-        self,
-        vehicle: PlanarVehicle,
-        thrusters: Sequence[Thruster],
-        surge_controller: SpeedController,
-        yaw_controller: SpeedController,
-        surge_profile: SpeedProfile,
-        yaw_profile: SpeedProfile,
-        allocator: DifferentialAllocator | None = None,
-    ):
-        checks = dict(
-            vehicle=(vehicle, PlanarVehicle), surge_controller=(surge_controller, SpeedController),
-            yaw_controller=(yaw_controller, SpeedController), surge_profile=(surge_profile, SpeedProfile),
-            yaw_profile=(yaw_profile, SpeedProfile), allocator=(allocator, DifferentialAllocator),
-        )  # fmt: skip
-        for name, (value, kind) in checks.items():
-            if not (isinstance(value, kind) or (name == "allocator" and value is None)):
-                raise TypeError(f"PlanarClosedLoop: {name} must be a {kind.__name__}, got {type(value).__name__}")
-        thrusters = _check_thrusters(thrusters)
-        if len(thrusters) != vehicle.thruster_y.shape[0]:
-            raise ValueError(
-                f"PlanarClosedLoop: {len(thrusters)} thrusters given, the vehicle's thruster_y has "
-                f"{vehicle.thruster_y.shape[0]} positions"
-            )
-        if allocator is None:
-            allocator = DifferentialAllocator(thrusters, vehicle.thruster_y)
-        if len(allocator.thrusters) != len(thrusters):
-            raise ValueError(
-                f"PlanarClosedLoop: the allocator has {len(allocator.thrusters)} thrusters, the plant {len(thrusters)}"
-            )
-        self.vehicle, self.thrusters, self.allocator = vehicle, thrusters, allocator
-        self.surge_controller, self.yaw_controller = surge_controller, yaw_controller
-        self.surge_profile, self.yaw_profile = surge_profile, yaw_profile
-
-    def initial_state(
-        self, speed: ArrayLike = 0.0, yaw_rate: ArrayLike = 0.0, shaft_speed: ArrayLike | None = None
-    ) -> PlanarClosedLoopState:
-        """At the origin heading north with surge speed `speed` (m/s), no sway, yaw rate `yaw_rate` (rad/s), the
-        given shaft speeds (rev/s; default stopped), zero integrals."""
-        velocity = jnp.stack([jnp.asarray(v, dtype=float) for v in (speed, 0.0, yaw_rate)])
-        plant = initial_state(self.vehicle, self.thrusters, velocity=velocity, shaft_speed=shaft_speed)
-        zero = jnp.zeros(2, dtype=plant.velocity.dtype)
-        return PlanarClosedLoopState(plant=plant, integral=zero, squared_error=zero)
-
-    def control(self, t: ArrayLike, y: PlanarClosedLoopState) -> dict[str, Array]:
-        """The control step at (t, y): `surge_reference` (m/s), `yaw_rate_reference` (rad/s), `surge_error` (m/s),
-        `yaw_rate_error` (rad/s), `force_demand` (N), `moment_demand` (N m), `thrust_demand` (M,) the allocator's
-        thrusts in N and `voltage` (M,) in V. Pure and jittable."""
-        v = self.vehicle
-        u_ref, du_ref = self.surge_profile(t)
-        r_ref, dr_ref = self.yaw_profile(t)
-        drag = v.drag_force(jnp.stack([u_ref, jnp.zeros_like(u_ref), r_ref]))
-        feedforward_x = (v.mass + v.added_mass[0]) * du_ref + drag[0]
-        feedforward_n = (v.inertia + v.added_mass[2]) * dr_ref + drag[2]
-        e_u = u_ref - y.plant.velocity[0]
-        e_r = r_ref - y.plant.velocity[2]
-        force = self.surge_controller.thrust(e_u, y.integral[0], feedforward_x)
-        moment = self.yaw_controller.thrust(e_r, y.integral[1], feedforward_n)
-        thrusts = self.allocator.thrusts(force, moment)
-        v_a = (1.0 - v.wake_fraction) * v.point_speed(y.plant.velocity, v.thruster_positions(len(self.thrusters)))
-        return dict(surge_reference=u_ref, yaw_rate_reference=r_ref, surge_error=e_u, yaw_rate_error=e_r,
-                    force_demand=force, moment_demand=moment, thrust_demand=thrusts,
-                    voltage=self.allocator.voltages(thrusts, v_a))  # fmt: skip
-
-    def __call__(self, t: ArrayLike, y: PlanarClosedLoopState, args: Any = None) -> PlanarClosedLoopState:
-        c = self.control(t, y)
-        rates, _ = _rates(self.vehicle, self.thrusters, y.plant, c["voltage"])
-        errors = jnp.stack([c["surge_error"], c["yaw_rate_error"]])
-        return PlanarClosedLoopState(plant=rates, integral=errors, squared_error=errors * errors)
-
-    def outputs(self, t: ArrayLike, y: PlanarClosedLoopState) -> dict[str, Array]:
-        """`control(t, y)` with the plant's `thrust` (M,) in N, `current` (M,) in A and `kinetic` energy in J."""
-        c = self.control(t, y)
-        _, extras = _rates(self.vehicle, self.thrusters, y.plant, c["voltage"])
-        return {**c, **extras, "kinetic": kinetic_energy(self.vehicle, self.thrusters, y.plant)}
-
-
-def _solve(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps, adjoint) -> diffrax.Solution:
-    return solve_loop(loop, PlanarClosedLoop, "planar closed loop", t1, saveat, y0, solver, stepsize_controller, dt0,
-                      rtol, atol, max_steps, adjoint)  # fmt: skip
-
-
 @dataclasses.dataclass(frozen=True)
 class PlanarClosedLoopResult:
     """A planar closed-loop run sampled at S times (NumPy arrays; M thrusters).
@@ -328,79 +208,129 @@ class PlanarClosedLoopResult:
         }
         return {"summary": self.summary(), "energy_terms": list(ENERGY_TERMS), **series}
 
+    @classmethod
+    def from_run(
+        cls, loop: PlanarClosedLoop, time: np.ndarray, states: ClosedLoopState, outputs: ClosedLoopOutputs, steps: int
+    ) -> PlanarClosedLoopResult:
+        """The result of `simulate_closed_loop(loop, ...)` from its samples (NumPy leaves)."""
+        c, plant = outputs.control, states.plant
+        return cls(
+            time=time,
+            surge_reference=c.reference[:, 0],
+            yaw_rate_reference=c.reference[:, 1],
+            pose=plant.pose,
+            velocity=plant.velocity,
+            surge_error=c.error[:, 0],
+            yaw_rate_error=c.error[:, 1],
+            shaft_speed=plant.shaft_speed,
+            force_demand=c.demand[:, 0],
+            moment_demand=c.demand[:, 1],
+            thrust_demand=c.thrust_demand,
+            thrust=outputs.thrust,
+            voltage=c.voltage,
+            current=outputs.current,
+            energy=plant.energy,
+            kinetic=outputs.kinetic,
+            squared_error=states.squared_error,
+            max_voltage=np.asarray([float(t.motor.max_voltage) for t in loop.thrusters]),
+            steps=steps,
+        )
 
-@eqx.filter_jit
-def _solve_jit(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps):
-    return _solve(loop, t1, saveat, y0, solver, stepsize_controller, dt0, rtol, atol, max_steps, None)
 
+class PlanarClosedLoop(AbstractClosedLoop):
+    """A `PlanarVehicle`, its thrusters, a surge-speed and a yaw-rate controller, a `DifferentialAllocator` and the
+    two references, as one diffrax vector field `f(t, y, args)` on a `ClosedLoopState` with two tracked errors,
+    surge speed then yaw rate (`args` unused).
 
-@eqx.filter_jit
-def _outputs_jit(loop: PlanarClosedLoop, ts: Array, ys: PlanarClosedLoopState) -> dict[str, Array]:
-    return jax.vmap(loop.outputs)(ts, ys)
+    At each evaluation, with `e_u = u_ref(t) - u` and `e_r = r_ref(t) - r`:
 
+        X_d = surge_controller.thrust(e_u, integral e_u, (m + X_a) du_ref/dt + X(u_ref))      in N,
+        N_d = yaw_controller.thrust(e_r, integral e_r, (I_z + N_a) dr_ref/dt + N(r_ref))      in N m,
 
-def simulate_planar_closed_loop(
-    loop: PlanarClosedLoop,
-    t1: ArrayLike,
-    *,
-    samples: int = 201,
-    y0: PlanarClosedLoopState | None = None,
-    solver: diffrax.AbstractSolver | None = None,
-    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
-    dt0: float | None = None,
-    rtol: float = 1e-7,
-    atol: float = 1e-9,
-    max_steps: int = 16384,
-) -> PlanarClosedLoopResult:
-    """Integrate `loop` from t = 0 to `t1` (s) with diffrax and sample it at `samples` equally spaced times.
+    X and N the hull's surge drag and yaw drag moment (`PlanarVehicle.drag_force`); the feed-forward leaves out the
+    sway coupling (Coriolis terms), which the integral actions take up. The allocator's voltages for (X_d, N_d) at
+    the advance speeds `(1 - w)(u - y_i r)`, then the plant's rates (those of `jaxprop.vehicle.simulate`).
 
-    Solver arguments as for `jaxprop.control.simulate_closed_loop` (default Tsit5 with a PID step-size controller;
-    `solver=RK4()`, `stepsize_controller=diffrax.ConstantStepSize()` and `dt0` for fixed steps, stable below about
-    20 ms for T200s). The gains, references and vehicle are traced: changing them reuses the compiled solve.
-    Returns a `PlanarClosedLoopResult`.
+    **Arguments:** `vehicle` (a `PlanarVehicle`), `thrusters` (the plant's, one per `thruster_y`),
+    `surge_controller` and `yaw_controller` (`SpeedController`s; for the yaw loop its law gives a moment: kp in
+    N m s/rad, ki in N m/rad), `surge_profile` (m/s) and `yaw_profile` (rad/s) (`SpeedProfile`s), and `allocator`
+    (default `DifferentialAllocator(thrusters, vehicle.thruster_y)`).
     """
-    if not (isinstance(samples, int) and samples >= 2):
-        raise ValueError(f"simulate_planar_closed_loop: samples must be an integer >= 2, got {samples!r}")
-    ts = jnp.linspace(0.0, t1, samples)
-    sol = _solve_jit(loop, t1, diffrax.SaveAt(ts=ts), y0, solver, stepsize_controller, dt0, rtol, atol, max_steps)
-    series = {k: np.asarray(v) for k, v in _outputs_jit(loop, sol.ts, sol.ys).items()}
-    plant = sol.ys.plant
-    series.update(pose=plant.pose, velocity=plant.velocity, shaft_speed=plant.shaft_speed, energy=plant.energy,
-                  squared_error=sol.ys.squared_error, time=sol.ts)  # fmt: skip
-    names = [f.name for f in dataclasses.fields(PlanarClosedLoopResult)][:-2]  # all but max_voltage and steps
-    return PlanarClosedLoopResult(
-        **{name: np.asarray(series[name]) for name in names},
-        max_voltage=np.asarray([float(t.motor.max_voltage) for t in loop.thrusters]),
-        steps=int(sol.stats["num_accepted_steps"]),
-    )
 
+    vehicle: PlanarVehicle
+    thrusters: tuple[Thruster, ...]
+    surge_controller: SpeedController
+    yaw_controller: SpeedController
+    surge_profile: SpeedProfile
+    yaw_profile: SpeedProfile
+    allocator: DifferentialAllocator
+    errors: ClassVar[tuple[str, ...]] = ("surge_speed", "yaw_rate")
+    result_type: ClassVar[type] = PlanarClosedLoopResult
 
-def planar_closed_loop_cost(
-    loop: PlanarClosedLoop,
-    t1: ArrayLike,
-    energy_weight: ArrayLike,
-    *,
-    yaw_weight: ArrayLike = 1.0,
-    y0: PlanarClosedLoopState | None = None,
-    solver: diffrax.AbstractSolver | None = None,
-    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
-    dt0: float | None = None,
-    rtol: float = 1e-7,
-    atol: float = 1e-9,
-    max_steps: int = 16384,
-    adjoint: diffrax.AbstractAdjoint | None = None,
-) -> Array:
-    """The scalar cost `integral e_u^2 dt + yaw_weight integral e_r^2 dt + energy_weight E_electrical(t1)` of a
-    planar closed-loop run over [0, t1], in m^2/s (`yaw_weight` in m^2/rad^2, `energy_weight` in m^2/s per J).
+    def __init__(
+        self,
+        vehicle: PlanarVehicle,
+        thrusters: Sequence[Thruster],
+        surge_controller: SpeedController,
+        yaw_controller: SpeedController,
+        surge_profile: SpeedProfile,
+        yaw_profile: SpeedProfile,
+        allocator: DifferentialAllocator | None = None,
+    ):
+        checks = dict(
+            vehicle=(vehicle, PlanarVehicle), surge_controller=(surge_controller, SpeedController),
+            yaw_controller=(yaw_controller, SpeedController), surge_profile=(surge_profile, SpeedProfile),
+            yaw_profile=(yaw_profile, SpeedProfile), allocator=(allocator, DifferentialAllocator),
+        )  # fmt: skip
+        for name, (value, kind) in checks.items():
+            if not (isinstance(value, kind) or (name == "allocator" and value is None)):
+                raise TypeError(f"PlanarClosedLoop: {name} must be a {kind.__name__}, got {type(value).__name__}")
+        thrusters = _check_thrusters(thrusters)
+        if len(thrusters) != vehicle.thruster_y.shape[0]:
+            raise ValueError(
+                f"PlanarClosedLoop: {len(thrusters)} thrusters given, the vehicle's thruster_y has "
+                f"{vehicle.thruster_y.shape[0]} positions"
+            )
+        if allocator is None:
+            allocator = DifferentialAllocator(thrusters, vehicle.thruster_y)
+        if len(allocator.thrusters) != len(thrusters):
+            raise ValueError(
+                f"PlanarClosedLoop: the allocator has {len(allocator.thrusters)} thrusters, the plant {len(thrusters)}"
+            )
+        self.vehicle, self.thrusters, self.allocator = vehicle, thrusters, allocator
+        self.surge_controller, self.yaw_controller = surge_controller, yaw_controller
+        self.surge_profile, self.yaw_profile = surge_profile, yaw_profile
 
-    The integrals are integrated with the state, so the cost is read at t1 alone. Differentiable with respect to
-    everything in `loop` but the allocator's thrusters (the gains of both controllers, the references, the vehicle,
-    the plant's thrusters) through `diffrax.diffeqsolve` with `adjoint` (default
-    `diffrax.RecursiveCheckpointAdjoint()`). Solver arguments as for `simulate_planar_closed_loop`; jit it with
-    `eqx.filter_jit` (or `jax.jit` of a function of the gains).
-    """
-    sol = _solve(loop, t1, diffrax.SaveAt(t1=True), y0, solver, stepsize_controller, dt0, rtol, atol, max_steps,
-                 adjoint)  # fmt: skip
-    final = jax.tree.map(lambda a: a[-1], sol.ys)
-    squared = final.squared_error
-    return squared[0] + yaw_weight * squared[1] + energy_weight * final.plant.energy[_ELECTRICAL]
+    def initial_state(
+        self, speed: ArrayLike = 0.0, yaw_rate: ArrayLike = 0.0, shaft_speed: ArrayLike | None = None
+    ) -> ClosedLoopState:
+        """At the origin heading north with surge speed `speed` (m/s), no sway, yaw rate `yaw_rate` (rad/s), the
+        given shaft speeds (rev/s; default stopped), zero integrals."""
+        velocity = jnp.stack([jnp.asarray(v, dtype=float) for v in (speed, 0.0, yaw_rate)])
+        plant = initial_state(self.vehicle, self.thrusters, velocity=velocity, shaft_speed=shaft_speed)
+        zero = jnp.zeros(2, dtype=plant.velocity.dtype)
+        return ClosedLoopState(plant=plant, integral=zero, squared_error=zero)
+
+    def control(self, t: ArrayLike, y: ClosedLoopState) -> ControlStep:
+        """The control step at (t, y), a `ControlStep`: references, errors (surge speed in m/s, yaw rate in rad/s)
+        and demands (surge force in N, yaw moment in N m), the allocator's thrusts (M,) in N and voltages (M,) in V.
+        Pure and jittable."""
+        v = self.vehicle
+        u_ref, du_ref = self.surge_profile(t)
+        r_ref, dr_ref = self.yaw_profile(t)
+        drag = v.drag_force(jnp.stack([u_ref, jnp.zeros_like(u_ref), r_ref]))
+        feedforward_x = (v.mass + v.added_mass[0]) * du_ref + drag[0]
+        feedforward_n = (v.inertia + v.added_mass[2]) * dr_ref + drag[2]
+        e_u = u_ref - y.plant.velocity[0]
+        e_r = r_ref - y.plant.velocity[2]
+        force = self.surge_controller.thrust(e_u, y.integral[0], feedforward_x)
+        moment = self.yaw_controller.thrust(e_r, y.integral[1], feedforward_n)
+        thrusts = self.allocator.thrusts(force, moment)
+        v_a = (1.0 - v.wake_fraction) * v.point_speed(y.plant.velocity, v.thruster_positions(len(self.thrusters)))
+        return ControlStep(
+            reference=jnp.stack([u_ref, r_ref]),
+            error=jnp.stack([e_u, e_r]),
+            demand=jnp.stack([force, moment]),
+            thrust_demand=thrusts,
+            voltage=self.allocator.voltages(thrusts, v_a),
+        )
