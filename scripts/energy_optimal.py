@@ -60,7 +60,7 @@ def models() -> dict[str, jp.CoefficientModel]:
     l_model = jp.load_fit(stored) if stored.exists() else jp.fit(SET).model
     return {
         "L": l_model,
-        # The harmonic evaluation: same values, but its second derivatives through the RK4 scan compile ~10x faster.
+        # The harmonic evaluation: same values, but its second derivatives through the RK4 compile ~10x faster.
         "O": o_model.with_evaluation("harmonic"),
         "H": jp.HModel.from_model(o_model, float(l_model.pitch_angle)),
         "1Q": OpenWaterExtension.fit_to(o_model),

@@ -3,7 +3,7 @@ surge and planar) and optimal control. Builds on models, propeller and analysis;
 """
 
 from ._control import ClosedLoop, ClosedLoopResult
-from ._control_fields import RK4, PiecewiseConstant, ThrusterField, VehicleField
+from ._control_fields import PiecewiseConstant, ThrusterField, VehicleField
 from ._control_law import SpeedController, SpeedProfile, ThrustAllocator, soft_limit
 from ._control_loop import (
     AbstractClosedLoop,
@@ -50,6 +50,7 @@ from ._thruster import (
 )
 from ._vehicle import (
     ENERGY_TERMS,
+    RK4,
     PlanarVehicle,
     State,
     SurgeVehicle,

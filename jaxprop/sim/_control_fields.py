@@ -7,10 +7,9 @@ The closed loops built on these fields are in `_control_loop.py` (the core), `_c
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Any, ClassVar
+from collections.abc import Sequence
+from typing import Any
 
-import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -23,7 +22,7 @@ from ._vehicle import State, Vehicle, _check_thrusters, _rates
 Array = jnp.ndarray
 
 # ---------------------------------------------------------------------------------------------------------------
-# Inputs and the classic RK4 as a diffrax solver
+# Inputs (the classic RK4 as a diffrax solver, `RK4`, is the vehicle module's)
 # ---------------------------------------------------------------------------------------------------------------
 
 
@@ -62,32 +61,6 @@ class PiecewiseConstant(eqx.Module):
     def __call__(self, t: ArrayLike) -> Array:
         index = jnp.clip(jnp.searchsorted(self.times, t, side="right") - 1, 0, self.times.shape[0] - 1)
         return self.values[index]
-
-
-_rk4_tableau = diffrax.ButcherTableau(
-    a_lower=(np.array([0.5]), np.array([0.0, 0.5]), np.array([0.0, 0.0, 1.0])),
-    b_sol=np.array([1.0, 2.0, 2.0, 1.0]) / 6.0,
-    # No embedded method: RK4 here is for fixed steps (diffrax.ConstantStepSize or diffrax.StepTo) only.
-    b_error=np.zeros(4),
-    c=np.array([0.5, 0.5, 1.0]),
-)
-
-
-class RK4(diffrax.AbstractERK):
-    """The classic fourth-order Runge-Kutta method (the one of `jaxprop.vehicle.simulate`) as a diffrax solver.
-
-    Fixed steps only (it has no error estimate): use it with `diffrax.ConstantStepSize()` and `dt0`, or
-    `diffrax.StepTo(ts)`. Dense output by third-order Hermite interpolation.
-    """
-
-    tableau: ClassVar[diffrax.ButcherTableau] = _rk4_tableau
-    interpolation_cls: ClassVar[Callable[..., diffrax.ThirdOrderHermitePolynomialInterpolation]] = (
-        diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
-    )
-
-    def order(self, terms: Any) -> int:
-        del terms
-        return 4
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -22,9 +22,8 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import check_positive
-from ._control_fields import RK4
 from ._thruster import Thruster
-from ._vehicle import ENERGY_TERMS, State, Vehicle, _rates, kinetic_energy
+from ._vehicle import ENERGY_TERMS, RK4, State, Vehicle, _rates, kinetic_energy
 
 Array = jnp.ndarray
 

@@ -1,4 +1,4 @@
-"""Vehicles driven by thrusters, and their simulation by fixed-step RK4 inside `lax.scan`.
+"""Vehicles driven by thrusters, and their simulation by fixed-step RK4 in diffrax.
 
 Conventions: body axes x ahead, y to starboard, z down (SNAME); heading psi positive turning to starboard, yaw rate
 r = dpsi/dt; earth axes north-east: `dx/dt = u cos psi - v sin psi`, `dy/dt = u sin psi + v cos psi`. Thrusters
@@ -18,12 +18,20 @@ E_propeller the energy dissipated by the propellers (`Q omega - T v_a`, the pass
 "Power balance and passivity"), E_hull by the hull drag, and E_wake the power `T (u - y r - v_a) = w T (u - y r)`
 recovered from the wake (0 if w = 0).
 `simulate` integrates every term together with the state, so the balance holds to the integrator's accuracy.
+
+Integration: the classic RK4 (`RK4`, a diffrax solver) with `diffrax.ConstantStepSize`, one `diffrax.diffeqsolve`
+per control interval chained by `lax.scan` (so each voltage is held over whole steps), with `diffrax.DirectAdjoint`:
+forward and reverse mode both work, so Hessians do (`diffrax.RecursiveCheckpointAdjoint` gives none). The same
+integrator as the closed loops; measured at least as fast as the hand-written `lax.scan` RK4 it replaced, for the
+Hessians of the energy-optimal problem (docs/integrator.md, `benchmarks/integrator_bench.py`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -321,17 +329,63 @@ def _rates(vehicle: Vehicle, thrusters: tuple[Thruster, ...], state: State, volt
     return rates, extras
 
 
-def _rk4_step(vehicle, thrusters, state: State, voltage: Array, dt: Array) -> State:
-    def add(s, k, h):
-        return jax.tree_util.tree_map(lambda a, b: a + h * b, s, k)
+_rk4_tableau = diffrax.ButcherTableau(
+    a_lower=(np.array([0.5]), np.array([0.0, 0.5]), np.array([0.0, 0.0, 1.0])),
+    b_sol=np.array([1.0, 2.0, 2.0, 1.0]) / 6.0,
+    # No embedded method: RK4 here is for fixed steps (diffrax.ConstantStepSize or diffrax.StepTo) only.
+    b_error=np.zeros(4),
+    c=np.array([0.5, 0.5, 1.0]),
+)
 
-    k1, _ = _rates(vehicle, thrusters, state, voltage)
-    k2, _ = _rates(vehicle, thrusters, add(state, k1, 0.5 * dt), voltage)
-    k3, _ = _rates(vehicle, thrusters, add(state, k2, 0.5 * dt), voltage)
-    k4, _ = _rates(vehicle, thrusters, add(state, k3, dt), voltage)
-    return jax.tree_util.tree_map(
-        lambda s, a, b, c, d: s + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d), state, k1, k2, k3, k4
+
+class RK4(diffrax.AbstractERK):
+    """The classic fourth-order Runge-Kutta method (the one of `simulate`) as a diffrax solver (diffrax 0.7 ships
+    none).
+
+    Fixed steps only (it has no error estimate): use it with `diffrax.ConstantStepSize()` and `dt0`, or
+    `diffrax.StepTo(ts)`. Dense output by third-order Hermite interpolation.
+    """
+
+    tableau: ClassVar[diffrax.ButcherTableau] = _rk4_tableau
+    interpolation_cls: ClassVar[Callable[..., diffrax.ThirdOrderHermitePolynomialInterpolation]] = (
+        diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
     )
+
+    def order(self, terms: Any) -> int:
+        del terms
+        return 4
+
+
+class _HeldVoltage(eqx.Module):
+    """The vehicle's rates at the voltages `args` (M,) in V, held constant: the vector field of one interval."""
+
+    vehicle: Vehicle
+    thrusters: tuple[Thruster, ...]
+
+    def __call__(self, t: Array, y: State, args: Array) -> State:
+        return _rates(self.vehicle, self.thrusters, y, args)[0]
+
+
+def _intervals(vehicle, thrusters, state: State, voltages: Array, dt: Array, substeps: int, steps: bool):
+    """RK4 over each control interval in turn (`substeps` steps of dt s at the interval's voltages): the final
+    `State`, and with `steps` the states after every step (N substeps leading rows), else None."""
+    term = diffrax.ODETerm(_HeldVoltage(vehicle, thrusters))
+    saveat = diffrax.SaveAt(steps=True) if steps else diffrax.SaveAt(t1=True)
+
+    def interval(s: State, voltage: Array):
+        # The field is autonomous: every interval runs from t = 0, so no time accumulates rounding across intervals.
+        sol = diffrax.diffeqsolve(
+            term, RK4(), 0.0, substeps * dt, dt, s, args=voltage, saveat=saveat, max_steps=substeps + 1,
+            stepsize_controller=diffrax.ConstantStepSize(), adjoint=diffrax.DirectAdjoint(),
+        )  # fmt: skip
+        # SaveAt(steps=True) pads to max_steps rows: the first `substeps` are the steps taken.
+        ys = jax.tree.map(lambda a: a[:substeps], sol.ys) if steps else sol.ys
+        return jax.tree.map(lambda a: a[-1], ys), (ys if steps else None)
+
+    final, per_interval = jax.lax.scan(interval, state, voltages)
+    if not steps:
+        return final, None
+    return final, jax.tree.map(lambda a: a.reshape(-1, *a.shape[2:]), per_interval)
 
 
 def initial_state(
@@ -382,16 +436,9 @@ def final_state(
     state: State | None = None,
 ) -> State:
     """The `State` at the end of `simulate(...)` (same arguments), without recording the trajectory: the lean path
-    for objectives that are differentiated twice (an inner `lax.scan` of `substeps` RK4 steps per interval)."""
+    for objectives that are differentiated twice (`jax.hessian`)."""
     thrusters, voltages, dt, state = _prepare(vehicle, thrusters, voltages, dt, substeps, state, "final_state")
-
-    def interval(s: State, voltage: Array):
-        def step(s: State, _):
-            return _rk4_step(vehicle, thrusters, s, voltage, dt), None
-
-        return jax.lax.scan(step, s, None, length=substeps)[0], None
-
-    return jax.lax.scan(interval, state, voltages)[0]
+    return _intervals(vehicle, thrusters, state, voltages, dt, substeps, steps=False)[0]
 
 
 def kinetic_energy(vehicle: Vehicle, thrusters: Sequence[Thruster], state: State) -> Array:
@@ -408,7 +455,7 @@ def simulate(
     substeps: int = 1,
     state: State | None = None,
 ) -> Trajectory:
-    """Integrate vehicle, shafts and energy accounts by fixed-step RK4 inside `lax.scan`.
+    """Integrate vehicle, shafts and energy accounts by fixed-step RK4 (`RK4` in diffrax: module docstring).
 
     Differentiable with respect to `voltages`, the vehicle, the thrusters and the initial state (`jax.grad`,
     `jax.hessian`, `eqx.filter_grad`); jit it with `eqx.filter_jit` or inside your own jitted function.
@@ -430,11 +477,7 @@ def simulate(
     def observe(s: State, voltage: Array):
         return kinetic_energy(vehicle, thrusters, s), _rates(vehicle, thrusters, s, voltage)[1]
 
-    def step(s: State, voltage: Array):
-        new = _rk4_step(vehicle, thrusters, s, voltage, dt)
-        return new, new
-
-    _, states = jax.lax.scan(step, state, per_step)
+    _, states = _intervals(vehicle, thrusters, state, voltages, dt, substeps, steps=True)
     states = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), state, states)
     # Thrust and current at each sample, with the voltage of the step that follows it (the last one repeats).
     sample_voltage = jnp.concatenate([per_step, per_step[-1:]])
