@@ -11,7 +11,7 @@ from conftest import to_float32
 
 import jaxprop as jp
 from jaxprop import sim as E
-from jaxprop.io import dumps_strict
+from jaxprop.io import dumps_strict, read_bench_csv
 from jaxprop.sim import T200_BOLLARD_16V, DCMotor, Thruster
 
 # A T200-like ESC: dead band +-22 us with 4 us corners, asymmetric gains, saturation corner 0.25 % of 16 V.
@@ -22,7 +22,7 @@ D, S = 22.0 / 400.0, 4.0 / 400.0
 
 @pytest.fixture(scope="module")
 def bench():
-    return E.read_bench_csv()
+    return read_bench_csv()
 
 
 @pytest.fixture(scope="module")
@@ -443,7 +443,7 @@ def test_bench_reader_refusals_name_file_line_and_column(tmp_path, body, line, c
     path = tmp_path / "bench.csv"
     path.write_text(HEADER + body)
     with pytest.raises(jp.io.DataFileError, match=message) as info:
-        E.read_bench_csv(path)
+        read_bench_csv(path)
     assert info.value.line == line and info.value.column == column and str(path) in str(info.value)
 
 
@@ -451,8 +451,8 @@ def test_bench_reader_refuses_wrong_columns(tmp_path):
     path = tmp_path / "bench.csv"
     path.write_text("supply_voltage,pwm_us,n,T\n16,1900,58.9,51.4\n")
     with pytest.raises(ValueError, match="missing column") as info:
-        E.read_bench_csv(path)
+        read_bench_csv(path)
     assert info.value.column == "current"
     path.write_text("supply_voltage,pwm,n,T,current\n16,1900,58.9,51.4,1\n")
     with pytest.raises(ValueError, match="unknown column 'pwm'; did you mean 'pwm_us'"):
-        E.read_bench_csv(path)
+        read_bench_csv(path)
