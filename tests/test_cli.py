@@ -47,6 +47,21 @@ def test_data_show_numbers(capsys):
     assert "beta = 25.11 deg" in out and "beta = 26.62 deg" in out
 
 
+@pytest.mark.parametrize(
+    ("example", "words"),
+    [
+        ("samples_b4-70-pd1.4.csv", "four-quadrant samples"),
+        ("open_water_ka4-70-19a-pd1.4.csv", "open-water table"),
+        ("thruster_t200_bollard_16V.csv", "thruster data"),
+    ],
+)
+def test_data_show_data_files(capsys, example, words):
+    # The data classes live in jaxprop.fitting: `data show` of a data file failed with an AttributeError on
+    # `jaxprop.io.Samples` (found by the type checker).
+    assert main(["data", "show", str(jp.io.example_path(example))]) == 0
+    assert words in capsys.readouterr().out
+
+
 def test_data_check_exit_status(capsys):
     assert main(["data", "check", "b4-70-pd1.0"]) == 0
     assert main(["data", "check", "b4-100-pd1.0"]) == 1

@@ -163,7 +163,7 @@ def _data_show(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from .. import analysis, io, models
+    from .. import analysis, fitting, io, models
     from ..analysis import open_water_facts
 
     obj, meta = _data_source(args)
@@ -183,16 +183,16 @@ def _data_show(args: argparse.Namespace) -> int:
     elif isinstance(obj, analysis.BSeriesPolynomial | analysis.KaNozzlePolynomial):
         print(f"  open-water polynomial, valid for 0 <= J <= {obj.zero_thrust_advance_ratio:.4f} (zero thrust)")
         _print_facts(open_water_facts(obj), missing="not reached")
-    elif isinstance(obj, io.Samples):
+    elif isinstance(obj, fitting.Samples):
         b = np.rad2deg(obj.beta)
         print(f"  {b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg")
         print("  first quadrant (0 <= beta < 90 deg), interpolated between the samples:")
         _print_facts(obj.facts(), missing="not reached in the samples")
-    elif isinstance(obj, io.OpenWaterTable):
+    elif isinstance(obj, fitting.OpenWaterTable):
         print(f"  open-water table, {obj.J.size} rows, J from {obj.J.min():.3f} to {obj.J.max():.3f}")
         print("  interpolated between the rows:")
         _print_facts(obj.facts(), missing="not reached in the table")
-    elif isinstance(obj, io.ThrusterData):
+    elif isinstance(obj, fitting.ThrusterData):
         kt = obj.thrust / (obj.rho * obj.n**2 * obj.diameter**4)
         ahead = obj.n > 0
         print(
