@@ -1,5 +1,7 @@
 """Coefficient models: Fourier (O), Healey (H), L-model; the lift/drag frame; construction checks."""
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -185,7 +187,7 @@ def test_models_vmap_over_parameters(paper_l):
     # A batch of L-models is a pytree with a leading axis: vmap evaluates them all at once.
     batch = jax.tree.map(lambda x: jnp.stack([x, 1.1 * x]), paper_l)
     c_t, _ = eqx.filter_vmap(lambda m: m.coefficients(0.2))(batch)
-    scaled = jp.LModel(*(1.1 * np.asarray(getattr(paper_l, f)) for f in paper_l.__dataclass_fields__))
+    scaled = jp.LModel(*(1.1 * np.asarray(getattr(paper_l, f.name)) for f in dataclasses.fields(paper_l)))
     assert float(c_t[0]) == pytest.approx(float(paper_l.coefficients(0.2)[0]), rel=1e-15)
     assert float(c_t[1]) == pytest.approx(float(scaled.coefficients(0.2)[0]), rel=1e-14)
 
