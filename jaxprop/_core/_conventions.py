@@ -20,7 +20,7 @@ TORQUE_ARM = 2.0 / R_SECTION
 BLADE_SPEED_FACTOR = R_SECTION * np.pi
 
 Handedness = Literal["right", "left"]
-HANDEDNESS: tuple[str, ...] = ("right", "left")
+HANDEDNESS: tuple[Handedness, ...] = ("right", "left")
 
 #: Quadrant numbers and names of the advance angle beta (right-handed convention, beta in [0, 2 pi)).
 QUADRANT_NAMES: dict[int, str] = {1: "ahead", 2: "crash back", 3: "back", 4: "crash ahead"}
@@ -28,9 +28,9 @@ QUADRANT_NAMES: dict[int, str] = {1: "ahead", 2: "crash back", 3: "back", 4: "cr
 
 def check_handedness(handedness: str) -> Handedness:
     """Return `handedness` if it is "right" or "left"; raise a ValueError naming the argument otherwise."""
-    if handedness not in HANDEDNESS:
-        raise ValueError(f"handedness must be 'right' or 'left', got {handedness!r}")
-    return handedness  # type: ignore[return-value]
+    if handedness == "right" or handedness == "left":
+        return handedness
+    raise ValueError(f"handedness must be 'right' or 'left', got {handedness!r}")
 
 
 def rotation_sign(handedness: Handedness) -> float:

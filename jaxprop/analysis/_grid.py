@@ -213,7 +213,7 @@ def summary(
     n_host = np.asarray(n_axis, dtype=float)
     v_host = np.asarray(v_a_axis, dtype=float)
     total = int(n_host.size) * int(v_host.size)
-    if total >= 2**31 and not jax.config.jax_enable_x64:
+    if total >= 2**31 and not jax.config.read("jax_enable_x64"):
         raise ValueError(f"summary: {total:,} points need 64-bit indices: enable jax_enable_x64 (at most 2^31 - 1 "
                          "points without)")  # fmt: skip
     if mesh is None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Literal
 
 from ._fit import _positive
 
@@ -104,7 +105,7 @@ def _data_source(args: argparse.Namespace):
         return entry.load(), entry.info()
 
 
-def _source(source: str, scaling: str = "plain"):
+def _source(source: str, scaling: Literal["plain", "published"] = "plain"):
     """The `data` commands' view of a source (jaxprop.sources): returns (object, metadata)."""
     from .. import io as sources
 
@@ -231,7 +232,7 @@ def _data_check(args: argparse.Namespace) -> int:
     return 1
 
 
-def _model(source: str, scaling: str = "plain"):
+def _model(source: str, scaling: Literal["plain", "published"] = "plain"):
     """A coefficient model from a source (the grammar of jaxprop.sources); data-only sources are refused with a
     message that says what to give instead."""
     from .. import io as sources
@@ -323,17 +324,19 @@ def _grid(args: argparse.Namespace) -> int:
             from ..analysis import device_mesh
 
             mesh = device_mesh(args.devices or "all")
-        options = dict(progress=grid.text_progress(sys.stderr), max_points=args.max_points,
-                       max_memory=args.max_memory * 1024**2, mesh=mesh)  # fmt: skip
+        progress = grid.text_progress(sys.stderr)
+        max_points, max_memory = args.max_points, args.max_memory * 1024**2
         if per_process:
             import jax
 
             out = args.out.replace("{process}", str(jax.process_index()))
-            part = grid.write_block(prop, n_axis, v_axis, out, quantities, args.derivatives, **options)
+            part = grid.write_block(prop, n_axis, v_axis, out, quantities, args.derivatives, progress=progress,
+                                     max_points=max_points, max_memory=max_memory, mesh=mesh)  # fmt: skip
             print(f"wrote {part.path}: points {part.start} to {part.stop - 1} of the {part.shape[0]} x "
                   f"{part.shape[1]} grid (flat, n major), {', '.join(part.keys[5:])}")  # fmt: skip
             return 0
-        written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives, **options)
+        written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives, progress=progress,
+                                  max_points=max_points, max_memory=max_memory, mesh=mesh)  # fmt: skip
         if _distributed.is_writer():
             print(f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
                   f"{', '.join(written.keys[2:])}")  # fmt: skip

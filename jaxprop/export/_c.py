@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -200,7 +200,7 @@ def generate_c(
     rho: float | None = None,
     handedness: str | None = None,
     origin_radius: float | None = None,
-    scaling: str = "plain",
+    scaling: Literal["plain", "published"] = "plain",
 ) -> tuple[str, str]:
     """`(header, source)`: C99 text computing T (N) and Q (N m) at (n in rev/s, v_a in m/s) for the given propeller.
 
@@ -323,7 +323,7 @@ def export_c(
     rho: float | None = None,
     handedness: str | None = None,
     origin_radius: float | None = None,
-    scaling: str = "plain",
+    scaling: Literal["plain", "published"] = "plain",
 ) -> Path:
     """Write the C99 source `path` (.c) and its header beside it (same name, .h); see `generate_c`. `prefix`
     defaults to the file's stem when that is a C identifier, else `jaxprop_propeller`. Returns the source's path."""

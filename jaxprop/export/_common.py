@@ -7,7 +7,7 @@ import math
 import numbers
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, TypeVar
 
 import equinox as eqx
 import jax
@@ -31,6 +31,9 @@ CONVENTION = {
     "reference": "docs/conventions.md, docs/export.md",
 }
 
+#: The type of one of the strings `check_choice` accepts (a Literal where the choices are literals).
+_Choice = TypeVar("_Choice", bound=str)
+
 
 @dataclasses.dataclass(frozen=True)
 class Target:
@@ -42,7 +45,7 @@ class Target:
     label: str
 
 
-def resolve_target(model_or_source: Any, scaling: str = "plain") -> Target:
+def resolve_target(model_or_source: Any, scaling: Literal["plain", "published"] = "plain") -> Target:
     """A `Target` from a `CoefficientModel`, a `Propeller`, a `Thruster`, a `jaxprop.sources.Source` or anything
     `jaxprop.sources.resolve` accepts (a bundled name, `paper`, a fit result .json, a Fourier .csv). A source that is
     data (samples, open-water tables, polynomials) is refused with a ValueError that says what to give instead."""
@@ -57,7 +60,7 @@ def resolve_target(model_or_source: Any, scaling: str = "plain") -> Target:
             "model_or_source must be a CoefficientModel, Propeller, Thruster or a source name/path, got "
             f"{type(model_or_source).__name__}"
         )
-    source = resolve(model_or_source, scaling=scaling)  # type: ignore[arg-type]
+    source = resolve(model_or_source, scaling=scaling)
     return Target(source.model("export"), None, None, source.text)
 
 
@@ -117,11 +120,13 @@ def check_integer(name: str, value: Any, low: int, high: int) -> int:
     return int(value)
 
 
-def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
-    """`value` if it is one of `choices`; a ValueError names `name` and lists them."""
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(repr(c) for c in choices)}, got {value!r}")
-    return value
+def check_choice(name: str, value: object, choices: tuple[_Choice, ...]) -> _Choice:
+    """`value` if it is one of `choices` (the equal choice is returned, typed as one of them); a ValueError names
+    `name` and lists them."""
+    for choice in choices:
+        if value == choice:
+            return choice
+    raise ValueError(f"{name} must be one of {', '.join(repr(c) for c in choices)}, got {value!r}")
 
 
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,62}$")

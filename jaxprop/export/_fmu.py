@@ -23,7 +23,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Literal
 from xml.sax.saxutils import escape
 
 from .._core import atomic_write
@@ -400,7 +400,9 @@ def model_description(mid: str, guid: str, description: str, max_step: float, n_
 """
 
 
-def _thruster_of(thruster_or_source: Any, scaling: str, preset: Any, handedness: Any, rho: Any) -> Thruster:
+def _thruster_of(
+    thruster_or_source: Any, scaling: Literal["plain", "published"], preset: Any, handedness: Any, rho: Any
+) -> Thruster:
     if isinstance(thruster_or_source, Thruster):
         for name, value in (("preset", preset), ("handedness", handedness), ("rho", rho)):
             if value is not None:
@@ -434,7 +436,7 @@ def export_fmu(
     preset: str | None = None,
     handedness: str | None = None,
     rho: float | None = None,
-    scaling: str = "plain",
+    scaling: Literal["plain", "published"] = "plain",
     fmi_headers: str | Path | None = None,
     compiler: str | None = None,
 ) -> Path:

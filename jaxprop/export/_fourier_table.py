@@ -99,7 +99,7 @@ def export_fourier(
     sources."""
     path = Path(path)
     fmt = _format_of(path, file_format)
-    scaling = check_choice("scaling", scaling, ("plain", "published"))  # type: ignore[assignment]
+    scaling = check_choice("scaling", scaling, ("plain", "published"))
     model = resolve_target(model_or_source, source_scaling).model
     a_t, b_t, a_q, b_q, exact = fourier_coefficients(model, order)
     error = fourier_max_error(model, (a_t, b_t, a_q, b_q))

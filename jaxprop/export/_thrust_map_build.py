@@ -7,7 +7,7 @@ the nodes and at the sub-grid of every cell in one call, and hands the sub-grid 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -115,7 +115,14 @@ def default_thrust_range(thruster: Thruster) -> tuple[float, float]:
     return -t_b, t_b
 
 
-def _target(model_or_source: Any, scaling: str, diameter: Any, rho: Any, handedness: Any, preset: Any = None):
+def _target(
+    model_or_source: Any,
+    scaling: Literal["plain", "published"],
+    diameter: Any,
+    rho: Any,
+    handedness: Any,
+    preset: Any = None,
+):
     if isinstance(model_or_source, Thruster | Propeller):
         for name, value in (("preset", preset), ("diameter", diameter), ("rho", rho), ("handedness", handedness)):
             if value is not None:

@@ -81,7 +81,7 @@ def export_thrust_map(
     """
     path = check_target(path)
     fmt = _format_of(path, file_format)
-    thrust_axis = check_choice("thrust_axis", thrust_axis, THRUST_AXES)  # type: ignore[assignment]
+    thrust_axis = check_choice("thrust_axis", thrust_axis, THRUST_AXES)
     nt = check_integer("thrust_count", thrust_count, 2, _MAX_COUNT)
     nv = check_integer("v_a_count", v_a_count, 2, _MAX_COUNT)
     if nt * nv > _MAX_NODES:

@@ -48,7 +48,7 @@ POOR_FIT_RATIO = 0.6
 
 
 def _require_x64(what: str) -> None:
-    if not jax.config.jax_enable_x64:
+    if not jax.config.read("jax_enable_x64"):
         raise RuntimeError(f"{what} needs float64: call jax.config.update('jax_enable_x64', True) first")
 
 

@@ -76,7 +76,7 @@ def _bundled(name: str, variant: str, text: str) -> Source:
     raise ValueError(f"source {text!r}: the suffix after ':' must be corrected, H or openwater")
 
 
-def _file(path: Path, text: str, scaling: str) -> Source:
+def _file(path: Path, text: str, scaling: Literal["plain", "published"]) -> Source:
 
     if path.suffix.lower() == ".json":
         return Source(text, "model", load_fit(path), checksum=checksum(path))

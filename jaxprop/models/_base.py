@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 
 import equinox as eqx
 import jax
+import jax.core
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -33,6 +34,7 @@ def lift_drag_to_thrust_torque_cs(
     c_l: ArrayLike, c_d: ArrayLike, cos_b: ArrayLike, sin_b: ArrayLike
 ) -> tuple[Array, Array]:
     """`(C_T, C_Q)` from lift and drag coefficients, given cos and sin of the advance angle."""
+    cos_b, sin_b = jnp.asarray(cos_b), jnp.asarray(sin_b)
     c_t = c_l * cos_b - c_d * sin_b
     c_q = (c_l * sin_b + c_d * cos_b) / TORQUE_ARM
     return jnp.asarray(c_t), jnp.asarray(c_q)
@@ -42,9 +44,10 @@ def thrust_torque_to_lift_drag_cs(
     c_t: ArrayLike, c_q: ArrayLike, cos_b: ArrayLike, sin_b: ArrayLike
 ) -> tuple[Array, Array]:
     """`(c_L, c_D)` from thrust and torque coefficients, given cos and sin of the advance angle."""
+    cos_b, sin_b = jnp.asarray(cos_b), jnp.asarray(sin_b)
     tangential = TORQUE_ARM * c_q
     c_l = c_t * cos_b + tangential * sin_b
-    c_d = -c_t * sin_b + tangential * cos_b
+    c_d = -(c_t * sin_b) + tangential * cos_b
     return jnp.asarray(c_l), jnp.asarray(c_d)
 
 
@@ -101,7 +104,8 @@ class CoefficientModel(eqx.Module):
     methods below have defaults that suit any kind; a kind overrides those it can answer better.
     """
 
-    __hash__ = value_hash
+    def __hash__(self) -> int:
+        return value_hash(self)
 
     #: The kind's name in files and reports ("L", "H", "O", "harmonic", ...); "" for abstract classes.
     kind: ClassVar[str] = ""
@@ -203,7 +207,10 @@ class CoefficientModel(eqx.Module):
         # Where r^2 overflowed, a coefficient that is exactly 0 (e.g. the open-water extension at n = 0) gives 0,
         # not inf * 0 = NaN; finite r^2 keeps the plain product and its derivatives.
         overflow = r2 == jnp.inf
-        return tuple(jnp.where(overflow & (c == 0), 0.0, r2 * c) for c in (c_t, c_q))
+        return (
+            jnp.where(overflow & (c_t == 0), 0.0, r2 * c_t),
+            jnp.where(overflow & (c_q == 0), 0.0, r2 * c_q),
+        )
 
     def coefficients(self, beta: ArrayLike) -> tuple[Array, Array]:
         """`(C_T, C_Q)` at advance angle beta in radians (period 2 pi; right-handed convention)."""

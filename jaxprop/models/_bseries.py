@@ -147,7 +147,8 @@ def bseries_lmodel(blades: ArrayLike, area_ratio: ArrayLike, pitch_ratio: ArrayL
     # model comes back in about a millisecond); traced ones in JAX, differentiable.
     concrete = all(concrete_value(x) is not None for x in (blades, area_ratio, pitch_ratio))
     xp = np if concrete else jnp
-    basis = _basis(*(xp.asarray(x, dtype=float) for x in (blades, area_ratio, pitch_ratio)), atlas.degree, xp)
+    z, a, p = (xp.asarray(x, dtype=float) for x in (blades, area_ratio, pitch_ratio))
+    basis = _basis(z, a, p, atlas.degree, xp)
     values = basis @ xp.asarray(atlas.coefficients)
     cl_max, cd_min, cd_max, o_l, o_d = (values[..., i] for i in range(len(_NAMES)))
     # The surface of c_Dmin can dip below 0 where the fits sit on the bound: passivity needs c_Dmin >= 0.

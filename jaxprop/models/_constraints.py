@@ -150,17 +150,16 @@ def monotonicity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> Mon
     beta = jnp.linspace(-jnp.pi, jnp.pi, samples, endpoint=False)
     beta_np = np.asarray(beta)
     g_t, g_q, _ = (np.asarray(x) for x in _curves(model, beta))
-    out: dict[str, float | bool] = {}
-    for label, index, g in (("thrust", 0, g_t), ("torque", 1, g_q)):
+    out: list[tuple[float, float, bool]] = []  # (margin, worst beta in degrees, monotone) for thrust, torque
+    for index, g in ((0, g_t), (1, g_q)):
         i = _argmin(g)
         if math.isfinite(float(g[i])):
             b, value = _refine_minimum(model, index, float(beta_np[i]), float(g[i]), 2 * np.pi / samples)
         else:
             b, value = float(beta_np[i]), float(g[i])
-        out[f"{label}_margin"] = float(value)
-        out[f"{label}_worst_beta_deg"] = _wrap_deg(b)
-        out[f"monotone_{label}"] = _nonnegative(float(value))
-    return MonotonicityReport(**out)  # type: ignore[arg-type]
+        out.append((float(value), _wrap_deg(b), _nonnegative(float(value))))
+    (thrust_margin, thrust_beta, thrust_ok), (torque_margin, torque_beta, torque_ok) = out
+    return MonotonicityReport(thrust_margin, thrust_beta, thrust_ok, torque_margin, torque_beta, torque_ok)
 
 
 def passivity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> PassivityReport:

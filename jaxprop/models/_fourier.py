@@ -63,7 +63,8 @@ class FourierModel(CoefficientModel):
         return self.a_t.shape[0] - 1
 
     def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return tuple(np.asarray(c, dtype=float) for c in (self.a_t, self.b_t, self.a_q, self.b_q))  # type: ignore
+        a_t, b_t, a_q, b_q = (np.asarray(c, dtype=float) for c in (self.a_t, self.b_t, self.a_q, self.b_q))
+        return a_t, b_t, a_q, b_q
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "harmonics": self.harmonics}

@@ -222,7 +222,8 @@ class HarmonicModel(CoefficientModel):
         return a_t, b_t, a_q, b_q
 
     def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return tuple(np.asarray(c, dtype=float) for c in self.fourier_coefficients())  # type: ignore[return-value]
+        a_t, b_t, a_q, b_q = (np.asarray(c, dtype=float) for c in self.fourier_coefficients())
+        return a_t, b_t, a_q, b_q
 
     def describe(self) -> dict[str, Any]:
         return self.to_json()
@@ -269,7 +270,10 @@ class HarmonicModel(CoefficientModel):
         # inf * 0 would be NaN: an overflowing r^2 times an exact zero of C is 0 (only there, so that derivatives
         # through the zeros of C are untouched elsewhere).
         overflow = weight == jnp.inf
-        return tuple(jnp.where(overflow & (value == 0), 0.0, weight * value) for value in (c_t, c_q))
+        return (
+            jnp.where(overflow & (c_t == 0), 0.0, weight * c_t),
+            jnp.where(overflow & (c_q == 0), 0.0, weight * c_q),
+        )
 
     def _b_effective(self) -> Array:
         """b with b[0] set to 0 (it multiplies sin 0 in alpha, and is reported as 0 by `lift_drag_harmonics`)."""

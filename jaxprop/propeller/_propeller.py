@@ -84,7 +84,8 @@ class Propeller(eqx.Module):
         """The same propeller made C^2 at the origin with smoothing radius `origin_radius` (m/s); see the class."""
         return Propeller(self.model, self.diameter, self.rho, self.handedness, origin_radius)
 
-    __hash__ = value_hash
+    def __hash__(self) -> int:
+        return value_hash(self)
 
     def _scale(self, r2: Array) -> Array:
         """`0.5 rho A`, times the origin smoothing factor `r^2 / (r^2 + epsilon^2)` if epsilon > 0."""
