@@ -5,7 +5,15 @@ conventions.
 """
 
 from ._checks import check_equal_vectors, check_finite, check_nonnegative, check_positive, concrete_value
-from ._conventions import BLADE_SPEED_FACTOR, QUADRANT_NAMES, TORQUE_ARM, Handedness, check_handedness, rotation_sign
+from ._conventions import (
+    BLADE_SPEED_FACTOR,
+    HANDEDNESS,
+    QUADRANT_NAMES,
+    TORQUE_ARM,
+    Handedness,
+    check_handedness,
+    rotation_sign,
+)
 from ._io import atomic_write, atomic_write_text, dumps_strict, read_json, strict_json_value
 from ._kinematics import (
     advance_angle,
@@ -31,6 +39,7 @@ from ._resources import bundled_files, bundled_json, bundled_path
 
 __all__ = [
     "BLADE_SPEED_FACTOR",
+    "HANDEDNESS",
     "QUADRANT_NAMES",
     "TORQUE_ARM",
     "Handedness",

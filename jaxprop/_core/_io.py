@@ -32,7 +32,7 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
+def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object]) -> Path:
     """Call `write(f)` on a fresh temporary binary file beside `path`, then rename it over `path`.
 
     An error or an interrupt before the rename leaves `path` as it was (absent or the old file) and removes the

@@ -16,8 +16,8 @@ def text_progress(
     """A progress callback `show(done, total)` drawing a bar on `stream` (default stderr), or None when the stream
     is not a terminal (no output in pipes, logs and tests). It redraws at most ten times a second and ends its line
     when done; `unit` names what is counted."""
-    stream = sys.stderr if stream is None else stream
-    if not (hasattr(stream, "isatty") and stream.isatty()):
+    out: IO[str] = sys.stderr if stream is None else stream
+    if not (hasattr(out, "isatty") and out.isatty()):
         return None
     last = [0.0]
 
@@ -28,9 +28,9 @@ def text_progress(
         last[0] = now
         frac = done / total if total else 1.0
         bar = "#" * round(frac * width)
-        stream.write(f"\r[{bar:<{width}}] {100 * frac:5.1f} % of {total:,} {unit}")
+        out.write(f"\r[{bar:<{width}}] {100 * frac:5.1f} % of {total:,} {unit}")
         if done >= total:
-            stream.write("\n")
-        stream.flush()
+            out.write("\n")
+        out.flush()
 
     return show

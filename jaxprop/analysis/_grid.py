@@ -31,7 +31,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from jax.typing import ArrayLike
 
-from .._core import BLADE_SPEED_FACTOR, rotation_sign
+from .._core import BLADE_SPEED_FACTOR, Handedness, rotation_sign
 from ..propeller import Propeller
 from ._grid_kernel import DEFAULT_CHUNK, check_request, sharded_rows
 from ._sharding import AXIS, block, check_mesh, gather_rows, process_stack, replicate
@@ -143,7 +143,7 @@ def evaluate_grid(
     return evaluate(prop, n_axis[:, None], v_a_axis[None, :], quantities, derivatives, chunk_size, mesh=mesh)
 
 
-def beta_va_points(beta: ArrayLike, v_a: ArrayLike, diameter: float, handedness: str = "right"):
+def beta_va_points(beta: ArrayLike, v_a: ArrayLike, diameter: float, handedness: Handedness = "right"):
     """The shaft speeds `n` (rev/s) at which a propeller of diameter D sees advance angle beta (radians) at advance
     speed v_a (m/s): `n = s v_a / (0.7 pi D tan(beta))` (s = +1 right-handed, -1 left-handed), broadcast over a
     beta-v_a grid. Returns `(n, v_a)` arrays.

@@ -258,7 +258,7 @@ def write_grid(
     else:
         tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".parts", dir=path.parent))
         try:
-            arrays: dict[str, np.ndarray] = {}
+            arrays: dict[str, np.memmap] = {}
             arrays["n"] = np.lib.format.open_memmap(tmp / "n.npy", mode="w+", dtype=float, shape=shape)
             arrays["v_a"] = np.lib.format.open_memmap(tmp / "v_a.npy", mode="w+", dtype=float, shape=shape)
             for row in range(shape[0]):
@@ -274,7 +274,7 @@ def write_grid(
             for a in arrays.values():
                 a.flush()
             # np.savez writes each array into its zip member in buffered pieces (16 MiB), reading the memory maps.
-            atomic_write(path, lambda f: np.savez(f, **arrays))
+            atomic_write(path, lambda f: np.savez(f, allow_pickle=False, **arrays))  # numeric arrays only
             del arrays, flat
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -383,7 +383,7 @@ def write_block(
         for a in arrays.values():
             if isinstance(a, np.memmap):
                 a.flush()
-        atomic_write(path, lambda f: np.savez(f, **arrays))
+        atomic_write(path, lambda f: np.savez(f, allow_pickle=False, **arrays))  # numeric arrays only
         arrays.clear()  # the memory maps closed before their folder goes
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

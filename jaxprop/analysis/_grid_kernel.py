@@ -95,7 +95,12 @@ def chunk_runner(prop: Propeller, quantities: tuple[str, ...], derivatives: int,
         # An explicit transfer, as on a mesh: it is dispatched asynchronously like the kernel after it.
         return lambda n, v_a: grid_chunk(prop, jax.device_put(n), jax.device_put(v_a), quantities, derivatives)
     shared = replicate(prop, mesh)
-    return lambda n, v_a: grid_chunk(shared, *put_rows((n, v_a), mesh), quantities, derivatives)
+
+    def run(n: np.ndarray, v_a: np.ndarray):
+        n_rows, v_a_rows = put_rows((n, v_a), mesh)
+        return grid_chunk(shared, n_rows, v_a_rows, quantities, derivatives)
+
+    return run
 
 
 def evaluate_rows(

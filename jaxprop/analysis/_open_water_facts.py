@@ -122,8 +122,8 @@ def _quadratic_eta_peak(x: np.ndarray, k_t: np.ndarray, k_q: np.ndarray) -> tupl
     """
     grid = np.linspace(x[0], x[2], 2049)
     basis = [np.prod([(grid - x[m]) / (x[n] - x[m]) for m in range(3) if m != n], axis=0) for n in range(3)]
-    kt = sum(b * v for b, v in zip(basis, k_t, strict=True))
-    kq = sum(b * v for b, v in zip(basis, k_q, strict=True))
+    kt = basis[0] * k_t[0] + basis[1] * k_t[1] + basis[2] * k_t[2]
+    kq = basis[0] * k_q[0] + basis[1] * k_q[1] + basis[2] * k_q[2]
     ok = (kt > 0) & (kq > 0) & (grid > 0)
     centre = int(np.argmin(np.abs(grid - x[1])))  # the grid point at the middle sample
     if not ok[centre]:
@@ -260,4 +260,5 @@ def table_facts(J: ArrayLike, k_t: ArrayLike | None, k_q: ArrayLike | None) -> O
         eta_peak, j_peak = _eta_peak(J, curves[0], curves[1], end_counts=False)
     else:
         eta_peak = j_peak = nan
-    return OpenWaterFacts(*at_zero, *zeros, eta_peak, j_peak, _beta_deg(zeros[0]), _beta_deg(zeros[1]))
+    (k_t0, k_q0), (j_zero_t, j_zero_q) = at_zero, zeros
+    return OpenWaterFacts(k_t0, k_q0, j_zero_t, j_zero_q, eta_peak, j_peak, _beta_deg(j_zero_t), _beta_deg(j_zero_q))

@@ -4,6 +4,8 @@ and the Kaplan Ka 4-70 in nozzle No. 19A (`BSeriesPolynomial`, `KaNozzlePolynomi
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -46,6 +48,9 @@ class OpenWaterPolynomial(eqx.Module):
     kq_poly: tuple[float, ...] = eqx.field(static=True)
     j_max: float = eqx.field(static=True)
     extrapolate: bool = eqx.field(static=True)
+    if TYPE_CHECKING:
+        # Every kind has one, as a field of its own (declared here, the field would move to the front of theirs).
+        pitch_ratio: float
 
     def _check_j(self, J: ArrayLike) -> None:
         value = concrete_value(J)
@@ -109,7 +114,8 @@ class BSeriesPolynomial(OpenWaterPolynomial):
         for name, value in (("pitch_ratio", pitch_ratio), ("area_ratio", area_ratio), ("blades", blades)):
             if not np.isfinite(value):
                 raise ValueError(f"BSeriesPolynomial: {name} must be finite, got {value}")
-            check_regression_range("BSeriesPolynomial", name, float(value), *limits[name], extrapolate)
+            low, high = limits[name]
+            check_regression_range("BSeriesPolynomial", name, float(value), low, high, extrapolate)
         self.pitch_ratio = float(pitch_ratio)
         self.area_ratio = float(area_ratio)
         self.blades = int(blades)
@@ -139,9 +145,8 @@ class KaNozzlePolynomial(OpenWaterPolynomial):
         doc = bundled_json("openwater", "ka4-70-19a-1970.json")
         if not np.isfinite(pitch_ratio):
             raise ValueError(f"KaNozzlePolynomial: pitch_ratio must be finite, got {pitch_ratio}")
-        check_regression_range(
-            "KaNozzlePolynomial", "pitch_ratio", float(pitch_ratio), *doc["validity"]["pitch_ratio"], extrapolate
-        )
+        low, high = doc["validity"]["pitch_ratio"]
+        check_regression_range("KaNozzlePolynomial", "pitch_ratio", float(pitch_ratio), low, high, extrapolate)
         self.pitch_ratio = float(pitch_ratio)
         self.extrapolate = bool(extrapolate)
         polys = []

@@ -50,7 +50,8 @@ __all__ = [
 AXIS = "batch"
 
 
-def device_mesh(devices: Sequence[jax.Device] | str | None = None) -> Mesh:
+# jax: `jax.Device` is the class of jaxlib's compiled _jax module, which ships no stub, so pyright sees a variable.
+def device_mesh(devices: Sequence[jax.Device] | str | None = None) -> Mesh:  # pyright: ignore[reportInvalidTypeForm]
     """A 1-D mesh with axis `AXIS` over `devices`: a sequence of devices, "all" (every device of every process,
     `jax.devices()`; also the default) or "local" (this process's devices)."""
     if devices is None or devices == "all":

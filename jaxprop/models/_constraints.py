@@ -21,6 +21,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from ._base import CoefficientModel, thrust_torque_to_lift_drag
 
@@ -51,9 +52,10 @@ def _check_samples(samples: int) -> int:
     return int(samples)
 
 
-def monotonicity_criterion(model: CoefficientModel, beta: jax.Array, index: int = 0) -> jax.Array:
-    """`g(beta) = 2 C cos(beta) - C'(beta) sin(beta)` (dimensionless) with C = C_T (index 0) or C_Q (index 1) and
-    beta in radians: the sign of dT/dn (dQ/dn) at fixed v_a at advance angle beta."""
+def monotonicity_criterion(model: CoefficientModel, beta: ArrayLike, index: int = 0) -> jax.Array:
+    """`g(beta) = 2 C cos(beta) - C'(beta) sin(beta)` (dimensionless, the shape of beta) with C = C_T (index 0) or
+    C_Q (index 1) and beta in radians: the sign of dT/dn (dQ/dn) at fixed v_a at advance angle beta."""
+    beta = jnp.asarray(beta)
     value, slope = jax.jvp(lambda b: model.coefficients(b)[index], (beta,), (jnp.ones_like(beta),))
     return 2.0 * value * jnp.cos(beta) - slope * jnp.sin(beta)
 
