@@ -9,7 +9,7 @@ import os
 import re
 import stat
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -200,6 +200,10 @@ def table_column(table: _Table, column: str) -> np.ndarray:
     return values
 
 
+@overload
+def _metadata_float(table: _Table, key: str, required: Literal[True] = True) -> float: ...
+@overload
+def _metadata_float(table: _Table, key: str, required: bool) -> float | None: ...
 def _metadata_float(table: _Table, key: str, required: bool = True) -> float | None:
     """A numeric metadata value, checked: an ASCII number, finite, within METADATA_LIMITS[key] if listed there."""
     if key not in table.metadata:
@@ -406,7 +410,7 @@ def _kind(table: _Table) -> str:
     present = {kind: len(set(columns) & header) for kind, (columns, _) in _KINDS.items()}
     best = max(present.values())
     if best >= 2 and list(present.values()).count(best) == 1:
-        return max(present, key=present.get)
+        return max(present, key=lambda kind: present[kind])
     expected = "; ".join(", ".join(c) for c, _ in _KINDS.values())
     raise DataFileError(
         table.path,

@@ -65,13 +65,23 @@ Term = tuple[str, float, int, int, int, int]
 # ---------------------------------------------------------------------------------------------------------------
 
 
+def _whole(value: numbers.Real) -> int | None:
+    """`value` as an int if it is a whole number (an integral number, or a finite one whose float has a whole
+    value), else None."""
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    number = float(value)
+    return int(number) if number.is_integer() else None
+
+
 def _exponent(value: Any, where: str, name: str) -> int:
     """A whole number 0..MAX_EXPONENT (an int, or a float with a whole value); a ValueError names `where`."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
         raise ValueError(f"{where}: exponent {name} must be a whole number 0..{MAX_EXPONENT}, got {value!r}")
-    if float(value) != int(value) or not 0 <= int(value) <= MAX_EXPONENT:
+    whole = _whole(value)
+    if whole is None or float(value) != whole or not 0 <= whole <= MAX_EXPONENT:
         raise ValueError(f"{where}: exponent {name} must be a whole number 0..{MAX_EXPONENT}, got {value!r}")
-    return int(value)
+    return whole
 
 
 def _check_terms(terms: Sequence[Sequence[Any]], where: Sequence[str]) -> tuple[Term, ...]:
@@ -158,7 +168,7 @@ class RegressionPolynomial(OpenWaterPolynomial):
         values = {"pitch_ratio": pitch_ratio, "area_ratio": area_ratio, "blades": blades}
         for index, name in enumerate(DESIGN_VARIABLES):
             value = values[name]
-            users = [loc for term, loc in zip(self.terms, where, strict=True) if term[3 + index] > 0]
+            users = [loc for term, loc in zip(self.terms, where, strict=True) if term[3:][index] > 0]
             if value is None:
                 if name == "pitch_ratio" or users:
                     why = f"{users[0]} uses {_SYMBOLS[name]}" if users else "it gives the pitch angle of a fit"
@@ -166,7 +176,8 @@ class RegressionPolynomial(OpenWaterPolynomial):
                 continue
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
                 raise ValueError(f"{label}: {name} must be a finite number, got {value!r}")
-            if name == "blades" and (float(value) != int(value) or int(value) < 1):
+            whole = _whole(value)
+            if name == "blades" and (whole is None or float(value) != whole or whole < 1):
                 raise ValueError(f"{label}: blades must be a whole number >= 1, got {value!r}")
             if float(value) <= 0:
                 raise ValueError(f"{label}: {name} must be > 0, got {value!r}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import hashlib
 import math
 import re
@@ -235,7 +236,8 @@ def catalogue() -> list[CatalogueEntry]:
         meta = info(key)
         defects = tuple(d["coefficient"] for d in meta["defects"])
         fixable = tuple(d["coefficient"] for d in meta["defects"] if "corrected" in d)
-        common = dict(
+        make = functools.partial(
+            CatalogueEntry,
             kind="fourier",
             base=key,
             title=meta["title"],
@@ -244,12 +246,10 @@ def catalogue() -> list[CatalogueEntry]:
             pitch_ratio=float(meta["pitch_ratio"]),
             nozzle=meta["nozzle"],
         )
-        entries.append(CatalogueEntry(key, defects=defects, **common))
+        entries.append(make(key, defects=defects))
         if fixable:
             left = tuple(d for d in defects if d not in fixable)
-            entries.append(
-                CatalogueEntry(f"{key}:corrected", corrected=True, corrections=fixable, defects=left, **common)
-            )
+            entries.append(make(f"{key}:corrected", corrected=True, corrections=fixable, defects=left))
     doc = bundled_json("openwater", "ka4-70-19a-1970.json")
     entries.append(
         CatalogueEntry(

@@ -25,6 +25,7 @@ thruster measurements: fittable and plottable, not evaluable off their points).
 
 from __future__ import annotations
 
+import functools
 import re
 import warnings
 from pathlib import Path
@@ -65,14 +66,13 @@ def _bundled(name: str, variant: str, text: str) -> Source:
         # A defect is reported by `jaxprop data show/check`; loading a source for a command must not print it twice.
         warnings.simplefilter("ignore", DataDefectWarning)
         model = load(name, corrected=corrected)
-    common = dict(pitch_ratio=float(meta["pitch_ratio"]), checksum=meta["checksum"], metadata=meta)
+    source = functools.partial(Source, pitch_ratio=float(meta["pitch_ratio"]), checksum=meta["checksum"], metadata=meta)
     if variant in ("", "corrected"):
-        return Source(text, "fourier", model, corrected=corrected, corrections=tuple(fixable) if corrected else (),
-                      **common)  # fmt: skip
+        return source(text, "fourier", model, corrected=corrected, corrections=tuple(fixable) if corrected else ())
     if variant == "h":
-        return Source(text, "model", HModel.from_model(model, meta["pitch_angle"]), **common)
+        return source(text, "model", HModel.from_model(model, meta["pitch_angle"]))
     if variant == "openwater":
-        return Source(text, "model", OpenWaterExtension.fit_to(model), **common)
+        return source(text, "model", OpenWaterExtension.fit_to(model))
     raise ValueError(f"source {text!r}: the suffix after ':' must be corrected, H or openwater")
 
 
