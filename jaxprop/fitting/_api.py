@@ -8,6 +8,7 @@ parameters, metrics, independent constraint checks, identifiability, the quality
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, Literal
@@ -179,15 +180,22 @@ def _finish(
     params = p.canonical(_params(settings, stage.z))
     params = {k: params[k] for k in (*p.names, "pitch_angle")}
     model, invalid = _model_or_none(config, params)
-    solver = dict(starts=int(stage.ok.size), starts_converged=int(stage.ok.sum()), iterations=stage.steps,
-                  iterations_total=stage.iterations, penalty_weight=stage.penalty, points=targets.points,
-                  dropped=targets.dropped)  # fmt: skip
+    fit_metrics = functools.partial(
+        FitMetrics,
+        starts=int(stage.ok.size),
+        starts_converged=int(stage.ok.sum()),
+        iterations=stage.steps,
+        iterations_total=stage.iterations,
+        penalty_weight=stage.penalty,
+        points=targets.points,
+        dropped=targets.dropped,
+    )
     warnings: list[str] = []
     if model is not None:
         errors, facts, margins = metrics(model, data, targets.facts, p)
         ident = _identifiability(config, data, params)
-        m = FitMetrics(**errors, model=facts, data=targets.facts, constraints=margins, identifiability=ident,
-                       four_quadrant=four_quadrant_metrics(model, targets.source), **solver)  # fmt: skip
+        m = fit_metrics(**errors, model=facts, data=targets.facts, constraints=margins, identifiability=ident,
+                        four_quadrant=four_quadrant_metrics(model, targets.source))  # fmt: skip
         if config.constrained:
             failures.extend(constraint_failures(margins, p))
         if ident.unidentifiable and not p.overparametrised:
@@ -208,8 +216,7 @@ def _finish(
         failures.append(f"the fitted parameters are not a valid model: {invalid}")
         nan = float("nan")
         empty = OpenWaterFacts(*([nan] * 8))
-        m = FitMetrics(nan, nan, nan, nan, empty, targets.facts, ConstraintMargins(nan, nan, nan, nan, nan), None,
-                       **solver)  # fmt: skip
+        m = fit_metrics(nan, nan, nan, nan, empty, targets.facts, ConstraintMargins(nan, nan, nan, nan, nan), None)
     m = dataclasses.replace(m, wall_time_s=time.perf_counter() - start)
     result = FitResult(model, params, not failures, tuple(failures), m, config, targets.to_json(), tuple(warnings))
     if failures and on_failure == "raise":
@@ -443,8 +450,8 @@ def bootstrap(
     z = np.asarray(z)[:resamples, 0, :]
     ok = np.asarray(ok)[:resamples, 0]
     host = _host(settings)
-    rows = [p.canonical(_params(host, row)) for row in z[ok]]
-    arrays = {k: np.array([r[k] for r in rows]) for k in config.free}
+    fitted = [p.canonical(_params(host, row)) for row in z[ok]]
+    arrays = {k: np.array([r[k] for r in fitted]) for k in config.free}
     return BootstrapResult(
         fit=full,
         resamples=resamples,

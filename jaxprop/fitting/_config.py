@@ -290,7 +290,8 @@ class Settings(eqx.Module):
 
     Static (a change recompiles): `kind`, `free` (names of the unknowns), `fixed_names`, `constrained`,
     `max_steps`. Traced (a change does not): the weights, the fixed values, the pitch angle `phi` (radians) and the
-    solver tolerances.
+    solver tolerances, scalars but `fixed_values` (one per name of `fixed_names`); NumPy arrays as `FitConfig.settings`
+    builds them, JAX arrays inside the solver.
     """
 
     kind: str = eqx.field(static=True)
@@ -298,13 +299,13 @@ class Settings(eqx.Module):
     fixed_names: tuple[str, ...] = eqx.field(static=True)
     constrained: bool = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
-    thrust_weight: jax.Array
-    torque_weight: jax.Array
-    eta_weight: jax.Array
-    fixed_values: jax.Array
-    phi: jax.Array
-    rtol: jax.Array
-    atol: jax.Array
+    thrust_weight: jax.Array | np.ndarray
+    torque_weight: jax.Array | np.ndarray
+    eta_weight: jax.Array | np.ndarray
+    fixed_values: jax.Array | np.ndarray
+    phi: jax.Array | np.ndarray
+    rtol: jax.Array | np.ndarray
+    atol: jax.Array | np.ndarray
 
     @property
     def parametrisation(self) -> Parametrisation:

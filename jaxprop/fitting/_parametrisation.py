@@ -32,14 +32,15 @@ __all__ = [
 class Parametrisation:
     """The interface of a model kind's parametrisation (subclass it and `register` an instance).
 
-    Class attributes: `kind` (the registry key, e.g. "L"), `names` (physical parameters except the pitch angle, in
-    order), `angles` (which names are angles, reported in degrees too), `default_efficiency_weight`,
+    Attributes, class attributes but for `kind` and `names`, which a parametrisation of a family (the harmonic one,
+    by order) sets per instance: `kind` (the registry key, e.g. "L"), `names` (physical parameters except the pitch
+    angle, in order), `angles` (which names are angles, reported in degrees too), `default_efficiency_weight`,
     `zero_order_margin` (how far, in degrees, thrust must vanish before torque in the first quadrant: > 0 required
     when the value is 0, >= -1e-6 allowed when it is negative).
     """
 
-    kind: ClassVar[str]
-    names: ClassVar[tuple[str, ...]]
+    kind: str
+    names: tuple[str, ...]
     angles: ClassVar[tuple[str, ...]] = ()
     default_efficiency_weight: ClassVar[float] = 0.0
     zero_order_margin: ClassVar[float] = 0.0
@@ -145,6 +146,8 @@ class LParametrisation(Parametrisation):
         return out
 
     def drag_order(self, model):
+        if not isinstance(model, LModel):
+            raise TypeError(f"LParametrisation.drag_order: an LModel is needed, got {type(model).__name__}")
         return float(model.cd_max - model.cd_min)
 
     def check_pitch_angle_fit(self, fixed):
@@ -302,7 +305,8 @@ def parametrisation(kind: str) -> Parametrisation:
 
 def lift_drag_of(c_t, c_q, beta) -> tuple[np.ndarray, np.ndarray]:
     """Data rotated into the lift/drag frame (for starting points without a source model)."""
-    return tuple(np.asarray(x) for x in thrust_torque_to_lift_drag(c_t, c_q, beta))  # type: ignore[return-value]
+    c_l, c_d = thrust_torque_to_lift_drag(c_t, c_q, beta)
+    return np.asarray(c_l), np.asarray(c_d)
 
 
 register(LParametrisation())

@@ -89,7 +89,15 @@ class ConstraintMargins:
     @classmethod
     def from_json(cls, doc: Any, where: str = "constraints") -> ConstraintMargins:
         kw = _from_json(cls, doc, where)
-        return cls(**{k: (v if k == "drag_order" and v is None else _number(v)) for k, v in kw.items()})
+        drag = kw.get("drag_order")
+        return cls(
+            _number(kw["monotone_thrust"]),
+            _number(kw["worst_beta_deg"]),
+            _number(kw["monotone_torque"]),
+            _number(kw["passivity"]),
+            _number(kw["zero_order_deg"]),
+            None if drag is None else _number(drag),
+        )
 
 
 def constraint_margins(model: CoefficientModel, p: Parametrisation | None = None) -> ConstraintMargins:
@@ -161,7 +169,7 @@ class Identifiability:
 
 
 def identifiability(
-    jacobian: Callable[[jax.Array], tuple[jax.Array, jax.Array]], x: np.ndarray, free
+    jacobian: Callable[[np.ndarray], tuple[jax.Array, jax.Array]], x: np.ndarray, free
 ) -> Identifiability:
     """`Identifiability` from `jacobian(x) -> (J, r)` (Jacobian and residuals at the free parameters `x`)."""
     jac, r = (np.asarray(v) for v in jacobian(x))
@@ -210,7 +218,8 @@ class QuadrantErrors:
     @classmethod
     def from_json(cls, doc: Any, where: str) -> QuadrantErrors:
         kw = _from_json(cls, doc, where)
-        return cls(*(_number(kw[k]) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")), int(kw["points"]))
+        rms_ct, max_ct, rms_cq, max_cq = (_number(kw[k]) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq"))
+        return cls(rms_ct, max_ct, rms_cq, max_cq, int(kw["points"]))
 
 
 _BOLLARD_KEYS = ("bollard_ahead_thrust_pct", "bollard_ahead_torque_pct", "bollard_astern_thrust_pct",
@@ -254,11 +263,15 @@ class FourQuadrantMetrics:
         quadrants = tuple(QuadrantErrors.from_json(q, f"{where}.quadrants") for q in kw["quadrants"])
         if len(quadrants) != 4:
             raise ValueError(f"{where}: field 'quadrants' must hold 4 entries")
+        ahead_t, ahead_q, astern_t, astern_q = (_number(kw[k]) for k in _BOLLARD_KEYS)
         return cls(
-            quadrants,  # type: ignore[arg-type]
+            quadrants,
             QuadrantErrors.from_json(kw["full_circle"], f"{where}.full_circle"),
             QuadrantErrors.from_json(kw["primary"], f"{where}.primary"),
-            *(_number(kw[k]) for k in _BOLLARD_KEYS),
+            ahead_t,
+            ahead_q,
+            astern_t,
+            astern_q,
             validated=bool(kw["validated"]),
             note=str(kw.get("note", "")),
         )
@@ -297,9 +310,10 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
         has_q = np.full(beta.size, samples.c_q is not None)
     m_t, m_q = (np.asarray(x) for x in _coefficients(model, beta))
     quadrant = np.minimum((beta // (0.5 * np.pi)).astype(int), 3)
-    quads = tuple(
+    q1, q2, q3, q4 = (
         QuadrantErrors.of((m_t - d_t)[(quadrant == k) & has_t], (m_q - d_q)[(quadrant == k) & has_q]) for k in range(4)
     )
+    quads = (q1, q2, q3, q4)
     full = QuadrantErrors.of((m_t - d_t)[has_t], (m_q - d_q)[has_q])
     inside = beta <= PRIMARY_REGION + 1e-12
     primary = QuadrantErrors.of((m_t - d_t)[inside & has_t], (m_q - d_q)[inside & has_q])
@@ -314,7 +328,10 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
     missing = [name for q, name in zip(quads, ("ahead", "crash back", "back", "crash ahead"), strict=True)
                if q.points == 0]  # fmt: skip
     note = "" if validated else f"no data in {', '.join(missing)}: those quadrants are not validated"
-    return FourQuadrantMetrics(quads, full, primary, *bollard, validated=validated, note=note)  # type: ignore[arg-type]
+    ahead_t, ahead_q, astern_t, astern_q = bollard
+    return FourQuadrantMetrics(
+        quads, full, primary, ahead_t, ahead_q, astern_t, astern_q, validated=validated, note=note
+    )
 
 
 @dataclasses.dataclass(frozen=True)

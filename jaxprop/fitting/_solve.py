@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import lineax as lx
 import numpy as np
 import optimistix as optx
+from jax.typing import ArrayLike
 
 from ._config import Settings
 from ._objective import residual_vector
@@ -27,12 +28,18 @@ __all__ = ["PENALTY_WEIGHTS", "Stage", "penalty_schedule", "solve", "solve_batch
 PENALTY_WEIGHTS = (1e2, 1e4, 1e6)
 
 
-def _solve(z0: jax.Array, data: FitData, settings: Settings, penalty: jax.Array):
+def _solve(z0: ArrayLike, data: FitData, settings: Settings, penalty: ArrayLike):
     """Levenberg-Marquardt from each row of z0 (vmap); returns unknowns, costs, success flags and step counts."""
+    penalty = jnp.asarray(penalty)  # traced already under filter_jit (NumPy arrays are traced too)
     # The damped step by Cholesky on the normal equations rather than QR of the stacked Jacobian: few unknowns and
     # well-conditioned problems (Jacobian condition numbers of a few hundred, reported by every fit), and 20 % faster
     # per step in vmapped batches (measured with jaxprop bench).
-    solver = optx.LevenbergMarquardt(rtol=settings.rtol, atol=settings.atol, linear_solver=lx.Normal(lx.Cholesky()))
+    # optimistix annotates rtol and atol as float, but takes arrays: they are traced (a change does not recompile).
+    solver = optx.LevenbergMarquardt(
+        rtol=settings.rtol,  # pyright: ignore[reportArgumentType]
+        atol=settings.atol,  # pyright: ignore[reportArgumentType]
+        linear_solver=lx.Normal(lx.Cholesky()),
+    )
     p = settings.parametrisation
 
     def fn(z, args):
@@ -67,7 +74,7 @@ class Stage:
 
 
 def penalty_schedule(
-    run: Callable[[jax.Array, float], tuple],
+    run: Callable[[np.ndarray, float], tuple],
     z0: np.ndarray,
     constrained: bool,
     feasible: Callable[[int, np.ndarray], bool],
@@ -86,8 +93,9 @@ def penalty_schedule(
         z, cost, ok, steps = (np.asarray(x) for x in run(z_in, penalty))
         rows = []
         for b in range(count):
-            if done[b] is not None:  # solved again with the batch (shapes are shared), its result already kept
-                rows.append(done[b].z)
+            kept = done[b]
+            if kept is not None:  # solved again with the batch (shapes are shared), its result already kept
+                rows.append(kept.z)
                 continue
             iterations[b] += int(steps[b].max())
             failures: tuple[str, ...] = ()
@@ -105,4 +113,9 @@ def penalty_schedule(
         if all(d is not None for d in done):
             break
         z_in = np.stack(rows)[:, None, :]  # warm start with a stiffer penalty
-    return [dataclasses.replace(d, iterations=int(iterations[b])) for b, d in enumerate(done)]  # type: ignore[arg-type]
+    out = []
+    for b, d in enumerate(done):
+        if d is None:  # the last weight keeps every problem that is left
+            raise RuntimeError(f"penalty_schedule: problem {b} has no result")
+        out.append(dataclasses.replace(d, iterations=int(iterations[b])))
+    return out

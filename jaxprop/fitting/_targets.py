@@ -14,6 +14,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, pitch_angle_from_ratio
 from ..analysis import OpenWaterFacts, OpenWaterPolynomial, coefficient_scale, open_water, open_water_facts
@@ -86,7 +87,7 @@ class Targets:
 
 
 @eqx.filter_jit
-def _model_curves(model: CoefficientModel, beta: jax.Array, j: jax.Array):
+def _model_curves(model: CoefficientModel, beta: ArrayLike, j: ArrayLike):
     """C_T, C_Q at beta and K_T, K_Q at J in one compiled call (not one eager dispatch per operation)."""
     c_t, c_q = model.coefficients(beta)
     k_t, k_q, _ = open_water(model, j)
