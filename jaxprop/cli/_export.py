@@ -101,8 +101,10 @@ def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
             from ..sim import Thruster
 
             model = resolve(source, scaling=args.source_scaling).model("export")
-            preset = {"handedness": args.handedness or "right"} | ({} if args.rho is None else {"rho": args.rho})
-            return Thruster.t200(model, **preset), {"prefix": args.prefix}
+            hand = args.handedness or "right"
+            if args.rho is None:
+                return Thruster.t200(model, handedness=hand), {"prefix": args.prefix}
+            return Thruster.t200(model, handedness=hand, rho=args.rho), {"prefix": args.prefix}
         options.update(diameter=args.diameter, rho=args.rho, handedness=args.handedness)
         return source, options
     if fmt == "thrust-map":

@@ -6,12 +6,10 @@ import argparse
 import sys
 
 
-def _finite(flag: str, value: float | None, low: float | None = None, high: float | None = None) -> float | None:
-    """A command-line number: finite and within [low, high] (None passes through)."""
+def _finite(flag: str, value: float, low: float | None = None, high: float | None = None) -> float:
+    """A command-line number: finite and within [low, high]."""
     import math
 
-    if value is None:
-        return None
     if not math.isfinite(value):
         raise ValueError(f"{flag} must be a finite number, got {value}")
     if (low is not None and value < low) or (high is not None and value > high):
@@ -20,8 +18,11 @@ def _finite(flag: str, value: float | None, low: float | None = None, high: floa
 
 
 def _positive(flag: str, value: float | None) -> float | None:
+    """A command-line number: finite and > 0 (None passes through)."""
+    if value is None:
+        return None
     _finite(flag, value)
-    if value is not None and not value > 0:
+    if not value > 0:
         raise ValueError(f"{flag} must be > 0, got {value:g}")
     return value
 
@@ -188,7 +189,8 @@ def _fit(args: argparse.Namespace) -> int:
         raise ValueError("--bollard-speed and --bollard-thrust go together (and --bollard-torque with them)")
     if args.bollard_torque is not None and args.bollard_speed is None:
         raise ValueError("--bollard-torque needs --bollard-speed and --bollard-thrust")
-    _finite("--bollard-speed", args.bollard_speed)
+    if args.bollard_speed is not None:
+        _finite("--bollard-speed", args.bollard_speed)
     _positive("--bollard-thrust", args.bollard_thrust)
     _positive("--bollard-torque", args.bollard_torque)
     _positive("--diameter", args.diameter)
@@ -206,6 +208,8 @@ def _fit(args: argparse.Namespace) -> int:
     result = fitting.fit(source, config, on_failure="return", accept_poor=args.accept_poor)
     if result.success and args.bollard_speed is not None:
         diameter = args.diameter if args.diameter is not None else source.diameter
+        if diameter is None:  # refused before the fit
+            raise AssertionError("--bollard-speed without a diameter")
         rho = args.rho if args.rho is not None else (source.rho or 1025.0)
         result = result.with_bollard_correction(
             diameter, args.bollard_speed, args.bollard_thrust, args.bollard_torque, rho=rho

@@ -24,7 +24,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, atomic_write_text, check_handedness, rotation_sign
+from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, Handedness, atomic_write_text, check_handedness, rotation_sign
 from ..models import CoefficientModel
 from ._common import check_identifier, check_number, check_propeller_value, check_target, model_summary, resolve_target
 
@@ -172,7 +172,7 @@ def _scaled_code(p: str, kernel: tuple[str, tuple[Any, ...]]) -> str:
     )
 
 
-def _propeller_parameters(target, diameter, rho, handedness, origin_radius) -> tuple[float, float, str, float]:
+def _propeller_parameters(target, diameter, rho, handedness, origin_radius) -> tuple[float, float, Handedness, float]:
     prop = target.propeller
     if prop is not None:
         for name, value in (("diameter", diameter), ("rho", rho), ("handedness", handedness),
@@ -219,7 +219,7 @@ def generate_c(
                                                                      origin_radius)  # fmt: skip
     kernel = _kernel(target.model)
     header_name = header_name or f"{prefix}.h"
-    sign = rotation_sign(handedness)  # type: ignore[arg-type]
+    sign = rotation_sign(handedness)
     scale0 = 0.5 * rho * (0.25 * math.pi * diameter**2)
     guard = prefix.upper() + "_H"
     summary = model_summary(target.model)

@@ -422,8 +422,9 @@ def _thruster_of(
     target = resolve_target(thruster_or_source, scaling)
     model: CoefficientModel = target.model
     hand = check_choice("handedness", "right" if handedness is None else handedness, ("right", "left"))
-    water = {} if rho is None else {"rho": check_propeller_value("rho", rho)}
-    return Thruster.t200(model, handedness=hand, **water)
+    if rho is None:
+        return Thruster.t200(model, handedness=hand)
+    return Thruster.t200(model, handedness=hand, rho=check_propeller_value("rho", rho))
 
 
 def export_fmu(

@@ -34,7 +34,9 @@ FOURIER_FORMAT = "jaxprop-fourier-1"
 FOURIER_SAMPLES = 4096
 
 
-def fourier_coefficients(model: CoefficientModel, order: int | None = None) -> tuple[np.ndarray, ...]:
+def fourier_coefficients(
+    model: CoefficientModel, order: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.bool_]:
     """`(a_t, b_t, a_q, b_q, exact)`: plain Fourier coefficients k = 0..order of the model's C_T, C_Q, and whether
     they are exact: O-, L-, H- and harmonic models, and scaled ones of those, when `order` reaches their highest
     harmonic (L and H have harmonics 0..3, a harmonic model of order K 0..K+1). Otherwise the least-squares
@@ -49,10 +51,10 @@ def fourier_coefficients(model: CoefficientModel, order: int | None = None) -> t
     order = check_integer("order", order, 0, min(FOURIER_SAMPLES // 4, MAX_HARMONIC))
     if exact is not None:
         size = exact[0].size
-        coef = [np.pad(c, (0, max(0, order + 1 - size)))[: order + 1] for c in exact]
-        return (*coef, np.bool_(order + 1 >= size))
+        a_t, b_t, a_q, b_q = (np.pad(c, (0, max(0, order + 1 - size)))[: order + 1] for c in exact)
+        return a_t, b_t, a_q, b_q, np.bool_(order + 1 >= size)
     beta = 2 * np.pi * np.arange(FOURIER_SAMPLES) / FOURIER_SAMPLES
-    out = []
+    out: list[np.ndarray] = []
     samples = evaluate(model, beta)
     check_finite_tree("C_T, C_Q", list(samples))
     for c in samples:

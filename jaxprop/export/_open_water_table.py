@@ -51,14 +51,15 @@ def open_water_table(
     `eta_0 = J K_T / (2 pi K_Q)` (inf where K_Q = 0)."""
     beta = np.arctan(J / BLADE_SPEED_FACTOR)
     scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
-    out = []
-    for b in (beta, beta + np.pi):
+
+    def branch(b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         c_t, c_q = evaluate(model, b)
         k_t, k_q = scale * c_t, scale * c_q
         with np.errstate(divide="ignore", invalid="ignore"):
             eta = np.where(J * k_t == 0, 0.0, J * k_t / (2 * np.pi * k_q))
-        out += [k_t, k_q, eta]
-    return tuple(out)  # type: ignore[return-value]
+        return k_t, k_q, eta
+
+    return branch(beta) + branch(beta + np.pi)
 
 
 def export_open_water(

@@ -47,7 +47,7 @@ def _format_of(path: Path, fmt: str | None) -> str:
 
 
 def _csv_text(comments: Sequence[str], meta: dict[str, str], columns: Sequence[str],
-              rows: Sequence[Sequence[float]]) -> str:  # fmt: skip
+              rows: Sequence[Sequence[float]] | np.ndarray) -> str:  # fmt: skip
     out = io.StringIO()
     for line in comments:
         out.write(f"# {line}\n")

@@ -13,6 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._core import HANDEDNESS, Handedness
 from ..propeller import Propeller, check_invertible, shaft_speed
 from ..sim import Thruster, voltage_for_thrust
 from ._common import check_choice, check_number, check_propeller_value, resolve_target
@@ -122,23 +123,25 @@ def _target(
     rho: Any,
     handedness: Any,
     preset: Any = None,
-):
+) -> tuple[Propeller, Thruster | None, str]:
     if isinstance(model_or_source, Thruster | Propeller):
         for name, value in (("preset", preset), ("diameter", diameter), ("rho", rho), ("handedness", handedness)):
             if value is not None:
                 raise ValueError(f"{name}: given a {type(model_or_source).__name__}, its own is used; leave {name} out")
     target = resolve_target(model_or_source, scaling)
     if target.thruster is not None:
-        return target.propeller, target.thruster, "thruster"
+        return target.thruster.propeller, target.thruster, "thruster"
     if target.propeller is not None:
         return target.propeller, None, "propeller"
-    hand = check_choice("handedness", handedness or "right", ("right", "left"))
+    hand: Handedness = check_choice("handedness", handedness or "right", HANDEDNESS)
     if preset is not None:
         check_choice("preset", preset, ("t200",))
         if diameter is not None:
             raise ValueError("diameter: preset='t200' sets the diameter (0.076 m); leave one of them out")
-        water = {} if rho is None else {"rho": check_propeller_value("rho", rho)}
-        thruster = Thruster.t200(target.model, handedness=hand, **water)
+        if rho is None:
+            thruster = Thruster.t200(target.model, handedness=hand)
+        else:
+            thruster = Thruster.t200(target.model, handedness=hand, rho=check_propeller_value("rho", rho))
         return thruster.propeller, thruster, "T200 thruster preset (bollard-corrected, jaxprop.Thruster.t200)"
     if diameter is None:
         raise ValueError(
