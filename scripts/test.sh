@@ -5,6 +5,7 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
+.venv/bin/basedpyright
 .venv/bin/python -m pytest --durations=15
 # The benchmark is not a test: a tiny smoke run keeps it working.
 .venv/bin/python benchmarks/bench.py --smoke
