@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import jax.numpy as jnp
@@ -100,18 +101,18 @@ def _side_factor(measured: np.ndarray, reference: np.ndarray, what: str, method:
 
 def fit_bollard(
     model: CoefficientModel,
-    n: ArrayLike,
-    thrust: ArrayLike,
+    n: ArrayLike | Sequence[float],
+    thrust: ArrayLike | Sequence[float],
     *,
     diameter: float,
     rho: float = 1025.0,
     handedness: Handedness = "right",
-    torque: ArrayLike | None = None,
+    torque: ArrayLike | Sequence[float] | None = None,
     method: str = "fastest",
 ) -> BollardFit:
     """Fit the asymmetric bollard correction of `model` to bollard measurements (v_a = 0).
 
-    **Arguments:** `n`: shaft speeds in rev/s (signed, both directions needed), `thrust`: measured thrust in N at
+    **Arguments:** `n`: shaft speeds in rev/s, 1-D (signed, both directions needed), `thrust`: measured thrust in N at
     those speeds, `diameter` in m, `rho` in kg/m^3, `handedness` of the propeller, `torque`: measured torque in N m
     at the same speeds (optional; for a motor with current only, pass `k i - tau_f` with the motor's signs).
     `method`: "fastest" (default; Remark 1 on each side) makes the model exact at the fastest point of each side,
