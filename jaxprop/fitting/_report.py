@@ -153,7 +153,7 @@ class Identifiability:
 
 
 def identifiability(
-    jacobian: Callable[[jax.Array], tuple[jax.Array, jax.Array]], x: np.ndarray, free
+    jacobian: Callable[[np.ndarray], tuple[jax.Array, jax.Array]], x: np.ndarray, free
 ) -> Identifiability:
     """`Identifiability` from `jacobian(x) -> (J, r)` (Jacobian and residuals at the free parameters `x`)."""
     jac, r = (np.asarray(v) for v in jacobian(x))
@@ -240,11 +240,15 @@ class FourQuadrantMetrics:
         quadrants = tuple(QuadrantErrors.from_json(q, f"{where}.quadrants") for q in kw["quadrants"])
         if len(quadrants) != 4:
             raise ValueError(f"{where}: field 'quadrants' must hold 4 entries")
+        ahead_t, ahead_q, astern_t, astern_q = (_number(kw[k]) for k in _BOLLARD_KEYS)
         return cls(
-            quadrants,  # type: ignore[arg-type]
+            quadrants,
             QuadrantErrors.from_json(kw["full_circle"], f"{where}.full_circle"),
             QuadrantErrors.from_json(kw["primary"], f"{where}.primary"),
-            *(_number(kw[k]) for k in _BOLLARD_KEYS),
+            ahead_t,
+            ahead_q,
+            astern_t,
+            astern_q,
             validated=bool(kw["validated"]),
             note=str(kw.get("note", "")),
         )
@@ -283,9 +287,10 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
         has_q = np.full(beta.size, samples.c_q is not None)
     m_t, m_q = (np.asarray(x) for x in _coefficients(model, beta))
     quadrant = np.minimum((beta // (0.5 * np.pi)).astype(int), 3)
-    quads = tuple(
+    q1, q2, q3, q4 = (
         QuadrantErrors.of((m_t - d_t)[(quadrant == k) & has_t], (m_q - d_q)[(quadrant == k) & has_q]) for k in range(4)
     )
+    quads = (q1, q2, q3, q4)
     full = QuadrantErrors.of((m_t - d_t)[has_t], (m_q - d_q)[has_q])
     inside = beta <= PRIMARY_REGION + 1e-12
     primary = QuadrantErrors.of((m_t - d_t)[inside & has_t], (m_q - d_q)[inside & has_q])
@@ -300,7 +305,10 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
     missing = [name for q, name in zip(quads, ("ahead", "crash back", "back", "crash ahead"), strict=True)
                if q.points == 0]  # fmt: skip
     note = "" if validated else f"no data in {', '.join(missing)}: those quadrants are not validated"
-    return FourQuadrantMetrics(quads, full, primary, *bollard, validated=validated, note=note)  # type: ignore[arg-type]
+    ahead_t, ahead_q, astern_t, astern_q = bollard
+    return FourQuadrantMetrics(
+        quads, full, primary, ahead_t, ahead_q, astern_t, astern_q, validated=validated, note=note
+    )
 
 
 @dataclasses.dataclass(frozen=True)

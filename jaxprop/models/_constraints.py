@@ -20,6 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from .._core import JsonCodec
 from ._base import CoefficientModel, thrust_torque_to_lift_drag
@@ -51,9 +52,10 @@ def _check_samples(samples: int) -> int:
     return int(samples)
 
 
-def monotonicity_criterion(model: CoefficientModel, beta: jax.Array, index: int = 0) -> jax.Array:
-    """`g(beta) = 2 C cos(beta) - C'(beta) sin(beta)` (dimensionless) with C = C_T (index 0) or C_Q (index 1) and
-    beta in radians: the sign of dT/dn (dQ/dn) at fixed v_a at advance angle beta."""
+def monotonicity_criterion(model: CoefficientModel, beta: ArrayLike, index: int = 0) -> jax.Array:
+    """`g(beta) = 2 C cos(beta) - C'(beta) sin(beta)` (dimensionless, the shape of beta) with C = C_T (index 0) or
+    C_Q (index 1) and beta in radians: the sign of dT/dn (dQ/dn) at fixed v_a at advance angle beta."""
+    beta = jnp.asarray(beta)
     value, slope = jax.jvp(lambda b: model.coefficients(b)[index], (beta,), (jnp.ones_like(beta),))
     return 2.0 * value * jnp.cos(beta) - slope * jnp.sin(beta)
 
@@ -142,17 +144,16 @@ def monotonicity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> Mon
     beta = jnp.linspace(-jnp.pi, jnp.pi, samples, endpoint=False)
     beta_np = np.asarray(beta)
     g_t, g_q, _ = (np.asarray(x) for x in _curves(model, beta))
-    out: dict[str, float | bool] = {}
-    for label, index, g in (("thrust", 0, g_t), ("torque", 1, g_q)):
+    out: list[tuple[float, float, bool]] = []  # (margin, worst beta in degrees, monotone) for thrust, torque
+    for index, g in ((0, g_t), (1, g_q)):
         i = _argmin(g)
         if math.isfinite(float(g[i])):
             b, value = _refine_minimum(model, index, float(beta_np[i]), float(g[i]), 2 * np.pi / samples)
         else:
             b, value = float(beta_np[i]), float(g[i])
-        out[f"{label}_margin"] = float(value)
-        out[f"{label}_worst_beta_deg"] = _wrap_deg(b)
-        out[f"monotone_{label}"] = _nonnegative(float(value))
-    return MonotonicityReport(**out)  # type: ignore[arg-type]
+        out.append((float(value), _wrap_deg(b), _nonnegative(float(value))))
+    (thrust_margin, thrust_beta, thrust_ok), (torque_margin, torque_beta, torque_ok) = out
+    return MonotonicityReport(thrust_margin, thrust_beta, thrust_ok, torque_margin, torque_beta, torque_ok)
 
 
 def passivity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> PassivityReport:
