@@ -248,8 +248,9 @@ def fits(batch: int) -> dict:
         f"import jaxprop as jp; jp.fit(jp.resolve('{name}')); print(time.perf_counter() - t)"
     )
     cold = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
-    jp.fit(name)
-    full = best_of(lambda: jp.fit(name), 3)
+    source = jp.resolve(name)
+    jp.fit(source)
+    full = best_of(lambda: jp.fit(source), 3)
     # Like for like: the same unconstrained residuals, one start, each solver to its own default tolerance.
     # jaxprop's jitted Levenberg-Marquardt (optimistix, the solver inside jp.fit) against scipy's MINPACK LM.
     config = fitting.FitConfig()

@@ -25,11 +25,11 @@ def main() -> int:
     name = "b4-70-pd1.4"
     data_model = jp.io.load(name)
     stored = ROOT / "fits" / "results" / f"{name}.json"
-    fit_model = jp.load_fit(stored) if stored.exists() else jp.fit(name).model
+    fit_model = jp.load_fit(stored) if stored.exists() else jp.fit(jp.resolve(name)).model
     phi = float(fit_model.pitch_angle)
     for path in plots.paper_figures(data_model, phi, out, fit_model):
         print("wrote", path)
-    result = jp.fit(name)
+    result = jp.fit(jp.resolve(name))
     data, _ = fitting.fit_data(jp.resolve(name))
     print("wrote", plots.fit_figure(result, data, out / "fit.png"))
     return 0

@@ -116,7 +116,7 @@ def test_unidentifiable_data_are_named():
     # Bollard-only thruster data (beta = 0 and 180 deg, no torque) cannot determine five parameters: the fit fails
     # and names the directions the data do not determine.
     path = jp.io.example_path("thruster_t200_bollard_16V.csv")
-    result = jp.fit(str(path), pitch_angle=math.atan(1.0 / math.pi), on_failure="return")
+    result = jp.fit(jp.resolve(str(path)), pitch_angle=math.atan(1.0 / math.pi), on_failure="return")
     assert not result.success
     assert result.metrics.identifiability.unidentifiable
     assert any("not identifiable" in f for f in result.failures)
@@ -164,7 +164,7 @@ def test_result_file_round_trip(tmp_path, default_fits):
     beta = np.linspace(-3, 3, 50)
     assert np.allclose(np.asarray(model.coefficients(beta)), np.asarray(result.model.coefficients(beta)), atol=0)
     # The config in the file reruns to the same parameters.
-    again = jp.fit(doc["source"]["source"], FitConfig.from_json(doc["config"]))
+    again = jp.fit(jp.resolve(doc["source"]["source"]), FitConfig.from_json(doc["config"]))
     assert again.params == pytest.approx(result.params, rel=1e-12)
 
 
@@ -368,14 +368,14 @@ def test_garbage_is_not_a_success(tmp_path, name, c_t, c_q, message):
     # Data that no passive, monotone lift/drag model can follow fail the quality gate (relative to the data's own
     # scale) instead of "converged, all constraints hold"; accept_poor turns the gate into a warning.
     path = _samples_file(tmp_path / "garbage.csv", c_t, c_q)
-    result = jp.fit(path, on_failure="return")
+    result = jp.fit(jp.resolve(str(path)), on_failure="return")
     assert not result.success
     assert any(message in f for f in result.failures), result.failures
 
 
 def test_poor_fit_can_be_accepted(tmp_path):
     path = _samples_file(tmp_path / "neg.csv", -0.3, 0.04)
-    result = jp.fit(path, accept_poor=True)
+    result = jp.fit(jp.resolve(str(path)), accept_poor=True)
     assert result.success and any("poor fit" in w for w in result.warnings)
 
 
@@ -384,7 +384,7 @@ def test_published_scaling_file_is_refused_with_the_cause():
     # validation before any solve, and the message names --scaling published; with that scaling it fits.
     path = str(jp.io.example_path("fourier_b4-70-pd1.0_published.csv"))
     with pytest.raises(ValueError, match="--scaling published"):
-        jp.fit(path)
+        jp.fit(jp.resolve(path))
     model = jp.io.read(path, scaling="published")
     result = jp.fit(model, pitch_angle=float(jp.pitch_angle_from_ratio(1.0)))
     assert result.success
