@@ -3,7 +3,7 @@ batch evaluation over grids (optionally sharded over devices and processes), and
 reference model to measured pulls.
 """
 
-from .._core import text_progress
+from .._core import text_progress, zero_crossings
 from ._bollard import BollardFit, fit_bollard
 from ._grid import GridBlock, beta_va_points, evaluate, evaluate_block, evaluate_grid, summary
 from ._grid_files import GridEstimate, GridFile, GridPart, estimate_grid, grid_axis, write_block, write_grid
@@ -98,4 +98,5 @@ __all__ = [
     "thrust_loading",
     "write_block",
     "write_grid",
+    "zero_crossings",
 ]

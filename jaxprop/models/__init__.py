@@ -17,13 +17,21 @@ from ._base import (
     value_hash,
 )
 from ._bseries import DEGREE, BSeriesAtlas, bseries_atlas, bseries_lmodel
-from ._constraints import MonotonicityReport, PassivityReport, monotonicity, monotonicity_criterion, passivity
+from ._constraints import (
+    DEFAULT_SAMPLES,
+    MonotonicityReport,
+    PassivityReport,
+    monotonicity,
+    monotonicity_criterion,
+    passivity,
+)
 from ._fourier import FourierModel, angle_harmonics, fourier_series
 from ._harmonic import HarmonicModel
 from ._scaled import ScaledModel
 from ._sinusoidal import HModel, LModel
 
 __all__ = [
+    "DEFAULT_SAMPLES",
     "DEGREE",
     "AsymmetricScaledModel",
     "BSeriesAtlas",
