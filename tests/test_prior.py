@@ -95,3 +95,23 @@ def test_evidence_finds_the_pitch_ratio_of_first_quadrant_data():
         assert abs(float(p.weights @ p.designs[:, 2]) - pd) < 0.05
         assert abs(float(p.weights.sum()) - 1.0) < 1e-12
         assert np.linalg.eigvalsh(np.asarray(p.covariance)).min() > 0
+
+
+def test_bseries_four_quadrant_command(tmp_path, capsys):
+    """`jaxprop bseries B4-70 --pitch-ratio 0.9 --four-quadrant --out F.csv` prints the prior mean with its bands
+    and writes a Fourier table that every command reads as a SOURCE; its C_T equals the prior mean's to 1e-12."""
+    from jaxprop.cli import main
+
+    out = tmp_path / "b4-70-pd0.9.csv"
+    assert main(["bseries", "B4-70", "--pitch-ratio", "0.9", "--four-quadrant", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "bollard astern" in text and "+-" in text
+    prior = jp.io.wageningen_prior().for_design(4, 0.7, 0.9)
+    beta = np.deg2rad([0.0, 135.0, 180.0])
+    source = jp.resolve(str(out)).model()
+    c_t = np.asarray(source.coefficients(beta)[0])
+    assert np.max(np.abs(c_t - np.asarray(prior.bands(beta)[0]))) < 1e-12
+    assert c_t[0] > 0 > c_t[2]  # thrust ahead at bollard ahead, astern at bollard astern
+    # Without --four-quadrant nothing is written: refused, exit 2.
+    assert main(["bseries", "B4-70", "--pitch-ratio", "0.9", "--out", str(tmp_path / "x.csv")]) == 2
+    assert not (tmp_path / "x.csv").exists()

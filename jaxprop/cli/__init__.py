@@ -188,6 +188,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bs.add_argument("propeller", help="B<Z>-<100 A_E/A_0>, e.g. B4-70 (Z = 2..7, A_E/A_0 = 0.30-1.05)")
     bs.add_argument("--pitch-ratio", type=float, required=True, help="P/D (0.5-1.4)")
+    bs.add_argument(
+        "--four-quadrant",
+        action="store_true",
+        help="the four-quadrant model instead: the Wageningen prior's mean for this design (harmonic-4 curves) "
+        "with +-1 sigma bands (docs/prior-validation.md says how far to trust it)",
+    )
+    bs.add_argument(
+        "--out",
+        help="with --four-quadrant: write the prior-mean model as a Fourier table (.csv), a SOURCE for every command",
+    )
     bs.set_defaults(func=_bseries)
 
     from . import _export as export_cli

@@ -58,6 +58,10 @@ def _bseries(args: argparse.Namespace) -> int:
     if match is None:
         raise ValueError(f"propeller: expected B<Z>-<100 A_E/A_0>, e.g. B4-70, got {args.propeller!r}")
     blades, area = int(match[1]), int(match[2]) / 100.0
+    if args.out is not None and not args.four_quadrant:
+        raise ValueError("--out: give --four-quadrant too (the L-model of the atlas is printed, not written)")
+    if args.four_quadrant:
+        return _bseries_four_quadrant(args, blades, area)
     model = bseries_lmodel(blades, area, args.pitch_ratio)
     reference = analysis.BSeriesPolynomial(args.pitch_ratio, area, blades)
     print(f"L-model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g} (bundled atlas, "
@@ -85,6 +89,36 @@ def _bseries(args: argparse.Namespace) -> int:
     rms_t = np.sqrt(np.mean((k_t - r_t)[inside] ** 2))
     rms_q = np.sqrt(np.mean((10 * (k_q - r_q))[inside] ** 2))
     print(f"  rms K_T {rms_t:.4f}, rms 10 K_Q {rms_q:.4f} over 0 <= J <= 0.98 J(K_T = 0)")
+    return 0
+
+
+def _bseries_four_quadrant(args: argparse.Namespace, blades: int, area: float) -> int:
+    """`jaxprop bseries B<Z>-<AE> --pitch-ratio P --four-quadrant [--out F.csv]`: the Wageningen prior's mean
+    four-quadrant model of the design, its +-1 sigma bands at the characteristic angles, and the design warnings."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from .. import export, io
+
+    _positive("--pitch-ratio", args.pitch_ratio)
+    if args.out is not None:
+        if Path(args.out).is_dir() or not args.out.lower().endswith(".csv"):
+            raise ValueError(f"--out {args.out}: give a .csv file (a Fourier table, readable as a SOURCE)")
+        if Path(args.out).exists() and not getattr(args, "force", False):
+            raise ValueError(f"--out {args.out}: exists; remove it first")
+    prior = io.wageningen_prior().for_design(blades, area, args.pitch_ratio)
+    print(f"Four-quadrant model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g}: the mean of the")
+    print(f"  {prior.label} prior (harmonic-4 curves; docs/prior-validation.md: how far to trust it)")
+    for note in prior.warnings:
+        print(f"  warning: {note}")
+    angles = {"bollard ahead": 0.0, "crash back": 135.0, "bollard astern": 180.0, "crash ahead": -45.0}
+    c_t, sd_t, c_q, sd_q = (np.asarray(x) for x in prior.bands(np.deg2rad(list(angles.values()))))
+    print("  beta [deg]   C_T +- 1 sigma        C_Q +- 1 sigma")
+    for i, (label, beta) in enumerate(angles.items()):
+        print(f"  {beta:7.1f}   {c_t[i]:+.4f} +- {sd_t[i]:.4f}    {c_q[i]:+.5f} +- {sd_q[i]:.5f}   {label}")
+    if args.out is not None:
+        print(f"wrote {export.export_fourier(prior.model(), args.out)}")
     return 0
 
 
