@@ -61,6 +61,28 @@ def _summary(cases):
     return out, {"rows": [[a, b, int(c)] for a, b, c in rows], "band1": float(b1), "band2": float(b2)}
 
 
+BEGIN, END = "<!-- prior:begin -->", "<!-- prior:end -->"
+
+
+def write_fits_readme(summary: list[str]) -> None:
+    """The targets table in fits/README.md too, between markers (a section added at the end the first time)."""
+    path = ROOT / "fits" / "README.md"
+    text = path.read_text()
+    block = "\n".join([BEGIN, *summary, END])
+    if BEGIN in text and END in text:
+        head, rest = text.split(BEGIN, 1)
+        text = head + block + rest.split(END, 1)[1]
+    else:
+        text = (
+            text.rstrip() + "\n\n## Four quadrants from first-quadrant data: the Wageningen prior\n\n"
+            "Leave-one-set-out over the 13 sets (each set's open-water table and design, the prior from the "
+            "other 12);\nevery set, method and miss with its measured cause: ../docs/prior-validation.md.\n\n"
+            + block
+            + "\n"
+        )
+    path.write_text(text)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--sets", nargs="*", default=None, help="held-out sets (default: all 13)")
@@ -118,8 +140,9 @@ def main() -> None:
     doc = {"targets": {k: list(v) if isinstance(v, tuple) else v for k, v in pv.TARGETS.items()},
            "summary": summary_json, "cases": [c.to_json() for c in cases]}  # fmt: skip
     (ROOT / "docs" / "prior-validation.json").write_text(json.dumps(doc, indent=1) + "\n")
+    write_fits_readme(summary)
     print("\n".join(summary))
-    print("wrote docs/prior-validation.md, docs/prior-validation.json")
+    print("wrote docs/prior-validation.md, docs/prior-validation.json, the prior section of fits/README.md")
 
 
 if __name__ == "__main__":
