@@ -94,6 +94,11 @@ def main() -> int:
     )  # fmt: skip
     text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic) + weights_section(harmonic)
     text += order_section()
+    # The prior's section is written by scripts/prior_validation.py: kept as it is.
+    old = (FITS / "README.md").read_text() if (FITS / "README.md").exists() else ""
+    marker = "\n## Four quadrants from first-quadrant data: the Wageningen prior"
+    if marker in old:
+        text = text.rstrip() + "\n" + marker + old.split(marker, 1)[1]
     atomic_write_text(FITS / "README.md", text)
     main_readme = ROOT / "docs" / "results.md"  # the tables stand there too, between markers
     for (begin, end), (first, last) in (
