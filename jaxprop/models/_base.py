@@ -181,6 +181,16 @@ class CoefficientModel(eqx.Module):
         params = ", ".join(f"{k} = {v!r}" for k, v in scalars.items())
         return f"{self.kind or type(self).__name__} model" + (f" ({params})" if params else "")
 
+    def __repr__(self) -> str:
+        """The model with its values, e.g. `LModel(cl_max=0.5749, cd_min=0.0273, ...)` (from `to_json()`; angles in
+        radians, as stored). A model without a JSON form, or inside a trace (values unknown), prints as Equinox
+        prints any module."""
+        try:
+            doc = self.to_json()
+        except (TypeError, ValueError):
+            return eqx.tree_pformat(self)
+        return _repr_json(type(self).__name__, doc)
+
     @abc.abstractmethod
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
         """`(C_T, C_Q)` at the advance angle whose cosine and sine are given (any broadcastable shapes)."""
@@ -252,6 +262,23 @@ def model_kinds() -> dict[str, type[CoefficientModel]]:
 def model_from_json(doc: Any) -> CoefficientModel:
     """The model a `CoefficientModel.to_json` document describes (its `kind` picks the class)."""
     return CoefficientModel.from_json(doc)
+
+
+def _repr_json(name: str, doc: dict[str, Any]) -> str:
+    """`Name(field=value, ...)` from a model's JSON form: numbers to 6 significant digits, inner models likewise."""
+
+    def shown(value: Any) -> str:
+        if isinstance(value, dict) and "kind" in value:
+            kinds = model_kinds()
+            inner = kinds[value["kind"]].__name__ if value["kind"] in kinds else str(value["kind"])
+            return _repr_json(inner, value)
+        if isinstance(value, float):
+            return f"{value:.6g}"
+        if isinstance(value, list):
+            return "[" + ", ".join(shown(v) for v in value) + "]"
+        return repr(value)
+
+    return f"{name}(" + ", ".join(f"{k}={shown(v)}" for k, v in doc.items() if k != "kind") + ")"
 
 
 def _encode(value: Any, where: str) -> Any:
