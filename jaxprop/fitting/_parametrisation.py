@@ -49,6 +49,8 @@ class Parametrisation:
     #: True for a model with more parameters than the data need by design (an order chosen by evidence): a
     #: poorly conditioned Jacobian is then a warning, not a failure.
     overparametrised: ClassVar[bool] = False
+    #: One line explaining the parameters (printed under a fit report).
+    legend: ClassVar[str] = ""
 
     def build(self, params: Mapping[str, Any]) -> CoefficientModel:
         """The model from physical parameters (names plus `pitch_angle`); raises ValueError if they are invalid."""
@@ -105,6 +107,10 @@ class LParametrisation(Parametrisation):
     angles = ("o_l", "o_d")
     default_efficiency_weight = 1.25
     zero_order_margin = 0.0
+    legend = (
+        "c_L = cl_max sin(2 (alpha - o_l)), c_D = cd_min + (cd_max - cd_min) sin^2(alpha - o_d) with alpha = "
+        "pitch_angle - beta; cl_max, cd_min, cd_max dimensionless, o_l, o_d and pitch_angle in rad (deg in brackets)"
+    )
 
     def build(self, params):
         return LModel(*(params[k] for k in (*self.names, "pitch_angle")))
@@ -164,6 +170,10 @@ class HParametrisation(Parametrisation):
     names = ("cl_max", "cd_max")
     default_efficiency_weight = 0.0
     zero_order_margin = -1e-6
+    legend = (
+        "c_L = cl_max sin(2 alpha), c_D = cd_max sin^2(alpha) with alpha = pitch_angle - beta (Healey's model); "
+        "cl_max, cd_max dimensionless, pitch_angle in rad (deg in brackets)"
+    )
 
     def build(self, params):
         return HModel(params["cl_max"], params["cd_max"], params["pitch_angle"])
@@ -200,6 +210,11 @@ class HarmonicParametrisation(Parametrisation):
         k = range(order + 1)
         self.names = (*(f"a{i}" for i in k), *(f"b{i}" for i in k if i), *(f"zr{i}" for i in k),
                       *(f"zi{i}" for i in k if i))  # fmt: skip
+        self.legend = (
+            f"c_L = sum_k a_k cos(k alpha) + b_k sin(k alpha) (a0..a{order}, b1..b{order}), c_D = "
+            f"|sum_k (zr_k + i zi_k) e^(i k alpha)|^2 (zr0..zr{order}, zi1..zi{order}; zi0 = 0), k = 0..{order}, "
+            "alpha = pitch_angle - beta in rad; all coefficients dimensionless"
+        )
 
     def _arrays(self, params):
         import jax.numpy as jnp

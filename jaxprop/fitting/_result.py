@@ -14,7 +14,17 @@ from ..models import CoefficientModel, ScaledModel
 from ..propeller import bollard_correction
 from ._config import FitConfig
 from ._parametrisation import parametrisation, registered
-from ._report import FitMetrics
+from ._report import FOUR_QUADRANT_BAR, FitMetrics, FourQuadrantMetrics, four_quadrant_quality
+
+# Why a fact can be missing, for the report's `-`.
+_MISSING = {
+    "j_zero_thrust": "never reaches K_T = 0",
+    "j_zero_torque": "never reaches K_Q = 0",
+    "eta_peak": "has no efficiency peak",
+    "j_peak": "has no efficiency peak",
+    "kt0": "has no J = 0 point",
+    "kq0": "has no J = 0 point",
+}
 
 __all__ = ["RESULT_FORMAT", "BollardCorrection", "FitError", "FitResult", "load_fit", "write_fit"]
 
@@ -118,7 +128,9 @@ class FitResult:
         return dataclasses.replace(self, correction=correction)
 
     def report(self) -> str:
-        """A readable report of the fit (what the CLI prints)."""
+        """A readable report of the fit (what the CLI prints). A number that is not determined is printed as `-`
+        with the reason; each quantity is printed once; the four-quadrant bar's verdict and a legend of the
+        model's parameters close it."""
         m = self.metrics
         p = parametrisation(self.config.model)
         verdict = "converged, all constraints hold" if self.success else "FAILED"
@@ -130,43 +142,28 @@ class FitResult:
             extra = f"  ({math.degrees(v):.4f} deg)" if k in (*p.angles, "pitch_angle") else ""
             lines.append(f"    {k:<12} {v: .6f}{extra}")
         if m.identifiability is not None:
-            lines.append(f"  Jacobian condition number {m.condition_number:.3g}")
+            lines.append(f"  Jacobian condition number {_shown(m.condition_number, '.3g', 'singular')}")
             lines += [f"    poorly identified: {name}" for name in m.identifiability.unidentifiable]
-        windows = ", ".join(
-            f"{np.rad2deg(lo):.0f}..{np.rad2deg(hi):.0f} deg" + (f" x{w:g}" if w != 1 else "")
-            for lo, hi, w in self.config.residual_windows
-        )
-        anchors = ", ".join(f"{np.rad2deg(b):.0f} deg x{w:g}" for b, w in self.config.residual_anchors)
-        windows += f"; anchors {anchors}" if anchors else ""
-        dropped = f", {m.dropped} data points outside left out" if m.dropped else ""
-        lines.append(
-            f"  residuals {windows} ({m.points} points{dropped}):"
-            f" rms C_T {m.rms_ct:.4f} (max {m.max_ct:.4f}), rms C_Q {m.rms_cq:.5f} (max {m.max_cq:.5f})"
-        )
+        lines += _residual_lines(self.config, m)
         lines.append(f"  {'':<16}{'model':>9}{'data':>9}{'diff':>9}")
         diff = m.diff
         for key, label in (("eta_peak", "peak eta_0"), ("j_peak", "J(peak)"), ("j_zero_thrust", "J(K_T = 0)"),
                            ("j_zero_torque", "J(K_Q = 0)"), ("kt0", "K_T(0)"), ("kq0", "K_Q(0)")):  # fmt: skip
-            lines.append(f"  {label:<16}{getattr(m.model, key):9.4f}{getattr(m.data, key):9.4f}{diff[key]:+9.4f}")
-        fq = m.four_quadrant
-        if fq is not None:
-            names = ("Q1 ahead", "Q2 crash back", "Q3 back", "Q4 crash ahead", "full circle", "0..50 deg")
-            lines.append(f"  four quadrants{'' if fq.validated else ' (' + fq.note + ')'}:")
-            for name, q in zip(names, (*fq.quadrants, fq.full_circle, fq.primary), strict=True):
-                if q.points:
-                    lines.append(f"    {name:<15} rms C_T {q.rms_ct:.4f} (max {q.max_ct:.4f}), "
-                                 f"rms C_Q {q.rms_cq:.5f} (max {q.max_cq:.5f})")  # fmt: skip
-            ahead = f"thrust {fq.bollard_ahead_thrust_pct:+.1f} %, torque {fq.bollard_ahead_torque_pct:+.1f} %"
-            astern = f"thrust {fq.bollard_astern_thrust_pct:+.1f} %, torque {fq.bollard_astern_torque_pct:+.1f} %"
-            lines.append(f"    bollard ahead (beta = 0): {ahead}; astern (beta = 180 deg): {astern}")
+            mine, theirs = getattr(m.model, key), getattr(m.data, key)
+            row = f"{_shown(mine, '9.4f')}{_shown(theirs, '9.4f')}{_shown(diff[key], '+9.4f')}"
+            why = [f"{who} {_MISSING.get(key, 'not determined')}" for who, x in (("model", mine), ("data", theirs))
+                   if not math.isfinite(x)]  # fmt: skip
+            lines.append(f"  {label:<16}{row}" + (f"  ({'; '.join(why)})" if why else ""))
+        lines += _four_quadrant_lines(m.four_quadrant)
         c = m.constraints
         lines.append(
-            f"  constraints: monotone thrust margin {c.monotone_thrust:.4g} (worst beta {c.worst_beta_deg:.1f} deg),"
-            f" min c_D {c.passivity:.4g}, thrust zero {c.zero_order_deg:.2f} deg before torque zero"
+            f"  constraints: monotone thrust margin {_shown(c.monotone_thrust, '.4g')} (worst beta "
+            f"{_shown(c.worst_beta_deg, '.1f')} deg), min c_D {_shown(c.passivity, '.4g')}, thrust zero "
+            f"{_shown(c.zero_order_deg, '.2f', 'a zero not reached')} deg before torque zero"
         )
         lines.append(
             f"  solver: {m.starts_converged}/{m.starts} starts converged, {m.iterations} iterations, "
-            f"penalty weight {m.penalty_weight:g}, {m.wall_time_s:.2f} s"
+            f"penalty weight {m.penalty_weight:g}, {_shown(m.wall_time_s, '.2f', 'not timed')} s"
         )
         if self.correction is not None:
             c = self.correction
@@ -175,6 +172,8 @@ class FitResult:
                 f"  bollard correction (Remark 1): k_T = {c.thrust_factor:.4f}, k_Q = {c.torque_factor:.4f}"
                 f" (T = {c.thrust:g} N{torque} at n = {c.n_max:g} rev/s, D = {c.diameter:g} m, rho = {c.rho:g} kg/m^3)"
             )
+        lines.append(_bar_line(self))
+        lines.append(f"  legend: {p.legend}")
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
@@ -256,3 +255,81 @@ def load_fit(path: str | Path) -> CoefficientModel:
         c = BollardCorrection.from_json(doc["correction"], str(path))
         model = ScaledModel(model, c.thrust_factor, c.torque_factor)
     return model
+
+
+def _shown(value: float, spec: str, why: str = "") -> str:
+    """`value` formatted by `spec`, or `-` (right-aligned to the spec's width, with `why` in parentheses) if it is
+    not a finite number: a report never prints `nan`."""
+    if math.isfinite(value):
+        return format(value, spec)
+    width = "".join(ch for ch in spec.split(".")[0] if ch.isdigit())
+    dash = format("-", f">{width}") if width else "-"
+    return f"{dash} ({why})" if why else dash
+
+
+def _residual_lines(config: FitConfig, m: FitMetrics) -> list[str]:
+    """The residual windows and, unless the four-quadrant table prints the same quantity (a fit window of exactly
+    0..50 deg without anchors is that table's "0..50 deg" row), their rms errors."""
+    windows = ", ".join(
+        f"{np.rad2deg(lo):.0f}..{np.rad2deg(hi):.0f} deg" + (f" x{w:g}" if w != 1 else "")
+        for lo, hi, w in config.residual_windows
+    )
+    anchors = ", ".join(f"{np.rad2deg(b):.0f} deg x{w:g}" for b, w in config.residual_anchors)
+    windows += f"; anchors {anchors}" if anchors else ""
+    dropped = f", {m.dropped} data points outside left out" if m.dropped else ""
+    head = f"  residuals {windows} ({m.points} points{dropped})"
+    primary = (
+        m.four_quadrant is not None
+        and not config.residual_anchors
+        and len(config.residual_windows) == 1
+        and abs(config.residual_windows[0][0]) < 1e-9
+        and abs(config.residual_windows[0][1] - math.radians(50.0)) < 1e-9
+    )
+    if primary:
+        return [f"{head}: errors over 0..50 deg in the four-quadrant table below"]
+    no_t, no_q = "no C_T data in the windows", "no C_Q data in the windows"
+    return [
+        f"{head}: rms C_T {_shown(m.rms_ct, '.4f', no_t)} (max {_shown(m.max_ct, '.4f')}), "
+        f"rms C_Q {_shown(m.rms_cq, '.5f', no_q)} (max {_shown(m.max_cq, '.5f')})"
+    ]
+
+
+def _four_quadrant_lines(fq: FourQuadrantMetrics | None) -> list[str]:
+    if fq is None:
+        return []
+    names = ("Q1 ahead", "Q2 crash back", "Q3 back", "Q4 crash ahead", "full circle", "0..50 deg")
+    lines = [f"  four quadrants{'' if fq.validated else ' (' + fq.note + ')'}:"]
+    for name, q in zip(names, (*fq.quadrants, fq.full_circle, fq.primary), strict=True):
+        if q.points:
+            lines.append(f"    {name:<15} rms C_T {_shown(q.rms_ct, '.4f', 'no C_T data')} (max "
+                         f"{_shown(q.max_ct, '.4f')}), rms C_Q {_shown(q.rms_cq, '.5f', 'no C_Q data')} (max "
+                         f"{_shown(q.max_cq, '.5f')})")  # fmt: skip
+
+    def pct(value: float, where: str) -> str:
+        return f"{value:+.1f} %" if math.isfinite(value) else f"- (no data point at {where} or it is 0)"
+
+    ahead = (f"thrust {pct(fq.bollard_ahead_thrust_pct, 'beta = 0')}, "
+             f"torque {pct(fq.bollard_ahead_torque_pct, 'beta = 0')}")  # fmt: skip
+    astern = (f"thrust {pct(fq.bollard_astern_thrust_pct, 'beta = 180 deg')}, "
+              f"torque {pct(fq.bollard_astern_torque_pct, 'beta = 180 deg')}")  # fmt: skip
+    lines.append(f"    bollard ahead (beta = 0): {ahead}; astern (beta = 180 deg): {astern}")
+    return lines
+
+
+def _bar_line(result: FitResult) -> str:
+    """ "four-quadrant bar: met" or "not met: " with the items that miss (fits/README.md, "Quality bar")."""
+    if result.metrics.four_quadrant is None:
+        return "  four-quadrant bar: not determined (the result holds no four-quadrant metrics)"
+    items = four_quadrant_quality(result)
+    missed = []
+    for key, item in items.items():
+        if item.passed:
+            continue
+        limit = FOUR_QUADRANT_BAR.get(key)
+        if not math.isfinite(item.value):
+            missed.append(f"{key} not determined")
+        elif limit is None:
+            missed.append(f"{key} {item.value:.3g} (needs > 0)")
+        else:
+            missed.append(f"{key} {item.value:+.3g} (limit +-{limit:g})")
+    return "  four-quadrant bar: met" if not missed else f"  four-quadrant bar: not met: {', '.join(missed)}"
