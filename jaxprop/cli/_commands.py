@@ -291,11 +291,17 @@ def _check(args: argparse.Namespace) -> int:
         rows.append(("non-finite values or derivatives", "", f"at {smo.non_finite_points} grid points"))
     for label, answer, detail in rows:
         print(f"  {label:<34} {answer:<4} {detail}")
-    print("all checks pass" if report.passed else f"checks that say no: {', '.join(report.failed)}")
+    optional = () if args.require_origin_c2 else ("c2_at_origin",)
+    failed = [name for name in report.failed if name not in optional]
+    reported = [name for name in report.failed if name in optional]
+    note = f" ({', '.join(reported)} reported, not required)" if reported else ""
+    print(f"required checks pass{note}" if not failed else f"required checks that say no: {', '.join(failed)}{note}")
     if args.json:
-        atomic_write_text(args.json, dumps_strict(report.to_json()))
+        doc = report.to_json()
+        doc.update(required=[k for k in report.verdicts if k not in optional], required_passed=not failed)
+        atomic_write_text(args.json, dumps_strict(doc))
         print(f"wrote {args.json}")
-    return 0 if report.passed else 1
+    return 0 if not failed else 1
 
 
 def _grid(args: argparse.Namespace) -> int:
@@ -346,27 +352,45 @@ def _grid(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    """Any source: a four-quadrant data set (Fourier series) gets the paper's Figs. 2-6 with an L-model fit (--fit or
+    fitted now); any other model (paper, a fit result alone, NAME:H, ...) gets Figs. 2-6 of itself; data (samples,
+    tables, thruster measurements, polynomials) get the fit figure (and the data in their own terms) of a fit
+    (--fit or fitted now)."""
+    from pathlib import Path
+
     from .. import fitting, io as sources, models, plots
 
-    source = sources.resolve(args.source)
-    model = source.model("plot")
-    if not isinstance(model, models.FourierModel):
-        raise ValueError(
-            f"{args.source}: plot draws the paper's figures of a four-quadrant data set (a bundled name, "
-            "NAME:corrected or a Fourier CSV); for a fitted model use jaxprop fit SOURCE --plot FILE"
-        )
-    if args.fit:
-        fit_model = fitting.load_fit(args.fit)
-        if not isinstance(fit_model, models.LModel):
-            kind = type(fit_model).__name__
-            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds a {kind}")
-        pitch_angle = float(fit_model.pitch_angle)
-    else:
-        result = fitting.fit(source)
-        fit_model, pitch_angle = result.model, result.params["pitch_angle"]
     _positive("--diameter", args.diameter)
     _positive("--n-max", args.n_max)
-    files = plots.paper_figures(model, pitch_angle, args.out, fit_model, args.format, args.diameter, args.n_max)
+    source = sources.resolve(args.source)
+    fit_model = fitting.load_fit(args.fit) if args.fit else None
+    out = Path(args.out)
+    if source.is_model and isinstance(source.obj, models.FourierModel):
+        if fit_model is not None and not isinstance(fit_model, models.LModel):
+            kind = type(fit_model).__name__
+            raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds a {kind}")
+        if fit_model is None:
+            result = fitting.fit(source)
+            fit_model, pitch_angle = result.model, result.params["pitch_angle"]
+        else:
+            pitch_angle = float(fit_model.pitch_angle)
+        files = plots.paper_figures(source.obj, pitch_angle, out, fit_model, args.format, args.diameter, args.n_max)
+    elif source.is_model:
+        drawn = {args.source[:40]: source.model("plot")}
+        if fit_model is not None:
+            drawn["L" if isinstance(fit_model, models.LModel) else Path(args.fit).stem[:40]] = fit_model
+        files = plots.model_figures(drawn, out, args.format, args.diameter, args.n_max)
+    else:
+        if fit_model is None:
+            result = fitting.fit(source)
+            if not result.success:
+                raise ValueError(f"{args.source}: the fit failed ({'; '.join(result.failures)}); give --fit FILE")
+        else:
+            result = fit_model
+        data, _ = fitting.fit_data(source)
+        files = [plots.fit_figure(result, data, out / f"fit.{args.format}")]
+        if source.kind in ("open_water", "thruster"):
+            files.append(plots.data_figure(result, source.obj, out / f"{source.kind.replace('_', '-')}.{args.format}"))
     for f in files:
         print(f"wrote {f}")
     return 0

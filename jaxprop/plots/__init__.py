@@ -12,6 +12,7 @@ from ._figures import (
     fit_figure,
     four_quadrant_figure,
     manoeuvre_figure,
+    model_figures,
     paper_figures,
     save_figure,
 )
@@ -28,6 +29,7 @@ __all__ = [
     "fit_figure",
     "four_quadrant_figure",
     "manoeuvre_figure",
+    "model_figures",
     "paper_figures",
     "save_figure",
 ]

@@ -211,13 +211,54 @@ def paper_figures(
     ]
 
 
+def model_figures(
+    models: dict[str, CoefficientModel],
+    out_dir: str | Path,
+    fmt: str = "png",
+    diameter: float = 0.076,
+    n_max: float = 50.0,
+) -> list[Path]:
+    """Figs. 2-6 of the given models alone (no data set): `fig2.<fmt>` ... `fig6.<fmt>` in `out_dir`; Fig. 4 (lift
+    and drag at the pitch angle) only if the first model has a pitch angle (radians). `diameter` in m, `n_max` in
+    rev/s (Fig. 2)."""
+    if fmt not in ("png", "svg", "pdf"):
+        raise ValueError(f"format must be png, svg or pdf, got {fmt!r}")
+    out = Path(out_dir)
+    files = [
+        figure_2(models, out / f"fig2.{fmt}", diameter=diameter, n_max=n_max),
+        figure_3(models, out / f"fig3.{fmt}"),
+    ]
+    pitch_angle = _pitch_angle(next(iter(models.values())))
+    if pitch_angle is not None:
+        files.append(figure_4(models, pitch_angle, out / f"fig4.{fmt}"))
+    return [*files, figure_5(models, out / f"fig5.{fmt}"), figure_6(models, out / f"fig6.{fmt}")]
+
+
+def _pitch_angle(model: Any) -> float | None:
+    """The pitch angle (radians) of a model or of the model a wrapper scales, None if it has none."""
+    while model is not None:
+        if getattr(model, "pitch_angle", None) is not None:
+            return float(model.pitch_angle)
+        model = getattr(model, "model", None)
+    return None
+
+
+def _fitted(result: Any) -> tuple[CoefficientModel, CoefficientModel, str]:
+    """(model, corrected model, title) of a `FitResult`, or of a bare model given in its place."""
+    if isinstance(result, CoefficientModel):
+        return result, result, f"{type(result).__name__} against the data"
+    title = f"{result.config.model}-model fit to {result.source.get('source')}"
+    return result.model, result.corrected_model, title
+
+
 def fit_figure(result, data, path: str | Path) -> Path:
-    """A fit: data against model over the window, the residuals, and the constraint margins over beta
-    (monotonicity criterion g(beta) and drag coefficient c_D(beta), both >= 0 for a valid fit)."""
+    """A fit (a `FitResult`, or a model given in its place): data against model over the window, the residuals,
+    and the constraint margins over beta (monotonicity criterion g(beta) and drag coefficient c_D(beta), both >= 0
+    for a valid fit)."""
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.0))
     beta = np.asarray(data.beta)
-    model = result.model
+    model, _, title = _fitted(result)
     c_t, c_q = (np.asarray(x) for x in model.coefficients(beta))
     order = np.argsort(beta)
     deg = np.rad2deg(beta)[order]
@@ -256,20 +297,21 @@ def fit_figure(result, data, path: str | Path) -> Path:
     ax.set_xlabel("beta [deg]")
     ax.set_ylabel("c_D [-]")
     ax.set_title(f"passivity: min c_D = {c_d.min():.3g}")
-    fig.suptitle(f"{result.config.model}-model fit to {result.source.get('source')}")
+    fig.suptitle(title)
     fig.tight_layout()
     return save_figure(fig, Path(path))
 
 
 def data_figure(result, data_set, path: str | Path) -> Path:
-    """A fit drawn in the data's own terms, data points against the fitted model:
+    """A fit (a `FitResult`, or a model given in its place) drawn in the data's own terms, data points against the
+    fitted model:
 
     - an open-water table (`jaxprop.data.OpenWaterTable`): K_T, 10 K_Q and eta_0 against J;
     - thruster measurements (`jaxprop.data.ThrusterData`): thrust T (N) and torque Q (N m) against shaft speed n
       (rev/s), one curve per measured advance speed, for the data's diameter, density and handedness.
     """
     plt = _plt()
-    model = result.corrected_model
+    _, model, title = _fitted(result)
     if isinstance(data_set, OpenWaterTable):
         fig, ax = plt.subplots(figsize=(6.4, 4.4))
         J = np.linspace(0.0, float(np.max(data_set.J)), 400)
@@ -304,7 +346,7 @@ def data_figure(result, data_set, path: str | Path) -> Path:
         fig.suptitle(f"D = {data_set.diameter:g} m, rho = {data_set.rho:g} kg/m^3, {data_set.handedness}-handed")
     else:
         raise ValueError(f"data_figure: draws open-water tables and thruster data, not a {type(data_set).__name__}")
-    (fig.axes[0]).set_title(f"{result.config.model}-model fit to {result.source.get('source')}")
+    (fig.axes[0]).set_title(title)
     fig.tight_layout()
     return save_figure(fig, Path(path))
 
