@@ -109,7 +109,7 @@ def test_check_exit_codes_and_strict_json(tmp_path, toy_csv, capsys):
     out = tmp_path / "o.json"
     assert main(["check", "b4-70-pd1.0", "--json", str(out)]) == 1
     text = capsys.readouterr().out
-    assert "checks that say no: monotone_thrust" in text and "C^2 at the origin" in text
+    assert "required checks that say no: monotone_thrust" in text and "C^2 at the origin" in text
     doc = json.loads(out.read_text())
     assert doc["passed"] is False and doc["verdicts"]["monotone_thrust"] is False
     assert doc["monotonicity"]["thrust_margin"] == pytest.approx(-2.476, abs=2e-3)
@@ -118,7 +118,7 @@ def test_check_exit_codes_and_strict_json(tmp_path, toy_csv, capsys):
     # in the first quadrant), written as null, never as NaN.
     out = tmp_path / "toy.json"
     assert main(["check", str(toy_csv), "--smooth", "0.05", "--json", str(out)]) == 0
-    assert "all checks pass" in capsys.readouterr().out
+    assert "required checks pass" in capsys.readouterr().out
     text = out.read_text()
     assert "NaN" not in text and "Infinity" not in text
     doc = json.loads(text)

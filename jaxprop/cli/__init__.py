@@ -102,12 +102,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     chk = sub.add_parser(
         "check",
-        help="monotonicity, passivity, efficiency and C^0/C^1/C^2 of a model (exit status 1 if a check says no)",
+        help="monotonicity, passivity, efficiency and C^0/C^1/C^2 of a model (exit status 1 if a required check "
+        "says no)",
         description="Check a coefficient model: thrust and torque monotone in n (exact criterion and an n-v_a grid), "
         "passive (c_D >= 0), peak open-water efficiency below 1, and C^0, C^1, C^2 over the envelope "
         "|n| <= N_MAX, |v_a| <= V_MAX.",
-        epilog="Exit status: 0 if every check passes, 1 if a check says no (the failing ones are listed), 2 for bad "
-        "input (an unknown source, a non-finite or out-of-range option).",
+        epilog="Exit status: 0 if every required check passes, 1 if one says no (the failing ones are listed), 2 for "
+        "bad input (an unknown source, a non-finite or out-of-range option). Every check is required except C^2 at "
+        "the origin, which is reported (no H-, L- or Fourier model has it without --smooth) and required only with "
+        "--require-origin-c2.",
     )
     chk.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
     chk.add_argument("--json", help="write the report as strict JSON here (atomically; null for undefined numbers)")
@@ -117,6 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     chk.add_argument("--v-max", type=float, default=2.0, help="envelope |v_a| <= V_MAX m/s, > 0 (default 2)")
     chk.add_argument("--points", type=int, default=41, help="grid points per axis, odd, 5..401 (default 41)")
     chk.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s, >= 0 (default 0: off)")
+    chk.add_argument("--require-origin-c2", action="store_true",
+                     help="require C^2 at the origin too (by default it is reported, not required)")  # fmt: skip
     chk.set_defaults(func=_check)
 
     grd = sub.add_parser(

@@ -90,7 +90,9 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--thrust-weight", type=float, help="weight of the C_T residuals (1)")
     parser.add_argument("--torque-weight", type=float, help="weight of the (2/0.7) C_Q residuals (1)")
     parser.add_argument(
-        "--efficiency-weight", type=float, help="weight of the efficiency-shape residuals (1.25 L, 0 H)"
+        "--efficiency-weight",
+        type=float,
+        help="weight of the efficiency-shape residuals (default 1.25 L, 0 H, 0.25 harmonic-K)",
     )
     parser.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
     parser.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
