@@ -7,7 +7,18 @@ conventions.
 from ._checks import check_equal_vectors, check_finite, check_nonnegative, check_positive, concrete_value
 from ._codec import JsonCodec, decode, encode
 from ._conventions import BLADE_SPEED_FACTOR, QUADRANT_NAMES, TORQUE_ARM, Handedness, check_handedness, rotation_sign
-from ._io import atomic_write, atomic_write_text, dumps_strict, read_json, strict_json_value
+from ._io import (
+    COMMIT_LOCK,
+    atomic_write,
+    atomic_write_text,
+    discard_folder,
+    dumps_strict,
+    pending_temporaries,
+    read_json,
+    remove_temporaries,
+    strict_json_value,
+    temporary_folder,
+)
 from ._kinematics import (
     advance_angle,
     advance_ratio,
@@ -32,6 +43,7 @@ from ._resources import bundled_files, bundled_json, bundled_path
 
 __all__ = [
     "BLADE_SPEED_FACTOR",
+    "COMMIT_LOCK",
     "QUADRANT_NAMES",
     "TORQUE_ARM",
     "Handedness",
@@ -53,23 +65,27 @@ __all__ = [
     "check_positive",
     "concrete_value",
     "decode",
+    "discard_folder",
     "dumps_strict",
     "encode",
     "flow_speed_squared",
     "origin_disk",
     "parabolic_vertex",
+    "pending_temporaries",
     "pitch_angle_from_ratio",
     "pitch_ratio_from_angle",
     "polar_unit",
     "quadrant",
     "quadrant_name",
     "read_json",
+    "remove_temporaries",
     "rotation_sign",
     "safe_ratio",
     "scaled_components",
     "section_components",
     "section_speed",
     "strict_json_value",
+    "temporary_folder",
     "text_progress",
     "wrap_angle",
     "zero_crossings",

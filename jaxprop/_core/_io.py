@@ -10,6 +10,9 @@ file, never follows a symlink planted at a predictable name, and never writes an
   does not write through it).
 * Its permissions are those of a newly created file under the process's umask (mkstemp would give 0600).
 * A target that is an existing directory is refused with a clear message instead of being replaced.
+* Every temporary (file or folder) is registered while it exists (`pending_temporaries`), and created and renamed
+  into place under `COMMIT_LOCK`: a handler that takes the lock and never gives it back (the CLI's interrupt handler,
+  jaxprop.cli) can remove them all and exit, and no output appears or is replaced after it.
 """
 
 from __future__ import annotations
@@ -17,12 +20,60 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "dumps_strict", "read_json", "strict_json_value"]
+__all__ = [
+    "COMMIT_LOCK",
+    "atomic_write",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "discard_folder",
+    "dumps_strict",
+    "pending_temporaries",
+    "read_json",
+    "remove_temporaries",
+    "strict_json_value",
+    "temporary_folder",
+]
+
+#: Held while a temporary is created and registered, and while one is renamed into place.
+COMMIT_LOCK = threading.Lock()
+_PENDING: set[Path] = set()
+
+
+def pending_temporaries() -> tuple[Path, ...]:
+    """The temporary files and folders of writes in progress (to be removed if the process stops now)."""
+    return tuple(_PENDING)
+
+
+def remove_temporaries() -> None:
+    """Remove every pending temporary (call it holding `COMMIT_LOCK`, so that none is created or renamed meanwhile)."""
+    for path in tuple(_PENDING):
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+        _PENDING.discard(path)
+
+
+def temporary_folder(path: Path) -> Path:
+    """A fresh hidden folder beside `path` for the parts of a file being assembled (registered as pending; remove it
+    with `discard_folder`)."""
+    with COMMIT_LOCK:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".parts", dir=path.parent))
+        _PENDING.add(tmp)
+    return tmp
+
+
+def discard_folder(tmp: Path) -> None:
+    """Remove a folder of `temporary_folder` and forget it."""
+    shutil.rmtree(tmp, ignore_errors=True)
+    _PENDING.discard(tmp)
 
 
 def _umask() -> int:
@@ -44,16 +95,21 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
     if path.name in ("", ".", ".."):
         raise ValueError(f"{path}: not a file name")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with COMMIT_LOCK:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        _PENDING.add(Path(tmp))
     try:
         os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        with COMMIT_LOCK:
+            os.replace(tmp, path)
+            _PENDING.discard(Path(tmp))
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        _PENDING.discard(Path(tmp))
         raise
     return path
 

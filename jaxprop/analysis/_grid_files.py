@@ -7,7 +7,6 @@ import hashlib
 import math
 import shutil
 import socket
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 from jax.sharding import Mesh
 from jax.typing import ArrayLike
 
-from .._core import JsonCodec, atomic_write
+from .._core import JsonCodec, atomic_write, discard_folder, temporary_folder
 from ..propeller import Propeller
 from ._grid_kernel import DEFAULT_CHUNK, check_request, chunk_runner, padded
 from ._sharding import block, check_mesh, gather, pad_rows, process_stack
@@ -253,7 +252,7 @@ def write_grid(
 
         atomic_write(path, write_csv)
     else:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".parts", dir=path.parent))
+        tmp = temporary_folder(path)
         try:
             arrays: dict[str, np.ndarray] = {}
             arrays["n"] = np.lib.format.open_memmap(tmp / "n.npy", mode="w+", dtype=float, shape=shape)
@@ -274,7 +273,7 @@ def write_grid(
             atomic_write(path, lambda f: np.savez(f, **arrays))
             del arrays, flat
         finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+            discard_folder(tmp)
     return GridFile(path, shape, ("n", "v_a", *(k for k, _ in keys)), est, time.perf_counter() - start_time)
 
 
@@ -360,7 +359,7 @@ def write_block(
     keys = _keys(quantities, derivatives)
     size = est.chunk_points if local is None else pad_rows(est.chunk_points, local)
     run = chunk_runner(prop, quantities, derivatives, local)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".parts", dir=path.parent))
+    tmp = temporary_folder(path)
     try:
         arrays: dict[str, np.ndarray] = {"start": np.asarray(start), "stop": np.asarray(stop),
                                          "shape": np.asarray(shape)}  # fmt: skip
@@ -383,6 +382,6 @@ def write_block(
         atomic_write(path, lambda f: np.savez(f, **arrays))
         arrays.clear()  # the memory maps closed before their folder goes
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        discard_folder(tmp)
     names = ("start", "stop", "shape", "n", "v_a", *(k for k, _ in keys))
     return GridPart(path, shape, start, stop, names, est, time.perf_counter() - start_time)

@@ -9,7 +9,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import _batch, _distributed
+from . import _batch, _distributed, _interrupt
 from ._commands import _bseries, _check, _data_check, _data_list, _data_show, _grid, _plot, _report
 from ._fit import _fit, add_config_arguments
 
@@ -52,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jaxprop",
         description="Four-quadrant propeller models in JAX.",
-        epilog="Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input; 130 interrupted.",
+        epilog="Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input; 130 interrupted (SIGINT); "
+        "143 terminated (SIGTERM).",
     )
     parser.add_argument("--version", action="version", version=f"jaxprop {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -217,8 +218,15 @@ def _version() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the `jaxprop` command. Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input (one line
-    on stderr naming the file, field or argument); 130 interrupted (Ctrl-C), with nothing written after it."""
+    on stderr naming the file, field or argument); 130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM), with
+    one line on stderr and no output written or replaced after the signal (jaxprop.cli._interrupt)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in argv if not a.startswith("-")), "")[:20]
+    with _interrupt.interrupts(command):
+        return _run(argv)
+
+
+def _run(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     try:
         configure_jax()

@@ -1,0 +1,50 @@
+"""Interrupts at many moments (issue 24, item 4): SIGINT and SIGTERM while a command imports, traces, compiles, solves
+or writes exit 130 / 143 with exactly one line on stderr, never a segfault or a swallowed interrupt ("Exception
+ignored in _xla_gc_callback"), and leave the old output unchanged and no temporary behind."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+# (command, seconds after the start, signal): from the import of jaxprop to the solve / the streamed write. The
+# moments are bounded (8 per command), each run ends within 120 s of its signal or the test fails.
+FIT = ["fit", "b4-70-pd1.4", "--out", "{out}"]
+GRID = ["grid", "paper", "--n", "-30", "30", "1501", "--va", "-2", "2", "1501", "--out", "{out}"]
+MOMENTS = (0.3, 0.6, 1.0, 1.5, 2.2, 3.0, 4.5, 6.0)
+CASES = [
+    (name, argv, moment, (signal.SIGINT, signal.SIGTERM)[i % 2])
+    for name, argv in (("fit", FIT), ("grid", GRID))
+    for i, moment in enumerate(MOMENTS)
+]
+
+
+@pytest.mark.parametrize(
+    ("name", "argv", "moment", "signum"),
+    CASES,
+    ids=[f"{c[0]}-{c[2]}s-{signal.Signals(c[3]).name}" for c in CASES],
+)
+def test_interrupt_at_any_moment(tmp_path, name, argv, moment, signum):
+    out = tmp_path / ("r.json" if name == "fit" else "g.csv")
+    out.write_text("old")
+    env = dict(os.environ, JAXPROP_CACHE_DIR="")  # compile every time: the signal may land in XLA compilation
+    command = [sys.executable, "-c", "import sys; from jaxprop.cli import main; sys.exit(main())"]
+    proc = subprocess.Popen([*command, *(a.replace("{out}", str(out)) for a in argv)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env, text=True)  # fmt: skip
+    time.sleep(moment)
+    if proc.poll() is not None:
+        pytest.fail(f"{name} ended before {moment} s: the moment is not during the command")
+    proc.send_signal(signum)
+    try:
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    expected = 128 + int(signum)  # 130 for SIGINT, 143 for SIGTERM
+    assert proc.returncode == expected, err
+    word = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    assert err.splitlines() == [f"jaxprop {name}: {word}"]
+    assert out.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]  # no temporary file or parts folder left
