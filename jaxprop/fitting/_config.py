@@ -23,13 +23,29 @@ __all__ = ["FitConfig", "Settings"]
 _MAX_PITCH = math.radians(89.0)
 
 
+#: The most residual points a config may ask for (windows x samples + anchors): beyond, the Jacobian of every start
+#: would not fit in memory (200 windows of 100,000 samples asked for 139 GB).
+MAX_RESIDUAL_POINTS = 200_000
+#: Angles of windows and anchors: within +-720 deg (as the command line's flags), in radians.
+MAX_ANGLE = 4 * math.pi
+
+
 def _is_real(value: Any) -> bool:
-    # bool is an int subclass: "constrained": true must not pass as a number, nor 1 as a boolean.
-    return isinstance(value, int | float) and not isinstance(value, bool)
+    # bool is an int subclass: "constrained": true must not pass as a number, nor 1 as a boolean. NumPy's scalars
+    # (np.float32(0.3)) are numbers; complex ones are not real.
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool | np.bool_)
 
 
 def _real(name: str, value: Any, low: float | None = None, high: float | None = None, strict_low: bool = False):
-    if not _is_real(value) or not math.isfinite(value):
+    if not _is_real(value):
+        raise ValueError(f"FitConfig: {name} must be a finite number, got {str(value)[:60]!r}")
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ValueError(
+            f"FitConfig: {name} must be a finite number, got an integer of {value.bit_length()} bits"
+        ) from None
+    if not math.isfinite(value):
         raise ValueError(f"FitConfig: {name} must be a finite number, got {value!r}")
     if low is not None and (value <= low if strict_low else value < low):
         raise ValueError(f"FitConfig: {name} must be {'>' if strict_low else '>='} {low:g}, got {value!r}")
@@ -139,6 +155,18 @@ class FitConfig:
         object.__setattr__(self, "fixed", {k: float(v) for k, v in self.fixed.items()})
         if self.fit_pitch_angle:
             p.check_pitch_angle_fit(self.fixed)
+        if all(name in self.fixed for name in p.names) and not self.fit_pitch_angle:
+            raise ValueError(
+                f"FitConfig: every parameter of the {p.kind}-model is fixed ({', '.join(p.names)}): nothing is left "
+                "to fit; leave at least one free"
+            )
+        points = len(self.residual_windows) * self.samples + len(self.residual_anchors)
+        if points > MAX_RESIDUAL_POINTS:
+            raise ValueError(
+                f"FitConfig: {len(self.residual_windows)} windows of {self.samples} samples ask for {points:,} "
+                f"residual points, more than {MAX_RESIDUAL_POINTS:,} (the memory of a fit grows with them); use "
+                "fewer windows or samples"
+            )
 
     @property
     def residual_windows(self) -> tuple[tuple[float, float, float], ...]:
@@ -267,7 +295,7 @@ def _windows(windows: Any) -> tuple[tuple[float, float, float], ...]:
     for w in windows:
         if not isinstance(w, tuple | list) or len(w) != 3:
             raise ValueError(f"FitConfig: each window must be (lo, hi, weight) in radians, got {w!r}")
-        lo, hi = _real("window lo", w[0]), _real("window hi", w[1])
+        lo, hi = _real("window lo", w[0], -MAX_ANGLE, MAX_ANGLE), _real("window hi", w[1], -MAX_ANGLE, MAX_ANGLE)
         if not (lo < hi <= lo + 2 * np.pi + 1e-12):
             raise ValueError(f"FitConfig: a window must have lo < hi <= lo + 2 pi, got {w!r}")
         out.append((lo, hi, _real("window weight", w[2], 0.0, 1e6)))
@@ -281,7 +309,7 @@ def _anchors(anchors: Any) -> tuple[tuple[float, float], ...]:
     for a in anchors:
         if not isinstance(a, tuple | list) or len(a) != 2:
             raise ValueError(f"FitConfig: each anchor must be (beta, weight) in radians, got {a!r}")
-        out.append((_real("anchor beta", a[0]), _real("anchor weight", a[1], 0.0, 1e6)))
+        out.append((_real("anchor beta", a[0], -MAX_ANGLE, MAX_ANGLE), _real("anchor weight", a[1], 0.0, 1e6)))
     return tuple(out)
 
 

@@ -26,6 +26,32 @@ class Samples:
     c_q: np.ndarray | None
     metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        # Real, finite 1-D arrays of one length: a mismatch is a ValueError here, not an IndexError in a fit.
+        sizes = {}
+        for name in ("beta", "c_t", "c_q"):
+            value = getattr(self, name)
+            if value is None:
+                if name == "beta":
+                    raise ValueError("Samples: beta is required")
+                continue
+            if np.iscomplexobj(value):
+                raise ValueError(f"Samples: {name} must be real numbers, got complex values")
+            try:
+                array = np.asarray(value, dtype=float)
+            except (TypeError, ValueError, OverflowError):
+                raise ValueError(f"Samples: {name} must be an array of numbers") from None
+            if array.ndim != 1 or not array.size:
+                raise ValueError(f"Samples: {name} must be a non-empty 1-D array, got shape {array.shape}")
+            if not np.all(np.isfinite(array)):
+                raise ValueError(f"Samples: {name} must be finite")
+            object.__setattr__(self, name, array)
+            sizes[name] = array.size
+        if len(set(sizes.values())) > 1:
+            raise ValueError(f"Samples: beta, c_t and c_q must have one length, got {sizes}")
+        if self.c_t is None and self.c_q is None:
+            raise ValueError("Samples: give c_t, c_q or both")
+
     def facts(self) -> OpenWaterFacts:
         """`OpenWaterFacts` of the first-quadrant samples (0 <= beta < 90 deg modulo 360) as an open-water table
         (`jaxprop.open_water.table_facts`); all NaN if there are none."""

@@ -31,6 +31,22 @@ __all__ = ["RESULT_FORMAT", "BollardCorrection", "FitError", "FitResult", "load_
 RESULT_FORMAT = "jaxprop-fit-1"
 #: Largest file `load_fit` reads: a result is a few kB; a larger file is not one.
 MAX_RESULT_BYTES = 16 * 2**20
+#: The bollard correction factors k_T, k_Q accepted: a measurement 100 times off the model is a unit error.
+FACTOR_RANGE = (1e-2, 1e2)
+#: The largest magnitude of a parameter in a result file (angles: 4 pi rad = 720 deg).
+MAX_PARAMETER = 1e6
+MAX_ANGLE = 4 * math.pi
+
+
+def _number_in(value: Any, limit: float) -> float | None:
+    """`value` as a float if it is a JSON number (not a boolean) of magnitude <= `limit`, else None (a 400-digit
+    integer included: it is refused, not converted)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    if isinstance(value, int) and value.bit_length() > 64:
+        return None
+    number = float(value)
+    return number if math.isfinite(number) and abs(number) <= limit else None
 
 
 class FitError(RuntimeError):
@@ -71,10 +87,19 @@ class BollardCorrection:
                 if value not in ("right", "left"):
                     raise ValueError(f"{where}: field 'correction.handedness' must be 'right' or 'left'")
             elif not (f.name == "torque" and value is None):
-                if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                    raise ValueError(f"{where}: field 'correction.{f.name}' must be a finite number, got {value!r}")
-                if f.name in ("thrust_factor", "torque_factor", "diameter", "rho") and not value > 0:
+                number = _number_in(value, 1e12)
+                if number is None:
+                    raise ValueError(
+                        f"{where}: field 'correction.{f.name}' must be a finite number of magnitude <= 1e12, got "
+                        f"{str(value)[:40]}"
+                    )
+                if f.name in ("thrust_factor", "torque_factor", "diameter", "rho") and not number > 0:
                     raise ValueError(f"{where}: field 'correction.{f.name}' must be > 0, got {value!r}")
+                low, high = FACTOR_RANGE
+                if f.name in ("thrust_factor", "torque_factor") and not low <= number <= high:
+                    raise ValueError(f"{where}: field 'correction.{f.name}' must be from {low:g} to {high:g}, "
+                                     f"got {number:g}")  # fmt: skip
+                value = number
             values[f.name] = value
         return cls(**values)
 
@@ -123,6 +148,13 @@ class FitResult:
         if self.model is None:
             raise ValueError("with_bollard_correction: the fit has no valid model")
         k_t, k_q = bollard_correction(self.model, diameter, n_max, thrust, torque, rho=rho, handedness=handedness)
+        low, high = FACTOR_RANGE
+        for name, k in (("thrust", k_t), ("torque", k_q)):
+            if not (math.isfinite(k) and low <= k <= high):
+                raise ValueError(
+                    f"with_bollard_correction: the measured bollard {name} is {k:.3g} times the model's at n = "
+                    f"{n_max:g} rev/s, D = {diameter:g} m (accepted: {low:g} to {high:g}); check the units"
+                )
         correction = BollardCorrection(k_t, k_q, float(diameter), float(n_max), float(thrust),
                                        None if torque is None else float(torque), float(rho), handedness)  # fmt: skip
         return dataclasses.replace(self, correction=correction)
@@ -237,9 +269,14 @@ def load_fit(path: str | Path) -> CoefficientModel:
     values = {}
     for name in expected:
         value = params.get(name)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise ValueError(f"{path}: field 'params.{name}' must be a finite number, got {value!r}")
-        values[name] = float(value)
+        limit = MAX_ANGLE if name in (*p.angles, "pitch_angle") else MAX_PARAMETER
+        number = _number_in(value, limit)
+        if number is None:
+            raise ValueError(
+                f"{path}: field 'params.{name}' must be a finite number of magnitude <= {limit:.6g}"
+                f"{' rad' if limit == MAX_ANGLE else ''}, got {str(value)[:40]}"
+            )
+        values[name] = number
     success = doc.get("success")
     if not isinstance(success, bool):
         raise ValueError(f"{path}: field 'success' must be true or false, got {success!r}")

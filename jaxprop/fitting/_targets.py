@@ -18,7 +18,7 @@ import numpy as np
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, pitch_angle_from_ratio
 from ..analysis import OpenWaterFacts, OpenWaterPolynomial, coefficient_scale, open_water, open_water_facts
 from ..models import CoefficientModel
-from ._config import FitConfig
+from ._config import MAX_RESIDUAL_POINTS, FitConfig
 from ._data import Samples
 from ._source import Source
 
@@ -197,6 +197,19 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
     # (C_T / ((2/0.7) C_Q))^2 there (bounded), since (2/0.7) C_Q is several times smaller than C_T at bollard.
     ratio = np.divide(c_t, TORQUE_ARM * c_q, out=np.ones_like(c_t), where=(c_q != 0) & (c_t != 0))
     w_q = np.where(anchor, w_q * np.clip(ratio**2, 0.01, 100.0), w_q)
+    if beta.size > MAX_RESIDUAL_POINTS:
+        raise ValueError(
+            f"{src.text}: {beta.size:,} residual points in the window(s), more than {MAX_RESIDUAL_POINTS:,} "
+            "(the memory of a fit grows with them); thin the data or narrow the window"
+        )
+    thrust_on = bool(np.any(w_t > 0)) and config.thrust_weight > 0
+    torque_on = bool(np.any(w_q > 0)) and config.torque_weight > 0
+    if not (thrust_on or torque_on):
+        raise ValueError(
+            f"{src.text}: every residual weight is 0 (windows {_describe(windows)}, quadrant weights "
+            f"{' '.join(f'{w:g}' for w in config.quadrant_weights)}, thrust weight {config.thrust_weight:g}, torque "
+            f"weight {config.torque_weight:g}): the fit would match nothing; give some residual a positive weight"
+        )
     w_eta = np.ones_like(j)
     if j.size == 0:  # keep a (switched off) placeholder so that shapes stay non-empty
         j, eta, kq, w_eta = np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1)
