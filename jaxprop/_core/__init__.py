@@ -4,7 +4,15 @@ location of the bundled data. Private to jaxprop (every name here may change); d
 conventions.
 """
 
-from ._checks import check_equal_vectors, check_finite, check_nonnegative, check_positive, concrete_value
+from ._checks import (
+    RANGES,
+    check_equal_vectors,
+    check_finite,
+    check_nonnegative,
+    check_positive,
+    check_range,
+    concrete_value,
+)
 from ._codec import JsonCodec, decode, encode
 from ._conventions import BLADE_SPEED_FACTOR, QUADRANT_NAMES, TORQUE_ARM, Handedness, check_handedness, rotation_sign
 from ._io import (
@@ -45,6 +53,7 @@ __all__ = [
     "BLADE_SPEED_FACTOR",
     "COMMIT_LOCK",
     "QUADRANT_NAMES",
+    "RANGES",
     "TORQUE_ARM",
     "Handedness",
     "JsonCodec",
@@ -63,6 +72,7 @@ __all__ = [
     "check_handedness",
     "check_nonnegative",
     "check_positive",
+    "check_range",
     "concrete_value",
     "decode",
     "discard_folder",

@@ -50,6 +50,35 @@ def check_nonnegative(name: str, x: Any) -> None:
         raise ValueError(f"{name} must be >= 0, got {value}")
 
 
+#: The settings jaxprop accepts: name -> (low, high, unit). Beyond them a propeller is no propeller any more, and the
+#: range of float64 (overflow of rho n^2 D^4, underflow of a finite-difference step), not the model, would decide
+#: the answers: `jaxprop check paper --diameter 1e-300` said "all checks pass".
+RANGES = {
+    "diameter": (1e-3, 100.0, "m"),
+    "rho": (0.5, 5000.0, "kg/m^3"),
+    "n_max": (1e-3, 1000.0, "rev/s"),
+    "v_max": (1e-3, 100.0, "m/s"),
+    "origin_radius": (0.0, 100.0, "m/s"),
+    "thrust": (1e-6, 1e7, "N"),
+    "torque": (1e-9, 1e6, "N m"),
+}
+
+
+def check_range(name: str, value: Any, key: str | None = None) -> float:
+    """`value` as a float if it is a real number within `RANGES[key or name]`; else a ValueError naming `name` and
+    the range with its unit. For a symmetric bound (a grid axis from -N to N) pass the magnitude."""
+    low, high, unit = RANGES[key or name]
+    if isinstance(value, bool) or np.iscomplexobj(value):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be a number, got {str(value)[:40]!r}") from None
+    if not (np.isfinite(number) and low <= number <= high):
+        raise ValueError(f"{name} must be from {low:g} to {high:g} {unit}, got {number:g}")
+    return number
+
+
 def check_equal_vectors(owner: str, arrays: dict[str, Any], what: str = "coefficient arrays") -> int:
     """Raise a ValueError naming `owner` and the argument unless every array is 1-D, non-empty, of one length and
     (where concrete) finite; return that length."""

@@ -8,7 +8,8 @@ file, never follows a symlink planted at a predictable name, and never writes an
   followed.
 * It is flushed and fsynced, then renamed over the target (`os.replace` replaces a symlink at the target itself, it
   does not write through it).
-* Its permissions are those of a newly created file under the process's umask (mkstemp would give 0600).
+* Its permissions are those of the file it replaces, or of a newly created file under the process's umask (mkstemp
+  would give 0600).
 * A target that is an existing directory is refused with a clear message instead of being replaced.
 * Every temporary (file or folder) is registered while it exists (`pending_temporaries`), and created and renamed
   into place under `COMMIT_LOCK`: a handler that takes the lock and never gives it back (the CLI's interrupt handler,
@@ -99,7 +100,11 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         _PENDING.add(Path(tmp))
     try:
-        os.fchmod(fd, 0o666 & ~_umask())
+        try:  # a replaced file keeps its permissions (a 0600 result stays private, a 0444 one read-only)
+            mode = path.stat().st_mode & 0o7777
+        except OSError:
+            mode = 0o666 & ~_umask()
+        os.fchmod(fd, mode)
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
@@ -142,9 +147,9 @@ def dumps_strict(doc: Any, indent: int | None = 2) -> str:
 
 
 def read_json(path: str | Path, max_bytes: int, what: str) -> Any:
-    """Strict JSON from a regular file of at most `max_bytes`: NaN/Infinity tokens, invalid UTF-8, deep nesting
-    and oversized or special files (a FIFO, /dev/zero) are refused with a ValueError naming the file and `what` was
-    expected."""
+    """Strict JSON from a regular file of at most `max_bytes`: NaN/Infinity tokens, a key repeated in one object
+    (`"success": false, "success": true`), invalid UTF-8, deep nesting and oversized or special files (a FIFO,
+    /dev/zero) are refused with a ValueError naming the file and `what` was expected."""
     path = Path(path)
     try:
         if not path.is_file():
@@ -159,8 +164,16 @@ def read_json(path: str | Path, max_bytes: int, what: str) -> Any:
     def reject(token):
         raise ValueError(f"{path}: not strict JSON ({token} is not a JSON number; write null)")
 
+    def unique(pairs):
+        doc = {}
+        for key, value in pairs:
+            if key in doc:
+                raise ValueError(f"{path}: not {what} (the key {key[:40]!r} appears twice in one object)")
+            doc[key] = value
+        return doc
+
     try:
-        return json.loads(raw.decode("utf-8"), parse_constant=reject)
+        return json.loads(raw.decode("utf-8"), parse_constant=reject, object_pairs_hook=unique)
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ValueError(f"{path}: not {what} (invalid JSON: {error})") from None
     except RecursionError:

@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._core import BLADE_SPEED_FACTOR, check_range
 from ..models import CoefficientModel, MonotonicityReport, monotonicity, monotonicity_criterion, passivity
 from ..propeller import Propeller
 from ._open_water_facts import open_water_facts
@@ -304,6 +305,14 @@ def smoothed_monotonicity(model: CoefficientModel, samples: int = 14400) -> Mono
     return MonotonicityReport(**out)
 
 
+#: The blade-speed to advance-speed ratio 0.7 pi n_max D / v_max of the envelopes `check` accepts: within it the
+#: verdicts of a smooth model hold (measured with the paper's L-model from 0.011 to 100); beyond, the grid's steps
+#: jump across advance angles and report a smooth model as not C^1 (0.7 pi x 1000 x 0.001 / 0.001 = 2200).
+ENVELOPE_ASPECT = (1e-2, 1e2)
+#: The most harmonics of a Fourier series `check` evaluates (the bundled sets have up to 40).
+MAX_CHECK_HARMONICS = 64
+
+
 def check(
     model: CoefficientModel,
     diameter: float = 0.1,
@@ -318,15 +327,31 @@ def check(
     `points x points` grid (odd, 5..401) for a propeller of `diameter` (m) in water of density `rho` (kg/m^3),
     optionally smoothed at the origin with radius `origin_radius` (m/s, >= 0; 0 = off).
 
-    Raises ValueError naming the argument for a non-finite or out-of-range one."""
+    Raises ValueError naming the argument for a non-finite one or one outside `jaxprop._core.RANGES` (D 1 mm to
+    100 m, rho 0.5 to 5000 kg/m^3, n_max 0.001 to 1000 rev/s, v_max 0.001 to 100 m/s, origin_radius up to v_max):
+    beyond them the range of float64, not the model, decided the verdicts."""
     if not isinstance(model, CoefficientModel):
         raise ValueError(f"model must be a CoefficientModel, got {type(model).__name__}")
-    diameter = _positive("diameter", diameter)
-    rho = _positive("rho", rho)
-    n_max = _positive("n_max", n_max)
-    v_max = _positive("v_max", v_max)
-    origin_radius = _nonnegative_arg("origin_radius", origin_radius)
+    diameter = check_range("diameter", diameter)
+    rho = check_range("rho", rho)
+    n_max = check_range("n_max", n_max)
+    v_max = check_range("v_max", v_max)
+    origin_radius = check_range("origin_radius", origin_radius)
+    ratio = BLADE_SPEED_FACTOR * n_max * diameter / v_max
+    if not ENVELOPE_ASPECT[0] <= ratio <= ENVELOPE_ASPECT[1]:
+        raise ValueError(
+            f"envelope: 0.7 pi n_max D / v_max = {ratio:.3g}; check needs {ENVELOPE_ASPECT[0]:g} to "
+            f"{ENVELOPE_ASPECT[1]:g} (a flatter envelope's grid misses the advance angles between its points)"
+        )
+    if origin_radius > v_max:
+        raise ValueError(f"origin_radius must be <= v_max = {v_max:g} m/s (the envelope), got {origin_radius:g}")
     points = _odd_points("points", points, MAX_POINTS)
+    harmonics = getattr(model, "harmonics", 0)
+    if isinstance(harmonics, int) and harmonics > MAX_CHECK_HARMONICS:
+        raise ValueError(
+            f"model: a Fourier series of {harmonics} harmonics; check evaluates at most {MAX_CHECK_HARMONICS} "
+            "(its time and memory grow with the harmonics: K = 200 took 115 s and 2.5 GB)"
+        )
     prop = Propeller(model, diameter, rho, origin_radius=origin_radius)
     facts = open_water_facts(model)
     eta_peak = float(facts.eta_peak)
