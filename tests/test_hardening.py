@@ -161,7 +161,7 @@ def test_interrupt_gives_exit_130_and_leaves_the_old_file(tmp_path):
     out = tmp_path / "r.json"
     out.write_text("old")
     env = dict(os.environ, JAXPROP_CACHE_DIR="")
-    proc = subprocess.Popen(_command("fit", "b4-70-pd1.4", "--out", str(out)), stdout=subprocess.PIPE,
+    proc = subprocess.Popen(_command("fit", "b4-70-pd1.4", "--out", str(out), "--force"), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, env=env, text=True)  # fmt: skip
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)

@@ -12,8 +12,8 @@ import pytest
 
 # (command, seconds after the start, signal): from the import of jaxprop to the solve / the streamed write. The
 # moments are bounded (8 per command), each run ends within 120 s of its signal or the test fails.
-FIT = ["fit", "b4-70-pd1.4", "--out", "{out}"]
-GRID = ["grid", "paper", "--n", "-30", "30", "1501", "--va", "-2", "2", "1501", "--out", "{out}"]
+FIT = ["fit", "b4-70-pd1.4", "--out", "{out}", "--force"]
+GRID = ["grid", "paper", "--n", "-30", "30", "1501", "--va", "-2", "2", "1501", "--out", "{out}", "--force"]
 MOMENTS = (0.3, 0.6, 1.0, 1.5, 2.2, 3.0, 4.5, 6.0)
 CASES = [
     (name, argv, moment, (signal.SIGINT, signal.SIGTERM)[i % 2])

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 from . import _batch, _distributed, _interrupt
 from ._commands import _bseries, _check, _data_check, _data_list, _data_show, _grid, _plot, _report
-from ._fit import _fit, add_config_arguments
+from ._fit import _fit, add_config_arguments, add_force_argument
 
 __all__ = [
     "SOURCE_HELP",
@@ -86,6 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--bollard-torque", type=float, metavar="Q", help="Remark 1: bollard torque in N m at N")
     fit.add_argument("--diameter", type=float, help="propeller diameter in m (for the bollard correction)")
     fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
+    add_force_argument(fit)
     fit.set_defaults(func=_fit)
 
     batch = sub.add_parser(
@@ -99,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
         "2 for bad input (an unknown source, two sources with the same result name, a bad setting).",
     )
     _batch.add_arguments(batch, SOURCE_HELP)
+    add_force_argument(batch)
     batch.set_defaults(func=_batch.run)
 
     chk = sub.add_parser(
@@ -123,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     chk.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s, >= 0 (default 0: off)")
     chk.add_argument("--require-origin-c2", action="store_true",
                      help="require C^2 at the origin too (by default it is reported, not required)")  # fmt: skip
+    add_force_argument(chk)
     chk.set_defaults(func=_check)
 
     grd = sub.add_parser(
@@ -155,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="output file, .npz or .csv (streamed, appears atomically); with {process} in the name, "
                      "each process writes its own block of the grid there (.npz)")  # fmt: skip
     _distributed.add_arguments(grd)
+    add_force_argument(grd)
     grd.set_defaults(func=_grid)
 
     plot = sub.add_parser("plot", help="the seed paper's Figs. 2-6 for a data set, Healey's model and an L-model fit")
@@ -164,6 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--format", choices=["png", "svg", "pdf"], default="png")
     plot.add_argument("--diameter", type=float, default=0.076, help="Fig. 2 thruster diameter in m (0.076)")
     plot.add_argument("--n-max", type=float, default=50.0, help="Fig. 2 shaft speed range in rev/s (50)")
+    add_force_argument(plot)
     plot.set_defaults(func=_plot)
 
     data = sub.add_parser("data", help="bundled and user data: list, show, check")
@@ -226,35 +232,94 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _run(argv)
 
 
+#: The longest error line (characters): a message never echoes unbounded input.
+MAX_MESSAGE = 400
+
+
 def _run(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
+    stdout = sys.stdout
+    sys.stdout = _Stdout(stdout)
     try:
-        configure_jax()
-        code = args.func(args)
-        sys.stdout.flush()  # inside the try: a closed pipe is seen here, not as a traceback at exit
+        with warnings.catch_warnings():
+            # numpy's overflow/invalid warnings are not messages for the user: a result is checked instead.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            configure_jax()
+            code = args.func(args)
+        sys.stdout.flush()
         return code
     except KeyboardInterrupt:
         # Every writer renames a complete temporary into place, so an interrupt leaves no partial file.
         print(f"jaxprop {args.command}: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        # A reader that stops early (| head): silence, and no second error when Python flushes stdout at exit.
-        import os
-
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
     except MemoryError:
         print(f"jaxprop {args.command}: error: out of memory (the input or the request is too large)", file=sys.stderr)
         return 2
     except RecursionError:
         print(f"jaxprop {args.command}: error: input nested too deeply", file=sys.stderr)
         return 2
-    except (ValueError, KeyError, OSError, TypeError) as error:
-        # Bad input: one clear line naming what is wrong, no traceback.
-        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+    except (ValueError, KeyError, OSError, TypeError, OverflowError) as error:
+        # Bad input: one clear line naming what is wrong, no traceback, at most MAX_MESSAGE characters.
+        message = str(error.args[0] if isinstance(error, KeyError) and error.args else error)
+        message = " ".join(message.split())
+        if len(message) > MAX_MESSAGE:
+            message = message[: MAX_MESSAGE - 30] + f" ... ({len(message):,} characters)"
         print(f"jaxprop {args.command}: error: {message}", file=sys.stderr)
         return 2
+    finally:
+        sys.stdout = stdout
+
+
+class _Stdout:
+    """stdout that a reader closing early (`| head`, `| true`) or a closed descriptor (`>&-`) cannot stop: the
+    command goes on, writes its files and returns its own exit status; what it prints after that is discarded."""
+
+    def __init__(self, stream):
+        import os
+
+        self._stream = stream
+        self._closed = stream is None
+        if stream is None:
+            # A closed descriptor 1 would be reused by the next file opened, and anything written to "stdout" (by
+            # XLA, say) would land in it: hold it with /dev/null.
+            try:
+                os.fstat(1)
+            except OSError:
+                fd = os.open(os.devnull, os.O_WRONLY)
+                if fd != 1:
+                    os.dup2(fd, 1)
+                    os.close(fd)
+
+    def _discard(self) -> None:
+        import os
+
+        self._closed = True
+        try:  # no second error when Python flushes stdout at exit
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def write(self, text: str) -> int:
+        if not self._closed:
+            try:
+                return self._stream.write(text)
+            except (OSError, ValueError):
+                self._discard()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._closed:
+            try:
+                self._stream.flush()
+            except (OSError, ValueError):
+                self._discard()
+
+    def isatty(self) -> bool:
+        return not self._closed and self._stream.isatty()
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
 if __name__ == "__main__":

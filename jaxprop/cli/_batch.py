@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from . import _distributed
-from ._fit import _fit_config, add_config_arguments
+from ._fit import _fit_config, add_config_arguments, check_outputs
 
 MAX_SOURCES = 10_000  # a batch beyond this is a typo or a runaway glob; fit_batch itself has no limit
 
@@ -61,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         out_dir = Path(args.out_dir)
         if not out_dir.is_dir():
             raise ValueError(f"--out-dir {args.out_dir}: not an existing folder")
+        check_outputs(args.force, *(str(out_dir / f"{stem}.json") for stem in seen))
     if not group:
         resolved = [sources.resolve(s, scaling=args.scaling) for s in args.sources]
         return _run(args, config, resolved, out_dir, args.devices)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._fit import _positive
+from ._fit import _ranged, check_outputs
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -14,6 +14,8 @@ def _report(args: argparse.Namespace) -> int:
     from .. import analysis, models, propeller
     from .._core import rotation_sign
 
+    _ranged("--diameter", args.diameter, "diameter")
+    _ranged("--rho", args.rho, "rho")
     model = models.LModel.paper()
     print("L-model of Häusler et al. (2013): c_Lmax = 0.5749, c_Dmin = 0.0273, c_Dmax = 1.0383,")
     print(f"  o_L = -1.6157 deg, o_D = 1.9309 deg, phi = atan(1.4/pi) = {np.rad2deg(float(model.pitch_angle)):.2f} deg")
@@ -163,7 +165,7 @@ def _data_show(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from .. import analysis, io, models
+    from .. import analysis, fitting, io, models
     from ..analysis import open_water_facts
 
     obj, meta = _data_source(args)
@@ -183,16 +185,16 @@ def _data_show(args: argparse.Namespace) -> int:
     elif isinstance(obj, analysis.BSeriesPolynomial | analysis.KaNozzlePolynomial):
         print(f"  open-water polynomial, valid for 0 <= J <= {obj.zero_thrust_advance_ratio:.4f} (zero thrust)")
         _print_facts(open_water_facts(obj), missing="not reached")
-    elif isinstance(obj, io.Samples):
+    elif isinstance(obj, fitting.Samples):
         b = np.rad2deg(obj.beta)
         print(f"  {b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg")
         print("  first quadrant (0 <= beta < 90 deg), interpolated between the samples:")
         _print_facts(obj.facts(), missing="not reached in the samples")
-    elif isinstance(obj, io.OpenWaterTable):
+    elif isinstance(obj, fitting.OpenWaterTable):
         print(f"  open-water table, {obj.J.size} rows, J from {obj.J.min():.3f} to {obj.J.max():.3f}")
         print("  interpolated between the rows:")
         _print_facts(obj.facts(), missing="not reached in the table")
-    elif isinstance(obj, io.ThrusterData):
+    elif isinstance(obj, fitting.ThrusterData):
         kt = obj.thrust / (obj.rho * obj.n**2 * obj.diameter**4)
         ahead = obj.n > 0
         print(
@@ -243,6 +245,10 @@ def _check(args: argparse.Namespace) -> int:
     from .._core import atomic_write_text, dumps_strict
     from ..analysis import check
 
+    for flag, key in (("--diameter", "diameter"), ("--rho", "rho"), ("--n-max", "n_max"), ("--v-max", "v_max"),
+                      ("--smooth", "origin_radius")):  # fmt: skip
+        _ranged(flag, getattr(args, flag[2:].replace("-", "_")), key)
+    check_outputs(args.force, args.json)
     model = _model(args.source)
     report = check(model, args.diameter, args.rho, args.n_max, args.v_max, args.smooth, args.points)
     env, mono, grd, pas = report.envelope, report.monotonicity, report.grid_monotonicity, report.passivity
@@ -311,12 +317,19 @@ def _grid(args: argparse.Namespace) -> int:
     # Everything cheap is checked before the model is loaded (and before joining a group): the flags, the axes, the
     # output's suffix.
     group = _distributed.requested(args)
+    for flag, (lo, hi, _), key in (("--n", args.n, "n_max"), ("--va", args.va, "v_max")):
+        _ranged(flag, lo, key, symmetric=True)
+        _ranged(flag, hi, key, symmetric=True)
+    _ranged("--diameter", args.diameter, "diameter")
+    _ranged("--rho", args.rho, "rho")
+    _ranged("--smooth", args.smooth, "origin_radius")
     n_axis = grid.grid_axis(*args.n, name="--n")
     v_axis = grid.grid_axis(*args.va, name="--va")
     quantities = tuple(q.strip() for q in args.quantities.split(","))
     per_process = "{process}" in args.out
     if per_process and not args.out.lower().endswith(".npz"):
         raise ValueError(f"--out {args.out}: a file per process ({{process}} in the name) is written as .npz")
+    check_outputs(args.force, args.out.replace("{process}", str(args.process_id or 0)))
     if group:
         _distributed.initialize(args)
     try:
@@ -360,11 +373,16 @@ def _plot(args: argparse.Namespace) -> int:
 
     from .. import fitting, io as sources, models, plots
 
-    _positive("--diameter", args.diameter)
-    _positive("--n-max", args.n_max)
+    _ranged("--diameter", args.diameter, "diameter")
+    _ranged("--n-max", args.n_max, "n_max")
     source = sources.resolve(args.source)
     fit_model = fitting.load_fit(args.fit) if args.fit else None
     out = Path(args.out)
+    if source.is_model:
+        names = [f"fig{k}.{args.format}" for k in range(2, 7)]
+    else:
+        names = [f"fit.{args.format}", f"{source.kind.replace('_', '-')}.{args.format}"]
+    check_outputs(args.force, *(str(out / name) for name in names))
     if source.is_model and isinstance(source.obj, models.FourierModel):
         if fit_model is not None and not isinstance(fit_model, models.LModel):
             kind = type(fit_model).__name__

@@ -18,6 +18,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--coordinator", metavar="HOST:PORT", help="address of process 0's coordinator")
     group.add_argument("--num-processes", type=int, metavar="P", help="how many processes run this command")
     group.add_argument("--process-id", type=int, metavar="I", help="this process's index, 0 .. P - 1")
+    group.add_argument("--join-timeout", type=float, default=120.0, metavar="S",
+                       help="give up, with one line and exit status 2, if the group has not formed within S seconds "
+                       "(1..3600, default 120)")  # fmt: skip
 
 
 def requested(args: argparse.Namespace) -> bool:
@@ -29,8 +32,18 @@ def requested(args: argparse.Namespace) -> bool:
     if not all(given):
         raise ValueError("--coordinator, --num-processes and --process-id go together")
     host, sep, port = args.coordinator.rpartition(":")
-    if not sep or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
-        raise ValueError(f"--coordinator must be HOST:PORT with a port from 1 to 65535, got {args.coordinator!r}")
+    # ASCII digits only: str.isdigit() also accepts full-width and other Unicode digits, which int() reads.
+    if (
+        not sep
+        or not host
+        or not host.isascii()
+        or not (port.isascii() and port.isdigit())
+        or not 1 <= int(port) <= 65535
+    ):
+        shown = args.coordinator if len(args.coordinator) <= 80 else args.coordinator[:80] + "..."
+        raise ValueError(f"--coordinator must be HOST:PORT (ASCII) with a port from 1 to 65535, got {shown!r}")
+    if not 1.0 <= args.join_timeout <= 3600.0:
+        raise ValueError(f"--join-timeout must be from 1 to 3600 s, got {args.join_timeout:g}")
     if not 1 <= args.num_processes <= MAX_PROCESSES:
         raise ValueError(f"--num-processes must be from 1 to {MAX_PROCESSES}, got {args.num_processes}")
     if not 0 <= args.process_id < args.num_processes:
@@ -38,13 +51,41 @@ def requested(args: argparse.Namespace) -> bool:
     return True
 
 
-def initialize(args: argparse.Namespace, timeout_s: int = 300) -> None:
-    """Join the group (`jax.distributed.initialize`), with gloo for collectives between CPU processes."""
+def initialize(args: argparse.Namespace) -> None:
+    """Join the group (`jax.distributed.initialize`), with gloo for collectives between CPU processes.
+
+    Process 0 first checks that it can listen on the coordinator's port (a port in use crashed the coordinator). If
+    the group has not formed within --join-timeout seconds, the process ends with one line on stderr and exit
+    status 2 (JAX's own timeout, later, aborts with a C++ stack dump)."""
+    import os
+    import socket
+    import threading
+
     import jax
 
-    jax.config.update("jax_cpu_collectives_implementation", "gloo")
-    jax.distributed.initialize(args.coordinator, num_processes=args.num_processes, process_id=args.process_id,
-                               initialization_timeout=timeout_s)  # fmt: skip
+    host, _, port = args.coordinator.rpartition(":")
+    if args.process_id == 0:
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as probe:
+            try:
+                probe.bind((host.strip("[]"), int(port)))
+            except OSError as error:
+                raise ValueError(f"--coordinator {args.coordinator}: cannot listen there ({error.strerror}); is the "
+                                 "port in use?") from None  # fmt: skip
+
+    def give_up() -> None:
+        os.write(2, (f"jaxprop {args.command}: error: the group of {args.num_processes} processes did not form within "
+                     f"{args.join_timeout:g} s (--join-timeout); is every process started?\n").encode())  # fmt: skip
+        os._exit(2)
+
+    timer = threading.Timer(args.join_timeout, give_up)
+    timer.daemon = True
+    timer.start()
+    try:
+        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+        jax.distributed.initialize(args.coordinator, num_processes=args.num_processes, process_id=args.process_id,
+                                   initialization_timeout=int(args.join_timeout) + 60)  # fmt: skip
+    finally:
+        timer.cancel()
 
 
 def is_writer() -> bool:

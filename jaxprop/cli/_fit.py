@@ -19,11 +19,57 @@ def _finite(flag: str, value: float | None, low: float | None = None, high: floa
     return value
 
 
+def _ranged(flag: str, value: float | None, key: str, symmetric: bool = False) -> float | None:
+    """A command-line setting within jaxprop's stated range (`jaxprop._core.RANGES`, with its unit); with
+    `symmetric`, its magnitude (a bound of a grid axis from -N to N), 0 included."""
+    from .._core import RANGES
+
+    if value is None:
+        return None
+    low, high, unit = RANGES[key]
+    if symmetric:
+        _finite(flag, value)
+        if abs(value) > high:
+            raise ValueError(f"{flag} must be from {-high:g} to {high:g} {unit}, got {value:g}")
+        return value
+    _finite(flag, value)
+    if not low <= value <= high:
+        raise ValueError(f"{flag} must be from {low:g} to {high:g} {unit}, got {value:g}")
+    return value
+
+
 def _positive(flag: str, value: float | None) -> float | None:
     _finite(flag, value)
     if value is not None and not value > 0:
         raise ValueError(f"{flag} must be > 0, got {value:g}")
     return value
+
+
+def add_force_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="replace existing output files (their permissions are kept); without it an existing "
+                        "output is refused before any work")  # fmt: skip
+
+
+def check_outputs(force: bool, *paths: str | None) -> None:
+    """Every output path of a command, checked before any work: not a folder, its folder writable (or creatable),
+    and not an existing file unless `force`. A ValueError names the first bad one."""
+    import os
+    from pathlib import Path
+
+    for given in paths:
+        if given is None:
+            continue
+        path = Path(given)
+        if path.is_dir():
+            raise ValueError(f"{given}: is a directory; give a file name")
+        folder = path.parent
+        while not folder.exists() and folder != folder.parent:
+            folder = folder.parent
+        if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+            raise ValueError(f"{given}: cannot write into {folder} (not a writable folder)")
+        if (path.exists() or path.is_symlink()) and not force:
+            raise ValueError(f"{given}: exists; give --force to replace it")
 
 
 def _read_config(path: str) -> dict:
@@ -195,6 +241,12 @@ def _fit(args: argparse.Namespace) -> int:
     _positive("--bollard-torque", args.bollard_torque)
     _positive("--diameter", args.diameter)
     _positive("--rho", args.rho)
+    if args.bollard_speed is not None:
+        _ranged("--bollard-speed", abs(args.bollard_speed), "n_max")
+    _ranged("--bollard-thrust", args.bollard_thrust, "thrust")
+    _ranged("--bollard-torque", args.bollard_torque, "torque")
+    _ranged("--diameter", args.diameter, "diameter")
+    _ranged("--rho", args.rho, "rho")
     if args.out and Path(args.out).is_dir():
         raise ValueError(f"--out {args.out}: is a directory; give the result file's name (e.g. {args.out}/fit.json)")
     if args.out and not args.out.lower().endswith(".json"):
@@ -202,7 +254,13 @@ def _fit(args: argparse.Namespace) -> int:
     stem = Path(args.source).name
     stem = stem.rsplit(".", 1)[0] if stem.lower().endswith((".csv", ".json")) else stem
     figure = _figure_path(args.plot, stem.replace(":", "-")) if args.plot else None
+    check_outputs(args.force, args.out, figure)
     source = sources.resolve(args.source, scaling=args.scaling)
+    own = None
+    if figure and source.kind in ("open_water", "thruster"):
+        # The data in their own terms too: K_T, 10 K_Q, eta_0 against J, or T and Q against n.
+        own = Path(figure).with_name(f"{Path(figure).stem}-{source.kind.replace('_', '-')}{Path(figure).suffix}")
+        check_outputs(args.force, str(own))
     if args.bollard_speed is not None and args.diameter is None and source.diameter is None:
         raise ValueError("--bollard-speed: give the propeller --diameter (the data do not state it)")
     result = fitting.fit(source, config, on_failure="return", accept_poor=args.accept_poor)
@@ -223,8 +281,6 @@ def _fit(args: argparse.Namespace) -> int:
 
         data, _ = fitting.fit_data(source, config)
         print(f"wrote {plots.fit_figure(result, data, figure)}")
-        if source.kind in ("open_water", "thruster"):
-            # The data in their own terms too: K_T, 10 K_Q, eta_0 against J, or T and Q against n.
-            own = Path(figure).with_name(f"{Path(figure).stem}-{source.kind.replace('_', '-')}{Path(figure).suffix}")
+        if own is not None:
             print(f"wrote {plots.data_figure(result, source.obj, own)}")
     return 0
