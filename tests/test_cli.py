@@ -92,10 +92,11 @@ def test_version(capsys):
 
 def test_harmonic_result_file_everywhere(tmp_path, capsys):
     # A fitted harmonic model from the atlas goes through check and grid like any model: passive by construction
-    # (check says yes), exit 1 because, like every unsmoothed model, it is not C^2 at the origin; the grid's thrust
-    # equals the library's Propeller at the same points (1e-12 relative).
+    # (check says yes), exit 1 with --require-origin-c2 because, like every unsmoothed model, it is not C^2 at the
+    # origin (reported, not required by default); the grid's thrust equals the library's Propeller at the same
+    # points (1e-12 relative).
     path = str(Path(__file__).resolve().parents[1] / "fits" / "results" / "harmonic-4" / "b4-70-pd1.4.json")
-    assert main(["check", path, "--points", "11"]) == 1
+    assert main(["check", path, "--points", "11", "--require-origin-c2"]) == 1
     out = capsys.readouterr().out
     assert "passive (c_D >= 0)" in out and "C^2 at the origin" in out
     assert next(line for line in out.splitlines() if "passive (c_D >= 0)" in line).split()[4] == "yes"

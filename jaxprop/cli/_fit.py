@@ -22,14 +22,15 @@ def _finite(flag: str, value: float | None, low: float | None = None, high: floa
 def _ranged(flag: str, value: float | None, key: str, symmetric: bool = False) -> float | None:
     """A command-line setting within jaxprop's stated range (`jaxprop._core.RANGES`, with its unit); with
     `symmetric`, its magnitude (a bound of a grid axis from -N to N), 0 included."""
+    import math
+
     from .._core import RANGES
 
     if value is None:
         return None
     low, high, unit = RANGES[key]
-    if symmetric:
-        _finite(flag, value)
-        if abs(value) > high:
+    if symmetric:  # a non-finite bound is the axis's own error (grid_axis names it)
+        if math.isfinite(value) and abs(value) > high:
             raise ValueError(f"{flag} must be from {-high:g} to {high:g} {unit}, got {value:g}")
         return value
     _finite(flag, value)
