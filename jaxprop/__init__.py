@@ -47,6 +47,7 @@ _NAMES = {
         "thrust_torque_to_lift_drag",
     ),
     "propeller": (
+        "HullInteraction",
         "InverseMap",
         "Propeller",
         "advance_angle",

@@ -1,5 +1,6 @@
 """A propeller: a coefficient model at a diameter, a water density and a handedness; the blade-section kinematics
-(advance angle, advance ratio); the inverse thrust map n(T, v_a). Units: n in rev/s, v_a in m/s, T in N, Q in N m.
+(advance angle, advance ratio); the inverse thrust map n(T, v_a); the hull's wake fraction and thrust deduction
+(`HullInteraction`). Units: n in rev/s, v_a and u in m/s, T in N, Q in N m.
 """
 
 from .._core import (
@@ -20,6 +21,7 @@ from .._core import (
     section_speed,
     wrap_angle,
 )
+from ._hull import HullInteraction
 from ._inverse import shaft_speed
 from ._inverse_check import check_invertible
 from ._inverse_solver import direction_constants
@@ -32,6 +34,7 @@ __all__ = [
     "QUADRANT_NAMES",
     "TORQUE_ARM",
     "Handedness",
+    "HullInteraction",
     "InverseMap",
     "Propeller",
     "advance_angle",
