@@ -86,6 +86,11 @@ CASES = [
      "max_steps must be a whole number"),
     (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": f'{{"thrust_weight": {HUGE}}}'}, 2,
      "thrust_weight must be a finite number, got an integer of 1329 bits"),
+    # A 401-digit integer in a data file: one line naming the file, line and column, cut to MAX_MESSAGE.
+    (["fit", SAMPLES], {"s.csv": _samples(3).replace("\n0.000000,", f"\n0.000000,{HUGE}", 1)}, 2,
+     "s.csv, line 3, column 'C_T': value must be finite"),
+    (["check", "{tmp}/f.csv"], {"f.csv": _fourier(3).replace("\n0,", f"\n0,{HUGE}", 1)}, 2,
+     "f.csv, line 3, column 'A_T': value must be finite"),
     # Config anchors and windows obey the flags' +-720 deg.
     (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": '{"anchors": [[1e308, 1]]}'}, 2,
      "anchor beta must be <= 12.5664"),
