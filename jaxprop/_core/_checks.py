@@ -74,7 +74,13 @@ def check_range(name: str, value: Any, key: str | None = None) -> float:
         number = float(value)
     except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name} must be a number, got {str(value)[:40]!r}") from None
-    if not (np.isfinite(number) and low <= number <= high):
+    if not np.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {number}")
+    if low > 0 and not number > 0:
+        raise ValueError(f"{name} must be > 0 (from {low:g} to {high:g} {unit}), got {number:g}")
+    if low == 0 and number < 0:
+        raise ValueError(f"{name} must be >= 0 (from 0 to {high:g} {unit}), got {number:g}")
+    if not low <= number <= high:
         raise ValueError(f"{name} must be from {low:g} to {high:g} {unit}, got {number:g}")
     return number
 

@@ -245,9 +245,7 @@ def _check(args: argparse.Namespace) -> int:
     from .._core import atomic_write_text, dumps_strict
     from ..analysis import check
 
-    for flag, key in (("--diameter", "diameter"), ("--rho", "rho"), ("--n-max", "n_max"), ("--v-max", "v_max"),
-                      ("--smooth", "origin_radius")):  # fmt: skip
-        _ranged(flag, getattr(args, flag[2:].replace("-", "_")), key)
+    # The envelope's settings are checked (and their ranges stated) by the library's check.
     check_outputs(args.force, args.json)
     model = _model(args.source)
     report = check(model, args.diameter, args.rho, args.n_max, args.v_max, args.smooth, args.points)
