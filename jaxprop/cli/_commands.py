@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Literal
 
-from ._fit import _positive
+from ._fit import _positive, _ranged, check_outputs
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -15,6 +15,8 @@ def _report(args: argparse.Namespace) -> int:
     from .. import analysis, models, propeller
     from .._core import rotation_sign
 
+    _ranged("--diameter", args.diameter, "diameter")
+    _ranged("--rho", args.rho, "rho")
     model = models.LModel.paper()
     print("L-model of Häusler et al. (2013): c_Lmax = 0.5749, c_Dmin = 0.0273, c_Dmax = 1.0383,")
     print(f"  o_L = -1.6157 deg, o_D = 1.9309 deg, phi = atan(1.4/pi) = {np.rad2deg(float(model.pitch_angle)):.2f} deg")
@@ -105,8 +107,7 @@ def _bseries_four_quadrant(args: argparse.Namespace, blades: int, area: float) -
     if args.out is not None:
         if Path(args.out).is_dir() or not args.out.lower().endswith(".csv"):
             raise ValueError(f"--out {args.out}: give a .csv file (a Fourier table, readable as a SOURCE)")
-        if Path(args.out).exists() and not getattr(args, "force", False):
-            raise ValueError(f"--out {args.out}: exists; remove it first")
+        check_outputs(args.force, args.out)
     prior = io.wageningen_prior().for_design(blades, area, args.pitch_ratio)
     print(f"Four-quadrant model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g}: the mean of the")
     print(f"  {prior.label} prior (harmonic-4 curves; docs/prior-validation.md: how far to trust it)")
@@ -278,6 +279,8 @@ def _check(args: argparse.Namespace) -> int:
     from .._core import atomic_write_text, dumps_strict
     from ..analysis import check
 
+    # The envelope's settings are checked (and their ranges stated) by the library's check.
+    check_outputs(args.force, args.json)
     model = _model(args.source)
     report = check(model, args.diameter, args.rho, args.n_max, args.v_max, args.smooth, args.points)
     env, mono, grd, pas = report.envelope, report.monotonicity, report.grid_monotonicity, report.passivity
@@ -326,11 +329,17 @@ def _check(args: argparse.Namespace) -> int:
         rows.append(("non-finite values or derivatives", "", f"at {smo.non_finite_points} grid points"))
     for label, answer, detail in rows:
         print(f"  {label:<34} {answer:<4} {detail}")
-    print("all checks pass" if report.passed else f"checks that say no: {', '.join(report.failed)}")
+    optional = () if args.require_origin_c2 else ("c2_at_origin",)
+    failed = [name for name in report.failed if name not in optional]
+    reported = [name for name in report.failed if name in optional]
+    note = f" ({', '.join(reported)} reported, not required)" if reported else ""
+    print(f"required checks pass{note}" if not failed else f"required checks that say no: {', '.join(failed)}{note}")
     if args.json:
-        atomic_write_text(args.json, dumps_strict(report.to_json()))
+        doc = report.to_json()
+        doc.update(required=[k for k in report.verdicts if k not in optional], required_passed=not failed)
+        atomic_write_text(args.json, dumps_strict(doc))
         print(f"wrote {args.json}")
-    return 0 if report.passed else 1
+    return 0 if not failed else 1
 
 
 def _grid(args: argparse.Namespace) -> int:
@@ -340,12 +349,19 @@ def _grid(args: argparse.Namespace) -> int:
     # Everything cheap is checked before the model is loaded (and before joining a group): the flags, the axes, the
     # output's suffix.
     group = _distributed.requested(args)
+    for flag, (lo, hi, _), key in (("--n", args.n, "n_max"), ("--va", args.va, "v_max")):
+        _ranged(flag, lo, key, symmetric=True)
+        _ranged(flag, hi, key, symmetric=True)
+    _ranged("--diameter", args.diameter, "diameter")
+    _ranged("--rho", args.rho, "rho")
+    _ranged("--smooth", args.smooth, "origin_radius")
     n_axis = grid.grid_axis(*args.n, name="--n")
     v_axis = grid.grid_axis(*args.va, name="--va")
     quantities = tuple(q.strip() for q in args.quantities.split(","))
     per_process = "{process}" in args.out
     if per_process and not args.out.lower().endswith(".npz"):
         raise ValueError(f"--out {args.out}: a file per process ({{process}} in the name) is written as .npz")
+    check_outputs(args.force, args.out.replace("{process}", str(args.process_id or 0)))
     if group:
         _distributed.initialize(args)
     try:
@@ -383,27 +399,50 @@ def _grid(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    """Any source: a four-quadrant data set (Fourier series) gets the paper's Figs. 2-6 with an L-model fit (--fit or
+    fitted now); any other model (paper, a fit result alone, NAME:H, ...) gets Figs. 2-6 of itself; data (samples,
+    tables, thruster measurements, polynomials) get the fit figure (and the data in their own terms) of a fit
+    (--fit or fitted now)."""
+    from pathlib import Path
+
     from .. import fitting, io as sources, models, plots
 
+    _ranged("--diameter", args.diameter, "diameter")
+    _ranged("--n-max", args.n_max, "n_max")
     source = sources.resolve(args.source)
-    model = source.model("plot")
-    if not isinstance(model, models.FourierModel):
-        raise ValueError(
-            f"{args.source}: plot draws the paper's figures of a four-quadrant data set (a bundled name, "
-            "NAME:corrected or a Fourier CSV); for a fitted model use jaxprop fit SOURCE --plot FILE"
-        )
-    if args.fit:
-        fit_model = fitting.load_fit(args.fit)
-        if not isinstance(fit_model, models.LModel):
+    fit_model = fitting.load_fit(args.fit) if args.fit else None
+    out = Path(args.out)
+    if source.is_model:
+        names = [f"fig{k}.{args.format}" for k in range(2, 7)]
+    else:
+        names = [f"fit.{args.format}", f"{source.kind.replace('_', '-')}.{args.format}"]
+    check_outputs(args.force, *(str(out / name) for name in names))
+    if source.is_model and isinstance(source.obj, models.FourierModel):
+        if fit_model is not None and not isinstance(fit_model, models.LModel):
             kind = type(fit_model).__name__
             raise ValueError(f"{args.fit}: --fit needs an L-model fit result, this file holds a {kind}")
-        pitch_angle = float(fit_model.pitch_angle)
+        if fit_model is None:
+            result = fitting.fit(source)
+            fit_model, pitch_angle = result.model, result.params["pitch_angle"]
+        else:
+            pitch_angle = float(fit_model.pitch_angle)
+        files = plots.paper_figures(source.obj, pitch_angle, out, fit_model, args.format, args.diameter, args.n_max)
+    elif source.is_model:
+        drawn = {args.source[:40]: source.model("plot")}
+        if fit_model is not None:
+            drawn["L" if isinstance(fit_model, models.LModel) else Path(args.fit).stem[:40]] = fit_model
+        files = plots.model_figures(drawn, out, args.format, args.diameter, args.n_max)
     else:
-        result = fitting.fit(source)
-        fit_model, pitch_angle = result.model, result.params["pitch_angle"]
-    _positive("--diameter", args.diameter)
-    _positive("--n-max", args.n_max)
-    files = plots.paper_figures(model, pitch_angle, args.out, fit_model, args.format, args.diameter, args.n_max)
+        if fit_model is None:
+            result = fitting.fit(source)
+            if not result.success:
+                raise ValueError(f"{args.source}: the fit failed ({'; '.join(result.failures)}); give --fit FILE")
+        else:
+            result = fit_model
+        data, _ = fitting.fit_data(source)
+        files = [plots.fit_figure(result, data, out / f"fit.{args.format}")]
+        if source.kind in ("open_water", "thruster"):
+            files.append(plots.data_figure(result, source.obj, out / f"{source.kind.replace('_', '-')}.{args.format}"))
     for f in files:
         print(f"wrote {f}")
     return 0
