@@ -218,7 +218,7 @@ def test_coordinator_port_in_use_and_a_group_that_never_forms(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "name", ["samples_b4-70-pd1.4.csv", "open_water_ka4-70-19a-pd1.4.csv", "thruster_t200_bench.csv"]
+    "name", ["samples_b4-70-pd1.4.csv", "open_water_ka4-70-19a-pd1.4.csv", "thruster_t200_bollard_16V.csv"]
 )
 def test_data_show_reads_every_kind_of_data_file(capsys, name):
     # Samples, open-water tables and thruster data are fitting's types (jaxprop.io had no Samples: AttributeError).
