@@ -26,9 +26,9 @@ Array = jnp.ndarray
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def _input(value: Any, t: Array) -> Array:
+def _input(value: Any, t: ArrayLike) -> Array:
     """An input given as a constant (array) or as a function of time `value(t)`."""
-    return value(t) if callable(value) else jnp.asarray(value)
+    return jnp.asarray(value(t) if callable(value) else value)
 
 
 class PiecewiseConstant(eqx.Module):

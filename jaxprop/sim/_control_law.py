@@ -63,6 +63,7 @@ class SpeedProfile(eqx.Module):
 
     def __call__(self, t: ArrayLike) -> tuple[Array, Array]:
         """`(u_ref, du_ref/dt)` at time t (s): the reference speed in m/s and its acceleration in m/s^2."""
+        t = jnp.asarray(t)
         up, dup = _smootherstep((t - self.start) / self.rise)
         down, ddown = _smootherstep((t - self.start - self.rise - self.hold) / self.fall)
         return self.speed * (up - down), self.speed * (dup / self.rise - ddown / self.fall)
@@ -99,6 +100,7 @@ def soft_limit(value: ArrayLike, limit: ArrayLike, order: int = 8) -> Array:
     if not (isinstance(order, int) and order >= 2 and order % 2 == 0):
         raise ValueError(f"soft_limit: order must be an even integer >= 2, got {order!r}")
     value = jnp.asarray(value)
+    limit = jnp.asarray(limit)
     x = value / limit
     a = jnp.abs(x)
     small = a <= 1.0

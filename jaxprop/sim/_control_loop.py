@@ -191,7 +191,7 @@ def _solve(
         diffrax.ODETerm(loop),
         options.solver,
         t0=0.0,
-        t1=t1,
+        t1=jnp.asarray(t1),
         dt0=options.dt0,
         y0=loop.initial_state() if y0 is None else y0,
         saveat=saveat,
@@ -204,6 +204,8 @@ def _solve(
 @eqx.filter_jit
 def _simulate_jit(loop: AbstractClosedLoop, t1, ts, y0, options) -> tuple[diffrax.Solution, ClosedLoopOutputs]:
     sol = _solve("simulate_closed_loop", loop, t1, diffrax.SaveAt(ts=ts), y0, options)
+    if sol.ts is None or sol.ys is None:  # SaveAt(ts=...) always saves both
+        raise RuntimeError("simulate_closed_loop: diffrax returned no saved times or states")
     return sol, jax.vmap(loop.outputs)(sol.ts, sol.ys)
 
 
