@@ -27,12 +27,14 @@ def _optax_lbfgs(memory: int) -> optax.GradientTransformationExtraArgs:
 
 
 @eqx.filter_jit
-def _lbfgs_step(fun: Callable[[Array], Array], solver: optax.GradientTransformationExtraArgs, x: Array, state: Any):
+def _lbfgs_step(
+    fun: Callable[[Array], Array], solver: optax.GradientTransformationExtraArgs, x: Array, state: Any
+) -> tuple[Array, Any, Array, Array]:
     """optax's documented L-BFGS iteration: the value and gradient at x (reused from the line search's last trial,
-    `value_and_grad_from_state`), the update with its line search, the new x."""
+    `value_and_grad_from_state`), the update with its line search, the new x (x is one array, so are they)."""
     value, grad = optax.value_and_grad_from_state(fun)(x, state=state)
     updates, state = solver.update(grad, state, x, value=value, grad=grad, value_fn=fun)
-    return optax.apply_updates(x, updates), state, value, grad
+    return jnp.asarray(optax.apply_updates(x, updates)), state, jnp.asarray(value), jnp.asarray(grad)
 
 
 def lbfgs(
@@ -80,6 +82,7 @@ def _lbfgs(fun: Callable[[Array], Array], x: Array, *, max_iter: int, gtol: floa
     else:
         # The budget ran out: the value and gradient of the last x (the line search has them).
         value, grad = optax.value_and_grad_from_state(fun)(x, state=state)
+        value, grad = jnp.asarray(value), jnp.asarray(grad)
         history.append({"value": float(value), "grad_norm": float(jnp.max(jnp.abs(grad)))})
     return OptimisationResult(
         method="lbfgs",

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeAlias
 
 import equinox as eqx
 import jax
@@ -20,6 +20,13 @@ from jax.typing import ArrayLike
 from ._optimal_result import OptimisationResult, _as_start, _check_budget
 
 Array = jnp.ndarray
+
+# optimistix declares `FunctionInfo.Eval`, `.EvalGrad` and `.EvalGradHessian` as `ClassVar[type[...]]` attributes
+# (the classes themselves live in its private `optimistix._search`), which type checkers reject in annotations
+# although optimistix documents them as the types to annotate with: one alias each, with that error ignored here.
+_Eval: TypeAlias = optx.FunctionInfo.Eval  # pyright: ignore[reportInvalidTypeForm]
+_EvalGrad: TypeAlias = optx.FunctionInfo.EvalGrad  # pyright: ignore[reportInvalidTypeForm]
+_EvalGradHessian: TypeAlias = optx.FunctionInfo.EvalGradHessian  # pyright: ignore[reportInvalidTypeForm]
 
 
 def _eigen_trust_region_step(lam: Array, V: Array, gt: Array, radius: Array) -> Array:
@@ -83,7 +90,7 @@ class ExactTrustRegionDescent(optx.AbstractDescent):
         del f_info_struct
         return _EigenState(jnp.ones_like(y), jnp.eye(y.size, dtype=y.dtype), jnp.zeros_like(y))
 
-    def query(self, y: Array, f_info: optx.FunctionInfo.EvalGradHessian, state: _EigenState) -> _EigenState:
+    def query(self, y: Array, f_info: _EvalGradHessian, state: _EigenState) -> _EigenState:
         del y, state
         lam, V = jnp.linalg.eigh(f_info.hessian.as_matrix())
         return _EigenState(lam, V, V.T @ f_info.grad)
@@ -108,7 +115,7 @@ class NoiseTolerantTrustRegion(optx.AbstractSearch):
     trust_region: optx.ClassicalTrustRegion = eqx.field(default_factory=optx.ClassicalTrustRegion)
     noise: float = 1e-13
 
-    def init(self, y: Array, f_info_struct: optx.FunctionInfo) -> Any:
+    def init(self, y: Array, f_info_struct: _EvalGradHessian) -> Any:
         return self.trust_region.init(y, f_info_struct)
 
     def step(
@@ -116,8 +123,8 @@ class NoiseTolerantTrustRegion(optx.AbstractSearch):
         first_step: Array,
         y: Array,
         y_eval: Array,
-        f_info: optx.FunctionInfo.EvalGradHessian,
-        f_eval_info: optx.FunctionInfo.Eval,
+        f_info: _EvalGradHessian,
+        f_eval_info: _Eval,
         state: Any,
     ) -> tuple[Array, Array, optx.RESULTS, Any]:
         # The accept test is `f_eval - f <= low_cutoff * predicted`; with both decreases shifted by delta it is
@@ -177,7 +184,7 @@ class ExactNewton(optx.AbstractQuasiNewton):
         self.search = NoiseTolerantTrustRegion(noise=noise)
         self.verbose = _silent
 
-    def init_hessian(self, y: Array, f: Array, grad: Array) -> tuple[optx.FunctionInfo.EvalGradHessian, None]:
+    def init_hessian(self, y: Array, f: Array, grad: Array) -> tuple[_EvalGradHessian, None]:
         hessian = lx.MatrixLinearOperator(jnp.zeros((y.size, y.size), dtype=y.dtype), lx.symmetric_tag)
         return optx.FunctionInfo.EvalGradHessian(f, grad, hessian), None
 
@@ -185,10 +192,10 @@ class ExactNewton(optx.AbstractQuasiNewton):
         self,
         y: Array,
         y_eval: Array,
-        f_info: optx.FunctionInfo.EvalGradHessian,
-        f_eval_info: optx.FunctionInfo.EvalGrad,
+        f_info: _EvalGradHessian,
+        f_eval_info: _EvalGrad,
         hessian_update_state: None,
-    ) -> tuple[optx.FunctionInfo.EvalGradHessian, None]:
+    ) -> tuple[_EvalGradHessian, None]:
         del y, f_info, hessian_update_state
         H = jax.hessian(self.objective)(y_eval)
         hessian = lx.MatrixLinearOperator(0.5 * (H + H.T), lx.symmetric_tag)

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import angular_velocity, check_nonnegative, check_positive, rotation_sign
+from .._core import angular_velocity, check_handedness, check_nonnegative, check_positive, rotation_sign
 from ..analysis import fit_bollard
 from ..models import CoefficientModel, ScaledModel
 from ..propeller import Propeller, bollard_correction, shaft_speed
@@ -187,10 +187,11 @@ class Thruster(eqx.Module):
             viscous_friction=viscous_friction,
             max_voltage=max_voltage,
         )
-        thruster = cls(Propeller(model, T200_DIAMETER, rho, handedness=handedness), motor)
+        hand = check_handedness(handedness)  # Propeller's own check and ValueError, typed for rotation_sign
+        thruster = cls(Propeller(model, T200_DIAMETER, rho, handedness=hand), motor)
         if not correct:
             return thruster
-        sign = rotation_sign(handedness)
+        sign = rotation_sign(hand)
 
         def point(rating: dict[str, float], direction: float) -> tuple[float, float, float]:
             # Signed (n, T, Q) of a rated point; the motor's torque k i - tau_f is the propeller's at steady state.

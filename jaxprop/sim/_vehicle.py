@@ -46,7 +46,7 @@ Array = jnp.ndarray
 ENERGY_TERMS = ("electrical", "copper", "friction", "propeller", "hull", "wake")
 
 
-def _nonnegative(owner: str, name: str, value: ArrayLike) -> Array:
+def _nonnegative(owner: str, name: str, value: ArrayLike | Sequence[float]) -> Array:
     check_nonnegative(f"{owner}: {name}", value)
     return jnp.asarray(value, dtype=float)
 
@@ -154,10 +154,10 @@ class PlanarVehicle(eqx.Module):
         self,
         mass: ArrayLike,
         inertia: ArrayLike,
-        added_mass: ArrayLike = (0.0, 0.0, 0.0),
-        linear_drag: ArrayLike = (0.0, 0.0, 0.0),
-        quadratic_drag: ArrayLike = (0.0, 0.0, 0.0),
-        thruster_y: ArrayLike = (-0.25, 0.25),
+        added_mass: ArrayLike | Sequence[float] = (0.0, 0.0, 0.0),
+        linear_drag: ArrayLike | Sequence[float] = (0.0, 0.0, 0.0),
+        quadratic_drag: ArrayLike | Sequence[float] = (0.0, 0.0, 0.0),
+        thruster_y: ArrayLike | Sequence[float] = (-0.25, 0.25),
         wake_fraction: ArrayLike = 0.0,
         drag_smoothing: ArrayLike = 0.01,
     ):
@@ -189,7 +189,7 @@ class PlanarVehicle(eqx.Module):
         linear drag (0.2, 50, 4.14), quadratic drag (25, 0.01, 6.23), thrusters at +-0.25 m. These are the orders of
         magnitude reported for MEDUSA vehicles in the IST/DSOR literature, used here as a plausible test vehicle,
         not as an identified model of a particular craft."""
-        values = dict(
+        values: dict[str, Any] = dict(
             mass=17.0,
             inertia=1.0,
             added_mass=(20.0, 30.0, 8.69),
@@ -362,7 +362,7 @@ class _HeldVoltage(eqx.Module):
     vehicle: Vehicle
     thrusters: tuple[Thruster, ...]
 
-    def __call__(self, t: Array, y: State, args: Array) -> State:
+    def __call__(self, t: ArrayLike, y: State, args: Array) -> State:
         return _rates(self.vehicle, self.thrusters, y, args)[0]
 
 
@@ -431,7 +431,7 @@ def final_state(
     vehicle: Vehicle,
     thrusters: Sequence[Thruster],
     voltages: ArrayLike,
-    dt: float,
+    dt: ArrayLike,
     substeps: int = 1,
     state: State | None = None,
 ) -> State:
@@ -451,7 +451,7 @@ def simulate(
     vehicle: Vehicle,
     thrusters: Sequence[Thruster],
     voltages: ArrayLike,
-    dt: float,
+    dt: ArrayLike,
     substeps: int = 1,
     state: State | None = None,
 ) -> Trajectory:
