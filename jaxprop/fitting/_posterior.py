@@ -36,6 +36,7 @@ import optimistix as optx
 from ._api import _feasible, _finish, _host, _pitch_angle, _require_x64, _starts
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
+from ._parametrisation import HarmonicParametrisation
 from ._prior import DATA_SIGMA, GaussianPrior, coefficient_model, curve_coefficients
 from ._result import FitResult
 from ._solve import penalty_schedule
@@ -75,7 +76,12 @@ def prior_objective(z, data: FitData, settings: Settings, penalty, term: PriorTe
 
 
 def _solve(z0, data: FitData, settings: Settings, penalty, term: PriorTerm, prior_weight):
-    solver = optx.LevenbergMarquardt(rtol=settings.rtol, atol=settings.atol, linear_solver=lx.Normal(lx.Cholesky()))
+    # optimistix annotates rtol and atol as float, but takes arrays: they are traced (a change does not recompile).
+    solver = optx.LevenbergMarquardt(
+        rtol=settings.rtol,  # pyright: ignore[reportArgumentType]
+        atol=settings.atol,  # pyright: ignore[reportArgumentType]
+        linear_solver=lx.Normal(lx.Cholesky()),
+    )
 
     def fn(z, args):
         return prior_objective(z, data, settings, penalty, term, prior_weight)
@@ -179,7 +185,8 @@ class Posterior(eqx.Module):
             raise ValueError(f"{where}: missing or malformed field ({error})") from None
         if arrays[0].shape != (22,) or arrays[1].shape != (22, 22) or not all(np.all(np.isfinite(a)) for a in arrays):
             raise ValueError(f"{where}: 'mean' must hold 22 and 'covariance' 22 x 22 finite numbers")
-        return cls(*(jnp.asarray(a) for a in arrays), tuple(doc.get("free", ())))
+        mean, covariance, form_sd_t, form_sd_q, parameter_covariance = (jnp.asarray(a) for a in arrays)
+        return cls(mean, covariance, form_sd_t, form_sd_q, parameter_covariance, tuple(doc.get("free", ())))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -259,6 +266,10 @@ def fit_with_prior(
     term = PriorTerm(jnp.asarray(prior.mean), prior.whitening())
     # Starts: the fit's own, plus the prior mean projected on the harmonic-4 parameters (near the optimum).
     p = config.parametrisation
+    if not isinstance(p, HarmonicParametrisation):
+        raise TypeError(
+            f"fit_with_prior: the harmonic-4 parametrisation is a {type(p).__name__}, not a HarmonicParametrisation"
+        )
     spectral = p.unknowns({**p._spectral(prior.model(), phi), "pitch_angle": phi}, config.fixed, config.constrained)
     z0 = np.unique(np.vstack([_starts(config, data, targets, phi), [[spectral[k] for k in config.free]]]), axis=0)
     w = np.asarray(weight, dtype=float)

@@ -41,7 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..models import CoefficientModel, FourierModel
+from ..models import CoefficientModel, FourierModel, HarmonicModel
 
 __all__ = [
     "DATA_SIGMA",
@@ -74,6 +74,8 @@ DATA_SIGMA = 0.01
 def curve_coefficients(model: CoefficientModel) -> jax.Array:
     """The 22 coefficients of a harmonic-4 model's C_T, C_Q (any model with `fourier_coefficients` giving
     harmonics 0..5), in the order `[a_t0..a_t5, b_t1..b_t5, a_q0..a_q5, b_q1..b_q5]`."""
+    if not isinstance(model, HarmonicModel):
+        raise TypeError(f"curve_coefficients: model must be a HarmonicModel, got {type(model).__name__}")
     a_t, b_t, a_q, b_q = model.fourier_coefficients()
     if a_t.shape[-1] != HARMONICS + 1:
         raise ValueError(f"curve_coefficients: model must have harmonics 0..{HARMONICS}, got {a_t.shape[-1] - 1}")
@@ -93,10 +95,10 @@ def coefficient_model(c: ArrayLike) -> FourierModel:
 
 def curve_basis(beta: ArrayLike, xp: Any = jnp) -> tuple[Any, Any]:
     """`(A_t, A_q)`, each of shape `beta.shape + (22,)`: `C_T(beta) = A_t @ c`, `C_Q(beta) = A_q @ c`."""
-    beta = xp.asarray(beta, dtype=float)[..., None]
+    b = xp.asarray(beta, dtype=float)[..., None]
     k = xp.arange(HARMONICS + 1, dtype=float)
-    cos, sin = xp.cos(k * beta), xp.sin(k * beta)[..., 1:]
-    zero = xp.zeros((*beta.shape[:-1], 2 * HARMONICS + 1))
+    cos, sin = xp.cos(k * b), xp.sin(k * b)[..., 1:]
+    zero = xp.zeros((*b.shape[:-1], 2 * HARMONICS + 1))
     return xp.concatenate([cos, sin, zero], axis=-1), xp.concatenate([zero, cos, sin], axis=-1)
 
 

@@ -99,7 +99,9 @@ def _errors(m_t, m_q, d_t, d_q, sd_t=None, sd_q=None) -> MethodErrors:
         return float(100.0 * (m[i] / d[i] - 1.0))
 
     bands = {}
-    if sd_t is not None:
+    if (sd_t is None) != (sd_q is None):
+        raise ValueError("_errors: sd_t and sd_q must be given together")
+    if sd_t is not None and sd_q is not None:
         for label, e, sd in (("t", e_t, sd_t), ("q", e_q, sd_q)):
             bands[f"band1_{label}"] = float(np.mean(np.abs(e) <= sd))
             bands[f"band2_{label}"] = float(np.mean(np.abs(e) <= 2 * sd))
@@ -121,6 +123,8 @@ def _nearest(name: str, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray) -> t
         cost = float(np.sum((k_t * n_t - c_t) ** 2) + (2 / 0.7) ** 2 * np.sum((k_q * n_q - c_q) ** 2))
         if best is None or cost < best[0]:
             best = (cost, s, k_t, k_q)
+    if best is None:
+        raise ValueError(f"_nearest: no Wageningen set other than {name!r} to compare with")
     return best[1:]
 
 
@@ -133,11 +137,14 @@ def leave_one_out_case(name: str, with_design_withheld: bool = True) -> CaseResu
     d_t, d_q = (np.asarray(v) for v in held.series.coefficients(GRID))
     table = open_water_table(held.series, held.design[2])
     samples = table.samples()
+    if samples.c_t is None or samples.c_q is None:
+        raise ValueError(f"leave_one_out_case: the open-water table of {name!r} must hold both C_T and C_Q")
     methods: dict[str, MethodErrors] = {}
     notes: list[str] = []
     lfit = fit(table, model="L", on_failure="return", accept_poor=True)
     if lfit.model is not None:
-        methods["L"] = _errors(*(np.asarray(v) for v in lfit.model.coefficients(GRID)), d_t, d_q)
+        l_t, l_q = (np.asarray(v) for v in lfit.model.coefficients(GRID))
+        methods["L"] = _errors(l_t, l_q, d_t, d_q)
     notes += [f"L: {f}" for f in lfit.failures]
     near, k_t, k_q = _nearest(name, samples.beta, samples.c_t, samples.c_q)
     g_t, g_q = (np.asarray(v) for v in near.series.coefficients(GRID))
