@@ -256,8 +256,8 @@ def _fit_prior(args: argparse.Namespace, config, source, figure: str | None) -> 
     blades = args.blades if args.blades is not None else meta.get("blades")
     area = args.area_ratio if args.area_ratio is not None else meta.get("area_ratio")
     pitch = args.pitch_ratio if args.pitch_ratio is not None else source.pitch_ratio
-    _finite("--blades", None if blades is None else float(blades), 2.0, 10.0)
-    _finite("--area-ratio", None if area is None else float(area), 0.1, 2.0)
+    blades = None if blades is None else _finite("--blades", float(blades), 2.0, 10.0)
+    area = None if area is None else _finite("--area-ratio", float(area), 0.1, 2.0)
     base = io.wageningen_prior()
     data, _ = fitting.fit_data(source, config)
     if blades is not None and area is not None and pitch is not None:
