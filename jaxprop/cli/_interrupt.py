@@ -45,7 +45,7 @@ def exit_interrupted(command: str, signum: int = signal.SIGINT) -> None:
             sys.stdout.flush()
         with contextlib.suppress(Exception):
             os.write(2, f"jaxprop {command}: {name}\n".encode())
-        os._exit(EXIT_CODES.get(signum, 128 + int(signum)))
+        os._exit(EXIT_CODES.get(signal.Signals(signum), 128 + int(signum)))
 
 
 @contextlib.contextmanager

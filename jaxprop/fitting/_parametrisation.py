@@ -51,7 +51,7 @@ class Parametrisation:
     #: poorly conditioned Jacobian is then a warning, not a failure.
     overparametrised: ClassVar[bool] = False
     #: One line explaining the parameters (printed under a fit report).
-    legend: ClassVar[str] = ""
+    legend: str = ""
 
     def build(self, params: Mapping[str, Any]) -> CoefficientModel:
         """The model from physical parameters (names plus `pitch_angle`); raises ValueError if they are invalid."""

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import advance_angle, check_finite
+from .._core import Handedness, advance_angle, check_finite
 from ._propeller import Propeller
 
 Array = jnp.ndarray
@@ -60,14 +60,14 @@ class HullInteraction(eqx.Module):
         self.wake = jnp.asarray(np.nan) if callable(wake) else _fraction("wake", wake)
         self.thrust_deduction = _fraction("thrust_deduction", thrust_deduction)
 
-    def wake_fraction(self, n: ArrayLike, u: ArrayLike, diameter: ArrayLike, handedness: str = "right") -> Array:
+    def wake_fraction(self, n: ArrayLike, u: ArrayLike, diameter: ArrayLike, handedness: Handedness = "right") -> Array:
         """w at shaft speed n (rev/s), ship speed u (m/s) and propeller diameter D (m): the constant, or the
         callable at `beta_s = atan2(u, 0.7 pi n D)` (0 at n = u = 0)."""
         if self.wake_function is None:
             return jnp.broadcast_to(self.wake, jnp.broadcast_shapes(jnp.shape(n), jnp.shape(u), jnp.shape(self.wake)))
         return jnp.asarray(self.wake_function(advance_angle(n, u, diameter, handedness)), dtype=float)
 
-    def advance_speed(self, n: ArrayLike, u: ArrayLike, diameter: ArrayLike, handedness: str = "right") -> Array:
+    def advance_speed(self, n: ArrayLike, u: ArrayLike, diameter: ArrayLike, handedness: Handedness = "right") -> Array:
         """`v_a = (1 - w) u` in m/s."""
         return (1.0 - self.wake_fraction(n, u, diameter, handedness)) * jnp.asarray(u, dtype=float)
 
