@@ -34,7 +34,8 @@ def _blocks(language: str) -> list[tuple[str, int, str]]:
     return out
 
 
-PYTHON = _blocks("python")
+# The two-process job (a script run as `python my_job.py 0` and `1`) runs in its own test below.
+PYTHON = [b for b in _blocks("python") if "# my_job.py" not in b[2]]
 # The README's first block is the two commands a fresh machine runs (CI runs them: .ci/run); the pip install of the
 # package page and the two-process commands are run below in their own tests.
 SHELL = [b for b in _blocks("bash") if "scripts/main.sh" not in b[2] and "pip install" not in b[2] and "&" not in b[2]]
@@ -88,7 +89,7 @@ def test_two_process_shell_block(folder):
 
 def test_two_process_python_block(folder):
     """docs/scale-out.md's my_job.py in two processes on 127.0.0.1: both exit 0 and write their blocks."""
-    (code,) = [c for p, _, c in PYTHON if p == "docs/scale-out.md" and "my_job.py" in c]
+    (code,) = [c for p, _, c in _blocks("python") if p == "docs/scale-out.md" and "# my_job.py" in c]
     (folder / "my_job.py").write_text(code.replace("12345", str(_free_port())))
     jobs = [
         subprocess.Popen([sys.executable, "my_job.py", str(i)], cwd=folder, stderr=subprocess.PIPE, text=True)
