@@ -96,11 +96,12 @@ def test_two_process_python_block(folder):
         for i in (0, 1)
     ]
     try:
-        codes = [job.wait(timeout=TIMEOUT_S) for job in jobs]
+        errors = [job.communicate(timeout=TIMEOUT_S)[1] for job in jobs]  # both run meanwhile
     finally:
         for job in jobs:
             job.kill()
-    assert codes == [0, 0], [job.stderr.read()[-2000:] for job in jobs if job.stderr]
+            job.wait()
+    assert [job.returncode for job in jobs] == [0, 0], [e[-2000:] for e in errors]
     assert sorted(p.name for p in folder.glob("grid-*.npz")) == ["grid-0.npz", "grid-1.npz"]
 
 
