@@ -51,6 +51,7 @@ _NAMES = {
         "HullInteraction",
         "InverseMap",
         "Propeller",
+        "QUADRANT_NAMES",
         "advance_angle",
         "advance_ratio_from_angle",
         "angle_from_advance_ratio",
@@ -168,6 +169,7 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
         thrust_torque_to_lift_drag,
     )
     from .propeller import (
+        QUADRANT_NAMES,
         InverseMap,
         Propeller,
         advance_angle,

@@ -434,7 +434,7 @@ def test_json_round_trip():
     # to_json -> JSON text -> from_json gives the same parameters, bit for bit, and the same curves.
     hm = random_model(np.random.default_rng(15), 5)
     doc = json.loads(json.dumps(hm.to_json()))
-    assert doc["order"] == 5 and sorted(doc) == ["a", "b", "order", "pitch_angle", "zi", "zr"]
+    assert doc["order"] == 5 and sorted(doc) == ["a", "b", "kind", "order", "pitch_angle", "zi", "zr"]
     back = HarmonicModel.from_json(doc)
     for name in ("a", "b", "zr", "zi", "pitch_angle"):
         assert np.array_equal(np.asarray(getattr(back, name)), np.asarray(getattr(hm, name)))

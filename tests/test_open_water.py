@@ -127,9 +127,9 @@ def test_open_water_facts_is_a_typed_record_with_strict_json():
     assert math.isnan(back.j_zero_torque) and back.j_peak == 0.8
     with pytest.raises(dataclasses.FrozenInstanceError):
         back.kt0 = 1.0  # type: ignore[misc]
-    with pytest.raises(ValueError, match="missing kq0"):
+    with pytest.raises(ValueError, match="missing field 'kq0'"):
         OpenWaterFacts.from_json({k: v for k, v in doc.items() if k != "kq0"})
-    with pytest.raises(ValueError, match="unknown extra"):
+    with pytest.raises(ValueError, match=r"unknown field\(s\) extra"):
         OpenWaterFacts.from_json({**doc, "extra": 1.0})
     # beta of the zeros is atan(J / 0.7 pi) in degrees (the kinematics of docs/conventions.md).
     real = open_water_facts(jp.LModel.paper())

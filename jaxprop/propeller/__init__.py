@@ -18,6 +18,7 @@ from .._core import (
     pitch_ratio_from_angle,
     quadrant,
     quadrant_name,
+    section_components,
     section_speed,
     wrap_angle,
 )
@@ -52,6 +53,7 @@ __all__ = [
     "pitch_ratio_from_angle",
     "quadrant",
     "quadrant_name",
+    "section_components",
     "section_speed",
     "shaft_speed",
     "wrap_angle",
