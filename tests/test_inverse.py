@@ -258,7 +258,7 @@ def test_inverse_map_reuse_table_alone_and_segments(props):
         if prop is not pd06:  # once: the map closed over by jit (its tables constants of the compiled function)
             n_map = jax.jit(lambda t, v, im=im: inverse.shaft_speed(im, t, v))(thrust, v_a)
             np.testing.assert_allclose(np.asarray(n_map), np.asarray(n_prop), rtol=1e-14, atol=1e-300)
-        assert float(im(5.0, 0.5)) == float(inverse.shaft_speed(prop, 5.0, 0.5))
+        assert float(inverse.shaft_speed(im, 5.0, 0.5)) == float(inverse.shaft_speed(prop, 5.0, 0.5))
         table_only = inverse.inverse_map(prop, polish=False)
         err, _ = round_trip_error(prop, inverse.shaft_speed(table_only, thrust, v_a), thrust, v_a)
         assert 1e-14 < err.max() <= 1e-10  # not at rounding: the Newton step is what removes the rest
@@ -367,7 +367,7 @@ def test_refuses_origin_smoothing_and_bad_arguments(props):
     with pytest.raises(TypeError, match="must be a Propeller or an InverseMap"):
         inverse.shaft_speed(jp.LModel.paper(), 1.0, 0.0)
     with pytest.raises(TypeError, match="must be a Thruster"):
-        inverse.voltage_for_thrust(props["paper"], 1.0, 0.0)
+        jp.sim.voltage_for_thrust(props["paper"], 1.0, 0.0)
     assert inverse.check_invertible(props["paper"]) == pytest.approx(0.0598, abs=1e-4)  # docs/derivations.md
 
 
@@ -382,7 +382,7 @@ def t200():
 @pytest.fixture(scope="module")
 def setpoint(t200):
     """`voltage_for_thrust` of the T200, compiled once for every test of the module."""
-    return jax.jit(lambda t, v: inverse.voltage_for_thrust(t200, t, v))
+    return jax.jit(lambda t, v: jp.sim.voltage_for_thrust(t200, t, v))
 
 
 @pytest.mark.parametrize(("thrust", "v_a"), [(30.0, 0.0), (20.0, 1.0), (-15.0, 0.5), (51.436227, 0.0)])
@@ -407,13 +407,13 @@ def test_voltage_round_trip_through_steady_state(t200, setpoint, thrust, v_a):
 
 def test_voltage_derivative_and_json(t200):
     def volts(t):
-        return inverse.voltage_for_thrust(t200, t, 0.5).voltage
+        return jp.sim.voltage_for_thrust(t200, t, 0.5).voltage
 
     g = float(jax.grad(volts)(20.0))
     fd = float(volts(20.0 + 1e-5) - volts(20.0 - 1e-5)) / 2e-5
     assert g == pytest.approx(fd, rel=1e-6)
     assert g > 0
-    sp = inverse.voltage_for_thrust(t200, jnp.array([0.0, 10.0]), 0.0)
+    sp = jp.sim.voltage_for_thrust(t200, jnp.array([0.0, 10.0]), 0.0)
     doc = sp.to_json()
     assert doc["shaft_speed"][0] == 0.0 and doc["voltage"][0] == 0.0 and doc["within_limit"] == [True, True]
     assert jax.grad(volts)(0.0) is not None and np.isfinite(float(jax.grad(lambda t: volts(t))(0.0)))
