@@ -9,9 +9,9 @@ needs no output arrays at all (10^8 points in a few hundred MiB).
 `write_grid` evaluates an n-v_a grid straight into a file (`.npz` or `.csv`), chunk by chunk: it estimates the
 output size and the working memory first and refuses grids beyond `max_points` or `max_memory` with a clear
 ValueError, streams each chunk to disk (CSV rows; `.npz` arrays through `.npy` memory maps in a temporary folder
-beside the target), and lets the final file appear atomically (`jaxprop._io.atomic_write`).
+beside the target), and lets the final file appear atomically (`jaxprop.io.atomic_write`).
 
-Every function takes an optional device `mesh` (`jaxprop.sharding.device_mesh`): the points are split over its
+Every function takes an optional device `mesh` (`jaxprop.analysis.device_mesh`): the points are split over its
 devices. When the mesh spans several processes (`jax.distributed`), each process computes its own contiguous block
 of the points on its own devices without any communication (`evaluate_block` returns just that block, `write_block`
 writes it into the process's own file); `evaluate` then gathers the blocks once at the end, `summary` gathers only
@@ -61,7 +61,7 @@ def evaluate(
     quantity name, `grad_<name>` and `hess_<name>`. The result equals point-wise evaluation: chunking changes nothing.
     `dtype` defaults to JAX's default float (float64 with x64 enabled).
 
-    With a device `mesh` (`jaxprop.sharding.device_mesh`) every chunk is split over its devices (the chunk size
+    With a device `mesh` (`jaxprop.analysis.device_mesh`) every chunk is split over its devices (the chunk size
     rounded up to a multiple of the device count); the result is the same. If the mesh spans several processes,
     every process must pass the same points: each computes its block of them (`evaluate_block`) and the blocks are
     gathered once, so that every process returns the whole result.

@@ -1,4 +1,4 @@
-"""Grids written to files by `jaxprop.grid.write_grid`, chunk by chunk, with their sizes checked first."""
+"""Grids written to files by `jaxprop.analysis.write_grid`, chunk by chunk, with their sizes checked first."""
 
 from __future__ import annotations
 
@@ -324,7 +324,7 @@ def write_block(
     max_memory: float = MAX_MEMORY,
     mesh: Mesh | None = None,
 ) -> GridPart:
-    """Write this process's block of the n-v_a grid (`jaxprop.sharding.block` of its flat, n-major points) into its
+    """Write this process's block of the n-v_a grid (`jaxprop.analysis.block` of its flat, n-major points) into its
     own `.npz` file `path`, with no communication between processes: the way to grids too large for one host. Each
     process passes its own path (e.g. `f"grid-{jax.process_index()}.npz"`); with no mesh, or a mesh of one process,
     the part is the whole grid.

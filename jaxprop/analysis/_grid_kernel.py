@@ -3,7 +3,7 @@
 One kernel evaluates the requested quantities (and their derivatives) on one chunk of points; `evaluate_rows` runs
 it over any number of points chunk by chunk, on the default device or split over a device mesh. With a mesh that
 spans several processes, each process computes only its own block of the points on its own devices
-(`jaxprop.sharding.block`): nothing is communicated until the caller gathers the blocks.
+(`jaxprop.analysis.block`): nothing is communicated until the caller gathers the blocks.
 """
 
 from __future__ import annotations
@@ -154,7 +154,7 @@ def sharded_rows(
 
     Without a mesh: every row, computed on the default device, and no block. With a mesh of one process: every row,
     each chunk split over the mesh. With a mesh over several processes: the `block.stop - block.start` rows of this
-    process's block (`jaxprop.sharding.block` of `len(n)` rows; past the last point, the padding repeats it), so that
+    process's block (`jaxprop.analysis.block` of `len(n)` rows; past the last point, the padding repeats it), so that
     every process's block has the same shape for the gather.
     """
     total = int(n.shape[0])

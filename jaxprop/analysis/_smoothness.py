@@ -2,10 +2,10 @@
 
 Whether a model is fit for a second-order optimiser:
 
-* Monotonicity in shaft speed by the exact one-dimensional criterion (`jaxprop.constraints.monotonicity`), cross-
+* Monotonicity in shaft speed by the exact one-dimensional criterion (`jaxprop.models.monotonicity`), cross-
   checked by the minimum of dT/dn and dQ/dn on an n-v_a grid (`grid_monotonicity`).
-* Passivity from the minimum of c_D over all angles (`jaxprop.constraints.passivity`).
-* Efficiency facts of the first quadrant (`jaxprop.open_water.open_water_facts`); a peak eta_0 of 1 is the defect
+* Passivity from the minimum of c_D over all angles (`jaxprop.models.passivity`).
+* Efficiency facts of the first quadrant (`jaxprop.analysis.open_water_facts`); a peak eta_0 of 1 is the defect
   of a model whose c_D vanishes on the thrusting branch (the H-model).
 * Smoothness, numerically, on a grid over the envelope (`smoothness`): at each point the jumps of the value, the
   gradient and the Hessian across the point (between `p + h d` and `p - h d`, several directions d) are computed for

@@ -123,11 +123,11 @@ class CheckReport:
 
     Fields:
         model: the coefficient model's class name.
-        monotonicity: the exact criterion (`jaxprop.constraints.MonotonicityReport`) of the coefficient model.
+        monotonicity: the exact criterion (`jaxprop.models.MonotonicityReport`) of the coefficient model.
         smoothed_monotonicity: with origin smoothing, the extra criterion at k = 4 (`smoothed_monotonicity`): the
             smoothed propeller is monotone iff both hold. None without smoothing.
         grid_monotonicity: its cross-check on the envelope grid.
-        passivity: the minimum drag coefficient (`jaxprop.constraints.PassivityReport`).
+        passivity: the minimum drag coefficient (`jaxprop.models.PassivityReport`).
         eta_peak, j_peak: the peak open-water efficiency eta_0 and its advance ratio J (NaN if undefined).
         j_zero_thrust, j_zero_torque: the first J >= 0 of K_T = 0 and K_Q = 0 (NaN if none).
         kt0, kq0: K_T and K_Q at J = 0.

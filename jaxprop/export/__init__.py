@@ -64,7 +64,7 @@ FORMATS: tuple[str, ...] = tuple(_WRITERS)
 
 
 def export(model_or_source: Any, format: str, path: str | Path, **options: Any) -> Any:
-    """Export `model_or_source` (a model, `Propeller`, `Thruster` or any source of `jaxprop.sources.resolve`) in
+    """Export `model_or_source` (a model, `Propeller`, `Thruster` or any source of `jaxprop.io.resolve`) in
     `format` (one of `FORMATS`) to `path`; `options` are the keyword arguments of the per-format function
     (`export_beta_table`, ...). Returns what that function returns (the path written)."""
     if format not in _WRITERS:

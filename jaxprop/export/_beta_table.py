@@ -67,9 +67,9 @@ def export_beta_table(
     (the two rows equal), as FrYDoM/acme's four-quadrant propeller reads it (a linear lookup over [-180, 180] deg).
 
     `model_or_source`: a `CoefficientModel`, `Propeller`, `Thruster` (its propeller's model) or any source of
-    `jaxprop.sources.resolve` (`scaling` applies to Fourier CSV sources). `step_deg` must divide 360.
+    `jaxprop.io.resolve` (`scaling` applies to Fourier CSV sources). `step_deg` must divide 360.
     `file_format`: "csv" or "json", default from the suffix of `path`. CSV: `beta_deg,C_T,C_Q` with `# key: value`
-    metadata (readable by `jaxprop.data.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
+    metadata (readable by `jaxprop.io.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
     `convention`, `model`, `interpolation_error`. The stated interpolation error is the max deviation of the cubic
     and linear interpolants of the table (`read_beta_table`) from the model, `ERROR_SUBSAMPLES` points per interval.
     """

@@ -1,8 +1,8 @@
 """Thrust maps: lookup tables of the inverse thrust map for embedded controllers, written and read back.
 
 A thrust map tabulates, on a rectangular grid of demanded thrust T (N) and advance speed v_a (m/s), the shaft speed
-n (rev/s) with `T(n, v_a) = T` (`jaxprop.inverse.shaft_speed`) and, for a thruster, the steady-state motor voltage V
-(V) and current i (A) (`jaxprop.inverse.voltage_for_thrust`). A controller looks up n (or V) by bilinear
+n (rev/s) with `T(n, v_a) = T` (`jaxprop.propeller.shaft_speed`) and, for a thruster, the steady-state motor voltage V
+(V) and current i (A) (`jaxprop.sim.voltage_for_thrust`). A controller looks up n (or V) by bilinear
 interpolation. Conventions (docs/conventions.md): T > 0 pushes the vessel ahead, n, V and i are signed (n > 0 is ahead
 rotation of a right-handed propeller; V and i are signed like n).
 

@@ -60,7 +60,7 @@ def export_thrust_map(
     for demanded thrust T (N) and advance speed v_a (m/s) on a rectangular grid (module docstring).
 
     `model_or_source`: a `Thruster` (n, V, i), a `Propeller` (n only), or a model or source of
-    `jaxprop.sources.resolve` (`scaling` applies to Fourier CSV sources) with either `diameter` (m: a propeller of
+    `jaxprop.io.resolve` (`scaling` applies to Fourier CSV sources) with either `diameter` (m: a propeller of
     that diameter, `rho` default 1025 kg/m^3, `handedness` default right) or `preset="t200"` (the T200 preset
     `Thruster.t200(model)`, `rho` default 1000 kg/m^3); a bare model with neither is refused (an export never
     invents a thruster).
@@ -112,10 +112,10 @@ def export_thrust_map(
         "precision": precision(),
         "convention": {
             **CONVENTION,
-            "inverse": "shaft_speed: the unique n with T(n, v_a) = thrust (jaxprop.inverse.shaft_speed); n > 0 is "
+            "inverse": "shaft_speed: the unique n with T(n, v_a) = thrust (jaxprop.propeller.shaft_speed); n > 0 is "
             "ahead rotation for a right-handed propeller",
             "steady_state": "voltage V = k omega + R i, current i = (Q(n, v_a) + tau_f(omega)) / k, omega = 2 pi n; "
-            "V and i signed like n (jaxprop.inverse.voltage_for_thrust)",
+            "V and i signed like n (jaxprop.sim.voltage_for_thrust)",
         },
         "model": describe_model(model),
         "propeller": {

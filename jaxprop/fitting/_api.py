@@ -307,7 +307,7 @@ def fit_batch(
     solver's tolerance. Data sets of different sizes are padded with zero-weight samples. By default failed fits are
     returned flagged (`success=False`) rather than raised, so that one bad data set does not hide the others.
     `progress(done, total)` is told how many data sets are finished after each penalty stage (e.g.
-    `jaxprop.grid.text_progress(unit="fits")`). With a device `mesh` (`jaxprop.sharding.device_mesh`) the data sets
+    `jaxprop.analysis.text_progress(unit="fits")`). With a device `mesh` (`jaxprop.analysis.device_mesh`) the data sets
     are split over its devices (padded to a multiple of the device count with copies of the last one); the results
     are the same.
     """

@@ -54,7 +54,7 @@ class Samples:
 
     def facts(self) -> OpenWaterFacts:
         """`OpenWaterFacts` of the first-quadrant samples (0 <= beta < 90 deg modulo 360) as an open-water table
-        (`jaxprop.open_water.table_facts`); all NaN if there are none."""
+        (`jaxprop.analysis.table_facts`); all NaN if there are none."""
         beta = np.mod(self.beta, 2 * np.pi)
         q1 = beta < 0.5 * np.pi
         if not np.any(q1):
@@ -89,7 +89,7 @@ class OpenWaterTable:
         return Samples(beta, self.k_t / scale, self.k_q / scale, dict(self.metadata))
 
     def facts(self) -> OpenWaterFacts:
-        """`OpenWaterFacts` of the table, by interpolation between its rows (`jaxprop.open_water.table_facts`):
+        """`OpenWaterFacts` of the table, by interpolation between its rows (`jaxprop.analysis.table_facts`):
         NaN where the table has no J = 0 row or ends before a zero or the peak of eta_0."""
         return table_facts(self.J, self.k_t, self.k_q)
 

@@ -190,7 +190,7 @@ class HParametrisation(Parametrisation):
 
 
 class HarmonicParametrisation(Parametrisation):
-    """The harmonic lift/drag model of order K (`jaxprop.harmonic.HarmonicModel`): c_L a trigonometric polynomial
+    """The harmonic lift/drag model of order K (`jaxprop.models.HarmonicModel`): c_L a trigonometric polynomial
     of order K in alpha (`a0..aK`, `b1..bK`), c_D = |sum_k z_k e^{i k alpha}|^2 (`zr0..zrK`, `zi1..ziK`), passive
     by construction. `zi0 = 0` fixes the phase that c_D does not see, and `zr0 >= 0` the sign (canonical form).
 

@@ -266,7 +266,7 @@ def _percent(model_value: float, data_value: float) -> float:
 
 
 def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantMetrics:
-    """`FourQuadrantMetrics` of `model` against a resolved source (`jaxprop.sources.Source`): a model source on the
+    """`FourQuadrantMetrics` of `model` against a resolved source (`jaxprop.fitting.Source`): a model source on the
     full-circle grid, samples and thruster data at their points, first-quadrant sources (open-water tables and
     polynomials) in Q1 only, with a note that the other quadrants are not validated."""
     obj = source.obj

@@ -19,7 +19,7 @@ def read_bench_csv(path: str | Path | None = None) -> BenchData:
     test (`T200_BENCH_FILE`). Strict like every reader of `jaxprop.data`: each value a finite ASCII number, and
     supply voltage > 0, pulse width within `PWM_LIMITS_US`, current >= 0, n of the sign of the command's side
     (n <= 0 below 1500 us, >= 0 above; 0 at 1500 us), each (supply voltage, pulse width) once. Errors are
-    `jaxprop.data.DataFileError` (a ValueError) naming the file, the line and the column."""
+    `jaxprop.io.DataFileError` (a ValueError) naming the file, the line and the column."""
     if path is None:
         path = example_path(T200_BENCH_FILE)
     table = read_table(path)

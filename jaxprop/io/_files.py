@@ -45,7 +45,7 @@ def _read_bytes(path: Path) -> bytes:
         raise DataFileError(path, "is a directory, not a data file") from None
     except OSError as error:
         raise DataFileError(path, f"cannot be read ({error.strerror})") from None
-    limit = f"more than the {MAX_FILE_BYTES // 2**20} MiB jaxprop reads (jaxprop.data.MAX_FILE_BYTES)"
+    limit = f"more than the {MAX_FILE_BYTES // 2**20} MiB jaxprop reads (jaxprop.io.MAX_FILE_BYTES)"
     try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):
@@ -220,7 +220,7 @@ def _metadata_float(table: _Table, key: str, required: bool = True) -> float | N
             raise DataFileError(
                 table.path,
                 f"metadata {key!r} must lie in {low:g}..{high:g} {unit} (a plausible value; "
-                f"jaxprop.data.METADATA_LIMITS), got {text}",
+                f"jaxprop.io.METADATA_LIMITS), got {text}",
                 line,
             )
         if key == "blades" and value != int(value):
@@ -267,7 +267,7 @@ def _fourier(table: _Table, scaling: Literal["plain", "published"]) -> FourierMo
     if big.size:
         raise DataFileError(
             path,
-            f"harmonic k = {k[big[0]]:.0f} exceeds the maximum k = {MAX_HARMONIC} (jaxprop.data.MAX_HARMONIC)",
+            f"harmonic k = {k[big[0]]:.0f} exceeds the maximum k = {MAX_HARMONIC} (jaxprop.io.MAX_HARMONIC)",
             lines[big[0]],
             "k",
         )

@@ -283,7 +283,7 @@ def nearest_reference(
     """The bundled four-quadrant set nearest to a propeller's geometry: the smallest distance in
     `(|dZ| / 2, |d(A_E/A_0)| / 0.3, |d(P/D)| / 0.4)` over the given quantities (each weighted by its spread over the
     Wageningen sets; None ignores a quantity). With nothing given: `b4-70-pd1.0`, the series' central member.
-    A name for `jaxprop.sources.resolve` (the corrected variant where a set has one)."""
+    A name for `jaxprop.io.resolve` (the corrected variant where a set has one)."""
     entries = [e for e in catalogue() if e.kind == "fourier"]
     corrected = {e.base for e in entries if e.corrected}
     entries = [e for e in entries if e.corrected or e.base not in corrected]

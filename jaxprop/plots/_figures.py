@@ -306,8 +306,8 @@ def data_figure(result, data_set, path: str | Path) -> Path:
     """A fit (a `FitResult`, or a model given in its place) drawn in the data's own terms, data points against the
     fitted model:
 
-    - an open-water table (`jaxprop.data.OpenWaterTable`): K_T, 10 K_Q and eta_0 against J;
-    - thruster measurements (`jaxprop.data.ThrusterData`): thrust T (N) and torque Q (N m) against shaft speed n
+    - an open-water table (`jaxprop.fitting.OpenWaterTable`): K_T, 10 K_Q and eta_0 against J;
+    - thruster measurements (`jaxprop.fitting.ThrusterData`): thrust T (N) and torque Q (N m) against shaft speed n
       (rev/s), one curve per measured advance speed, for the data's diameter, density and handedness.
     """
     plt = _plt()
@@ -380,7 +380,7 @@ def four_quadrant_figure(models: dict[str, CoefficientModel], path: str | Path, 
 
 
 def manoeuvre_figure(trajectories: dict[str, Any], path: str | Path, title: str = "") -> Path:
-    """Trajectories of a manoeuvre (`jaxprop.vehicle.Trajectory`, one per label): position (the path in the
+    """Trajectories of a manoeuvre (`jaxprop.sim.Trajectory`, one per label): position (the path in the
     horizontal plane for a planar vehicle), speed, shaft speeds and motor voltages against time."""
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.4))

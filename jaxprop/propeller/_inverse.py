@@ -61,7 +61,7 @@ the paper's L-model with D = 0.1 m). A controller that needs a bounded slope nea
 demand.
 
 **Refusal.** Before solving, the propeller's model is checked (once per distinct model, cached): `g(beta) >= 0` for all
-beta by `jaxprop.constraints.monotonicity` (14400 angles refined by Newton steps). A model with `g < 0` somewhere
+beta by `jaxprop.models.monotonicity` (14400 angles refined by Newton steps). A model with `g < 0` somewhere
 raises a ValueError naming the model and the angle. This runs on the host whenever the model's parameters are
 concrete, which includes `jax.jit(lambda T, v: shaft_speed(prop, T, v))` (checked once, at tracing). When the model
 itself is traced (passed through `eqx.filter_jit`, `vmap` over models, `grad` with respect to its parameters), the

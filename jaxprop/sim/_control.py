@@ -5,8 +5,8 @@ Conventions (docs/conventions.md): SI units; n in rev/s and the motor voltage V 
 thruster runs ahead with n < 0 and V < 0); thrust T in N, positive ahead; surge speed u in m/s; energies in J.
 
 **Vector fields.** `ThrusterField` and `VehicleField` are diffrax vector fields `f(t, y, args)` (use them as
-`diffrax.ODETerm(field)`). They call the dynamics of `jaxprop.thruster.Thruster.rates` and of the vehicle module (the
-same function `jaxprop.vehicle.simulate` steps with RK4), so a diffrax solution and `simulate` integrate one set of
+`diffrax.ODETerm(field)`). They call the dynamics of `jaxprop.sim.Thruster.rates` and of the vehicle module (the
+same function `jaxprop.sim.simulate` steps with RK4), so a diffrax solution and `simulate` integrate one set of
 equations, energy accounts included. `RK4` is the classic fixed-step Runge-Kutta method as a diffrax solver: with
 `diffrax.ConstantStepSize` it reproduces `simulate` step for step (tests/test_control.py).
 
@@ -28,7 +28,7 @@ differentiable with respect to the controller's gains, the vehicle, the plant's 
 the compiled program (see `ThrustAllocator`), not differentiable parameters.
 
 **Planar closed loop** (differential thrust, no rudder). `PlanarClosedLoop` is the vector field of a
-`jaxprop.vehicle.PlanarVehicle`, its thrusters, a surge-speed and a yaw-rate `SpeedController` (each PI plus the
+`jaxprop.sim.PlanarVehicle`, its thrusters, a surge-speed and a yaw-rate `SpeedController` (each PI plus the
 feed-forward of its reference: `(m + X_a) du_ref/dt + X(u_ref)` in N, `(I_z + N_a) dr_ref/dt + N(r_ref)` in N m)
 and two `SpeedProfile` references (m/s and rad/s). The `DifferentialAllocator` turns the force and moment demands
 into per-thruster thrusts, the minimum-norm solution of `[1 ... 1; -y_1 ... -y_M] T = [X; N]`, then into voltages
@@ -66,7 +66,7 @@ class ClosedLoopResult:
     `error` (S,) `reference - speed` in m/s; `position` (S,) in m; `shaft_speed` (S, M) in rev/s; `demand` (S,) the
     controller's total thrust demand in N; `thrust` (S, M) the thrusters' actual thrust in N; `voltage` (S, M) the
     allocator's (limited) voltages in V; `current` (S, M) in A; `energy` (S,) the electrical energy drawn since t = 0
-    in J (`jaxprop.vehicle.ENERGY_TERMS` "electrical"; regeneration counts negative); `squared_error` (S,) the
+    in J (`jaxprop.sim.ENERGY_TERMS` "electrical"; regeneration counts negative); `squared_error` (S,) the
     integral of the squared error in m^2/s; `max_voltage` (M,) the motors' limits in V; `steps` the solver's accepted
     steps.
     """
@@ -124,7 +124,7 @@ class ClosedLoopResult:
         }
 
     def to_json(self) -> dict[str, Any]:
-        """The summary and every series as plain numbers and nested lists (for `jaxprop._io.dumps_strict`)."""
+        """The summary and every series as plain numbers and nested lists (for `jaxprop.io.dumps_strict`)."""
         series = {
             f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self) if f.name != "steps"
         }
@@ -160,7 +160,7 @@ class ClosedLoop(AbstractClosedLoop):
 
     At each evaluation: `e = u_ref(t) - u`; the controller's demand `T_d` from e, the integral state and the
     feed-forward `(m + X_a) du_ref/dt + X(u_ref)`; the allocator's voltages for `T_d` at the advance speeds
-    `(1 - w) u`; the plant's rates at those voltages (the rates of `jaxprop.vehicle.simulate`).
+    `(1 - w) u`; the plant's rates at those voltages (the rates of `jaxprop.sim.simulate`).
 
     **Arguments:** `vehicle` (a `SurgeVehicle`), `thrusters` (the plant's), `controller`, `profile`, and
     `allocator` (default: `ThrustAllocator(thrusters)`, equal shares; pass one built from other thruster models to

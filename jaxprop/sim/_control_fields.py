@@ -1,6 +1,6 @@
 """The open-loop dynamics of `jaxprop.sim` as diffrax vector fields (`ThrusterField`, `VehicleField`), their
 time-dependent inputs (`PiecewiseConstant`), and the classic RK4 as a diffrax solver (`RK4`), with which a diffrax
-solution reproduces `jaxprop.vehicle.simulate` step for step (`jaxprop.sim` closed-loop docstring, "Vector fields").
+solution reproduces `jaxprop.sim.simulate` step for step (`jaxprop.sim` closed-loop docstring, "Vector fields").
 
 The closed loops built on these fields are in `_control_loop.py` (the core), `_control.py` and
 `_control_planar.py`."""
@@ -91,10 +91,10 @@ class ThrusterField(eqx.Module):
 class VehicleField(eqx.Module):
     """A vehicle with its thrusters (shafts and energy accounts included) as a diffrax vector field.
 
-    State `y`: a `jaxprop.vehicle.State` (pose, velocity, shaft speeds in rev/s, the energy accounts of
-    `jaxprop.vehicle.ENERGY_TERMS` in J; `jaxprop.vehicle.initial_state` makes one). `args`: the motor voltages in V,
+    State `y`: a `jaxprop.sim.State` (pose, velocity, shaft speeds in rev/s, the energy accounts of
+    `jaxprop.sim.ENERGY_TERMS` in J; `jaxprop.sim.initial_state` makes one). `args`: the motor voltages in V,
     shape (M,), constant or a function of time t in s. Returns the time derivative of the state: the same rates
-    `jaxprop.vehicle.simulate` integrates by RK4. Any vehicle of `jaxprop.vehicle` (surge or planar).
+    `jaxprop.sim.simulate` integrates by RK4. Any vehicle of `jaxprop.vehicle` (surge or planar).
     """
 
     vehicle: Vehicle

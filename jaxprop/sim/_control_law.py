@@ -128,7 +128,7 @@ class _Constant:
 class ThrustAllocator(eqx.Module):
     """Shares a total thrust demand among thrusters and turns each share into a motor voltage, through the inverse
     thrust map: the steady-state voltage that gives the share at the thruster's advance speed
-    (`jaxprop.inverse.voltage_for_thrust`), smoothly limited to the motor's `max_voltage` (`soft_limit`).
+    (`jaxprop.sim.voltage_for_thrust`), smoothly limited to the motor's `max_voltage` (`soft_limit`).
 
     **Arguments:** `thrusters` (the allocator's model of the thrusters; each propeller must be invertible, checked
     now: a ValueError names the model otherwise), `shares` (M,) the fraction of the demand each thruster gives

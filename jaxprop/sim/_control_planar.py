@@ -41,7 +41,7 @@ class DifferentialAllocator(eqx.Module):
 
     Thrusts: the minimum-norm solution of `[1 ... 1; -y_1 ... -y_M] T = [X; N]`, `T = A^T (A A^T)^-1 [X; N]`
     (exact for any M >= 2 thrusters not all at one y; for two at -b and +b: `T = X/2 + (N/2b) (1, -1)`). Voltages:
-    each thrust's steady-state voltage at the thruster's advance speed (`jaxprop.inverse.voltage_for_thrust`),
+    each thrust's steady-state voltage at the thruster's advance speed (`jaxprop.sim.voltage_for_thrust`),
     smoothly limited to the motor's `max_voltage` (`soft_limit`), as `ThrustAllocator` does.
 
     **Arguments:** `thrusters` (the allocator's model of the thrusters; each propeller must be invertible, checked
@@ -131,7 +131,7 @@ class PlanarClosedLoopResult:
     `force_demand` (S,) in N and `moment_demand` (S,) in N m, the controllers' demands; `thrust_demand` (S, M) the
     allocator's thrusts in N; `thrust` (S, M) the thrusters' actual thrust in N; `voltage` (S, M) the allocator's
     (limited) voltages in V; `current` (S, M) in A; `energy` (S, 6) the energy accounts of
-    `jaxprop.vehicle.ENERGY_TERMS` in J (column 0 the electrical energy drawn, regeneration negative);
+    `jaxprop.sim.ENERGY_TERMS` in J (column 0 the electrical energy drawn, regeneration negative);
     `kinetic` (S,) the kinetic energy of hull (with added mass) and rotors in J; `squared_error` (S, 2) the
     integrals of the squared surge (m^2/s) and yaw-rate (rad^2/s) errors; `max_voltage` (M,) the motors' limits in
     V; `steps` the solver's accepted steps.
@@ -180,7 +180,7 @@ class PlanarClosedLoopResult:
 
     def energy_balance(self) -> np.ndarray:
         """`E_electrical - (E_copper + E_friction + E_propeller + E_hull - E_wake + KE - KE(0))` (S,) in J: zero up
-        to the integrator's error (as `jaxprop.vehicle.Trajectory.energy_balance`)."""
+        to the integrator's error (as `jaxprop.sim.Trajectory.energy_balance`)."""
         e = dict(zip(ENERGY_TERMS, self.energy.T, strict=True))
         losses = e["copper"] + e["friction"] + e["propeller"] + e["hull"] - e["wake"]
         return e["electrical"] - losses - (self.kinetic - self.kinetic[0])
@@ -202,7 +202,7 @@ class PlanarClosedLoopResult:
         }
 
     def to_json(self) -> dict[str, Any]:
-        """The summary and every series as plain numbers and nested lists (for `jaxprop._io.dumps_strict`)."""
+        """The summary and every series as plain numbers and nested lists (for `jaxprop.io.dumps_strict`)."""
         series = {
             f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self) if f.name != "steps"
         }
@@ -249,7 +249,7 @@ class PlanarClosedLoop(AbstractClosedLoop):
 
     X and N the hull's surge drag and yaw drag moment (`PlanarVehicle.drag_force`); the feed-forward leaves out the
     sway coupling (Coriolis terms), which the integral actions take up. The allocator's voltages for (X_d, N_d) at
-    the advance speeds `(1 - w)(u - y_i r)`, then the plant's rates (those of `jaxprop.vehicle.simulate`).
+    the advance speeds `(1 - w)(u - y_i r)`, then the plant's rates (those of `jaxprop.sim.simulate`).
 
     **Arguments:** `vehicle` (a `PlanarVehicle`), `thrusters` (the plant's, one per `thruster_y`),
     `surge_controller` and `yaw_controller` (`SpeedController`s; for the yaw loop its law gives a moment: kp in

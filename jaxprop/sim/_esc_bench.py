@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-#: The bundled bench test (data/examples/, `jaxprop.data.example_path(T200_BENCH_FILE)`).
+#: The bundled bench test (data/examples/, `jaxprop.io.example_path(T200_BENCH_FILE)`).
 T200_BENCH_FILE = "thruster_t200_bench.csv"
 #: Columns of a bench file: supply voltage (V), command (us), shaft speed (rev/s, signed), thrust (N), supply
 #: current (A, >= 0).

@@ -42,7 +42,7 @@ def _motor_of(thruster: Thruster | DCMotor | None) -> DCMotor:
 
 def effective_voltage(bench: BenchData, motor: Thruster | DCMotor | None = None) -> np.ndarray:
     """The motor voltage in V of each bench row, from the measured speed and supply current and the DC-equivalent
-    motor (default: the T200's, `jaxprop.thruster.DCMotor.from_kv(741, 0.47, ...)`).
+    motor (default: the T200's, `jaxprop.sim.DCMotor.from_kv(741, 0.47, ...)`).
 
     A PWM ESC is a switching converter: it applies the duty fraction of the supply to the motor, and (lossless)
     passes the same power, `V i_m = V_s i_s` (i_s the measured supply current, i_m the motor current). With the
@@ -119,7 +119,7 @@ class ESCFit:
 
     def to_json(self) -> dict[str, Any]:
         """Every field but the ESC itself (its `parameters` instead), as JSON values (NaN may occur: write with
-        `jaxprop._io.dumps_strict`)."""
+        `jaxprop.io.dumps_strict`)."""
         out: dict[str, Any] = {"parameters": self.parameters}
         for f in dataclasses.fields(self):
             if f.name == "esc":

@@ -35,7 +35,7 @@ class Manoeuvre(eqx.Module):
 
     **Arguments:**
 
-    - `vehicle`, `thrusters`: as for `jaxprop.vehicle.simulate`.
+    - `vehicle`, `thrusters`: as for `jaxprop.sim.simulate`.
     - `target`: the final pose, shape (P,) (`(x,)` in surge; `(x, y, psi)` planar), starting from rest at the origin.
     - `horizon`: duration in s; `intervals`: number N of constant-voltage intervals; `substeps`: RK4 steps in each.
     - `energy_scale`: J, the energy that counts as 1 in the objective.
@@ -179,5 +179,5 @@ class ManoeuvreReport:
     energy_balance_J: float
 
     def to_json(self) -> dict[str, float]:
-        """The fields as a dict (floats may be NaN: write it with `jaxprop._io.dumps_strict`)."""
+        """The fields as a dict (floats may be NaN: write it with `jaxprop.io.dumps_strict`)."""
         return asdict(self)

@@ -176,7 +176,7 @@ class Thruster(eqx.Module):
         and the friction are not published: the defaults (2e-5 kg m^2, 1e-5 N m s/rad, about 1 % of the torque at
         full speed) are estimates; pass measured values when you have them.
 
-        With `astern=True` as well, the correction is asymmetric (`jaxprop.bollard.AsymmetricScaledModel`): the
+        With `astern=True` as well, the correction is asymmetric (`jaxprop.models.AsymmetricScaledModel`): the
         16 V full-throttle reverse point (n = -57.7 rev/s, 39.91 N, 24.30 A) is matched too, thrust and torque, so
         both bollard pulls are the measured ones whatever the reference model's astern/ahead ratio.
         """
