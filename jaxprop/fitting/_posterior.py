@@ -29,9 +29,7 @@ from typing import Any
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import lineax as lx
 import numpy as np
-import optimistix as optx
 
 from ._api import _feasible, _finish, _host, _pitch_angle, _require_x64, _starts
 from ._config import FitConfig, Settings
@@ -39,7 +37,7 @@ from ._objective import residual_vector
 from ._parametrisation import HarmonicParametrisation
 from ._prior import DATA_SIGMA, GaussianPrior, coefficient_model, curve_coefficients
 from ._result import FitResult
-from ._solve import penalty_schedule
+from ._solve import multistart, penalty_schedule
 from ._targets import FitData, fit_data
 
 __all__ = [
@@ -76,23 +74,10 @@ def prior_objective(z, data: FitData, settings: Settings, penalty, term: PriorTe
 
 
 def _solve(z0, data: FitData, settings: Settings, penalty, term: PriorTerm, prior_weight):
-    # optimistix annotates rtol and atol as float, but takes arrays: they are traced (a change does not recompile).
-    solver = optx.LevenbergMarquardt(
-        rtol=settings.rtol,  # pyright: ignore[reportArgumentType]
-        atol=settings.atol,  # pyright: ignore[reportArgumentType]
-        linear_solver=lx.Normal(lx.Cholesky()),
-    )
-
     def fn(z, args):
         return prior_objective(z, data, settings, penalty, term, prior_weight)
 
-    def one(start):
-        sol = optx.least_squares(fn, solver, start, max_steps=settings.max_steps, throw=False)
-        r = fn(sol.value, None)
-        ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
-        return sol.value, jnp.sum(r**2), ok, sol.stats["num_steps"]
-
-    return jax.vmap(one)(z0)
+    return multistart(fn, z0, settings)
 
 
 solve_with_prior = eqx.filter_jit(_solve)

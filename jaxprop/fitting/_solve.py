@@ -22,15 +22,16 @@ from ._config import Settings
 from ._objective import residual_vector
 from ._targets import FitData
 
-__all__ = ["PENALTY_WEIGHTS", "Stage", "penalty_schedule", "solve", "solve_batch"]
+__all__ = ["PENALTY_WEIGHTS", "Stage", "multistart", "penalty_schedule", "solve", "solve_batch"]
 
 #: The penalty weights tried in turn, until the constraints hold.
 PENALTY_WEIGHTS = (1e2, 1e4, 1e6)
 
 
-def _solve(z0: ArrayLike, data: FitData, settings: Settings, penalty: ArrayLike):
-    """Levenberg-Marquardt from each row of z0 (vmap); returns unknowns, costs, success flags and step counts."""
-    penalty = jnp.asarray(penalty)  # traced already under filter_jit (NumPy arrays are traced too)
+def multistart(fn, z0: ArrayLike, settings: Settings):
+    """Levenberg-Marquardt on the residual vector `fn(z, None)` from each row of z0 (vmap), with the tolerances and
+    step budget of `settings`; returns unknowns, costs, success flags and step counts. The one solver of every fit
+    (plain, batched, with a prior)."""
     # The damped step by Cholesky on the normal equations rather than QR of the stacked Jacobian: few unknowns and
     # well-conditioned problems (Jacobian condition numbers of a few hundred, reported by every fit), and 20 % faster
     # per step in vmapped batches (measured with jaxprop bench).
@@ -40,10 +41,6 @@ def _solve(z0: ArrayLike, data: FitData, settings: Settings, penalty: ArrayLike)
         atol=settings.atol,  # pyright: ignore[reportArgumentType]
         linear_solver=lx.Normal(lx.Cholesky()),
     )
-    p = settings.parametrisation
-
-    def fn(z, args):
-        return residual_vector(p.build(settings.physical(z)), data, settings, penalty)
 
     def one(start):
         sol = optx.least_squares(fn, solver, start, max_steps=settings.max_steps, throw=False)
@@ -52,6 +49,17 @@ def _solve(z0: ArrayLike, data: FitData, settings: Settings, penalty: ArrayLike)
         return sol.value, jnp.sum(r**2), ok, sol.stats["num_steps"]
 
     return jax.vmap(one)(z0)
+
+
+def _solve(z0: ArrayLike, data: FitData, settings: Settings, penalty: ArrayLike):
+    """Levenberg-Marquardt from each row of z0 (vmap); returns unknowns, costs, success flags and step counts."""
+    penalty = jnp.asarray(penalty)  # traced already under filter_jit (NumPy arrays are traced too)
+    p = settings.parametrisation
+
+    def fn(z, args):
+        return residual_vector(p.build(settings.physical(z)), data, settings, penalty)
+
+    return multistart(fn, z0, settings)
 
 
 #: One problem: starts (S, P), data, settings, penalty -> unknowns (S, P), costs, flags, steps (S).
