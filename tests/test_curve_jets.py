@@ -1,6 +1,7 @@
 """The one curve program per model kind (`jaxprop.models.coefficient_jets`) that the constraint checks, open-water
 facts, metrics and fit targets share: values, derivatives, blocks and orders."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -42,12 +43,36 @@ def test_derivatives_against_finite_differences(kinds, kind):
 
 
 def test_fourier_series_derivatives_equal_the_generic_ones(b4_70):
-    # The O-model's own derivative series against the base class's nested forward mode (its "harmonic" evaluation).
+    # Three evaluations of the O-model's derivatives: the NumPy host form that `coefficient_jets` uses, the JAX
+    # derivative series (Clenshaw) and the base class's nested forward mode (the "harmonic" evaluation), to 1e-13 of
+    # each order's scale.
     beta = np.linspace(-np.pi, np.pi, 3001)
-    own = coefficient_jets(b4_70, beta, order=JET_ORDER)
-    generic = coefficient_jets(b4_70.with_evaluation("harmonic"), beta, order=JET_ORDER)
+    cos_b, sin_b = np.cos(beta), np.sin(beta)
+    host = coefficient_jets(b4_70, beta, order=JET_ORDER)
+    series = np.asarray(jax.jit(lambda c, s: b4_70.coefficient_derivatives_cs(c, s, JET_ORDER))(cos_b, sin_b))
+    harmonic = b4_70.with_evaluation("harmonic")
+    generic = np.asarray(jax.jit(lambda c, s: harmonic.coefficient_derivatives_cs(c, s, JET_ORDER))(cos_b, sin_b))
     for k in range(JET_ORDER + 1):
-        assert np.max(np.abs(own[k] - generic[k])) <= 1e-13 * np.max(np.abs(generic[k])), k
+        scale = np.max(np.abs(generic[k]))
+        assert np.max(np.abs(series[k] - generic[k])) <= 1e-13 * scale, k
+        assert np.max(np.abs(host[k] - generic[k])) <= 1e-13 * scale, k
+
+
+def test_a_fourier_series_compiles_no_program(b4_70):
+    # The published series are evaluated on the host: no JAX trace or compilation for any order or length.
+    traced = []
+
+    def listen(event, seconds, **kw):
+        if event.startswith("/jax/core/compile"):
+            traced.append(event)
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        for order in range(JET_ORDER + 1):
+            coefficient_jets(b4_70, np.linspace(0.0, 1.0, 7 + order), order=order)
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    assert traced == []
 
 
 def test_calls_of_any_length_are_cut_into_blocks(paper_l):

@@ -52,16 +52,18 @@ def test_a_warm_fit_traces_and_compiles_none_of_its_programs(tmp_path):
     warm = _fit_in_fresh_process(tmp_path / "cache")
     # The same numbers from the exported programs as from the freshly traced ones (bit for bit: one program).
     assert warm["params"] == cold["params"]
-    # Cold: every program is traced and compiled once. The fit's own: the solver, the identifiability Jacobian and one
-    # curve program per model kind (source O-model, fitted L-model): 4, not the 29 of the per-analysis functions.
-    assert cold["misses"] >= 4
+    # Cold: every program is traced and compiled once. The fit's own: the solver, the identifiability Jacobian and the
+    # fitted L-model's curve program (the source's Fourier series is evaluated in NumPy), not the 29 of the former
+    # per-analysis functions.
+    assert cold["misses"] >= 3
     for name in ("program_fit_solve", "program_fit_jacobian", "program_model_jets"):
-        assert name in cold["traced"], cold["traced"]
-    # Warm: nothing of the fit is traced (loaded from the exported programs) and nothing is compiled (every
-    # compilation request is a persistent-cache hit). What remains traced is jax's own tiny wrappers.
+        assert cold["traced"].count(name) == 1, cold["traced"]
+    # Warm: nothing of the fit is traced (loaded from the exported programs) and nothing is compiled: the three
+    # programs are three compilation requests, each a persistent-cache hit (issue 25: at most 3). What remains
+    # traced is the `call` wrapper of each loaded program.
     assert warm["misses"] == 0
-    assert not [t for t in warm["traced"] if t.startswith("program_") or "lambda" in t], warm["traced"]
-    assert warm["compilations"] <= 10  # requests, each a cache hit: 4 programs and jax's conversions
+    assert warm["traced"] == ["call", "call", "call"], warm["traced"]
+    assert warm["compilations"] == 3
 
 
 def test_settings_are_traced_not_compile_keys():
@@ -78,7 +80,7 @@ def test_settings_are_traced_not_compile_keys():
         a = jp.fit(jp.resolve("b4-70-pd1.4"), thrust_weight=2.0, rtol=1e-9)
         b = jp.fit(jp.resolve("b4-70-pd1.2"))  # another propeller, the same shape buckets
     finally:
-        jax.monitoring.clear_event_listeners()
+        jax.monitoring.unregister_event_duration_listener(listen)
     assert a.success and b.success
     assert traced == [], traced
 

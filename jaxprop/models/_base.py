@@ -225,6 +225,12 @@ class CoefficientModel(eqx.Module):
             derivatives.append(lambda t, f=derivatives[-1]: jax.jvp(f, (t,), (one,))[1])
         return jnp.stack([f(t0) for f in derivatives])
 
+    def host_coefficient_derivatives(self, cos_b: np.ndarray, sin_b: np.ndarray, order: int) -> np.ndarray | None:
+        """What `coefficient_derivatives_cs` gives, computed on the host in NumPy (flat float64 `cos_b`, `sin_b`; an
+        array of shape `(order + 1, 2, points)`), or None (this default) if the kind has no cheap host form, in which
+        case `coefficient_jets` runs its compiled program. Needs concrete parameters."""
+        return None
+
     def scaled_coefficients(self, x: ArrayLike, y: ArrayLike) -> tuple[Array, Array]:
         """`(r^2 C_T, r^2 C_Q)` at the section velocity `(x, y)` (beta = atan2(y, x), r^2 = x^2 + y^2): what a
         propeller multiplies by `0.5 rho A` (and D).

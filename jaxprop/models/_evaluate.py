@@ -4,7 +4,8 @@ The constraint checks, open-water facts, metrics and fit targets evaluate a mode
 bisection and Newton points, and at data points, each of a different length. Compiling each analysis (and each
 length) separately cost a fit some twenty XLA programs. Here one program, for a fixed block of `JET_BLOCK` points,
 returns C_T, C_Q and their first three derivatives in beta; a call of any length is cut into blocks (the last one
-padded), so a model kind compiles once, whatever is asked of it.
+padded), so a model kind compiles once, whatever is asked of it. A kind with a closed NumPy form (the Fourier series
+of the published data sets, `CoefficientModel.host_coefficient_derivatives`) compiles nothing.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ def coefficient_jets_cs(
     `[k, 0]` the k-th derivative of C_T, `[k, 1]` that of C_Q (per radian^k). Order 0 gives values and zeros; any
     higher order gives every derivative up to `JET_ORDER` (computed together).
 
-    Concrete models only (the values come back to the host); compiled once per model kind and dtype.
+    Concrete models only (the values come back to the host); compiled once per model kind and dtype, or computed in
+    NumPy by a kind that has a host form (`CoefficientModel.host_coefficient_derivatives`: the Fourier series).
     """
     dtype = _float_dtype()
     c = np.asarray(cos_b, dtype=dtype).ravel()
@@ -65,7 +67,12 @@ def coefficient_jets_cs(
         raise ValueError(f"coefficient_jets_cs: order must be 0 to {JET_ORDER}, got {order!r}")
     if c.shape != s.shape:
         raise ValueError(f"coefficient_jets_cs: cos_b and sin_b differ in size ({c.size} and {s.size})")
-    out = np.empty((JET_ORDER + 1, 2, c.size), dtype=dtype)
+    out = np.zeros((JET_ORDER + 1, 2, c.size), dtype=dtype)
+    highest = 0 if order == 0 else JET_ORDER
+    host = model.host_coefficient_derivatives(c.astype(np.float64), s.astype(np.float64), highest)
+    if host is not None:  # a kind with a closed NumPy form (the Fourier series) compiles nothing
+        out[: host.shape[0]] = host
+        return out
     for start in range(0, c.size, JET_BLOCK):
         stop = min(start + JET_BLOCK, c.size)
         block_c = np.ones(JET_BLOCK, dtype=dtype)  # padding at beta = 0, where every model is finite
