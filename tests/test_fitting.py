@@ -1,9 +1,11 @@
 """Constrained fitting: recovery, agreement with scipy, the quality bar, constraints, failures, result files."""
 
+import dataclasses
 import json
 import math
 import os
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -201,6 +203,28 @@ def test_identifiability_report(default_fits):
     assert 1 < m.condition_number < 1e6 and m.unidentifiable == ()
     assert set(m.std_errors) == {"cl_max", "cd_min", "cd_max", "o_l", "o_d"}
     assert all(v > 0 and np.isfinite(v) for v in m.std_errors.values())
+
+
+def test_identifiability_against_the_plain_residuals(default_fits):
+    # The report's Jacobian runs on data padded to the solver's shape bucket (101 samples -> 128, zero weight) and
+    # drops the padding's rows. Oracle: jax.jacfwd of the public, unpadded `residuals` at the fitted parameters,
+    # with NumPy's SVD and the Gauss-Newton covariance sigma^2 (J^T J)^-1, sigma^2 = |r|^2 / (m - p). Equal to
+    # rounding (1e-9 relative: the same residuals in another order of summation).
+    result = default_fits["b4-70-pd1.0"]
+    config = result.config
+    data, _ = jp.fitting.fit_data(jp.resolve("b4-70-pd1.0"), config)
+    free = list(config.free)
+    fixed = dataclasses.replace(config, fixed={k: v for k, v in result.params.items() if k not in free})
+    x = jnp.asarray([result.params[k] for k in free])
+    jac = np.asarray(jax.jacfwd(lambda v: jp.fitting.residuals(v, data, fixed))(x))
+    r = np.asarray(jp.fitting.residuals(x, data, fixed))
+    assert data.beta.shape[0] == 101 and jac.shape == (r.size, len(free))
+    s = np.linalg.svd(jac, compute_uv=False)
+    cov = r @ r / (r.size - len(free)) * np.linalg.inv(jac.T @ jac)
+    m = result.metrics.identifiability
+    assert m.condition_number == pytest.approx(s[0] / s[-1], rel=1e-9)
+    for i, name in enumerate(free):
+        assert m.std_errors[name] == pytest.approx(np.sqrt(cov[i, i]), rel=1e-9)
 
 
 def test_bootstrap_spread():

@@ -79,9 +79,10 @@ def test_settings_are_traced_not_compile_keys():
     try:
         a = jp.fit(jp.resolve("b4-70-pd1.4"), thrust_weight=2.0, rtol=1e-9)
         b = jp.fit(jp.resolve("b4-70-pd1.2"))  # another propeller, the same shape buckets
+        c = jp.fit(jp.resolve("b4-70-pd1.2"), samples=90)  # another number of points (101 and 90: bucket 128)
     finally:
         jax.monitoring.unregister_event_duration_listener(listen)
-    assert a.success and b.success
+    assert a.success and b.success and c.success and c.metrics.points == 90
     assert traced == [], traced
 
 

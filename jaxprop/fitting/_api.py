@@ -135,9 +135,20 @@ def _identifiability(config: FitConfig, data: FitData, params: dict[str, float])
     # are the physical parameters themselves).
     plain = dataclasses.replace(config, constrained=False, fixed={k: v for k, v in params.items() if k not in free})
     settings = plain.settings(params["pitch_angle"])
-    return identifiability(
-        lambda x: _jacobian(np.asarray(x), data, settings), np.asarray([params[k] for k in free]), free
-    )
+    # Padded to the solver's shape buckets, so that a data set of another size reuses the compiled (and exported)
+    # Jacobian; the padding's rows (zero weight, so zero residuals and derivatives) are dropped again, so that the
+    # residual count and hence the covariance's degrees of freedom are the data's own. The rows follow
+    # `residual_vector`: C_T and C_Q per sample, then the efficiency targets.
+    n, m = int(data.beta.shape[0]), int(data.j.shape[0])
+    size, size_j = shape_bucket(n), shape_bucket(m)
+    padded = data.pad(size, size_j)
+    rows = np.concatenate([np.arange(n), size + np.arange(n), 2 * size + np.arange(m)])
+
+    def jacobian(x):
+        jac, r = (np.asarray(v) for v in _jacobian(np.asarray(x), padded, settings))
+        return jac[rows], r[rows]
+
+    return identifiability(jacobian, np.asarray([params[k] for k in free]), free)
 
 
 def _warnings(config: FitConfig, params: dict[str, float], m: FitMetrics, targets: Targets) -> list[str]:
