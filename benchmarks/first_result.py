@@ -1,8 +1,10 @@
 """Time to first result of the main job, `jaxprop fit b4-70-pd1.4 --out FILE` from process start: with empty caches
 and with warm ones (JAX's persistent compilation cache and jaxprop's exported programs), against the bare JAX floor
 (`python -c "import jax; jax.jit(lambda x: x + 1)(1.0)"`) and a plain SciPy least-squares fit script of the same
-data, each a fresh process in the same run, the minimum of three interleaved rounds; `import jaxprop` against
-`import jax`; and a breakdown (imports, tracing, lowering, XLA compilation, the rest, writing), cold and warm.
+data, each a fresh process in the same run, the minimum of three interleaved rounds; the same for a new user's
+open-water table (data/examples), and what its first fit compiles with the caches that the default propeller filled;
+`import jaxprop.fitting` against `import jax`; and a breakdown (imports, tracing, lowering, XLA compilation, the rest,
+writing), cold and warm.
 
     .venv/bin/python benchmarks/first_result.py [--rounds 3] [--json OUT] [--docs]
 
@@ -22,7 +24,10 @@ import time
 from pathlib import Path
 
 from jaxprop.analysis import text_progress
-from jaxprop.io import atomic_write_text
+from jaxprop.io import atomic_write_text, example_path
+
+#: A new user's data: the open-water table of data/examples (J, K_T, K_Q; the Ka 4-70 propeller in nozzle 19A).
+OPEN_WATER = str(example_path("open_water_ka4-70-19a-pd1.4.csv"))
 
 _SCIPY_FIT = """
 import json, time, importlib.resources as r
@@ -53,7 +58,7 @@ import jax
 t1 = time.perf_counter()
 jax.config.update("jax_enable_x64", True)
 import jaxprop as jp
-if sys.argv[2:] == ["warm"]:  # the CLI's caches: JAX's compilation cache and the exported programs
+if sys.argv[2:3] == ["warm"]:  # the CLI's caches: JAX's compilation cache and the exported programs
     from jaxprop.cli import configure_jax
     configure_jax()
 t2 = time.perf_counter()
@@ -66,7 +71,7 @@ def listen(event, duration, **kwargs):
     if event in names:
         spent[names[event]] += duration; counts[names[event]] += 1
 jax.monitoring.register_event_duration_secs_listener(listen)
-result = jp.fit(jp.resolve("b4-70-pd1.4"))
+result = jp.fit(jp.resolve(sys.argv[3] if len(sys.argv) > 3 else "b4-70-pd1.4"))
 t3 = time.perf_counter()
 jp.write_fit(result, sys.argv[1])
 t4 = time.perf_counter()
@@ -96,9 +101,14 @@ def first_result(repeats: int, smoke: bool = False) -> dict:
         if not smoke:
             fill = [exe, "fit", "b4-70-pd1.4", "--out", result, "--force"]  # fills the caches for the warm rounds
             subprocess.run(fill, env=warm, check=True, capture_output=True)
+            # A new user's open-water table, first fitted with the caches that the default propeller alone filled:
+            # what it compiles and traces is what the shape buckets did not cover.
+            table_first = subprocess.run([py, "-c", _BREAKDOWN, result, "warm", OPEN_WATER], env=warm, check=True,
+                                         capture_output=True, text=True).stdout  # fmt: skip
+            out["breakdown_open_water_first"] = json.loads(table_first.strip().splitlines()[-1])
         runs: dict[str, list[float]] = {k: [] for k in ("jax_floor", "import_jax", "import_jaxprop",
-                                                         "import_fitting", "scipy_script",
-                                                         "cold", "warm_cache")}  # fmt: skip
+                                                         "import_fitting", "scipy_script", "cold", "warm_cache",
+                                                         "open_water_cold", "open_water_warm")}  # fmt: skip
         show = text_progress(unit="rounds of fresh processes")
         for done in range(repeats):
             if show is not None:
@@ -112,6 +122,9 @@ def first_result(repeats: int, smoke: bool = False) -> dict:
             if not smoke:
                 runs["cold"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result, "--force"], no_cache))
                 runs["warm_cache"].append(_wall([exe, "fit", "b4-70-pd1.4", "--out", result, "--force"], warm))
+                table = [exe, "fit", OPEN_WATER, "--out", result, "--force"]
+                runs["open_water_cold"].append(_wall(table, no_cache))
+                runs["open_water_warm"].append(_wall(table, warm))
         if show is not None:
             show(repeats, repeats)
         out.update({f"{k}_s": min(v) if v else float("nan") for k, v in runs.items()})
@@ -125,10 +138,12 @@ def first_result(repeats: int, smoke: bool = False) -> dict:
     floor = out["jax_floor_s"]
     out["cold_vs_floor"] = out["cold_s"] / floor
     out["warm_vs_floor"] = out["warm_cache_s"] / floor
+    # What a fit loads over jax (`import jaxprop` alone is lazy and loads neither jax nor any layer).
     out["import_overhead_s"] = out["import_fitting_s"] - out["import_jax_s"]
     out["targets"] = {  # issue 25: cold <= 3x floor, warm <= the SciPy script, import <= +0.3 s
         "cold_within_3x_floor": bool(out["cold_s"] <= 3 * floor),
         "warm_within_scipy": bool(out["warm_cache_s"] <= out["scipy_script_s"]),
+        "open_water_warm_within_scipy": bool(out["open_water_warm_s"] <= out["scipy_script_s"]),
         "import_within_0.3_s": bool(out["import_overhead_s"] <= 0.3),
     }
     b = out["breakdown"]
@@ -136,7 +151,8 @@ def first_result(repeats: int, smoke: bool = False) -> dict:
         "jaxprop fit: not timed in the smoke run"
         if smoke
         else f"jaxprop fit: empty cache {out['cold_s']:.2f} s ({out['cold_vs_floor']:.1f}x floor), warm cache "
-        f"{out['warm_cache_s']:.2f} s ({out['warm_vs_floor']:.1f}x)"
+        f"{out['warm_cache_s']:.2f} s ({out['warm_vs_floor']:.1f}x); the open-water table: empty cache "
+        f"{out['open_water_cold_s']:.2f} s, warm {out['open_water_warm_s']:.2f} s"
     )
     print(
         f"  JAX floor {floor:.2f} s, SciPy fit script {out['scipy_script_s']:.2f} s; {cli}\n"
@@ -187,6 +203,10 @@ def first_result_markdown(r: dict) -> str:
         f"{verdict(t['cold_within_3x_floor'])} |",
         f"| `jaxprop fit`, warm caches | {r['warm_cache_s']:.2f} | {r['warm_vs_floor']:.1f}x | <= the SciPy script: "
         f"{verdict(t['warm_within_scipy'])} |",
+        f"| `jaxprop fit` of a user's open-water table (data/examples), empty caches | {r['open_water_cold_s']:.2f} | "
+        f"{r['open_water_cold_s'] / floor:.1f}x | |",
+        f"| the same, warm caches | {r['open_water_warm_s']:.2f} | {r['open_water_warm_s'] / floor:.1f}x | <= the "
+        f"SciPy script: {verdict(t['open_water_warm_within_scipy'])} |",
     ]
     text = "\n".join(rows) + "\n\n"
     text += (
@@ -202,6 +222,13 @@ def first_result_markdown(r: dict) -> str:
             f"lowering {w['lowering_s']:.2f} s (the exported programs are read back), {w['compilations']} "
             f"compilation requests of which {w['cache_misses']} compiled (the rest loaded from the persistent "
             f"cache, {w['compilation_s']:.2f} s), the whole fit {w['fit_s']:.2f} s."
+        )
+    o = r.get("breakdown_open_water_first")
+    if o:
+        text += (
+            f" The open-water table fitted for the first time, with the caches that the default propeller alone "
+            f"filled: {o['cache_misses']} programs compiled and {o['traces']} traces ({o['tracing_s']:.2f} s), "
+            f"the whole fit {o['fit_s']:.2f} s (its data fall into the same shape buckets)."
         )
     return text + "\n"
 

@@ -64,6 +64,11 @@ def test_a_warm_fit_traces_and_compiles_none_of_its_programs(tmp_path):
     assert warm["misses"] == 0
     assert warm["traced"] == ["call", "call", "call"], warm["traced"]
     assert warm["compilations"] == 3
+    # A new user's open-water table (23 rows, not 101 samples), first fitted with the caches that the default
+    # propeller filled: its data fall into the same shape buckets, so it too traces and compiles none of them.
+    table = _fit_in_fresh_process(tmp_path / "cache", str(jp.io.example_path("open_water_ka4-70-19a-pd1.4.csv")))
+    assert table["misses"] == 0
+    assert table["traced"] == ["call", "call", "call"], table["traced"]
 
 
 def test_settings_are_traced_not_compile_keys():
@@ -86,7 +91,7 @@ def test_settings_are_traced_not_compile_keys():
     assert traced == [], traced
 
 
-@pytest.mark.parametrize("n, padded", [(1, 32), (32, 32), (33, 64), (101, 128), (1000, 1024)])
+@pytest.mark.parametrize("n, padded", [(1, 128), (23, 128), (101, 128), (128, 128), (129, 256), (1000, 1024)])
 def test_shape_buckets(n, padded):
     assert jp.fitting.shape_bucket(n) == padded
 

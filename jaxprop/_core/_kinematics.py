@@ -122,8 +122,11 @@ def advance_ratio_from_angle(beta: ArrayLike) -> Array:
 def angle_from_advance_ratio(J: ArrayLike) -> Array:
     """The advance angle `beta = atan(J / (0.7 pi))` in (-pi/2, pi/2) of the n > 0 branch (right-handed).
 
-    The other branch of the double cover, n < 0, is `beta + pi`.
+    The other branch of the double cover, n < 0, is `beta + pi`. Host numbers (Python, NumPy) give a NumPy value,
+    computed without a JAX dispatch (a user's table is converted on the host, compiling nothing).
     """
+    if is_host_value(J):
+        return np.arctan(np.asarray(J, dtype=float) / BLADE_SPEED_FACTOR)  # pyright: ignore[reportReturnType]
     return jnp.arctan(jnp.asarray(J) / BLADE_SPEED_FACTOR)
 
 

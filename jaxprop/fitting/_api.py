@@ -53,8 +53,12 @@ START_BUCKET = 8
 
 
 def shape_bucket(n: int) -> int:
-    """The padded size of n samples: the next power of two, at least 32."""
-    return max(32, 1 << max(int(n) - 1, 0).bit_length())
+    """The padded size of n samples: the next power of two, at least 128.
+
+    Why at least 128: the default propeller's 101 samples and a user's table of a few dozen rows then share one
+    compiled (and exported) solver, while padding costs little, since the penalty grids' 900 points outweigh the
+    data in every step."""
+    return max(128, 1 << max(int(n) - 1, 0).bit_length())
 
 
 def _require_x64(what: str) -> None:

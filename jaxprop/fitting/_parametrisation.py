@@ -319,8 +319,8 @@ def parametrisation(kind: str) -> Parametrisation:
 
 
 def lift_drag_of(c_t, c_q, beta) -> tuple[np.ndarray, np.ndarray]:
-    """Data rotated into the lift/drag frame (for starting points without a source model)."""
-    c_l, c_d = thrust_torque_to_lift_drag(c_t, c_q, beta)
+    """Data rotated into the lift/drag frame (for starting points without a source model), on the host."""
+    c_l, c_d = thrust_torque_to_lift_drag(*(np.asarray(x, dtype=float) for x in (c_t, c_q, beta)))
     return np.asarray(c_l), np.asarray(c_d)
 
 
