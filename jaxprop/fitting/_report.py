@@ -8,8 +8,8 @@ import math
 from collections.abc import Callable
 from typing import Any, ClassVar
 
-import jax
 import numpy as np
+from jax.typing import ArrayLike
 
 from .._core import JsonCodec, strict_json_value
 from ..analysis import OpenWaterFacts, OpenWaterPolynomial, open_water_facts
@@ -155,7 +155,7 @@ class Identifiability:
 
 
 def identifiability(
-    jacobian: Callable[[np.ndarray], tuple[jax.Array, jax.Array]], x: np.ndarray, free
+    jacobian: Callable[[np.ndarray], tuple[ArrayLike, ArrayLike]], x: np.ndarray, free
 ) -> Identifiability:
     """`Identifiability` from `jacobian(x) -> (J, r)` (Jacobian and residuals at the free parameters `x`)."""
     jac, r = (np.asarray(v) for v in jacobian(x))
