@@ -58,8 +58,11 @@ def test_fourier_series_derivatives_equal_the_generic_ones(b4_70):
         assert np.max(np.abs(host[k] - generic[k])) <= 1e-13 * scale, k
 
 
-def test_a_fourier_series_compiles_no_program(b4_70):
-    # The published series are evaluated on the host: no JAX trace or compilation for any order or length.
+@pytest.mark.parametrize("kind", ["O", "H", "L"])
+def test_kinds_with_a_host_form_compile_no_program(kinds, kind):
+    # The published series and the H- and L-models (harmonics 1 and 3) are evaluated in NumPy on the host: no JAX
+    # trace or compilation for any order or length.
+    model = kinds[kind]
     traced = []
 
     def listen(event, seconds, **kw):
@@ -69,19 +72,20 @@ def test_a_fourier_series_compiles_no_program(b4_70):
     jax.monitoring.register_event_duration_secs_listener(listen)
     try:
         for order in range(JET_ORDER + 1):
-            coefficient_jets(b4_70, np.linspace(0.0, 1.0, 7 + order), order=order)
+            coefficient_jets(model, np.linspace(0.0, 1.0, 7 + order), order=order)
     finally:
         jax.monitoring.unregister_event_duration_listener(listen)
     assert traced == []
 
 
-def test_calls_of_any_length_are_cut_into_blocks(paper_l):
+def test_calls_of_any_length_are_cut_into_blocks(k4):
+    # The harmonic model has no host form: its calls run the compiled program, block by block.
     beta = np.linspace(-np.pi, np.pi, JET_BLOCK + 37)
-    whole = coefficient_jets(paper_l, beta)
-    parts = np.concatenate([coefficient_jets(paper_l, beta[:100]), coefficient_jets(paper_l, beta[100:])], axis=-1)
+    whole = coefficient_jets(k4, beta)
+    parts = np.concatenate([coefficient_jets(k4, beta[:100]), coefficient_jets(k4, beta[100:])], axis=-1)
     np.testing.assert_array_equal(whole, parts)  # the same program, point by point: bit for bit
     assert whole.shape == (JET_ORDER + 1, 2, JET_BLOCK + 37)
-    assert coefficient_jets(paper_l, np.zeros(0)).shape == (JET_ORDER + 1, 2, 0)
+    assert coefficient_jets(k4, np.zeros(0)).shape == (JET_ORDER + 1, 2, 0)
 
 
 @pytest.mark.parametrize("order", [-1, 4, 1.5, True, "2"])

@@ -52,23 +52,24 @@ def test_a_warm_fit_traces_and_compiles_none_of_its_programs(tmp_path):
     warm = _fit_in_fresh_process(tmp_path / "cache")
     # The same numbers from the exported programs as from the freshly traced ones (bit for bit: one program).
     assert warm["params"] == cold["params"]
-    # Cold: every program is traced and compiled once. The fit's own: the solver, the identifiability Jacobian and the
-    # fitted L-model's curve program (the source's Fourier series is evaluated in NumPy), not the 29 of the former
-    # per-analysis functions.
-    assert cold["misses"] >= 3
-    for name in ("program_fit_solve", "program_fit_jacobian", "program_model_jets"):
+    # Cold: every program is traced and compiled once. The fit's own are two, the solver and the identifiability
+    # Jacobian (the curves of the source's Fourier series and of the fitted L-model are evaluated in NumPy), not the
+    # 29 of the former per-analysis functions.
+    assert cold["misses"] >= 2
+    for name in ("program_fit_solve", "program_fit_jacobian"):
         assert cold["traced"].count(name) == 1, cold["traced"]
-    # Warm: nothing of the fit is traced (loaded from the exported programs) and nothing is compiled: the three
-    # programs are three compilation requests, each a persistent-cache hit (issue 25: at most 3). What remains
+    assert "program_model_jets" not in cold["traced"]
+    # Warm: nothing of the fit is traced (loaded from the exported programs) and nothing is compiled: the two
+    # programs are two compilation requests, each a persistent-cache hit (issue 25: at most 3). What remains
     # traced is the `call` wrapper of each loaded program.
     assert warm["misses"] == 0
-    assert warm["traced"] == ["call", "call", "call"], warm["traced"]
-    assert warm["compilations"] == 3
+    assert warm["traced"] == ["call", "call"], warm["traced"]
+    assert warm["compilations"] == 2
     # A new user's open-water table (23 rows, not 101 samples), first fitted with the caches that the default
     # propeller filled: its data fall into the same shape buckets, so it too traces and compiles none of them.
     table = _fit_in_fresh_process(tmp_path / "cache", str(jp.io.example_path("open_water_ka4-70-19a-pd1.4.csv")))
     assert table["misses"] == 0
-    assert table["traced"] == ["call", "call", "call"], table["traced"]
+    assert table["traced"] == ["call", "call"], table["traced"]
 
 
 def test_settings_are_traced_not_compile_keys():

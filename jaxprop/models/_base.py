@@ -33,7 +33,11 @@ Array = jnp.ndarray
 def lift_drag_to_thrust_torque_cs(
     c_l: ArrayLike, c_d: ArrayLike, cos_b: ArrayLike, sin_b: ArrayLike
 ) -> tuple[Array, Array]:
-    """`(C_T, C_Q)` from lift and drag coefficients, given cos and sin of the advance angle."""
+    """`(C_T, C_Q)` from lift and drag coefficients, given cos and sin of the advance angle (NumPy arrays for NumPy
+    inputs, computed on the host without JAX dispatch; JAX arrays otherwise)."""
+    if is_host_value(c_l, c_d, cos_b, sin_b):
+        l, d, c, s = (np.asarray(x) for x in (c_l, c_d, cos_b, sin_b))
+        return l * c - d * s, (l * s + d * c) / TORQUE_ARM  # pyright: ignore[reportReturnType]
     cos_b, sin_b = jnp.asarray(cos_b), jnp.asarray(sin_b)
     c_t = c_l * cos_b - c_d * sin_b
     c_q = (c_l * sin_b + c_d * cos_b) / TORQUE_ARM
@@ -70,6 +74,26 @@ def thrust_torque_to_lift_drag(c_t: ArrayLike, c_q: ArrayLike, beta: ArrayLike) 
                                              np.sin(b))  # fmt: skip
     beta = jnp.asarray(beta)
     return thrust_torque_to_lift_drag_cs(c_t, c_q, jnp.cos(beta), jnp.sin(beta))
+
+
+def fourier_derivatives_host(
+    series: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], cos_b: np.ndarray, sin_b: np.ndarray, order: int
+) -> np.ndarray:
+    """C_T, C_Q and their beta-derivatives up to `order` of the Fourier series `(a_t, b_t, a_q, b_q)` (as
+    `CoefficientModel.fourier_series` gives it) at flat float64 `cos_b`, `sin_b`, in NumPy: shape
+    `(order + 1, 2, points)`. The k-th derivative of `a cos(j beta) + b sin(j beta)` is the series of coefficients
+    `(j b, -j a)` applied k times; the harmonics are `cos(j beta)`, `sin(j beta)` from one arctan2 per point (an
+    angle error of about j eps, as the recurrence)."""
+    a_t, b_t, a_q, b_q = series
+    j = np.arange(a_t.shape[0], dtype=np.float64)
+    a, b = np.stack([a_t, a_q]), np.stack([b_t, b_q])  # (2, K + 1): C_T, C_Q
+    jb = np.arctan2(np.asarray(sin_b, dtype=np.float64), np.asarray(cos_b, dtype=np.float64))[:, None] * j
+    cj, sj = np.cos(jb), np.sin(jb)
+    rows = []
+    for _ in range(order + 1):
+        rows.append((cj @ a.T + sj @ b.T).T)  # (2, points)
+        a, b = j * b, -j * a
+    return np.stack(rows)
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -4,8 +4,9 @@ The constraint checks, open-water facts, metrics and fit targets evaluate a mode
 bisection and Newton points, and at data points, each of a different length. Compiling each analysis (and each
 length) separately cost a fit some twenty XLA programs. Here one program, for a fixed block of `JET_BLOCK` points,
 returns C_T, C_Q and their first three derivatives in beta; a call of any length is cut into blocks (the last one
-padded), so a model kind compiles once, whatever is asked of it. A kind with a closed NumPy form (the Fourier series
-of the published data sets, `CoefficientModel.host_coefficient_derivatives`) compiles nothing.
+padded), so a model kind compiles once, whatever is asked of it. A kind with a closed NumPy form
+(`CoefficientModel.host_coefficient_derivatives`: the Fourier series of the published data sets, and the H- and
+L-models, harmonics 1 and 3) compiles nothing.
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ def coefficient_jets_cs(
     higher order gives every derivative up to `JET_ORDER` (computed together).
 
     Concrete models only (the values come back to the host); compiled once per model kind and dtype, or computed in
-    NumPy by a kind that has a host form (`CoefficientModel.host_coefficient_derivatives`: the Fourier series).
+    NumPy by a kind that has a host form (`CoefficientModel.host_coefficient_derivatives`: O, H, L).
     """
     dtype = _float_dtype()
     c = np.asarray(cos_b, dtype=dtype).ravel()

@@ -12,7 +12,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import check_equal_vectors, float_array, origin_disk, overflow_scale
-from ._base import CoefficientModel
+from ._base import CoefficientModel, fourier_derivatives_host
 
 Array = jnp.ndarray
 
@@ -107,22 +107,13 @@ class FourierModel(CoefficientModel):
         return jnp.stack(values).reshape(order + 1, 2, *values[0].shape)
 
     def host_coefficient_derivatives(self, cos_b: np.ndarray, sin_b: np.ndarray, order: int) -> np.ndarray:
-        """See `CoefficientModel.host_coefficient_derivatives`: the same derivative series, as a NumPy matrix product
-        `[cos k beta, sin k beta] @ [a; b]` (one arctan2, and K cos and sin per point, in float64).
+        """See `CoefficientModel.host_coefficient_derivatives`: the derivative series in NumPy
+        (`fourier_derivatives_host`).
 
         Why on the host: a fit evaluates its source's series at its few hundred data points and over the report's
         circle; NumPy does that in milliseconds, where the compiled program cost every cold process about 1.2 s of
         tracing and XLA (docs/performance.md)."""
-        k = np.arange(self.harmonics + 1, dtype=np.float64)
-        a_t, b_t, a_q, b_q = self.fourier_series()
-        a, b = np.stack([a_t, a_q]), np.stack([b_t, b_q])  # (2, K + 1): C_T, C_Q
-        kb = np.arctan2(np.asarray(sin_b, dtype=np.float64), np.asarray(cos_b, dtype=np.float64))[:, None] * k
-        ck, sk = np.cos(kb), np.sin(kb)
-        rows = []
-        for _ in range(order + 1):
-            rows.append((ck @ a.T + sk @ b.T).T)  # (2, points)
-            a, b = k * b, -k * a
-        return np.stack(rows)
+        return fourier_derivatives_host(self.fourier_series(), cos_b, sin_b, order)
 
     def scaled_coefficients(self, x: ArrayLike, y: ArrayLike) -> tuple[Array, Array]:
         """`(r^2 C_T, r^2 C_Q)` at the section velocity `(x, y)`, with the conventions of

@@ -19,24 +19,42 @@ from .._core import (
     pitch_angle_from_ratio,
     scaled_components,
 )
-from ._base import CoefficientModel, lift_drag_to_thrust_torque_cs, thrust_torque_to_lift_drag_cs
+from ._base import (
+    CoefficientModel,
+    fourier_derivatives_host,
+    lift_drag_to_thrust_torque_cs,
+    thrust_torque_to_lift_drag_cs,
+)
 from ._evaluate import coefficient_jets
 
 Array = jnp.ndarray
 
 
-def _sinusoidal_lift_drag_cs(cl_max, cd_min, cd_max, theta_l, theta_d, cos_b, sin_b):
+def _sinusoidal_lift_drag_cs(cl_max, cd_min, cd_max, theta_l, theta_d, cos_b, sin_b, xp=jnp):
     """Lift and drag of the H/L form at `2 (alpha - o) = theta - 2 beta`, from cos and sin of beta.
 
     `sin(theta - 2b) = sin(theta) cos 2b - cos(theta) sin 2b`, `cos(theta - 2b) = cos(theta) cos 2b + sin(theta) sin 2b`
-    with the double angles from the identities: only arithmetic per point.
+    with the double angles from the identities: only arithmetic per point. `xp` is `jax.numpy`, or `numpy` for the
+    host evaluation (`_host_derivatives`), the same formula.
     """
     cos_2b = cos_b * cos_b - sin_b * sin_b
     sin_2b = 2.0 * cos_b * sin_b
-    c_l = cl_max * (jnp.sin(theta_l) * cos_2b - jnp.cos(theta_l) * sin_2b)
-    cos_d = jnp.cos(theta_d) * cos_2b + jnp.sin(theta_d) * sin_2b
+    c_l = cl_max * (xp.sin(theta_l) * cos_2b - xp.cos(theta_l) * sin_2b)
+    cos_d = xp.cos(theta_d) * cos_2b + xp.sin(theta_d) * sin_2b
     c_d = cd_min + 0.5 * (cd_max - cd_min) * (1.0 - cos_d)
     return c_l, c_d
+
+
+def _host_derivatives(series, lift_drag: tuple[float, float, float, float, float], cos_b, sin_b, order: int):
+    """`host_coefficient_derivatives` of the H- and L-models (`series`: their `fourier_series`), in NumPy: a fit's
+    constraint checks, metrics and zero searches then compile no curve program. The derivatives come from the exact
+    Fourier series (harmonics 1 and 3); the values from the closed form that `coefficients_cs` evaluates
+    (`lift_drag`: cl_max, cd_min, cd_max, theta_L, theta_D), because its roundings keep the model's structure where
+    the series' would not: the H-model's thrust and torque vanish at one angle, where its efficiency tends to 1."""
+    out = fourier_derivatives_host(series, cos_b, sin_b, order)
+    c_l, c_d = _sinusoidal_lift_drag_cs(*lift_drag, cos_b, sin_b, xp=np)
+    out[0] = lift_drag_to_thrust_torque_cs(c_l, c_d, cos_b, sin_b)
+    return out
 
 
 def _sinusoidal_scaled_xy(cl_max, cd_min, cd_max, theta_l, theta_d, x, y):
@@ -145,6 +163,12 @@ class LModel(CoefficientModel):
     def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return _sinusoidal_fourier(*self.sinusoidal_form())
 
+    def host_coefficient_derivatives(self, cos_b: np.ndarray, sin_b: np.ndarray, order: int) -> np.ndarray:
+        theta_l = 2.0 * (float(self.pitch_angle) - float(self.o_l))
+        theta_d = 2.0 * (float(self.pitch_angle) - float(self.o_d))
+        lift_drag = (float(self.cl_max), float(self.cd_min), float(self.cd_max), theta_l, theta_d)
+        return _host_derivatives(self.fourier_series(), lift_drag, cos_b, sin_b, order)
+
     def exact_drag_minimum(self) -> tuple[float, float]:
         # c_D = c_Dmin at alpha = o_D, i.e. beta = phi - o_D.
         return float(self.cd_min), float(self.pitch_angle) - float(self.o_d)  # on the host: no JAX dispatch
@@ -223,6 +247,11 @@ class HModel(CoefficientModel):
 
     def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return _sinusoidal_fourier(*self.sinusoidal_form())
+
+    def host_coefficient_derivatives(self, cos_b: np.ndarray, sin_b: np.ndarray, order: int) -> np.ndarray:
+        theta = 2.0 * float(self.pitch_angle)
+        lift_drag = (float(self.cl_max), 0.0, float(self.cd_max), theta, theta)
+        return _host_derivatives(self.fourier_series(), lift_drag, cos_b, sin_b, order)
 
     def exact_drag_minimum(self) -> tuple[float, float]:
         # c_D = 0 at alpha = 0, i.e. beta = phi.
