@@ -5,6 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import CompileCounter
 
 from jaxprop.sim import ENERGY_TERMS, PlanarVehicle, SurgeVehicle, Thruster, final_state, initial_state, simulate
 
@@ -78,6 +79,14 @@ def test_final_state_matches_trajectory(pair):
     final = final_state(vehicle, pair, volts, 0.02, 10)
     np.testing.assert_allclose(final.pose, tr.pose[-1], rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(final.energy, tr.energy[-1], rtol=1e-13, atol=1e-13)
+    # Both compile once per shape: other voltages, another step and other vehicle parameters (all traced) reuse the
+    # compiled programs, tracing nothing (called outside jit, they once retraced their scan at every call).
+    with CompileCounter() as counter:
+        heavier = PlanarVehicle.medusa(mass=20.0)
+        again = simulate(heavier, pair, -volts, 0.01, 10)
+        again_final = final_state(heavier, pair, -volts, 0.01, 10)
+    assert (counter.traces, counter.compiles) == (0, 0)
+    np.testing.assert_allclose(again_final.pose, again.pose[-1], rtol=1e-13, atol=1e-13)
 
 
 def test_rollout_gradient_against_finite_differences(pair):
@@ -116,8 +125,18 @@ def test_derivatives_finite_at_rest(paper_l):
         return jnp.stack([s.velocity[0], s.energy[0]])
 
     zero = jnp.zeros((4, 1))
-    jac = np.asarray(jax.jacrev(f)(zero))
-    hess = np.asarray(jax.hessian(f)(zero))
+
+    @jax.jit
+    def derivatives(v):
+        # jax.hessian is jacfwd of jacrev: the same forward-over-reverse Hessian, with the reverse-mode Jacobian as
+        # its aux, so that both come from one compiled program instead of two op-by-op transformations.
+        def jacobian(x):
+            j = jax.jacrev(f)(x)
+            return j, j
+
+        return jax.jacfwd(jacobian, has_aux=True)(v)
+
+    hess, jac = (np.asarray(a) for a in derivatives(zero))
     assert np.all(np.isfinite(jac)) and np.all(np.isfinite(hess))
     # At rest the thrust is quadratic in n: to first order a voltage moves the shaft but not the vehicle.
     assert np.max(np.abs(jac[0])) < 1e-12
@@ -196,8 +215,9 @@ ths = [Thruster.t200(jp.LModel.paper(), handedness="left"), Thruster.t200(jp.LMo
 V = np.stack([np.linspace(-8, 4, 6), np.linspace(10, -4, 6)], axis=1)
 tr = simulate(PlanarVehicle.medusa(), ths, V, 0.02, 25)
 f = lambda v: final_state(PlanarVehicle.medusa(), ths, v, 0.02, 25).energy[0]
-g = jax.grad(f)(jnp.asarray(V, jnp.float32))
-g0 = jax.grad(f)(jnp.zeros((6, 2), jnp.float32))
+grad = jax.jit(jax.grad(f))  # one compilation for both points (same shapes)
+g = grad(jnp.asarray(V, jnp.float32))
+g0 = grad(jnp.zeros((6, 2), jnp.float32))
 print(tr.pose.dtype, g.dtype, float(jnp.max(jnp.abs(tr.energy_balance()))) / float(tr.energy_term("electrical")[-1]),
       bool(jnp.all(jnp.isfinite(g)) and jnp.all(jnp.isfinite(g0))))
 """

@@ -366,6 +366,9 @@ class _HeldVoltage(eqx.Module):
         return _rates(self.vehicle, self.thrusters, y, args)[0]
 
 
+# Jitted (substeps and steps static, everything else traced) so that a call outside jit compiles once per shape
+# instead of retracing the scan and dispatching its surroundings op by op each time; inside a jit it is inlined.
+@eqx.filter_jit
 def _intervals(vehicle, thrusters, state: State, voltages: Array, dt: Array, substeps: int, steps: bool):
     """RK4 over each control interval in turn (`substeps` steps of dt s at the interval's voltages): the final
     `State`, and with `steps` the states after every step (N substeps leading rows), else None."""
@@ -472,6 +475,11 @@ def simulate(
     **Returns:** a `Trajectory` sampled at every step.
     """
     thrusters, voltages, dt, state = _prepare(vehicle, thrusters, voltages, dt, substeps, state, "simulate")
+    return _simulate(vehicle, thrusters, voltages, dt, substeps, state)
+
+
+@eqx.filter_jit  # as `_intervals`: the samples' thrust, current and kinetic energy compiled with the steps
+def _simulate(vehicle, thrusters, voltages: Array, dt: Array, substeps: int, state: State) -> Trajectory:
     per_step = jnp.repeat(voltages, substeps, axis=0)
 
     def observe(s: State, voltage: Array):
