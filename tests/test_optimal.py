@@ -160,12 +160,13 @@ def test_short_manoeuvre_converges(short_manoeuvre):
         "energy_balance_J",
     }
     # The gradient the solvers use against central differences of the objective, along one direction at the start.
+    # Values and gradient from one compiled reverse-mode program (the value is the objective's forward pass), not an
+    # op-by-op jax.grad plus a separate compilation of the objective for the two differences.
+    value_and_grad = jax.jit(jax.value_and_grad(short_manoeuvre.objective))
     direction = np.linspace(1.0, -1.0, 8)
     h = 1e-5
-    difference = (short_manoeuvre.objective(z0 + h * direction) - short_manoeuvre.objective(z0 - h * direction)) / (
-        2 * h
-    )
-    derivative = jax.grad(short_manoeuvre.objective)(jnp.asarray(z0)) @ direction
+    difference = (value_and_grad(z0 + h * direction)[0] - value_and_grad(z0 - h * direction)[0]) / (2 * h)
+    derivative = value_and_grad(jnp.asarray(z0))[1] @ direction
     assert float(derivative) == pytest.approx(float(difference), rel=1e-6)
     # L-BFGS from the same start reaches the same minimum.
     quasi = lbfgs(short_manoeuvre.objective, z0, max_iter=2000)
