@@ -26,6 +26,12 @@ def fit_file(tmp_path_factory):
     return path
 
 
+@pytest.fixture(scope="module")
+def b4_70_fit():
+    """The L-model fit of B4-70 P/D 1.0, drawn by two tests (one fit, not the same fit twice)."""
+    return jp.fit(jp.resolve("b4-70-pd1.0"))
+
+
 def test_paper_figures_from_a_fit_file(tmp_path, fit_file):
     from jaxprop.cli import main
 
@@ -48,8 +54,8 @@ def test_figures_for_another_bundled_set(tmp_path):
         assert text.startswith("<?xml") and text.count("<path") > 20
 
 
-def test_fit_figure(tmp_path):
-    result = jp.fit(jp.resolve("b4-70-pd1.0"))
+def test_fit_figure(tmp_path, b4_70_fit):
+    result = b4_70_fit
     data, _ = fitting.fit_data(jp.resolve("b4-70-pd1.0"))
     path = plots.fit_figure(result, data, tmp_path / "fit.png")
     shape, std, ink = pixel_stats(path)
@@ -94,7 +100,7 @@ def test_manoeuvre_and_convergence_figures(tmp_path, paper_l):
     assert shape[1] >= 500 and std > 0.05 and 0.01 < ink < 0.6
 
 
-def test_data_figures_in_the_data_terms(tmp_path, capsys):
+def test_data_figures_in_the_data_terms(tmp_path, capsys, b4_70_fit):
     # `fit --plot` on an open-water table also draws K_T, 10 K_Q, eta_0 against J; on thruster data T and Q against
     # n. Each is a real picture (non-blank: pixel spread > 0.05, ink > 2 %), written where asked, names not shared.
     from jaxprop.cli import main
@@ -105,8 +111,7 @@ def test_data_figures_in_the_data_terms(tmp_path, capsys):
     shape, std, ink = pixel_stats(tmp_path / "ow-open-water.png")
     assert shape[1] >= 600 and std > 0.05 and ink > 0.02
     thruster = jp.io.read(jp.io.example_path("thruster_t200_bollard_16V.csv"))
-    result = jp.fit(jp.resolve("b4-70-pd1.0"))
-    path = plots.data_figure(result, thruster, tmp_path / "t200.png")
+    path = plots.data_figure(b4_70_fit, thruster, tmp_path / "t200.png")
     shape, std, ink = pixel_stats(path)
     assert shape[1] >= 800 and std > 0.05 and ink > 0.02
 
