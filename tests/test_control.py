@@ -72,7 +72,8 @@ def test_rk4_in_diffrax_reproduces_simulate_step_for_step(single, rk4_runs):
 
     y = initial_state(vehicle, single)
     for k, voltage in enumerate(REVERSAL):
-        y, steps = interval(y, jnp.asarray(voltage), k * INTERVAL)
+        # t0 as an array, traced: a Python float would be a static argument of filter_jit, one compilation per k.
+        y, steps = interval(y, jnp.asarray(voltage), jnp.asarray(k * INTERVAL))
         assert int(steps) == SUBSTEPS
         sample = jax.tree.map(lambda a: a[(k + 1) * SUBSTEPS], rk4)  # noqa: B023
         for name in FIELDS:
