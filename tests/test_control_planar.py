@@ -57,8 +57,10 @@ def test_allocator_thrusts_are_the_minimum_norm_solution(pair, k4):
     for positions, thrusters in cases:
         allocator = control.DifferentialAllocator(thrusters, positions)
         a = np.stack([np.ones(len(positions)), -np.asarray(positions)])
+        thrusts_of = eqx.filter_jit(allocator.thrusts)
         for force, moment in ((20.0, 0.0), (-15.0, 1.5), (3.0, -4.0)):
-            thrusts = np.asarray(eqx.filter_jit(allocator.thrusts)(force, moment))
+            # Arrays, traced: Python floats would be static arguments of filter_jit, one compilation per demand.
+            thrusts = np.asarray(thrusts_of(jnp.asarray(force), jnp.asarray(moment)))
             np.testing.assert_allclose(a @ thrusts, [force, moment], rtol=0, atol=1e-10)
             np.testing.assert_allclose(thrusts, np.linalg.pinv(a) @ [force, moment], rtol=0, atol=1e-10)
             if len(positions) == 2:
