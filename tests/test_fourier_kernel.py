@@ -137,15 +137,19 @@ def test_derivatives_of_thrust_torque_match_finite_differences(b4_70):
 def test_derivatives_finite_on_the_axes(b4_70):
     # n = 0 (beta = +-pi/2), v_a = 0 (beta = 0 and pi), both precisions: gradient and Hessian of (T, Q) finite, and
     # in float64 equal to those of the shared-direction evaluation to 1e-10 relative.
+    other = jp.Propeller(b4_70.with_evaluation("harmonic"), 0.1)
     for model in (b4_70, to_float32(b4_70)):
         prop = jp.Propeller(model, 0.1) if model is b4_70 else to_float32(jp.Propeller(b4_70, 0.1))
-        other = jp.Propeller(b4_70.with_evaluation("harmonic"), 0.1)
         dtype = model.a_t.dtype
-        for p in ([0.0, 1.2], [0.0, -1.2], [8.0, 0.0], [-8.0, 0.0]):
-            p = jnp.asarray(p, dtype=dtype)
-            for order in (jax.jacfwd, jax.hessian):
-                got = np.asarray(order(lambda p, prop=prop: jnp.stack(prop.thrust_torque(p[0], p[1])))(p))
+        for order in (jax.jacfwd, jax.hessian):
+            # One compiled derivative per propeller and order, at every point (op by op, the unrolled recurrence's
+            # Hessian dispatched thousands of operations per point).
+            got_at = jax.jit(order(lambda p, prop=prop: jnp.stack(prop.thrust_torque(p[0], p[1]))))
+            ref_at = jax.jit(order(lambda p: jnp.stack(other.thrust_torque(p[0], p[1]))))
+            for p in ([0.0, 1.2], [0.0, -1.2], [8.0, 0.0], [-8.0, 0.0]):
+                p = jnp.asarray(p, dtype=dtype)
+                got = np.asarray(got_at(p))
                 assert np.all(np.isfinite(got)), (dtype, p, order)
                 if dtype == jnp.float64:
-                    ref = np.asarray(order(lambda p, other=other: jnp.stack(other.thrust_torque(p[0], p[1])))(p))
+                    ref = np.asarray(ref_at(p))
                     np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10 * np.max(np.abs(ref)))
