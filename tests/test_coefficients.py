@@ -238,9 +238,11 @@ def test_origin_disk_is_zero_to_every_order(models, kind):
         def f(p, model=model):
             return jnp.stack(model.scaled_coefficients(p[0], p[1]))
 
-        for r2 in (0.0, 0.5 * tiny, 0.99 * tiny):
-            p = jnp.asarray(np.sqrt(r2) * np.array([-0.6, 0.8]), dtype=dtype)
-            for g in (f, jax.jacfwd(f), jax.hessian(f)):
+        # Each order compiled once for the three radii (op by op, the O-model's Hessian dispatched thousands of
+        # operations per point).
+        for g in (jax.jit(f), jax.jit(jax.jacfwd(f)), jax.jit(jax.hessian(f))):
+            for r2 in (0.0, 0.5 * tiny, 0.99 * tiny):
+                p = jnp.asarray(np.sqrt(r2) * np.array([-0.6, 0.8]), dtype=dtype)
                 assert not np.any(np.asarray(g(p))), (dtype, r2)
     p = np.sqrt(4 * np.sqrt(np.finfo(float).tiny)) * np.array([-0.6, 0.8])
     ref = np.asarray(models[kind].coefficients(np.arctan2(p[1], p[0])))
