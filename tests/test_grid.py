@@ -18,32 +18,59 @@ def prop(b4_70):
     return jp.Propeller(b4_70, 0.15)
 
 
-def test_grid_equals_pointwise(prop):
-    n_axis = np.linspace(-25, 25, 11)
-    v_axis = np.linspace(-2, 2, 7)
-    out = grid.evaluate_grid(prop, n_axis, v_axis, ("thrust", "torque", "power", "efficiency"), derivatives=2)
-    assert out["thrust"].shape == (11, 7) and out["hess_torque"].shape == (11, 7, 2, 2)
+# One n-v_a grid for the tests that need all four quantities with Hessians: the kernel with derivatives=2 is the
+# slowest compilation of this module (~10 s each), so they share one evaluation of it (the claims do not depend on
+# the grid's size). The axes pass through n = 0 and v_a = 0 (efficiency 0/0 and x/0 there).
+N_AXIS, V_AXIS = np.linspace(-20, 20, 11), np.linspace(-2, 2, 9)
+ALL = ("thrust", "torque", "power", "efficiency")
+
+
+@pytest.fixture(scope="module")
+def grid2(prop):
+    """evaluate_grid of all quantities with gradients and Hessians on N_AXIS x V_AXIS (one chunk of 99 points)."""
+    return grid.evaluate_grid(prop, N_AXIS, V_AXIS, ALL, derivatives=2)
+
+
+def test_grid_equals_pointwise(prop, grid2):
+    out = grid2
+    assert out["thrust"].shape == (11, 9) and out["hess_torque"].shape == (11, 9, 2, 2)
+
+    # The point-wise oracle, compiled once for all points (a fresh lambda per point would be traced again each time):
+    # the scalar methods and autodiff of one scalar function at one point, not the grid's vectorised kernel.
+    def torque(x):
+        return prop.torque(x[0], x[1])
+
+    def thrust(x):
+        return prop.thrust(x[0], x[1])
+
+    @jax.jit
+    def pointwise(x):
+        n, v = x[0], x[1]
+        return thrust(x), prop.power(n, v), prop.efficiency(n, v), jax.grad(torque)(x), jax.hessian(thrust)(x)
+
+    # Both ends of each axis, n = 0 (i = 5) and v_a = 0 (j = 4), and points in between.
     for i in (0, 3, 5, 10):
-        for j in (0, 3, 6):
-            n, v = float(n_axis[i]), float(v_axis[j])
-            assert out["thrust"][i, j] == pytest.approx(float(prop.thrust(n, v)), rel=1e-13, abs=1e-13)
-            assert out["power"][i, j] == pytest.approx(float(prop.power(n, v)), rel=1e-13, abs=1e-13)
-            eta = float(prop.efficiency(n, v))
+        for j in (0, 3, 4, 8):
+            n, v = float(N_AXIS[i]), float(V_AXIS[j])
+            t, power, eta, g, h = (np.asarray(a) for a in pointwise(jnp.array([n, v])))
+            assert out["thrust"][i, j] == pytest.approx(float(t), rel=1e-13, abs=1e-13)
+            assert out["power"][i, j] == pytest.approx(float(power), rel=1e-13, abs=1e-13)
+            eta = float(eta)
             assert out["efficiency"][i, j] == pytest.approx(eta, rel=1e-12) or (
                 np.isinf(eta) and np.isinf(out["efficiency"][i, j])
             )
-            x = jnp.array([n, v])
-            g = np.asarray(jax.grad(lambda x: prop.torque(x[0], x[1]))(x))
-            h = np.asarray(jax.hessian(lambda x: prop.thrust(x[0], x[1]))(x))
             assert np.allclose(out["grad_torque"][i, j], g, rtol=1e-12, atol=1e-14)
             assert np.allclose(out["hess_thrust"][i, j], h, rtol=1e-12, atol=1e-12)
 
 
 def test_chunked_equals_unchunked(prop):
+    # 99 random points in one chunk against chunks of 7 (the last one padded: 99 = 14 x 7 + 1), bit for bit. The
+    # claim is per point, so the count is free: 99 points and chunks of 7 are the kernel shapes that
+    # test_write_block_of_one_process_is_the_whole_grid compiles too (one compilation each, not two).
     rng = np.random.default_rng(9)
-    n, v = rng.uniform(-30, 30, 1000), rng.uniform(-2, 2, 1000)
+    n, v = rng.uniform(-30, 30, 99), rng.uniform(-2, 2, 99)
     whole = grid.evaluate(prop, n, v, ("thrust", "torque"), derivatives=1, chunk_size=4096)
-    pieces = grid.evaluate(prop, n, v, ("thrust", "torque"), derivatives=1, chunk_size=77)
+    pieces = grid.evaluate(prop, n, v, ("thrust", "torque"), derivatives=1, chunk_size=7)
     for key in whole:
         assert np.array_equal(whole[key], pieces[key])
     # The summary reduces chunk by chunk to the statistics of the full array.
@@ -119,10 +146,8 @@ def test_cli_grid_files(tmp_path, capsys):
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def test_streamed_file_equals_in_memory_grid(prop, tmp_path):
-    n_axis, v_axis = np.linspace(-20, 20, 11), np.linspace(-2, 2, 9)
-    q = ("thrust", "torque", "power", "efficiency")
-    ref = grid.evaluate_grid(prop, n_axis, v_axis, q, derivatives=2)
+def test_streamed_file_equals_in_memory_grid(prop, grid2, tmp_path):
+    n_axis, v_axis, q, ref = N_AXIS, V_AXIS, ALL, grid2
     calls = []
     # chunk_size 7: 15 chunks, the last one padded (99 = 14 x 7 + 1).
     out = grid.write_grid(prop, n_axis, v_axis, tmp_path / "g.npz", q, 2, chunk_size=7,
@@ -139,7 +164,8 @@ def test_streamed_file_equals_in_memory_grid(prop, tmp_path):
         scale = np.max(np.abs(value[finite]))
         assert np.max(np.abs(data[key][finite] - value[finite])) <= 1e-15 * scale, key
     # The CSV holds the same numbers (%.17g round-trips float64 exactly), one row per point, n major.
-    csv = grid.write_grid(prop, n_axis, v_axis, tmp_path / "g.csv", ("thrust", "torque"), 1, chunk_size=10)
+    # Chunks of 7 again (the last one padded), the kernel test_write_block_of_one_process_is_the_whole_grid uses.
+    csv = grid.write_grid(prop, n_axis, v_axis, tmp_path / "g.csv", ("thrust", "torque"), 1, chunk_size=7)
     table = np.genfromtxt(csv.path, delimiter=",", names=True)
     assert table.size == 99
     assert np.array_equal(table["thrust"], data["thrust"].ravel())
