@@ -38,31 +38,32 @@ def _problem(pf):
     return data, settings, term, z, np.asarray(pf.prior_weight)
 
 
-def test_fit_succeeds_and_the_optimum_is_stationary(posterior_fit):
-    assert posterior_fit.result.success
+@pytest.fixture(scope="module")
+def problem(posterior_fit):
+    """The fit's problem at its optimum, its Laplace Hessian, and the gradient of its cost (penalties off), compiled
+    once for the two tests that use it (unjitted, the gradient runs op by op: ~20 s)."""
     data, settings, term, z, w = _problem(posterior_fit)
 
     def cost(v):
         r = fitting.prior_objective(v, data, settings, jnp.asarray(0.0), term, w)
         return r @ r
 
-    # At the optimum the gradient is small against the cost's curvature scale (measured: |g| / |H z| ~ 1e-8).
+    gradient = jax.jit(jax.grad(cost))
     hess, _ = fitting.laplace_hessian(z, data, settings, term, w)
-    assert float(jnp.linalg.norm(jax.grad(cost)(z))) < 1e-5 * float(jnp.linalg.norm(hess @ z))
+    return z, np.asarray(hess), lambda v: np.asarray(gradient(v))
 
 
-def test_hessian_against_finite_differences(posterior_fit):
-    data, settings, term, z, w = _problem(posterior_fit)
+def test_fit_succeeds_and_the_optimum_is_stationary(posterior_fit, problem):
+    assert posterior_fit.result.success
+    z, hess, grad = problem
+    # At the optimum the gradient is small against the cost's curvature scale (measured: |g| / |H z| ~ 1e-8).
+    assert float(np.linalg.norm(grad(z))) < 1e-5 * float(np.linalg.norm(hess @ np.asarray(z)))
 
-    def cost(v):
-        r = fitting.prior_objective(v, data, settings, jnp.asarray(0.0), term, w)
-        return r @ r
 
-    hess, _ = (np.asarray(x) for x in fitting.laplace_hessian(z, data, settings, term, w))
-    grad = jax.jit(jax.grad(cost))
+def test_hessian_against_finite_differences(problem):
+    z, hess, grad = problem
     h = 1e-6
-    fd = np.stack([(np.asarray(grad(z.at[i].add(h))) - np.asarray(grad(z.at[i].add(-h)))) / (2 * h)
-                   for i in range(z.size)])  # fmt: skip
+    fd = np.stack([(grad(z.at[i].add(h)) - grad(z.at[i].add(-h))) / (2 * h) for i in range(z.size)])
     # Central differences of the exact gradient: error O(h^2) plus rounding ~ 1e-16 |g| / h, far below 1e-6 |H|.
     assert np.max(np.abs(fd - hess)) < 1e-6 * np.max(np.abs(hess))
 
@@ -131,9 +132,14 @@ def test_first_quadrant_harmonic_fit_without_a_prior_is_refused():
         fitting.fit(open_water_table(HELD_OUT), model="harmonic-4")
 
 
-def test_cli_fit_with_prior(tmp_path, capsys):
+def test_cli_fit_with_prior(tmp_path, capsys, monkeypatch):
     from jaxprop.cli import main
 
+    # The CLI's own caches off (the run's compilation cache stays on): with them on, `main` switches this process's
+    # fits to exported programs kept in ~/.cache/jaxprop, for every later test, whose fits then trace and compile
+    # again (run after this test in one process, test_prior_weight_is_traced_not_a_compile_key counted one
+    # compilation and failed). Nothing here is about those caches (tests/test_programs.py is).
+    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")
     table = open_water_table(HELD_OUT)
     path = tmp_path / "ow.csv"
     rows = "\n".join(f"{j:.6f},{t:.6f},{q:.7f}" for j, t, q in zip(table.J, table.k_t, table.k_q, strict=True))
