@@ -41,13 +41,18 @@ def test_unconstrained_fit_agrees_with_scipy():
     h = jp.HModel.from_model(jp.io.load("b4-70-pd1.0"), info.pitch_angle)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
 
+    # The residuals and their Jacobian compiled once each: scipy calls them at every iteration, and unjitted each call
+    # runs op by op (a fresh jacfwd lambda per call was traced again every time).
+    def res(v):
+        return fitting.residuals(v, data, config)
+
+    residual, jacobian = jax.jit(res), jax.jit(jax.jacfwd(res))
+
     def fun(x):
-        return np.asarray(fitting.residuals(x, data, config))
+        return np.asarray(residual(jnp.asarray(x)))
 
     def jac(x):
-        import jax
-
-        return np.asarray(jax.jacfwd(lambda v: fitting.residuals(v, data, config))(jnp.asarray(x)))
+        return np.asarray(jacobian(jnp.asarray(x)))
 
     ref = least_squares(fun, x0, jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
     assert ref.success
@@ -227,9 +232,15 @@ def test_identifiability_against_the_plain_residuals(default_fits):
         assert m.std_errors[name] == pytest.approx(np.sqrt(cov[i, i]), rel=1e-9)
 
 
-def test_bootstrap_spread():
+@pytest.fixture(scope="module")
+def spread_bootstrap():
+    """16 bootstrap resamples of b4-70-pd1.4 (also the first bootstrap of the no-recompile test)."""
+    return jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=16, seed=1)
+
+
+def test_bootstrap_spread(spread_bootstrap):
     # 16 bootstrap resamples in one vmapped solve: converged, spread positive and small against the values.
-    out = jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=16, seed=1)
+    out = spread_bootstrap
     assert out.converged == 16
     full = out.fit.params
     for name, std in out.std.items():
@@ -238,15 +249,27 @@ def test_bootstrap_spread():
         assert lo <= out.mean[name] <= hi
 
 
-def test_fit_batch_matches_single_fits(default_fits, tmp_path):
+@pytest.fixture(scope="module")
+def batch_sources(tmp_path_factory):
+    """Three sets and one that cannot be fitted: bollard-only thruster data, given a pitch ratio in its metadata."""
+    thruster = tmp_path_factory.mktemp("batch") / "t200.csv"
+    text = jp.io.example_path("thruster_t200_bollard_16V.csv").read_text()
+    thruster.write_text("# pitch_ratio: 1.0\n" + text)
+    return ["b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0", str(thruster)]
+
+
+@pytest.fixture(scope="module")
+def batch_results(batch_sources):
+    """fit_batch of batch_sources (also the first batch of the no-recompile test)."""
+    return jp.fit_batch([jp.resolve(s) for s in batch_sources])
+
+
+def test_fit_batch_matches_single_fits(default_fits, batch_sources, batch_results):
     # Three sets (and one that cannot be fitted: bollard-only thruster data, given a pitch ratio in its metadata)
     # in one vmapped solve per penalty stage: each result equals the single fit to the solver's tolerance; the bad
     # set comes back flagged.
-    names = ["b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0"]
-    thruster = tmp_path / "t200.csv"
-    text = jp.io.example_path("thruster_t200_bollard_16V.csv").read_text()
-    thruster.write_text("# pitch_ratio: 1.0\n" + text)
-    results = jp.fit_batch([jp.resolve(s) for s in [*names, str(thruster)]])
+    names = batch_sources[:3]
+    results = batch_results
     for name, result in zip(names, results, strict=False):
         assert result.success, name
         for key, value in default_fits[name].params.items():
@@ -268,9 +291,13 @@ def test_bollard_correction():
         jp.bollard_correction(model, 0.076, -60.0, thrust=50.0, rho=1000.0)
 
 
-def test_cli_fit(tmp_path, capsys):
+def test_cli_fit(tmp_path, capsys, monkeypatch):
     from jaxprop.cli import main
 
+    # The CLI's own caches off (the run's compilation cache stays on): with them on, `main` would point this
+    # process's exported-program cache at ~/.cache/jaxprop for every later fit, which would then trace and compile
+    # again what the plain path has compiled already. Nothing here is about those caches (tests/test_programs.py is).
+    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")
     out = tmp_path / "r.json"
     assert main(["fit", "b4-70-pd1.4", "--out", str(out)]) == 0
     assert "converged, all constraints hold" in capsys.readouterr().out
@@ -282,11 +309,12 @@ def test_cli_fit(tmp_path, capsys):
     assert "phi - o_L" in capsys.readouterr().err
 
 
-def test_cli_fit_with_bollard_correction(tmp_path, capsys):
+def test_cli_fit_with_bollard_correction(tmp_path, capsys, monkeypatch):
     # Remark 1 from the command line: the written result carries the factors, and load_fit applies them, so the
     # loaded model gives the manufacturer's bollard thrust and torque at the stated speed.
     from jaxprop.cli import main
 
+    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")  # as in test_cli_fit
     out = tmp_path / "corrected.json"
     argv = ["fit", "b4-70-pd1.4", "--out", str(out), "--diameter", "0.076", "--rho", "1000"]
     argv += ["--bollard-speed", "58.89", "--bollard-thrust", "51.44", "--bollard-torque", "0.3"]
@@ -324,12 +352,15 @@ def test_changed_settings_do_not_recompile(compile_counter, default_fits):
     assert abs(changed.params["cl_max"] - base.params["cl_max"]) > 1e-6
 
 
-def test_second_bootstrap_and_batch_do_not_recompile(compile_counter):
-    jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=4, seed=0)
-    jp.fit_batch([jp.resolve("b4-70-pd1.0"), jp.resolve("b4-55-pd1.0")])
+def test_second_bootstrap_and_batch_do_not_recompile(compile_counter, batch_sources, spread_bootstrap, batch_results):
+    # The first bootstrap and batch are the module's fixtures (16 resamples; four sources), shared with
+    # test_bootstrap_spread and test_fit_batch_matches_single_fits: one compilation (and one solve) each, not two.
+    # The second ones, with another seed, other data sets and another weight, trace and compile nothing (0 of
+    # each, exactly).
+    others = ["b4-85-pd1.0", "b4-70-pd1.4", batch_sources[3], "b4-55-pd1.0"]
     with compile_counter as counter:
-        jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=4, seed=1)
-        jp.fit_batch([jp.resolve("b4-70-pd1.4"), jp.resolve("b4-85-pd1.0")], thrust_weight=1.2)
+        jp.bootstrap(jp.resolve("b4-70-pd1.4"), resamples=16, seed=2)
+        jp.fit_batch([jp.resolve(s) for s in others], thrust_weight=1.2)
     assert (counter.traces, counter.compiles) == (0, 0)
 
 
@@ -531,8 +562,6 @@ def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     assert isinstance(model, jp.HarmonicModel)
     assert np.allclose(np.asarray(model.coefficients(np.linspace(-3, 3, 40))),
                        np.asarray(result.model.coefficients(np.linspace(-3, 3, 40))), rtol=0, atol=1e-15)  # fmt: skip
-    import jax
-
     prop = jp.Propeller(model, 0.1)
     hess = jax.hessian(lambda x: prop.thrust(x[0], x[1]))(jax.numpy.zeros(2))
     assert np.all(np.isfinite(np.asarray(hess)))
