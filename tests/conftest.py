@@ -7,9 +7,13 @@ import os
 
 # One persistent compilation cache for the whole run, this process and every subprocess it starts (CLI runs, docs
 # blocks): scripts/test.sh (and so CI) makes a temporary folder and names it in JAXPROP_TEST_CACHE. JAX reads the
-# JAX_* variables when it is imported, here and in each child; the CLI's own cache ($JAXPROP_CACHE_DIR) stays off
-# in the tests that set it to "".
+# JAX_* variables when it is imported, here and in each child.
 _TEST_CACHE = os.environ.get("JAXPROP_TEST_CACHE", "")
+# The CLI's own caches (`configure_jax`: JAX's cache folder and the exported programs) stay off in the tests'
+# processes, whatever the developer's shell says: an in-process `main()` would otherwise point the whole worker at
+# ~/.cache/jaxprop, write there, and load programs that earlier runs left (a test's compile count then depends on
+# the home folder). Subprocesses inherit this; tests/test_docs.py gives the user's commands the run's folder instead.
+os.environ["JAXPROP_CACHE_DIR"] = ""
 if _TEST_CACHE:
     os.environ["JAX_COMPILATION_CACHE_DIR"] = _TEST_CACHE
     os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"

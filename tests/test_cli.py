@@ -9,15 +9,6 @@ import jaxprop as jp
 from jaxprop.cli import main
 
 
-@pytest.fixture(autouse=True)
-def _no_cli_cache(monkeypatch):
-    # The CLI's own caches off in this process (the run's compilation cache stays on): with them on, the first `main`
-    # points the process's exported-program cache at ~/.cache/jaxprop, and every later fit traces and compiles again
-    # what the plain path had compiled (and writes to the home folder). No test here is about those caches
-    # (tests/test_programs.py is).
-    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")
-
-
 def test_report_prints_paper_numbers(capsys):
     assert main(["report"]) == 0
     out = capsys.readouterr().out

@@ -51,6 +51,9 @@ def folder(tmp_path):
 
 def _run(args, cwd, env_extra=None, **kwargs):
     env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    # The commands as a user runs them, with the CLI's caches on, kept in this run's folder (shared by every block;
+    # tests/conftest.py turns them off for everything else).
+    env["JAXPROP_CACHE_DIR"] = os.environ.get("JAXPROP_TEST_CACHE", "")
     env.update(env_extra or {})
     return subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=TIMEOUT_S, **kwargs)
 

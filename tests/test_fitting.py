@@ -291,13 +291,9 @@ def test_bollard_correction():
         jp.bollard_correction(model, 0.076, -60.0, thrust=50.0, rho=1000.0)
 
 
-def test_cli_fit(tmp_path, capsys, monkeypatch):
+def test_cli_fit(tmp_path, capsys):
     from jaxprop.cli import main
 
-    # The CLI's own caches off (the run's compilation cache stays on): with them on, `main` would point this
-    # process's exported-program cache at ~/.cache/jaxprop for every later fit, which would then trace and compile
-    # again what the plain path has compiled already. Nothing here is about those caches (tests/test_programs.py is).
-    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")
     out = tmp_path / "r.json"
     assert main(["fit", "b4-70-pd1.4", "--out", str(out)]) == 0
     assert "converged, all constraints hold" in capsys.readouterr().out
@@ -309,12 +305,11 @@ def test_cli_fit(tmp_path, capsys, monkeypatch):
     assert "phi - o_L" in capsys.readouterr().err
 
 
-def test_cli_fit_with_bollard_correction(tmp_path, capsys, monkeypatch):
+def test_cli_fit_with_bollard_correction(tmp_path, capsys):
     # Remark 1 from the command line: the written result carries the factors, and load_fit applies them, so the
     # loaded model gives the manufacturer's bollard thrust and torque at the stated speed.
     from jaxprop.cli import main
 
-    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")  # as in test_cli_fit
     out = tmp_path / "corrected.json"
     argv = ["fit", "b4-70-pd1.4", "--out", str(out), "--diameter", "0.076", "--rho", "1000"]
     argv += ["--bollard-speed", "58.89", "--bollard-thrust", "51.44", "--bollard-torque", "0.3"]

@@ -132,14 +132,9 @@ def test_first_quadrant_harmonic_fit_without_a_prior_is_refused():
         fitting.fit(open_water_table(HELD_OUT), model="harmonic-4")
 
 
-def test_cli_fit_with_prior(tmp_path, capsys, monkeypatch):
+def test_cli_fit_with_prior(tmp_path, capsys):
     from jaxprop.cli import main
 
-    # The CLI's own caches off (the run's compilation cache stays on): with them on, `main` switches this process's
-    # fits to exported programs kept in ~/.cache/jaxprop, for every later test, whose fits then trace and compile
-    # again (run after this test in one process, test_prior_weight_is_traced_not_a_compile_key counted one
-    # compilation and failed). Nothing here is about those caches (tests/test_programs.py is).
-    monkeypatch.setenv("JAXPROP_CACHE_DIR", "")
     table = open_water_table(HELD_OUT)
     path = tmp_path / "ow.csv"
     rows = "\n".join(f"{j:.6f},{t:.6f},{q:.7f}" for j, t, q in zip(table.J, table.k_t, table.k_q, strict=True))
