@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -233,15 +234,46 @@ def first_result_markdown(r: dict) -> str:
     return text + "\n"
 
 
-def write_docs(r: dict, path: Path = DOCS) -> None:
-    """Replace the marked time-to-first-result section of docs/performance.md with `r` (atomically)."""
+README = Path(__file__).resolve().parents[1] / "README.md"
+README_BEGIN = "<!-- first-result-summary:begin (benchmarks/first_result.py --docs) -->"
+README_END = "<!-- first-result-summary:end -->"
+
+
+def readme_summary(r: dict) -> str:
+    """The one-paragraph breakdown of `first_result(...)` that the README's performance section shows."""
+    b, w = r["breakdown"], r.get("breakdown_warm") or {}
+    text = (
+        f"Measured (benchmarks/first_result.py): `jaxprop fit` of the default propeller takes {r['cold_s']:.1f} s "
+        f"with empty caches ({r['cold_vs_floor']:.1f}x the bare JAX floor of {r['jax_floor_s']:.2f} s: imports "
+        f"{b['import_jax_s'] + b['import_jaxprop_s']:.1f} s, tracing {b['tracing_s']:.1f} s, lowering "
+        f"{b['lowering_s']:.1f} s, XLA {b['compilation_s']:.1f} s, the solve and checks "
+        f"{b['fit_s'] - b['tracing_s'] - b['lowering_s'] - b['compilation_s']:.1f} s)"
+    )
+    if w:
+        text += (
+            f" and {r['warm_cache_s']:.1f} s warm ({r['warm_vs_floor']:.1f}x: nothing traced, {w['compilations']} "
+            f"programs loaded); a user's open-water table {r['open_water_warm_s']:.1f} s warm; a plain SciPy script "
+            f"{r['scipy_script_s']:.2f} s."
+        )
+    return text + "\n"
+
+
+def _replace_block(path: Path, begin: str, end: str, body: str) -> None:
     doc = path.read_text()
-    if BEGIN not in doc or END not in doc:
-        raise SystemExit(f"{path}: the markers {BEGIN!r} and {END!r} are missing")
-    head, rest = doc.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    atomic_write_text(path, head + BEGIN + "\n" + first_result_markdown(r) + END + tail)
+    if begin not in doc or end not in doc:
+        raise SystemExit(f"{path}: the markers {begin!r} and {end!r} are missing")
+    head, rest = doc.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    atomic_write_text(path, head + begin + "\n" + body + end + tail)
     print(f"wrote {path}")
+
+
+def write_docs(r: dict, path: Path = DOCS, readme: Path | None = README) -> None:
+    """Replace the marked time-to-first-result section of docs/performance.md with `r`, and the README's summary of
+    it (each atomically)."""
+    _replace_block(path, BEGIN, END, first_result_markdown(r))
+    if readme is not None and not math.isnan(r["cold_s"]):
+        _replace_block(readme, README_BEGIN, README_END, readme_summary(r))
 
 
 def main(argv: list[str] | None = None) -> int:
