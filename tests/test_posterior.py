@@ -172,13 +172,18 @@ def test_one_leave_one_set_out_case_meets_the_targets():
     assert p.full_ct < 0.5 * case.methods["L"].full_ct
 
 
-def test_prior_weight_is_traced_not_a_compile_key(posterior_fit):
+def test_prior_weight_and_table_length_are_not_compile_keys(posterior_fit):
     from conftest import CompileCounter
 
     counter = CompileCounter()
-    table = open_water_table(HELD_OUT)
+    table, shorter = open_water_table(HELD_OUT), open_water_table(HELD_OUT, rows=17)
     with counter:
         again = fitting.fit_with_prior(table, posterior_fit.prior, prior_weight=3.0 * posterior_fit.prior_weight)
+        # 17 rows instead of 21: the same shape buckets as `fit` (at least 128 samples), so the same programs.
+        short = fitting.fit_with_prior(shorter, posterior_fit.prior)
     assert counter.compiles == 0
+    # Four rows fewer, four residual points fewer (the bollard anchor counts once more in both).
+    assert short.result.metrics.points == posterior_fit.result.metrics.points - 4
+    assert np.isfinite(short.result.metrics.rms_ct)
     # A heavier prior moves the optimum toward the prior mean (a larger data misfit in the window).
     assert again.result.metrics.rms_ct > posterior_fit.result.metrics.rms_ct

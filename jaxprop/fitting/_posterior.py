@@ -31,7 +31,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._api import _feasible, _finish, _host, _pitch_angle, _require_x64, _starts
+from .._core import ExportedProgram
+from ._api import START_BUCKET, _feasible, _finish, _host, _pitch_angle, _require_x64, _starts, shape_bucket
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
 from ._parametrisation import HarmonicParametrisation
@@ -80,11 +81,12 @@ def _solve(z0, data: FitData, settings: Settings, penalty, term: PriorTerm, prio
     return multistart(fn, z0, settings)
 
 
-solve_with_prior = eqx.filter_jit(_solve)
+#: Exported and kept when a program cache is set (the CLI's), as the plain fit's solver: a later process with data in
+#: the same shape buckets neither traces nor compiles it.
+solve_with_prior = ExportedProgram("prior-solve", _solve)
 
 
-@eqx.filter_jit
-def laplace_hessian(z, data: FitData, settings: Settings, term: PriorTerm, prior_weight):
+def _laplace_hessian(z, data: FitData, settings: Settings, term: PriorTerm, prior_weight):
     """`(H, F)`: the Hessian of the sum of squares `J` (penalties off) in the free unknowns at `z`, and the Jacobian
     of the 22 curve coefficients in them."""
 
@@ -96,6 +98,9 @@ def laplace_hessian(z, data: FitData, settings: Settings, term: PriorTerm, prior
         return curve_coefficients(settings.parametrisation.build(settings.physical(v)))
 
     return jax.hessian(cost)(z), jax.jacfwd(coefficients)(z)
+
+
+laplace_hessian = ExportedProgram("prior-laplace", _laplace_hessian)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -244,7 +249,8 @@ def fit_with_prior(
     data, targets = fit_data(source, config)
     phi = _pitch_angle(config, targets)
     settings = config.settings(phi)
-    n = math.sqrt(max(float(np.sum(data.w_t) + np.sum(data.w_q)), 1.0))
+    # On the host (np.sum of a jax.Array would dispatch a JAX sum, compiled once per data length).
+    n = math.sqrt(max(float(np.asarray(data.w_t).sum() + np.asarray(data.w_q).sum()), 1.0))
     weight = data_sigma / n if prior_weight is None else prior_weight
     if isinstance(weight, bool) or not isinstance(weight, int | float) or not weight > 0:
         raise ValueError(f"fit_with_prior: prior_weight must be a number > 0, got {prior_weight!r}")
@@ -258,14 +264,21 @@ def fit_with_prior(
     spectral = p.unknowns({**p._spectral(prior.model(), phi), "pitch_angle": phi}, config.fixed, config.constrained)
     z0 = np.unique(np.vstack([_starts(config, data, targets, phi), [[spectral[k] for k in config.free]]]), axis=0)
     w = np.asarray(weight, dtype=float)
+    # Shape buckets, as in `fit`: a table of another length reuses the compiled (and exported) solver and Hessian.
+    # Padding samples have zero weight (zero residuals); padding starts repeat the first (their results dropped).
+    padded = data.pad(shape_bucket(data.beta.shape[0]), shape_bucket(data.j.shape[0]))
+    rows = z0.shape[0] + (-z0.shape[0] % START_BUCKET)
 
     def run(z, penalty):
-        return tuple(np.asarray(x)[None] for x in solve_with_prior(z[0], data, settings, np.asarray(penalty), term, w))
+        z = np.asarray(z[0])
+        out = solve_with_prior(np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)]), padded, settings,
+                               np.asarray(penalty), term, w)  # fmt: skip
+        return tuple(np.asarray(x)[None, : z.shape[0]] for x in out)
 
     host = _host(settings)
     stage = penalty_schedule(run, z0[None], config.constrained, lambda b, z: _feasible(config, host, z))[0]
     result = _finish(stage, data, targets, config, host, start, "return", accept_poor)
-    hess, jac = (np.asarray(x) for x in laplace_hessian(jnp.asarray(stage.z), data, settings, term, w))
+    hess, jac = (np.asarray(x) for x in laplace_hessian(np.asarray(stage.z), padded, settings, term, w))
     hess = 0.5 * (hess + hess.T)
     cov_z = 2.0 * weight**2 * np.linalg.inv(hess)
     cov_z = 0.5 * (cov_z + cov_z.T)

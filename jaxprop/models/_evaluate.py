@@ -71,7 +71,7 @@ def coefficient_jets_cs(
     out = np.zeros((JET_ORDER + 1, 2, c.size), dtype=dtype)
     highest = 0 if order == 0 else JET_ORDER
     host = model.host_coefficient_derivatives(c.astype(np.float64), s.astype(np.float64), highest)
-    if host is not None:  # a kind with a closed NumPy form (the Fourier series) compiles nothing
+    if host is not None:  # a kind with a closed NumPy form (O, H, L) compiles nothing
         out[: host.shape[0]] = host
         return out
     for start in range(0, c.size, JET_BLOCK):
