@@ -14,7 +14,8 @@ if [ -z "${JAXPROP_TEST_CACHE:-}" ]; then
 fi
 export JAXPROP_TEST_CACHE
 # Two workers (pytest-xdist), one per core: most tests are Python tracing and XLA compilation, one core each; the
-# whole suite took 19 min this way against 34 min in one process (the same 990 tests, a quiet machine).
+# whole suite took 19 min this way against 34 min in one process (the same 990 tests, a quiet machine), and 13 min
+# after the test-time work of issue 25 (995 tests).
 .venv/bin/python -m pytest -n 2 --durations=20
 # The benchmark is not a test: a tiny smoke run keeps it working.
 .venv/bin/python benchmarks/bench.py --smoke
