@@ -229,7 +229,8 @@ def first_result_markdown(r: dict) -> str:
         text += (
             f" The open-water table fitted for the first time, with the caches that the default propeller alone "
             f"filled: {o['cache_misses']} programs compiled and {o['traces']} traces ({o['tracing_s']:.2f} s), "
-            f"the whole fit {o['fit_s']:.2f} s (its data fall into the same shape buckets)."
+            f"the whole fit {o['fit_s']:.2f} s"
+            + (" (its data fall into the same shape buckets)." if o["cache_misses"] == 0 else ".")
         )
     return text + "\n"
 
