@@ -30,7 +30,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import fitting  # noqa: E402
-from jaxprop.io import atomic_write_text  # noqa: E402
+from jaxprop.data import atomic_write_text  # noqa: E402
 
 
 def designs(limit: int | None) -> list[str]:

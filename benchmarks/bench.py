@@ -51,7 +51,7 @@ import numpy as np
 
 import jaxprop as jp
 from jaxprop import fitting
-from jaxprop.io import atomic_write_text
+from jaxprop.data import atomic_write_text
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 # Sibling scripts, not a package.
@@ -162,7 +162,7 @@ def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
     rows = []
     d, rho = 0.1, 1025.0
     k4 = harmonic_k4()
-    models = {"L": jp.LModel.paper(), "K4": k4, "O": jp.io.load("b4-70-pd1.4")}
+    models = {"L": jp.LModel.paper(), "K4": k4, "O": jp.data.load("b4-70-pd1.4")}
     # The NumPy and Python-loop baselines of K4 evaluate its Fourier equivalent (K + 1 = 5 harmonics in beta).
     baselines = {"L": models["L"], "K4": k4.to_fourier(), "O": models["O"]}
     roof = jax.jit(lambda n, v: (n * 1.5 + v, v * 0.5 - n))
@@ -233,7 +233,7 @@ def derivatives(size, repeats) -> list[dict]:
     rows = []
     rng = np.random.default_rng(1)
     x = jnp.asarray(np.stack([rng.uniform(-30, 30, size), rng.uniform(-2, 2, size)], axis=1))
-    for kind, model in {"L": jp.LModel.paper(), "O": jp.io.load("b4-70-pd1.4")}.items():
+    for kind, model in {"L": jp.LModel.paper(), "O": jp.data.load("b4-70-pd1.4")}.items():
         prop = jp.Propeller(model, 0.1)
 
         def tq(p, prop=prop):
@@ -276,7 +276,7 @@ def fits(batch: int) -> dict:
     config = fitting.FitConfig(pitch_angle=phi, constrained=False, rtol=1e-8, atol=1e-8)
     res = jax.jit(lambda v: fitting.residuals(v, data, config))
     jac = jax.jit(jax.jacfwd(lambda v: fitting.residuals(v, data, config)))
-    h = jp.HModel.from_model(jp.io.load(name), phi)
+    h = jp.HModel.from_model(jp.data.load(name), phi)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
     names = config.parametrisation.names
     start = config.parametrisation.unknowns(dict(zip(names, x0, strict=True)), {}, config.constrained)

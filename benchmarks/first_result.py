@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from jaxprop.analysis import text_progress
-from jaxprop.io import atomic_write_text, example_path
+from jaxprop.data import atomic_write_text, example_path
 
 #: A new user's data: the open-water table of data/examples (J, K_T, K_Q; the Ka 4-70 propeller in nozzle 19A).
 OPEN_WATER = str(example_path("open_water_ka4-70-19a-pd1.4.csv"))

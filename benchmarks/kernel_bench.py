@@ -39,7 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxprop as jp
-from jaxprop.io import atomic_write_text
+from jaxprop.data import atomic_write_text
 from jaxprop.models import angle_harmonics
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -145,7 +145,7 @@ def propeller(model, dtype) -> jp.Propeller:
 
 
 def measure(sizes, dtypes, repeats, fma_exe, fma_iterations) -> dict:
-    model = jp.io.load("b4-70-pd1.4")
+    model = jp.data.load("b4-70-pd1.4")
     kernels = {"new": model, "old": AngleAdditionModel(model.a_t, model.b_t, model.a_q, model.b_q)}
     out: dict = {"model": "b4-70-pd1.4", "harmonics": model.harmonics, "rows": [], "peak": {},
                  "nominal_clock_ghz": nominal_clock()}  # fmt: skip

@@ -41,8 +41,8 @@ import numpy as np
 
 import jaxprop as jp
 from jaxprop.analysis import evaluate
+from jaxprop.data import atomic_write_text
 from jaxprop.export import generate_c
-from jaxprop.io import atomic_write_text
 
 PATHS = ("jit", "batch", "grid", "grid_out", "c", "roof_fresh", "roof_donated", "jit_hugetlb")
 BEGIN, END = "<!-- large_calls: begin (written by benchmarks/bench.py --large-calls) -->", "<!-- large_calls: end -->"

@@ -117,7 +117,7 @@ def worker(args: argparse.Namespace) -> None:
         report["summary_single_s"] = timed(lambda: grid.summary(prop, n_axis, v_axis, chunk_size=CHUNK))
     report["grid_bytes_per_device"] = grid_memory(prop, n, v, mesh)
     if args.fits:
-        entries = jp.io.catalogue()
+        entries = jp.data.catalogue()
         corrected = {e.base for e in entries if e.corrected}
         names = [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)][:FITS]
         sets = [jp.resolve(name) for name in names]
@@ -198,7 +198,7 @@ def main() -> int:
               f"{max(r['fit_s'] for r in two):.2f} s ({speedup['fit_s']:.2f}x)", flush=True)  # fmt: skip
     report["two_process_speedup"] = {key.removesuffix("_s"): value for key, value in speedup.items()}
     if args.out:
-        from jaxprop.io import atomic_write_text
+        from jaxprop.data import atomic_write_text
 
         atomic_write_text(Path(args.out), json.dumps(report, indent=1) + "\n")
     return 0

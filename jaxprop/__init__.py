@@ -2,15 +2,17 @@
 
 The library is a stack of sub-packages, each importing only from those before it (a test holds it to that):
 
-    models -> propeller -> analysis -> fitting | sim -> io -> validation -> export -> plots -> cli
+    models -> propeller -> analysis -> data -> fitting | sim -> export -> plots -> cli
 
-* `jaxprop.models`: coefficient models C_T(beta), C_Q(beta) (Fourier, H, L, harmonic, scaled), their constraints;
+* `jaxprop.models`: coefficient models C_T(beta), C_Q(beta) (Fourier, H, L, harmonic, scaled, tabulated, the
+  open-water extension), their constraints; every model kind is defined and registered here;
 * `jaxprop.propeller`: a model at a diameter, density and handedness; kinematics; the inverse thrust map;
 * `jaxprop.analysis`: open-water curves and facts, smoothness checks, grids (sharded), bollard corrections;
-* `jaxprop.fitting`: constrained fits to data (`fit`, `fit_batch`, `bootstrap`), typed data and results;
+* `jaxprop.data`: the data kinds (samples, open-water tables, thruster and bench data, regression polynomials) and
+  the source of a fit, bundled data, readers and writers, validation, the SOURCE grammar;
+* `jaxprop.fitting`: constrained fits to data (`fit`, `fit_batch`, `bootstrap`, `fit_with_prior`), typed results,
+  the Wageningen prior and its leave-one-set-out validation, `resolve` (the grammar with fit result files);
 * `jaxprop.sim`: motor, ESC, thruster, vehicles, closed loops, optimal control (never imports fitting);
-* `jaxprop.io`: bundled data, readers, the SOURCE grammar (`resolve`), polynomial files, the Wageningen prior;
-* `jaxprop.validation`: how far the models can be trusted (the prior's leave-one-set-out validation);
 * `jaxprop.export`: tables, C, FMU and thrust maps for other tools; `jaxprop.plots`: figures; `jaxprop.cli`.
 
 The most used names are also here (`jaxprop.fit`, `jaxprop.LModel`, `jaxprop.Propeller`, ...). Sub-packages load on
@@ -28,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 #: The sub-packages, in the order their imports run.
-SUBPACKAGES = ("models", "propeller", "analysis", "fitting", "sim", "io", "validation", "export", "plots", "cli")
+SUBPACKAGES = ("models", "propeller", "analysis", "data", "fitting", "sim", "export", "plots", "cli")
 
 # The top-level names and the sub-package each comes from (loaded on first access, PEP 562).
 _NAMES = {
@@ -65,11 +67,8 @@ _NAMES = {
         "shaft_speed",
     ),
     "analysis": (
-        "BSeriesPolynomial",
         "BollardFit",
-        "KaNozzlePolynomial",
         "OpenWaterFacts",
-        "OpenWaterRangeError",
         "efficiency_from_angle",
         "fit_bollard",
         "four_quadrant_efficiency",
@@ -85,47 +84,54 @@ _NAMES = {
         "FitError",
         "FitMetrics",
         "FitResult",
-        "OpenWaterTable",
-        "Samples",
-        "Source",
-        "ThrusterData",
         "bootstrap",
         "fit",
         "fit_batch",
         "fit_with_prior",
         "load_fit",
+        "resolve",
+        "wageningen_prior",
         "write_fit",
     ),
     "sim": ("DCMotor", "ESC", "ESCFit", "ThrustSetpoint", "Thruster", "fit_esc", "voltage_for_thrust"),
-    "io": ("nearest_reference", "read", "resolve", "wageningen_prior"),
+    "data": (
+        "BSeriesPolynomial",
+        "KaNozzlePolynomial",
+        "OpenWaterRangeError",
+        "OpenWaterTable",
+        "Samples",
+        "Source",
+        "ThrusterData",
+        "nearest_reference",
+        "read",
+    ),
 }
 _HOME = {name: package for package, names in _NAMES.items() for name in names}
 
 __all__ = ["SUBPACKAGES", "__version__", *SUBPACKAGES, *sorted(_HOME)]
 
 
-def __getattr__(name: str) -> Any:
-    if name in SUBPACKAGES:
-        return importlib.import_module(f"{__name__}.{name}")
-    if name in _HOME:
-        value = getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
-        globals()[name] = value  # later look-ups skip this function
-        return value
-    raise AttributeError(f"module 'jaxprop' has no attribute {name!r}")
+if not TYPE_CHECKING:  # at run time only: a type checker sees the names below, and a misspelt one is an error
+
+    def __getattr__(name: str) -> Any:
+        if name in SUBPACKAGES:
+            return importlib.import_module(f"{__name__}.{name}")
+        if name in _HOME:
+            value = getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+            globals()[name] = value  # later look-ups skip this function
+            return value
+        raise AttributeError(f"module 'jaxprop' has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
 
-if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
-    from . import analysis, cli, export, fitting, io, models, plots, propeller, sim, validation
+if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly (a test checks they agree)
+    from . import analysis, cli, data, export, fitting, models, plots, propeller, sim
     from .analysis import (
         BollardFit,
-        BSeriesPolynomial,
-        KaNozzlePolynomial,
         OpenWaterFacts,
-        OpenWaterRangeError,
         efficiency_from_angle,
         fit_bollard,
         four_quadrant_efficiency,
@@ -135,24 +141,32 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
         open_water_facts,
         thrust_loading,
     )
+    from .data import (
+        BSeriesPolynomial,
+        KaNozzlePolynomial,
+        OpenWaterRangeError,
+        OpenWaterTable,
+        Samples,
+        Source,
+        ThrusterData,
+        nearest_reference,
+        read,
+    )
     from .fitting import (
         BootstrapResult,
         FitConfig,
         FitError,
         FitMetrics,
         FitResult,
-        OpenWaterTable,
-        Samples,
-        Source,
-        ThrusterData,
         bootstrap,
         fit,
         fit_batch,
         fit_with_prior,
         load_fit,
+        resolve,
+        wageningen_prior,
         write_fit,
     )
-    from .io import nearest_reference, read, resolve, wageningen_prior
     from .models import (
         AsymmetricScaledModel,
         CoefficientModel,
@@ -170,6 +184,7 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     )
     from .propeller import (
         QUADRANT_NAMES,
+        HullInteraction,
         InverseMap,
         Propeller,
         advance_angle,
@@ -184,4 +199,12 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
         quadrant_name,
         shaft_speed,
     )
-    from .sim import ESC, DCMotor, ESCFit, Thruster, ThrustSetpoint, fit_esc, voltage_for_thrust
+    from .sim import (
+        ESC,
+        DCMotor,
+        ESCFit,
+        Thruster,
+        ThrustSetpoint,
+        fit_esc,
+        voltage_for_thrust,
+    )

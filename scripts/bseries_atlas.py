@@ -24,8 +24,8 @@ import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop.analysis import device_mesh  # noqa: E402
+from jaxprop.data import atomic_write_text, dumps_strict  # noqa: E402
 from jaxprop.fitting import FitConfig, quality  # noqa: E402
-from jaxprop.io import atomic_write_text, dumps_strict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "data" / "atlas" / "bseries_lmodel.json"

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import bseries  # noqa: E402
-from jaxprop.io import atomic_write_text  # noqa: E402
+from jaxprop.data import atomic_write_text  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ("cl_max", "cd_min", "cd_max", "o_l", "o_d")
@@ -30,7 +30,7 @@ LIMITS = {"eta_peak": 0.03, "j_peak": 0.05, "j_zero_thrust": 0.03, "j_zero_torqu
 
 
 def facts_difference(model, polynomial) -> dict[str, float]:
-    a, b = jp.open_water_facts(model), jp.open_water_facts(polynomial)
+    a, b = jp.open_water_facts(model), polynomial.facts()
     return {k: float(getattr(a, k) - getattr(b, k)) for k in KEYS}
 
 
@@ -126,7 +126,7 @@ def main() -> int:
               "the atlas model's open-water numbers minus those of the L fit to the four-quadrant series "
               "(fits/results/; the two data sources are different tests and analyses of the same series):", "",
               "| set | d eta_peak | d J(peak) | d J(K_T=0) | d J(K_Q=0) |", "|---|---|---|---|---|"]  # fmt: skip
-    for entry in jp.io.catalogue():
+    for entry in jp.data.catalogue():
         if entry.kind != "fourier" or entry.corrected or entry.blades is None:
             continue
         stored = ROOT / "fits" / "results" / f"{entry.name}.json"

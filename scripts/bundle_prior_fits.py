@@ -1,5 +1,5 @@
 """Copy the harmonic-4 fits of the bundled Wageningen sets (fits/results/harmonic-4/) into the package data
-(data/atlas/harmonic4_fits.json), so that `jaxprop.io.wageningen_prior` works from an installed package too.
+(data/atlas/harmonic4_fits.json), so that `jaxprop.fitting.wageningen_prior` works from an installed package too.
 
 Run after scripts/regenerate_fits.py: `.venv/bin/python scripts/bundle_prior_fits.py`.
 """

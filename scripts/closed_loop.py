@@ -41,7 +41,7 @@ import optax  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import sim as control  # noqa: E402
-from jaxprop.io import atomic_write, atomic_write_text, dumps_strict  # noqa: E402
+from jaxprop.data import atomic_write, atomic_write_text, dumps_strict  # noqa: E402
 from jaxprop.sim import (  # noqa: E402
     SurgeVehicle,
     Thruster,

@@ -39,9 +39,9 @@ import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
 from jaxprop import plots  # noqa: E402
-from jaxprop.analysis import OpenWaterExtension  # noqa: E402
-from jaxprop.io import atomic_write_text, dumps_strict  # noqa: E402
-from jaxprop.sim import (  # noqa: E402  # noqa: E402
+from jaxprop.analysis import open_water_extension  # noqa: E402
+from jaxprop.data import atomic_write_text, dumps_strict  # noqa: E402
+from jaxprop.sim import (  # noqa: E402
     Manoeuvre,
     PlanarVehicle,
     SurgeVehicle,
@@ -55,7 +55,7 @@ SET = "b4-70-pd1.4"
 
 
 def models() -> dict[str, jp.CoefficientModel]:
-    o_model = jp.io.load(SET)
+    o_model = jp.data.load(SET)
     stored = ROOT / "fits" / "results" / f"{SET}.json"
     l_model = jp.load_fit(stored) if stored.exists() else jp.fit(SET).model
     return {
@@ -63,7 +63,7 @@ def models() -> dict[str, jp.CoefficientModel]:
         # The harmonic evaluation: same values, but its second derivatives through the RK4 compile ~10x faster.
         "O": o_model.with_evaluation("harmonic"),
         "H": jp.HModel.from_model(o_model, float(l_model.pitch_angle)),
-        "1Q": OpenWaterExtension.fit_to(o_model),
+        "1Q": open_water_extension(o_model),
         "K4": jp.load_fit(ROOT / "fits" / "results" / "harmonic-4" / f"{SET}.json"),
     }
 

@@ -21,8 +21,8 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
+from jaxprop.data import atomic_write_text, dumps_strict  # noqa: E402
 from jaxprop.fitting import FitConfig  # noqa: E402
-from jaxprop.io import atomic_write_text, dumps_strict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 QUADRANTS = ("ahead", "crash back", "back", "crash ahead")
@@ -30,7 +30,7 @@ QUADRANTS = ("ahead", "crash back", "back", "crash ahead")
 
 def sources() -> list[str]:
     """The 13 sets, B4-100 P/D 1.0 in its corrected variant (as in the atlas)."""
-    entries = jp.io.catalogue()
+    entries = jp.data.catalogue()
     corrected = {e.base for e in entries if e.corrected}
     return [e.name for e in entries if e.kind == "fourier" and (e.corrected or e.base not in corrected)]
 

@@ -211,7 +211,7 @@ def derived_examples(target: Path) -> None:
 
     import jaxprop as jp
 
-    model = jp.io.load("b4-70-pd1.4")
+    model = jp.data.load("b4-70-pd1.4")
     beta_deg = np.arange(0.0, 360.0, 5.0)
     c_t, c_q = (np.asarray(x) for x in model.coefficients(np.deg2rad(beta_deg)))
     lines = [

@@ -26,15 +26,15 @@ ANGLES = {"bollard ahead": 0.0, "shaft stopped (90 deg)": 90.0, "crash back (135
 
 
 def main() -> None:
-    data = jp.io.read(jp.io.example_path("thruster_t200_bollard_16V.csv"))
+    data = jp.data.read(jp.data.example_path("thruster_t200_bollard_16V.csv"))
     samples = data.samples()
-    base = jp.io.wageningen_prior()
+    base = jp.fitting.wageningen_prior()
     prior = base.for_data(samples.beta, samples.c_t, np.zeros_like(samples.c_t), sigma=0.05)
     pd = float(prior.weights @ prior.designs[:, 2])
     phi = math.atan(pd / math.pi)
     pf = fitting.fit_with_prior(data, prior, pitch_angle=phi)
     ref_name = jp.nearest_reference()  # no geometry given: the series' central member
-    ref = jp.io.resolve(ref_name).obj
+    ref = jp.resolve(ref_name).obj
     bf = jp.fit_bollard(ref, data.n, data.thrust, diameter=data.diameter, rho=data.rho)
     beta = np.deg2rad(np.asarray(list(ANGLES.values())))
     m_t, s_t, m_q, s_q = (np.asarray(v) for v in pf.posterior.bands(beta))

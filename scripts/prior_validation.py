@@ -3,7 +3,8 @@ docs/prior-validation.json (every number in them comes from this run).
 
     .venv/bin/python scripts/prior_validation.py [--sets NAME ...]
 
-Methods and metrics: `jaxprop.validation` (its docstring). Takes a few minutes on two cores.
+Methods and metrics: `jaxprop.fitting.leave_one_out_case` (jaxprop/fitting/_prior_study.py). Takes a few minutes
+on two cores.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 from jaxprop import validation as pv  # noqa: E402
-from jaxprop.io import wageningen_set_names as set_names  # noqa: E402
+from jaxprop.fitting import wageningen_set_names as set_names  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("L", "nearest", "prior", "posterior", "prior (no design)", "posterior (no design)")
@@ -99,7 +100,7 @@ def main() -> None:
         "",
         "Written by `scripts/prior_validation.py` (do not edit by hand). For each of the bundled sets: its",
         "first-quadrant data only (an open-water table from J = 0 to zero thrust, 21 rows) and its design (Z, A_E/A_0,",
-        "P/D); the prior built from the other 12 sets alone (`jaxprop.io.wageningen_prior(exclude=name)`). Every",
+        "P/D); the prior built from the other 12 sets alone (`jaxprop.fitting.wageningen_prior(exclude=name)`). Every",
         "method is measured against the held-out set's own four-quadrant series on a 0.5 deg grid: rms C_T per",
         "quadrant (ahead / crash back / back / crash ahead) and over the full circle, rms C_Q over the circle,",
         "bollard thrust and torque ahead (beta = 0) and astern (beta = 180 deg) in % of the series, and the share of",

@@ -22,14 +22,14 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import jaxprop as jp  # noqa: E402
+from jaxprop.data import atomic_write_text  # noqa: E402
 from jaxprop.fitting import FitConfig, four_quadrant_quality, quality  # noqa: E402
-from jaxprop.io import atomic_write_text  # noqa: E402
 from jaxprop.models import monotonicity_criterion  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FITS = ROOT / "fits"
 # Every fittable bundled source, a set with a documented correction in its corrected variant (NAME:corrected).
-_ENTRIES = jp.io.catalogue()
+_ENTRIES = jp.data.catalogue()
 _CORRECTED = {e.base for e in _ENTRIES if e.corrected}
 SOURCES = [e.name for e in _ENTRIES if e.corrected or (e.kind != "fourier" or e.base not in _CORRECTED)]
 #: The harmonic model's default order (chosen by evidence: fits/README.md, "Order").
@@ -87,7 +87,7 @@ def main() -> int:
 
     default = SOURCES.index("b4-70-pd1.4")
     plots.four_quadrant_figure(
-        {"O (B4-70 P/D 1.4)": jp.io.load("b4-70-pd1.4"), "L (0-50 deg fit)": rows[default][1].model,
+        {"O (B4-70 P/D 1.4)": jp.data.load("b4-70-pd1.4"), "L (0-50 deg fit)": rows[default][1].model,
          f"harmonic (K = {HARMONIC.split('-')[1]}, whole circle)": harmonic[default].model},
         ROOT / "docs" / "figures" / "four_quadrant.png",
         "B4-70 P/D 1.4 over the whole circle",
@@ -123,7 +123,7 @@ FIRST_WEIGHTS = {"efficiency_weight": 1.25, "anchors": ((0.0, 100.0), (math.pi, 
 def weights_section(harmonic: list) -> str:
     """Why the harmonic model's weights are its defaults: the same batch with the first weights, and with the
     defaults but no constraints, against the four-quadrant bar; and the set that misses, at a higher order."""
-    four_q = [e for e in SOURCES if jp.io.entry(e.partition(":")[0]).kind == "fourier"]
+    four_q = [e for e in SOURCES if jp.data.entry(e.partition(":")[0]).kind == "fourier"]
     index = [SOURCES.index(s) for s in four_q]
     runs = {
         "defaults": [harmonic[i] for i in index],
@@ -298,7 +298,7 @@ def four_quadrant_section(l_rows, harmonic) -> str:
     ]
     beta = np.linspace(0.0, 2 * np.pi, 1440, endpoint=False)
     for source, r in zip(SOURCES, harmonic, strict=True):
-        src = jp.io.resolve(source)
+        src = jp.resolve(source)
         if not src.is_model or r.model is None:
             continue
         g = np.asarray(monotonicity_criterion(src.obj, beta, 0))

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main() -> int:
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "figures"
     name = "b4-70-pd1.4"
-    data_model = jp.io.load(name)
+    data_model = jp.data.load(name)
     stored = ROOT / "fits" / "results" / f"{name}.json"
     fit_model = jp.load_fit(stored) if stored.exists() else jp.fit(jp.resolve(name)).model
     phi = float(fit_model.pitch_angle)

@@ -45,7 +45,7 @@ def to_float32(tree):
 @pytest.fixture(scope="session")
 def b4_70():
     """The bundled Wageningen B4-70 P/D 1.0 four-quadrant series (the reference set of docs/conventions.md)."""
-    return jp.io.load("b4-70-pd1.0")
+    return jp.data.load("b4-70-pd1.0")
 
 
 @pytest.fixture(scope="session")

@@ -158,9 +158,9 @@ def test_library_refuses_zero_weights_and_bad_samples_and_accepts_numpy_scalars(
     with pytest.raises(ValueError, match="every residual weight is 0"):
         jp.fit(jp.resolve("b4-70-pd1.4"), quadrant_weights=(0.0, 0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match=r"Samples: beta, c_t and c_q must have one length"):
-        jp.fitting.Samples(np.zeros(5), np.zeros(4), None)
+        jp.data.Samples(np.zeros(5), np.zeros(4), None)
     with pytest.raises(ValueError, match="Samples: c_t must be real numbers"):
-        jp.fitting.Samples(np.zeros(3), np.zeros(3) + 1j, None)
+        jp.data.Samples(np.zeros(3), np.zeros(3) + 1j, None)
     config = jp.fitting.FitConfig(thrust_weight=np.float32(0.3))
     assert config.thrust_weight == pytest.approx(0.3, abs=1e-7)  # float32's rounding of 0.3
     with pytest.raises(ValueError, match="thrust_weight must be a finite number"):
@@ -221,7 +221,7 @@ def test_coordinator_port_in_use_and_a_group_that_never_forms(tmp_path):
     "name", ["samples_b4-70-pd1.4.csv", "open_water_ka4-70-19a-pd1.4.csv", "thruster_t200_bollard_16V.csv"]
 )
 def test_data_show_reads_every_kind_of_data_file(capsys, name):
-    # Samples, open-water tables and thruster data are fitting's types (jaxprop.io had no Samples: AttributeError).
-    assert main(["data", "show", str(jp.io.example_path(name))]) == 0
+    # Samples, open-water tables and thruster data are fitting's types (jaxprop.data had no Samples: AttributeError).
+    assert main(["data", "show", str(jp.data.example_path(name))]) == 0
     out = capsys.readouterr().out
     assert "zero thrust" in out or "thruster data" in out

@@ -8,7 +8,7 @@ from conftest import to_float32
 
 import jaxprop as jp
 from jaxprop.analysis import fit_bollard
-from jaxprop.io import nearest_reference, read_thruster_csv
+from jaxprop.data import nearest_reference, read_thruster_csv
 from jaxprop.models import AsymmetricScaledModel
 from jaxprop.sim import T200_BOLLARD_16V, T200_BOLLARD_16V_REVERSE, Thruster
 

@@ -40,7 +40,7 @@ def test_between_grid_points_against_a_direct_fit():
     # 0.03, |d J(peak)| <= 0.05, |d J(K_T = 0)| <= 0.03, |d J(K_Q = 0)| <= 0.09, against the polynomial).
     model = bseries_lmodel(4, 0.55, 0.93)
     direct = jp.fit(jp.resolve("bseries-4-0.55-pd0.93"), accept_poor=True)
-    reference = jp.open_water_facts(jp.BSeriesPolynomial(0.93, 0.55, 4))
+    reference = jp.BSeriesPolynomial(0.93, 0.55, 4).facts()
     mine, theirs = jp.open_water_facts(model), jp.open_water_facts(direct.model)
     for key, limit in (("eta_peak", 0.03), ("j_peak", 0.05), ("j_zero_thrust", 0.03), ("j_zero_torque", 0.09)):
         assert abs(getattr(mine, key) - getattr(reference, key)) <= limit, key

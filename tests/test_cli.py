@@ -35,7 +35,7 @@ def test_report_left_handed_signs(capsys):
 def test_data_list(capsys):
     assert main(["data", "list"]) == 0
     out = capsys.readouterr().out
-    assert all(name in out for name in jp.io.names())
+    assert all(name in out for name in jp.data.names())
 
 
 def test_data_show_numbers(capsys):
@@ -57,8 +57,8 @@ def test_data_show_numbers(capsys):
 )
 def test_data_show_data_files(capsys, example, words):
     # The data classes live in jaxprop.fitting: `data show` of a data file failed with an AttributeError on
-    # `jaxprop.io.Samples` (found by the type checker).
-    assert main(["data", "show", str(jp.io.example_path(example))]) == 0
+    # `jaxprop.data.Samples` (found by the type checker).
+    assert main(["data", "show", str(jp.data.example_path(example))]) == 0
     assert words in capsys.readouterr().out
 
 
@@ -71,7 +71,7 @@ def test_data_check_exit_status(capsys):
 
 
 def test_data_check_published_file(capsys):
-    path = str(jp.io.example_path("fourier_b4-70-pd1.0_published.csv"))
+    path = str(jp.data.example_path("fourier_b4-70-pd1.0_published.csv"))
     assert main(["data", "check", path, "--scaling", "published"]) == 0
     # Read as plain, the same file has C_Q < 0 in ahead running: the torque-sign check catches the missing scaling.
     assert main(["data", "check", path]) == 1

@@ -17,7 +17,7 @@ from conftest import steady_speed
 
 import jaxprop as jp
 from jaxprop import sim as control
-from jaxprop.io import dumps_strict
+from jaxprop.data import dumps_strict
 from jaxprop.sim import SurgeVehicle, Thruster, initial_state, simulate
 
 FIELDS = ("pose", "velocity", "shaft_speed", "energy")

@@ -16,7 +16,7 @@ import pytest
 from conftest import CompileCounter, steady_speed
 
 from jaxprop import sim as control
-from jaxprop.io import dumps_strict
+from jaxprop.data import dumps_strict
 from jaxprop.sim import PlanarVehicle, SurgeVehicle, Thruster
 
 RK4_10MS = control.SolveOptions.fixed(0.01)

@@ -7,7 +7,7 @@ import pytest
 
 import jaxprop as jp
 from jaxprop.analysis import open_water_facts
-from jaxprop.io import DataDefectWarning, DataFileError
+from jaxprop.data import DataDefectWarning, DataFileError
 
 # docs/provenance.md, cross-check table: series / polynomial for K_T(0), 10 K_Q(0), J(K_T = 0); max |dK_T|, max |d10K_Q|
 # over 0 <= J <= 0.95 J0 (J0 of the polynomial).
@@ -31,22 +31,22 @@ CROSS_CHECK = {
 def load_quiet(name, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DataDefectWarning)
-        return jp.io.load(name, **kwargs)
+        return jp.data.load(name, **kwargs)
 
 
 def test_names():
-    assert jp.io.names() == sorted(CROSS_CHECK)
-    assert "b4-70-pd1.4" in jp.io.names()
+    assert jp.data.names() == sorted(CROSS_CHECK)
+    assert "b4-70-pd1.4" in jp.data.names()
 
 
 @pytest.mark.parametrize("name", sorted(CROSS_CHECK))
 def test_cross_check_table(name):
     # Every bundled set reproduces docs/provenance.md's table to its printed digits (half a unit of the last digit).
     kt0, kt0_p, kq0, kq0_p, j0, j0_p, dkt, dkq = CROSS_CHECK[name]
-    meta = jp.io.info(name)
+    meta = jp.data.info(name)
     model = load_quiet(name)
     poly = jp.BSeriesPolynomial(meta["pitch_ratio"], meta["area_ratio"], meta["blades"], extrapolate=True)
-    series, polynomial = open_water_facts(model), open_water_facts(poly)
+    series, polynomial = open_water_facts(model), poly.facts()
     assert series.kt0 == pytest.approx(kt0, abs=5e-5)
     assert polynomial.kt0 == pytest.approx(kt0_p, abs=5e-5)
     assert 10 * series.kq0 == pytest.approx(kq0, abs=5e-5)
@@ -61,13 +61,13 @@ def test_cross_check_table(name):
 
 def test_b4_70_zero_angles():
     # docs/provenance.md: B4-70 P/D 1.0 zero thrust at beta = 25.11 deg, zero torque at 26.62 deg.
-    facts = open_water_facts(jp.io.load("b4-70-pd1.0"))
+    facts = open_water_facts(jp.data.load("b4-70-pd1.0"))
     assert facts.beta_zero_thrust_deg == pytest.approx(25.11, abs=0.005)
     assert facts.beta_zero_torque_deg == pytest.approx(26.62, abs=0.005)
 
 
 def test_info_metadata():
-    meta = jp.io.info("b4-70-pd1.4")
+    meta = jp.data.info("b4-70-pd1.4")
     assert (meta["blades"], meta["area_ratio"], meta["pitch_ratio"], meta["nozzle"]) == (4, 0.7, 1.4, None)
     assert meta["harmonics"] == 30
     assert "NSWCCD-50-TR-2006/004" in meta["publication"]
@@ -75,47 +75,47 @@ def test_info_metadata():
     # eq. 6: phi = atan(1.4 / pi) = 24.02 deg
     assert meta["pitch_angle_deg"] == pytest.approx(24.02, abs=0.005)
     assert meta["pitch_angle"] == pytest.approx(np.arctan(1.4 / np.pi), rel=1e-15)
-    assert [d["coefficient"] for d in jp.io.info("b4-100-pd1.0")["defects"]] == ["B_T[29]"]
+    assert [d["coefficient"] for d in jp.data.info("b4-100-pd1.0")["defects"]] == ["B_T[29]"]
 
 
 def test_unknown_name_lists_close_matches():
     with pytest.raises(KeyError, match=r"close matches: b4-70-pd1\.4"):
-        jp.io.load("B4-70-PD1.45")
+        jp.data.load("B4-70-PD1.45")
 
 
 def test_known_defect_warns_and_correction_is_explicit():
     with pytest.warns(DataDefectWarning, match=r"B_T\[29\]"):
-        published = jp.io.load("b4-100-pd1.0")
+        published = jp.data.load("b4-100-pd1.0")
     assert float(published.b_t[29]) == 0.031461  # the published value is kept
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        corrected = jp.io.load("b4-100-pd1.0", corrected=True)
+        corrected = jp.data.load("b4-100-pd1.0", corrected=True)
     assert float(corrected.b_t[29]) == 0.0
     # docs/provenance.md, known defect 1: zeroing B_T[29] gives J0 = 1.046.
     assert open_water_facts(corrected).j_zero_thrust == pytest.approx(1.046, abs=5e-4)
     with pytest.raises(ValueError, match="no documented correction"):
-        jp.io.load("b4-70-pd1.0", corrected=True)
+        jp.data.load("b4-70-pd1.0", corrected=True)
 
 
 # --- validation --------------------------------------------------------------------------------------------------
 
 
 def test_validate_finds_b4_100_defect():
-    findings = jp.io.validate("b4-100-pd1.0")
+    findings = jp.data.validate("b4-100-pd1.0")
     assert "B_T[29]" in [f.where for f in findings]
     outlier = next(f for f in findings if f.where == "B_T[29]")
     assert outlier.check == "harmonic_outlier" and outlier.value > outlier.limit
-    corrected = jp.io.validate(load_quiet("b4-100-pd1.0", corrected=True), jp.io.info("b4-100-pd1.0"))
+    corrected = jp.data.validate(load_quiet("b4-100-pd1.0", corrected=True), jp.data.info("b4-100-pd1.0"))
     assert corrected == []
 
 
 def test_validate_clean_set():
-    assert jp.io.validate("b4-70-pd1.0") == []
+    assert jp.data.validate("b4-70-pd1.0") == []
 
 
 def test_validate_flags_exactly_the_known_defects():
     # docs/provenance.md lists three defects: B4-100 (B_T[29]), B4-70 P/D 0.6 (K_Q(0)), B4-40 (zero-thrust J).
-    flagged = {name: {f.check for f in jp.io.validate(name)} for name in jp.io.names()}
+    flagged = {name: {f.check for f in jp.data.validate(name)} for name in jp.data.names()}
     assert {name for name, checks in flagged.items() if checks} == {"b4-100-pd1.0", "b4-70-pd0.6", "b4-40-pd1.0"}
     assert "polynomial_kq0" in flagged["b4-70-pd0.6"]
     assert "polynomial_j0" in flagged["b4-40-pd1.0"]
@@ -124,9 +124,9 @@ def test_validate_flags_exactly_the_known_defects():
 def test_validate_zero_thrust_and_torque_sign():
     # A model with no zero thrust in the first quadrant, and one whose torque is negative in ahead running.
     no_zero = jp.FourierModel([0.5, 0.0], [0.0, 0.0], [0.05, 0.0], [0.0, 0.0])
-    assert [f.check for f in jp.io.validate(no_zero)] == ["zero_thrust"]
+    assert [f.check for f in jp.data.validate(no_zero)] == ["zero_thrust"]
     wrong_sign = jp.FourierModel([0.0, 0.3], [0.0, -0.5], [0.0, -0.04], [0.0, 0.0])
-    checks = [f.check for f in jp.io.validate(wrong_sign)]
+    checks = [f.check for f in jp.data.validate(wrong_sign)]
     assert checks == ["torque_sign"]
 
 
@@ -152,7 +152,7 @@ def test_b_series_spot_values():
 def test_ka_nozzle_table(pd, kt0, kq0, j0, eta_max):
     # docs/provenance.md's Ka 4-70 / 19A table (3 and 2 decimals). J0 at P/D 1.2 is 0.994: the table's 1.00 is the
     # only entry off by more than half a unit (tolerance 0.01 for J0).
-    facts = open_water_facts(jp.KaNozzlePolynomial(pd))
+    facts = jp.KaNozzlePolynomial(pd).facts()
     assert facts.kt0 == pytest.approx(kt0, abs=5e-4)
     assert 10 * facts.kq0 == pytest.approx(kq0, abs=5e-4)
     assert facts.j_zero_thrust == pytest.approx(j0, abs=0.01)
@@ -193,14 +193,14 @@ def test_polynomial_samples_are_four_quadrant_coefficients():
 
 
 def test_published_and_plain_csv_load_to_the_same_model(tmp_path):
-    published = jp.io.read_fourier_csv(jp.io.example_path("fourier_b4-70-pd1.0_published.csv"), "published")
-    bundled = jp.io.load("b4-70-pd1.0")
+    published = jp.data.read_fourier_csv(jp.data.example_path("fourier_b4-70-pd1.0_published.csv"), "published")
+    bundled = jp.data.load("b4-70-pd1.0")
     plain = tmp_path / "plain.csv"
     rows = ["k,A_T,B_T,A_Q,B_Q"] + [
         f"{k},{bundled.a_t[k]!r},{bundled.b_t[k]!r},{bundled.a_q[k]!r},{bundled.b_q[k]!r}" for k in range(31)
     ]
     plain.write_text("\n".join(str(r) for r in rows).replace("Array(", "").replace(", dtype=float64)", "") + "\n")
-    twin = jp.io.read_fourier_csv(plain)
+    twin = jp.data.read_fourier_csv(plain)
     for a, b, c in zip(
         (published.a_t, published.b_t, published.a_q, published.b_q),
         (twin.a_t, twin.b_t, twin.a_q, twin.b_q),
@@ -212,12 +212,12 @@ def test_published_and_plain_csv_load_to_the_same_model(tmp_path):
 
 
 def test_every_example_file_reads():
-    assert isinstance(jp.io.read(jp.io.example_path("fourier_b4-70-pd1.0_published.csv")), jp.FourierModel)
-    samples = jp.io.read(jp.io.example_path("samples_b4-70-pd1.4.csv"))
+    assert isinstance(jp.data.read(jp.data.example_path("fourier_b4-70-pd1.0_published.csv")), jp.FourierModel)
+    samples = jp.data.read(jp.data.example_path("samples_b4-70-pd1.4.csv"))
     assert samples.beta.size == 72 and samples.metadata["pitch_ratio"] == 1.4
-    table = jp.io.read(jp.io.example_path("open_water_ka4-70-19a-pd1.4.csv"))
+    table = jp.data.read(jp.data.example_path("open_water_ka4-70-19a-pd1.4.csv"))
     assert table.k_t[0] == pytest.approx(0.866, abs=5e-4)
-    thruster = jp.io.read(jp.io.example_path("thruster_t200_bollard_16V.csv"))
+    thruster = jp.data.read(jp.data.example_path("thruster_t200_bollard_16V.csv"))
     assert (thruster.diameter, thruster.rho, thruster.torque) == (0.076, 1000.0, None)
     # docs/provenance.md, "The T200 bench data": T200 forward K_T = T / (rho n^2 D^4) about 0.43 (16 V: 0.428).
     ahead = thruster.n > 0
@@ -227,7 +227,7 @@ def test_every_example_file_reads():
 
 def test_samples_conversions_are_consistent():
     # Thruster rows -> (beta, C_T): at v_a = 0, K_T = (pi/8) C_T 0.49 pi^2 = T / (rho n^2 D^4), and beta = 0 or pi.
-    thruster = jp.io.read(jp.io.example_path("thruster_t200_bollard_16V.csv"))
+    thruster = jp.data.read(jp.data.example_path("thruster_t200_bollard_16V.csv"))
     s = thruster.samples()
     k_t = thruster.thrust / (thruster.rho * thruster.n**2 * thruster.diameter**4)
     assert np.allclose(np.pi / 8 * s.c_t * 0.49 * np.pi**2, k_t, rtol=1e-12)
@@ -236,7 +236,7 @@ def test_samples_conversions_are_consistent():
     model = jp.LModel.paper()
     J = np.linspace(0, 1, 11)
     k_t, k_q, _ = (np.asarray(x) for x in jp.open_water(model, J))
-    samples = jp.fitting.OpenWaterTable(J, k_t, k_q).samples()
+    samples = jp.data.OpenWaterTable(J, k_t, k_q).samples()
     c_t, c_q = model.coefficients(samples.beta)
     assert np.allclose(samples.c_t, np.asarray(c_t), atol=1e-14)
     assert np.allclose(samples.c_q, np.asarray(c_q), atol=1e-14)
@@ -252,7 +252,7 @@ def test_thruster_samples_with_torque_and_left_hand(tmp_path):
     path = tmp_path / "left.csv"
     body = "\n".join(f"{a},{b},{c!r},{d!r}" for a, b, c, d in zip(n, v_a, t.tolist(), q.tolist(), strict=True))
     path.write_text(f"# diameter: 0.15\n# rho: 1000\n# handedness: left\nn,v_a,T,Q\n{body}\n")
-    s = jp.io.read_thruster_csv(path).samples()
+    s = jp.data.read_thruster_csv(path).samples()
     c_t, c_q = model.coefficients(s.beta)
     assert np.allclose(s.c_t, np.asarray(c_t), atol=1e-13)
     assert np.allclose(s.c_q, np.asarray(c_q), atol=1e-13)
@@ -285,10 +285,10 @@ def test_bad_files_name_file_line_and_column(tmp_path, kind, text, message, colu
     path = tmp_path / f"bad_{kind}.csv"
     path.write_text(text)
     reader = {
-        "fourier": jp.io.read_fourier_csv,
-        "samples": jp.io.read_samples_csv,
-        "open_water": jp.io.read_open_water_csv,
-        "thruster": jp.io.read_thruster_csv,
+        "fourier": jp.data.read_fourier_csv,
+        "samples": jp.data.read_samples_csv,
+        "open_water": jp.data.read_open_water_csv,
+        "thruster": jp.data.read_thruster_csv,
     }[kind]
     with pytest.raises(DataFileError, match=message) as info:
         reader(path)
@@ -299,20 +299,20 @@ def test_bad_files_name_file_line_and_column(tmp_path, kind, text, message, colu
 
 def test_missing_file_and_unknown_kind(tmp_path):
     with pytest.raises(DataFileError, match="no such file"):
-        jp.io.read(tmp_path / "absent.csv")
+        jp.data.read(tmp_path / "absent.csv")
     other = tmp_path / "other.csv"
     other.write_text("x,y\n1,2\n")
     with pytest.raises(DataFileError, match="match no known kind"):
-        jp.io.read(other)
+        jp.data.read(other)
 
 
 # --- catalogue, one defect wording, data commands ------------------------------------------------------------------
 
 
 def test_catalogue_lists_every_fittable_bundled_source():
-    entries = {e.name: e for e in jp.io.catalogue()}
-    assert set(jp.io.names()) < set(entries)
-    assert jp.io.names(include_variants=True) == list(entries)
+    entries = {e.name: e for e in jp.data.catalogue()}
+    assert set(jp.data.names()) < set(entries)
+    assert jp.data.names(include_variants=True) == list(entries)
     corrected = entries["b4-100-pd1.0:corrected"]
     assert (corrected.kind, corrected.base, corrected.corrected, corrected.corrections, corrected.defects) == (
         "fourier",
@@ -329,13 +329,13 @@ def test_catalogue_lists_every_fittable_bundled_source():
     assert ka.info()["checksum"].startswith("sha256:")
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the corrected variant loads without a defect warning
-        model = jp.io.entry(" B4-100-PD1.0:corrected ").load()
+        model = jp.data.entry(" B4-100-PD1.0:corrected ").load()
     assert float(model.b_t[29]) == 0.0
     with pytest.warns(DataDefectWarning, match=r"B_T\[29\]"):
-        assert float(jp.io.entry("b4-100-pd1.0").load().b_t[29]) == 0.031461
+        assert float(jp.data.entry("b4-100-pd1.0").load().b_t[29]) == 0.031461
     assert corrected.to_json()["corrections"] == ["B_T[29]"]
     with pytest.raises(KeyError, match=r"close matches: ka4-70-19a-pd1\.4"):
-        jp.io.entry("ka4-70-19a-pd1.5")
+        jp.data.entry("ka4-70-19a-pd1.5")
 
 
 def test_one_defect_wording_in_load_show_and_check():
@@ -348,19 +348,19 @@ def test_one_defect_wording_in_load_show_and_check():
     window = [k for k in range(24, 35) if k != 29 and k < a.size]
     ratio = b[29] / np.median(np.concatenate([a[window], b[window]]))
     with pytest.warns(DataDefectWarning) as caught:
-        jp.io.load("b4-100-pd1.0")
-    finding = next(f for f in jp.io.validate("b4-100-pd1.0") if f.where == "B_T[29]")
+        jp.data.load("b4-100-pd1.0")
+    finding = next(f for f in jp.data.validate("b4-100-pd1.0") if f.where == "B_T[29]")
     numbers = [re.findall(r"is ([0-9.]+) times", text) for text in (str(caught[0].message), finding.message)]
     assert numbers[0] == numbers[1] == [f"{ratio:.1f}"]
     assert finding.value == pytest.approx(ratio, rel=1e-12)
-    described = jp.io.defect_description("b4-100-pd1.0", jp.io.info("b4-100-pd1.0")["defects"][0])
+    described = jp.data.defect_description("b4-100-pd1.0", jp.data.info("b4-100-pd1.0")["defects"][0])
     assert f"{ratio:.1f} times" in described and "55 times" not in described
 
 
 def json_of(name):
     import json
 
-    return json.loads((jp.io.example_path("fourier_b4-70-pd1.0_published.csv").parents[1] / "fourquadrant" /
+    return json.loads((jp.data.example_path("fourier_b4-70-pd1.0_published.csv").parents[1] / "fourquadrant" /
                        f"{name}.json").read_text())  # fmt: skip
 
 
@@ -386,7 +386,7 @@ def test_data_list_and_show_cover_the_variants_and_the_ka_polynomial(capsys, mon
     code, out, _ = run_cli(capsys, monkeypatch, "data", "list")
     assert code == 0
     rows = {line.split()[0]: line for line in out.splitlines()[1:]}
-    assert set(rows) == set(jp.io.names(include_variants=True))
+    assert set(rows) == set(jp.data.names(include_variants=True))
     assert "(B_T[29] corrected)" in rows["b4-100-pd1.0:corrected"] and "19A" in rows["ka4-70-19a-pd1.4"]
     code, out, _ = run_cli(capsys, monkeypatch, "data", "show", "b4-100-pd1.0:corrected")
     # docs/provenance.md: zeroing B_T[29] gives J0 = 1.046.

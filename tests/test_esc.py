@@ -11,7 +11,7 @@ from conftest import to_float32
 
 import jaxprop as jp
 from jaxprop import sim as E
-from jaxprop.io import dumps_strict, read_bench_csv
+from jaxprop.data import dumps_strict, read_bench_csv
 from jaxprop.sim import T200_BOLLARD_16V, DCMotor, Thruster
 
 # A T200-like ESC: dead band +-22 us with 4 us corners, asymmetric gains, saturation corner 0.25 % of 16 V.
@@ -307,7 +307,7 @@ def test_bench_file_contents(bench):
     assert float(rows.thrust[last][0]) == pytest.approx(T200_BOLLARD_16V["thrust"], abs=1e-6)
     assert float(rows.current[last][0]) == pytest.approx(T200_BOLLARD_16V["current"], abs=1e-9)
     # The rows with speed agree with the bundled bollard file (same sheet, n and T rounded to 6 digits there).
-    bollard = jp.io.read_thruster_csv(jp.io.example_path("thruster_t200_bollard_16V.csv"))
+    bollard = jp.data.read_thruster_csv(jp.data.example_path("thruster_t200_bollard_16V.csv"))
     moving = rows.n != 0
     assert np.allclose(np.sort(rows.n[moving]), np.sort(bollard.n), rtol=1e-5)
     assert np.allclose(np.sort(rows.thrust[moving]), np.sort(bollard.thrust), rtol=1e-5)
@@ -442,7 +442,7 @@ HEADER = "# diameter: 0.076\nsupply_voltage,pwm_us,n,T,current\n"
 def test_bench_reader_refusals_name_file_line_and_column(tmp_path, body, line, column, message):
     path = tmp_path / "bench.csv"
     path.write_text(HEADER + body)
-    with pytest.raises(jp.io.DataFileError, match=message) as info:
+    with pytest.raises(jp.data.DataFileError, match=message) as info:
         read_bench_csv(path)
     assert info.value.line == line and info.value.column == column and str(path) in str(info.value)
 

@@ -95,14 +95,14 @@ def test_every_table_reads_back(capsys, tmp_path, models, suffix):
     for got, ref in zip(fourier.model.coefficients(x), model.coefficients(x), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
     if suffix == "csv":
-        samples = jp.io.read(paths["beta-table"])
+        samples = jp.data.read(paths["beta-table"])
         assert np.array_equal(samples.c_t, beta.c_t)
         # The exported open-water table reads as an open-water data file (its eta_0 and astern columns accepted).
-        table = jp.io.read(paths["open-water"])
+        table = jp.data.read(paths["open-water"])
         J = np.asarray(table.J)
         k_t = np.asarray(jp.open_water(model, J)[0])
         assert np.max(np.abs(np.asarray(table.k_t) - k_t)) <= 1e-12
-        series = jp.io.resolve(str(paths["fourier"])).model()
+        series = jp.resolve(str(paths["fourier"])).model()
         assert np.max(np.abs(np.asarray(series.coefficients(x)[0]) - np.asarray(model.coefficients(x)[0]))) <= 1e-12
     else:
         doc = json.loads(paths["beta-table"].read_text())

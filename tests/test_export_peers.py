@@ -63,7 +63,7 @@ def operating_points(count=400):
 
 @pytest.fixture(scope="module")
 def fit_model():
-    return jp.io.resolve("fits/results/b4-70-pd1.4.json").model("export")
+    return jp.resolve("fits/results/b4-70-pd1.4.json").model("export")
 
 
 def test_acme_reads_the_json_export(fit_model, tmp_path):

@@ -1,4 +1,4 @@
-"""jaxprop.io.read_polynomial: user regression polynomials against the bundled B-series and Ka polynomials, a
+"""jaxprop.data.read_polynomial: user regression polynomials against the bundled B-series and Ka polynomials, a
 direct NumPy sum of the file's terms, CSV/JSON round trips, refusals, and a fit."""
 
 import json
@@ -9,8 +9,14 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.analysis import BSeriesPolynomial, KaNozzlePolynomial, OpenWaterRangeError, open_water_facts
-from jaxprop.io import RegressionPolynomial, read_polynomial, write_polynomial
+from jaxprop.data import (
+    BSeriesPolynomial,
+    KaNozzlePolynomial,
+    OpenWaterRangeError,
+    RegressionPolynomial,
+    read_polynomial,
+    write_polynomial,
+)
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "openwater"
 BSERIES = DATA / "wageningen-b-1975.json"
@@ -56,7 +62,7 @@ def test_bundled_bseries_file_equals_bseries_polynomial(bseries_doc, z, ae, pd):
 def test_bseries_facts_and_samples_equal(bseries_doc):
     poly = read_polynomial(BSERIES, 1.0, 0.7, 4)
     ref = BSeriesPolynomial(1.0, 0.7, 4)
-    mine, theirs = open_water_facts(poly).to_json(), open_water_facts(ref).to_json()
+    mine, theirs = poly.facts().to_json(), ref.facts().to_json()
     for key, value in theirs.items():
         assert mine[key] == pytest.approx(value, rel=1e-12, abs=1e-14), key
     for a, b in zip(poly.samples(40), ref.samples(40), strict=True):
@@ -119,7 +125,7 @@ def test_simple_polynomial_against_closed_form(tmp_path):
     np.testing.assert_allclose(k_t, 0.4 * (1 - J), rtol=1e-14)
     np.testing.assert_allclose(k_q, 0.05 - 0.02 * J**2, rtol=1e-14)
     np.testing.assert_allclose(eta, J * 0.4 * (1 - J) / (2 * np.pi * (0.05 - 0.02 * J**2)), rtol=1e-13)
-    facts = open_water_facts(poly)
+    facts = poly.facts()
     assert facts.j_zero_thrust == pytest.approx(1.0, abs=1e-12)
     assert facts.j_zero_torque == pytest.approx(math.sqrt(2.5), abs=1e-9)  # 0.05 = 0.02 J^2
     assert poly.area_ratio is None and poly.blades is None
@@ -273,7 +279,7 @@ def test_source_grammar_names_a_polynomial_file_at_a_design():
     # jaxprop.sources: PATH.json:z<Z>-ae<AE>-pd<P/D> is the file's polynomial at that design: the same K_T, K_Q as
     # the bundled B-series source (exactly, 0.0), with the file's checksum; :openwater makes it a model; a design
     # that the terms need but the source omits is refused naming the argument.
-    from jaxprop.io import resolve
+    from jaxprop.fitting import resolve
 
     path = BSERIES
     mine = resolve(f"{path}:z4-ae0.70-pd1.0")

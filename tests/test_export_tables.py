@@ -70,7 +70,7 @@ def test_beta_table_round_trip(kinds, kind, suffix, tmp_path):
         assert doc["format"] == ex.BETA_TABLE_FORMAT
     else:
         # The CSV is also a samples file of docs/data-formats.md.
-        samples = jp.io.read_samples_csv(path)
+        samples = jp.data.read_samples_csv(path)
         assert np.array_equal(samples.c_t, table.c_t)
 
 
@@ -159,7 +159,7 @@ def test_open_water_json_and_default_range(models, tmp_path):
 def test_fourier_of_a_bundled_o_model_reads_back_exactly(models, tmp_path):
     o = models["O"]
     plain = ex.export_fourier("b4-70-pd1.0", tmp_path / "f.csv")
-    back = jp.io.read_fourier_csv(plain)
+    back = jp.data.read_fourier_csv(plain)
     for name in ("a_t", "b_t", "a_q", "b_q"):
         assert np.array_equal(np.asarray(getattr(back, name)), np.asarray(getattr(o, name)))
     js = ex.read_fourier_table(ex.export_fourier(o, tmp_path / "f.json"))
@@ -179,7 +179,7 @@ def test_published_scaling_matches_the_bundled_published_csv(models, tmp_path):
         assert np.allclose(np.asarray(table.model.a_q), np.asarray(models["O"].a_q), rtol=1e-15, atol=0)
     with pytest.raises(ValueError, match="contradicts"):
         ex.read_fourier_table(path, scaling="plain")
-    back = jp.io.read_fourier_csv(path, scaling="published")
+    back = jp.data.read_fourier_csv(path, scaling="published")
     assert np.allclose(np.asarray(back.b_t), np.asarray(models["O"].b_t), rtol=1e-15, atol=0)
 
 
@@ -210,7 +210,7 @@ def test_fourier_exact_and_projected(kinds, tmp_path):
 def test_fourier_projection_of_a_non_fourier_model(tmp_path):
     """The open-water extension (a jump at n = 0) is projected by FFT: the series matches the FFT oracle, and the
     stated max error is what the series misses on a fine grid (large at the jump: Gibbs)."""
-    model = jp.io.resolve("b4-70-pd1.0:openwater").model()
+    model = jp.resolve("b4-70-pd1.0:openwater").model()
     path = ex.export_fourier(model, tmp_path / "ow.csv", order=12)
     back = ex.read_fourier_table(path)
     beta = RNG.uniform(0, 2 * np.pi, 3000)
@@ -269,7 +269,7 @@ def test_cli_runner(models, tmp_path, capsys):
     out = tmp_path / "b.csv"
     assert main(["export", "b4-70-pd1.0", "--format", "fourier", "--out", str(out), "--scaling", "published"]) == 0
     assert capsys.readouterr().out.strip() == f"wrote {out}"
-    back = jp.io.read_fourier_csv(out, scaling="published")
+    back = jp.data.read_fourier_csv(out, scaling="published")
     assert np.allclose(np.asarray(back.a_t), np.asarray(models["O"].a_t), rtol=1e-15, atol=0)
     assert main(["export", "paper", "--format", "c", "--out", str(tmp_path / "p.c")]) == 2
     assert "--diameter" in capsys.readouterr().err

@@ -23,7 +23,7 @@ RNG = np.random.default_rng(16)
 @pytest.fixture(scope="module")
 def thruster():
     """The T200 preset of the bundled B4-70 P/D 1.4 L-fit (what `jaxprop export L_FIT --format thrust-map` maps)."""
-    return Thruster.t200(jp.io.resolve(L_FIT).model())
+    return Thruster.t200(jp.resolve(L_FIT).model())
 
 
 @pytest.fixture(scope="module")

@@ -38,7 +38,7 @@ def test_unconstrained_fit_agrees_with_scipy():
     result = jp.fit(jp.resolve("b4-70-pd1.0"), config)
     data, info = fitting.fit_data(jp.resolve("b4-70-pd1.0"), config)
     config = FitConfig(efficiency_weight=0.0, constrained=False, pitch_angle=info.pitch_angle)
-    h = jp.HModel.from_model(jp.io.load("b4-70-pd1.0"), info.pitch_angle)
+    h = jp.HModel.from_model(jp.data.load("b4-70-pd1.0"), info.pitch_angle)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
 
     # The residuals and their Jacobian compiled once each: scipy calls them at every iteration, and unjitted each call
@@ -73,7 +73,7 @@ def test_quality_bar(default_fits, name):
     assert {k: v.passed for k, v in q.items()} == dict.fromkeys(q, True)
     # rms recomputed here from the curves on a finer grid agrees with the report's (101 points) to 10 %.
     beta = np.linspace(0, math.radians(50), 1001)
-    data = jp.io.load(name)
+    data = jp.data.load(name)
     err = np.asarray(result.model.coefficients(beta)[0]) - np.asarray(data.coefficients(beta)[0])
     assert np.sqrt(np.mean(err**2)) == pytest.approx(result.metrics.rms_ct, rel=0.1)
 
@@ -122,7 +122,7 @@ def test_infeasible_request_is_a_failed_fit():
 def test_unidentifiable_data_are_named():
     # Bollard-only thruster data (beta = 0 and 180 deg, no torque) cannot determine five parameters: the fit fails
     # and names the directions the data do not determine.
-    path = jp.io.example_path("thruster_t200_bollard_16V.csv")
+    path = jp.data.example_path("thruster_t200_bollard_16V.csv")
     result = jp.fit(jp.resolve(str(path)), pitch_angle=math.atan(1.0 / math.pi), on_failure="return")
     assert not result.success
     assert result.metrics.identifiability.unidentifiable
@@ -253,7 +253,7 @@ def test_bootstrap_spread(spread_bootstrap):
 def batch_sources(tmp_path_factory):
     """Three sets and one that cannot be fitted: bollard-only thruster data, given a pitch ratio in its metadata."""
     thruster = tmp_path_factory.mktemp("batch") / "t200.csv"
-    text = jp.io.example_path("thruster_t200_bollard_16V.csv").read_text()
+    text = jp.data.example_path("thruster_t200_bollard_16V.csv").read_text()
     thruster.write_text("# pitch_ratio: 1.0\n" + text)
     return ["b4-70-pd1.0", "b4-70-pd1.4", "b4-55-pd1.0", str(thruster)]
 
@@ -432,10 +432,10 @@ def test_poor_fit_can_be_accepted(tmp_path):
 def test_published_scaling_file_is_refused_with_the_cause():
     # The bundled example holds the published tables' 100 C_T* and -1000 C_Q*: read as plain coefficients it fails
     # validation before any solve, and the message names --scaling published; with that scaling it fits.
-    path = str(jp.io.example_path("fourier_b4-70-pd1.0_published.csv"))
+    path = str(jp.data.example_path("fourier_b4-70-pd1.0_published.csv"))
     with pytest.raises(ValueError, match="--scaling published"):
         jp.fit(jp.resolve(path))
-    model = jp.io.read(path, scaling="published")
+    model = jp.data.read(path, scaling="published")
     result = jp.fit(model, pitch_angle=float(jp.pitch_angle_from_ratio(1.0)))
     assert result.success
 
@@ -448,7 +448,7 @@ def test_four_quadrant_metrics_against_direct_evaluation(default_fits):
     assert fq.validated and fq.note == ""
     beta = np.linspace(0, 2 * np.pi, 1440, endpoint=False)
     m_t, m_q = (np.asarray(x) for x in result.model.coefficients(beta))
-    d_t, d_q = (np.asarray(x) for x in jp.io.load("b4-70-pd1.0").coefficients(beta))
+    d_t, d_q = (np.asarray(x) for x in jp.data.load("b4-70-pd1.0").coefficients(beta))
     for k, q in enumerate(fq.quadrants):
         at = (beta >= k * np.pi / 2) & (beta < (k + 1) * np.pi / 2)
         assert q.rms_ct == pytest.approx(np.sqrt(np.mean((m_t - d_t)[at] ** 2)), rel=1e-12)

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.io import DataFileError
+from jaxprop.data import DataFileError
 
 FOURIER = "k,A_T,B_T,A_Q,B_Q\n"
 TABLE = "J,K_T,K_Q\n"
 THRUSTER = "n,v_a,T\n10,0,5\n"
 
-# (file text, words the message must contain, line, column). Read by jaxprop.io.read (the kind from the header).
+# (file text, words the message must contain, line, column). Read by jaxprop.data.read (the kind from the header).
 BAD_INPUTS = [
     # Harmonic numbers: a bounded maximum, refused before anything is sized by k.
     (FOURIER + "0,1,0,1,0\n1000000000,1,0,1,0\n", ["harmonic k = 1000000000 exceeds the maximum k = 200"], 3, "k"),
@@ -65,7 +65,7 @@ def test_bad_input_gives_one_short_line(tmp_path, text, words, line, column):
     path = tmp_path / "input.csv"
     path.write_text(text, encoding="utf-8")
     with pytest.raises(DataFileError) as info:
-        jp.io.read(path)
+        jp.data.read(path)
     message = str(info.value)
     for word in words:
         assert word in message
@@ -79,7 +79,7 @@ def test_good_inputs_still_read(tmp_path):
     # Signs, exponents, '.5', '-0', blank lines, CRLF line ends and metadata at the limits are numbers as before.
     path = tmp_path / "ok.csv"
     path.write_bytes(b"# pitch_ratio: 3\r\n# blades: 12\r\nJ,K_T,K_Q\r\n\r\n0,+4e-1,.06\r\n0.5,-0,6E-2\r\n")
-    table = jp.io.read(path)
+    table = jp.data.read(path)
     assert np.array_equal(table.k_t, [0.4, 0.0]) and np.array_equal(table.k_q, [0.06, 0.06])
     assert table.metadata["pitch_ratio"] == 3.0 and table.metadata["blades"] == 12
 
@@ -88,7 +88,7 @@ def test_symlink_to_a_device_is_refused_without_reading(tmp_path):
     # A `.csv` symlink to /dev/zero gave MemoryError: the resolved file must be a regular file.
     link = tmp_path / "zero.csv"
     link.symlink_to("/dev/zero")
-    for call in (jp.io.read, jp.io.checksum, jp.io.file_kind):
+    for call in (jp.data.read, jp.data.checksum, jp.data.file_kind):
         with pytest.raises(DataFileError, match="not a regular file"):
             call(link)
 
@@ -99,35 +99,35 @@ def test_fifo_is_refused_without_blocking(tmp_path):
     os.mkfifo(fifo)
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
     with pytest.raises(DataFileError, match="not a regular file"):
-        jp.io.read(fifo)
+        jp.data.read(fifo)
 
 
 def test_directory_and_missing_file(tmp_path):
     folder = tmp_path / "folder.csv"
     folder.mkdir()
     with pytest.raises(DataFileError, match="is a directory"):
-        jp.io.read(folder)
+        jp.data.read(folder)
     with pytest.raises(DataFileError, match="no such file"):
-        jp.io.read(tmp_path / "absent.csv")
+        jp.data.read(tmp_path / "absent.csv")
     dangling = tmp_path / "dangling.csv"
     dangling.symlink_to(tmp_path / "nowhere.csv")
     with pytest.raises(DataFileError, match="no such file"):
-        jp.io.read(dangling)
+        jp.data.read(dangling)
 
 
 def test_file_size_cap(tmp_path):
     # A sparse file one byte over the documented 64 MiB cap: refused from its size, before it is read.
-    assert jp.io.MAX_FILE_BYTES == 64 * 2**20
+    assert jp.data.MAX_FILE_BYTES == 64 * 2**20
     big = tmp_path / "big.csv"
     with open(big, "wb") as f:
-        f.truncate(jp.io.MAX_FILE_BYTES + 1)
-    with pytest.raises(DataFileError, match=f"has {jp.io.MAX_FILE_BYTES + 1} bytes, more than the 64 MiB"):
-        jp.io.read(big)
+        f.truncate(jp.data.MAX_FILE_BYTES + 1)
+    with pytest.raises(DataFileError, match=f"has {jp.data.MAX_FILE_BYTES + 1} bytes, more than the 64 MiB"):
+        jp.data.read(big)
     # Exactly at the cap it is read (and then refused for what it holds, not for its size).
     with open(big, "r+b") as f:
-        f.truncate(jp.io.MAX_FILE_BYTES)
+        f.truncate(jp.data.MAX_FILE_BYTES)
     with pytest.raises(DataFileError) as info:
-        jp.io.read(big)
+        jp.data.read(big)
     assert "MiB" not in str(info.value)
 
 
@@ -136,5 +136,5 @@ def test_symlink_to_a_regular_file_is_followed(tmp_path):
     target.write_text(TABLE + "0,0.4,0.06\n")
     link = tmp_path / "link.csv"
     link.symlink_to(target)
-    assert jp.io.read(link).k_t[0] == 0.4
-    assert jp.io.checksum(link) == jp.io.checksum(target)
+    assert jp.data.read(link).k_t[0] == 0.4
+    assert jp.data.checksum(link) == jp.data.checksum(target)

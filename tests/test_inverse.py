@@ -333,7 +333,7 @@ def test_vmap_jit_and_no_retrace(props):
 
 def test_refuses_a_non_monotone_model(b4_70):
     """The Wageningen B4-70 P/D 1.0 series has g < 0 near beta = -100 deg: refused, naming the model and the angle."""
-    prop = jp.Propeller(jp.io.resolve("b4-70-pd1.0").model(), D, RHO)
+    prop = jp.Propeller(jp.resolve("b4-70-pd1.0").model(), D, RHO)
     # NumPy oracle: g = 2 C_T cos - C_T' sin, C_T' by central differences of the NumPy series (h = 1e-6).
     beta = np.linspace(-np.pi, np.pi, 36000, endpoint=False)
     slope = (numpy_fourier(b4_70, beta + 1e-6)[0] - numpy_fourier(b4_70, beta - 1e-6)[0]) / 2e-6

@@ -7,7 +7,7 @@ import stat
 import pytest
 
 from jaxprop import plots
-from jaxprop.io import atomic_write, atomic_write_text, dumps_strict
+from jaxprop.data import atomic_write, atomic_write_text, dumps_strict
 
 
 def test_symlink_beside_the_target_is_never_followed(tmp_path):

@@ -4,10 +4,11 @@ Read from the source with `ast` (nothing is imported), over every import stateme
 a function-level import cannot hide a cycle or an upward import from these checks. The layer order is the one of
 `jaxprop/__init__.py` (docs/package.md draws it):
 
-    _core -> models -> propeller -> analysis -> fitting | sim -> io -> validation -> export -> plots -> cli
+    _core -> models -> propeller -> analysis -> data -> fitting | sim -> export -> plots -> cli
 
 A package may import from its own layer's package and from any earlier layer, never from a later one; `fitting` and
-`sim` share a layer and never import each other.
+`sim` share a layer and never import each other. The data kinds live in `data`, below everything that fits, simulates
+or exports them; every kind (model or data) is defined and registered in its own layer.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "jaxprop"
 
-LAYERS = {"_core": 0, "models": 1, "propeller": 2, "analysis": 3, "fitting": 4, "sim": 4, "io": 5, "validation": 6,
-          "export": 7, "plots": 8, "cli": 9}  # fmt: skip
+LAYERS = {"_core": 0, "models": 1, "propeller": 2, "analysis": 3, "data": 4, "fitting": 5, "sim": 5, "export": 6,
+          "plots": 7, "cli": 8}  # fmt: skip
 MAX_LINES = 520  # "no file over ~500 lines"
 MAX_MODULES = 15  # "no folder of more than ~15 modules"
 
@@ -155,7 +156,8 @@ def test_function_level_imports_only_where_start_up_needs_them():
 @pytest.mark.parametrize("folder", ["jaxprop", "scripts", "benchmarks", "tests"])
 def test_no_private_name_outside_its_package(folder):
     """A private module (`_x`) or a private name (`_y`) is imported only from inside the package that holds it.
-    Scripts, benchmarks and tests use public names only."""
+    Scripts and benchmarks use public names only; tests too, but for the plumbing's own unit tests, which import
+    `jaxprop._core` (its public names: never a private module inside it, nor a private name)."""
     modules = {_module_name(p) for p in _library_files()}
     wrong = []
     for path in sorted((ROOT / folder).rglob("*.py")):
@@ -168,6 +170,8 @@ def test_no_private_name_outside_its_package(folder):
             owners = [".".join(parts[:i]) for i in private]
             if name.startswith("_") and name != "__version__" and f"{target}.{name}" not in modules:
                 owners.append(target.rpartition(".")[0] if target.rpartition(".")[2].startswith("_") else target)
+            if folder == "tests" and dep == "jaxprop._core" and not name.startswith("_"):
+                continue
             for owner in owners:
                 if not (me == owner or me.startswith(owner + ".")):
                     wrong.append(f"{path.relative_to(ROOT)}:{line}: {dep}{'' if dep.endswith(name) else '.' + name}")
@@ -176,7 +180,7 @@ def test_no_private_name_outside_its_package(folder):
 
 def _private_attributes(path: Path) -> list[str]:
     """`m._x` where m is a name bound to a jaxprop module (`import jaxprop as jp`, `from jaxprop import io`),
-    also through a chain (`jp.io._x`)."""
+    also through a chain (`jp.data._x`)."""
     tree = ast.parse(path.read_text(), str(path))
     aliases: set[str] = set()
     for node in ast.walk(tree):
@@ -244,3 +248,57 @@ def test_import_jaxprop_loads_no_sub_package():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[] False True False"
+
+
+def _import_module_calls(path: Path) -> list[tuple[int, str | None]]:
+    """(line, the module named as a plain or f-string, None if it is computed) of every `import_module` call."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Call) and (getattr(node.func, "attr", None) or getattr(node.func, "id", None)) in {
+            "import_module",
+            "__import__",
+        }:
+            arg = node.args[0] if node.args else None
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                out.append((node.lineno, arg.value))
+            elif isinstance(arg, ast.JoinedStr):
+                out.append((node.lineno, "".join(v.value if isinstance(v, ast.Constant) else "{}" for v in arg.values)))
+            else:
+                out.append((node.lineno, None))
+    return out
+
+
+def test_no_dynamic_import_of_a_higher_layer():
+    """`importlib.import_module` cannot hide an upward import: inside a layer it names a module of the same or an
+    earlier layer as a literal; only the top-level `jaxprop/__init__.py` loads its sub-packages by name (PEP 562)."""
+    wrong = []
+    for path in _library_files():
+        me = _module_name(path)
+        if me == "jaxprop":
+            continue
+        for line, target in _import_module_calls(path):
+            theirs = None if target is None else _layer(target.replace("{}", ""))
+            mine = _layer(me)
+            if target is None or "{}" in target or (theirs is not None and mine and LAYERS[theirs] > LAYERS[mine]):
+                wrong.append(f"{path.relative_to(ROOT)}:{line}: import_module({target})")
+    assert wrong == []
+
+
+def test_kinds_are_registered_in_their_own_layer():
+    """Every model kind of the library is defined (and so registered) in `jaxprop.models`, every data kind in
+    `jaxprop.data`; importing the higher layers registers no kind, so `model_kinds()` answers the same before and
+    after (in a fresh process)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import jaxprop.models as m; before = set(m.model_kinds()); "
+        "import jaxprop.fitting, jaxprop.sim, jaxprop.export, jaxprop.plots, jaxprop.cli; "
+        "after = m.model_kinds(); "
+        "import jaxprop.data as d; "
+        "print(sorted(after) == sorted(before), all(c.__module__.startswith('jaxprop.models.') for c in after.values()), "
+        "[c.__module__ for c in d.DataSet.__subclasses__() + [s for c in d.DataSet.__subclasses__() "
+        "for s in c.__subclasses__()] if not c.__module__.startswith('jaxprop.data.')])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["True", "True", "[]"]

@@ -142,7 +142,7 @@ def test_open_water_facts_is_a_typed_record_with_strict_json():
 
 
 def test_zero_crossings_closed_interval():
-    from jaxprop.analysis import zero_crossings
+    from jaxprop._core import zero_crossings
 
     x = np.array([0.0, 1.0, 2.0, 3.0])
     # A sample exactly 0 counts once (not also as a crossing of the intervals beside it), at either end too.
@@ -260,8 +260,8 @@ def test_b4_100_peak_is_its_hump_not_the_torque_zero():
     from jaxprop.analysis import open_water_facts
 
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", jp.io.DataDefectWarning)
-        model = jp.io.load("b4-100-pd1.0")
+        warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+        model = jp.data.load("b4-100-pd1.0")
     facts = open_water_facts(model)
     assert facts.j_zero_torque < facts.j_zero_thrust
     J = np.linspace(0.0, 0.9, 200_001)

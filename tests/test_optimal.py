@@ -9,7 +9,7 @@ import optimistix as optx
 import pytest
 from scipy.optimize import minimize
 
-from jaxprop.io import dumps_strict
+from jaxprop.data import dumps_strict
 from jaxprop.sim import (
     ExactNewton,
     Manoeuvre,

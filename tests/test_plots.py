@@ -45,7 +45,7 @@ def test_paper_figures_from_a_fit_file(tmp_path, fit_file):
 
 def test_figures_for_another_bundled_set(tmp_path):
     # Without --fit, the L-model is fitted on the fly; SVG on request.
-    model = jp.io.load("b4-55-pd1.0")
+    model = jp.data.load("b4-55-pd1.0")
     result = jp.fit(jp.resolve("b4-55-pd1.0"))
     files = plots.paper_figures(model, result.params["pitch_angle"], tmp_path, result.model, fmt="svg")
     assert [f.name for f in files] == [f"fig{k}.svg" for k in range(2, 7)]
@@ -65,7 +65,7 @@ def test_fit_figure(tmp_path, b4_70_fit):
 def test_wrong_fit_file_is_a_clear_error(tmp_path, capsys):
     from jaxprop.cli import main
 
-    not_a_fit = jp.io.example_path("samples_b4-70-pd1.4.csv")
+    not_a_fit = jp.data.example_path("samples_b4-70-pd1.4.csv")
     assert main(["plot", "b4-70-pd1.4", "--fit", str(not_a_fit), "--out", str(tmp_path)]) == 2
     assert "samples_b4-70-pd1.4.csv: not a fit result" in capsys.readouterr().err
     # A JSON of another kind (a bundled data file) is named as such.
@@ -105,12 +105,12 @@ def test_data_figures_in_the_data_terms(tmp_path, capsys, b4_70_fit):
     # n. Each is a real picture (non-blank: pixel spread > 0.05, ink > 2 %), written where asked, names not shared.
     from jaxprop.cli import main
 
-    table = str(jp.io.example_path("open_water_ka4-70-19a-pd1.4.csv"))
+    table = str(jp.data.example_path("open_water_ka4-70-19a-pd1.4.csv"))
     assert main(["fit", table, "--plot", str(tmp_path / "ow.png")]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ow-open-water.png", "ow.png"]
     shape, std, ink = pixel_stats(tmp_path / "ow-open-water.png")
     assert shape[1] >= 600 and std > 0.05 and ink > 0.02
-    thruster = jp.io.read(jp.io.example_path("thruster_t200_bollard_16V.csv"))
+    thruster = jp.data.read(jp.data.example_path("thruster_t200_bollard_16V.csv"))
     path = plots.data_figure(b4_70_fit, thruster, tmp_path / "t200.png")
     shape, std, ink = pixel_stats(path)
     assert shape[1] >= 800 and std > 0.05 and ink > 0.02
@@ -118,7 +118,7 @@ def test_data_figures_in_the_data_terms(tmp_path, capsys, b4_70_fit):
 
 def test_four_quadrant_figure(tmp_path):
     # O, L and the harmonic model over the whole circle with the bollard points: a real picture.
-    model = jp.io.load("b4-70-pd1.0")
+    model = jp.data.load("b4-70-pd1.0")
     path = plots.four_quadrant_figure(
         {"O": model, "L": jp.LModel.paper(), "harmonic": jp.HarmonicModel.from_lmodel(jp.LModel.paper(), order=4)},
         tmp_path / "fq.png",

@@ -16,16 +16,16 @@ BETA = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
 
 def open_water_table(name, rows=21):
     """The set's open-water table from J = 0 to zero thrust, as `jaxprop fit` reads one."""
-    series = jp.io.load(name)
+    series = jp.data.load(name)
     j0 = float(jp.open_water_facts(series).j_zero_thrust)
     J = np.linspace(0.0, j0, rows)
     k_t, k_q, _ = (np.asarray(v) for v in jp.open_water(series, J))
-    return jp.fitting.OpenWaterTable(J, k_t, k_q, {"pitch_ratio": jp.io.info(name)["pitch_ratio"]})
+    return jp.data.OpenWaterTable(J, k_t, k_q, {"pitch_ratio": jp.data.info(name)["pitch_ratio"]})
 
 
 @pytest.fixture(scope="module")
 def posterior_fit():
-    prior = jp.io.wageningen_prior(exclude=HELD_OUT).for_design(4, 0.7, 1.0)
+    prior = jp.fitting.wageningen_prior(exclude=HELD_OUT).for_design(4, 0.7, 1.0)
     return fitting.fit_with_prior(open_water_table(HELD_OUT), prior)
 
 
@@ -120,7 +120,7 @@ def test_result_file_stores_the_posterior(posterior_fit, tmp_path):
 
 
 def test_bad_input_names_the_argument():
-    prior = jp.io.wageningen_prior().for_design(4, 0.7, 1.0)
+    prior = jp.fitting.wageningen_prior().for_design(4, 0.7, 1.0)
     with pytest.raises(ValueError, match="data_sigma"):
         fitting.fit_with_prior(open_water_table(HELD_OUT), prior, data_sigma=-1.0)
     with pytest.raises(TypeError, match="prior"):
@@ -162,7 +162,7 @@ def test_one_leave_one_set_out_case_meets_the_targets():
     from jaxprop import validation as pv
 
     case = pv.leave_one_out_case("b4-70-pd1.2", with_design_withheld=False)
-    assert "b4-70-pd1.2" not in jp.io.wageningen_prior(exclude="b4-70-pd1.2").names
+    assert "b4-70-pd1.2" not in jp.fitting.wageningen_prior(exclude="b4-70-pd1.2").names
     assert pv.target_misses(case) == []
     p = case.methods["posterior"]
     assert 0.55 <= p.band1_t <= 0.80 and 0.55 <= p.band1_q <= 0.80

@@ -11,11 +11,11 @@ BETA = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
 
 
 def _set(name):
-    return next(s for s in jp.io.wageningen_sets() if s.name == name)
+    return next(s for s in jp.fitting.wageningen_sets() if s.name == name)
 
 
 def test_thirteen_sets_with_their_designs():
-    names = jp.io.wageningen_set_names()
+    names = jp.fitting.wageningen_set_names()
     assert len(names) == 13
     s = _set("b4-70-pd1.0")
     assert s.design == (4.0, 0.7, 1.0)
@@ -24,12 +24,12 @@ def test_thirteen_sets_with_their_designs():
     assert abs(a_t @ s.coefficients - 0.2369) < 0.002
 
 
-@pytest.mark.parametrize("name", jp.io.wageningen_set_names())
+@pytest.mark.parametrize("name", jp.fitting.wageningen_set_names())
 def test_no_set_in_its_own_prior(name):
-    g = jp.io.wageningen_prior(exclude=name)
+    g = jp.fitting.wageningen_prior(exclude=name)
     assert name not in g.names and len(g.names) == 12
     # The regression is the least-squares fit to the other twelve sets' coefficients alone (to rounding).
-    others = [s for s in jp.io.wageningen_sets() if s.name != name]
+    others = [s for s in jp.fitting.wageningen_sets() if s.name != name]
     x = jp.fitting.design_features(*np.asarray([s.design for s in others]).T, xp=np)
     y = np.stack([s.coefficients for s in others])
     expected, *_ = np.linalg.lstsq(x, y, rcond=None)
@@ -39,7 +39,7 @@ def test_no_set_in_its_own_prior(name):
 
 
 def test_covariance_from_leave_one_out_residuals_is_spd():
-    g = jp.io.wageningen_prior(exclude="b4-70-pd1.0")
+    g = jp.fitting.wageningen_prior(exclude="b4-70-pd1.0")
     c = np.asarray(g.covariance)
     np.testing.assert_allclose(c, c.T, atol=1e-15)
     assert np.linalg.eigvalsh(c).min() > 0
@@ -49,7 +49,7 @@ def test_covariance_from_leave_one_out_residuals_is_spd():
 
 
 def test_mean_is_differentiable_in_the_design():
-    g = jp.io.wageningen_prior()
+    g = jp.fitting.wageningen_prior()
     for arg in range(3):
         design = [4.0, 0.7, 1.0]
 
@@ -65,9 +65,9 @@ def test_mean_is_differentiable_in_the_design():
 
 def test_leave_one_out_prior_predicts_the_held_out_series():
     # Measured: prior mean alone against b4-70-pd1.0's own series, rms C_T 0.067 over the circle.
-    g = jp.io.wageningen_prior(exclude="b4-70-pd1.0").for_design(4, 0.7, 1.0)
+    g = jp.fitting.wageningen_prior(exclude="b4-70-pd1.0").for_design(4, 0.7, 1.0)
     m_t, sd_t, m_q, _ = (np.asarray(v) for v in g.bands(BETA))
-    d_t, d_q = (np.asarray(v) for v in jp.io.load("b4-70-pd1.0").coefficients(BETA))
+    d_t, d_q = (np.asarray(v) for v in jp.data.load("b4-70-pd1.0").coefficients(BETA))
     assert np.sqrt(np.mean((m_t - d_t) ** 2)) < 0.08
     assert np.sqrt(np.mean((m_q - d_q) ** 2)) < 0.02
     assert 0.55 < np.mean(np.abs(m_t - d_t) < sd_t) < 0.95  # measured 0.82
@@ -75,7 +75,7 @@ def test_leave_one_out_prior_predicts_the_held_out_series():
 
 
 def test_designs_outside_the_range_or_off_the_lines_are_flagged():
-    g = jp.io.wageningen_prior()
+    g = jp.fitting.wageningen_prior()
     assert any("blades" in w for w in g.for_design(2, 0.7, 1.0).warnings)
     assert any("pitch_ratio" in w for w in g.for_design(4, 0.7, 1.6).warnings)
     assert any("off the sets' two lines" in w for w in g.for_design(5, 0.7, 0.8).warnings)
@@ -83,13 +83,13 @@ def test_designs_outside_the_range_or_off_the_lines_are_flagged():
     with pytest.raises(ValueError, match="blades"):
         g.for_design("four", 0.7, 1.0)
     with pytest.raises(ValueError, match="b9-99"):
-        jp.io.wageningen_prior(exclude="b9-99")
+        jp.fitting.wageningen_prior(exclude="b9-99")
 
 
 def test_evidence_finds_the_pitch_ratio_of_first_quadrant_data():
     # Measured: the evidence-weighted mean P/D of the first 50 deg of each held-out set is within 0.05 of its own.
     for name, pd in (("b4-70-pd0.6", 0.6), ("b4-70-pd1.2", 1.2)):
-        g = jp.io.wageningen_prior(exclude=name)
+        g = jp.fitting.wageningen_prior(exclude=name)
         d_t, d_q = (np.asarray(v) for v in _set(name).series.coefficients(BETA[:100]))
         p = g.for_data(BETA[:100], d_t, d_q)
         assert abs(float(p.weights @ p.designs[:, 2]) - pd) < 0.05
@@ -106,7 +106,7 @@ def test_bseries_four_quadrant_command(tmp_path, capsys):
     assert main(["bseries", "B4-70", "--pitch-ratio", "0.9", "--four-quadrant", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "bollard astern" in text and "+-" in text
-    prior = jp.io.wageningen_prior().for_design(4, 0.7, 0.9)
+    prior = jp.fitting.wageningen_prior().for_design(4, 0.7, 0.9)
     beta = np.deg2rad([0.0, 135.0, 180.0])
     source = jp.resolve(str(out)).model()
     c_t = np.asarray(source.coefficients(beta)[0])

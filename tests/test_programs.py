@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.fitting import ExportedProgram, program_cache, set_program_cache
+from jaxprop._core import ExportedProgram, program_cache, set_program_cache
 
 _COUNT = r"""
 import collections, json, sys
@@ -67,7 +67,7 @@ def test_a_warm_fit_traces_and_compiles_none_of_its_programs(tmp_path):
     assert warm["compilations"] == 2
     # A new user's open-water table (23 rows, not 101 samples), first fitted with the caches that the default
     # propeller filled: its data fall into the same shape buckets, so it too traces and compiles none of them.
-    table = _fit_in_fresh_process(tmp_path / "cache", str(jp.io.example_path("open_water_ka4-70-19a-pd1.4.csv")))
+    table = _fit_in_fresh_process(tmp_path / "cache", str(jp.data.example_path("open_water_ka4-70-19a-pd1.4.csv")))
     assert table["misses"] == 0
     assert table["traced"] == ["call", "call"], table["traced"]
 

@@ -197,12 +197,12 @@ def test_float32_matches_float64(b4_70):
 
 
 def _all_models(models):
-    from jaxprop.analysis import OpenWaterExtension
+    from jaxprop.analysis import open_water_extension
 
     return {
         **models,
         "scaled": jp.ScaledModel(models["O"], 1.1, 0.9),
-        "open-water": OpenWaterExtension.fit_to(models["O"]),
+        "open-water": open_water_extension(models["O"]),
     }
 
 

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop.analysis import OpenWaterExtension, check, smoothness
+from jaxprop.analysis import check, open_water_extension, smoothness
 from jaxprop.models import monotonicity, monotonicity_criterion, passivity
 
 
 @pytest.fixture(scope="module")
 def b4_70_14():
-    return jp.io.load("b4-70-pd1.4")
+    return jp.data.load("b4-70-pd1.4")
 
 
 def test_paper_l_model(paper_l):
@@ -31,7 +31,7 @@ def test_paper_l_model(paper_l):
 
 
 def test_h_model_is_passive_with_zero_minimum_drag(b4_70_14):
-    h = jp.HModel.from_model(b4_70_14, jp.io.info("b4-70-pd1.4")["pitch_angle"])
+    h = jp.HModel.from_model(b4_70_14, jp.data.info("b4-70-pd1.4")["pitch_angle"])
     p = passivity(h)
     assert p.passive and p.min_drag_coefficient == 0.0
     # ... at alpha = 0, where its efficiency reaches 1 (the paper's objection).
@@ -75,7 +75,7 @@ def test_criterion_is_dT_dn(b4_70_14):
 
 def test_open_water_extension_is_not_continuous(b4_70_14):
     # The first-quadrant model extended by symmetry (the paper, section 2) jumps at n = 0 for v_a != 0.
-    ext = OpenWaterExtension.fit_to(b4_70_14)
+    ext = open_water_extension(b4_70_14)
     r = check(ext)
     assert not r.smoothness.continuous and r.smoothness.discontinuous_count > 0
     assert all(p[0] == 0.0 and p[1] != 0.0 for p in r.smoothness.discontinuous_at)

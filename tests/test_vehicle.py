@@ -184,14 +184,14 @@ def test_errors_name_the_argument(paper_l, pair):
 @pytest.mark.parametrize("kind", ["O", "O-harmonic", "H", "1Q"])
 def test_any_model_balances_energy(models, kind):
     # The energy identity holds for any coefficient model (it does not need passivity), both handednesses.
-    from jaxprop.analysis import OpenWaterExtension
+    from jaxprop.analysis import open_water_extension
 
     base = models["O"]
     model = {
         "O": base,
         "O-harmonic": base.with_evaluation("harmonic"),
         "H": models["H"],
-        "1Q": OpenWaterExtension.fit_to(base),
+        "1Q": open_water_extension(base),
     }[kind]
     thrusters = [Thruster.t200(model, handedness="left"), Thruster.t200(model)]
     tr = simulate(PlanarVehicle.medusa(), thrusters, planar_voltages(), 0.01, 100)

@@ -96,7 +96,7 @@ def test_plot_draws_any_source(tmp_path, l_fit, capsys, source):
     argv = {
         "paper": ["plot", "paper"],
         "result": ["plot", str(result)],
-        "samples": ["plot", str(jp.io.example_path("samples_b4-70-pd1.4.csv")), "--fit", str(result)],
+        "samples": ["plot", str(jp.data.example_path("samples_b4-70-pd1.4.csv")), "--fit", str(result)],
     }[source]
     out = tmp_path / "figs"
     out.mkdir()

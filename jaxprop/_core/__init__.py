@@ -17,6 +17,7 @@ from ._codec import JsonCodec, decode, encode
 from ._conventions import (
     BLADE_SPEED_FACTOR,
     HANDEDNESS,
+    PWM_NEUTRAL_US,
     QUADRANT_NAMES,
     TORQUE_ARM,
     Handedness,
@@ -63,6 +64,7 @@ __all__ = [
     "BLADE_SPEED_FACTOR",
     "COMMIT_LOCK",
     "HANDEDNESS",
+    "PWM_NEUTRAL_US",
     "QUADRANT_NAMES",
     "RANGES",
     "TORQUE_ARM",

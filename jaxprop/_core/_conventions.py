@@ -22,6 +22,10 @@ BLADE_SPEED_FACTOR = R_SECTION * np.pi
 Handedness = Literal["right", "left"]
 HANDEDNESS: tuple[Handedness, ...] = ("right", "left")
 
+#: The neutral pulse width of a hobby ESC signal (zero command), in us: the convention of bench files and of the ESC
+#: model alike.
+PWM_NEUTRAL_US = 1500.0
+
 #: Quadrant numbers and names of the advance angle beta (right-handed convention, beta in [0, 2 pi)).
 QUADRANT_NAMES: dict[int, str] = {1: "ahead", 2: "crash back", 3: "back", 4: "crash ahead"}
 

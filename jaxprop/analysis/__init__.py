@@ -3,12 +3,11 @@ batch evaluation over grids (optionally sharded over devices and processes), and
 reference model to measured pulls.
 """
 
-from .._core import text_progress, zero_crossings
+from .._core import text_progress
 from ._bollard import BollardFit, fit_bollard
 from ._grid import GridBlock, beta_va_points, evaluate, evaluate_block, evaluate_grid, summary
 from ._grid_files import GridEstimate, GridFile, GridPart, estimate_grid, grid_axis, write_block, write_grid
 from ._grid_kernel import QUANTITIES, grid_chunk
-from ._open_water import OpenWaterExtension
 from ._open_water_curves import (
     coefficient_scale,
     efficiency_from_angle,
@@ -18,14 +17,14 @@ from ._open_water_curves import (
     open_water,
     thrust_loading,
 )
-from ._open_water_facts import OpenWaterFacts, open_water_facts, open_water_host, table_facts
-from ._open_water_polynomial import (
-    BSeriesPolynomial,
-    KaNozzlePolynomial,
-    OpenWaterPolynomial,
-    OpenWaterRangeError,
-    check_regression_range,
-    first_positive_root,
+from ._open_water_facts import (
+    OpenWaterFacts,
+    curve_facts,
+    first_zero,
+    open_water_extension,
+    open_water_facts,
+    open_water_host,
+    table_facts,
 )
 from ._sharding import (
     AXIS,
@@ -46,7 +45,6 @@ from ._smoothness_reports import CheckReport, Envelope, GridMonotonicityReport, 
 __all__ = [
     "AXIS",
     "QUANTITIES",
-    "BSeriesPolynomial",
     "Block",
     "BollardFit",
     "CheckReport",
@@ -56,25 +54,21 @@ __all__ = [
     "GridFile",
     "GridMonotonicityReport",
     "GridPart",
-    "KaNozzlePolynomial",
-    "OpenWaterExtension",
     "OpenWaterFacts",
-    "OpenWaterPolynomial",
-    "OpenWaterRangeError",
     "SmoothnessReport",
     "beta_va_points",
     "block",
     "check",
     "check_mesh",
-    "check_regression_range",
     "coefficient_scale",
+    "curve_facts",
     "device_mesh",
     "efficiency_from_angle",
     "estimate_grid",
     "evaluate",
     "evaluate_block",
     "evaluate_grid",
-    "first_positive_root",
+    "first_zero",
     "fit_bollard",
     "four_quadrant_efficiency",
     "gather",
@@ -85,6 +79,7 @@ __all__ = [
     "ideal_efficiency",
     "momentum_thrust_coefficient",
     "open_water",
+    "open_water_extension",
     "open_water_facts",
     "open_water_host",
     "pad_rows",
@@ -99,5 +94,4 @@ __all__ = [
     "thrust_loading",
     "write_block",
     "write_grid",
-    "zero_crossings",
 ]

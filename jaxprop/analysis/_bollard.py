@@ -2,7 +2,7 @@
 
 Most small-vehicle thrusters are measured at bollard pull only (v_a = 0), ahead and astern, with no advance-speed or
 torque data. A published four-quadrant model of a similar propeller (a *reference*: the nearest Wageningen set by
-default, `jaxprop.io.nearest_reference`) gives the shape over the whole circle; the measurements fix its level.
+default, `jaxprop.data.nearest_reference`) gives the shape over the whole circle; the measurements fix its level.
 Remark 1 scales
 C_T and C_Q by one factor each, so it can match the bollard point of one direction only: a reference that is nearly
 point-symmetric (C(beta + pi) ~ -C(beta), as the L-model exactly is) keeps the reference's astern/ahead ratio, while

@@ -1,6 +1,6 @@
 """The characteristic numbers of a first-quadrant curve for `jaxprop.open_water` (`OpenWaterFacts`): K_T and K_Q at
-J = 0, their first zeros, the peak efficiency and where it lies, from a model, a polynomial (`open_water_facts`) or a
-table (`table_facts`)."""
+J = 0, their first zeros, the peak efficiency and where it lies, from a model (`open_water_facts`), any curves
+(`curve_facts`) or a table (`table_facts`)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,8 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import BLADE_SPEED_FACTOR, JsonCodec, parabolic_vertex, safe_ratio, zero_crossings
-from ..models import CoefficientModel, coefficient_jets, coefficient_jets_cs
+from ..models import CoefficientModel, OpenWaterExtension, coefficient_jets, coefficient_jets_cs
 from ._open_water_curves import coefficient_scale
-from ._open_water_polynomial import OpenWaterPolynomial
 
 Array = jnp.ndarray
 
@@ -22,7 +21,7 @@ Array = jnp.ndarray
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def _first_zero(f, lo: float, hi: float, num: int = 4001) -> float:
+def first_zero(f, lo: float, hi: float, num: int = 4001) -> float:
     """First zero of f (vectorised, NumPy in and out) on the closed interval [lo, hi]: a sample exactly 0 or a sign
     change; nan if none. The bracket is narrowed by sampling it again at `REFINE` points until it is below 1e-13
     wide (three rounds): a vectorised bisection, one call of f a round instead of fourteen bisection steps. Like
@@ -156,37 +155,32 @@ def _eta_peak(J: np.ndarray, k_t: np.ndarray, k_q: np.ndarray, end_counts: bool)
     return nan, nan
 
 
-def open_water_facts(model: CoefficientModel | OpenWaterPolynomial) -> OpenWaterFacts:
+def open_water_facts(model: CoefficientModel) -> OpenWaterFacts:
     """`OpenWaterFacts` of a model's first-quadrant curves: K_T(0), K_Q(0); the first zeros of K_T and K_Q in J >= 0
     (a zero exactly at the end of the search counts; nan if none below J = 0.7 pi tan 89.9 deg); the peak of eta_0
     where it is defined (J > 0, K_T > 0, K_Q > 0, below both zeros; see `_eta_peak`), from 8001 points refined by a
-    parabola.
+    parabola. An open-water polynomial answers the same question itself (`OpenWaterPolynomial.facts`, through
+    `curve_facts`)."""
 
-    Works for a four-quadrant `CoefficientModel` and for an open-water polynomial (which is valid up to its zero
-    thrust only: its zero torque is reported where the polynomial reaches it, else nan).
-    """
-    if isinstance(model, OpenWaterPolynomial):
+    def curves(J) -> tuple[np.ndarray, ...]:
+        return open_water_host(model, J)
 
-        def curves(J) -> tuple[np.ndarray, ...]:
-            return tuple(np.asarray(x) for x in model.open_water(J))
+    upper = float(np.tan(np.deg2rad(89.9)))
 
-        kt_zero = model.zero_thrust_advance_ratio
-        # The torque zero lies past the valid range: evaluate the polynomial there without the range check.
-        kq_zero = _first_zero(lambda J: np.asarray(model._evaluate(J)[1]), 0.0, 3.0)
-    else:
+    def c_of_beta(index):
+        return lambda b: coefficient_jets(model, b, order=0)[0, index].reshape(np.shape(b))
 
-        def curves(J) -> tuple[np.ndarray, ...]:  # pyright: ignore[reportRedeclaration]  (the other branch's)
-            return open_water_host(model, J)
+    b_t = first_zero(c_of_beta(0), 0.0, np.arctan(upper))
+    b_q = first_zero(c_of_beta(1), 0.0, np.arctan(upper))
+    kt_zero = float(BLADE_SPEED_FACTOR * np.tan(b_t)) if np.isfinite(b_t) else float("nan")
+    kq_zero = float(BLADE_SPEED_FACTOR * np.tan(b_q)) if np.isfinite(b_q) else float("nan")
+    return curve_facts(curves, kt_zero, kq_zero)
 
-        upper = float(np.tan(np.deg2rad(89.9)))
 
-        def c_of_beta(index):
-            return lambda b: coefficient_jets(model, b, order=0)[0, index].reshape(np.shape(b))
-
-        b_t = _first_zero(c_of_beta(0), 0.0, np.arctan(upper))
-        b_q = _first_zero(c_of_beta(1), 0.0, np.arctan(upper))
-        kt_zero = float(BLADE_SPEED_FACTOR * np.tan(b_t)) if np.isfinite(b_t) else float("nan")
-        kq_zero = float(BLADE_SPEED_FACTOR * np.tan(b_q)) if np.isfinite(b_q) else float("nan")
+def curve_facts(curves, kt_zero: float, kq_zero: float) -> OpenWaterFacts:
+    """`OpenWaterFacts` of first-quadrant curves `curves(J) -> (K_T, K_Q, eta_0)` (NumPy in and out) whose first
+    zeros of K_T and K_Q are `kt_zero` and `kq_zero` (nan where there is none): K_T(0), K_Q(0) and the peak of eta_0
+    from 8001 points refined by a parabola."""
     # eta_0 is defined up to the first zero of K_T or K_Q. It ends with a finite limit if thrust vanishes first or
     # together with torque (H-model: eta_0 -> 1); a torque zero first (a defect) makes it unbounded there.
     ends = [z for z in (kt_zero, kq_zero) if np.isfinite(z)]
@@ -247,3 +241,13 @@ def table_facts(J: ArrayLike, k_t: ArrayLike | None, k_q: ArrayLike | None) -> O
         eta_peak = j_peak = nan
     (k_t0, k_q0), (j_zero_t, j_zero_q) = at_zero, zeros
     return OpenWaterFacts(k_t0, k_q0, j_zero_t, j_zero_q, eta_peak, j_peak, _beta_deg(j_zero_t), _beta_deg(j_zero_q))
+
+
+def open_water_extension(model: CoefficientModel, j_max: float | None = None) -> OpenWaterExtension:
+    """The paper's first-quadrant model of `model` (`OpenWaterExtension`): least-squares quadratic K_T(J), K_Q(J)
+    of its first-quadrant curves on 0 <= J <= j_max (default: its zero thrust)."""
+    if j_max is None:
+        j_max = open_water_facts(model).j_zero_thrust
+    J = np.linspace(0.0, float(j_max), OpenWaterExtension.FIT_POINTS)
+    k_t, k_q, _ = open_water_host(model, J)
+    return OpenWaterExtension.from_curves(J, k_t, k_q)

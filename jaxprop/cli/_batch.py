@@ -42,7 +42,7 @@ def _num(x: float, digits: int) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import io as sources
+    from .. import fitting
 
     # Everything cheap is checked before any data are read, anything is compiled or a group is joined.
     group = _distributed.requested(args)
@@ -63,13 +63,13 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--out-dir {args.out_dir}: not an existing folder")
         check_outputs(args.force, *(str(out_dir / f"{stem}.json") for stem in seen))
     if not group:
-        resolved = [sources.resolve(s, scaling=args.scaling) for s in args.sources]
+        resolved = [fitting.resolve(s, scaling=args.scaling) for s in args.sources]
         return _run(args, config, resolved, out_dir, args.devices)
     # Several processes (joined before JAX makes its first array): each solves its block of the batch; every process
     # has all the results, process 0 reports and writes them.
     _distributed.initialize(args)
     try:
-        resolved = [sources.resolve(s, scaling=args.scaling) for s in args.sources]
+        resolved = [fitting.resolve(s, scaling=args.scaling) for s in args.sources]
         return _run(args, config, resolved, out_dir, args.devices or "all")
     finally:
         import jax

@@ -53,7 +53,7 @@ def _bseries(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from .. import analysis
+    from .. import analysis, data as sources
     from ..models import bseries_lmodel
 
     match = re.fullmatch(r"[Bb](\d)-(\d{2,3})", args.propeller)
@@ -65,7 +65,7 @@ def _bseries(args: argparse.Namespace) -> int:
     if args.four_quadrant:
         return _bseries_four_quadrant(args, blades, area)
     model = bseries_lmodel(blades, area, args.pitch_ratio)
-    reference = analysis.BSeriesPolynomial(args.pitch_ratio, area, blades)
+    reference = sources.BSeriesPolynomial(args.pitch_ratio, area, blades)
     print(f"L-model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g} (bundled atlas, "
           "jaxprop.bseries_lmodel):")  # fmt: skip
     print(f"  c_Lmax = {float(model.cl_max):.4f}, c_Dmin = {float(model.cd_min):.4f}, c_Dmax = "
@@ -79,7 +79,7 @@ def _bseries(args: argparse.Namespace) -> int:
 
     j = np.linspace(0.0, 1.3 * reference.zero_thrust_advance_ratio, 400)
     k_t, k_q, _ = (np.asarray(x) for x in jax.jit(analysis.open_water)(model, j))
-    grid_poly = analysis.BSeriesPolynomial(args.pitch_ratio, area, blades, extrapolate=True)
+    grid_poly = sources.BSeriesPolynomial(args.pitch_ratio, area, blades, extrapolate=True)
     r_t, r_q, _ = (np.asarray(x) for x in grid_poly.open_water(j))
     mine, theirs = table_facts(j, k_t, k_q), table_facts(j, r_t, r_q)
     print("Against the B-series polynomial (first quadrant):")
@@ -101,14 +101,14 @@ def _bseries_four_quadrant(args: argparse.Namespace, blades: int, area: float) -
 
     import numpy as np
 
-    from .. import export, io
+    from .. import export, fitting
 
     _positive("--pitch-ratio", args.pitch_ratio)
     if args.out is not None:
         if Path(args.out).is_dir() or not args.out.lower().endswith(".csv"):
             raise ValueError(f"--out {args.out}: give a .csv file (a Fourier table, readable as a SOURCE)")
         check_outputs(args.force, args.out)
-    prior = io.wageningen_prior().for_design(blades, area, args.pitch_ratio)
+    prior = fitting.wageningen_prior().for_design(blades, area, args.pitch_ratio)
     print(f"Four-quadrant model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g}: the mean of the")
     print(f"  {prior.label} prior (harmonic-4 curves; docs/prior-validation.md: how far to trust it)")
     for note in prior.warnings:
@@ -129,22 +129,22 @@ def _data_source(args: argparse.Namespace):
     a source."""
     import warnings
 
-    from .. import io
+    from .. import data as sources
 
     try:
-        entry = io.entry(args.source)
+        entry = sources.entry(args.source)
     except KeyError:
         return _source(args.source, args.scaling)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", io.DataDefectWarning)
+        warnings.simplefilter("ignore", sources.DataDefectWarning)
         return entry.load(), entry.info()
 
 
 def _source(source: str, scaling: Literal["plain", "published"] = "plain"):
     """The `data` commands' view of a source (jaxprop.sources): returns (object, metadata)."""
-    from .. import io as sources
+    from .. import fitting
 
-    src = sources.resolve(source, scaling=scaling)
+    src = fitting.resolve(source, scaling=scaling)
     meta = dict(src.metadata)
     if src.checksum:
         meta.setdefault("checksum", src.checksum)
@@ -180,10 +180,10 @@ def _print_facts(facts, missing: str = "none in the first quadrant") -> None:
 def _data_list(args: argparse.Namespace) -> int:
     import math
 
-    from .. import io, propeller
+    from .. import data as sources, propeller
 
     print(f"{'name':<24} {'kind':<10} {'Z':>2} {'AE/A0':>6} {'P/D':>5} {'phi [deg]':>9} {'nozzle':>6}  defects")
-    for e in io.catalogue():
+    for e in sources.catalogue():
         phi = float(propeller.pitch_angle_from_ratio(e.pitch_ratio))
         defects = ", ".join(e.defects) or "-"
         if e.corrected:
@@ -197,9 +197,7 @@ def _data_list(args: argparse.Namespace) -> int:
 
 def _data_show(args: argparse.Namespace) -> int:
 
-    import numpy as np
-
-    from .. import analysis, fitting, io, models
+    from .. import data as sources
     from ..analysis import open_water_facts
 
     obj, meta = _data_source(args)
@@ -212,52 +210,32 @@ def _data_show(args: argparse.Namespace) -> int:
             print(f"  {key}: {meta[key]}")
     base = meta.get("name", args.source.partition(":")[0])
     for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
-        print(f"  known defect {d['coefficient']}: {io.defect_description(base, d)}")
-    if isinstance(obj, models.FourierModel):
-        print(f"  Fourier series, K = {obj.harmonics} harmonics")
-        _print_facts(open_water_facts(obj))
-    elif isinstance(obj, analysis.BSeriesPolynomial | analysis.KaNozzlePolynomial):
-        print(f"  open-water polynomial, valid for 0 <= J <= {obj.zero_thrust_advance_ratio:.4f} (zero thrust)")
-        _print_facts(open_water_facts(obj), missing="not reached")
-    elif isinstance(obj, fitting.Samples):
-        b = np.rad2deg(obj.beta)
-        print(f"  {b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg")
-        print("  first quadrant (0 <= beta < 90 deg), interpolated between the samples:")
-        _print_facts(obj.facts(), missing="not reached in the samples")
-    elif isinstance(obj, fitting.OpenWaterTable):
-        print(f"  open-water table, {obj.J.size} rows, J from {obj.J.min():.3f} to {obj.J.max():.3f}")
-        print("  interpolated between the rows:")
-        _print_facts(obj.facts(), missing="not reached in the table")
-    elif isinstance(obj, fitting.ThrusterData):
-        kt = obj.thrust / (obj.rho * obj.n**2 * obj.diameter**4)
-        ahead = obj.n > 0
-        print(
-            f"  thruster data, {obj.n.size} rows, D = {obj.diameter} m, rho = {obj.rho} kg/m^3, {obj.handedness}-handed"
-        )
-        print(f"  n: {obj.n.min():.2f} to {obj.n.max():.2f} rev/s, v_a: {obj.v_a.min():.2f} to {obj.v_a.max():.2f} m/s")
-        print(f"  torque {'measured' if obj.torque is not None else 'not measured'}")
-        if np.any(ahead):
-            print(f"  T / (rho n^2 D^4) for n > 0: mean {np.mean(kt[ahead]):.4f}, sd {np.std(kt[ahead]):.4f}")
-    else:
-        print(f"  {type(obj).__name__} model")
-        _print_facts(open_water_facts(obj))
+        print(f"  known defect {d['coefficient']}: {sources.defect_description(base, d)}")
+    if isinstance(obj, sources.DataSet):
+        for line in obj.describe():
+            print(f"  {line}")
+        if obj.missing_fact is not None:
+            _print_facts(obj.facts(), missing=obj.missing_fact)
+        return 0
+    print(f"  {obj.summary()}")
+    _print_facts(open_water_facts(obj))
     return 0
 
 
 def _data_check(args: argparse.Namespace) -> int:
 
-    from .. import io, models
+    from .. import data as sources, models
 
     obj, meta = _data_source(args)
     base = meta.get("name", args.source.partition(":")[0])
     for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
         # The load warning's wording, on stderr (the findings below are the check's output).
-        print(f"warning: {base}: known defect in {d['coefficient']}: {io.defect_description(base, d)}",
+        print(f"warning: {base}: known defect in {d['coefficient']}: {sources.defect_description(base, d)}",
               file=sys.stderr)  # fmt: skip
     if not isinstance(obj, models.FourierModel):
         print(f"{args.source}: read without error (validation checks apply to Fourier series only)")
         return 0
-    findings = io.validate(obj, meta)
+    findings = sources.validate(obj, meta)
     if not findings:
         print(f"{args.source}: no findings")
         return 0
@@ -270,9 +248,9 @@ def _data_check(args: argparse.Namespace) -> int:
 def _model(source: str, scaling: Literal["plain", "published"] = "plain"):
     """A coefficient model from a source (the grammar of jaxprop.sources); data-only sources are refused with a
     message that says what to give instead."""
-    from .. import io as sources
+    from .. import fitting
 
-    return sources.resolve(source, scaling=scaling).model("this command")
+    return fitting.resolve(source, scaling=scaling).model("this command")
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -344,6 +322,7 @@ def _check(args: argparse.Namespace) -> int:
 
 def _grid(args: argparse.Namespace) -> int:
     from .. import analysis as grid, propeller
+    from .._core import text_progress
     from . import _distributed
 
     # Everything cheap is checked before the model is loaded (and before joining a group): the flags, the axes, the
@@ -374,7 +353,7 @@ def _grid(args: argparse.Namespace) -> int:
             from ..analysis import device_mesh
 
             mesh = device_mesh(args.devices or "all")
-        progress = grid.text_progress(sys.stderr)
+        progress = text_progress(sys.stderr)
         max_points, max_memory = args.max_points, args.max_memory * 1024**2
         if per_process:
             import jax
@@ -405,11 +384,11 @@ def _plot(args: argparse.Namespace) -> int:
     (--fit or fitted now)."""
     from pathlib import Path
 
-    from .. import fitting, io as sources, models, plots
+    from .. import fitting, models, plots
 
     _ranged("--diameter", args.diameter, "diameter")
     _ranged("--n-max", args.n_max, "n_max")
-    source = sources.resolve(args.source)
+    source = fitting.resolve(args.source)
     fit_model = fitting.load_fit(args.fit) if args.fit else None
     out = Path(args.out)
     if source.is_model:

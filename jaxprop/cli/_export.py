@@ -97,7 +97,7 @@ def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     if fmt == "c":
         options: dict[str, Any] = {"prefix": args.prefix, "scaling": args.source_scaling}
         if args.thruster:
-            from ..io import resolve
+            from ..fitting import resolve
             from ..sim import Thruster
 
             model = resolve(source, scaling=args.source_scaling).model("export")

@@ -230,7 +230,7 @@ def _figure_path(plot: str, stem: str) -> str:
 def _fit(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .. import fitting, io as sources
+    from .. import fitting
 
     config = _fit_config(args)
     bollard = (args.bollard_speed, args.bollard_thrust)
@@ -258,7 +258,7 @@ def _fit(args: argparse.Namespace) -> int:
     stem = stem.rsplit(".", 1)[0] if stem.lower().endswith((".csv", ".json")) else stem
     figure = _figure_path(args.plot, stem.replace(":", "-")) if args.plot else None
     check_outputs(args.force, args.out, figure)
-    source = sources.resolve(args.source, scaling=args.scaling)
+    source = fitting.resolve(args.source, scaling=args.scaling)
     own = None
     if figure and source.kind in ("open_water", "thruster"):
         # The data in their own terms too: K_T, 10 K_Q, eta_0 against J, or T and Q against n.
@@ -296,10 +296,10 @@ def _fit(args: argparse.Namespace) -> int:
 def _fit_prior(args: argparse.Namespace, config, source, figure: str | None) -> int:
     """`jaxprop fit SOURCE --model harmonic-4 --prior wageningen [--blades Z] [--area-ratio A] [--pitch-ratio P]`:
     the design from the flags or the data's metadata; without Z and A_E/A_0 the prior is weighted by the evidence
-    of the data (`jaxprop.io.wageningen_prior`)."""
+    of the data (`jaxprop.fitting.wageningen_prior`)."""
     import dataclasses
 
-    from jaxprop import fitting, io
+    from jaxprop import fitting
 
     if config.model != "harmonic-4":
         raise ValueError(
@@ -317,7 +317,7 @@ def _fit_prior(args: argparse.Namespace, config, source, figure: str | None) -> 
     pitch = args.pitch_ratio if args.pitch_ratio is not None else source.pitch_ratio
     blades = None if blades is None else _finite("--blades", float(blades), 2.0, 10.0)
     area = None if area is None else _finite("--area-ratio", float(area), 0.1, 2.0)
-    base = io.wageningen_prior()
+    base = fitting.wageningen_prior()
     data, _ = fitting.fit_data(source, config)
     if blades is not None and area is not None and pitch is not None:
         prior = base.for_design(float(blades), float(area), float(pitch))

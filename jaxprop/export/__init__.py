@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ..models import TabulatedModel
 from ._beta_table import BETA_TABLE_FORMAT, export_beta_table, read_beta_table
 from ._c import export_c, generate_c
 from ._common import check_finite_tree
@@ -18,7 +19,6 @@ from ._fmu import export_fmu, fmi_headers_folder
 from ._fourier_table import FOURIER_FORMAT, export_fourier, fourier_coefficients, read_fourier_table
 from ._open_water_table import OPEN_WATER_FORMAT, export_open_water, read_open_water_table
 from ._tables import ImportedTable
-from ._tabulated import TabulatedModel
 from ._thrust_map import THRUST_MAP_FORMAT, ThrustMap
 from ._thrust_map_build import default_thrust_range
 from ._thrust_map_files import export_thrust_map, read_thrust_map
@@ -64,7 +64,7 @@ FORMATS: tuple[str, ...] = tuple(_WRITERS)
 
 
 def export(model_or_source: Any, format: str, path: str | Path, **options: Any) -> Any:
-    """Export `model_or_source` (a model, `Propeller`, `Thruster` or any source of `jaxprop.io.resolve`) in
+    """Export `model_or_source` (a model, `Propeller`, `Thruster` or any source of `jaxprop.resolve`) in
     `format` (one of `FORMATS`) to `path`; `options` are the keyword arguments of the per-format function
     (`export_beta_table`, ...). Returns what that function returns (the path written)."""
     if format not in _WRITERS:

@@ -1,6 +1,6 @@
 """Four-quadrant beta tables: C_T(beta) and C_Q(beta) over the full circle, written and read back.
 
-File format and metadata: `_tables` (docs/export.md); the interpolating model read back: `_tabulated`.
+File format and metadata: `_tables` (docs/export.md); the model read back: `jaxprop.models.TabulatedModel`.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._core import atomic_write_text, dumps_strict
+from ..models import TabulatedModel
 from ._common import (
     CONVENTION,
     check_choice,
@@ -23,6 +24,7 @@ from ._common import (
     precision,
     resolve_target,
 )
+from ._table_error import interpolation_error
 from ._tables import (
     ImportedTable,
     _csv_text,
@@ -35,7 +37,6 @@ from ._tables import (
     _report,
     _sorted_samples,
 )
-from ._tabulated import TabulatedModel, interpolation_error
 
 BETA_TABLE_FORMAT = "jaxprop-beta-table-1"
 #: The finest step in degrees: 36,000 rows (the stated error is then measured on 576,000 angles); a finer table
@@ -67,9 +68,9 @@ def export_beta_table(
     (the two rows equal), as FrYDoM/acme's four-quadrant propeller reads it (a linear lookup over [-180, 180] deg).
 
     `model_or_source`: a `CoefficientModel`, `Propeller`, `Thruster` (its propeller's model) or any source of
-    `jaxprop.io.resolve` (`scaling` applies to Fourier CSV sources). `step_deg` must divide 360.
+    `jaxprop.resolve` (`scaling` applies to Fourier CSV sources). `step_deg` must divide 360.
     `file_format`: "csv" or "json", default from the suffix of `path`. CSV: `beta_deg,C_T,C_Q` with `# key: value`
-    metadata (readable by `jaxprop.io.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
+    metadata (readable by `jaxprop.data.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
     `convention`, `model`, `interpolation_error`. The stated interpolation error is the max deviation of the cubic
     and linear interpolants of the table (`read_beta_table`) from the model, `ERROR_SUBSAMPLES` points per interval.
     """

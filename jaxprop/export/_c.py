@@ -206,7 +206,7 @@ def generate_c(
     """`(header, source)`: C99 text computing T (N) and Q (N m) at (n in rev/s, v_a in m/s) for the given propeller.
 
     `model_or_source`: a `Propeller` or `Thruster` (diameter, density, handedness and origin smoothing from it) or a
-    coefficient model / source of `jaxprop.io.resolve` with `diameter` (m), `rho` (kg/m^3, default 1025),
+    coefficient model / source of `jaxprop.resolve` with `diameter` (m), `rho` (kg/m^3, default 1025),
     `handedness` (default "right"), `origin_radius` (m/s, default 0). `prefix`: the C identifier that starts every
     public name. `header_name`: the name the source includes (default `prefix + ".h"`).
 

@@ -14,8 +14,8 @@ import jax
 import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM
-from ..fitting import Source
-from ..io import METADATA_LIMITS, resolve
+from ..data import METADATA_LIMITS, Source
+from ..fitting import resolve
 from ..models import CoefficientModel
 from ..propeller import Propeller
 from ..sim import Thruster
@@ -46,8 +46,8 @@ class Target:
 
 
 def resolve_target(model_or_source: Any, scaling: Literal["plain", "published"] = "plain") -> Target:
-    """A `Target` from a `CoefficientModel`, a `Propeller`, a `Thruster`, a `jaxprop.fitting.Source` or anything
-    `jaxprop.io.resolve` accepts (a bundled name, `paper`, a fit result .json, a Fourier .csv). A source that is
+    """A `Target` from a `CoefficientModel`, a `Propeller`, a `Thruster`, a `jaxprop.data.Source` or anything
+    `jaxprop.resolve` accepts (a bundled name, `paper`, a fit result .json, a Fourier .csv). A source that is
     data (samples, open-water tables, polynomials) is refused with a ValueError that says what to give instead."""
     if isinstance(model_or_source, Thruster):
         return Target(model_or_source.propeller.model, model_or_source.propeller, model_or_source, "Thruster")
@@ -89,12 +89,12 @@ def check_number(name: str, value: Any, low: float | None = None, high: float | 
 
 def check_propeller_value(name: str, value: Any) -> float:
     """`value` (the propeller's `"diameter"` in m or the water's `"rho"` in kg/m^3) as a float within the range of
-    `jaxprop.io.METADATA_LIMITS` (diameter 0.005 to 20 m, rho 500 to 2000 kg/m^3): outside it an export's numbers
+    `jaxprop.data.METADATA_LIMITS` (diameter 0.005 to 20 m, rho 500 to 2000 kg/m^3): outside it an export's numbers
     are no propeller's (and overflow: D^5 of 1e308), so it is refused with a ValueError naming `name`."""
     low, high, unit = METADATA_LIMITS[name]
     value = check_number(name, value)
     if not low <= value <= high:
-        raise ValueError(f"{name} must be from {low:g} to {high:g} {unit} (jaxprop.io.METADATA_LIMITS), got "
+        raise ValueError(f"{name} must be from {low:g} to {high:g} {unit} (jaxprop.data.METADATA_LIMITS), got "
                          f"{value:g}")  # fmt: skip
     return value
 

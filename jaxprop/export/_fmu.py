@@ -443,7 +443,7 @@ def export_fmu(
 ) -> Path:
     """Build an FMI 2.0 co-simulation FMU of a thruster and write it to `path` (.fmu), atomically.
 
-    `thruster_or_source`: a `Thruster`, or a coefficient model / source of `jaxprop.io.resolve` with
+    `thruster_or_source`: a `Thruster`, or a coefficient model / source of `jaxprop.resolve` with
     `preset="t200"` (`Thruster.t200(model, handedness=handedness, rho=rho)`: D = 0.076 m, its motor,
     bollard-corrected; handedness default right, rho default 1000 kg/m^3); a model without a preset is refused
     (an export never invents a thruster). `model_identifier`: a C identifier,

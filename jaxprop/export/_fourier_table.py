@@ -13,7 +13,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._core import atomic_write_text, dumps_strict
-from ..io import MAX_HARMONIC, file_metadata, read_fourier_csv
+from ..data import MAX_HARMONIC, file_metadata, read_fourier_csv
 from ..models import CoefficientModel, FourierModel
 from ._common import (
     CONVENTION,
@@ -46,7 +46,7 @@ def fourier_coefficients(
     if order is None:
         order = 30 if exact is None else exact[0].size - 1
     if isinstance(order, int) and not isinstance(order, bool) and order > MAX_HARMONIC:
-        raise ValueError(f"order must be at most {MAX_HARMONIC} (jaxprop.io.MAX_HARMONIC: the readers refuse a "
+        raise ValueError(f"order must be at most {MAX_HARMONIC} (jaxprop.data.MAX_HARMONIC: the readers refuse a "
                          f"higher harmonic), got {order}")  # fmt: skip
     order = check_integer("order", order, 0, min(FOURIER_SAMPLES // 4, MAX_HARMONIC))
     if exact is not None:
@@ -94,7 +94,7 @@ def export_fourier(
     B_T[k] sin(k beta) and C_Q likewise (A_0 is the constant term, not halved).
 
     `scaling="plain"`: the coefficients of C_T, C_Q; `"published"`: those of the Wageningen tables, `100 C_T*` and
-    `-1000 C_Q*`. Either reads back with `jaxprop.io.read_fourier_csv(path, scaling=...)` (CSV) or
+    `-1000 C_Q*`. Either reads back with `jaxprop.data.read_fourier_csv(path, scaling=...)` (CSV) or
     `read_fourier_table` (CSV or JSON; the scaling is taken from the file's metadata). Exact for O-, L-, H- and
     harmonic models (see `fourier_coefficients`); otherwise a least-squares projection whose max error is stated in
     the metadata (`max_error_ct`, `max_error_cq`, plain C_T and C_Q). `source_scaling` applies to Fourier CSV
@@ -131,7 +131,7 @@ def export_fourier(
     what = "as published: the columns are 100 C_T* and -1000 C_Q*" if scaling == "published" else "plain C_T, C_Q"
     comments = [
         f"Fourier coefficients of the {model_summary(model)} ({what}).",
-        f"Read with jaxprop.io.read_fourier_csv(path, scaling='{scaling}'); conventions: docs/conventions.md.",
+        f"Read with jaxprop.data.read_fourier_csv(path, scaling='{scaling}'); conventions: docs/conventions.md.",
     ]
     meta_text = _flat_meta(meta)
     meta_text["max_error_ct"], meta_text["max_error_cq"] = _number(error["ct"]), _number(error["cq"])
@@ -140,7 +140,7 @@ def export_fourier(
 
 
 def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] | None = None) -> ImportedTable:
-    """Read Fourier coefficients (CSV through `jaxprop.io.read_fourier_csv`, or the JSON of `export_fourier`)
+    """Read Fourier coefficients (CSV through `jaxprop.data.read_fourier_csv`, or the JSON of `export_fourier`)
     into a `FourierModel`. `scaling`: "plain" or "published"; default the file's `scaling` metadata, else plain.
     A `scaling` that contradicts the file's metadata is refused."""
     path = Path(path)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, atomic_write_text, dumps_strict
 from ..analysis import open_water_facts
-from ..models import CoefficientModel
+from ..models import CoefficientModel, TabulatedModel
 from ._common import (
     CONVENTION,
     check_choice,
@@ -26,6 +26,7 @@ from ._common import (
     precision,
     resolve_target,
 )
+from ._table_error import interpolation_error
 from ._tables import (
     ImportedTable,
     _csv_text,
@@ -38,7 +39,6 @@ from ._tables import (
     _report,
     _sorted_samples,
 )
-from ._tabulated import TabulatedModel, interpolation_error
 
 OPEN_WATER_FORMAT = "jaxprop-open-water-1"
 

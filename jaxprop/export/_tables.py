@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 
 from .._core import JsonCodec, read_json
-from ..io import read_table, table_column
-from ..models import CoefficientModel
+from ..data import read_table, table_column
+from ..models import INTERPOLATIONS as _INTERPOLATIONS, CoefficientModel
 from ._common import check_choice, check_finite_tree, check_target, describe_model
-from ._tabulated import _INTERPOLATIONS, reading_difference
+from ._table_error import reading_difference
 
 _MAX_JSON_BYTES = 64 * 2**20
 

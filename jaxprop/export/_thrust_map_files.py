@@ -60,7 +60,7 @@ def export_thrust_map(
     for demanded thrust T (N) and advance speed v_a (m/s) on a rectangular grid (module docstring).
 
     `model_or_source`: a `Thruster` (n, V, i), a `Propeller` (n only), or a model or source of
-    `jaxprop.io.resolve` (`scaling` applies to Fourier CSV sources) with either `diameter` (m: a propeller of
+    `jaxprop.resolve` (`scaling` applies to Fourier CSV sources) with either `diameter` (m: a propeller of
     that diameter, `rho` default 1025 kg/m^3, `handedness` default right) or `preset="t200"` (the T200 preset
     `Thruster.t200(model)`, `rho` default 1000 kg/m^3); a bare model with neither is refused (an export never
     invents a thruster).

@@ -13,7 +13,7 @@ The package's modules, in the one direction their imports run: `_parametrisation
 """
 
 # The compiled programs a fit keeps between processes (exported with jax.export; the CLI turns it on).
-from .._core import ExportedProgram, program_cache, set_program_cache
+from .._core import set_program_cache
 from ._api import (
     POOR_FIT_RATIO,
     START_BUCKET,
@@ -26,7 +26,6 @@ from ._api import (
     shape_bucket,
 )
 from ._config import FitConfig, Settings
-from ._data import OpenWaterTable, Samples, ThrusterData
 from ._objective import residuals
 from ._parametrisation import (
     HarmonicParametrisation,
@@ -59,6 +58,17 @@ from ._prior import (
     design_features,
     design_warnings,
 )
+from ._prior_sets import wageningen_prior, wageningen_set_names, wageningen_sets
+from ._prior_study import (
+    GRID,
+    TARGETS,
+    CaseResult,
+    MethodErrors,
+    leave_one_out_case,
+    miss_causes,
+    open_water_table,
+    target_misses,
+)
 from ._report import (
     FOUR_QUADRANT_BAR,
     QUALITY_BAR,
@@ -74,23 +84,26 @@ from ._report import (
 )
 from ._result import RESULT_FORMAT, BollardCorrection, FitError, FitResult, load_fit, write_fit
 from ._solve import PENALTY_WEIGHTS, solve, solve_batch
-from ._source import Source
+from ._sources import GRAMMAR, resolve
 from ._targets import FitData, Targets, fit_data
 
 __all__ = [
     "DATA_SIGMA",
     "DESIGN_RANGE",
     "FOUR_QUADRANT_BAR",
+    "GRAMMAR",
+    "GRID",
     "PENALTY_WEIGHTS",
     "POOR_FIT_RATIO",
     "QUALITY_BAR",
     "RESULT_FORMAT",
     "START_BUCKET",
+    "TARGETS",
     "BatchProblem",
     "BollardCorrection",
     "BootstrapResult",
+    "CaseResult",
     "ConstraintMargins",
-    "ExportedProgram",
     "FitConfig",
     "FitData",
     "FitError",
@@ -102,19 +115,16 @@ __all__ = [
     "HarmonicParametrisation",
     "Identifiability",
     "LParametrisation",
+    "MethodErrors",
     "ModelMetrics",
-    "OpenWaterTable",
     "Parametrisation",
     "Posterior",
     "PosteriorFit",
     "PriorSet",
     "PriorTerm",
     "QualityItem",
-    "Samples",
     "Settings",
-    "Source",
     "Targets",
-    "ThrusterData",
     "WageningenPrior",
     "batch_problem",
     "bootstrap",
@@ -131,18 +141,25 @@ __all__ = [
     "fit_with_prior",
     "four_quadrant_quality",
     "laplace_hessian",
+    "leave_one_out_case",
     "load_fit",
+    "miss_causes",
+    "open_water_table",
     "parametrisation",
     "posterior_model",
     "prior_objective",
-    "program_cache",
     "quality",
     "register",
     "registered",
     "residuals",
+    "resolve",
     "set_program_cache",
     "shape_bucket",
     "solve",
     "solve_batch",
+    "target_misses",
+    "wageningen_prior",
+    "wageningen_set_names",
+    "wageningen_sets",
     "write_fit",
 ]

@@ -87,7 +87,7 @@ def _validate_source(targets: Targets) -> None:
         raise ValueError(
             f"{src.text}: the data fail validation ({len(findings)} finding(s): {listed}). If the file holds the "
             "published tables' 100 C_T* and -1000 C_Q*, give --scaling published (library: "
-            "jaxprop.io.read(path, scaling='published')); 'jaxprop data check' lists every finding"
+            "jaxprop.data.read(path, scaling='published')); 'jaxprop data check' lists every finding"
         )
 
 

@@ -229,7 +229,8 @@ def fit_with_prior(
     **overrides: Any,
 ) -> PosteriorFit:
     """Fit the harmonic-4 model to `source` (any source: open-water tables, polynomials, samples in any beta range,
-    thruster data with bollard pulls) together with `prior` (`jaxprop.io.wageningen_prior`), and its Laplace posterior.
+    thruster data with bollard pulls) together with `prior` (`jaxprop.fitting.wageningen_prior`), and its Laplace
+    posterior.
 
     Defaults: the harmonic-4 model's windows and bollard anchors (`FitConfig`), efficiency-shape weight 0 (the
     efficiency targets are the same data again). `data_sigma` (> 0, C_T units) is the noise of one unit-weight

@@ -19,8 +19,8 @@ the covariance. The harmonic-4 curves differ from the series themselves (the ord
 region near beta = -95 deg): that model-form error, measured per beta as the rms over the training sets of series
 minus their own harmonic-4 fit, is added to the variance of every band (`form_sd`).
 
-Leave-one-set-out. `jaxprop.io.wageningen_prior(exclude=("b4-70-pd1.0",))` builds everything (regression, covariance,
-model-form error) from the other sets alone; `WageningenPrior.names` lists the sets it used.
+Leave-one-set-out. `jaxprop.fitting.wageningen_prior(exclude=("b4-70-pd1.0",))` builds everything (regression,
+covariance, model-form error) from the other sets alone; `WageningenPrior.names` lists the sets it used.
 
 Unknown design. `WageningenPrior.for_data` weights the prior at every design of a grid along the sets' two lines
 (`candidate_designs`) by the evidence of the data (the exact Gaussian marginal likelihood: the curves are linear in
@@ -175,7 +175,7 @@ class GaussianPrior(eqx.Module):
 class PriorSet:
     """One four-quadrant set the prior learns from: its `name`, its `design` (Z, A_E/A_0, P/D), the 22 curve
     coefficients of its harmonic-4 fit (`curve_coefficients`), and its own four-quadrant `series` (a model, for
-    the model-form error). `jaxprop.io.wageningen_sets()` gives the bundled ones."""
+    the model-form error). `jaxprop.fitting.wageningen_sets()` gives the bundled ones."""
 
     name: str
     design: tuple[float, float, float]
@@ -282,7 +282,7 @@ class WageningenPrior(eqx.Module):
 
 def build_prior(sets: Sequence[PriorSet], exclude: Sequence[str] = ()) -> WageningenPrior:
     """The Wageningen prior from `sets` less those named in `exclude` (leave-one-set-out: the regression, the
-    covariance and the model-form error are then built from the others alone). `jaxprop.io.wageningen_prior`
+    covariance and the model-form error are then built from the others alone). `jaxprop.fitting.wageningen_prior`
     calls it with the bundled sets."""
     sets = [s for s in sets if s.name not in set(exclude)]
     names = tuple(s.name for s in sets)

@@ -12,9 +12,8 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import JsonCodec, strict_json_value
-from ..analysis import OpenWaterFacts, OpenWaterPolynomial, open_water_facts
+from ..analysis import OpenWaterFacts, open_water_facts
 from ..models import CoefficientModel, coefficient_jets, monotonicity, passivity
-from ._data import Samples
 from ._parametrisation import Parametrisation
 from ._targets import FitData
 
@@ -268,7 +267,7 @@ def _percent(model_value: float, data_value: float) -> float:
 
 
 def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantMetrics:
-    """`FourQuadrantMetrics` of `model` against a resolved source (`jaxprop.fitting.Source`): a model source on the
+    """`FourQuadrantMetrics` of `model` against a resolved source (`jaxprop.data.Source`): a model source on the
     full-circle grid, samples and thruster data at their points, first-quadrant sources (open-water tables and
     polynomials) in Q1 only, with a note that the other quadrants are not validated."""
     obj = source.obj
@@ -277,11 +276,9 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
         beta = np.linspace(0.0, 2 * np.pi, FOUR_QUADRANT_GRID, endpoint=False)
         d_t, d_q = (np.asarray(x) for x in _coefficients(obj, beta))
         has_t = has_q = np.ones(beta.size, dtype=bool)
-    elif isinstance(obj, OpenWaterPolynomial):
-        beta, d_t, d_q = obj.samples(FOUR_QUADRANT_GRID // 4)
-        has_t = has_q = np.ones(beta.size, dtype=bool)
     else:
-        samples = obj if isinstance(obj, Samples) else obj.samples()  # tables and thruster data
+        # Data at their points (a polynomial at a quarter of the grid's points, over its first-quadrant range).
+        samples = obj.fit_samples(FOUR_QUADRANT_GRID // 4)
         beta = np.mod(np.asarray(samples.beta), 2 * np.pi)
         d_t = np.zeros_like(beta) if samples.c_t is None else np.asarray(samples.c_t)
         d_q = np.zeros_like(beta) if samples.c_q is None else np.asarray(samples.c_q)

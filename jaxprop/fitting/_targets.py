@@ -16,11 +16,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM, pitch_angle_from_ratio
-from ..analysis import OpenWaterFacts, OpenWaterPolynomial, coefficient_scale, open_water_facts, open_water_host
+from ..analysis import OpenWaterFacts, coefficient_scale, open_water_facts, open_water_host
+from ..data import Samples, Source
 from ..models import CoefficientModel, coefficient_jets
 from ._config import MAX_RESIDUAL_POINTS, FitConfig
-from ._data import Samples
-from ._source import Source
 
 __all__ = ["FitData", "Targets", "fit_data"]
 
@@ -131,8 +130,10 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
     windows = config.residual_windows
     anchors = config.residual_anchors
     dropped = 0
-    if isinstance(obj, CoefficientModel | OpenWaterPolynomial):
-        facts = open_water_facts(obj)
+    # A model, or data that are curves (an open-water polynomial): sampled where they hold; else measured points.
+    curves = None if isinstance(obj, CoefficientModel) else obj.curves()
+    if isinstance(obj, CoefficientModel) or curves is not None:
+        facts = open_water_facts(obj) if isinstance(obj, CoefficientModel) else obj.facts()
         if not np.isfinite(facts.j_zero_thrust):
             raise ValueError(f"{src.text}: the thrust of this source does not vanish in the first quadrant")
         j = np.linspace(0.0, 0.98 * facts.j_zero_thrust, config.efficiency_points)
@@ -147,20 +148,22 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
             c_t, c_q, k_t, k_q = _model_curves(obj, beta, j)
         else:
             # An open-water polynomial covers the first quadrant only, up to its zero thrust.
-            beta, c_t, c_q = obj.samples(config.samples)
+            samples = obj.fit_samples(config.samples)
+            beta, c_t, c_q = samples.beta, samples.c_t, samples.c_q
+            assert curves is not None and c_t is not None and c_q is not None  # curves give both coefficients
             weight = _window_weight(beta, windows)
             keep = weight > 0
             beta, c_t, c_q, weight = beta[keep], c_t[keep], c_q[keep], weight[keep]
             anchor = np.zeros(beta.size, dtype=bool)  # no point of a polynomial is an anchor
             if not beta.size:
                 raise ValueError(f"{src.text}: no point of this first-quadrant polynomial lies in {_describe(windows)}")
-            k_t, k_q, _ = (np.asarray(x) for x in obj.open_water(j))
+            k_t, k_q = curves(j)
         j, eta, kq = _efficiency_targets(j, k_t, k_q)
         weight = weight * _quadrant_factor(beta, config.quadrant_weights)
         w_t = weight
         w_q = weight.copy()
     else:
-        samples = obj.samples() if hasattr(obj, "samples") else obj
+        samples = obj.fit_samples(config.samples)
         weight = _window_weight(samples.beta, windows)
         keep = weight > 0
         dropped = int(np.sum(~keep))

@@ -1,5 +1,6 @@
 """Coefficient models C_T(beta), C_Q(beta): the base class and lift/drag frame rotation, the Fourier (O-) model,
-Healey's H-model, the L-model, the harmonic lift/drag model, scaled and asymmetric variants, the constraints every
+Healey's H-model, the L-model, the harmonic lift/drag model, scaled and asymmetric variants, the tabulated model and
+the paper's open-water extension (every kind registered here), the constraints every
 fit checks (monotone thrust in n, passivity), and the B-series L-model atlas. Angles in radians, conventions in
 docs/conventions.md.
 """
@@ -28,12 +29,15 @@ from ._constraints import (
 from ._evaluate import JET_BLOCK, JET_ORDER, coefficient_jets, coefficient_jets_cs
 from ._fourier import FourierModel, angle_harmonics, fourier_series
 from ._harmonic import HarmonicModel
+from ._open_water import OpenWaterExtension
 from ._scaled import ScaledModel
 from ._sinusoidal import HModel, LModel
+from ._tabulated import INTERPOLATIONS, TabulatedModel
 
 __all__ = [
     "DEFAULT_SAMPLES",
     "DEGREE",
+    "INTERPOLATIONS",
     "JET_BLOCK",
     "JET_ORDER",
     "AsymmetricScaledModel",
@@ -44,8 +48,10 @@ __all__ = [
     "HarmonicModel",
     "LModel",
     "MonotonicityReport",
+    "OpenWaterExtension",
     "PassivityReport",
     "ScaledModel",
+    "TabulatedModel",
     "angle_harmonics",
     "bseries_atlas",
     "bseries_lmodel",

@@ -12,7 +12,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import equinox as eqx
 import jax
@@ -142,6 +142,8 @@ class CoefficientModel(eqx.Module):
 
     #: The kind's name in files and reports ("L", "H", "O", "harmonic", ...); "" for abstract classes.
     kind: ClassVar[str] = ""
+    #: What a `jaxprop.data.Source` of the model calls it: "model", or "fourier" for a published series.
+    source_kind: ClassVar[Literal["model", "fourier"]] = "model"
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

@@ -40,6 +40,7 @@ class FourierModel(CoefficientModel):
     """
 
     kind: ClassVar[str] = "O"
+    source_kind: ClassVar = "fourier"
 
     a_t: Array
     b_t: Array

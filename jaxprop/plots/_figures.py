@@ -13,7 +13,7 @@ import numpy as np
 
 from .._core import TORQUE_ARM, advance_ratio_from_angle, atomic_write
 from ..analysis import efficiency_from_angle, ideal_efficiency, open_water
-from ..fitting import OpenWaterTable, ThrusterData
+from ..data import OpenWaterTable, ThrusterData
 from ..models import CoefficientModel, HModel, LModel, lift_drag_coefficients, monotonicity_criterion
 from ..propeller import Propeller
 
@@ -306,8 +306,8 @@ def data_figure(result, data_set, path: str | Path) -> Path:
     """A fit (a `FitResult`, or a model given in its place) drawn in the data's own terms, data points against the
     fitted model:
 
-    - an open-water table (`jaxprop.fitting.OpenWaterTable`): K_T, 10 K_Q and eta_0 against J;
-    - thruster measurements (`jaxprop.fitting.ThrusterData`): thrust T (N) and torque Q (N m) against shaft speed n
+    - an open-water table (`jaxprop.data.OpenWaterTable`): K_T, 10 K_Q and eta_0 against J;
+    - thruster measurements (`jaxprop.data.ThrusterData`): thrust T (N) and torque Q (N m) against shaft speed n
       (rev/s), one curve per measured advance speed, for the data's diameter, density and handedness.
     """
     plt = _plt()

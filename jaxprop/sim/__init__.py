@@ -15,7 +15,6 @@ from ._control_loop import (
     simulate_closed_loop,
 )
 from ._control_planar import DifferentialAllocator, PlanarClosedLoop, PlanarClosedLoopResult
-from ._esc_bench import BENCH_COLUMNS, PWM_LIMITS_US, T200_BENCH_FILE, BenchData
 from ._esc_fit import ESCFit, effective_voltage, fit_esc
 from ._esc_model import (
     DEFAULT_SATURATION_SMOOTHING,
@@ -63,23 +62,19 @@ from ._vehicle import (
 )
 
 __all__ = [
-    "BENCH_COLUMNS",
     "DEFAULT_SATURATION_SMOOTHING",
     "DEFAULT_SMOOTHING_US",
     "ENERGY_TERMS",
     "ESC",
     "PWM_HALF_RANGE_US",
-    "PWM_LIMITS_US",
     "PWM_NEUTRAL_US",
     "RK4",
-    "T200_BENCH_FILE",
     "T200_BOLLARD_16V",
     "T200_BOLLARD_16V_REVERSE",
     "T200_DIAMETER",
     "T200_KV_RPM_PER_V",
     "T200_RESISTANCE",
     "AbstractClosedLoop",
-    "BenchData",
     "ClosedLoop",
     "ClosedLoopOutputs",
     "ClosedLoopResult",

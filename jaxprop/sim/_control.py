@@ -124,7 +124,7 @@ class ClosedLoopResult:
         }
 
     def to_json(self) -> dict[str, Any]:
-        """The summary and every series as plain numbers and nested lists (for `jaxprop.io.dumps_strict`)."""
+        """The summary and every series as plain numbers and nested lists (for `jaxprop.data.dumps_strict`)."""
         series = {
             f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self) if f.name != "steps"
         }

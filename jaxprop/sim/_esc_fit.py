@@ -12,7 +12,7 @@ import numpy as np
 import optimistix as optx
 
 from .._core import check_positive
-from ._esc_bench import BenchData
+from ..data import BenchData
 from ._esc_model import (
     DEFAULT_SATURATION_SMOOTHING,
     DEFAULT_SMOOTHING_US,
@@ -119,7 +119,7 @@ class ESCFit:
 
     def to_json(self) -> dict[str, Any]:
         """Every field but the ESC itself (its `parameters` instead), as JSON values (NaN may occur: write with
-        `jaxprop.io.dumps_strict`)."""
+        `jaxprop.data.dumps_strict`)."""
         out: dict[str, Any] = {"parameters": self.parameters}
         for f in dataclasses.fields(self):
             if f.name == "esc":
@@ -198,11 +198,11 @@ def fit_esc(
     that of the slowest measured row`, not V = 0. The result says whether the fitted ESC agrees with them
     (`censored_consistent`). The corner widths are held fixed (`smoothing_us`, `saturation_smoothing`): the 4 us
     steps of the data cannot resolve a sharper dead-band corner, and the data end at full command, before the
-    saturation. `bench` is `BenchData` (`jaxprop.io.read_bench_csv()` reads the bundled T200 test).
+    saturation. `bench` is `BenchData` (`jaxprop.data.read_bench_csv()` reads the bundled T200 test).
     """
     if not isinstance(bench, BenchData):
         raise TypeError(
-            f"fit_esc: bench must be BenchData (read a bench file with jaxprop.io.read_bench_csv), got "
+            f"fit_esc: bench must be BenchData (read a bench file with jaxprop.data.read_bench_csv), got "
             f"{type(bench).__name__}"
         )
     check_positive("fit_esc: supply_voltage", supply_voltage)

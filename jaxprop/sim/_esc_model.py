@@ -37,12 +37,11 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_finite, check_nonnegative, check_positive, concrete_value
+from .._core import PWM_NEUTRAL_US, check_finite, check_nonnegative, check_positive, concrete_value
 
 Array = jnp.ndarray
 
-#: The neutral pulse width (zero command) and the pulse-width change from neutral to full command, in us.
-PWM_NEUTRAL_US = 1500.0
+#: The pulse-width change from neutral (`PWM_NEUTRAL_US`) to full command, in us.
 PWM_HALF_RANGE_US = 400.0
 #: Width of the dead band's rounded corners in us: one step of the bundled bench test (4 us), the finest feature the
 #: data can show.

@@ -179,5 +179,5 @@ class ManoeuvreReport:
     energy_balance_J: float
 
     def to_json(self) -> dict[str, float]:
-        """The fields as a dict (floats may be NaN: write it with `jaxprop.io.dumps_strict`)."""
+        """The fields as a dict (floats may be NaN: write it with `jaxprop.data.dumps_strict`)."""
         return asdict(self)

@@ -68,7 +68,7 @@ class OptimisationResult:
 
     def to_json(self) -> dict[str, Any]:
         """The fields as a dict, with `x` as a list and `order`, `quadratic` added (floats may be NaN: write it
-        with `jaxprop.io.dumps_strict`)."""
+        with `jaxprop.data.dumps_strict`)."""
         out = asdict(self)
         out["x"] = [float(v) for v in self.x]
         out["history"] = [dict(h) for h in self.history]

@@ -15,10 +15,10 @@ from typing import Any, Literal
 import numpy as np
 
 from .._core import bundled_files, bundled_json, bundled_path, pitch_angle_from_ratio
-from ..analysis import KaNozzlePolynomial
 from ..models import FourierModel
 from ._common import FOURIER_COLUMNS, DataDefectWarning, _harmonic_ratio, _outlier_text
 from ._files import _read_bytes
+from ._open_water_polynomial import KaNozzlePolynomial
 
 # ---------------------------------------------------------------------------------------------------------------
 # Bundled four-quadrant sets
@@ -283,7 +283,7 @@ def nearest_reference(
     """The bundled four-quadrant set nearest to a propeller's geometry: the smallest distance in
     `(|dZ| / 2, |d(A_E/A_0)| / 0.3, |d(P/D)| / 0.4)` over the given quantities (each weighted by its spread over the
     Wageningen sets; None ignores a quantity). With nothing given: `b4-70-pd1.0`, the series' central member.
-    A name for `jaxprop.io.resolve` (the corrected variant where a set has one)."""
+    A name for `jaxprop.resolve` (the corrected variant where a set has one)."""
     entries = [e for e in catalogue() if e.kind == "fourier"]
     corrected = {e.base for e in entries if e.corrected}
     entries = [e for e in entries if e.corrected or e.base not in corrected]

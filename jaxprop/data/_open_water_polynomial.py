@@ -4,7 +4,7 @@ and the Kaplan Ka 4-70 in nozzle No. 19A (`BSeriesPolynomial`, `KaNozzlePolynomi
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -12,7 +12,9 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import angle_from_advance_ratio, bundled_json, concrete_value, safe_ratio
-from ._open_water_curves import coefficient_scale
+from ..analysis import OpenWaterFacts, coefficient_scale, curve_facts, first_zero
+from ..models import OpenWaterExtension
+from ._base import Curves, DataSet, Samples, Source
 
 Array = jnp.ndarray
 
@@ -40,8 +42,12 @@ def first_positive_root(coefficients: np.ndarray, upper: float = 3.0) -> float:
     return float(real[0]) if real.size else float("nan")
 
 
-class OpenWaterPolynomial(eqx.Module):
-    """Shared part: K_T(J), K_Q(J) as polynomials in J (ascending coefficients), valid on 0 <= J <= J(K_T = 0)."""
+class OpenWaterPolynomial(DataSet, eqx.Module):
+    """Shared part of the regression polynomials (abstract): K_T(J), K_Q(J) as polynomials in J (ascending
+    coefficients), valid on 0 <= J <= J(K_T = 0). Data, not a model: it covers the first quadrant only."""
+
+    source_kind: ClassVar = "polynomial"
+    missing_fact: ClassVar = "not reached"
 
     # Ascending coefficients in J, as tuples: static (hashable) configuration, not traced leaves.
     kt_poly: tuple[float, ...] = eqx.field(static=True)
@@ -81,6 +87,49 @@ class OpenWaterPolynomial(eqx.Module):
     def zero_thrust_advance_ratio(self) -> float:
         """J at which K_T = 0 (the end of the valid range)."""
         return self.j_max
+
+    def facts(self) -> OpenWaterFacts:
+        """`OpenWaterFacts` of the polynomial (`jaxprop.analysis.curve_facts`): valid up to its zero thrust only, so
+        its zero torque is reported where the polynomial reaches it (evaluated past the valid range), else nan."""
+
+        def curves(J) -> tuple[np.ndarray, ...]:
+            return tuple(np.asarray(x) for x in self.open_water(J))
+
+        # The torque zero lies past the valid range: evaluate the polynomial there without the range check.
+        kq_zero = first_zero(lambda J: np.asarray(self._evaluate(J)[1]), 0.0, 3.0)
+        return curve_facts(curves, self.zero_thrust_advance_ratio, kq_zero)
+
+    def curves(self) -> Curves:
+        """`J -> (K_T, K_Q)` in the valid range."""
+
+        def k_t_k_q(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            k_t, k_q, _ = self.open_water(J)
+            return np.asarray(k_t), np.asarray(k_q)
+
+        return k_t_k_q
+
+    def fit_samples(self, points: int) -> Samples:
+        """`points` samples over 0 <= J <= J(K_T = 0) (`samples`)."""
+        return Samples(*self.samples(points), metadata={"pitch_ratio": self.pitch_ratio})
+
+    def describe(self) -> tuple[str, ...]:
+        return (f"open-water polynomial, valid for 0 <= J <= {self.zero_thrust_advance_ratio:.4f} (zero thrust)",)
+
+    def as_source(self, text: str | None = None, checksum: str | None = None) -> Source:
+        """The polynomial as a `Source` at its pitch ratio."""
+        return Source(text or self.name, "polynomial", self, pitch_ratio=self.pitch_ratio, checksum=checksum)
+
+    @property
+    def name(self) -> str:
+        """What names the polynomial in messages."""
+        return type(self).__name__
+
+    def extension(self, j_max: float | None = None) -> OpenWaterExtension:
+        """The seed paper's four-quadrant use of these curves (`OpenWaterExtension`): quadratics fitted to the
+        polynomial on 0 <= J <= j_max (default: its zero thrust)."""
+        J = np.linspace(0.0, self.j_max if j_max is None else float(j_max), OpenWaterExtension.FIT_POINTS)
+        k_t, k_q, _ = (np.asarray(x) for x in self.open_water(J))
+        return OpenWaterExtension.from_curves(J, k_t, k_q)
 
     def samples(self, num: int = 60, j_max: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Four-quadrant samples `(beta, C_T, C_Q)` over `0 <= J <= j_max` (default: zero thrust), for fitting.

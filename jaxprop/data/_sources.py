@@ -28,19 +28,21 @@ from __future__ import annotations
 import functools
 import re
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
-from ..analysis import BSeriesPolynomial, KaNozzlePolynomial, OpenWaterExtension
-from ..fitting import OpenWaterTable, Source, ThrusterData, load_fit
-from ..models import FourierModel, HModel, LModel
+from ..analysis import open_water_extension
+from ..models import CoefficientModel, FourierModel, HModel, LModel
+from ._base import Source
 from ._common import DataDefectWarning
 from ._files import file_metadata, read
+from ._open_water_polynomial import BSeriesPolynomial, KaNozzlePolynomial
 from ._polynomial import read_polynomial
 from ._registry import checksum, checksum_of_columns, info, load, names
 from ._validation import validate
 
-__all__ = ["GRAMMAR", "resolve"]
+__all__ = ["GRAMMAR", "ResultReader", "resolve"]
 
 GRAMMAR = (
     "paper; a bundled name (jaxprop data list) optionally with :corrected, :H or :openwater; "
@@ -72,14 +74,21 @@ def _bundled(name: str, variant: str, text: str) -> Source:
     if variant == "h":
         return source(text, "model", HModel.from_model(model, meta["pitch_angle"]))
     if variant == "openwater":
-        return source(text, "model", OpenWaterExtension.fit_to(model))
+        return source(text, "model", open_water_extension(model))
     raise ValueError(f"source {text!r}: the suffix after ':' must be corrected, H or openwater")
 
 
-def _file(path: Path, text: str, scaling: Literal["plain", "published"]) -> Source:
+#: Reads the model of a fit result file; the fitting layer, which writes those files, passes its reader
+#: (`jaxprop.fitting.load_fit`) through `jaxprop.resolve`.
+ResultReader = Callable[[Path], CoefficientModel]
+
+
+def _file(path: Path, text: str, scaling: Literal["plain", "published"], read_result: ResultReader | None) -> Source:
 
     if path.suffix.lower() == ".json":
-        return Source(text, "model", load_fit(path), checksum=checksum(path))
+        if read_result is None:
+            raise ValueError(f"{path}: a fit result file is read by jaxprop.resolve (the fitting layer reads it)")
+        return Source(text, "model", read_result(path), checksum=checksum(path))
     obj = read(path, scaling=scaling)
     file_checksum = checksum(path)
     if isinstance(obj, FourierModel):
@@ -90,18 +99,17 @@ def _file(path: Path, text: str, scaling: Literal["plain", "published"]) -> Sour
         findings = tuple(str(f) for f in validate(obj, meta))
         return Source(text, "fourier", obj, pitch_ratio=None if pitch is None else float(pitch), checksum=file_checksum,
                       metadata=meta, findings=findings)  # fmt: skip
-    meta = dict(obj.metadata)
-    pitch = meta.get("pitch_ratio")
-    pitch = None if pitch is None else float(pitch)
-    if isinstance(obj, ThrusterData):
-        return Source(text, "thruster", obj, pitch, file_checksum, diameter=obj.diameter, rho=obj.rho, metadata=meta)
-    kind = "open_water" if isinstance(obj, OpenWaterTable) else "samples"
-    return Source(text, kind, obj, pitch, file_checksum, metadata=meta)
+    return obj.as_source(text, file_checksum)
 
 
-def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] = "plain") -> Source:
+def resolve(
+    source: str | Source | Any,
+    scaling: Literal["plain", "published"] = "plain",
+    read_result: ResultReader | None = None,
+) -> Source:
     """Resolve `source` by the grammar above. A `Source` is returned as it is; a model, polynomial or data set
     object is wrapped. `scaling` applies to Fourier CSV files ("published": the tables' 100 C_T* and -1000 C_Q*).
+    A fit result file (`.json`) needs `read_result`, the fitting layer's reader: `jaxprop.resolve` passes it.
     Errors are ValueErrors that name the source and list what is accepted."""
 
     if isinstance(source, Source):
@@ -122,7 +130,7 @@ def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] =
             raise ValueError(f"{key}: is a directory, not a data or result file")
         if path.suffix.lower() not in (".json", ".csv"):
             raise ValueError(f"{key}: a file source must end in .json (fit result) or .csv (data)")
-        return _file(path, text, scaling)
+        return _file(path, text, scaling, read_result)
     lower = key.lower()
     if lower == "paper":
         return Source(text, "model", LModel.paper(), pitch_ratio=1.4)
@@ -137,10 +145,9 @@ def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] =
     if polynomial is not None:
         poly_checksum = checksum_of_columns([list(polynomial.kt_poly), list(polynomial.kq_poly)])
         if variant == "":
-            return Source(text, "polynomial", polynomial, pitch_ratio=pd, checksum=poly_checksum)
+            return polynomial.as_source(text, poly_checksum)
         if variant == "openwater":
-            model = OpenWaterExtension.fit_to(polynomial)
-            return Source(text, "model", model, pitch_ratio=pd, checksum=poly_checksum)
+            return Source(text, "model", polynomial.extension(), pitch_ratio=pd, checksum=poly_checksum)
         raise ValueError(f"source {text!r}: the only variant of an open-water polynomial is :openwater")
     if name in names():
         return _bundled(name, variant, text)
@@ -158,5 +165,5 @@ def _polynomial_file(match: re.Match, text: str) -> Source:
     poly = read_polynomial(match["path"], pd, None if match["ae"] is None else float(match["ae"]),
                            None if match["z"] is None else int(match["z"]))  # fmt: skip
     if match["ow"]:
-        return Source(text, "model", OpenWaterExtension.fit_to(poly), pitch_ratio=pd, checksum=poly.checksum)
-    return Source(text, "polynomial", poly, pitch_ratio=pd, checksum=poly.checksum, metadata=dict(poly.metadata))
+        return Source(text, "model", poly.extension(), pitch_ratio=pd, checksum=poly.checksum)
+    return poly.as_source(text)

@@ -31,9 +31,10 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import atomic_write_text, dumps_strict, read_json
-from ..analysis import OpenWaterPolynomial, check_regression_range, first_positive_root
+from ._base import Source
 from ._common import DataFileError
 from ._files import _parse_number, _require_columns, read_table
+from ._open_water_polynomial import OpenWaterPolynomial, check_regression_range, first_positive_root
 
 __all__ = ["POLYNOMIAL_FORMAT", "RegressionPolynomial", "read_polynomial", "write_polynomial"]
 
@@ -242,6 +243,11 @@ class RegressionPolynomial(OpenWaterPolynomial):
         self._check_j(J)
         J = jnp.asarray(J, dtype=float)
         return self._poly(self.ktn_poly, J)
+
+    def as_source(self, text: str | None = None, checksum: str | None = None) -> Source:
+        """The polynomial as a `Source` named after its file, with the file's checksum and metadata."""
+        return Source(text or self.label, "polynomial", self, pitch_ratio=self.pitch_ratio,
+                      checksum=checksum or self.checksum, metadata=dict(self.metadata))  # fmt: skip
 
     def to_json(self) -> dict[str, Any]:
         """The polynomial as a JSON-ready dict in the bundled format `jaxprop-openwater-polynomial-1` (rows

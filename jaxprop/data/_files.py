@@ -13,9 +13,10 @@ from typing import Any, Literal, overload
 
 import numpy as np
 
-from ..fitting import OpenWaterTable, Samples, ThrusterData
 from ..models import FourierModel
+from ._base import Samples
 from ._common import FOURIER_COLUMNS, MAX_FILE_BYTES, MAX_HARMONIC, METADATA_LIMITS, DataFileError
+from ._kinds import OpenWaterTable, ThrusterData
 
 # ---------------------------------------------------------------------------------------------------------------
 # CSV reading with errors that name the file, the line and the column
@@ -45,7 +46,7 @@ def _read_bytes(path: Path) -> bytes:
         raise DataFileError(path, "is a directory, not a data file") from None
     except OSError as error:
         raise DataFileError(path, f"cannot be read ({error.strerror})") from None
-    limit = f"more than the {MAX_FILE_BYTES // 2**20} MiB jaxprop reads (jaxprop.io.MAX_FILE_BYTES)"
+    limit = f"more than the {MAX_FILE_BYTES // 2**20} MiB jaxprop reads (jaxprop.data.MAX_FILE_BYTES)"
     try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):
@@ -220,7 +221,7 @@ def _metadata_float(table: _Table, key: str, required: bool = True) -> float | N
             raise DataFileError(
                 table.path,
                 f"metadata {key!r} must lie in {low:g}..{high:g} {unit} (a plausible value; "
-                f"jaxprop.io.METADATA_LIMITS), got {text}",
+                f"jaxprop.data.METADATA_LIMITS), got {text}",
                 line,
             )
         if key == "blades" and value != int(value):
@@ -267,7 +268,7 @@ def _fourier(table: _Table, scaling: Literal["plain", "published"]) -> FourierMo
     if big.size:
         raise DataFileError(
             path,
-            f"harmonic k = {k[big[0]]:.0f} exceeds the maximum k = {MAX_HARMONIC} (jaxprop.io.MAX_HARMONIC)",
+            f"harmonic k = {k[big[0]]:.0f} exceeds the maximum k = {MAX_HARMONIC} (jaxprop.data.MAX_HARMONIC)",
             lines[big[0]],
             "k",
         )
@@ -396,7 +397,7 @@ _KINDS = {
 def _kind(table: _Table) -> str:
     header = set(table.header)
     if {"supply_voltage", "pwm_us"} <= header:
-        hint = "read it with jaxprop.io.read_bench_csv, and fit an ESC to it with jaxprop.sim.fit_esc"
+        hint = "read it with jaxprop.data.read_bench_csv, and fit an ESC to it with jaxprop.sim.fit_esc"
         raise DataFileError(table.path, f"an ESC bench test (supply_voltage, pwm_us, ...): {hint}", table.header_line)
     for kind, (columns, _) in _KINDS.items():
         if set(columns) <= header:

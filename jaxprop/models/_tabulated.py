@@ -1,12 +1,10 @@
 """The interpolating model of a beta or open-water table: C_T(beta), C_Q(beta) interpolated periodically.
 
-`TabulatedModel` is what `read_beta_table` and `read_open_water_table` return; `interpolation_error` measures its
-deviation from the exported model, the error a table states in its metadata (docs/export.md).
+`TabulatedModel` is what `jaxprop.export.read_beta_table` and `read_open_water_table` return (docs/export.md).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import equinox as eqx
@@ -16,14 +14,14 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..models import CoefficientModel
-from ._common import check_choice, evaluate
+from ._base import CoefficientModel
 
 Array = jnp.ndarray
 
-#: Samples per table interval on which the interpolation error stated in a table's metadata is measured.
-ERROR_SUBSAMPLES = 16
-_INTERPOLATIONS = ("cubic", "linear")
+__all__ = ["INTERPOLATIONS", "TabulatedModel"]
+
+#: The readings of a table: periodic cubic spline or piecewise linear.
+INTERPOLATIONS = ("cubic", "linear")
 
 
 class TabulatedModel(CoefficientModel):
@@ -54,7 +52,8 @@ class TabulatedModel(CoefficientModel):
     interpolation: str = eqx.field(static=True)
 
     def __init__(self, beta: ArrayLike, c_t: ArrayLike, c_q: ArrayLike, interpolation: str = "cubic"):
-        check_choice("TabulatedModel: interpolation", interpolation, _INTERPOLATIONS)
+        if interpolation not in INTERPOLATIONS:
+            raise ValueError(f"TabulatedModel: interpolation must be one of {INTERPOLATIONS}, got {interpolation!r}")
         beta = np.asarray(beta, dtype=float)
         c_t = np.asarray(c_t, dtype=float)
         c_q = np.asarray(c_q, dtype=float)
@@ -123,49 +122,3 @@ class TabulatedModel(CoefficientModel):
         with jax.numpy_dtype_promotion("standard"):
             out = interpax.interp1d(u.ravel(), self.knots, self.values, method=method, extrap=True, fx=self.slopes)
         return out[:, 0].reshape(u.shape), out[:, 1].reshape(u.shape)
-
-
-def fine_grid(beta: np.ndarray, ranges: Sequence[tuple[float, float]]) -> np.ndarray:
-    """`ERROR_SUBSAMPLES` points per table interval (the table points included) of the sorted angles `beta`
-    (radians, in [0, 2 pi), the interval across the wrap included), kept where they lie within `ranges`."""
-    b = np.asarray(beta, dtype=float)
-    frac = np.linspace(0, 1, ERROR_SUBSAMPLES + 1)[None, :-1]
-    gaps = np.diff(np.append(b, b[0] + 2 * np.pi))
-    fine = (b[:, None] + gaps[:, None] * frac).ravel()
-    inside = np.zeros(fine.shape, dtype=bool)
-    for lo, hi in ranges:
-        inside |= np.mod(fine - lo, 2 * np.pi) <= (hi - lo) + 1e-12
-    return fine[inside]
-
-
-def interpolation_error(
-    model: CoefficientModel, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray, ranges: Sequence[tuple[float, float]]
-) -> dict[str, Any]:
-    """Max |interpolated - model| of C_T and C_Q, for cubic and linear interpolation of the table (beta in radians),
-    measured on `ERROR_SUBSAMPLES` points per table interval within `ranges` (radian intervals)."""
-    order = np.argsort(np.mod(beta, 2 * np.pi))
-    b = np.mod(beta, 2 * np.pi)[order]
-    fine = fine_grid(b, ranges)
-    ref_t, ref_q = evaluate(model, fine)
-    out: dict[str, Any] = {"measured_on": f"{ERROR_SUBSAMPLES} points per table interval", "points": int(fine.size)}
-    for kind in _INTERPOLATIONS:
-        tab = TabulatedModel(b, c_t[order], c_q[order], kind)
-        got_t, got_q = evaluate(tab, fine)
-        out[kind] = {"ct": float(np.max(np.abs(got_t - ref_t))), "cq": float(np.max(np.abs(got_q - ref_q)))}
-    return out
-
-
-def reading_difference(
-    beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray, ranges: Sequence[tuple[float, float]]
-) -> tuple[float, float, float] | None:
-    """`(ct, cq, at)`: max |cubic - linear| of C_T and of C_Q between the points of a sorted table (beta in radians,
-    in [0, 2 pi)), on `ERROR_SUBSAMPLES` points per interval within `ranges`, and the angle (radians) where C_T
-    differs most; None for a table of fewer than 3 points (no cubic reading)."""
-    if beta.size < 3:
-        return None
-    fine = fine_grid(beta, ranges)
-    cubic = evaluate(TabulatedModel(beta, c_t, c_q, "cubic"), fine)
-    linear = evaluate(TabulatedModel(beta, c_t, c_q, "linear"), fine)
-    d_t, d_q = np.abs(cubic[0] - linear[0]), np.abs(cubic[1] - linear[1])
-    k = int(np.argmax(d_t))
-    return float(d_t[k]), float(np.max(d_q)), float(fine[k])

@@ -9,9 +9,10 @@ from typing import Any
 import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, zero_crossings
-from ..analysis import BSeriesPolynomial, OpenWaterRangeError, open_water
+from ..analysis import open_water
 from ..models import FourierModel
 from ._common import OUTLIER_MIN_HARMONIC, OUTLIER_RATIO, DataDefectWarning, _harmonic_ratio, _outlier_text
+from ._open_water_polynomial import BSeriesPolynomial, OpenWaterRangeError
 from ._registry import _resolve, info, load
 
 # ---------------------------------------------------------------------------------------------------------------

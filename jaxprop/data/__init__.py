@@ -1,4 +1,7 @@
-"""Bundled published propeller data, user data files, and their validation.
+"""The data layer: the data kinds (four-quadrant samples, open-water tables, thruster measurements, bench tests,
+regression polynomials; each a final kind of `DataSet` that answers what the commands ask of it), the source of a
+fit (`Source`), bundled published data, the readers and writers of user files, their validation, and the SOURCE
+grammar (`resolve`; `jaxprop.resolve` adds the fit result files of the fitting layer).
 
 Bundled four-quadrant sets (the 13 Wageningen B-series Fourier series of Roddy, Hess & Faller 2006, from the MARIN
 tests of van Lammeren et al. 1969) have readable names `b<Z>-<100 A_E/A_0>-pd<P/D>`, e.g. `b4-70-pd1.4`.
@@ -21,9 +24,9 @@ not digits of other scripts, not `0,5`); every value finite. Metadata values nam
 their plausible range. Every error is one line naming the file and, where it applies, the line and the column.
 """
 
-import importlib
-
 from .._core import atomic_write, atomic_write_text, dumps_strict, read_json
+from ._base import DataSet, Samples, Source, SourceKind
+from ._bench import BENCH_COLUMNS, PWM_LIMITS_US, T200_BENCH_FILE, BenchData, read_bench_csv
 from ._common import MAX_FILE_BYTES, MAX_HARMONIC, METADATA_LIMITS, DataDefectWarning, DataFileError
 from ._files import (
     file_kind,
@@ -36,8 +39,16 @@ from ._files import (
     read_thruster_csv,
     table_column,
 )
+from ._kinds import OpenWaterTable, ThrusterData
+from ._open_water_polynomial import (
+    BSeriesPolynomial,
+    KaNozzlePolynomial,
+    OpenWaterPolynomial,
+    OpenWaterRangeError,
+    check_regression_range,
+    first_positive_root,
+)
 from ._polynomial import POLYNOMIAL_FORMAT, RegressionPolynomial, read_polynomial, write_polynomial
-from ._prior_sets import wageningen_prior, wageningen_set_names, wageningen_sets
 from ._registry import (
     CatalogueEntry,
     catalogue,
@@ -51,23 +62,39 @@ from ._registry import (
     names,
     nearest_reference,
 )
-from ._sources import GRAMMAR, resolve
+from ._sources import GRAMMAR, ResultReader, resolve
 from ._validation import Finding, validate
 
 __all__ = [
+    "BENCH_COLUMNS",
     "GRAMMAR",
     "MAX_FILE_BYTES",
     "MAX_HARMONIC",
     "METADATA_LIMITS",
     "POLYNOMIAL_FORMAT",
+    "PWM_LIMITS_US",
+    "T200_BENCH_FILE",
+    "BSeriesPolynomial",
+    "BenchData",
     "CatalogueEntry",
     "DataDefectWarning",
     "DataFileError",
+    "DataSet",
     "Finding",
+    "KaNozzlePolynomial",
+    "OpenWaterPolynomial",
+    "OpenWaterRangeError",
+    "OpenWaterTable",
     "RegressionPolynomial",
+    "ResultReader",
+    "Samples",
+    "Source",
+    "SourceKind",
+    "ThrusterData",
     "atomic_write",
     "atomic_write_text",
     "catalogue",
+    "check_regression_range",
     "checksum",
     "checksum_of_columns",
     "defect_description",
@@ -76,6 +103,7 @@ __all__ = [
     "example_path",
     "file_kind",
     "file_metadata",
+    "first_positive_root",
     "info",
     "load",
     "names",
@@ -92,16 +120,5 @@ __all__ = [
     "resolve",
     "table_column",
     "validate",
-    "wageningen_prior",
-    "wageningen_set_names",
-    "wageningen_sets",
     "write_polynomial",
 ]
-
-
-def __getattr__(name: str):
-    # `read_bench_csv` reads into `jaxprop.sim`'s BenchData: loaded on first use (PEP 562), so that reading any other
-    # source does not import the simulation layer and diffrax (about 0.6 s of a command's start-up).
-    if name == "read_bench_csv":
-        return importlib.import_module(f"{__name__}._bench").read_bench_csv
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -11,9 +11,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._core import bundled_json
-from ..fitting import PriorSet, WageningenPrior, build_prior, curve_coefficients, parametrisation
-from ._common import DataDefectWarning
-from ._registry import info, load
+from ..data import DataDefectWarning, info, load
+from ._parametrisation import parametrisation
+from ._prior import PriorSet, WageningenPrior, build_prior, curve_coefficients
 
 __all__ = ["wageningen_prior", "wageningen_set_names", "wageningen_sets"]
 

@@ -1,8 +1,8 @@
-"""Open-water (first-quadrant) view of a four-quadrant model, efficiency over all quadrants, momentum theory.
+"""The seed paper's first-quadrant open-water model used in all four quadrants (`OpenWaterExtension`).
 
 `J = v_a / (n D) = 0.7 pi tan(beta)`, `K_T = T / (rho n^2 D^4) = (pi/8) C_T (J^2 + 0.49 pi^2)`, K_Q likewise with
-D^5, `eta_0 = J K_T / (2 pi K_Q)`. Each J is reached by two advance angles, beta (n > 0) and beta + pi (n < 0): the
-"double cover" of the seed paper's Fig. 5.
+D^5. Made from a model's curves by `jaxprop.analysis.open_water_extension`, from an open-water polynomial by
+`OpenWaterPolynomial.extension`, or from any curves by `OpenWaterExtension.from_curves`.
 """
 
 from __future__ import annotations
@@ -14,14 +14,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import BLADE_SPEED_FACTOR, check_finite
-from ..models import CoefficientModel
-from ._open_water_curves import (
-    open_water,
-)
-from ._open_water_facts import open_water_facts
-from ._open_water_polynomial import (
-    OpenWaterPolynomial,
-)
+from ._base import CoefficientModel
 
 __all__ = ["OpenWaterExtension"]
 
@@ -47,6 +40,8 @@ class OpenWaterExtension(CoefficientModel):
     """
 
     kind: ClassVar[str] = "open-water-extension"
+    #: Points on 0 <= J <= J(K_T = 0) through which the quadratics are fitted to a model or a polynomial.
+    FIT_POINTS: ClassVar[int] = 200
 
     k_t: Array
     k_q: Array
@@ -60,19 +55,12 @@ class OpenWaterExtension(CoefficientModel):
         self.k_q = jnp.asarray(k_q, dtype=float)
 
     @classmethod
-    def fit_to(cls, model: CoefficientModel | OpenWaterPolynomial, j_max: float | None = None) -> OpenWaterExtension:
-        """Least-squares quadratic K_T(J), K_Q(J) of a model's first-quadrant curves on 0 <= J <= j_max
-        (default: its zero thrust)."""
-        if j_max is None:
-            j_max = open_water_facts(model).j_zero_thrust
-        J = np.linspace(0.0, float(j_max), 200)
-        if isinstance(model, OpenWaterPolynomial):
-            k_t, k_q, _ = (np.asarray(x) for x in model.open_water(J))
-        else:
-            k_t, k_q, _ = (np.asarray(x) for x in open_water(model, J))
+    def from_curves(cls, J: ArrayLike, k_t: ArrayLike, k_q: ArrayLike) -> OpenWaterExtension:
+        """Least-squares quadratic K_T(J), K_Q(J) through first-quadrant curves sampled at advance ratios `J`."""
+        J = np.asarray(J, dtype=float)
         basis = np.stack([np.ones_like(J), J, J * J], axis=1)
-        coef_t = np.linalg.lstsq(basis, k_t, rcond=None)[0]
-        coef_q = np.linalg.lstsq(basis, k_q, rcond=None)[0]
+        coef_t = np.linalg.lstsq(basis, np.asarray(k_t, dtype=float), rcond=None)[0]
+        coef_q = np.linalg.lstsq(basis, np.asarray(k_q, dtype=float), rcond=None)[0]
         return cls(coef_t, coef_q)
 
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:

@@ -20,8 +20,11 @@ from typing import Any
 import numpy as np
 
 from ..analysis import open_water, open_water_facts
-from ..fitting import OpenWaterTable, curve_basis, fit, fit_with_prior
-from ..io import wageningen_prior, wageningen_sets
+from ..data import OpenWaterTable
+from ._api import fit
+from ._posterior import fit_with_prior
+from ._prior import curve_basis
+from ._prior_sets import wageningen_prior, wageningen_sets
 
 __all__ = [
     "TARGETS",
