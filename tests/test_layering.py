@@ -291,14 +291,15 @@ def test_kinds_are_registered_in_their_own_layer():
     import subprocess
     import sys
 
-    code = (
-        "import jaxprop.models as m; before = set(m.model_kinds()); "
-        "import jaxprop.fitting, jaxprop.sim, jaxprop.export, jaxprop.plots, jaxprop.cli; "
-        "after = m.model_kinds(); "
-        "import jaxprop.data as d; "
-        "print(sorted(after) == sorted(before), all(c.__module__.startswith('jaxprop.models.') for c in after.values()), "
-        "[c.__module__ for c in d.DataSet.__subclasses__() + [s for c in d.DataSet.__subclasses__() "
-        "for s in c.__subclasses__()] if not c.__module__.startswith('jaxprop.data.')])"
-    )
+    code = """
+import jaxprop.models as m
+before = set(m.model_kinds())
+import jaxprop.cli, jaxprop.data as d, jaxprop.export, jaxprop.fitting, jaxprop.plots, jaxprop.sim
+after = m.model_kinds()
+def kinds(c):
+    return [c, *(k for s in c.__subclasses__() for k in kinds(s))]
+print(set(after) == before, all(c.__module__.startswith("jaxprop.models.") for c in after.values()))
+print([c.__module__ for c in kinds(d.DataSet) if not c.__module__.startswith("jaxprop.data.")])
+"""
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["True", "True", "[]"]
