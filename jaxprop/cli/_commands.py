@@ -420,7 +420,7 @@ def _plot(args: argparse.Namespace) -> int:
             result = fit_model
         data, _ = fitting.fit_data(source)
         files = [plots.fit_figure(result, data, out / f"fit.{args.format}")]
-        if source.kind in ("open_water", "thruster"):
+        if source.has_own_view:
             files.append(plots.data_figure(result, source.obj, out / f"{source.kind.replace('_', '-')}.{args.format}"))
     for f in files:
         print(f"wrote {f}")

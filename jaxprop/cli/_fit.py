@@ -260,7 +260,7 @@ def _fit(args: argparse.Namespace) -> int:
     check_outputs(args.force, args.out, figure)
     source = fitting.resolve(args.source, scaling=args.scaling)
     own = None
-    if figure and source.kind in ("open_water", "thruster"):
+    if figure and source.has_own_view:
         # The data in their own terms too: K_T, 10 K_Q, eta_0 against J, or T and Q against n.
         own = Path(figure).with_name(f"{Path(figure).stem}-{source.kind.replace('_', '-')}{Path(figure).suffix}")
         check_outputs(args.force, str(own))

@@ -64,6 +64,7 @@ from ._registry import (
 )
 from ._sources import GRAMMAR, ResultReader, resolve
 from ._validation import Finding, validate
+from ._views import DataPanel, DataSeries, DataView
 
 __all__ = [
     "BENCH_COLUMNS",
@@ -79,7 +80,10 @@ __all__ = [
     "CatalogueEntry",
     "DataDefectWarning",
     "DataFileError",
+    "DataPanel",
+    "DataSeries",
     "DataSet",
+    "DataView",
     "Finding",
     "KaNozzlePolynomial",
     "OpenWaterPolynomial",

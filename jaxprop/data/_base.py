@@ -17,6 +17,7 @@ import numpy as np
 from .._core import BLADE_SPEED_FACTOR
 from ..analysis import OpenWaterFacts, coefficient_scale, table_facts
 from ..models import CoefficientModel
+from ._views import DataView
 
 __all__ = ["DataSet", "Samples", "Source", "SourceKind"]
 
@@ -36,6 +37,8 @@ class DataSet(abc.ABC):
     source_kind: ClassVar[SourceKind]
     #: How `jaxprop data show` prints a fact the data do not reach; None: the kind prints no facts.
     missing_fact: ClassVar[str | None] = None
+    #: True where `in_own_terms` draws the data in terms of their own (not the four-quadrant ones).
+    own_view: ClassVar[bool] = False
     if TYPE_CHECKING:
         metadata: dict[str, Any]
 
@@ -50,6 +53,11 @@ class DataSet(abc.ABC):
     @abc.abstractmethod
     def describe(self) -> tuple[str, ...]:
         """Lines that say what the data are (`jaxprop data show`), without a trailing newline."""
+
+    def in_own_terms(self, model: CoefficientModel) -> DataView | None:
+        """The data beside `model` in the data's own terms (an open-water table: K_T, 10 K_Q and eta_0 against J;
+        thruster data: T and Q against n), or None where the four-quadrant view is their own (samples, curves)."""
+        return None
 
     def curves(self) -> Curves | None:
         """First-quadrant curves that can be evaluated at any J of their range (a polynomial), else None."""
@@ -178,6 +186,11 @@ class Source:
             f"cannot use a {type(obj).__name__} as a source: give a model, an open-water polynomial, Samples, an "
             "OpenWaterTable, ThrusterData, or a name for jaxprop.resolve"
         )
+
+    @property
+    def has_own_view(self) -> bool:
+        """True for data with a view in their own terms (`DataSet.in_own_terms`): tables and thruster data."""
+        return isinstance(self.obj, DataSet) and self.obj.own_view
 
     @property
     def is_model(self) -> bool:

@@ -12,8 +12,11 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, angle_from_advance_ratio, rotation_sign
-from ..analysis import OpenWaterFacts, coefficient_scale, table_facts
+from ..analysis import OpenWaterFacts, coefficient_scale, open_water, table_facts
+from ..models import CoefficientModel
+from ..propeller import Propeller
 from ._base import DataSet, Samples
+from ._views import DataPanel, DataSeries, DataView
 
 __all__ = ["OpenWaterTable", "Samples", "ThrusterData"]
 
@@ -28,6 +31,7 @@ class OpenWaterTable(DataSet):
 
     source_kind: ClassVar = "open_water"
     missing_fact: ClassVar = "not reached in the table"
+    own_view: ClassVar = True
 
     J: np.ndarray
     k_t: np.ndarray
@@ -48,6 +52,19 @@ class OpenWaterTable(DataSet):
     def fit_samples(self, points: int) -> Samples:
         """The table as samples (`samples`)."""
         return self.samples()
+
+    def in_own_terms(self, model: CoefficientModel) -> DataView:
+        J = np.linspace(0.0, float(np.max(self.J)), 400)
+        k_t, k_q, eta = (np.asarray(x) for x in open_water(model, J))
+        eta_data = self.J * self.k_t / (2 * np.pi * self.k_q)
+        series = []
+        for label, y_data, y_model, color in (("K_T", self.k_t, k_t, "tab:blue"),
+                                              ("10 K_Q", 10 * self.k_q, 10 * k_q, "tab:red"),
+                                              ("eta_0", eta_data, eta, "tab:green")):  # fmt: skip
+            series += [DataSeries(f"data {label}", self.J, y_data, True, color),
+                       DataSeries(f"model {label}", J, y_model, False, color)]  # fmt: skip
+        panel = DataPanel("J = v_a / (n D) [-]", "K_T, 10 K_Q, eta_0 [-]", tuple(series), min(0.0, float(np.min(k_t))))
+        return DataView((panel,))
 
     def describe(self) -> tuple[str, ...]:
         return (f"open-water table, {self.J.size} rows, J from {self.J.min():.3f} to {self.J.max():.3f}",
@@ -70,6 +87,7 @@ class ThrusterData(DataSet):
     metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     source_kind: ClassVar = "thruster"
+    own_view: ClassVar = True
 
     def as_source(self, text: str | None = None, checksum: str | None = None):
         """The measurements as a `Source` that carries their diameter and density."""
@@ -82,6 +100,24 @@ class ThrusterData(DataSet):
     def fit_samples(self, points: int) -> Samples:
         """The measurements as samples (`samples`)."""
         return self.samples()
+
+    def in_own_terms(self, model: CoefficientModel) -> DataView:
+        prop = Propeller(model, self.diameter, self.rho, handedness=self.handedness)
+        n = np.linspace(float(np.min(self.n)), float(np.max(self.n)), 400)
+        thrust, torque = [], []
+        for k, v_a in enumerate(np.unique(self.v_a)):
+            at, color, label = self.v_a == v_a, f"C{k % 10}", f"v_a = {v_a:g} m/s"
+            t, q = (np.asarray(x) for x in prop.thrust_torque(n, np.full_like(n, v_a)))
+            thrust += [DataSeries("", self.n[at], self.thrust[at], True, color), DataSeries(label, n, t, False, color)]
+            if self.torque is not None:
+                torque.append(DataSeries("", self.n[at], self.torque[at], True, color))
+            torque.append(DataSeries(label, n, q, False, color))
+        unmeasured = "" if self.torque is not None else " (model only: not measured)"
+        return DataView(
+            (DataPanel("shaft speed n [rev/s]", "thrust T [N]", tuple(thrust)),
+             DataPanel("shaft speed n [rev/s]", f"torque Q [N m]{unmeasured}", tuple(torque))),
+            f"D = {self.diameter:g} m, rho = {self.rho:g} kg/m^3, {self.handedness}-handed",
+        )  # fmt: skip
 
     def describe(self) -> tuple[str, ...]:
         kt = self.thrust / (self.rho * self.n**2 * self.diameter**4)

@@ -37,7 +37,6 @@ from ._parametrisation import (
     registered,
 )
 from ._posterior import (
-    Posterior,
     PosteriorFit,
     PriorTerm,
     fit_with_prior,
@@ -48,7 +47,9 @@ from ._posterior import (
 from ._prior import (
     DATA_SIGMA,
     DESIGN_RANGE,
+    BollardPrediction,
     GaussianPrior,
+    Posterior,
     PriorSet,
     WageningenPrior,
     build_prior,
@@ -101,6 +102,7 @@ __all__ = [
     "TARGETS",
     "BatchProblem",
     "BollardCorrection",
+    "BollardPrediction",
     "BootstrapResult",
     "CaseResult",
     "ConstraintMargins",

@@ -246,7 +246,7 @@ def _finish(
         empty = OpenWaterFacts(*([nan] * 8))
         m = fit_metrics(nan, nan, nan, nan, empty, targets.facts, ConstraintMargins(nan, nan, nan, nan, nan), None)
     m = dataclasses.replace(m, wall_time_s=time.perf_counter() - start)
-    result = FitResult(model, params, not failures, tuple(failures), m, config, targets.to_json(), tuple(warnings))
+    result = FitResult(model, params, not failures, tuple(failures), m, config, targets, tuple(warnings))
     if failures and on_failure == "raise":
         raise FitError("fit failed: " + "; ".join(failures), result)
     return result

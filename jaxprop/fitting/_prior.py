@@ -32,6 +32,7 @@ Units and conventions: C_T and C_Q as in docs/conventions.md (right-handed, beta
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -47,7 +48,10 @@ __all__ = [
     "DATA_SIGMA",
     "DESIGN_RANGE",
     "N_COEFFICIENTS",
+    "PREDICTION_ANGLES",
+    "BollardPrediction",
     "GaussianPrior",
+    "Posterior",
     "PriorSet",
     "WageningenPrior",
     "build_prior",
@@ -302,3 +306,85 @@ def build_prior(sets: Sequence[PriorSet], exclude: Sequence[str] = ()) -> Wageni
     form_t, form_q = (np.sqrt(np.mean(np.square(e), axis=0)) for e in (err_t, err_q))
     return WageningenPrior(names, designs, y, jnp.asarray(weights), jnp.asarray(covariance), lam, loo,
                            jnp.asarray(form_t), jnp.asarray(form_q))  # fmt: skip
+
+
+#: Angles (radians) of the predictions the report lists: bollard ahead and astern, shaft stopped moving ahead,
+#: crash back at J = -0.7 pi (beta = 135 deg).
+PREDICTION_ANGLES = {"bollard ahead": 0.0, "bollard astern": math.pi, "shaft stopped (90 deg)": 0.5 * math.pi,
+                     "crash back (135 deg)": 0.75 * math.pi}  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class BollardPrediction:
+    """A predicted point of the curves: `beta_deg`, `c_t`, `c_q` (posterior mean) with standard deviations `sd_t`,
+    `sd_q` (coefficient covariance and model form), and `k_t`, `k_q` = `(pi/8) C (J^2 + 0.49 pi^2)` at J = 0 for the
+    bollard points (NaN elsewhere)."""
+
+    beta_deg: float
+    c_t: float
+    sd_t: float
+    c_q: float
+    sd_q: float
+    k_t: float
+    k_q: float
+
+
+class Posterior(eqx.Module):
+    """The Laplace posterior of a fit with a prior, as what reproduces its bands.
+
+    - `mean` (22,): curve coefficients at the optimum; `covariance` (22, 22): their posterior covariance.
+    - `form_sd_t`, `form_sd_q`: the prior's model-form error (see `jaxprop.fitting.GaussianPrior`).
+    - `parameter_covariance`: of the free parameters `free` (the fit's unknowns), `2 prior_weight^2 H^{-1}`.
+    """
+
+    mean: jax.Array
+    covariance: jax.Array
+    form_sd_t: jax.Array
+    form_sd_q: jax.Array
+    parameter_covariance: jax.Array
+    free: tuple[str, ...] = eqx.field(static=True)
+
+    def bands(self, beta) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+        """`(C_T mean, C_T sd, C_Q mean, C_Q sd)` at beta (radians)."""
+        return GaussianPrior(self.mean, self.covariance, self.form_sd_t, self.form_sd_q).bands(beta)
+
+    def predictions(self) -> dict[str, BollardPrediction]:
+        """The points of `PREDICTION_ANGLES` with their standard deviations."""
+        beta = np.asarray(list(PREDICTION_ANGLES.values()))
+        m_t, s_t, m_q, s_q = (np.asarray(v) for v in self.bands(beta))
+        scale = np.pi / 8 * 0.49 * np.pi**2
+        out = {}
+        for i, (name, b) in enumerate(PREDICTION_ANGLES.items()):
+            bollard = name.startswith("bollard")
+            out[name] = BollardPrediction(math.degrees(b), float(m_t[i]), float(s_t[i]), float(m_q[i]),
+                                          float(s_q[i]), float(m_t[i] * scale) if bollard else math.nan,
+                                          float(m_q[i] * scale) if bollard else math.nan)  # fmt: skip
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """The `uncertainty` block of a result file: what reproduces the bands (and the predictions)."""
+        return {
+            "kind": "laplace",
+            "coefficients": "[a_t0..a_t5, b_t1..b_t5, a_q0..a_q5, b_q1..b_q5] of C_T, C_Q in beta",
+            "mean": np.asarray(self.mean).tolist(),
+            "covariance": np.asarray(self.covariance).tolist(),
+            "form_sd_t": np.asarray(self.form_sd_t).tolist(),
+            "form_sd_q": np.asarray(self.form_sd_q).tolist(),
+            "free": list(self.free),
+            "parameter_covariance": np.asarray(self.parameter_covariance).tolist(),
+            "predictions": {k: dataclasses.asdict(v) for k, v in self.predictions().items()},
+        }
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str = "uncertainty") -> Posterior:
+        if not isinstance(doc, dict) or doc.get("kind") != "laplace":
+            raise ValueError(f"{where}: expected an object with kind 'laplace'")
+        try:
+            arrays = [np.asarray(doc[k], dtype=float) for k in ("mean", "covariance", "form_sd_t", "form_sd_q",
+                                                                "parameter_covariance")]  # fmt: skip
+        except (KeyError, TypeError, ValueError) as error:
+            raise ValueError(f"{where}: missing or malformed field ({error})") from None
+        if arrays[0].shape != (22,) or arrays[1].shape != (22, 22) or not all(np.all(np.isfinite(a)) for a in arrays):
+            raise ValueError(f"{where}: 'mean' must hold 22 and 'covariance' 22 x 22 finite numbers")
+        mean, covariance, form_sd_t, form_sd_q, parameter_covariance = (jnp.asarray(a) for a in arrays)
+        return cls(mean, covariance, form_sd_t, form_sd_q, parameter_covariance, tuple(doc.get("free", ())))

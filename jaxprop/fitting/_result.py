@@ -10,11 +10,14 @@ from typing import Any, Literal
 import numpy as np
 
 from .._core import atomic_write_text, dumps_strict, read_json
+from ..data import Source
 from ..models import CoefficientModel, ScaledModel
 from ..propeller import bollard_correction
 from ._config import FitConfig
 from ._parametrisation import parametrisation, registered
+from ._prior import Posterior
 from ._report import FOUR_QUADRANT_BAR, FitMetrics, FourQuadrantMetrics, four_quadrant_quality
+from ._targets import Targets
 
 # Why a fact can be missing, for the report's `-`.
 _MISSING = {
@@ -113,9 +116,10 @@ class FitResult:
     - `success`: converged, constraints hold and the quality gate passed; else `failures` says why.
     - `warnings`: things a user should know that do not fail the fit (parameters at a bound, efficiency reaching 1,
       data points outside the window).
-    - `metrics`: `FitMetrics`; `config`: the `FitConfig`; `source`: what the result file records of the source.
+    - `metrics`: `FitMetrics`; `config`: the `FitConfig`; `targets`: what the fit was fitted to (`Targets`: the
+      resolved `source`, its facts, the pitch angle, the point counts), written under the key `source`.
     - `correction`: the bollard-pull correction of Remark 1 if applied (`with_bollard_correction`).
-    - `uncertainty`: for a fit with a prior, its Laplace posterior (`Posterior.to_json`), written under that key.
+    - `uncertainty`: for a fit with a prior, its Laplace posterior (`Posterior`), written under that key.
     """
 
     model: CoefficientModel | None
@@ -124,10 +128,15 @@ class FitResult:
     failures: tuple[str, ...]
     metrics: FitMetrics
     config: FitConfig
-    source: dict[str, Any]
+    targets: Targets
     warnings: tuple[str, ...] = ()
     correction: BollardCorrection | None = None
-    uncertainty: dict[str, Any] | None = None
+    uncertainty: Posterior | None = None
+
+    @property
+    def source(self) -> Source:
+        """The resolved source the model was fitted to."""
+        return self.targets.source
 
     @property
     def corrected_model(self) -> CoefficientModel | None:
@@ -168,7 +177,7 @@ class FitResult:
         m = self.metrics
         p = parametrisation(self.config.model)
         verdict = "converged, all constraints hold" if self.success else "FAILED"
-        lines = [f"{self.config.model}-model fit to {self.source.get('source')}: {verdict}"]
+        lines = [f"{self.config.model}-model fit to {self.source.text}: {verdict}"]
         lines += [f"  failure: {f}" for f in self.failures]
         lines += [f"  warning: {w}" for w in self.warnings]
         lines.append("  parameters:")
@@ -230,11 +239,11 @@ class FitResult:
             "failures": list(self.failures),
             "warnings": list(self.warnings),
             "params": params,
-            "source": self.source,
+            "source": self.targets.to_json(),
             "config": self.config.to_json(),
             "metrics": self.metrics.to_json(),
             **({} if self.correction is None else {"correction": self.correction.to_json()}),
-            **({} if self.uncertainty is None else {"uncertainty": self.uncertainty}),
+            **({} if self.uncertainty is None else {"uncertainty": self.uncertainty.to_json()}),
             "versions": versions,
         }
 
@@ -291,6 +300,8 @@ def load_fit(path: str | Path) -> CoefficientModel:
         model = p.build(values)
     except ValueError as error:
         raise ValueError(f"{path}: field 'params' is not a valid {kind}-model: {error}") from None
+    if doc.get("uncertainty") is not None:
+        Posterior.from_json(doc["uncertainty"], f"{path}: field 'uncertainty'")  # checked, not needed for the model
     if doc.get("correction") is not None:
         c = BollardCorrection.from_json(doc["correction"], str(path))
         model = ScaledModel(model, c.thrust_factor, c.torque_factor)

@@ -13,7 +13,7 @@ import numpy as np
 
 from .._core import TORQUE_ARM, advance_ratio_from_angle, atomic_write
 from ..analysis import efficiency_from_angle, ideal_efficiency, open_water
-from ..data import OpenWaterTable, ThrusterData
+from ..data import DataSet
 from ..models import CoefficientModel, HModel, LModel, lift_drag_coefficients, monotonicity_criterion
 from ..propeller import Propeller
 
@@ -247,7 +247,7 @@ def _fitted(result: Any) -> tuple[CoefficientModel, CoefficientModel, str]:
     """(model, corrected model, title) of a `FitResult`, or of a bare model given in its place."""
     if isinstance(result, CoefficientModel):
         return result, result, f"{type(result).__name__} against the data"
-    title = f"{result.config.model}-model fit to {result.source.get('source')}"
+    title = f"{result.config.model}-model fit to {result.source.text}"
     return result.model, result.corrected_model, title
 
 
@@ -302,51 +302,28 @@ def fit_figure(result, data, path: str | Path) -> Path:
     return save_figure(fig, Path(path))
 
 
-def data_figure(result, data_set, path: str | Path) -> Path:
+def data_figure(result, data_set: DataSet, path: str | Path) -> Path:
     """A fit (a `FitResult`, or a model given in its place) drawn in the data's own terms, data points against the
-    fitted model:
-
-    - an open-water table (`jaxprop.data.OpenWaterTable`): K_T, 10 K_Q and eta_0 against J;
-    - thruster measurements (`jaxprop.data.ThrusterData`): thrust T (N) and torque Q (N m) against shaft speed n
-      (rev/s), one curve per measured advance speed, for the data's diameter, density and handedness.
-    """
+    fitted model (`DataSet.in_own_terms`): an open-water table as K_T, 10 K_Q and eta_0 against J; thruster
+    measurements as thrust T (N) and torque Q (N m) against shaft speed n (rev/s), one curve per advance speed."""
     plt = _plt()
     _, model, title = _fitted(result)
-    if isinstance(data_set, OpenWaterTable):
-        fig, ax = plt.subplots(figsize=(6.4, 4.4))
-        J = np.linspace(0.0, float(np.max(data_set.J)), 400)
-        k_t, k_q, eta = (np.asarray(x) for x in open_water(model, J))
-        eta_data = data_set.J * data_set.k_t / (2 * np.pi * data_set.k_q)
-        for label, y_data, y_model, color in (("K_T", data_set.k_t, k_t, "tab:blue"),
-                                              ("10 K_Q", 10 * data_set.k_q, 10 * k_q, "tab:red"),
-                                              ("eta_0", eta_data, eta, "tab:green")):  # fmt: skip
-            ax.plot(data_set.J, y_data, "o", markersize=3, color=color, label=f"data {label}")
-            ax.plot(J, y_model, color=color, label=f"model {label}")
-        ax.set_xlabel("J = v_a / (n D) [-]")
-        ax.set_ylabel("K_T, 10 K_Q, eta_0 [-]")
-        ax.set_ylim(bottom=min(0.0, float(np.min(k_t))))
-        ax.legend(ncol=2)
-    elif isinstance(data_set, ThrusterData):
-        fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8))
-        prop = Propeller(model, data_set.diameter, data_set.rho, handedness=data_set.handedness)
-        n = np.linspace(float(np.min(data_set.n)), float(np.max(data_set.n)), 400)
-        for v_a in np.unique(data_set.v_a):
-            at = data_set.v_a == v_a
-            t, q = (np.asarray(x) for x in prop.thrust_torque(n, np.full_like(n, v_a)))
-            axes[0].plot(data_set.n[at], data_set.thrust[at], "o", markersize=3)
-            axes[0].plot(n, t, label=f"v_a = {v_a:g} m/s")
-            if data_set.torque is not None:
-                axes[1].plot(data_set.n[at], data_set.torque[at], "o", markersize=3)
-            axes[1].plot(n, q, label=f"v_a = {v_a:g} m/s")
-        axes[0].set_ylabel("thrust T [N]")
-        axes[1].set_ylabel("torque Q [N m]" + ("" if data_set.torque is not None else " (model only: not measured)"))
-        for ax in axes:
-            ax.set_xlabel("shaft speed n [rev/s]")
-            ax.legend()
-        fig.suptitle(f"D = {data_set.diameter:g} m, rho = {data_set.rho:g} kg/m^3, {data_set.handedness}-handed")
-    else:
-        raise ValueError(f"data_figure: draws open-water tables and thruster data, not a {type(data_set).__name__}")
-    (fig.axes[0]).set_title(title)
+    view = data_set.in_own_terms(model)
+    if view is None:
+        raise ValueError(f"data_figure: a {type(data_set).__name__} has no view of its own (its fit figure shows it)")
+    fig, axes = plt.subplots(1, len(view.panels), figsize=(6.4 if len(view.panels) == 1 else 9.0, 4.4), squeeze=False)
+    for ax, panel in zip(axes[0], view.panels, strict=True):
+        for series in panel.series:
+            style = {"marker": "o", "markersize": 3, "linestyle": "none"} if series.measured else {}
+            ax.plot(series.x, series.y, color=series.color, label=series.label or None, **style)
+        ax.set_xlabel(panel.xlabel)
+        ax.set_ylabel(panel.ylabel)
+        if panel.y_bottom is not None:
+            ax.set_ylim(bottom=panel.y_bottom)
+        ax.legend(ncol=2 if len(view.panels) == 1 else 1)
+    if view.subtitle:
+        fig.suptitle(view.subtitle)
+    fig.axes[0].set_title(title)
     fig.tight_layout()
     return save_figure(fig, Path(path))
 
