@@ -1,41 +1,10 @@
-"""Simulation around the propeller: DC motor and thruster, ESC, vehicles (surge and planar), closed loops (one core for
-surge and planar) and optimal control. Builds on models, propeller and analysis; never on fitting.
+"""Simulation around the propeller: DC motor and thruster, ESC (`jaxprop.sim.esc`), vehicles (surge and planar),
+closed loops (`jaxprop.sim.control`: one core for surge and planar) and optimal control (`jaxprop.sim.optimal`).
+Builds on models, propeller and analysis; never on fitting. Every public name of the sub-packages is also a name of
+`jaxprop.sim`.
 """
 
-from ._control import ClosedLoop, ClosedLoopResult
-from ._control_fields import PiecewiseConstant, ThrusterField, VehicleField
-from ._control_law import SpeedController, SpeedProfile, ThrustAllocator, soft_limit
-from ._control_loop import (
-    AbstractClosedLoop,
-    ClosedLoopOutputs,
-    ClosedLoopState,
-    ControlStep,
-    SolveOptions,
-    closed_loop_cost,
-    simulate_closed_loop,
-)
-from ._control_planar import DifferentialAllocator, PlanarClosedLoop, PlanarClosedLoopResult
 from ._esc_bench import BENCH_COLUMNS, PWM_LIMITS_US, T200_BENCH_FILE, BenchData
-from ._esc_fit import ESCFit, effective_voltage, fit_esc
-from ._esc_model import (
-    DEFAULT_SATURATION_SMOOTHING,
-    DEFAULT_SMOOTHING_US,
-    ESC,
-    PWM_HALF_RANGE_US,
-    PWM_NEUTRAL_US,
-    command_to_pwm,
-    pwm_to_command,
-)
-from ._optimal import Manoeuvre, ManoeuvreReport
-from ._optimal_lbfgs import lbfgs
-from ._optimal_newton import (
-    ExactNewton,
-    ExactTrustRegionDescent,
-    NoiseTolerantTrustRegion,
-    newton_trust_region,
-    trust_region_step,
-)
-from ._optimal_result import OptimisationResult, convergence_order, quadratic_steps
 from ._thruster import (
     T200_BOLLARD_16V,
     T200_BOLLARD_16V_REVERSE,
@@ -60,6 +29,52 @@ from ._vehicle import (
     initial_state,
     kinetic_energy,
     simulate,
+)
+from .control import (
+    AbstractClosedLoop,
+    ClosedLoop,
+    ClosedLoopOutputs,
+    ClosedLoopResult,
+    ClosedLoopState,
+    ControlStep,
+    DifferentialAllocator,
+    PiecewiseConstant,
+    PlanarClosedLoop,
+    PlanarClosedLoopResult,
+    SolveOptions,
+    SpeedController,
+    SpeedProfile,
+    ThrustAllocator,
+    ThrusterField,
+    VehicleField,
+    closed_loop_cost,
+    simulate_closed_loop,
+    soft_limit,
+)
+from .esc import (
+    DEFAULT_SATURATION_SMOOTHING,
+    DEFAULT_SMOOTHING_US,
+    ESC,
+    PWM_HALF_RANGE_US,
+    PWM_NEUTRAL_US,
+    ESCFit,
+    command_to_pwm,
+    effective_voltage,
+    fit_esc,
+    pwm_to_command,
+)
+from .optimal import (
+    ExactNewton,
+    ExactTrustRegionDescent,
+    Manoeuvre,
+    ManoeuvreReport,
+    NoiseTolerantTrustRegion,
+    OptimisationResult,
+    convergence_order,
+    lbfgs,
+    newton_trust_region,
+    quadratic_steps,
+    trust_region_step,
 )
 
 __all__ = [

@@ -1,6 +1,6 @@
-"""The control law of `jaxprop.control`: the speed reference (`SpeedProfile`), the PI controller with model-based
+"""The control law of `jaxprop.sim.control`: the speed reference (`SpeedProfile`), the PI controller with model-based
 feed-forward (`SpeedController`), the smooth saturation (`soft_limit`) and the thrust allocator built on the inverse
-thrust map (`ThrustAllocator`) (`jaxprop.control` module docstring, "Closed loop")."""
+thrust map (`ThrustAllocator`) (`jaxprop.sim.control` docstring, "Closed loop")."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_finite, check_nonnegative, check_positive
-from ..propeller import check_invertible
-from ._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
-from ._vehicle import _check_thrusters
+from ..._core import check_finite, check_nonnegative, check_positive
+from ...propeller import check_invertible
+from .._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
+from .._vehicle import _check_thrusters
 
 Array = jnp.ndarray
 

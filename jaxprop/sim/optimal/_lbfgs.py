@@ -1,4 +1,4 @@
-"""L-BFGS for `jaxprop.optimal`: optax's, with its zoom line search, one compiled optax iteration per step."""
+"""L-BFGS for `jaxprop.sim.optimal`: optax's, with its zoom line search, one compiled optax iteration per step."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import numpy as np
 import optax
 from jax.typing import ArrayLike
 
-from ._optimal_result import OptimisationResult, _as_start, _check_budget
+from ._result import OptimisationResult, _as_start, _check_budget
 
 Array = jnp.ndarray
 

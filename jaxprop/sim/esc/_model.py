@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_finite, check_nonnegative, check_positive, concrete_value
+from ..._core import check_finite, check_nonnegative, check_positive, concrete_value
 
 Array = jnp.ndarray
 

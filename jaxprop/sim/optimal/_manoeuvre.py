@@ -1,16 +1,6 @@
-"""Energy-optimal manoeuvres: the seed paper's motivating problem, at small scale.
-
-Choose the motor voltages over a horizon (piecewise constant on N intervals) so that the vehicle reaches a target
-pose and comes back to rest, with its shafts stopped, spending as little electrical energy as possible. The terminal
-conditions enter as a quadratic penalty and the voltage bound |V| <= V_max as a C^2 penalty on the excess, so the
-problem is unconstrained and as smooth as the propeller model allows: that is the point of the comparison. Two
-solvers, both from libraries: Newton's method with exact Hessians in a trust region (`ExactNewton`, an optimistix
-quasi-Newton minimiser whose Hessian is the exact one, with an exact trust-region step for indefinite Hessians),
-and L-BFGS (optax, zoom line search).
-
-The objective is made dimensionless: `E / energy_scale + (penalty / 2) sum(residual_k / scale_k)^2 + bound term`,
-with decision variables `z = V / V_max`.
-"""
+"""The problem of `jaxprop.sim.optimal`: a rest-to-rest manoeuvre as an unconstrained minimisation over the
+scaled voltages (`Manoeuvre`), and what a decision vector does (`ManoeuvreReport`) (`jaxprop.sim.optimal`
+docstring)."""
 
 from __future__ import annotations
 
@@ -23,9 +13,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-# The minimisers live in their own modules (`as` re-exports, the private one for the tests).
-from ._thruster import Thruster
-from ._vehicle import ENERGY_TERMS, PlanarVehicle, State, SurgeVehicle, Trajectory, Vehicle, final_state, simulate
+from .._thruster import Thruster
+from .._vehicle import ENERGY_TERMS, PlanarVehicle, State, SurgeVehicle, Trajectory, Vehicle, final_state, simulate
 
 Array = jnp.ndarray
 

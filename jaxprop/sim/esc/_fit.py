@@ -1,4 +1,4 @@
-"""The fit of `jaxprop.esc`: the ESC's dead band and gains from bench data (`fit_esc`, `ESCFit`), through the
+"""The fit of `jaxprop.sim.esc`: the ESC's dead band and gains from bench data (`fit_esc`, `ESCFit`), through the
 voltage the motor must have seen at each bench point (`effective_voltage`)."""
 
 from __future__ import annotations
@@ -11,9 +11,10 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from .._core import check_positive
-from ._esc_bench import BenchData
-from ._esc_model import (
+from ..._core import check_positive
+from .._esc_bench import BenchData
+from .._thruster import T200_KV_RPM_PER_V, T200_RESISTANCE, DCMotor, Thruster
+from ._model import (
     DEFAULT_SATURATION_SMOOTHING,
     DEFAULT_SMOOTHING_US,
     ESC,
@@ -21,7 +22,6 @@ from ._esc_model import (
     PWM_NEUTRAL_US,
     _voltage,
 )
-from ._thruster import T200_KV_RPM_PER_V, T200_RESISTANCE, DCMotor, Thruster
 
 Array = jnp.ndarray
 

@@ -1,5 +1,5 @@
-"""The one closed-loop core of `jaxprop.sim`: the solver options (`SolveOptions`), the state and the typed outputs
-of a closed loop (`ClosedLoopState`, `ControlStep`, `ClosedLoopOutputs`), the abstract closed loop
+"""The one closed-loop core of `jaxprop.sim.control`: the solver options (`SolveOptions`), the state and the typed
+outputs of a closed loop (`ClosedLoopState`, `ControlStep`, `ClosedLoopOutputs`), the abstract closed loop
 (`AbstractClosedLoop`) and the one simulation (`simulate_closed_loop`) and one differentiable cost
 (`closed_loop_cost`) that every kind of loop (surge `ClosedLoop`, planar `PlanarClosedLoop`) goes through.
 
@@ -21,9 +21,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_positive
-from ._thruster import Thruster
-from ._vehicle import ENERGY_TERMS, RK4, State, Vehicle, _rates, kinetic_energy
+from ..._core import check_positive
+from .._thruster import Thruster
+from .._vehicle import ENERGY_TERMS, RK4, State, Vehicle, _rates, kinetic_energy
 
 Array = jnp.ndarray
 

@@ -1,4 +1,4 @@
-"""What the minimisers of `jaxprop.optimal` return (`OptimisationResult`), how its convergence rate is read
+"""What the minimisers of `jaxprop.sim.optimal` return (`OptimisationResult`), how its convergence rate is read
 (`quadratic_steps`, `convergence_order`), and the checks of their arguments shared by both."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Newton's method with exact Hessians in a trust region for `jaxprop.optimal`: an optimistix minimiser
+"""Newton's method with exact Hessians in a trust region for `jaxprop.sim.optimal`: an optimistix minimiser
 (`ExactNewton`) with an exact trust-region step for indefinite Hessians, and `newton_trust_region`, which steps it one
 trial point at a time and records every accepted point."""
 
@@ -17,7 +17,7 @@ import numpy as np
 import optimistix as optx
 from jax.typing import ArrayLike
 
-from ._optimal_result import OptimisationResult, _as_start, _check_budget
+from ._result import OptimisationResult, _as_start, _check_budget
 
 Array = jnp.ndarray
 

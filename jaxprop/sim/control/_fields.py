@@ -1,9 +1,8 @@
 """The open-loop dynamics of `jaxprop.sim` as diffrax vector fields (`ThrusterField`, `VehicleField`), their
 time-dependent inputs (`PiecewiseConstant`), and the classic RK4 as a diffrax solver (`RK4`), with which a diffrax
-solution reproduces `jaxprop.sim.simulate` step for step (`jaxprop.sim` closed-loop docstring, "Vector fields").
+solution reproduces `jaxprop.sim.simulate` step for step (`jaxprop.sim.control` docstring, "Vector fields").
 
-The closed loops built on these fields are in `_control_loop.py` (the core), `_control.py` and
-`_control_planar.py`."""
+The closed loops built on these fields are in `_loop.py` (the core), `_surge.py` and `_planar.py`."""
 
 from __future__ import annotations
 
@@ -15,9 +14,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_finite
-from ._thruster import Thruster
-from ._vehicle import State, Vehicle, _check_thrusters, _rates
+from ..._core import check_finite
+from .._thruster import Thruster
+from .._vehicle import State, Vehicle, _check_thrusters, _rates
 
 Array = jnp.ndarray
 

@@ -1,7 +1,7 @@
-"""The planar closed loop of `jaxprop.control`: a `PlanarVehicle` steered by differential thrust (no rudder), with a
+"""The planar closed loop of `jaxprop.sim.control`: a `PlanarVehicle` steered by differential thrust (no rudder), with a
 surge-speed loop and a yaw-rate loop, a `DifferentialAllocator` that turns their force and moment demands into
 per-thruster voltages through the inverse thrust map, and the result of its simulation; it is simulated and
-differentiated by the one closed-loop core (`simulate_closed_loop`, `closed_loop_cost`; `jaxprop.sim` closed-loop
+differentiated by the one closed-loop core (`simulate_closed_loop`, `closed_loop_cost`; `jaxprop.sim.control`
 docstring, "Planar closed loop").
 
 Conventions (docs/conventions.md, "Thrusters and vehicles"): thruster i at lateral position y_i (m, > 0 starboard)
@@ -21,12 +21,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import concrete_value
-from ..propeller import check_invertible
-from ._control_law import SpeedController, SpeedProfile, _Constant, soft_limit
-from ._control_loop import AbstractClosedLoop, ClosedLoopOutputs, ClosedLoopState, ControlStep
-from ._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
-from ._vehicle import ENERGY_TERMS, PlanarVehicle, _check_thrusters, initial_state
+from ..._core import concrete_value
+from ...propeller import check_invertible
+from .._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
+from .._vehicle import ENERGY_TERMS, PlanarVehicle, _check_thrusters, initial_state
+from ._law import SpeedController, SpeedProfile, _Constant, soft_limit
+from ._loop import AbstractClosedLoop, ClosedLoopOutputs, ClosedLoopState, ControlStep
 
 Array = jnp.ndarray
 
