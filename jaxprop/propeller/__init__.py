@@ -1,7 +1,6 @@
 """A propeller: a coefficient model at a diameter, a water density and a handedness; the blade-section kinematics
-(advance angle, advance ratio); the inverse thrust map n(T, v_a); the hull's wake fraction and thrust deduction
-(`HullInteraction`). Units: n in rev/s, v_a and u in m/s, T in N, Q in N m.
-"""
+(advance angle, advance ratio); the inverse thrust map n(T, v_a) (`jaxprop.propeller.inverse`); the hull's wake fraction
+and thrust deduction (`HullInteraction`). Units: n in rev/s, v_a and u in m/s, T in N, Q in N m."""
 
 from .._core import (
     BLADE_SPEED_FACTOR,
@@ -24,20 +23,29 @@ from .._core import (
 )
 from ._batch import thrust_torque_batch
 from ._hull import HullInteraction
-from ._inverse import shaft_speed
-from ._inverse_check import check_invertible
-from ._inverse_solver import direction_constants
-from ._inverse_table import MAX_SEGMENTS_PER_CELL, InverseMap, clear_map_cache, inverse_map
 from ._propeller import Propeller, bollard_correction
+from .inverse import (
+    MAX_SEGMENTS_PER_CELL,
+    AbstractInverseMap,
+    InverseMap,
+    IterativeInverse,
+    check_invertible,
+    clear_map_cache,
+    direction_constants,
+    inverse_map,
+    shaft_speed,
+)
 
 __all__ = [
     "BLADE_SPEED_FACTOR",
     "MAX_SEGMENTS_PER_CELL",
     "QUADRANT_NAMES",
     "TORQUE_ARM",
+    "AbstractInverseMap",
     "Handedness",
     "HullInteraction",
     "InverseMap",
+    "IterativeInverse",
     "Propeller",
     "advance_angle",
     "advance_ratio",

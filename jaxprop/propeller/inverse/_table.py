@@ -1,5 +1,5 @@
-"""The table of `jaxprop.inverse`: `InverseMap`, the section speed on the unit diamond |y| + |w| = 1,
-w = sign(tau) sqrt|tau|, as a piecewise cubic in one angle coordinate p, and its lookup (`jaxprop.inverse` module
+"""The table of `jaxprop.propeller.inverse`: `InverseMap`, the section speed on the unit diamond |y| + |w| = 1, w =
+sign(tau) sqrt|tau|, as a piecewise cubic in one angle coordinate p, and its lookup (`jaxprop.propeller.inverse` module
 docstring, "The inverse by homogeneity")."""
 
 from __future__ import annotations
@@ -13,9 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ..models import CoefficientModel
-from ._inverse_check import _describe, check_invertible
-from ._propeller import Propeller
+from ...models import CoefficientModel
+from .._propeller import Propeller
+from ._base import AbstractInverseMap
+from ._check import _describe, check_invertible
 
 Array = jnp.ndarray
 
@@ -182,9 +183,9 @@ def _host_tables(model: CoefficientModel, cells: int, angle_step: float) -> tupl
         return (jnp.asarray(packed), *(jnp.asarray(c, dtype) for c in coefficients), shift)
 
 
-class InverseMap(eqx.Module):
+class InverseMap(AbstractInverseMap):
     """The inverse thrust map of one propeller as a table, built once by `inverse_map` and reusable by
-    `shaft_speed(inverse_map, thrust, v_a)` (`jaxprop.inverse` module docstring, "The inverse by homogeneity").
+    `shaft_speed(inverse_map, thrust, v_a)` (`jaxprop.propeller.inverse` docstring, "The inverse by homogeneity").
 
     By homogeneity the section speed x at the root is `rho_1 Z(p)`, with `w = sign(T) sqrt(|T| / (0.5 rho A))`,
     `rho_1 = |v_a| + |w|` and p in [0, 4] an angle coordinate of the direction of `(v_a, w)` (`1 + w / rho_1` for
@@ -215,6 +216,10 @@ class InverseMap(eqx.Module):
         """The number of table segments."""
         return int(self.a0.shape[0])
 
+    def section_speed(self, tau: Array, y: Array) -> Array:
+        """x from the table, then (`polish`) one Newton step (`AbstractInverseMap.section_speed`)."""
+        return _table_section_speed(self, tau, y)
+
 
 def inverse_map(
     propeller: Propeller,
@@ -232,9 +237,9 @@ def inverse_map(
     bounds the table where g is nearly 0). With the defaults the bundled fits need 8200 to 41100 segments (0.26 to
     1.3 MB) and a build takes 0.03 to 0.1 s after a first compilation of 1 to 3 s per model kind. `polish=False` skips
     the Newton step: about 1.5 times as fast, and within 2.2e-11 of the thrust terms in float64 (7.3e-7 in float32)
-    for the bundled fits instead of rounding (`jaxprop.inverse` module docstring, "The inverse by homogeneity").
+    for the bundled fits instead of rounding (`jaxprop.propeller.inverse` docstring, "The inverse by homogeneity").
     """
-    if isinstance(propeller, InverseMap):
+    if isinstance(propeller, AbstractInverseMap):
         propeller = propeller.propeller
     check_invertible(propeller)
     if not (isinstance(cells, int) and cells > 0 and cells % 4 == 0):

@@ -1,5 +1,6 @@
-"""The iterative solver of `jaxprop.inverse`, for models that are traced (`eqx.filter_jit` or `vmap` over models),
-where a table of model-dependent size cannot be built (`jaxprop.inverse` module docstring, "The iterative solver").
+"""The iterative solver of `jaxprop.propeller.inverse`, for models that are traced (`eqx.filter_jit` or `vmap` over
+models), where a table of model-dependent size cannot be built (`jaxprop.propeller.inverse` docstring, "The iterative
+solver").
 
 It works in the section speed x = s 0.7 pi D n and the normalised thrust tau = T / (0.5 rho A).
 """
@@ -10,7 +11,9 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from ..models import CoefficientModel
+from ...models import CoefficientModel
+from .._propeller import Propeller
+from ._base import AbstractInverseMap
 
 Array = jnp.ndarray
 
@@ -104,3 +107,17 @@ def _solve_section_speed(model: CoefficientModel, tau: Array, y: Array) -> Array
 
     _, x, _, _, _ = lax.while_loop(not_done, body, (fixed, x, lo, hi, jnp.asarray(False)))
     return x
+
+
+class IterativeInverse(AbstractInverseMap):
+    """The iterative solver as the inverse map of `propeller`: no table, so nothing of model-dependent size is built
+    and the model may be traced (`eqx.filter_jit`, `vmap` over models). `shaft_speed` uses it for a Propeller whose
+    model is traced; given one directly, it solves with it for a concrete model too (the model checked as
+    `inverse_map` checks it, on the host; a traced one inside the computation).
+    """
+
+    propeller: Propeller
+
+    def section_speed(self, tau: Array, y: Array) -> Array:
+        """x by the safeguarded parabola iteration (`AbstractInverseMap.section_speed`)."""
+        return _solve_section_speed(self.propeller.model, tau, y)

@@ -1,6 +1,6 @@
-"""The refusal of `jaxprop.inverse`: a propeller whose thrust is not strictly monotone in shaft speed has no unique
-inverse, so it is refused before anything is solved (`jaxprop.inverse` module docstring, "Refusal"): on the host for
-concrete models (cached per distinct model), inside the computation for traced ones."""
+"""The refusal of `jaxprop.propeller.inverse`: a propeller whose thrust is not strictly monotone in shaft speed has no
+unique inverse, so it is refused before anything is solved (`jaxprop.propeller.inverse` docstring, "Refusal"): on the
+host for concrete models (cached per distinct model), inside the computation for traced ones."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
-from ..models import CoefficientModel, monotonicity, monotonicity_criterion
-from ._propeller import Propeller
+from ...models import CoefficientModel, monotonicity, monotonicity_criterion
+from .._propeller import Propeller
 
 Array = jnp.ndarray
 
@@ -80,8 +80,8 @@ def check_invertible(propeller: Propeller) -> float:
 
 
 def _traced_check(model: CoefficientModel, n: Array, dtype) -> Array:
-    """`n`, with an equinox runtime error if g < 0 on a grid of angles (for traced models; see the `jaxprop.inverse`
-    module docstring, "Refusal")."""
+    """`n`, with an equinox runtime error if g < 0 on a grid of angles (for traced models; see the
+    `jaxprop.propeller.inverse` docstring, "Refusal")."""
     beta = jnp.linspace(-jnp.pi, jnp.pi, _TRACED_SAMPLES, endpoint=False, dtype=dtype)
     g_min = jnp.min(monotonicity_criterion(model, beta))
     return eqx.error_if(n, ~(g_min >= 0), _refusal(model, "on a grid of 0.1 deg"))
