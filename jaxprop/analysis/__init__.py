@@ -1,13 +1,9 @@
-"""What one asks of a model or a propeller: open-water curves and their facts, smoothness and monotonicity checks,
-batch evaluation over grids (optionally sharded over devices and processes), and the bollard correction of a
-reference model to measured pulls.
-"""
+"""What one asks of a model or a propeller: open-water curves and their facts, smoothness and monotonicity checks, batch
+evaluation over grids (`jaxprop.analysis.grid`, optionally sharded over devices and processes), and the bollard
+correction of a reference model to measured pulls."""
 
 from .._core import text_progress, zero_crossings
 from ._bollard import BollardFit, fit_bollard
-from ._grid import GridBlock, beta_va_points, evaluate, evaluate_block, evaluate_grid, summary
-from ._grid_files import GridEstimate, GridFile, GridPart, estimate_grid, grid_axis, write_block, write_grid
-from ._grid_kernel import QUANTITIES, grid_chunk
 from ._open_water import OpenWaterExtension
 from ._open_water_curves import (
     coefficient_scale,
@@ -42,6 +38,23 @@ from ._sharding import (
 )
 from ._smoothness import check, grid_monotonicity, smoothed_monotonicity, smoothness
 from ._smoothness_reports import CheckReport, Envelope, GridMonotonicityReport, SmoothnessReport
+from .grid import (
+    QUANTITIES,
+    GridBlock,
+    GridEstimate,
+    GridFile,
+    GridPart,
+    beta_va_points,
+    estimate_grid,
+    evaluate,
+    evaluate_block,
+    evaluate_grid,
+    grid_axis,
+    grid_chunk,
+    summary,
+    write_block,
+    write_grid,
+)
 
 __all__ = [
     "AXIS",

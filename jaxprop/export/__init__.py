@@ -19,9 +19,7 @@ from ._fourier_table import FOURIER_FORMAT, export_fourier, fourier_coefficients
 from ._open_water_table import OPEN_WATER_FORMAT, export_open_water, read_open_water_table
 from ._tables import ImportedTable
 from ._tabulated import TabulatedModel
-from ._thrust_map import THRUST_MAP_FORMAT, ThrustMap
-from ._thrust_map_build import default_thrust_range
-from ._thrust_map_files import export_thrust_map, read_thrust_map
+from .thrust_map import THRUST_MAP_FORMAT, ThrustMap, default_thrust_range, export_thrust_map, read_thrust_map
 
 __all__ = [
     "BETA_TABLE_FORMAT",

@@ -4,7 +4,7 @@ Every table states its conventions in its metadata (docs/export.md, docs/convent
 comment lines before the header (the format of docs/data-formats.md, "User files"), JSON files in a `convention`
 and a `model` object. Numbers are written with 17 significant digits, so that reading a table back gives the
 exported float64 values exactly. The tables themselves: `_beta_table` (four-quadrant beta tables),
-`_open_water_table` (open-water tables), `_fourier_table` (Fourier coefficients), `_thrust_map` (thrust maps);
+`_open_water_table` (open-water tables), `_fourier_table` (Fourier coefficients), `thrust_map/` (thrust maps);
 their interpolating model: `_tabulated`.
 """
 

@@ -1,22 +1,5 @@
-"""Batch evaluation of a propeller over point sets, n-v_a grids and beta-v_a grids, in bounded memory.
-
-Quantities: `thrust` (N), `torque` (N m), `power` (shaft power 2 pi n Q, W), `efficiency` (T v_a / (Q omega)).
-With `derivatives=1` each comes with its gradient with respect to (n, v_a) (last axis: d/dn, d/dv_a); with
-`derivatives=2` also its Hessian (last two axes). Points are processed in chunks of `chunk_size` by one compiled
-kernel, so that the memory in use is that of the outputs plus one chunk; `summary` reduces each chunk as it goes and
-needs no output arrays at all (10^8 points in a few hundred MiB).
-
-`write_grid` evaluates an n-v_a grid straight into a file (`.npz` or `.csv`), chunk by chunk: it estimates the
-output size and the working memory first and refuses grids beyond `max_points` or `max_memory` with a clear
-ValueError, streams each chunk to disk (CSV rows; `.npz` arrays through `.npy` memory maps in a temporary folder
-beside the target), and lets the final file appear atomically (`jaxprop.io.atomic_write`).
-
-Every function takes an optional device `mesh` (`jaxprop.analysis.device_mesh`): the points are split over its
-devices. When the mesh spans several processes (`jax.distributed`), each process computes its own contiguous block
-of the points on its own devices without any communication (`evaluate_block` returns just that block, `write_block`
-writes it into the process's own file); `evaluate` then gathers the blocks once at the end, `summary` gathers only
-each process's partial sums.
-"""
+"""Batch evaluation in memory: point sets, n-v_a and beta-v_a grids, a process's block, and summaries reduced chunk by
+chunk (`jaxprop.analysis.grid` docstring)."""
 
 from __future__ import annotations
 
@@ -31,10 +14,10 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from jax.typing import ArrayLike
 
-from .._core import BLADE_SPEED_FACTOR, Handedness, rotation_sign
-from ..propeller import Propeller
-from ._grid_kernel import DEFAULT_CHUNK, check_request, sharded_rows
-from ._sharding import AXIS, block, check_mesh, gather_rows, process_stack, replicate
+from ..._core import BLADE_SPEED_FACTOR, Handedness, rotation_sign
+from ...propeller import Propeller
+from .._sharding import AXIS, block, check_mesh, gather_rows, process_stack, replicate
+from ._kernel import DEFAULT_CHUNK, check_request, sharded_rows
 
 __all__ = ["GridBlock", "beta_va_points", "evaluate", "evaluate_block", "evaluate_grid", "summary"]
 

@@ -17,10 +17,10 @@ import numpy as np
 from jax.sharding import Mesh
 from jax.typing import ArrayLike
 
-from .._core import JsonCodec, atomic_write, discard_folder, temporary_folder
-from ..propeller import Propeller
-from ._grid_kernel import DEFAULT_CHUNK, check_request, chunk_runner, padded
-from ._sharding import block, check_mesh, gather, pad_rows, process_stack
+from ..._core import JsonCodec, atomic_write, discard_folder, temporary_folder
+from ...propeller import Propeller
+from .._sharding import block, check_mesh, gather, pad_rows, process_stack
+from ._kernel import DEFAULT_CHUNK, check_request, chunk_runner, padded
 
 MAX_POINTS = 10**8  # default limit of write_grid's output
 MAX_MEMORY = 2 * 1024**3  # default limit of write_grid's working memory, bytes

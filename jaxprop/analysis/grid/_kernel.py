@@ -1,4 +1,4 @@
-"""The compiled kernels behind `jaxprop.grid`, and the chunked (and sharded) loop that drives them.
+"""The compiled kernels behind `jaxprop.analysis.grid`, and the chunked (and sharded) loop that drives them.
 
 One kernel evaluates the requested quantities (and their derivatives) on one chunk of points; `evaluate_rows` runs
 it over any number of points chunk by chunk, on the default device or split over a device mesh. With a mesh that
@@ -16,8 +16,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh
 
-from ..propeller import Propeller
-from ._sharding import Block, block, check_mesh, put_rows, replicate
+from ...propeller import Propeller
+from .._sharding import Block, block, check_mesh, put_rows, replicate
 
 QUANTITIES = ("thrust", "torque", "power", "efficiency")
 DEFAULT_CHUNK = 1 << 18

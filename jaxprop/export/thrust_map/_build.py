@@ -1,7 +1,7 @@
 """Building a thrust map: the propeller or thruster it is for, its grid axes, and the exact inverse at the nodes.
 
-The exact inverse (`jaxprop.inverse`) is compiled once per structure and (padded) size; `tabulate` evaluates it at
-the nodes and at the sub-grid of every cell in one call, and hands the sub-grid errors to `_thrust_map_error`.
+The exact inverse (`jaxprop.propeller.inverse`) is compiled once per structure and (padded) size; `tabulate`
+evaluates it at the nodes and at the sub-grid of every cell in one call, and hands the sub-grid errors to `_error`.
 """
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._core import HANDEDNESS, Handedness
-from ..propeller import Propeller, check_invertible, shaft_speed
-from ..sim import Thruster, voltage_for_thrust
-from ._common import check_choice, check_number, check_propeller_value, resolve_target
-from ._thrust_map import ERROR_SUBDIVISIONS, _from_coordinate, bilinear, thrust_coordinate
-from ._thrust_map_error import interpolation_error
+from ..._core import HANDEDNESS, Handedness
+from ...propeller import Propeller, check_invertible, shaft_speed
+from ...sim import Thruster, voltage_for_thrust
+from .._common import check_choice, check_number, check_propeller_value, resolve_target
+from ._error import interpolation_error
+from ._map import ERROR_SUBDIVISIONS, _from_coordinate, bilinear, thrust_coordinate
 
 # ---------------------------------------------------------------------------------------------------------------
 # The exact inverse, compiled once per structure and (padded) size

@@ -1,6 +1,6 @@
 """The stated error of a thrust map: its bilinear interpolant against the exact inverse on a sub-grid of every
-cell, where the error is largest, why (where the map is steep), and what to do about it (module docstring of
-`_thrust_map`, "The stated error").
+cell, where the error is largest, why (where the map is steep), and what to do about it (`jaxprop.export.thrust_map`
+docstring, "The stated error").
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from .._core import BLADE_SPEED_FACTOR, rotation_sign
-from ..models import monotonicity_criterion
-from ..propeller import Propeller
-from ._thrust_map import _UNITS, _from_coordinate
+from ..._core import BLADE_SPEED_FACTOR, rotation_sign
+from ...models import monotonicity_criterion
+from ...propeller import Propeller
+from ._map import _UNITS, _from_coordinate
 
 
 def _stats(err: np.ndarray, thrust: np.ndarray, v_a: np.ndarray, unit: str) -> dict[str, Any]:

@@ -1,7 +1,8 @@
 """Writing and reading thrust maps: `export_thrust_map` (CSV in long format or JSON, with the conventions, units,
 grid and stated error in the metadata) and `read_thrust_map` (back into a `ThrustMap`).
 
-What a thrust map is, its axes and its stated error: the module docstring of `_thrust_map`; file format: `_tables`.
+What a thrust map is, its axes and its stated error: the `jaxprop.export.thrust_map` docstring; file format:
+`jaxprop/export/_tables.py`.
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._core import atomic_write_text, dumps_strict
-from ._common import (
+from ..._core import atomic_write_text, dumps_strict
+from .._common import (
     CONVENTION,
     check_choice,
     check_finite_tree,
@@ -22,8 +23,9 @@ from ._common import (
     model_summary,
     precision,
 )
-from ._tables import _csv_text, _flat_meta, _format_of, _read_csv_columns, _read_json_doc
-from ._thrust_map import (
+from .._tables import _csv_text, _flat_meta, _format_of, _read_csv_columns, _read_json_doc
+from ._build import _axis, _range, _target, default_thrust_range, tabulate
+from ._map import (
     _COLUMNS,
     _MAX_COUNT,
     _MAX_NODES,
@@ -34,7 +36,6 @@ from ._thrust_map import (
     THRUST_MAP_FORMAT,
     ThrustMap,
 )
-from ._thrust_map_build import _axis, _range, _target, default_thrust_range, tabulate
 
 __all__ = ["export_thrust_map", "read_thrust_map"]
 
@@ -57,7 +58,7 @@ def export_thrust_map(
     handedness: Literal["right", "left"] | None = None,
 ) -> Path:
     """Write a thrust map: shaft speed n (rev/s) and, for a thruster, steady-state voltage V (V) and current i (A)
-    for demanded thrust T (N) and advance speed v_a (m/s) on a rectangular grid (module docstring).
+    for demanded thrust T (N) and advance speed v_a (m/s) on a rectangular grid (`jaxprop.export.thrust_map` docstring).
 
     `model_or_source`: a `Thruster` (n, V, i), a `Propeller` (n only), or a model or source of
     `jaxprop.io.resolve` (`scaling` applies to Fourier CSV sources) with either `diameter` (m: a propeller of
