@@ -4,25 +4,6 @@ correction of a reference model to measured pulls."""
 
 from .._core import text_progress, zero_crossings
 from ._bollard import BollardFit, fit_bollard
-from ._open_water import OpenWaterExtension
-from ._open_water_curves import (
-    coefficient_scale,
-    efficiency_from_angle,
-    four_quadrant_efficiency,
-    ideal_efficiency,
-    momentum_thrust_coefficient,
-    open_water,
-    thrust_loading,
-)
-from ._open_water_facts import OpenWaterFacts, open_water_facts, open_water_host, table_facts
-from ._open_water_polynomial import (
-    BSeriesPolynomial,
-    KaNozzlePolynomial,
-    OpenWaterPolynomial,
-    OpenWaterRangeError,
-    check_regression_range,
-    first_positive_root,
-)
 from ._sharding import (
     AXIS,
     Block,
@@ -54,6 +35,26 @@ from .grid import (
     summary,
     write_block,
     write_grid,
+)
+from .open_water import (
+    BSeriesPolynomial,
+    KaNozzlePolynomial,
+    OpenWaterExtension,
+    OpenWaterFacts,
+    OpenWaterPolynomial,
+    OpenWaterRangeError,
+    check_regression_range,
+    coefficient_scale,
+    efficiency_from_angle,
+    first_positive_root,
+    four_quadrant_efficiency,
+    ideal_efficiency,
+    momentum_thrust_coefficient,
+    open_water,
+    open_water_facts,
+    open_water_host,
+    table_facts,
+    thrust_loading,
 )
 
 __all__ = [

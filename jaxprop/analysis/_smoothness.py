@@ -32,8 +32,8 @@ import numpy as np
 from .._core import BLADE_SPEED_FACTOR, check_range
 from ..models import CoefficientModel, MonotonicityReport, monotonicity, monotonicity_criterion, passivity
 from ..propeller import Propeller
-from ._open_water_facts import open_water_facts
 from ._smoothness_reports import CheckReport, Envelope, GridMonotonicityReport, SmoothnessReport
+from .open_water import open_water_facts
 
 __all__ = ["check", "grid_monotonicity", "smoothed_monotonicity", "smoothness"]
 

@@ -10,10 +10,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import BLADE_SPEED_FACTOR, JsonCodec, parabolic_vertex, safe_ratio, zero_crossings
-from ..models import CoefficientModel, coefficient_jets, coefficient_jets_cs
-from ._open_water_curves import coefficient_scale
-from ._open_water_polynomial import OpenWaterPolynomial
+from ..._core import BLADE_SPEED_FACTOR, JsonCodec, parabolic_vertex, safe_ratio, zero_crossings
+from ...models import CoefficientModel, coefficient_jets, coefficient_jets_cs
+from ._curves import coefficient_scale
+from ._polynomial import OpenWaterPolynomial
 
 Array = jnp.ndarray
 

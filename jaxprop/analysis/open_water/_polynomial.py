@@ -11,8 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import angle_from_advance_ratio, bundled_json, concrete_value, safe_ratio
-from ._open_water_curves import coefficient_scale
+from ..._core import angle_from_advance_ratio, bundled_json, concrete_value, safe_ratio
+from ._curves import coefficient_scale
 
 Array = jnp.ndarray
 

@@ -1,6 +1,6 @@
-"""The open-water curves of `jaxprop.open_water`: K_T, K_Q and eta_0 of a four-quadrant model over J (both
+"""The open-water curves of `jaxprop.analysis.open_water`: K_T, K_Q and eta_0 of a four-quadrant model over J (both
 covers), the efficiency over all quadrants, and the momentum-theory ideal efficiency (conventions in the
-`jaxprop.open_water` module docstring)."""
+`jaxprop.analysis.open_water` docstring)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import BLADE_SPEED_FACTOR, angle_from_advance_ratio, concrete_value, is_host_value, safe_ratio
-from ..models import CoefficientModel
+from ..._core import BLADE_SPEED_FACTOR, angle_from_advance_ratio, concrete_value, is_host_value, safe_ratio
+from ...models import CoefficientModel
 
 Array = jnp.ndarray
 

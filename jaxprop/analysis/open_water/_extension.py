@@ -1,9 +1,5 @@
-"""Open-water (first-quadrant) view of a four-quadrant model, efficiency over all quadrants, momentum theory.
-
-`J = v_a / (n D) = 0.7 pi tan(beta)`, `K_T = T / (rho n^2 D^4) = (pi/8) C_T (J^2 + 0.49 pi^2)`, K_Q likewise with
-D^5, `eta_0 = J K_T / (2 pi K_Q)`. Each J is reached by two advance angles, beta (n > 0) and beta + pi (n < 0): the
-"double cover" of the seed paper's Fig. 5.
-"""
+"""`OpenWaterExtension`: an open-water polynomial extended to four quadrants (`jaxprop.analysis.open_water`
+docstring)."""
 
 from __future__ import annotations
 
@@ -13,13 +9,13 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import BLADE_SPEED_FACTOR, check_finite
-from ..models import CoefficientModel
-from ._open_water_curves import (
+from ..._core import BLADE_SPEED_FACTOR, check_finite
+from ...models import CoefficientModel
+from ._curves import (
     open_water,
 )
-from ._open_water_facts import open_water_facts
-from ._open_water_polynomial import (
+from ._facts import open_water_facts
+from ._polynomial import (
     OpenWaterPolynomial,
 )
 
