@@ -154,8 +154,8 @@ def _source(source: str, scaling: Literal["plain", "published"] = "plain"):
 
 
 def _print_facts(facts, missing: str = "none in the first quadrant") -> None:
-    """Print an `OpenWaterFacts` (jaxprop.open_water); a NaN fact is printed as `missing` (e.g. "not reached in the
-    table")."""
+    """Print an `OpenWaterFacts` (jaxprop.analysis.open_water); a NaN fact is printed as `missing` (e.g. "not reached
+    in the table")."""
     import math
 
     def number(value: float, fmt: str) -> str:

@@ -1,6 +1,6 @@
-"""The characteristic numbers of a first-quadrant curve for `jaxprop.open_water` (`OpenWaterFacts`): K_T and K_Q at
-J = 0, their first zeros, the peak efficiency and where it lies, from a model, a polynomial (`open_water_facts`) or a
-table (`table_facts`)."""
+"""The characteristic numbers of a first-quadrant curve for `jaxprop.analysis.open_water` (`OpenWaterFacts`): K_T and
+K_Q at J = 0, their first zeros, the peak efficiency and where it lies, from a model, a polynomial (`open_water_facts`)
+or a table (`table_facts`)."""
 
 from __future__ import annotations
 

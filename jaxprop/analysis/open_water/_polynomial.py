@@ -1,6 +1,6 @@
-"""The first-quadrant regression polynomials of `jaxprop.open_water`: K_T(J) and K_Q(J) of the Wageningen B-series
-and the Kaplan Ka 4-70 in nozzle No. 19A (`BSeriesPolynomial`, `KaNozzlePolynomial`), refused outside their ranges
-(`OpenWaterRangeError`) unless asked to extrapolate."""
+"""The first-quadrant regression polynomials of `jaxprop.analysis.open_water`: K_T(J) and K_Q(J) of the Wageningen
+B-series and the Kaplan Ka 4-70 in nozzle No. 19A (`BSeriesPolynomial`, `KaNozzlePolynomial`), refused outside their
+ranges (`OpenWaterRangeError`) unless asked to extrapolate."""
 
 from __future__ import annotations
 
