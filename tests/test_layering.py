@@ -152,38 +152,74 @@ def test_function_level_imports_only_where_start_up_needs_them():
     assert nested == []
 
 
+def _private_owners(target: str, name: str, modules: set[str]) -> list[str]:
+    """The packages that must hold an importer of `name` from `target`: for each private part of the module loaded
+    (`_x`), the package it sits in, and for a private name (`_y`), the package of the module that defines it. In a
+    nested package that is the innermost one: `jaxprop.sim.control._loop` and `jaxprop.sim.control._Constant` are
+    private to `jaxprop.sim.control`, `jaxprop.sim._vehicle._rates` to `jaxprop.sim` (its sub-packages included)."""
+    dep = _resolve(target, name, modules)
+    parts = dep.split(".")
+    owners = [".".join(parts[:i]) for i, part in enumerate(parts) if part.startswith("_") and part != "__init__"]
+    if name.startswith("_") and name != "__version__" and f"{target}.{name}" not in modules:
+        owners.append(target.rpartition(".")[0] if target.rpartition(".")[2].startswith("_") else target)
+    return owners
+
+
+def _private_import_allowed(importer: str, target: str, name: str, modules: set[str]) -> bool:
+    return all(importer == o or importer.startswith(o + ".") for o in _private_owners(target, name, modules))
+
+
 @pytest.mark.parametrize("folder", ["jaxprop", "scripts", "benchmarks", "tests"])
 def test_no_private_name_outside_its_package(folder):
-    """A private module (`_x`) or a private name (`_y`) is imported only from inside the package that holds it.
-    Scripts, benchmarks and tests use public names only."""
+    """A private module (`_x`) or a private name (`_y`) is imported only from inside the package that holds it (for
+    a sub-package such as `jaxprop.sim.control`, from inside that sub-package). Scripts, benchmarks and tests use
+    public names only."""
     modules = {_module_name(p) for p in _library_files()}
     wrong = []
     for path in sorted((ROOT / folder).rglob("*.py")):
         me = _module_name(path) if folder == "jaxprop" else ""
         for target, name, line, _ in _imports(path):
-            dep = _resolve(target, name, modules)
-            parts = dep.split(".")
-            private = [i for i, part in enumerate(parts) if part.startswith("_") and part != "__init__"]
-            # The package that owns the first private part; the importer must be inside it.
-            owners = [".".join(parts[:i]) for i in private]
-            if name.startswith("_") and name != "__version__" and f"{target}.{name}" not in modules:
-                owners.append(target.rpartition(".")[0] if target.rpartition(".")[2].startswith("_") else target)
-            for owner in owners:
-                if not (me == owner or me.startswith(owner + ".")):
-                    wrong.append(f"{path.relative_to(ROOT)}:{line}: {dep}{'' if dep.endswith(name) else '.' + name}")
+            if not _private_import_allowed(me, target, name, modules):
+                dep = _resolve(target, name, modules)
+                wrong.append(f"{path.relative_to(ROOT)}:{line}: {dep}{'' if dep.endswith(name) else '.' + name}")
     assert wrong == []
 
 
+def test_private_names_of_a_sub_package_stay_in_it():
+    """The rule above on nested packages: a sub-package's private modules and names are its own; the package
+    around it may use its public names, and it may use the private names of the package around it."""
+    modules = {"jaxprop.sim", "jaxprop.sim._thruster", "jaxprop.sim._vehicle", "jaxprop.sim.control",
+               "jaxprop.sim.control._loop", "jaxprop.sim.control._law"}  # fmt: skip
+    allowed = _private_import_allowed
+    assert allowed("jaxprop.sim._thruster", "jaxprop.sim.control", "closed_loop_cost", modules)
+    assert allowed("jaxprop.sim", "jaxprop.sim.control", "ClosedLoop", modules)
+    assert not allowed("jaxprop.sim._thruster", "jaxprop.sim.control._loop", "closed_loop_cost", modules)
+    assert not allowed("jaxprop.sim._thruster", "jaxprop.sim.control", "_loop", modules)
+    assert not allowed("jaxprop.sim", "jaxprop.sim.control", "_loop", modules)
+    assert not allowed("jaxprop.sim._thruster", "jaxprop.sim.control", "_Constant", modules)
+    assert not allowed("jaxprop.sim._vehicle", "jaxprop.sim.control._law", "_Constant", modules)
+    assert allowed("jaxprop.sim.control._loop", "jaxprop.sim._vehicle", "_rates", modules)
+    assert allowed("jaxprop.sim.control._loop", "jaxprop.sim.control._law", "_Constant", modules)
+    assert allowed("jaxprop.sim.control", "jaxprop.sim.control._loop", "closed_loop_cost", modules)
+    assert not allowed("", "jaxprop.sim.control._loop", "closed_loop_cost", modules)  # a test
+
+
+def _package_modules() -> set[str]:
+    return {_module_name(p) for p in _library_files()}
+
+
 def _private_attributes(path: Path) -> list[str]:
-    """`m._x` where m is a name bound to a jaxprop module (`import jaxprop as jp`, `from jaxprop import io`),
-    also through a chain (`jp.io._x`)."""
+    """`m._x` where m is a name bound to a jaxprop module (`import jaxprop as jp`, `from jaxprop import io`, `from
+    jaxprop.sim import control`), also through a chain (`jp.io._x`, `jp.sim.control._x`)."""
     tree = ast.parse(path.read_text(), str(path))
     aliases: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             aliases |= {a.asname or a.name.split(".")[0] for a in node.names if a.name.split(".")[0] == "jaxprop"}
         elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "jaxprop" and not node.level:
-            aliases |= {a.asname or a.name for a in node.names if a.name in LAYERS or a.name in {"jaxprop"}}
+            # Any module bound by name: a layer (`from jaxprop import io`) or a sub-package (`from jaxprop.sim
+            # import control`).
+            aliases |= {a.asname or a.name for a in node.names if f"{node.module}.{a.name}" in _package_modules()}
 
     def rooted(node: ast.expr) -> bool:
         while isinstance(node, ast.Attribute):
@@ -208,7 +244,8 @@ def test_no_private_attribute_of_the_library(folder):
 
 
 def test_module_and_folder_sizes():
-    """No module over ~500 lines, no folder of more than ~15 modules."""
+    """No module over ~500 lines, no folder of more than ~15 modules (every folder: sub-packages count on their own,
+    and their modules do not count in the folder around them)."""
     long = [
         f"{p.relative_to(ROOT)}: {n}" for p in _library_files() if (n := len(p.read_text().splitlines())) > MAX_LINES
     ]
@@ -220,15 +257,45 @@ def test_module_and_folder_sizes():
     assert long == [] and crowded == {}
 
 
+def _packages() -> list[Path]:
+    """Every package folder below jaxprop/ (layers and their sub-packages)."""
+    return sorted(p.parent for p in PACKAGE.rglob("__init__.py") if "__pycache__" not in p.parts)
+
+
+def test_no_family_of_modules_outside_a_sub_package():
+    """Three or more modules of one folder whose names share a prefix (`_foo.py`, `_foo_bar.py`, `_foo_baz.py`) are
+    a family: it lives in a sub-package of its own (`foo/_bar.py`, ...), not spelled out in file names."""
+    families = {}
+    for folder in _packages():
+        prefixes: dict[str, list[str]] = {}
+        for module in sorted(folder.glob("_*.py")):
+            if module.name != "__init__.py":
+                prefixes.setdefault(module.stem.lstrip("_").split("_")[0], []).append(module.name)
+        families |= {f"{folder.relative_to(ROOT)}/_{k}*": v for k, v in prefixes.items() if len(v) >= 3}
+    assert families == {}
+
+
 def test_every_package_states_its_public_names():
-    """Each layer's package has one public face: an `__init__` with `__all__`, every listed name defined there."""
+    """Each package, layer or sub-package, has one public face: an `__init__` with `__all__`, every listed name
+    defined there. A sub-package's names are also its layer's (the same objects): `jaxprop.sim.control.ClosedLoop`
+    is `jaxprop.sim.ClosedLoop`."""
     import importlib
 
-    for layer in LAYERS:
-        module = importlib.import_module(f"jaxprop.{layer}")
-        assert isinstance(module.__all__, list) and module.__all__, layer
+    packages = [_module_name(p / "__init__.py") for p in _packages()]
+    assert {f"jaxprop.{layer}" for layer in LAYERS} <= set(packages)
+    for name in packages:
+        if name == "jaxprop":
+            continue
+        module = importlib.import_module(name)
+        assert isinstance(module.__all__, list) and module.__all__, name
         missing = [n for n in module.__all__ if not hasattr(module, n)]
-        assert missing == [], (layer, missing)
+        assert missing == [], (name, missing)
+        parent = importlib.import_module(name.rpartition(".")[0])
+        if parent.__name__ != "jaxprop":
+            not_lifted = [
+                n for n in module.__all__ if n not in parent.__all__ or getattr(parent, n) is not getattr(module, n)
+            ]
+            assert not_lifted == [], (name, not_lifted)
 
 
 def test_import_jaxprop_loads_no_sub_package():
