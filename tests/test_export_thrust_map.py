@@ -1,4 +1,4 @@
-"""Thrust maps (jaxprop/export/_thrust_map.py): the inverse thrust map tabulated on a (T, v_a) grid, read back, and
+"""Thrust maps (jaxprop/export/thrust_map/): the inverse thrust map tabulated on a (T, v_a) grid, read back, and
 its stated interpolation error checked against the exact inverse and SciPy's bilinear interpolation."""
 
 import json
