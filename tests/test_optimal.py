@@ -11,8 +11,11 @@ from scipy.optimize import minimize
 
 from jaxprop.io import dumps_strict
 from jaxprop.sim import (
+    LBFGS,
+    AbstractMinimiser,
     ExactNewton,
     Manoeuvre,
+    NewtonTrustRegion,
     SurgeVehicle,
     Thruster,
     convergence_order,
@@ -199,3 +202,21 @@ def test_solver_argument_errors():
         newton_trust_region(rosenbrock, [0.0, 0.0], max_iter=0)
     with pytest.raises(ValueError, match="gtol"):
         lbfgs(rosenbrock, [0.0, 0.0], gtol=-1.0)
+
+
+def test_the_minimisers_are_alternatives_of_one_abstract_base():
+    # Both solvers through the one call of AbstractMinimiser, each its function's result; settings checked at once.
+    def rosenbrock(x):
+        return (1.0 - x[0]) ** 2 + 100.0 * (x[1] - x[0] ** 2) ** 2
+
+    x0 = np.array([-1.2, 1.0])
+    for minimiser, function in ((NewtonTrustRegion(), newton_trust_region), (LBFGS(memory=5), lbfgs)):
+        assert isinstance(minimiser, AbstractMinimiser)
+        got = minimiser.minimise(rosenbrock, x0)
+        ref = function(rosenbrock, x0, memory=5) if function is lbfgs else function(rosenbrock, x0)
+        assert got.converged and got.method == ref.method and np.array_equal(got.x, ref.x)
+        np.testing.assert_allclose(got.x, [1.0, 1.0], atol=1e-6)
+    with pytest.raises(ValueError, match="NewtonTrustRegion: max_iter"):
+        NewtonTrustRegion(max_iter=0)
+    with pytest.raises(ValueError, match="LBFGS: gtol"):
+        LBFGS(gtol=-1.0)

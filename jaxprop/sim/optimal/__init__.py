@@ -6,17 +6,20 @@ conditions enter as a quadratic penalty and the voltage bound |V| <= V_max as a 
 problem is unconstrained and as smooth as the propeller model allows: that is the point of the comparison. Two
 solvers, both from libraries: Newton's method with exact Hessians in a trust region (`ExactNewton`, an optimistix
 quasi-Newton minimiser whose Hessian is the exact one, with an exact trust-region step for indefinite Hessians),
-and L-BFGS (optax, zoom line search).
+and L-BFGS (optax, zoom line search). Both are `AbstractMinimiser`s (`NewtonTrustRegion`, `LBFGS`), as
+well as functions (`newton_trust_region`, `lbfgs`).
 
 The objective is made dimensionless: `E / energy_scale + (penalty / 2) sum(residual_k / scale_k)^2 + bound term`,
 with decision variables `z = V / V_max`.
 """
 
-from ._lbfgs import lbfgs as lbfgs
+from ._base import AbstractMinimiser as AbstractMinimiser
+from ._lbfgs import LBFGS as LBFGS, lbfgs as lbfgs
 from ._manoeuvre import Manoeuvre as Manoeuvre, ManoeuvreReport as ManoeuvreReport
 from ._newton import (
     ExactNewton as ExactNewton,
     ExactTrustRegionDescent as ExactTrustRegionDescent,
+    NewtonTrustRegion as NewtonTrustRegion,
     NoiseTolerantTrustRegion as NoiseTolerantTrustRegion,
     newton_trust_region as newton_trust_region,
     trust_region_step as trust_region_step,
@@ -28,10 +31,13 @@ from ._result import (
 )
 
 __all__ = [
+    "LBFGS",
+    "AbstractMinimiser",
     "ExactNewton",
     "ExactTrustRegionDescent",
     "Manoeuvre",
     "ManoeuvreReport",
+    "NewtonTrustRegion",
     "NoiseTolerantTrustRegion",
     "OptimisationResult",
     "convergence_order",

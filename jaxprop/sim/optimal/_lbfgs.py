@@ -15,6 +15,7 @@ import numpy as np
 import optax
 from jax.typing import ArrayLike
 
+from ._base import AbstractMinimiser
 from ._result import OptimisationResult, _as_start, _check_budget
 
 Array = jnp.ndarray
@@ -97,3 +98,15 @@ def _lbfgs(fun: Callable[[Array], Array], x: Array, *, max_iter: int, gtol: floa
         wall_time=time.perf_counter() - start,
         history=tuple(history),
     )
+
+
+class LBFGS(AbstractMinimiser):
+    """`lbfgs` as an `AbstractMinimiser`: its settings (`max_iter` iterations, `gtol`, the `memory` of the Hessian
+    approximation) held, `minimise(fun, x0)` the call."""
+
+    max_iter: int = eqx.field(static=True, default=2000)
+    gtol: float = eqx.field(static=True, default=1e-9)
+    memory: int = eqx.field(static=True, default=10)
+
+    def minimise(self, fun: Callable[[Array], Array], x0: ArrayLike) -> OptimisationResult:
+        return lbfgs(fun, x0, max_iter=self.max_iter, gtol=self.gtol, memory=self.memory)

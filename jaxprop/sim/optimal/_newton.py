@@ -17,6 +17,7 @@ import numpy as np
 import optimistix as optx
 from jax.typing import ArrayLike
 
+from ._base import AbstractMinimiser
 from ._result import OptimisationResult, _as_start, _check_budget
 
 Array = jnp.ndarray
@@ -296,3 +297,19 @@ def newton_trust_region(
         wall_time=time.perf_counter() - start,
         history=tuple(history),
     )
+
+
+class NewtonTrustRegion(AbstractMinimiser):
+    """`newton_trust_region` as an `AbstractMinimiser`: its settings (`max_iter` trial points, `gtol`, the
+    `initial_radius` and the `min_radius` of the trust region, in units of x) held, `minimise(fun, x0)` the call."""
+
+    max_iter: int = eqx.field(static=True, default=100)
+    gtol: float = eqx.field(static=True, default=1e-9)
+    initial_radius: float = eqx.field(static=True, default=0.5)
+    min_radius: float = eqx.field(static=True, default=1e-14)
+
+    def minimise(self, fun: Callable[[Array], Array], x0: ArrayLike) -> OptimisationResult:
+        return newton_trust_region(
+            fun, x0, max_iter=self.max_iter, gtol=self.gtol, initial_radius=self.initial_radius,
+            min_radius=self.min_radius,
+        )  # fmt: skip
