@@ -3,7 +3,7 @@ docs/prior-validation.json (every number in them comes from this run).
 
     .venv/bin/python scripts/prior_validation.py [--sets NAME ...]
 
-Methods and metrics: `jaxprop.fitting.leave_one_out_case` (jaxprop/fitting/_prior_study.py). Takes a few minutes
+Methods and metrics: `jaxprop.fitting.leave_one_out_case` (jaxprop/fitting/_validation.py). Takes a few minutes
 on two cores.
 """
 
@@ -20,7 +20,7 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 
-from jaxprop import validation as pv  # noqa: E402
+from jaxprop import fitting as pv  # noqa: E402
 from jaxprop.fitting import wageningen_set_names as set_names  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,7 +39,7 @@ def _row(case, label):
 
 
 def _summary(cases):
-    t = pv.TARGETS
+    t = pv.STUDY_TARGETS
     post = [c.methods["posterior"] for c in cases]
     withheld = [c.methods["posterior (no design)"] for c in cases]
     n = len(cases)
@@ -138,7 +138,7 @@ def main() -> None:
         lines += ["", "## Fit notes", "", *notes]
     lines += ["", f"Run time {time.perf_counter() - start:.0f} s.", ""]
     (ROOT / "docs" / "prior-validation.md").write_text("\n".join(lines))
-    doc = {"targets": {k: list(v) if isinstance(v, tuple) else v for k, v in pv.TARGETS.items()},
+    doc = {"targets": {k: list(v) if isinstance(v, tuple) else v for k, v in pv.STUDY_TARGETS.items()},
            "summary": summary_json, "cases": [c.to_json() for c in cases]}  # fmt: skip
     (ROOT / "docs" / "prior-validation.json").write_text(json.dumps(doc, indent=1) + "\n")
     write_fits_readme(summary)

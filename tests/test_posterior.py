@@ -159,7 +159,7 @@ def test_cli_fit_with_prior(tmp_path, capsys):
 def test_one_leave_one_set_out_case_meets_the_targets():
     # b4-70-pd1.2 held out: its open-water table and design, the prior from the other 12 sets (measured:
     # rms C_T 0.077, C_Q 0.0149, bollard ahead 0.0 %, astern -0.8 % / -1.5 %, 1-sigma 66 % / 73 %).
-    from jaxprop import validation as pv
+    from jaxprop import fitting as pv
 
     case = pv.leave_one_out_case("b4-70-pd1.2", with_design_withheld=False)
     assert "b4-70-pd1.2" not in jp.fitting.wageningen_prior(exclude="b4-70-pd1.2").names

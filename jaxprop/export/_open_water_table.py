@@ -1,7 +1,7 @@
 """Open-water tables: J, K_T, K_Q, eta_0 of both branches of the double cover (ahead and astern), written and read
 back into a beta-interpolating model.
 
-File format and metadata: `_tables` (docs/export.md); the interpolating model read back: `_tabulated`.
+File format and metadata: `_tables` (docs/export.md); the model read back: `jaxprop.models.TabulatedModel`.
 """
 
 from __future__ import annotations

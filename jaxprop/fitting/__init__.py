@@ -44,32 +44,6 @@ from ._posterior import (
     posterior_model,
     prior_objective,
 )
-from ._prior import (
-    DATA_SIGMA,
-    DESIGN_RANGE,
-    BollardPrediction,
-    GaussianPrior,
-    Posterior,
-    PriorSet,
-    WageningenPrior,
-    build_prior,
-    coefficient_model,
-    curve_basis,
-    curve_coefficients,
-    design_features,
-    design_warnings,
-)
-from ._prior_sets import wageningen_prior, wageningen_set_names, wageningen_sets
-from ._prior_study import (
-    GRID,
-    TARGETS,
-    CaseResult,
-    MethodErrors,
-    leave_one_out_case,
-    miss_causes,
-    open_water_table,
-    target_misses,
-)
 from ._report import (
     FOUR_QUADRANT_BAR,
     QUALITY_BAR,
@@ -87,19 +61,51 @@ from ._result import RESULT_FORMAT, BollardCorrection, FitError, FitResult, load
 from ._solve import PENALTY_WEIGHTS, solve, solve_batch
 from ._sources import GRAMMAR, resolve
 from ._targets import FitData, Targets, fit_data
+from ._validation import (
+    STUDY_GRID,
+    STUDY_TARGETS,
+    CaseResult,
+    MethodErrors,
+    leave_one_out_case,
+    miss_causes,
+    open_water_table,
+    target_misses,
+)
+from .prior import (
+    DATA_SIGMA,
+    DESIGN_RANGE,
+    N_COEFFICIENTS,
+    PREDICTION_ANGLES,
+    BollardPrediction,
+    GaussianPrior,
+    Posterior,
+    PriorSet,
+    WageningenPrior,
+    build_prior,
+    coefficient_model,
+    curve_basis,
+    curve_coefficients,
+    design_features,
+    design_warnings,
+    wageningen_prior,
+    wageningen_set_names,
+    wageningen_sets,
+)
 
 __all__ = [
     "DATA_SIGMA",
     "DESIGN_RANGE",
     "FOUR_QUADRANT_BAR",
     "GRAMMAR",
-    "GRID",
+    "N_COEFFICIENTS",
     "PENALTY_WEIGHTS",
     "POOR_FIT_RATIO",
+    "PREDICTION_ANGLES",
     "QUALITY_BAR",
     "RESULT_FORMAT",
     "START_BUCKET",
-    "TARGETS",
+    "STUDY_GRID",
+    "STUDY_TARGETS",
     "BatchProblem",
     "BollardCorrection",
     "BollardPrediction",

@@ -36,10 +36,10 @@ from ._api import START_BUCKET, _feasible, _finish, _host, _pitch_angle, _requir
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
 from ._parametrisation import HarmonicParametrisation
-from ._prior import DATA_SIGMA, GaussianPrior, Posterior, coefficient_model, curve_coefficients
 from ._result import FitResult
 from ._solve import multistart, penalty_schedule
 from ._targets import FitData, fit_data
+from .prior import DATA_SIGMA, GaussianPrior, Posterior, coefficient_model, curve_coefficients
 
 __all__ = [
     "PosteriorFit",

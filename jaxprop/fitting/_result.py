@@ -15,9 +15,9 @@ from ..models import CoefficientModel, ScaledModel
 from ..propeller import bollard_correction
 from ._config import FitConfig
 from ._parametrisation import parametrisation, registered
-from ._prior import Posterior
 from ._report import FOUR_QUADRANT_BAR, FitMetrics, FourQuadrantMetrics, four_quadrant_quality
 from ._targets import Targets
+from .prior import Posterior
 
 # Why a fact can be missing, for the report's `-`.
 _MISSING = {
