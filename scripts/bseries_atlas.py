@@ -4,8 +4,8 @@ efficiency shape, constraints), each against the L quality bar.
 
     .venv/bin/python scripts/bseries_atlas.py [--area-ratios 10] [--pitch-ratios 19] [--devices all]
 
-Writes `data/atlas/bseries_lmodel.json` (the atlas `jaxprop.bseries` interpolates: bundled with the package) and
-prints the share of propellers meeting the bar. The grid covers the polynomial's stated domain, a rectangle
+Writes `data/atlas/bseries_lmodel.json` (the atlas `jaxprop.models.bseries_lmodel` interpolates: bundled with the
+package) and prints the share of propellers meeting the bar. The grid covers the polynomial's stated domain, a rectangle
 (Z = 2..7, A_E/A_0 0.30-1.05, P/D 0.5-1.4); the tested B-series models cover only part of it for each Z.
 """
 

@@ -1,4 +1,5 @@
-"""The B-series design-space atlas and its interpolant (jaxprop.bseries), against direct fits and the polynomial."""
+"""The B-series design-space atlas and its interpolant (jaxprop.models.bseries_lmodel), against direct fits and the
+polynomial."""
 
 import jax
 import jax.numpy as jnp

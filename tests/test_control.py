@@ -1,4 +1,4 @@
-"""Closed loop in diffrax (jaxprop.control): vector fields against the built-in RK4 of jaxprop.sim.simulate and
+"""Closed loop in diffrax (jaxprop.sim.control): vector fields against the built-in RK4 of jaxprop.sim.simulate and
 against steady states found by bisection, the smooth voltage limit against its closed-form slope, the thrust
 allocator against the thruster's steady state, the closed loop against the plant's equation of motion and the
 energy drawn, and the gradient of the closed-loop cost against central finite differences.

@@ -1,4 +1,4 @@
-"""The planar closed loop of jaxprop.control (differential thrust, no rudder): the allocator against NumPy's
+"""The planar closed loop of jaxprop.sim.control (differential thrust, no rudder): the allocator against NumPy's
 pseudo-inverse and the thrusters' steady states found by bisection, the closed-loop turn against its references,
 the plant's yaw equation and energy balance, the cost gradient against central finite differences, and the
 compile cache against a change of gains.

@@ -119,19 +119,39 @@ def _free_port() -> int:
 _DOTTED = re.compile(r"(?<![\w/.-])(jaxprop(?:\.[A-Za-z_][A-Za-z0-9_]*)+)")
 
 
-def test_every_documented_name_exists():
-    """Every `jaxprop.a.b` named in the README and docs resolves after `import jaxprop` (attributes, not files)."""
-    import jaxprop
+def _resolves(dotted: str) -> bool:
+    """`jaxprop.a.b...` names a module or an attribute (the longest importable module prefix, then attributes)."""
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for part in parts[i:]:
+            if not hasattr(obj, part):
+                return False
+            obj = getattr(obj, part)
+        return True
+    return False
 
-    missing = []
-    for page in PAGES:
-        for dotted in sorted(set(_DOTTED.findall(page.read_text()))):
-            obj = jaxprop
-            for part in dotted.split(".")[1:]:
-                if not hasattr(obj, part):
-                    missing.append(f"{page.relative_to(ROOT)}: {dotted}")
-                    break
-                obj = getattr(obj, part)
+
+#: Where a `jaxprop.X.Y` may be named: the README and docs, the installed data README, and every docstring or comment
+#: of the library, the tests, the scripts and the benchmarks. This file and test_layering.py name made-up paths
+#: on purpose (a pattern, a planted violation).
+_CODE = [p for folder in ("jaxprop", "tests", "scripts", "benchmarks") for p in sorted((ROOT / folder).rglob("*.py"))]
+_NAMING = [*PAGES, ROOT / "data" / "README.md", ROOT / "fits" / "README.md",
+           *(p for p in _CODE if p.name not in ("test_docs.py", "test_layering.py"))]  # fmt: skip
+
+
+def test_every_named_jaxprop_path_resolves():
+    """Every `jaxprop.a.b` named in the README, docs, data/README.md, or a docstring or comment of the code resolves
+    to a module or an attribute: no reference to a module that has moved or gone."""
+    missing = [
+        f"{page.relative_to(ROOT)}: {dotted}"
+        for page in _NAMING
+        for dotted in sorted(set(_DOTTED.findall(page.read_text())))
+        if not _resolves(dotted.rstrip("."))
+    ]
     assert missing == []
 
 

@@ -1,4 +1,5 @@
-"""The ESC model (jaxprop.esc): its laws, smoothness, inverse, the bench-file reader and the fit to the T200 test."""
+"""The ESC model (jaxprop.sim.esc): its laws, smoothness, inverse, the bench-file reader and the fit to the T200
+test."""
 
 import json
 

@@ -276,7 +276,7 @@ def test_fit_of_read_polynomial_equals_fit_of_bseries_source():
 
 
 def test_source_grammar_names_a_polynomial_file_at_a_design():
-    # jaxprop.sources: PATH.json:z<Z>-ae<AE>-pd<P/D> is the file's polynomial at that design: the same K_T, K_Q as
+    # jaxprop.resolve: PATH.json:z<Z>-ae<AE>-pd<P/D> is the file's polynomial at that design: the same K_T, K_Q as
     # the bundled B-series source (exactly, 0.0), with the file's checksum; :openwater makes it a model; a design
     # that the terms need but the source omits is refused naming the argument.
     from jaxprop.fitting import resolve

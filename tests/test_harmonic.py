@@ -1,5 +1,6 @@
-"""The harmonic lift/drag model of order K (jaxprop.harmonic): the L-model as a special case, exact passivity, the
-rotation identities against plain NumPy, the single-pass path, the origin, symmetry, transformations, JSON."""
+"""The harmonic lift/drag model of order K (jaxprop.models.HarmonicModel): the L-model as a special case, exact
+passivity, the rotation identities against plain NumPy, the single-pass path, the origin, symmetry, transformations,
+JSON."""
 
 import json
 
@@ -86,7 +87,7 @@ def test_from_lmodel_refuses_bad_arguments(paper_l):
 
 
 def test_library_reports_agree_with_the_l_model(paper_l):
-    # jaxprop.constraints works on any CoefficientModel: the harmonic form of the paper's L-model has its
+    # jaxprop.models.passivity works on any CoefficientModel: the harmonic form of the paper's L-model has its
     # monotonicity margins (same curves, same sampling) to 1e-9, and its sampled minimum drag is the L-model's
     # c_D minimised over the same 14400 angles (NumPy, 1e-12); that lies within 2e-7 of c_Dmin = 0.0273 (spacing
     # 0.025 deg: (h/2)^2 c_D''/2 with c_D'' = 2 (c_Dmax - c_Dmin)).

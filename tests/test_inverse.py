@@ -1,5 +1,5 @@
-"""The inverse thrust map (jaxprop.inverse): round trips, closed forms, derivatives, transformations, refusals and the
-thruster's steady-state voltage.
+"""The inverse thrust map (jaxprop.propeller.inverse): round trips, closed forms, derivatives, transformations, refusals
+and the thruster's steady-state voltage.
 
 Error measure of the round trips: `|T(n*) - T*|` relative to `|T*| + 0.5 rho A max|C_T| r^2`, r the section inflow
 speed at the root. The second term is the size of the terms of one thrust evaluation, so rounding alone (of n* to the

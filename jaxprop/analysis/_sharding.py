@@ -72,7 +72,7 @@ def device_mesh(devices: Sequence[jax.Device] | str | None = None) -> Mesh:  # p
 def check_mesh(mesh: Any, what: str) -> Mesh:
     """`mesh` if it is a 1-D `Mesh` with axis `AXIS`; otherwise a ValueError naming `what`."""
     if not isinstance(mesh, Mesh) or mesh.axis_names != (AXIS,):
-        raise ValueError(f"{what}: mesh must be a 1-D jax.sharding.Mesh with axis {AXIS!r} (jaxprop.sharding."
+        raise ValueError(f"{what}: mesh must be a 1-D jax.sharding.Mesh with axis {AXIS!r} (jaxprop.analysis."
                          f"device_mesh()), got {mesh!r}")  # fmt: skip
     return mesh
 

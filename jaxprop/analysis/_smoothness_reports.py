@@ -1,4 +1,4 @@
-"""The reports of `jaxprop.smoothness` (what `jaxprop check` prints): the envelope, the smoothness and grid
+"""The reports of `jaxprop.analysis.smoothness` (what `jaxprop check` prints): the envelope, the smoothness and grid
 monotonicity reports, and `CheckReport` with its verdicts. Frozen dataclasses; `to_json()` gives strict JSON values
 (null for NaN)."""
 

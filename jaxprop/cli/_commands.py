@@ -141,7 +141,7 @@ def _data_source(args: argparse.Namespace):
 
 
 def _source(source: str, scaling: Literal["plain", "published"] = "plain"):
-    """The `data` commands' view of a source (jaxprop.sources): returns (object, metadata)."""
+    """The `data` commands' view of a source (jaxprop.resolve): returns (object, metadata)."""
     from .. import fitting
 
     src = fitting.resolve(source, scaling=scaling)
@@ -246,7 +246,7 @@ def _data_check(args: argparse.Namespace) -> int:
 
 
 def _model(source: str, scaling: Literal["plain", "published"] = "plain"):
-    """A coefficient model from a source (the grammar of jaxprop.sources); data-only sources are refused with a
+    """A coefficient model from a source (the grammar of jaxprop.resolve); data-only sources are refused with a
     message that says what to give instead."""
     from .. import fitting
 

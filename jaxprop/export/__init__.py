@@ -2,8 +2,8 @@
 maps (the inverse thrust map on a grid, for embedded controllers).
 
 `export(model_or_source, format, path, **options)` dispatches to the per-format functions below; every file is
-written atomically through `jaxprop._io` (never half-written; a directory as the target is refused). Formats and
-their use in the target tools: docs/export.md. Conventions: docs/conventions.md.
+written through the one output writer (`jaxprop.data.atomic_write`: never half-written; a directory as the target is
+refused). Formats and their use in the target tools: docs/export.md. Conventions: docs/conventions.md.
 """
 
 from __future__ import annotations

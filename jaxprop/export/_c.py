@@ -80,7 +80,7 @@ def _fourier_code(p: str, a_t, b_t, a_q, b_q) -> str:
     split = ", ".join(str(x) for x in _split_table(max(order, 1)))
     code += f"static const int {p}_split[{max(order, 1) + 1}] = {{{split}}};\n\n"
     code += f"""/* Fourier series and their slopes in beta from (cos beta, sin beta): harmonics by complex products
-   along a chain of length log2(K), summed as sum = sum + a_k cos(k beta) + b_k sin(k beta) (jaxprop.coefficients). */
+   along a chain of length log2(K), summed as sum = sum + a_k cos(k beta) + b_k sin(k beta) (FourierModel). */
 static void {p}_series(double c, double s, double *c_t, double *c_q, double *dc_t, double *dc_q)
 {{
     double ck[{order + 2}], sk[{order + 2}];

@@ -141,8 +141,8 @@ def check_identifier(name: str, value: Any) -> str:
 
 
 def check_target(path: Any, name: str = "path") -> Path:
-    """`path` as a Path, refused before any work if it is an existing directory (as `jaxprop._io` would refuse it
-    at the end: an IsADirectoryError, an OSError)."""
+    """`path` as a Path, refused before any work if it is an existing directory (as `jaxprop.data.atomic_write`
+    would refuse it at the end: an IsADirectoryError, an OSError)."""
     if not isinstance(path, str | Path) or str(path) == "":
         raise ValueError(f"{name} must be a file name, got {path!r}")
     path = Path(path)

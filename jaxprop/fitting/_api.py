@@ -283,7 +283,7 @@ def fit(
     accept_poor: bool = False,
     **overrides: Any,
 ) -> FitResult:
-    """Fit a model (the L-model by default) to `source`: a source name or file (`jaxprop.sources`), a model, a
+    """Fit a model (the L-model by default) to `source`: a resolved source (`jaxprop.resolve`), a model, a
     polynomial or a data set.
 
     Keyword `overrides` replace fields of `config` (e.g. `fit("b4-70-pd1.4", model="H")`). Raises `FitError` if the

@@ -119,7 +119,7 @@ def _describe(windows) -> str:
 
 
 def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Targets]:
-    """Fit targets from any source (see `jaxprop.sources` for the grammar, or pass a model, a polynomial or a data
+    """Fit targets from any source (see `jaxprop.resolve` for the grammar, or pass a model, a polynomial or a data
     set of `jaxprop.data`). Returns the arrays and the `Targets` (source, facts, pitch angle, point counts).
 
     The residual points and their weights follow `config.residual_windows`, `config.quadrant_weights` and

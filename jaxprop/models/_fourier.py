@@ -1,4 +1,4 @@
-"""The O-model of `jaxprop.coefficients`: `FourierModel`, a Fourier series in beta evaluated from (cos beta, sin beta)
+"""The O-model of `jaxprop.models`: `FourierModel`, a Fourier series in beta evaluated from (cos beta, sin beta)
 by Clenshaw's recurrence in blocks, and `fourier_series` with its hand-written JVP."""
 
 from __future__ import annotations

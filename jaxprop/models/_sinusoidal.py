@@ -1,4 +1,4 @@
-"""The sinusoidal lift/drag models of `jaxprop.coefficients`: Healey's `HModel` and the paper's `LModel`, sharing
+"""The sinusoidal lift/drag models of `jaxprop.models`: Healey's `HModel` and the paper's `LModel`, sharing
 one evaluation of the H/L form from (cos beta, sin beta) (double angle by identities)."""
 
 from __future__ import annotations

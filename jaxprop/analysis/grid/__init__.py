@@ -9,7 +9,7 @@ needs no output arrays at all (10^8 points in a few hundred MiB).
 `write_grid` evaluates an n-v_a grid straight into a file (`.npz` or `.csv`), chunk by chunk: it estimates the
 output size and the working memory first and refuses grids beyond `max_points` or `max_memory` with a clear
 ValueError, streams each chunk to disk (CSV rows; `.npz` arrays through `.npy` memory maps in a temporary folder
-beside the target), and lets the final file appear atomically (`jaxprop.io.atomic_write`).
+beside the target), and lets the final file appear atomically (`jaxprop.data.atomic_write`).
 
 Every function takes an optional device `mesh` (`jaxprop.analysis.device_mesh`): the points are split over its
 devices. When the mesh spans several processes (`jax.distributed`), each process computes its own contiguous block

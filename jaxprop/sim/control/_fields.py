@@ -93,7 +93,7 @@ class VehicleField(eqx.Module):
     State `y`: a `jaxprop.sim.State` (pose, velocity, shaft speeds in rev/s, the energy accounts of
     `jaxprop.sim.ENERGY_TERMS` in J; `jaxprop.sim.initial_state` makes one). `args`: the motor voltages in V,
     shape (M,), constant or a function of time t in s. Returns the time derivative of the state: the same rates
-    `jaxprop.sim.simulate` integrates by RK4. Any vehicle of `jaxprop.vehicle` (surge or planar).
+    `jaxprop.sim.simulate` integrates by RK4. Any vehicle of `jaxprop.sim` (`SurgeVehicle` or `PlanarVehicle`).
     """
 
     vehicle: Vehicle
