@@ -154,7 +154,7 @@ def test_bad_input(models, tmp_path):
     with pytest.raises(ValueError, match=r"\.c"):
         ex.export_c(models["L"], tmp_path / "a.h", diameter=0.1)
     with pytest.raises(ValueError, match="OpenWaterExtension"):
-        ex.export("b4-70-pd1.0:openwater", "c", tmp_path / "a.c", diameter=0.1)
+        ex.export(jp.resolve("b4-70-pd1.0:openwater"), "c", tmp_path / "a.c", diameter=0.1)
     with pytest.raises(ValueError, match="handedness"):
         ex.export_c(models["L"], tmp_path / "a.c", diameter=0.1, handedness="up")
     assert not list(tmp_path.glob("a.*"))

@@ -123,24 +123,25 @@ def test_fmu_matches_an_adaptive_solver(thruster, fmpy_result):
 
 
 def test_default_preset_and_bad_input(tmp_path):
-    path = ex.export("paper", "fmu", tmp_path / "paper.fmu", fmi_headers=HEADERS, model_identifier="paper_t200",
+    paper = jp.resolve("paper")
+    path = ex.export(paper, "fmu", tmp_path / "paper.fmu", fmi_headers=HEADERS, model_identifier="paper_t200",
                      preset="t200")  # fmt: skip
     assert validation.validate_fmu(str(path)) == []
     assert "L-model" in fmpy.read_model_description(str(path)).description
     with pytest.raises(FileNotFoundError, match=r"fmi2Functions\.h"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=tmp_path, preset="t200")
+        ex.export_fmu(paper, tmp_path / "a.fmu", fmi_headers=tmp_path, preset="t200")
     with pytest.raises(FileNotFoundError, match="compiler"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=HEADERS, compiler="no-such-cc-jaxprop", preset="t200")
+        ex.export_fmu(paper, tmp_path / "a.fmu", fmi_headers=HEADERS, compiler="no-such-cc-jaxprop", preset="t200")
     with pytest.raises(ValueError, match="max_step"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", max_step=0.0, preset="t200")
+        ex.export_fmu(paper, tmp_path / "a.fmu", max_step=0.0, preset="t200")
     with pytest.raises(ValueError, match="model_identifier"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", model_identifier="my thruster", preset="t200")
+        ex.export_fmu(paper, tmp_path / "a.fmu", model_identifier="my thruster", preset="t200")
     with pytest.raises(ValueError, match="motor"):
         ex.export_fmu(jp.Propeller(jp.LModel.paper(), 0.076), tmp_path / "a.fmu")
     with pytest.raises(ValueError, match=r"\.fmu"):
-        ex.export_fmu("paper", tmp_path / "a.zip", preset="t200")
+        ex.export_fmu(paper, tmp_path / "a.zip", preset="t200")
     with pytest.raises(ValueError, match="preset"):
-        ex.export_fmu("paper", tmp_path / "a.fmu", fmi_headers=HEADERS)  # a model alone: no thruster invented
+        ex.export_fmu(paper, tmp_path / "a.fmu", fmi_headers=HEADERS)  # a model alone: no thruster invented
     assert not list(tmp_path.glob("a.*"))
 
 

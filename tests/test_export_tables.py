@@ -46,7 +46,7 @@ def coefficient_model(obj):
 def test_beta_table_round_trip(kinds, kind, suffix, tmp_path):
     obj = kinds[kind]
     model = coefficient_model(obj)
-    path = ex.export("paper" if kind == "L" else obj, "beta-table", tmp_path / f"t.{suffix}", step_deg=5)
+    path = ex.export(jp.resolve("paper") if kind == "L" else obj, "beta-table", tmp_path / f"t.{suffix}", step_deg=5)
     for interpolation in ("cubic", "linear"):
         table = ex.read_beta_table(path, interpolation=interpolation)
         assert table.beta.size == 72
@@ -158,7 +158,7 @@ def test_open_water_json_and_default_range(models, tmp_path):
 
 def test_fourier_of_a_bundled_o_model_reads_back_exactly(models, tmp_path):
     o = models["O"]
-    plain = ex.export_fourier("b4-70-pd1.0", tmp_path / "f.csv")
+    plain = ex.export_fourier(jp.resolve("b4-70-pd1.0"), tmp_path / "f.csv")
     back = jp.data.read_fourier_csv(plain)
     for name in ("a_t", "b_t", "a_q", "b_q"):
         assert np.array_equal(np.asarray(getattr(back, name)), np.asarray(getattr(o, name)))
@@ -223,7 +223,7 @@ def test_fourier_projection_of_a_non_fourier_model(tmp_path):
 def test_fit_result_and_thruster_sources(kinds, tmp_path):
     fit = REPO / "fits" / "results" / "b4-70-pd1.0.json"
     model = jp.load_fit(fit)
-    path = ex.export(str(fit), "beta-table", tmp_path / "fit.csv", step_deg=10)
+    path = ex.export(jp.resolve(str(fit)), "beta-table", tmp_path / "fit.csv", step_deg=10)
     table = ex.read_beta_table(path)
     assert np.max(np.abs(np.asarray(model.coefficients(table.beta)[0]) - table.c_t)) <= 1e-12
     t200 = kinds["thruster"]
@@ -249,7 +249,7 @@ def test_bad_input(models, tmp_path):
     with pytest.raises(ValueError, match="j_max"):
         ex.export_open_water(m, tmp_path / "a.csv", j_min=1.0, j_max=0.5)
     with pytest.raises(ValueError, match="needs a model"):
-        ex.export("ka4-70-19a-pd1.4", "beta-table", tmp_path / "a.csv")
+        ex.export(jp.resolve("ka4-70-19a-pd1.4"), "beta-table", tmp_path / "a.csv")
     with pytest.raises(IsADirectoryError):
         ex.export_beta_table(m, tmp_path)
     # 0 and 360 deg are one angle: two rows of it must agree (tests/test_export_peers.py: the agreeing case).

@@ -31,9 +31,10 @@ def maps(thruster, tmp_path_factory):
     """Default grids (41 x 21), both thrust axes, both file formats (one compiled inverse for all of them)."""
     folder = tmp_path_factory.mktemp("maps")
     out = {}
+    fit = jp.resolve(L_FIT)
     for axis in ("linear", "sqrt"):
         for suffix in ("json", "csv"):
-            path = ex.export(L_FIT, "thrust-map", folder / f"{axis}.{suffix}", thrust_axis=axis, preset="t200")
+            path = ex.export(fit, "thrust-map", folder / f"{axis}.{suffix}", thrust_axis=axis, preset="t200")
             out[axis, suffix] = ex.read_thrust_map(path)
     return out
 
@@ -210,7 +211,7 @@ def test_propeller_map_and_handedness(thruster, tmp_path, capsys):
 def test_refuses_a_non_monotone_model(tmp_path):
     # The Wageningen B4-70 Fourier series (an O-model) has g(beta) < 0 somewhere: the inverse's own refusal.
     with pytest.raises(ValueError, match="FourierModel model is not monotone in shaft speed"):
-        ex.export("b4-70-pd1.0", "thrust-map", tmp_path / "o.csv", diameter=0.2, thrust_range=(-10.0, 10.0))
+        ex.export(jp.resolve("b4-70-pd1.0"), "thrust-map", tmp_path / "o.csv", diameter=0.2, thrust_range=(-10.0, 10.0))
     assert not list(tmp_path.iterdir())  # nothing written
 
 
@@ -223,21 +224,21 @@ def test_bad_options(tmp_path):
         ({"error_subdivisions": 1}, "error_subdivisions"),
     ):
         with pytest.raises(ValueError, match=match):
-            ex.export_thrust_map(L_FIT, tmp_path / "x.json", preset="t200", **options)
+            ex.export_thrust_map(jp.resolve(L_FIT), tmp_path / "x.json", preset="t200", **options)
     with pytest.raises(ValueError, match="diameter"):
         ex.export_thrust_map(Thruster.t200(jp.LModel.paper()), tmp_path / "x.json", diameter=0.1)
 
 
 def test_reader_refusals(maps, tmp_path):
     src = tmp_path / "m.csv"
-    ex.export(L_FIT, "thrust-map", src, preset="t200")
+    ex.export(jp.resolve(L_FIT), "thrust-map", src, preset="t200")
     lines = src.read_text().splitlines()
     missing = tmp_path / "missing.csv"
     missing.write_text("\n".join(lines[:-1]) + "\n")  # one node left out
     with pytest.raises(ValueError, match="full grid"):
         ex.read_thrust_map(missing)
     doc_path = tmp_path / "m.json"
-    ex.export(L_FIT, "thrust-map", doc_path, preset="t200")
+    ex.export(jp.resolve(L_FIT), "thrust-map", doc_path, preset="t200")
     doc = json.loads(doc_path.read_text())
     for change, match in (
         (lambda d: d.update(format="jaxprop-beta-table-1"), "format"),

@@ -84,23 +84,24 @@ def _check_propeller_flags(args: argparse.Namespace) -> None:
 
 
 def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
-    source: Any = args.source
+    from ..fitting import resolve
+
     fmt = args.format
     _check_propeller_flags(args)
+    # The library takes typed objects: the name or file becomes a source here, once.
+    source: Any = resolve(args.source, scaling=args.source_scaling)
     if fmt == "beta-table":
-        return source, {"step_deg": args.step, "scaling": args.source_scaling}
+        return source, {"step_deg": args.step}
     if fmt == "open-water":
-        return source, {"j_min": args.j_min, "j_max": args.j_max, "j_step": args.j_step,
-                        "scaling": args.source_scaling}  # fmt: skip
+        return source, {"j_min": args.j_min, "j_max": args.j_max, "j_step": args.j_step}
     if fmt == "fourier":
-        return source, {"order": args.order, "scaling": args.scaling, "source_scaling": args.source_scaling}
+        return source, {"order": args.order, "scaling": args.scaling}
     if fmt == "c":
-        options: dict[str, Any] = {"prefix": args.prefix, "scaling": args.source_scaling}
+        options: dict[str, Any] = {"prefix": args.prefix}
         if args.thruster:
-            from ..fitting import resolve
             from ..sim import Thruster
 
-            model = resolve(source, scaling=args.source_scaling).model("export")
+            model = source.model("export")
             hand = args.handedness or "right"
             if args.rho is None:
                 return Thruster.t200(model, handedness=hand), {"prefix": args.prefix}
@@ -110,7 +111,7 @@ def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     if fmt == "thrust-map":
         return source, _thrust_map_options(args)
     return source, {"max_step": args.max_step, "preset": args.thruster, "handedness": args.handedness,
-                    "rho": args.rho, "scaling": args.source_scaling, "fmi_headers": args.fmi_headers}  # fmt: skip
+                    "rho": args.rho, "fmi_headers": args.fmi_headers}  # fmt: skip
 
 
 def _thrust_map_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -118,9 +119,8 @@ def _thrust_map_options(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError("--thrust-min/--thrust-max: give both (N), or neither for the thruster's default range")
     thrust_range = None if args.thrust_min is None else (args.thrust_min, args.thrust_max)
     return {"thrust_range": thrust_range, "v_a_range": (args.v_a_min, args.v_a_max), "thrust_count": args.thrust_count,
-            "v_a_count": args.v_a_count, "thrust_axis": args.thrust_axis, "scaling": args.source_scaling,
-            "preset": args.thruster, "diameter": args.diameter, "rho": args.rho,
-            "handedness": args.handedness}  # fmt: skip
+            "v_a_count": args.v_a_count, "thrust_axis": args.thrust_axis, "preset": args.thruster,
+            "diameter": args.diameter, "rho": args.rho, "handedness": args.handedness}  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:

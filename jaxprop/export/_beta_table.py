@@ -61,14 +61,13 @@ def export_beta_table(
     *,
     step_deg: float = 1.0,
     file_format: Literal["csv", "json"] | None = None,
-    scaling: Literal["plain", "published"] = "plain",
 ) -> Path:
     """Write C_T(beta) and C_Q(beta) over the full circle: CSV at beta = 0, step, ..., 360 - step degrees (each
     angle once, a samples file); JSON at beta = -180, -180 + step, ..., +180 degrees, ascending with both endpoints
     (the two rows equal), as FrYDoM/acme's four-quadrant propeller reads it (a linear lookup over [-180, 180] deg).
 
     `model_or_source`: a `CoefficientModel`, `Propeller`, `Thruster` (its propeller's model) or any source of
-    `jaxprop.resolve` (`scaling` applies to Fourier CSV sources). `step_deg` must divide 360.
+    resolved `Source` (`jaxprop.resolve`). `step_deg` must divide 360.
     `file_format`: "csv" or "json", default from the suffix of `path`. CSV: `beta_deg,C_T,C_Q` with `# key: value`
     metadata (readable by `jaxprop.data.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
     `convention`, `model`, `interpolation_error`. The stated interpolation error is the max deviation of the cubic
@@ -76,7 +75,7 @@ def export_beta_table(
     """
     path = Path(path)
     fmt = _format_of(path, file_format)
-    model = resolve_target(model_or_source, scaling).model
+    model = resolve_target(model_or_source).model
     beta_deg = _beta_grid(step_deg) - (180.0 if fmt == "json" else 0.0)
     c_t, c_q = evaluate(model, np.deg2rad(beta_deg))
     check_finite_tree("C_T, C_Q", [c_t, c_q])

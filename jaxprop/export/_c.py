@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -201,7 +201,6 @@ def generate_c(
     rho: float | None = None,
     handedness: str | None = None,
     origin_radius: float | None = None,
-    scaling: Literal["plain", "published"] = "plain",
 ) -> tuple[str, str]:
     """`(header, source)`: C99 text computing T (N) and Q (N m) at (n in rev/s, v_a in m/s) for the given propeller.
 
@@ -215,7 +214,7 @@ def generate_c(
     (grad NULL or `4 count` doubles, row-major per point).
     """
     prefix = check_identifier("prefix", prefix)
-    target = resolve_target(model_or_source, scaling)
+    target = resolve_target(model_or_source)
     diameter, rho, handedness, origin_radius = _propeller_parameters(target, diameter, rho, handedness,
                                                                      origin_radius)  # fmt: skip
     kernel = _kernel(target.model)
@@ -324,7 +323,6 @@ def export_c(
     rho: float | None = None,
     handedness: str | None = None,
     origin_radius: float | None = None,
-    scaling: Literal["plain", "published"] = "plain",
 ) -> Path:
     """Write the C99 source `path` (.c) and its header beside it (same name, .h); see `generate_c`. `prefix`
     defaults to the file's stem when that is a C identifier, else `jaxprop_propeller`. Returns the source's path."""
@@ -335,8 +333,7 @@ def export_c(
     if prefix is None:
         prefix = path.stem if check_identifier_ok(path.stem) else "jaxprop_propeller"
     header, source = generate_c(model_or_source, prefix=prefix, header_name=header_path.name, diameter=diameter,
-                                rho=rho, handedness=handedness, origin_radius=origin_radius,
-                                scaling=scaling)  # fmt: skip
+                                rho=rho, handedness=handedness, origin_radius=origin_radius)  # fmt: skip
     atomic_write_text(header_path, header)
     return atomic_write_text(path, source)
 

@@ -7,7 +7,7 @@ import math
 import numbers
 import re
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any, TypeVar
 
 import equinox as eqx
 import jax
@@ -15,7 +15,6 @@ import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM
 from ..data import METADATA_LIMITS, Source
-from ..fitting import resolve
 from ..models import CoefficientModel
 from ..propeller import Propeller
 from ..sim import Thruster
@@ -45,23 +44,28 @@ class Target:
     label: str
 
 
-def resolve_target(model_or_source: Any, scaling: Literal["plain", "published"] = "plain") -> Target:
-    """A `Target` from a `CoefficientModel`, a `Propeller`, a `Thruster`, a `jaxprop.data.Source` or anything
-    `jaxprop.resolve` accepts (a bundled name, `paper`, a fit result .json, a Fourier .csv). A source that is
-    data (samples, open-water tables, polynomials) is refused with a ValueError that says what to give instead."""
+def resolve_target(model_or_source: Any) -> Target:
+    """A `Target` from a `CoefficientModel`, a `Propeller`, a `Thruster` or a resolved `jaxprop.data.Source`. The
+    library takes typed objects, as `jaxprop.fit` does: a name or a file is refused with a TypeError that says to
+    resolve it first (`jaxprop.resolve`). A source that is data (samples, open-water tables, polynomials) is refused
+    with a ValueError that says what to give instead."""
+    if isinstance(model_or_source, str):
+        raise TypeError(
+            f"{model_or_source!r}: the exports take models, propellers, thrusters and resolved sources, not names; "
+            f"resolve a name or a file with jaxprop.resolve({model_or_source!r}) first"
+        )
+    if isinstance(model_or_source, Source):
+        return Target(model_or_source.model("export"), None, None, model_or_source.text)
     if isinstance(model_or_source, Thruster):
         return Target(model_or_source.propeller.model, model_or_source.propeller, model_or_source, "Thruster")
     if isinstance(model_or_source, Propeller):
         return Target(model_or_source.model, model_or_source, None, "Propeller")
     if isinstance(model_or_source, CoefficientModel):
         return Target(model_or_source, None, None, type(model_or_source).__name__)
-    if not isinstance(model_or_source, str | Source):
-        raise ValueError(
-            "model_or_source must be a CoefficientModel, Propeller, Thruster or a source name/path, got "
-            f"{type(model_or_source).__name__}"
-        )
-    source = resolve(model_or_source, scaling=scaling)
-    return Target(source.model("export"), None, None, source.text)
+    raise TypeError(
+        "model_or_source must be a CoefficientModel, Propeller, Thruster or a resolved Source (jaxprop.resolve), got "
+        f"{type(model_or_source).__name__}"
+    )
 
 
 def describe_model(model: CoefficientModel) -> dict[str, Any]:

@@ -23,7 +23,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
-from typing import IO, Any, Literal
+from typing import IO, Any
 from xml.sax.saxutils import escape
 
 from .._core import atomic_write
@@ -400,9 +400,7 @@ def model_description(mid: str, guid: str, description: str, max_step: float, n_
 """
 
 
-def _thruster_of(
-    thruster_or_source: Any, scaling: Literal["plain", "published"], preset: Any, handedness: Any, rho: Any
-) -> Thruster:
+def _thruster_of(thruster_or_source: Any, preset: Any, handedness: Any, rho: Any) -> Thruster:
     if isinstance(thruster_or_source, Thruster):
         for name, value in (("preset", preset), ("handedness", handedness), ("rho", rho)):
             if value is not None:
@@ -419,7 +417,7 @@ def _thruster_of(
             "T200 preset around the model (CLI: --thruster t200)"
         )
     check_choice("preset", preset, ("t200",))
-    target = resolve_target(thruster_or_source, scaling)
+    target = resolve_target(thruster_or_source)
     model: CoefficientModel = target.model
     hand = check_choice("handedness", "right" if handedness is None else handedness, ("right", "left"))
     if rho is None:
@@ -437,7 +435,6 @@ def export_fmu(
     preset: str | None = None,
     handedness: str | None = None,
     rho: float | None = None,
-    scaling: Literal["plain", "published"] = "plain",
     fmi_headers: str | Path | None = None,
     compiler: str | None = None,
 ) -> Path:
@@ -460,7 +457,7 @@ def export_fmu(
         raise ValueError(f"max_step must be from {MAX_STEP_RANGE[0]:g} to {MAX_STEP_RANGE[1]:g} s (smaller: more "
                          f"than 10^6 RK4 substeps per simulated second), got {max_step:g}")  # fmt: skip
     n_start = check_number("n_start", n_start)
-    thruster = _thruster_of(thruster_or_source, scaling, preset, handedness, rho)
+    thruster = _thruster_of(thruster_or_source, preset, handedness, rho)
     headers = fmi_headers_folder(fmi_headers)
     cc = _compiler(compiler)
     folder, suffix = _platform()

@@ -97,12 +97,11 @@ def export_fourier(
     `-1000 C_Q*`. Either reads back with `jaxprop.data.read_fourier_csv(path, scaling=...)` (CSV) or
     `read_fourier_table` (CSV or JSON; the scaling is taken from the file's metadata). Exact for O-, L-, H- and
     harmonic models (see `fourier_coefficients`); otherwise a least-squares projection whose max error is stated in
-    the metadata (`max_error_ct`, `max_error_cq`, plain C_T and C_Q). `source_scaling` applies to Fourier CSV
-    sources."""
+    the metadata (`max_error_ct`, `max_error_cq`, plain C_T and C_Q)."""
     path = Path(path)
     fmt = _format_of(path, file_format)
     scaling = check_choice("scaling", scaling, ("plain", "published"))
-    model = resolve_target(model_or_source, source_scaling).model
+    model = resolve_target(model_or_source).model
     a_t, b_t, a_q, b_q, exact = fourier_coefficients(model, order)
     error = fourier_max_error(model, (a_t, b_t, a_q, b_q))
     cols = {"A_T": a_t, "B_T": b_t, "A_Q": a_q, "B_Q": b_q}

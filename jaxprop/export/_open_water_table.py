@@ -70,7 +70,6 @@ def export_open_water(
     j_max: float | None = None,
     j_step: float = 0.01,
     file_format: Literal["csv", "json"] | None = None,
-    scaling: Literal["plain", "published"] = "plain",
 ) -> Path:
     """Write the open-water characteristics `J, K_T, K_Q, eta_0` of both branches of the double cover: ahead
     (beta = atan(J / 0.7 pi), n > 0 for a right-handed propeller) and astern (beta + pi, n < 0), columns
@@ -82,7 +81,7 @@ def export_open_water(
     """
     path = Path(path)
     fmt = _format_of(path, file_format)
-    model = resolve_target(model_or_source, scaling).model
+    model = resolve_target(model_or_source).model
     j_min = check_number("j_min", j_min, -100.0, 100.0)
     j_step = check_number("j_step", j_step, 0.0, 10.0, strict_low=True)
     if j_max is None:

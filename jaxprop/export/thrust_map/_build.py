@@ -7,7 +7,7 @@ evaluates it at the nodes and at the sub-grid of every cell in one call, and han
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Any
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -118,7 +118,6 @@ def default_thrust_range(thruster: Thruster) -> tuple[float, float]:
 
 def _target(
     model_or_source: Any,
-    scaling: Literal["plain", "published"],
     diameter: Any,
     rho: Any,
     handedness: Any,
@@ -128,7 +127,7 @@ def _target(
         for name, value in (("preset", preset), ("diameter", diameter), ("rho", rho), ("handedness", handedness)):
             if value is not None:
                 raise ValueError(f"{name}: given a {type(model_or_source).__name__}, its own is used; leave {name} out")
-    target = resolve_target(model_or_source, scaling)
+    target = resolve_target(model_or_source)
     if target.thruster is not None:
         return target.thruster.propeller, target.thruster, "thruster"
     if target.propeller is not None:

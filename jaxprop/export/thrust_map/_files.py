@@ -51,7 +51,6 @@ def export_thrust_map(
     thrust_axis: Literal["linear", "sqrt"] = "linear",
     error_subdivisions: int = ERROR_SUBDIVISIONS,
     file_format: Literal["csv", "json"] | None = None,
-    scaling: Literal["plain", "published"] = "plain",
     preset: Literal["t200"] | None = None,
     diameter: float | None = None,
     rho: float | None = None,
@@ -61,7 +60,7 @@ def export_thrust_map(
     for demanded thrust T (N) and advance speed v_a (m/s) on a rectangular grid (`jaxprop.export.thrust_map` docstring).
 
     `model_or_source`: a `Thruster` (n, V, i), a `Propeller` (n only), or a model or source of
-    `jaxprop.resolve` (`scaling` applies to Fourier CSV sources) with either `diameter` (m: a propeller of
+    resolved `Source` (`jaxprop.resolve`) with either `diameter` (m: a propeller of
     that diameter, `rho` default 1025 kg/m^3, `handedness` default right) or `preset="t200"` (the T200 preset
     `Thruster.t200(model)`, `rho` default 1000 kg/m^3); a bare model with neither is refused (an export never
     invents a thruster).
@@ -89,7 +88,7 @@ def export_thrust_map(
         raise ValueError(f"thrust_count x v_a_count = {nt * nv} nodes; at most {_MAX_NODES}")
     subdivisions = check_integer("error_subdivisions", error_subdivisions, 2, 16)
     v_lo, v_hi = _range("v_a_range", v_a_range)
-    propeller, thruster, what = _target(model_or_source, scaling, diameter, rho, handedness, preset)
+    propeller, thruster, what = _target(model_or_source, diameter, rho, handedness, preset)
     if thrust_range is None:
         if thruster is None:
             raise ValueError("thrust_range: give it (low, high) in N for a propeller without a motor")
