@@ -273,3 +273,14 @@ def test_cli_runner(models, tmp_path, capsys):
     assert np.allclose(np.asarray(back.a_t), np.asarray(models["O"].a_t), rtol=1e-15, atol=0)
     assert main(["export", "paper", "--format", "c", "--out", str(tmp_path / "p.c")]) == 2
     assert "--diameter" in capsys.readouterr().err
+
+
+def test_the_library_takes_typed_objects_not_names(tmp_path):
+    """One rule for names in fit and every export: a name or a path is a TypeError that says to resolve it, and
+    nothing is written; the resolved source is accepted."""
+    for call in (lambda: jp.fit("paper"), lambda: ex.export("paper", "beta-table", tmp_path / "a.csv"),
+                 lambda: ex.export_c("b4-70-pd1.0", tmp_path / "a.c", diameter=0.1)):  # fmt: skip
+        with pytest.raises(TypeError, match=r"jaxprop\.resolve\("):
+            call()
+    assert list(tmp_path.iterdir()) == []
+    assert ex.export(jp.resolve("paper"), "beta-table", tmp_path / "a.csv").exists()
