@@ -63,6 +63,12 @@ class AsymmetricScaledModel(CoefficientModel):
         self.torque_ahead = float_array(torque_ahead)
         self.torque_astern = float_array(torque_astern)
 
+    def design_pitch_angle(self) -> Array | None:
+        return self.model.design_pitch_angle()
+
+    def display_name(self) -> str:
+        return f"{type(self).__name__}({self.model.display_name()})"
+
     def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
         # k(beta) C(beta) with k = m + d cos(beta): one harmonic more than the inner model's, exactly (cos b cos kb
         # and cos b sin kb are half sums of the neighbouring harmonics).

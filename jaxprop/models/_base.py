@@ -168,6 +168,15 @@ class CoefficientModel(eqx.Module):
         `c_D = d_0 - (d_c cos 2 beta + d_s sin 2 beta)`; None for every other kind."""
         return None
 
+    def design_pitch_angle(self) -> Array | None:
+        """The pitch angle (radians) of the kind's lift/drag frame where it has one (H, L, harmonic, and a scaled
+        model of one: its inner model's), else None (a Fourier series, a table)."""
+        return None
+
+    def display_name(self) -> str:
+        """The kind as a user reads it in messages: the class name, and for a wrapper what it wraps."""
+        return type(self).__name__
+
     def exact_drag_minimum(self) -> tuple[float, float] | None:
         """`(min c_D, beta at the minimum in radians)` where the kind knows it in closed form, else None (then
         `jaxprop.models.passivity` samples the circle)."""

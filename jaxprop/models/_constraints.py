@@ -168,7 +168,7 @@ def passivity(model: CoefficientModel, samples: int = DEFAULT_SAMPLES) -> Passiv
     c_d = _curves(model, beta)[2]
     i = _argmin(c_d)
     value, where = float(c_d[i]), float(beta[i])
-    phi = getattr(model, "pitch_angle", None)
+    phi = model.design_pitch_angle()
     exact = model.exact_drag_minimum()
     if exact is not None:
         value, where = exact

@@ -221,6 +221,9 @@ class HarmonicModel(CoefficientModel):
         a_t, b_t, a_q, b_q = out.reshape(4, self.order + 2)
         return a_t, b_t, a_q, b_q
 
+    def design_pitch_angle(self) -> Array:
+        return self.pitch_angle
+
     def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         a_t, b_t, a_q, b_q = (np.asarray(c, dtype=float) for c in self.fourier_coefficients())
         return a_t, b_t, a_q, b_q

@@ -65,6 +65,12 @@ class ScaledModel(CoefficientModel):
         self.thrust_factor = float_array(thrust_factor)
         self.torque_factor = float_array(torque_factor)
 
+    def design_pitch_angle(self) -> Array | None:
+        return self.model.design_pitch_angle()
+
+    def display_name(self) -> str:
+        return f"{type(self).__name__}({self.model.display_name()})"
+
     def fourier_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
         inner = self.model.fourier_series()
         if inner is None:

@@ -155,6 +155,9 @@ class LModel(CoefficientModel):
             pitch_angle=float(pitch_angle_from_ratio(1.4)),
         )
 
+    def design_pitch_angle(self) -> Array:
+        return self.pitch_angle
+
     def sinusoidal_form(self) -> tuple[float, float, float, float, float]:
         theta_l = 2.0 * (float(self.pitch_angle) - float(self.o_l))
         theta_d = 2.0 * (float(self.pitch_angle) - float(self.o_d))
@@ -240,6 +243,9 @@ class HModel(CoefficientModel):
         c_l, c_d = thrust_torque_to_lift_drag_cs(c_t, c_q, np.cos(beta), np.sin(beta))
         c_l, c_d = np.asarray(c_l), np.asarray(c_d)
         return cls(cl_max=_periodic_max(c_l), cd_max=_periodic_max(c_d), pitch_angle=pitch_angle)
+
+    def design_pitch_angle(self) -> Array:
+        return self.pitch_angle
 
     def sinusoidal_form(self) -> tuple[float, float, float, float, float]:
         theta = 2.0 * float(self.pitch_angle)

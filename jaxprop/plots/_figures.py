@@ -234,13 +234,10 @@ def model_figures(
     return [*files, figure_5(models, out / f"fig5.{fmt}"), figure_6(models, out / f"fig6.{fmt}")]
 
 
-def _pitch_angle(model: Any) -> float | None:
-    """The pitch angle (radians) of a model or of the model a wrapper scales, None if it has none."""
-    while model is not None:
-        if getattr(model, "pitch_angle", None) is not None:
-            return float(model.pitch_angle)
-        model = getattr(model, "model", None)
-    return None
+def _pitch_angle(model: CoefficientModel) -> float | None:
+    """The pitch angle (radians) of a model (or of the model a wrapper scales), None if it has none."""
+    phi = model.design_pitch_angle()
+    return None if phi is None else float(phi)
 
 
 def _fitted(result: Any) -> tuple[CoefficientModel, CoefficientModel, str]:

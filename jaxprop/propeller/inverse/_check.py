@@ -22,13 +22,6 @@ Array = jnp.ndarray
 _TRACED_SAMPLES = 3600
 
 
-def _describe(model: CoefficientModel) -> str:
-    inner = getattr(model, "model", None)
-    if isinstance(inner, CoefficientModel):  # ScaledModel: name what it scales
-        return f"{type(model).__name__}({_describe(inner)})"
-    return type(model).__name__
-
-
 def _is_traced(tree: Any) -> bool:
     return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(tree))
 
@@ -48,7 +41,7 @@ def _host_margin(model: CoefficientModel) -> tuple[float, float]:
 
 def _refusal(model: CoefficientModel, where: str) -> str:
     return (
-        f"shaft_speed: the {_describe(model)} model is not monotone in shaft speed: g(beta) = 2 C_T cos(beta) - "
+        f"shaft_speed: the {model.display_name()} model is not monotone in shaft speed: g(beta) = 2 C_T cos(beta) - "
         f"C_T'(beta) sin(beta) < 0 {where}, so some thrust demands have several shaft speeds (docs/derivations.md, "
         "'Inverse thrust map'). Fit a monotone L-, H- or harmonic model (jaxprop fit) and invert that."
     )

@@ -16,7 +16,7 @@ from jax import lax
 from ...models import CoefficientModel
 from .._propeller import Propeller
 from ._base import AbstractInverseMap
-from ._check import _describe, check_invertible
+from ._check import check_invertible
 
 Array = jnp.ndarray
 
@@ -123,7 +123,7 @@ def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tup
     total = int(counts.sum())
     if total > _MAX_SEGMENTS:
         raise ValueError(
-            f"inverse_map: the {_describe(model)} model needs {total} table segments (more than {_MAX_SEGMENTS}); "
+            f"inverse_map: the {model.display_name()} model needs {total} table segments (more than {_MAX_SEGMENTS}); "
             "its g(beta) is too close to 0 somewhere: use a larger angle_step_deg"
         )
     offsets = np.concatenate([[0], np.cumsum(counts)])
@@ -158,7 +158,7 @@ def _build_tables(model: CoefficientModel, cells: int, angle_step: float) -> tup
     shift = int(counts.max()).bit_length()
     if int(offsets[-2]) >= 1 << (31 - shift):
         raise ValueError(
-            f"inverse_map: the {_describe(model)} model needs {total} table segments, up to {int(counts.max())} in "
+            f"inverse_map: the {model.display_name()} model needs {total} table segments, up to {int(counts.max())} in "
             "one cell, more than one int32 can index: use a larger angle_step_deg or fewer cells"
         )
     packed = (offsets[:-1] << shift) | counts
