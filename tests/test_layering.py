@@ -370,3 +370,14 @@ print([c.__module__ for c in kinds(d.DataSet) if not c.__module__.startswith("ja
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["True", "True", "[]"]
+
+
+def test_one_array_type():
+    """The annotations' array type is defined once (`jaxprop._core.Array`), not again in each module."""
+    again = [
+        f"{p.relative_to(ROOT)}:{node.lineno}"
+        for p in _library_files()
+        for node in ast.parse(p.read_text()).body
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "Array" for t in node.targets)
+    ]
+    assert again == ["jaxprop/_core/_numerics.py:11"]

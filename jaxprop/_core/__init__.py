@@ -55,7 +55,7 @@ from ._kinematics import (
     section_speed,
     wrap_angle,
 )
-from ._numerics import float_array, is_host_value, parabolic_vertex, safe_ratio, zero_crossings
+from ._numerics import Array, float_array, is_host_value, parabolic_vertex, safe_ratio, zero_crossings
 from ._programs import ExportedProgram, program_cache, set_program_cache
 from ._progress import text_progress
 from ._resources import bundled_files, bundled_json, bundled_path
@@ -68,6 +68,7 @@ __all__ = [
     "QUADRANT_NAMES",
     "RANGES",
     "TORQUE_ARM",
+    "Array",
     "ExportedProgram",
     "Handedness",
     "JsonCodec",

@@ -12,9 +12,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from ._conventions import BLADE_SPEED_FACTOR, QUADRANT_NAMES, Handedness, check_handedness, rotation_sign
-from ._numerics import is_host_value
-
-Array = jnp.ndarray
+from ._numerics import Array, is_host_value
 
 
 def angular_velocity(n: ArrayLike) -> Array:

@@ -7,6 +7,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+#: The one array type of the library's annotations (a JAX array; `jax.typing.ArrayLike` for what a function accepts).
+Array = jax.Array
+
 
 def is_host_value(*values) -> bool:
     """True if every value is a Python number or a NumPy array/scalar: concrete numbers on the host, which NumPy

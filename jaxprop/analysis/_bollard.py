@@ -37,8 +37,6 @@ from .._core import Handedness, rotation_sign
 from ..models import AsymmetricScaledModel, CoefficientModel, monotonicity_criterion
 from ..propeller import Propeller
 
-Array = jnp.ndarray
-
 __all__ = ["BollardFit", "fit_bollard"]
 
 

@@ -11,12 +11,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import angle_from_advance_ratio, bundled_json, concrete_value, safe_ratio
+from .._core import Array, angle_from_advance_ratio, bundled_json, concrete_value, safe_ratio
 from ..analysis import OpenWaterFacts, coefficient_scale, curve_facts, first_zero
 from ..models import OpenWaterExtension
 from ._base import Curves, DataSet, Samples, Source
-
-Array = jnp.ndarray
 
 # ---------------------------------------------------------------------------------------------------------------
 # First-quadrant regression polynomials

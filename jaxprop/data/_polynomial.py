@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import atomic_write_text, dumps_strict, read_json
+from .._core import Array, atomic_write_text, dumps_strict, read_json
 from ._base import Source
 from ._common import DataFileError
 from ._files import _parse_number, _require_columns, read_table
@@ -56,7 +56,6 @@ _J_SEARCH = 3.0
 _FORM_FULL = "K=sumCJ^s(P/D)^t(A_E/A_0)^uZ^v"
 _FORM_KA = "K=sumcoef(P/D)^xJ^y"
 
-Array = jnp.ndarray
 #: One term: (quantity, C, s, t, u, v) with s, t, u, v the exponents of J, P/D, A_E/A_0 and Z.
 Term = tuple[str, float, int, int, int, int]
 

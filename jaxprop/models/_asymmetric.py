@@ -6,14 +6,11 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_positive, float_array, polar_unit
+from .._core import Array, check_positive, float_array, polar_unit
 from ._base import CoefficientModel
-
-Array = jnp.ndarray
 
 __all__ = ["AsymmetricScaledModel"]
 

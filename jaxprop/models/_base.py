@@ -21,9 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import TORQUE_ARM, is_host_value, origin_disk, polar_unit
-
-Array = jnp.ndarray
+from .._core import TORQUE_ARM, Array, is_host_value, origin_disk, polar_unit
 
 # ---------------------------------------------------------------------------------------------------------------
 # The frame rotation: (C_T, (2/0.7) C_Q) is (c_L, c_D) rotated by beta.

@@ -11,10 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_equal_vectors, float_array, origin_disk, overflow_scale
+from .._core import Array, check_equal_vectors, float_array, origin_disk, overflow_scale
 from ._base import CoefficientModel, fourier_derivatives_host
-
-Array = jnp.ndarray
 
 
 class FourierModel(CoefficientModel):

@@ -30,12 +30,10 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
-from .._core import TORQUE_ARM, check_equal_vectors, check_finite, float_array
+from .._core import TORQUE_ARM, Array, check_equal_vectors, check_finite, float_array
 from ._base import CoefficientModel
 from ._fourier import FourierModel, fourier_series
 from ._sinusoidal import LModel
-
-Array = jnp.ndarray
 
 __all__ = ["HarmonicModel"]
 

@@ -13,12 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import BLADE_SPEED_FACTOR, check_finite
+from .._core import BLADE_SPEED_FACTOR, Array, check_finite
 from ._base import CoefficientModel
 
 __all__ = ["OpenWaterExtension"]
-
-Array = jnp.ndarray
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -21,19 +21,16 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_finite, concrete_value, float_array
+from .._core import Array, check_finite, concrete_value, float_array
 
 # The base class and frame rotation, the O-model and the H/L-models live in their own modules; this one re-exports
 # them (with the private helpers tests, docs and jaxprop.export name) and holds the scaled model.
 from ._base import (
     CoefficientModel,
 )
-
-Array = jnp.ndarray
 
 
 class ScaledModel(CoefficientModel):

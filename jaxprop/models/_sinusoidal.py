@@ -12,6 +12,7 @@ from jax.typing import ArrayLike
 
 from .._core import (
     TORQUE_ARM,
+    Array,
     check_finite,
     concrete_value,
     float_array,
@@ -26,8 +27,6 @@ from ._base import (
     thrust_torque_to_lift_drag_cs,
 )
 from ._evaluate import coefficient_jets
-
-Array = jnp.ndarray
 
 
 def _sinusoidal_lift_drag_cs(cl_max, cd_min, cd_max, theta_l, theta_d, cos_b, sin_b, xp=jnp):

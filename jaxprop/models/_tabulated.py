@@ -14,9 +14,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from .._core import Array
 from ._base import CoefficientModel
-
-Array = jnp.ndarray
 
 __all__ = ["INTERPOLATIONS", "TabulatedModel"]
 

@@ -18,10 +18,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import Handedness, advance_angle, check_finite
+from .._core import Array, Handedness, advance_angle, check_finite
 from ._propeller import Propeller
-
-Array = jnp.ndarray
 
 #: Accepted constants: -1 < w, t < 1 (w = 1 would stop the inflow, t = 1 cancel the thrust).
 LIMIT = 1.0

@@ -16,6 +16,7 @@ from jax.typing import ArrayLike
 
 from .._core import (
     TORQUE_ARM,
+    Array,
     Handedness,
     angular_velocity,
     check_handedness,
@@ -28,8 +29,6 @@ from .._core import (
 )
 from ..models import CoefficientModel, thrust_torque_to_lift_drag_cs, value_hash
 from ._batch import thrust_torque_batch
-
-Array = jnp.ndarray
 
 
 class Propeller(eqx.Module):

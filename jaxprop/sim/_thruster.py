@@ -27,12 +27,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import angular_velocity, check_handedness, check_nonnegative, check_positive, rotation_sign
+from .._core import Array, angular_velocity, check_handedness, check_nonnegative, check_positive, rotation_sign
 from ..analysis import fit_bollard
 from ..models import CoefficientModel, ScaledModel
 from ..propeller import Propeller, bollard_correction, shaft_speed
-
-Array = jnp.ndarray
 
 # Blue Robotics T200 (data/examples/thruster_t200_bollard_16V.csv and the manufacturer's specification table).
 #: Propeller diameter in m (specification table: 76 mm).

@@ -38,10 +38,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import check_finite, check_nonnegative, check_positive, concrete_value
+from .._core import Array, check_finite, check_nonnegative, check_positive, concrete_value
 from ._thruster import Thruster
-
-Array = jnp.ndarray
 
 ENERGY_TERMS = ("electrical", "copper", "friction", "propeller", "hull", "wake")
 

@@ -8,10 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import BLADE_SPEED_FACTOR, angle_from_advance_ratio, concrete_value, is_host_value, safe_ratio
+from ..._core import BLADE_SPEED_FACTOR, Array, angle_from_advance_ratio, concrete_value, is_host_value, safe_ratio
 from ...models import CoefficientModel
-
-Array = jnp.ndarray
 
 
 def coefficient_scale(J: ArrayLike) -> Array:

@@ -6,15 +6,12 @@ from __future__ import annotations
 
 import dataclasses
 
-import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
 from ..._core import BLADE_SPEED_FACTOR, JsonCodec, parabolic_vertex, safe_ratio, zero_crossings
 from ...models import CoefficientModel, OpenWaterExtension, coefficient_jets, coefficient_jets_cs
 from ._curves import coefficient_scale
-
-Array = jnp.ndarray
 
 # ---------------------------------------------------------------------------------------------------------------
 # Characteristic numbers of a first-quadrant curve

@@ -9,11 +9,9 @@ from __future__ import annotations
 import abc
 
 import equinox as eqx
-import jax.numpy as jnp
 
+from ..._core import Array
 from .._propeller import Propeller
-
-Array = jnp.ndarray
 
 
 class AbstractInverseMap(eqx.Module):

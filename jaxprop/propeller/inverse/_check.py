@@ -13,10 +13,9 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
+from ..._core import Array
 from ...models import CoefficientModel, monotonicity, monotonicity_criterion
 from .._propeller import Propeller
-
-Array = jnp.ndarray
 
 #: Angles of the in-graph monotonicity check (traced models only).
 _TRACED_SAMPLES = 3600

@@ -12,14 +12,12 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from ..._core import BLADE_SPEED_FACTOR, rotation_sign
+from ..._core import BLADE_SPEED_FACTOR, Array, rotation_sign
 from .._propeller import Propeller
 from ._base import AbstractInverseMap
 from ._check import _is_traced, _traced_check, check_invertible
 from ._solver import IterativeInverse
 from ._table import inverse_map
-
-Array = jnp.ndarray
 
 __all__ = ["shaft_speed"]
 

@@ -11,11 +11,10 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
+from ..._core import Array
 from ...models import CoefficientModel
 from .._propeller import Propeller
 from ._base import AbstractInverseMap
-
-Array = jnp.ndarray
 
 #: Iteration cap of the solver. The iteration stops earlier once every point has converged (residual within a few
 #: rounding errors of the thrust evaluation); 60 steps cover the bundled fits whose g dips to 1e-4 (slow, roughly

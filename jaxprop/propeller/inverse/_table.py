@@ -13,12 +13,11 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from ..._core import Array
 from ...models import CoefficientModel
 from .._propeller import Propeller
 from ._base import AbstractInverseMap
 from ._check import check_invertible
-
-Array = jnp.ndarray
 
 #: Cells of the coarse uniform grid in p (a multiple of 4: p = 0, 1, 2, 3, 4 are cell boundaries).
 DEFAULT_CELLS = 2048

@@ -14,11 +14,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import check_finite
+from ..._core import Array, check_finite
 from .._thruster import Thruster
 from .._vehicle import State, Vehicle, _check_thrusters, _rates
-
-Array = jnp.ndarray
 
 # ---------------------------------------------------------------------------------------------------------------
 # Inputs (the classic RK4 as a diffrax solver, `RK4`, is the vehicle module's)

@@ -13,12 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import check_finite, check_nonnegative, check_positive
+from ..._core import Array, check_finite, check_nonnegative, check_positive
 from ...propeller import check_invertible
 from .._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
 from .._vehicle import _check_thrusters
-
-Array = jnp.ndarray
 
 # ---------------------------------------------------------------------------------------------------------------
 # Reference, controller, allocation

@@ -21,11 +21,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import check_positive
+from ..._core import Array, check_positive
 from .._thruster import Thruster
 from .._vehicle import ENERGY_TERMS, RK4, State, Vehicle, _rates, kinetic_energy
-
-Array = jnp.ndarray
 
 _ELECTRICAL = ENERGY_TERMS.index("electrical")
 

@@ -21,14 +21,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import concrete_value
+from ..._core import Array, concrete_value
 from ...propeller import check_invertible
 from .._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
 from .._vehicle import ENERGY_TERMS, PlanarVehicle, _check_thrusters, initial_state
 from ._law import SpeedController, SpeedProfile, _Constant, soft_limit
 from ._loop import AbstractClosedLoop, ClosedLoopOutputs, ClosedLoopState, ControlStep
-
-Array = jnp.ndarray
 
 _ELECTRICAL = ENERGY_TERMS.index("electrical")
 # Above this condition number of [1 ... 1; -y_1 ... -y_M] the positions are refused as (numerically) singular: the

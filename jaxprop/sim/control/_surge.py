@@ -18,8 +18,6 @@ from .._vehicle import ENERGY_TERMS, SurgeVehicle, _check_thrusters, initial_sta
 from ._law import SpeedController, SpeedProfile, ThrustAllocator
 from ._loop import AbstractClosedLoop, ClosedLoopOutputs, ClosedLoopState, ControlStep
 
-Array = jnp.ndarray
-
 __all__ = ["ClosedLoop", "ClosedLoopResult"]
 
 _ELECTRICAL = ENERGY_TERMS.index("electrical")

@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from ..._core import check_positive
+from ..._core import Array, check_positive
 from ...data import BenchData
 from .._thruster import T200_KV_RPM_PER_V, T200_RESISTANCE, DCMotor, Thruster
 from ._model import (
@@ -22,8 +22,6 @@ from ._model import (
     PWM_NEUTRAL_US,
     _voltage,
 )
-
-Array = jnp.ndarray
 
 # ---------------------------------------------------------------------------------------------------------------
 # The fit

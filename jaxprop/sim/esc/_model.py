@@ -37,9 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import PWM_NEUTRAL_US, check_finite, check_nonnegative, check_positive, concrete_value
-
-Array = jnp.ndarray
+from ..._core import PWM_NEUTRAL_US, Array, check_finite, check_nonnegative, check_positive, concrete_value
 
 #: The pulse-width change from neutral (`PWM_NEUTRAL_US`) to full command, in us.
 PWM_HALF_RANGE_US = 400.0

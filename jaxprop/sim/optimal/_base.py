@@ -10,12 +10,10 @@ import abc
 from collections.abc import Callable
 
 import equinox as eqx
-import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from ..._core import Array
 from ._result import OptimisationResult, _check_budget
-
-Array = jnp.ndarray
 
 
 class AbstractMinimiser(eqx.Module):

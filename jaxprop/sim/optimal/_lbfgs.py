@@ -15,10 +15,9 @@ import numpy as np
 import optax
 from jax.typing import ArrayLike
 
+from ..._core import Array
 from ._base import AbstractMinimiser
 from ._result import OptimisationResult, _as_start, _check_budget
-
-Array = jnp.ndarray
 
 
 @functools.lru_cache(maxsize=8)

@@ -13,10 +13,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from ..._core import Array
 from .._thruster import Thruster
 from .._vehicle import ENERGY_TERMS, PlanarVehicle, State, SurgeVehicle, Trajectory, Vehicle, final_state, simulate
-
-Array = jnp.ndarray
 
 
 class Manoeuvre(eqx.Module):

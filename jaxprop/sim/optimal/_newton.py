@@ -17,10 +17,9 @@ import numpy as np
 import optimistix as optx
 from jax.typing import ArrayLike
 
+from ..._core import Array
 from ._base import AbstractMinimiser
 from ._result import OptimisationResult, _as_start, _check_budget
-
-Array = jnp.ndarray
 
 # optimistix declares `FunctionInfo.Eval`, `.EvalGrad` and `.EvalGradHessian` as `ClassVar[type[...]]` attributes
 # (the classes themselves live in its private `optimistix._search`), which type checkers reject in annotations

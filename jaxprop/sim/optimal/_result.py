@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-Array = jnp.ndarray
+from ..._core import Array
 
 
 @dataclass(frozen=True)
