@@ -27,7 +27,15 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import Array, angular_velocity, check_handedness, check_nonnegative, check_positive, rotation_sign
+from .._core import (
+    Array,
+    angular_velocity,
+    check_handedness,
+    check_nonnegative,
+    check_positive,
+    float_array,
+    rotation_sign,
+)
 from ..analysis import fit_bollard
 from ..models import CoefficientModel, ScaledModel
 from ..propeller import Propeller, bollard_correction, shaft_speed
@@ -62,41 +70,21 @@ class DCMotor(eqx.Module):
     - `max_voltage`: the supply voltage in V, > 0: |V| <= max_voltage is the control bound.
     """
 
-    resistance: Array
-    torque_constant: Array
-    inertia: Array
-    viscous_friction: Array
-    coulomb_friction: Array
-    coulomb_speed: Array
-    max_voltage: Array
+    # Floats (or arrays) of the default float type; checked once, at construction (`__check_init__`), on concrete
+    # values only: JAX rebuilds the module with tracers inside jit and grad, where no check runs.
+    resistance: Array = eqx.field(converter=float_array)
+    torque_constant: Array = eqx.field(converter=float_array)
+    inertia: Array = eqx.field(converter=float_array)
+    viscous_friction: Array = eqx.field(default=0.0, converter=float_array)
+    coulomb_friction: Array = eqx.field(default=0.0, converter=float_array)
+    coulomb_speed: Array = eqx.field(default=1.0, converter=float_array)
+    max_voltage: Array = eqx.field(default=16.0, converter=float_array)
 
-    def __init__(
-        self,
-        resistance: ArrayLike,
-        torque_constant: ArrayLike,
-        inertia: ArrayLike,
-        viscous_friction: ArrayLike = 0.0,
-        coulomb_friction: ArrayLike = 0.0,
-        coulomb_speed: ArrayLike = 1.0,
-        max_voltage: ArrayLike = 16.0,
-    ):
-        for name, value in (
-            ("resistance", resistance),
-            ("torque_constant", torque_constant),
-            ("inertia", inertia),
-            ("coulomb_speed", coulomb_speed),
-            ("max_voltage", max_voltage),
-        ):
-            check_positive(f"DCMotor: {name}", value)
-        check_nonnegative("DCMotor: viscous_friction", viscous_friction)
-        check_nonnegative("DCMotor: coulomb_friction", coulomb_friction)
-        self.resistance = jnp.asarray(resistance, dtype=float)
-        self.torque_constant = jnp.asarray(torque_constant, dtype=float)
-        self.inertia = jnp.asarray(inertia, dtype=float)
-        self.viscous_friction = jnp.asarray(viscous_friction, dtype=float)
-        self.coulomb_friction = jnp.asarray(coulomb_friction, dtype=float)
-        self.coulomb_speed = jnp.asarray(coulomb_speed, dtype=float)
-        self.max_voltage = jnp.asarray(max_voltage, dtype=float)
+    def __check_init__(self):
+        for name in ("resistance", "torque_constant", "inertia", "coulomb_speed", "max_voltage"):
+            check_positive(f"DCMotor: {name}", getattr(self, name))
+        check_nonnegative("DCMotor: viscous_friction", self.viscous_friction)
+        check_nonnegative("DCMotor: coulomb_friction", self.coulomb_friction)
 
     @classmethod
     def from_kv(cls, kv_rpm_per_volt: float, resistance: float, inertia: float, **kwargs) -> DCMotor:

@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import PWM_NEUTRAL_US, Array, check_finite, check_nonnegative, check_positive, concrete_value
+from ..._core import PWM_NEUTRAL_US, Array, check_finite, check_nonnegative, check_positive, concrete_value, float_array
 
 #: The pulse-width change from neutral (`PWM_NEUTRAL_US`) to full command, in us.
 PWM_HALF_RANGE_US = 400.0
@@ -165,24 +165,22 @@ class ESC(eqx.Module):
         smoothing: ArrayLike = DEFAULT_SMOOTHING_US / PWM_HALF_RANGE_US,
         saturation_smoothing: ArrayLike = DEFAULT_SATURATION_SMOOTHING,
     ):
-        check_positive("ESC: supply_voltage", supply_voltage)
+        # The deadband is checked before the gains' default divides by 1 - deadband.
         check_nonnegative("ESC: deadband", deadband)
         value = concrete_value(deadband)
         if value is not None and not np.all(value < 1):
             raise ValueError(f"ESC: deadband must be < 1 (units of the command u; 1 is 400 us), got {value}")
-        ideal = 1.0 / (1.0 - jnp.asarray(deadband, dtype=float))
-        forward_gain = ideal if forward_gain is None else forward_gain
-        reverse_gain = ideal if reverse_gain is None else reverse_gain
-        check_positive("ESC: forward_gain", forward_gain)
-        check_positive("ESC: reverse_gain", reverse_gain)
-        check_positive("ESC: smoothing", smoothing)
-        check_positive("ESC: saturation_smoothing", saturation_smoothing)
-        self.supply_voltage = jnp.asarray(supply_voltage, dtype=float)
-        self.deadband = jnp.asarray(deadband, dtype=float)
-        self.forward_gain = jnp.asarray(forward_gain, dtype=float)
-        self.reverse_gain = jnp.asarray(reverse_gain, dtype=float)
-        self.smoothing = jnp.asarray(smoothing, dtype=float)
-        self.saturation_smoothing = jnp.asarray(saturation_smoothing, dtype=float)
+        ideal = 1.0 / (1.0 - float_array(deadband))
+        self.supply_voltage = float_array(supply_voltage)
+        self.deadband = float_array(deadband)
+        self.forward_gain = ideal if forward_gain is None else float_array(forward_gain)
+        self.reverse_gain = ideal if reverse_gain is None else float_array(reverse_gain)
+        self.smoothing = float_array(smoothing)
+        self.saturation_smoothing = float_array(saturation_smoothing)
+
+    def __check_init__(self):
+        for name in ("supply_voltage", "forward_gain", "reverse_gain", "smoothing", "saturation_smoothing"):
+            check_positive(f"ESC: {name}", getattr(self, name))
 
     @classmethod
     def from_pwm(
