@@ -413,3 +413,18 @@ def test_data_show_refuses_bad_input_in_one_line(tmp_path, capsys, monkeypatch):
     code, out, err = run_cli(capsys, monkeypatch, "data", "show", str(path))
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and f"{path}, line 1: metadata 'pitch_ratio' must lie in 0.1..3" in err
+
+
+def test_data_kinds_answer_what_the_commands_ask():
+    """Each data kind answers for itself (`DataSet`): its source kind, its facts, the samples a fit takes, its
+    description; a model-only analysis refuses data with a TypeError that points to the kind's own answer."""
+    table = jp.data.OpenWaterTable(np.array([0.0, 0.5, 1.0]), np.array([0.4, 0.2, -0.05]), np.array([0.05, 0.04, 0.02]))
+    poly = jp.BSeriesPolynomial(1.0, 0.7, 4)
+    assert [d.as_source().kind for d in (table, table.samples(), poly)] == ["open_water", "samples", "polynomial"]
+    # The table's zero thrust by linear interpolation between its rows: 0.5 + 0.5 * 0.2 / 0.25 = 0.9.
+    assert table.facts().j_zero_thrust == pytest.approx(0.9, abs=1e-12)
+    assert table.fit_samples(7).beta.size == 3 and poly.fit_samples(7).beta.size == 7
+    assert poly.facts().j_zero_thrust == pytest.approx(poly.zero_thrust_advance_ratio, abs=1e-12)
+    assert table.describe()[0].startswith("open-water table, 3 rows") and table.curves() is None
+    with pytest.raises(TypeError, match=r"\.facts\(\)"):
+        jp.open_water_facts(poly)

@@ -158,6 +158,11 @@ def open_water_facts(model: CoefficientModel) -> OpenWaterFacts:
     where it is defined (J > 0, K_T > 0, K_Q > 0, below both zeros; see `_eta_peak`), from 8001 points refined by a
     parabola. An open-water polynomial answers the same question itself (`OpenWaterPolynomial.facts`, through
     `curve_facts`)."""
+    if not isinstance(model, CoefficientModel):
+        raise TypeError(
+            f"open_water_facts takes a coefficient model, not a {type(model).__name__}: data answer for their own "
+            "facts (`.facts()`)"
+        )
 
     def curves(J) -> tuple[np.ndarray, ...]:
         return open_water_host(model, J)
