@@ -381,3 +381,23 @@ def test_one_array_type():
         if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "Array" for t in node.targets)
     ]
     assert again == ["jaxprop/_core/_numerics.py:11"]
+
+
+def test_one_list_of_top_level_names():
+    """The top level's lazy table (`_NAMES`), its `__all__` and its typing block name the same things: each name
+    once, from the sub-package the table says, and every one of them real."""
+    import jaxprop
+
+    tree = ast.parse((PACKAGE / "__init__.py").read_text())
+    table = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+                 and getattr(n.targets[0], "id", "") == "_NAMES")  # fmt: skip
+    listed = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+                  and getattr(n.targets[0], "id", "") == "__all__")  # fmt: skip
+    typing_block = next(n for n in tree.body if isinstance(n, ast.If) and ast.unparse(n.test) == "TYPE_CHECKING")
+    typed = {(node.module, a.name) for node in typing_block.body if isinstance(node, ast.ImportFrom) and node.module
+             for a in node.names}  # fmt: skip
+    lazy = {(package, name) for package, names in table.items() for name in names}
+    assert typed == lazy
+    assert len(listed) == len(set(listed))
+    assert set(listed) == {"SUBPACKAGES", "__version__", *jaxprop.SUBPACKAGES, *(name for _, name in lazy)}
+    assert all(getattr(jaxprop, name) is getattr(getattr(jaxprop, package), name) for package, name in lazy)

@@ -147,7 +147,8 @@ def resolve(
         if variant == "":
             return polynomial.as_source(text, poly_checksum)
         if variant == "openwater":
-            return Source(text, "model", polynomial.extension(), pitch_ratio=pd, checksum=poly_checksum)
+            return Source(text, "model", polynomial.extension(), pitch_ratio=polynomial.pitch_ratio,
+                          checksum=poly_checksum)  # fmt: skip
         raise ValueError(f"source {text!r}: the only variant of an open-water polynomial is :openwater")
     if name in names():
         return _bundled(name, variant, text)

@@ -145,6 +145,7 @@ def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] 
     path = Path(path)
     if scaling is not None:
         check_choice("scaling", scaling, ("plain", "published"))
+    doc: dict[str, Any] = {}
     if path.suffix.lower() == ".json":
         doc = _read_json_doc(path)
         meta = {k: v for k, v in doc.items() if not isinstance(v, list)}

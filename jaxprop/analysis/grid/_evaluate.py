@@ -231,11 +231,13 @@ def summary(
     if total >= 2**31 and not jax.config.read("jax_enable_x64"):
         raise ValueError(f"summary: {total:,} points need 64-bit indices: enable jax_enable_x64 (at most 2^31 - 1 "
                          "points without)")  # fmt: skip
+    several = False  # processes whose partial sums are gathered at the end
     if mesh is None:
         start, stop, sharding, devices = 0, total, None, 1
         n_dev, v_dev = jnp.asarray(n_host), jnp.asarray(v_host)
     else:
         where = block(total, check_mesh(mesh, "summary"))
+        several = len(where.starts) > 1
         start, stop, devices = min(where.start, total), min(where.stop, total), int(where.mesh.size)
         sharding = NamedSharding(where.mesh, PartitionSpec(AXIS))
         n_dev, v_dev = replicate((n_host, v_host), where.mesh)
@@ -247,7 +249,7 @@ def summary(
         for q in quantities:
             parts[q].append(np.asarray(res[q]))
     local = {q: _combine(np.array(p)) if p else np.array([np.inf, -np.inf, 0.0, 0.0]) for q, p in parts.items()}
-    if mesh is not None and len(where.starts) > 1:
+    if several:
         local = {q: _combine(stacked) for q, stacked in process_stack(local).items()}
     out = {}
     for q, (lo, hi, s, bad) in local.items():

@@ -262,6 +262,7 @@ def newton_trust_region(
     history: list[dict[str, float]] = []
     status = "max_iter"
     trials = 0
+    result = optx.RESULTS.successful  # what a loop of no step leaves (max_iter = 0)
     while trials < max_iter:
         trials += 1
         y, state, done, result = _newton_step(solver, y, state)
