@@ -9,6 +9,7 @@ import socket
 import stat
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -138,6 +139,8 @@ def test_error_lines_never_echo_unbounded_input(tmp_path, capsys):
         (["grid", "paper", "--n", "-1", "1", "3", "--va", "-1", "1", "3", "--out", "{out}"], "g.csv"),
         (["fit", "b4-70-pd1.4", "--out", "{out}"], "r.json"),
         (["plot", "paper", "--out", "{tmp}"], "fig2.png"),
+        (["export", "paper", "--format", "beta-table", "--out", "{out}"], "t.csv"),
+        (["export", "paper", "--format", "c", "--diameter", "0.1", "--out", "{tmp}/k.c"], "k.h"),
     ],
 )
 def test_an_existing_output_is_refused_without_force(tmp_path, capsys, argv, name):
@@ -225,3 +228,50 @@ def test_data_show_reads_every_kind_of_data_file(capsys, name):
     assert main(["data", "show", str(jp.data.example_path(name))]) == 0
     out = capsys.readouterr().out
     assert "zero thrust" in out or "thruster data" in out
+
+
+def test_the_one_writer_commits_exclusively_without_force(tmp_path):
+    """The commit itself is the check (issue 33): without --force a name taken while the work ran (another writer
+    committed first) is refused, not replaced, and neither is a symlink planted at the name followed; with --force
+    the file replaces what holds the name, a symlink itself and not its target. No temporary is left either way."""
+    from jaxprop._core import OutputExistsError, atomic_write, atomic_write_text, exclusive_outputs
+
+    target, victim = tmp_path / "r.json", tmp_path / "victim.txt"
+    victim.write_text("keep")
+
+    def racing(f):  # another writer commits the same name while this one writes
+        target.write_text("the other writer's")
+        f.write(b"mine")
+
+    with exclusive_outputs():
+        with pytest.raises(OutputExistsError, match="give --force"):
+            atomic_write(target, racing)
+        link = tmp_path / "l.json"
+        link.symlink_to(victim)
+        with pytest.raises(OutputExistsError):
+            atomic_write_text(link, "through the link")
+    assert target.read_text() == "the other writer's" and victim.read_text() == "keep"
+    with exclusive_outputs(force=True):
+        atomic_write_text(link, "replaced")
+    assert not link.is_symlink() and link.read_text() == "replaced" and victim.read_text() == "keep"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["l.json", "r.json", "victim.txt"]
+
+
+def test_two_commands_writing_one_new_file_cannot_both_win(tmp_path):
+    """Two `jaxprop export` of one new --out started together: exactly one writes it and exits 0, the other exits 2
+    naming the file (refused up front, or at the commit if both passed the up-front check), and the file is whole."""
+    out = tmp_path / "same.csv"
+    cmd = [
+        str(Path(sys.executable).with_name("jaxprop")),
+        "export",
+        "paper",
+        "--format",
+        "beta-table",
+        "--out",
+        str(out),
+    ]
+    runs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    results = [(r.wait(timeout=300), *r.communicate()) for r in runs]
+    assert sorted(code for code, _, _ in results) == [0, 2], results
+    assert f"{out}: exists" in next(err for code, _, err in results if code == 2)
+    assert "beta_deg" in out.read_text() and len(out.read_text().splitlines()) > 360

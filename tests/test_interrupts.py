@@ -49,3 +49,33 @@ def test_interrupt_at_any_moment(tmp_path, name, argv, moment, signum):
     assert err.splitlines() == [f"jaxprop {name}: {word}"]
     assert out.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]  # no temporary file or parts folder left
+
+
+def test_an_interrupt_while_the_fmu_compiles_ends_the_compiler_and_leaves_nothing(tmp_path):
+    """SIGINT while the C compiler builds an FMU (a stand-in compiler, $CC, that records its pid and sleeps): the
+    command exits 130, the compiler child is ended with it, and neither the build folder nor a temporary is left."""
+    pytest.importorskip("fmpy")
+    pid_file, out = tmp_path / "cc.pid", tmp_path / "t.fmu"
+    cc = tmp_path / "slow-cc"
+    cc.write_text(f"#!/bin/sh\necho $$ > {pid_file}\nexec sleep 60\n")
+    cc.chmod(0o755)
+    env = {**os.environ, "CC": str(cc), "JAXPROP_CACHE_DIR": ""}
+    command = [sys.executable, "-c", "import sys; from jaxprop.cli import main; sys.exit(main())", "export", "paper",
+               "--format", "fmu", "--thruster", "t200", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True, cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while not pid_file.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert pid_file.exists(), proc.communicate()
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    pid = int(pid_file.read_text())
+    time.sleep(0.2)
+    with pytest.raises(ProcessLookupError):  # the compiler was ended (and reaped) with the command
+        os.kill(pid, 0)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cc.pid", "slow-cc"]  # no .fmu, no parts folder

@@ -6,8 +6,11 @@ file, never follows a symlink planted at a predictable name, and never writes an
 * The temporary file is created by `tempfile.mkstemp` in the target's folder: `O_CREAT | O_EXCL` with an
   unpredictable name, so that a symlink (or any file) planted there makes the creation fail instead of being
   followed.
-* It is flushed and fsynced, then renamed over the target (`os.replace` replaces a symlink at the target itself, it
-  does not write through it).
+* It is flushed and fsynced, then committed. Where replacing is allowed (the library's default; a command's
+  `--force`), it is renamed over the target (`os.replace` replaces a symlink at the target itself, it does not write
+  through it). Where it is not (`exclusive_outputs()`: every command without `--force`), it is hard-linked to the
+  target's name, which fails if anything (a file, a symlink) holds that name by then: of two writers of one new
+  file exactly one wins, and the other says so (`OutputExistsError`) instead of reporting a success.
 * Its permissions are those of the file it replaces, or of a newly created file under the process's umask (mkstemp
   would give 0600).
 * A target that is an existing directory is refused with a clear message instead of being replaced.
@@ -18,26 +21,33 @@ file, never follows a symlink planted at a predictable name, and never writes an
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import shutil
+import subprocess
 import tempfile
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import IO, Any
 
 __all__ = [
     "COMMIT_LOCK",
+    "OutputExistsError",
     "atomic_write",
     "atomic_write_bytes",
     "atomic_write_text",
     "discard_folder",
     "dumps_strict",
+    "exclusive_outputs",
     "pending_temporaries",
     "read_json",
     "remove_temporaries",
+    "run_child",
     "strict_json_value",
     "temporary_folder",
 ]
@@ -45,6 +55,36 @@ __all__ = [
 #: Held while a temporary is created and registered, and while one is renamed into place.
 COMMIT_LOCK = threading.Lock()
 _PENDING: set[Path] = set()
+_CHILDREN: set[subprocess.Popen[str]] = set()
+#: Whether a commit may replace an existing file (see `exclusive_outputs`).
+_MAY_REPLACE: ContextVar[bool] = ContextVar("jaxprop_may_replace", default=True)
+
+
+class OutputExistsError(FileExistsError):
+    """An output's name was taken (by another writer, or before the command began) and replacing is not allowed."""
+
+
+@contextmanager
+def exclusive_outputs(force: bool = False) -> Iterator[None]:
+    """Inside the block every write commits exclusively (a taken name is an `OutputExistsError`, never replaced),
+    unless `force`: the one rule of the command line's `--force`, applied where the file is committed."""
+    token = _MAY_REPLACE.set(bool(force))
+    try:
+        yield
+    finally:
+        _MAY_REPLACE.reset(token)
+
+
+def _commit(tmp: str, path: Path) -> None:
+    if _MAY_REPLACE.get():
+        os.replace(tmp, path)
+        return
+    try:
+        os.link(tmp, path)  # atomic and exclusive: fails if the name is taken, a symlink included
+    except FileExistsError:
+        message = f"{path}: exists (written meanwhile, or there before); give --force to replace it"
+        raise OutputExistsError(message) from None
+    os.unlink(tmp)
 
 
 def pending_temporaries() -> tuple[Path, ...]:
@@ -52,8 +92,30 @@ def pending_temporaries() -> tuple[Path, ...]:
     return tuple(_PENDING)
 
 
+def run_child(cmd: list[str]) -> subprocess.CompletedProcess[str]:
+    """Run `cmd` (a compiler, say) to completion with its output captured, registered while it runs: an interrupt
+    of the command (`remove_temporaries`) or an error here ends it too, so that no child outlives jaxprop."""
+    with COMMIT_LOCK:
+        child = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _CHILDREN.add(child)
+    try:
+        out, err = child.communicate()
+    except BaseException:
+        child.kill()
+        child.wait()
+        raise
+    finally:
+        _CHILDREN.discard(child)
+    return subprocess.CompletedProcess(cmd, child.returncode, out, err)
+
+
 def remove_temporaries() -> None:
-    """Remove every pending temporary (call it holding `COMMIT_LOCK`, so that none is created or renamed meanwhile)."""
+    """End every registered child process and remove every pending temporary (call it holding `COMMIT_LOCK`, so that
+    none is created or renamed meanwhile)."""
+    for child in tuple(_CHILDREN):
+        with contextlib.suppress(OSError):
+            child.kill()
+            child.wait(timeout=5.0)
     for path in tuple(_PENDING):
         if path.is_dir() and not path.is_symlink():
             shutil.rmtree(path, ignore_errors=True)
@@ -110,7 +172,7 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object]) -> Path
             f.flush()
             os.fsync(f.fileno())
         with COMMIT_LOCK:
-            os.replace(tmp, path)
+            _commit(tmp, path)
             _PENDING.discard(Path(tmp))
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

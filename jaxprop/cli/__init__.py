@@ -256,6 +256,8 @@ MAX_MESSAGE = 400
 
 def _run(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
+    from .._core import exclusive_outputs
+
     stdout = sys.stdout
     sys.stdout = _Stdout(stdout)
     try:
@@ -263,7 +265,10 @@ def _run(argv: list[str]) -> int:
             # numpy's overflow/invalid warnings are not messages for the user: a result is checked instead.
             warnings.simplefilter("ignore", RuntimeWarning)
             configure_jax()
-            code = args.func(args)
+            # The one rule for outputs, applied where each file is committed: without --force nothing is replaced,
+            # not even a file that another writer committed while this command worked.
+            with exclusive_outputs(getattr(args, "force", False)):
+                code = args.func(args)
         sys.stdout.flush()
         return code
     except KeyboardInterrupt:

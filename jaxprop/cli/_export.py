@@ -9,7 +9,10 @@ Errors are ValueErrors (bad input) or OSErrors (a missing compiler or FMI header
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
+
+from ._fit import add_force_argument, check_outputs
 
 FORMATS = ("beta-table", "open-water", "fourier", "c", "fmu", "thrust-map")
 
@@ -20,6 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         ".csv (docs/data-formats.md, 'Sources')")  # fmt: skip
     parser.add_argument("--format", required=True, choices=FORMATS, help="what to write (docs/export.md)")
     parser.add_argument("--out", required=True, help="output file: .csv/.json (tables), .c (C; the .h beside it), .fmu")
+    add_force_argument(parser)
     parser.add_argument("--scaling", choices=["plain", "published"], default="plain",
                         help="fourier: the coefficients' scaling ('published': 100 C_T* and -1000 C_Q*)")  # fmt: skip
     parser.add_argument("--source-scaling", choices=["plain", "published"], default="plain",
@@ -88,6 +92,9 @@ def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
 
     fmt = args.format
     _check_propeller_flags(args)
+    # Every output checked before any work (the .h beside a .c too); the commit is exclusive without --force.
+    header = str(Path(args.out).with_suffix(".h")) if fmt == "c" and args.out.endswith(".c") else None
+    check_outputs(args.force, args.out, header)
     # The library takes typed objects: the name or file becomes a source here, once.
     source: Any = resolve(args.source, scaling=args.source_scaling)
     if fmt == "beta-table":

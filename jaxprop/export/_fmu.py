@@ -18,15 +18,13 @@ import math
 import os
 import platform
 import shutil
-import subprocess
-import tempfile
 import uuid
 import zipfile
 from pathlib import Path
 from typing import IO, Any
 from xml.sax.saxutils import escape
 
-from .._core import atomic_write
+from .._core import atomic_write, discard_folder, run_child, temporary_folder
 from ..models import CoefficientModel
 from ..propeller import Propeller
 from ..sim import Thruster
@@ -473,17 +471,21 @@ def export_fmu(
     )
     xml = model_description(mid, guid, description, max_step, n_start)
     sources = {f"{mid}_prop.h": prop_h, f"{mid}_prop.c": prop_c, f"{mid}.c": body}
-    with tempfile.TemporaryDirectory(prefix="jaxprop-fmu-") as tmp:
-        work = Path(tmp)
+    # The build folder is a registered temporary beside the target and the compiler a registered child: an interrupt
+    # or an error removes the one and ends the other (jaxprop._core), and only the FMU itself is an output.
+    work = temporary_folder(Path(path))
+    try:
         for name, text in sources.items():
             (work / name).write_text(text, encoding="utf-8")
         binary = work / f"{mid}{suffix}"
         flags = ["-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden", f"-I{headers}"]
         cmd = [cc, *flags, "-o", str(binary), str(work / f"{mid}.c"), str(work / f"{mid}_prop.c"), "-lm"]
-        result = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        result = run_child(cmd)
         if result.returncode != 0:
             raise OSError(f"compiler: {cc} failed to build the FMU ({result.stderr.strip()[:2000]})")
         data = binary.read_bytes()
+    finally:
+        discard_folder(work)
 
     def write(f: IO[bytes]) -> None:
         with zipfile.ZipFile(f, "w", compression=zipfile.ZIP_DEFLATED) as zf:

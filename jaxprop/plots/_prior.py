@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._figures import _plt
+from ._figures import _plt, save_figure
 
 __all__ = ["posterior_figure"]
 
@@ -38,7 +38,4 @@ def posterior_figure(pf, data, path: str | Path) -> Path:
     axes[0].set_title(f"{pf.prior.label}; bollard ahead (0 deg) and astern (180 deg) marked")
     axes[1].set_xlabel("beta [deg]")
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(path))
