@@ -8,6 +8,8 @@ import pytest
 import jaxprop as jp
 from jaxprop.cli import main
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def test_report_prints_paper_numbers(capsys):
     assert main(["report"]) == 0
@@ -257,3 +259,18 @@ def test_batch_bad_input(tmp_path, capsys, argv, words):
     assert main(["batch", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("jaxprop batch: error:") and words in err and "Traceback" not in err
+
+
+def test_the_main_job_runs_twice_and_writes_its_result_and_figure(tmp_path, capsys):
+    """scripts/main.sh's own `jaxprop fit` line (its paths moved into a temporary folder), run twice: both runs exit
+    0, the second replaces the main job's own two outputs, and the report names the four-quadrant bar the README
+    explains."""
+    import shlex
+
+    line = next(x for x in (ROOT / "scripts" / "main.sh").read_text().splitlines() if "/jaxprop fit " in x)
+    argv = [a.replace("out/", f"{tmp_path}/") for a in shlex.split(line)[1:]]
+    assert argv[:2] == ["fit", "b4-70-pd1.4"] and "--force" in argv
+    for _ in range(2):
+        assert main(argv) == 0
+        assert "four-quadrant bar" in capsys.readouterr().out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b4-70-pd1.4-fit.png", "b4-70-pd1.4.json"]
