@@ -106,6 +106,17 @@ CASES = [
     # Several processes: full-width digits in the port.
     ([*GRID, "--coordinator", "127.0.0.1:\uff11\uff12\uff13\uff14", "--num-processes", "2", "--process-id", "0"], {},
      2, "--coordinator must be HOST:PORT (ASCII)"),
+    # Flags that mean nothing alone, numbers that are not plain ASCII decimals, designs outside the regression (issue
+    # 33): refused by the flag's name, whichever view of the design is asked for.
+    (["fit", "b4-70-pd1.4", "--blades", "4", "--area-ratio", "0.7"], {}, 2, "--blades: the design is the prior's"),
+    (["fit", "b4-70-pd1.4", "--prior", "wageningen", "--blades", "4.5"], {}, 2, "expected a whole number"),
+    (["fit", "b4-70-pd1.4", "--pitch-ratio", "\uff11.0"], {}, 2, "expected a number in ASCII decimals"),
+    (["bseries", "B9-70", "--pitch-ratio", "1", "--four-quadrant", "--out", "{tmp}/o.csv"], {}, 2,
+     "propeller B9-70: outside the B-series regression's design range (blades = 9.0"),
+    (["bseries", "B4-70", "--pitch-ratio", "1e300", "--four-quadrant"], {}, 2, "--pitch-ratio: outside the B-series"),
+    (["fit", "{tmp}/t.csv"], {"t.csv": "J,K_T,10K_Q\n0,0.4,0.5\n0.5,0.2,0.3\n"}, 2,
+     "a column of 10 K_Q must be divided by 10 and headed 'K_Q'"),
+    (["fit", "no-such-source"], {}, 2, "a fit result .json or a data .csv (docs/data-formats.md, 'Sources')"),
     # Every output path is checked before any work: an unwritable figure folder writes no result either.
     (["fit", "b4-70-pd1.4", "--out", "{tmp}/r.json", "--plot", "{tmp}/afile/fig.png"], {"afile": "x"}, 2,
      "not a writable folder"),

@@ -101,9 +101,7 @@ def test_cli_matches_library(capsys):
 
 
 def test_version(capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--version"])
-    assert exit_info.value.code == 0
+    assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"jaxprop {jp.__version__}"
 
 

@@ -92,7 +92,7 @@ CASES = [
     (["fit", "{tmp}/random.csv", "--out", "{tmp}/r.json"], {"random.csv": None}, 1, "poor fit"),
     (["fit", str(jp.data.example_path("fourier_b4-70-pd1.0_published.csv"))], {}, 2, "--scaling published"),
     (["grid", str(jp.data.example_path("samples_b4-70-pd1.4.csv")), "--out", "{tmp}/g.npz"], {}, 2, "needs a model"),
-    (["check", "nonsense-name"], {}, 2, "A source is one of: paper"),
+    (["check", "nonsense-name"], {}, 2, "A source is paper, a bundled name"),
     (["check", "ka4-70-19a-pd1.4"], {}, 2, "or ka4-70-19a-pd1.4:openwater"),
     (["check", "ka4-70-19a-pd1.4:H"], {}, 2, "the only variant of an open-water polynomial is :openwater"),
 ]

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from . import _batch, _distributed, _interrupt
 from ._commands import _bseries, _check, _data_check, _data_list, _data_show, _grid, _plot, _report
-from ._fit import _fit, add_config_arguments, add_force_argument
+from ._fit import _fit, add_config_arguments, add_force_argument, number, whole_number
 
 __all__ = [
     "SOURCE_HELP",
@@ -53,8 +53,16 @@ SOURCE_HELP = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the command line's one rule for bad input: one line naming the flag, exit status 2 (no usage
+    block: `--help` shows it)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())[:MAX_MESSAGE]}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="jaxprop",
         description="Four-quadrant propeller models in JAX.",
         epilog="Exit codes: 0 success; 1 a fit failed or a check said no; 2 bad input; 130 interrupted (SIGINT); "
@@ -63,8 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"jaxprop {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     report = sub.add_parser("report", help="open-water table and four-quadrant thrust/torque of the paper's L-model")
-    report.add_argument("--diameter", type=float, default=0.1, help="propeller diameter D in m (default 0.1)")
-    report.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
+    report.add_argument("--diameter", type=number, default=0.1, help="propeller diameter D in m (default 0.1)")
+    report.add_argument("--rho", type=number, default=1025.0, help="water density in kg/m^3 (default 1025)")
     report.add_argument("--handedness", choices=["right", "left"], default="right")
     report.set_defaults(func=_report)
 
@@ -85,15 +93,15 @@ def build_parser() -> argparse.ArgumentParser:
         "or into this existing directory as SOURCE-fit.png",
     )
     fit.add_argument(
-        "--bollard-speed", type=float, metavar="N", help="Remark 1: maximum shaft speed in rev/s at bollard pull"
+        "--bollard-speed", type=number, metavar="N", help="Remark 1: maximum shaft speed in rev/s at bollard pull"
     )
-    fit.add_argument("--bollard-thrust", type=float, metavar="T", help="Remark 1: bollard thrust in N at N")
-    fit.add_argument("--bollard-torque", type=float, metavar="Q", help="Remark 1: bollard torque in N m at N")
-    fit.add_argument("--diameter", type=float, help="propeller diameter in m (for the bollard correction)")
-    fit.add_argument("--rho", type=float, help="water density in kg/m^3 (for the bollard correction; default 1025)")
+    fit.add_argument("--bollard-thrust", type=number, metavar="T", help="Remark 1: bollard thrust in N at N")
+    fit.add_argument("--bollard-torque", type=number, metavar="Q", help="Remark 1: bollard torque in N m at N")
+    fit.add_argument("--diameter", type=number, help="propeller diameter in m (for the bollard correction)")
+    fit.add_argument("--rho", type=number, help="water density in kg/m^3 (for the bollard correction; default 1025)")
     fit.add_argument("--prior", choices=["wageningen"], help="fit harmonic-4 with the four-quadrant Wageningen prior")
-    fit.add_argument("--blades", type=float, help="with --prior: blade number Z (default: the data's metadata)")
-    fit.add_argument("--area-ratio", type=float, help="with --prior: A_E/A_0 (default: the data's metadata)")
+    fit.add_argument("--blades", type=whole_number, help="with --prior: blade number Z (default: the data's metadata)")
+    fit.add_argument("--area-ratio", type=number, help="with --prior: A_E/A_0 (default: the data's metadata)")
     add_force_argument(fit)
     fit.set_defaults(func=_fit)
 
@@ -125,12 +133,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     chk.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
     chk.add_argument("--json", help="write the report as strict JSON here (atomically; null for undefined numbers)")
-    chk.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m, > 0 (default 0.1)")
-    chk.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3, > 0 (default 1025)")
-    chk.add_argument("--n-max", type=float, default=30.0, help="envelope |n| <= N_MAX rev/s, > 0 (default 30)")
-    chk.add_argument("--v-max", type=float, default=2.0, help="envelope |v_a| <= V_MAX m/s, > 0 (default 2)")
-    chk.add_argument("--points", type=int, default=41, help="grid points per axis, odd, 5..401 (default 41)")
-    chk.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s, >= 0 (default 0: off)")
+    chk.add_argument("--diameter", type=number, default=0.1, help="propeller diameter in m, > 0 (default 0.1)")
+    chk.add_argument("--rho", type=number, default=1025.0, help="water density in kg/m^3, > 0 (default 1025)")
+    chk.add_argument("--n-max", type=number, default=30.0, help="envelope |n| <= N_MAX rev/s, > 0 (default 30)")
+    chk.add_argument("--v-max", type=number, default=2.0, help="envelope |v_a| <= V_MAX m/s, > 0 (default 2)")
+    chk.add_argument("--points", type=whole_number, default=41, help="grid points per axis, odd, 5..401 (default 41)")
+    chk.add_argument("--smooth", type=number, default=0.0, help="origin smoothing radius in m/s, >= 0 (default 0: off)")
     chk.add_argument("--require-origin-c2", action="store_true",
                      help="require C^2 at the origin too (by default it is reported, not required)")  # fmt: skip
     add_force_argument(chk)
@@ -147,18 +155,22 @@ def build_parser() -> argparse.ArgumentParser:
         "number >= 1, a grid too big, an unknown source or quantity, an output that is not .npz or .csv).",
     )
     grd.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
-    grd.add_argument("--n", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-30, 30, 61],
+    grd.add_argument("--n", type=number, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-30, 30, 61],
                      help="shaft speeds in rev/s (default -30 30 61)")  # fmt: skip
-    grd.add_argument("--va", type=float, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-2, 2, 41],
+    grd.add_argument("--va", type=number, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-2, 2, 41],
                      help="advance speeds in m/s (default -2 2 41)")  # fmt: skip
     grd.add_argument("--quantities", default="thrust,torque", help="comma-separated: thrust,torque,power,efficiency")
-    grd.add_argument("--derivatives", type=int, choices=[0, 1, 2], default=0, help="0, 1 (gradients), 2 (Hessians)")
-    grd.add_argument("--diameter", type=float, default=0.1, help="propeller diameter in m (default 0.1)")
-    grd.add_argument("--rho", type=float, default=1025.0, help="water density in kg/m^3 (default 1025)")
+    grd.add_argument(
+        "--derivatives", type=whole_number, choices=[0, 1, 2], default=0, help="0, 1 (gradients), 2 (Hessians)"
+    )
+    grd.add_argument("--diameter", type=number, default=0.1, help="propeller diameter in m (default 0.1)")
+    grd.add_argument("--rho", type=number, default=1025.0, help="water density in kg/m^3 (default 1025)")
     grd.add_argument("--handedness", choices=["right", "left"], default="right")
-    grd.add_argument("--smooth", type=float, default=0.0, help="origin smoothing radius in m/s")
-    grd.add_argument("--max-points", type=int, default=10**8, help="refuse grids with more points (default 10^8)")
-    grd.add_argument("--max-memory", type=float, default=2048.0, metavar="MIB",
+    grd.add_argument("--smooth", type=number, default=0.0, help="origin smoothing radius in m/s")
+    grd.add_argument(
+        "--max-points", type=whole_number, default=10**8, help="refuse grids with more points (default 10^8)"
+    )
+    grd.add_argument("--max-memory", type=number, default=2048.0, metavar="MIB",
                      help="working memory limit in MiB; the chunk is sized to fit (default 2048)")  # fmt: skip
     grd.add_argument("--devices", choices=["all", "local"], default=None,
                      help="split each chunk over all devices or this process's (docs/scale-out.md)")  # fmt: skip
@@ -174,8 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--fit", help="an L-model fit result JSON (default: fit now with default settings)")
     plot.add_argument("--out", required=True, help="output folder")
     plot.add_argument("--format", choices=["png", "svg", "pdf"], default="png")
-    plot.add_argument("--diameter", type=float, default=0.076, help="Fig. 2 thruster diameter in m (0.076)")
-    plot.add_argument("--n-max", type=float, default=50.0, help="Fig. 2 shaft speed range in rev/s (50)")
+    plot.add_argument("--diameter", type=number, default=0.076, help="Fig. 2 thruster diameter in m (0.076)")
+    plot.add_argument("--n-max", type=number, default=50.0, help="Fig. 2 shaft speed range in rev/s (50)")
     add_force_argument(plot)
     plot.set_defaults(func=_plot)
 
@@ -203,7 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the L-model of any B-series propeller from the bundled atlas, and its quality against the polynomial",
     )
     bs.add_argument("propeller", help="B<Z>-<100 A_E/A_0>, e.g. B4-70 (Z = 2..7, A_E/A_0 = 0.30-1.05)")
-    bs.add_argument("--pitch-ratio", type=float, required=True, help="P/D (0.5-1.4)")
+    bs.add_argument("--pitch-ratio", type=number, required=True, help="P/D (0.5-1.4)")
     bs.add_argument(
         "--four-quadrant",
         action="store_true",
@@ -255,7 +267,10 @@ MAX_MESSAGE = 400
 
 
 def _run(argv: list[str]) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as done:  # --help, --version, or a bad flag (one line already printed)
+        return done.code if isinstance(done.code, int) else 2
     from .._core import exclusive_outputs
 
     stdout = sys.stdout

@@ -60,6 +60,14 @@ def _bseries(args: argparse.Namespace) -> int:
     if match is None:
         raise ValueError(f"propeller: expected B<Z>-<100 A_E/A_0>, e.g. B4-70, got {args.propeller!r}")
     blades, area = int(match[1]), int(match[2]) / 100.0
+    # One domain for both views: the B-series polynomial's (Z, A_E/A_0, P/D), each refused by the name the user typed.
+    _positive("--pitch-ratio", args.pitch_ratio)
+    try:
+        sources.BSeriesPolynomial(args.pitch_ratio, area, blades)
+    except sources.OpenWaterRangeError as error:
+        what = "--pitch-ratio" if "pitch_ratio" in str(error) else f"propeller {args.propeller}"
+        why = str(error).split(";")[0].removeprefix("BSeriesPolynomial: ")
+        raise ValueError(f"{what}: outside the B-series regression's design range ({why})") from None
     if args.out is not None and not args.four_quadrant:
         raise ValueError("--out: give --four-quadrant too (the L-model of the atlas is printed, not written)")
     if args.four_quadrant:

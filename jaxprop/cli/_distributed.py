@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._fit import number, whole_number
+
 MAX_PROCESSES = 4096
 
 
@@ -16,9 +18,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "several processes", "run this command in P processes joined by jax.distributed (all three flags, or none)"
     )
     group.add_argument("--coordinator", metavar="HOST:PORT", help="address of process 0's coordinator")
-    group.add_argument("--num-processes", type=int, metavar="P", help="how many processes run this command")
-    group.add_argument("--process-id", type=int, metavar="I", help="this process's index, 0 .. P - 1")
-    group.add_argument("--join-timeout", type=float, default=120.0, metavar="S",
+    group.add_argument("--num-processes", type=whole_number, metavar="P", help="how many processes run this command")
+    group.add_argument("--process-id", type=whole_number, metavar="I", help="this process's index, 0 .. P - 1")
+    group.add_argument("--join-timeout", type=number, default=120.0, metavar="S",
                        help="give up, with one line and exit status 2, if the group has not formed within S seconds "
                        "(1..3600, default 120)")  # fmt: skip
 

@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._fit import add_force_argument, check_outputs
+from ._fit import add_force_argument, check_outputs, number, whole_number
 
 FORMATS = ("beta-table", "open-water", "fourier", "c", "fmu", "thrust-map")
 
@@ -28,32 +28,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="fourier: the coefficients' scaling ('published': 100 C_T* and -1000 C_Q*)")  # fmt: skip
     parser.add_argument("--source-scaling", choices=["plain", "published"], default="plain",
                         help="for a Fourier CSV source: the scaling it is written in")  # fmt: skip
-    parser.add_argument("--step", type=float, default=1.0, metavar="DEG", help="beta-table: step in degrees (1)")
-    parser.add_argument("--order", type=int, help="fourier: highest harmonic K (default: the model's, else 30)")
-    parser.add_argument("--j-min", type=float, default=0.0, help="open-water: first J (0)")
-    parser.add_argument("--j-max", type=float, help="open-water: last J (default 1.1 times the zero-thrust J)")
-    parser.add_argument("--j-step", type=float, default=0.01, help="open-water: J step (0.01)")
+    parser.add_argument("--step", type=number, default=1.0, metavar="DEG", help="beta-table: step in degrees (1)")
+    parser.add_argument(
+        "--order", type=whole_number, help="fourier: highest harmonic K (default: the model's, else 30)"
+    )
+    parser.add_argument("--j-min", type=number, default=0.0, help="open-water: first J (0)")
+    parser.add_argument("--j-max", type=number, help="open-water: last J (default 1.1 times the zero-thrust J)")
+    parser.add_argument("--j-step", type=number, default=0.01, help="open-water: J step (0.01)")
     parser.add_argument("--thruster", choices=["t200"], help="c, fmu, thrust-map: the T200 thruster preset around "
                         "the model (D = 0.076 m, its motor, bollard-corrected; --rho default 1000); fmu needs it, "
                         "thrust-map needs it or --diameter")  # fmt: skip
-    parser.add_argument("--diameter", type=float, help="c, thrust-map: a bare propeller of this diameter in m (not "
+    parser.add_argument("--diameter", type=number, help="c, thrust-map: a bare propeller of this diameter in m (not "
                         "with --thruster, which sets it)")  # fmt: skip
-    parser.add_argument("--rho", type=float, help="c, fmu, thrust-map: water density in kg/m^3 (default 1025 for a "
+    parser.add_argument("--rho", type=number, help="c, fmu, thrust-map: water density in kg/m^3 (default 1025 for a "
                         "bare propeller, 1000 for --thruster t200)")  # fmt: skip
     parser.add_argument("--handedness", choices=["right", "left"], help="c, fmu, thrust-map: handedness of the "
                         "propeller (default right)")  # fmt: skip
     parser.add_argument("--prefix", help="c: the C identifier starting every public name (default: the file stem)")
-    parser.add_argument("--max-step", type=float, default=1e-4, help="fmu: largest RK4 substep in s (1e-4)")
+    parser.add_argument("--max-step", type=number, default=1e-4, help="fmu: largest RK4 substep in s (1e-4)")
     parser.add_argument("--fmi-headers", help="fmu: folder with the FMI 2.0 headers (default: the installed FMPy's)")
-    parser.add_argument("--thrust-min", type=float, metavar="N", help="thrust-map: lowest thrust in N (with "
+    parser.add_argument("--thrust-min", type=number, metavar="N", help="thrust-map: lowest thrust in N (with "
                         "--thrust-max; default -+ the thruster's bollard thrust at its max voltage)")  # fmt: skip
-    parser.add_argument("--thrust-max", type=float, metavar="N", help="thrust-map: highest thrust in N")
-    parser.add_argument("--thrust-count", type=int, default=41, help="thrust-map: thrust nodes (41)")
+    parser.add_argument("--thrust-max", type=number, metavar="N", help="thrust-map: highest thrust in N")
+    parser.add_argument("--thrust-count", type=whole_number, default=41, help="thrust-map: thrust nodes (41)")
     parser.add_argument("--thrust-axis", choices=["linear", "sqrt"], default="linear",
                         help="thrust-map: nodes uniform in T, or in sign(T) sqrt|T| (finer at T = 0)")  # fmt: skip
-    parser.add_argument("--v-a-min", type=float, default=-2.0, metavar="M_S", help="thrust-map: lowest v_a in m/s (-2)")
-    parser.add_argument("--v-a-max", type=float, default=2.0, metavar="M_S", help="thrust-map: highest v_a in m/s (2)")
-    parser.add_argument("--v-a-count", type=int, default=21, help="thrust-map: advance-speed nodes (21)")
+    parser.add_argument(
+        "--v-a-min", type=number, default=-2.0, metavar="M_S", help="thrust-map: lowest v_a in m/s (-2)"
+    )
+    parser.add_argument("--v-a-max", type=number, default=2.0, metavar="M_S", help="thrust-map: highest v_a in m/s (2)")
+    parser.add_argument("--v-a-count", type=whole_number, default=21, help="thrust-map: advance-speed nodes (21)")
 
 
 #: The formats that describe a propeller of a given size in given water (the others are dimensionless tables).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 
@@ -45,6 +46,24 @@ def _positive(flag: str, value: float | None) -> float | None:
     if not value > 0:
         raise ValueError(f"{flag} must be > 0, got {value:g}")
     return value
+
+
+_ASCII_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+
+
+def number(text: str) -> float:
+    """A flag's number: ASCII decimals (`1.5`, `-2e-3`), as in the data files; Python's `float` would also take
+    `1_000` and full-width digits. `nan` and `inf` pass, for the command's own range check to name."""
+    if not (_ASCII_NUMBER.fullmatch(text.strip()) or re.fullmatch(r"[+-]?(nan|inf|infinity)", text.strip(), re.I)):
+        raise argparse.ArgumentTypeError(f"expected a number in ASCII decimals, got {text[:40]!r}")
+    return float(text)
+
+
+def whole_number(text: str) -> int:
+    """A flag's whole number (a count, a blade number): ASCII digits, optionally signed."""
+    if not re.fullmatch(r"[+-]?[0-9]+", text.strip()):
+        raise argparse.ArgumentTypeError(f"expected a whole number in ASCII digits, got {text[:40]!r}")
+    return int(text)
 
 
 def add_force_argument(parser: argparse.ArgumentParser) -> None:
@@ -107,12 +126,12 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
         help="model kind to fit: L (default), H or harmonic-K (K = 1..8; the four-quadrant model)",
     )
     pitch = parser.add_mutually_exclusive_group()
-    pitch.add_argument("--pitch-ratio", type=float, help="P/D of the propeller (default: from the data)")
-    pitch.add_argument("--pitch-angle", type=float, help="pitch angle phi in degrees (default: from the data)")
-    parser.add_argument("--beta-range", type=float, nargs=2, metavar=("LO", "HI"), help="fit window in degrees (0 50)")
+    pitch.add_argument("--pitch-ratio", type=number, help="P/D of the propeller (default: from the data)")
+    pitch.add_argument("--pitch-angle", type=number, help="pitch angle phi in degrees (default: from the data)")
+    parser.add_argument("--beta-range", type=number, nargs=2, metavar=("LO", "HI"), help="fit window in degrees (0 50)")
     parser.add_argument(
         "--window",
-        type=float,
+        type=number,
         nargs=3,
         action="append",
         metavar=("LO", "HI", "W"),
@@ -120,14 +139,14 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--quadrant-weights",
-        type=float,
+        type=number,
         nargs=4,
         metavar=("Q1", "Q2", "Q3", "Q4"),
         help="residual weight factors of ahead, crash back, back, crash ahead (1 1 1 1)",
     )
     parser.add_argument(
         "--anchor",
-        type=float,
+        type=number,
         nargs=2,
         action="append",
         metavar=("BETA", "W"),
@@ -135,11 +154,11 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
         "--anchor 180 10 (repeatable; default: the model's)",
     )
     parser.add_argument("--no-anchors", action="store_true", help="no anchor points (overrides the model's default)")
-    parser.add_argument("--thrust-weight", type=float, help="weight of the C_T residuals (1)")
-    parser.add_argument("--torque-weight", type=float, help="weight of the (2/0.7) C_Q residuals (1)")
+    parser.add_argument("--thrust-weight", type=number, help="weight of the C_T residuals (1)")
+    parser.add_argument("--torque-weight", type=number, help="weight of the (2/0.7) C_Q residuals (1)")
     parser.add_argument(
         "--efficiency-weight",
-        type=float,
+        type=number,
         help="weight of the efficiency-shape residuals (default 1.25 L, 0 H, 0.25 harmonic-K)",
     )
     parser.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
@@ -232,6 +251,13 @@ def _fit(args: argparse.Namespace) -> int:
 
     from .. import fitting
 
+    for flag, value in (("--blades", args.blades), ("--area-ratio", args.area_ratio)):
+        if value is not None and args.prior is None:
+            raise ValueError(
+                f"{flag}: the design is the prior's; give it with --prior wageningen (or leave {flag} out)"
+            )
+    if args.prior is not None and args.model is None:
+        args.model = "harmonic-4"  # the prior is a prior on the harmonic-4 model: --prior alone means it
     config = _fit_config(args)
     bollard = (args.bollard_speed, args.bollard_thrust)
     if any(v is not None for v in bollard) and not all(v is not None for v in bollard):

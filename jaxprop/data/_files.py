@@ -152,7 +152,12 @@ def _require_columns(table: _Table, required: tuple[str, ...], optional: tuple[s
     for column in table.header:
         if column not in known:
             close = _close_column(column, known)
-            hint = f"; did you mean {close!r}?" if close else ""
+            scaled = re.fullmatch(r"(10+)\s*\*?\s*([A-Za-z_]+)", column)
+            if scaled and scaled[2] in known:
+                # A column of 10 K_Q (as tables print it) is not K_Q: reading it as K_Q would make torque 10x too large.
+                hint = f"; a column of {scaled[1]} {scaled[2]} must be divided by {scaled[1]} and headed {scaled[2]!r}"
+            else:
+                hint = f"; did you mean {close!r}?" if close else ""
             raise DataFileError(
                 table.path,
                 f"unknown column {column!r}{hint} (the header must list {', '.join(required)}"

@@ -156,7 +156,11 @@ def resolve(
 
     close = difflib.get_close_matches(name, [*names(), "paper"], n=3, cutoff=0.6)
     hint = f" Did you mean {', '.join(close)}?" if close else ""
-    raise ValueError(f"unknown source {text!r}.{hint} A source is one of: {GRAMMAR}")
+    raise ValueError(
+        f"unknown source {text[:60]!r}.{hint} A source is paper, a bundled name (jaxprop data list, optionally :H, "
+        ":corrected or :openwater), a B-series or Ka polynomial (bseries-<Z>-<AE/A0>-pd<P/D>, ka4-70-19a-pd<P/D>), a "
+        "fit result .json or a data .csv (docs/data-formats.md, 'Sources')"
+    )
 
 
 def _polynomial_file(match: re.Match, text: str) -> Source:
