@@ -67,3 +67,24 @@ def test_under_jit_and_grad(prop):
 def test_bad_fractions_are_refused(kwargs, words):
     with pytest.raises(ValueError, match=words):
         jp.HullInteraction(**kwargs)
+
+
+def test_out_of_range_hull_fractions_are_refused_as_arrays_too():
+    """The range check (-1 < w, t < 1) runs on every concrete value, a JAX array as much as a float (issue 33); a
+    wake function's value outside the range, or NaN, is an error where it is evaluated, eagerly and under jit."""
+    import equinox as eqx
+
+    for kwargs in ({"wake": jnp.asarray(1.0)}, {"thrust_deduction": jnp.asarray(-3.0)},
+                   {"wake": jnp.asarray(1.0), "thrust_deduction": jnp.asarray(1.0)}):  # fmt: skip
+        with pytest.raises(ValueError, match="must be from -1 to 1"):
+            jp.HullInteraction(**kwargs)
+    prop = jp.Propeller(jp.LModel.paper(), diameter=0.1)
+    for bad in (1.5, float("nan")):
+        hull = jp.HullInteraction(wake=lambda beta, bad=bad: bad + 0.0 * beta)
+        with pytest.raises(Exception, match=r"wake function must return w in \(-1, 1\)"):
+            hull.thrust_torque(prop, 10.0, 1.0)
+        with pytest.raises(Exception, match=r"wake function must return w in \(-1, 1\)"):
+            eqx.filter_jit(lambda n, hull=hull: hull.thrust_torque(prop, n, 1.0))(jnp.asarray(10.0))
+    good = jp.HullInteraction(wake=lambda beta: 0.2 + 0.0 * beta)
+    t_eff, _ = good.thrust_torque(prop, 10.0, 1.0)
+    assert float(t_eff) == pytest.approx(float(prop.thrust(10.0, 0.8)), rel=1e-12)  # v_a = (1 - 0.2) u

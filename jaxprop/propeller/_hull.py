@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import Array, Handedness, advance_angle, check_finite
+from .._core import Array, Handedness, advance_angle, check_finite, concrete_value
 from ._propeller import Propeller
 
 #: Accepted constants: -1 < w, t < 1 (w = 1 would stop the inflow, t = 1 cancel the thrust).
@@ -26,8 +26,9 @@ LIMIT = 1.0
 
 
 def _fraction(name: str, value: ArrayLike) -> Array:
+    # Every concrete value is checked, a JAX array as much as a float; only a tracer (inside jit) passes unchecked.
     check_finite(f"HullInteraction: {name}", value)
-    array = np.asarray(value, dtype=float) if not isinstance(value, jnp.ndarray) else None
+    array = concrete_value(value)
     if array is not None and not np.all(np.abs(array) < LIMIT):
         raise ValueError(f"HullInteraction: {name} must be from -1 to 1 (exclusive), got {array}")
     return jnp.asarray(value, dtype=float)
@@ -63,7 +64,10 @@ class HullInteraction(eqx.Module):
         callable at `beta_s = atan2(u, 0.7 pi n D)` (0 at n = u = 0)."""
         if self.wake_function is None:
             return jnp.broadcast_to(self.wake, jnp.broadcast_shapes(jnp.shape(n), jnp.shape(u), jnp.shape(self.wake)))
-        return jnp.asarray(self.wake_function(advance_angle(n, u, diameter, handedness)), dtype=float)
+        w = jnp.asarray(self.wake_function(advance_angle(n, u, diameter, handedness)), dtype=float)
+        # A wake function's values are known only here: one outside (-1, 1), or NaN, is an error (under jit too),
+        # never a silent NaN or a reversed inflow.
+        return eqx.error_if(w, ~(jnp.abs(w) < LIMIT), "HullInteraction: the wake function must return w in (-1, 1)")
 
     def advance_speed(self, n: ArrayLike, u: ArrayLike, diameter: ArrayLike, handedness: Handedness = "right") -> Array:
         """`v_a = (1 - w) u` in m/s."""
