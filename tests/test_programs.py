@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import jaxprop as jp
-from jaxprop._core import ExportedProgram, program_cache, set_program_cache
+from jaxprop._core import ExportedProgram, exclusive_outputs, program_cache, set_program_cache
 
 _COUNT = r"""
 import collections, json, sys
@@ -130,7 +130,7 @@ def test_exported_program_round_trip(cache_folder):
     assert entry.exists()
 
 
-@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "other-program"])
+@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "other-program", "huge"])
 def test_a_damaged_or_stale_entry_is_rebuilt_never_trusted(cache_folder, damage):
     x, y = np.arange(5.0), np.linspace(0.0, 1.0, 5)
     ExportedProgram("t-double", _double_plus)(x, y)
@@ -144,12 +144,16 @@ def test_a_damaged_or_stale_entry_is_rebuilt_never_trusted(cache_folder, damage)
         entry.write_bytes(os.urandom(len(blob)))
     elif damage == "empty":
         entry.write_bytes(b"")
+    elif damage == "huge":  # a sparse 64 GB entry: sized, never read (reading it whole failed every later fit)
+        with entry.open("r+b") as f:
+            f.truncate(64 * 2**30)
     else:  # a whole, valid entry of another program (other shapes) under this key: stale
         ExportedProgram("t-other", lambda a: (a * 3.0,))(np.arange(7.0))
         (other,) = cache_folder.glob("t-other-*.jaxexport")
         entry.write_bytes(other.read_bytes())
     fresh = ExportedProgram("t-double", _double_plus)
-    out = fresh(x, y)
+    with exclusive_outputs():  # as under a command without --force: the cache entry is still rewritten
+        out = fresh(x, y)
     assert fresh.rejected == 1 and fresh.builds == 1 and fresh.loads == 0
     np.testing.assert_array_equal(np.asarray(out[0]), 2.0 * x + y)
     # The rebuilt entry is whole again: the next program loads it.

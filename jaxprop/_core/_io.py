@@ -75,8 +75,8 @@ def exclusive_outputs(force: bool = False) -> Iterator[None]:
         _MAY_REPLACE.reset(token)
 
 
-def _commit(tmp: str, path: Path) -> None:
-    if _MAY_REPLACE.get():
+def _commit(tmp: str, path: Path, replace: bool | None) -> None:
+    if _MAY_REPLACE.get() if replace is None else replace:
         os.replace(tmp, path)
         return
     try:
@@ -146,11 +146,13 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object]) -> Path:
-    """Call `write(f)` on a fresh temporary binary file beside `path`, then rename it over `path`.
+def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object], *, replace: bool | None = None) -> Path:
+    """Call `write(f)` on a fresh temporary binary file beside `path`, then commit it as `path`.
 
-    An error or an interrupt before the rename leaves `path` as it was (absent or the old file) and removes the
-    temporary. Missing parent folders are created. Returns `path`.
+    An error or an interrupt before the commit leaves `path` as it was (absent or the old file) and removes the
+    temporary. Missing parent folders are created. Returns `path`. `replace`: whether an existing file may be
+    replaced; None (every output) follows `exclusive_outputs`, True is for the library's own caches, which a later
+    run rewrites whatever the command's --force.
     """
     path = Path(path)
     if path.is_dir():
@@ -172,7 +174,7 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object]) -> Path
             f.flush()
             os.fsync(f.fileno())
         with COMMIT_LOCK:
-            _commit(tmp, path)
+            _commit(tmp, path, replace)
             _PENDING.discard(Path(tmp))
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -181,9 +183,9 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object]) -> Path
     return path
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+def atomic_write_bytes(path: str | Path, data: bytes, *, replace: bool | None = None) -> Path:
     """Write `data` to `path` atomically (see `atomic_write`)."""
-    return atomic_write(path, lambda f: f.write(data))
+    return atomic_write(path, lambda f: f.write(data), replace=replace)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

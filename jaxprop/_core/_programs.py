@@ -30,6 +30,8 @@ from ._io import atomic_write_bytes
 
 __all__ = ["ExportedProgram", "program_cache", "program_key", "set_program_cache"]
 
+#: The largest cache entry read back (a fit's programs are a few hundred kB of serialised StableHLO).
+MAX_PROGRAM_BYTES = 64 * 2**20
 _MAGIC = b"jaxprop-exported-program 1\n"
 _state: dict[str, Any] = {"folder": None}
 _source_digest: list[str] = []
@@ -136,6 +138,11 @@ class ExportedProgram:
 
     def _load(self, path: Path, specs: list[jax.ShapeDtypeStruct]):
         try:
+            # Sized before it is read: an entry far larger than any program (a sparse 64 GB file, say) is rebuilt,
+            # never read into memory.
+            if path.stat().st_size > MAX_PROGRAM_BYTES:
+                self.rejected += 1
+                return None
             blob = path.read_bytes()
         except OSError:
             return None
@@ -164,7 +171,8 @@ class ExportedProgram:
         try:
             with _lock:
                 path.parent.mkdir(parents=True, exist_ok=True)
-                atomic_write_bytes(path, _MAGIC + hashlib.sha256(payload).hexdigest().encode() + payload)
+                # A cache entry, not an output: a damaged one is replaced whatever the command's --force.
+                atomic_write_bytes(path, _MAGIC + hashlib.sha256(payload).hexdigest().encode() + payload, replace=True)
         except OSError:
             pass  # an unwritable cache costs the next process a trace, nothing else
         return exported
