@@ -116,6 +116,7 @@ CASES = [
     (["bseries", "B4-70", "--pitch-ratio", "1e300", "--four-quadrant"], {}, 2, "--pitch-ratio: outside the B-series"),
     (["fit", "{tmp}/t.csv"], {"t.csv": "J,K_T,10K_Q\n0,0.4,0.5\n0.5,0.2,0.3\n"}, 2,
      "a column of 10 K_Q must be divided by 10 and headed 'K_Q'"),
+    (["fit", "b4-70-pd1.4", "--max-steps", "0"], {}, 2, "max_steps must be"),
     (["fit", "no-such-source"], {}, 2, "a fit result .json or a data .csv (docs/data-formats.md, 'Sources')"),
     # Every output path is checked before any work: an unwritable figure folder writes no result either.
     (["fit", "b4-70-pd1.4", "--out", "{tmp}/r.json", "--plot", "{tmp}/afile/fig.png"], {"afile": "x"}, 2,

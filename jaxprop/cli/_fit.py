@@ -164,6 +164,9 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
     parser.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
     parser.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
+    parser.add_argument("--max-steps", type=whole_number, metavar="N",
+                        help="Levenberg-Marquardt steps per start and restart (500); a fit that has not converged "
+                        "restarts from its best point up to 4 times before it says so")  # fmt: skip
     parser.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
 
 
@@ -212,6 +215,8 @@ def _fit_config(args: argparse.Namespace):
     if args.no_anchors:
         base["anchors"] = []
         base.pop("anchors_deg", None)
+    if args.max_steps is not None:
+        base["max_steps"] = args.max_steps  # checked by FitConfig (a whole number, 1 to 100,000)
     if args.fit_pitch_angle:
         base["fit_pitch_angle"] = True
     if args.unconstrained:

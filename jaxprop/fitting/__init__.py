@@ -58,7 +58,7 @@ from ._report import (
     quality,
 )
 from ._result import RESULT_FORMAT, BollardCorrection, FitError, FitResult, load_fit, write_fit
-from ._solve import PENALTY_WEIGHTS, solve, solve_batch
+from ._solve import PENALTY_WEIGHTS, RESTART_BUDGETS, Stage, penalty_schedule, solve, solve_batch, with_budget
 from ._sources import GRAMMAR, resolve
 from ._targets import FitData, Targets, fit_data
 from ._validation import (
@@ -102,6 +102,7 @@ __all__ = [
     "POOR_FIT_RATIO",
     "PREDICTION_ANGLES",
     "QUALITY_BAR",
+    "RESTART_BUDGETS",
     "RESULT_FORMAT",
     "START_BUCKET",
     "STUDY_GRID",
@@ -132,6 +133,7 @@ __all__ = [
     "PriorTerm",
     "QualityItem",
     "Settings",
+    "Stage",
     "Targets",
     "WageningenPrior",
     "batch_problem",
@@ -154,6 +156,7 @@ __all__ = [
     "miss_causes",
     "open_water_table",
     "parametrisation",
+    "penalty_schedule",
     "posterior_model",
     "prior_objective",
     "quality",
@@ -169,5 +172,6 @@ __all__ = [
     "wageningen_prior",
     "wageningen_set_names",
     "wageningen_sets",
+    "with_budget",
     "write_fit",
 ]

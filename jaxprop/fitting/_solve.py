@@ -96,6 +96,16 @@ solve = ExportedProgram("fit-solve", _solve)
 solve_batch = eqx.filter_jit(eqx.filter_vmap(_solve, in_axes=(0, 0, 0, None)))
 
 
+#: The step budgets of the restarts, as multiples of max_steps: a problem none of whose starts converged goes on from
+#: where each start stopped with 4, then 16 times the steps (one more compiled program per budget, hard problems only).
+RESTART_BUDGETS = (4, 16)
+
+
+def with_budget(settings: Settings, budget: int) -> Settings:
+    """`settings` with `budget` times their Levenberg-Marquardt steps (a static field: each budget compiles once)."""
+    return settings if budget == 1 else dataclasses.replace(settings, max_steps=settings.max_steps * budget)
+
+
 @dataclasses.dataclass(frozen=True)
 class Stage:
     """The outcome of the penalty schedule for one problem: best unknowns `z`, its step count `steps`, the start
@@ -110,7 +120,7 @@ class Stage:
 
 
 def penalty_schedule(
-    run: Callable[[np.ndarray, float], tuple],
+    run: Callable[..., tuple],
     z0: np.ndarray,
     constrained: bool,
     feasible: Callable[[int, np.ndarray], bool],
@@ -118,7 +128,8 @@ def penalty_schedule(
 ) -> list[Stage]:
     """The exterior-penalty schedule for a batch of B problems: solve at each penalty weight in turn (all B at
     once), warm-starting every problem from its best start, until `feasible(b, z)` says its constraints hold.
-    `run(z0, penalty)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S);
+    `run(z0, penalty, budget=1)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S),
+    with `budget` times max_steps; a problem whose starts all failed restarts from its best point (`RESTART_BUDGETS`);
     `progress(done, total)`, if given, is told after each stage how many of the B problems are finished."""
     weights: Sequence[float] = PENALTY_WEIGHTS if constrained else (0.0,)
     count = z0.shape[0]
@@ -126,7 +137,21 @@ def penalty_schedule(
     iterations = np.zeros(count, dtype=int)
     z_in = np.asarray(z0)
     for index, penalty in enumerate(weights):
-        z, cost, ok, steps = (np.asarray(x) for x in run(z_in, penalty))
+        # Copies: the arrays a program returns are read-only views, and a restart writes into these.
+        z, cost, ok, steps = (np.array(x) for x in run(z_in, penalty))
+        restarts = np.zeros(count, dtype=int)
+        for budget in RESTART_BUDGETS:
+            # The budget follows the problem: a problem none of whose starts converged within max_steps goes on with a
+            # larger budget (Levenberg-Marquardt's own termination decides, as before).
+            stuck = np.array([done[b] is None and not ok[b].any() for b in range(count)])
+            if not stuck.any():
+                break
+            # Every start goes on from where it stopped (a longer run of each, the damping started afresh).
+            z2, cost2, ok2, steps2 = (np.asarray(x) for x in run(z, penalty, budget))
+            for b in np.flatnonzero(stuck):
+                iterations[b] += int(steps[b].max())
+                z[b], cost[b], ok[b], steps[b] = z2[b], cost2[b], ok2[b], steps2[b]
+                restarts[b] += 1
         rows = []
         for b in range(count):
             kept = done[b]
@@ -137,7 +162,11 @@ def penalty_schedule(
             failures: tuple[str, ...] = ()
             if not ok[b].any():
                 i = int(np.argmin(cost[b]))
-                failures = (f"Levenberg-Marquardt did not converge from any of {ok[b].size} starts",)
+                failures = (
+                    f"Levenberg-Marquardt did not converge from any of {ok[b].size} starts, each run on "
+                    f"{restarts[b]} more times with up to {RESTART_BUDGETS[-1]} x max_steps ({int(iterations[b])} "
+                    f"steps in all, cost {float(cost[b, i]):.3g}); raise max_steps (--max-steps) or give other starts",
+                )
             else:
                 i = int(np.argmin(np.where(ok[b], cost[b], np.inf)))
             last = index == len(weights) - 1
