@@ -284,3 +284,11 @@ def test_the_library_takes_typed_objects_not_names(tmp_path):
             call()
     assert list(tmp_path.iterdir()) == []
     assert ex.export(jp.resolve("paper"), "beta-table", tmp_path / "a.csv").exists()
+
+
+def test_open_water_rows_are_written_at_the_grid_values(tmp_path):
+    """The J column holds the grid as a user writes it (issue 33: -0.41, not -0.41000000000000003): every row is
+    j_min + k j_step to the last digit printed, read back as text."""
+    path = ex.export_open_water(jp.LModel.paper(), tmp_path / "o.csv", j_min=-0.5, j_max=1.0, j_step=0.01)
+    rows = [line.split(",")[0] for line in path.read_text().splitlines() if line[:1] in "-0123456789"]
+    assert rows == [repr(round(-0.5 + 0.01 * k, 2) + 0.0) for k in range(151)]

@@ -94,6 +94,9 @@ def export_open_water(
     if count < 3 or count > 10**6:
         raise ValueError(f"j_step gives {count} rows from j_min to j_max; need 3 to 10^6")
     J = j_min + j_step * np.arange(count)
+    # To 12 significant digits of the grid's largest |J|: the rows read -0.41, not -0.41000000000000003 (the step's
+    # rounding), and no two rows meet (the step is at least a millionth of the range).
+    J = np.round(J, 12 - math.floor(math.log10(max(abs(j_min), abs(float(J[-1])), j_step))))
     k_t, k_q, eta, k_t_a, k_q_a, eta_a = open_water_table(model, J)
     check_finite_tree("K_T, K_Q", [k_t, k_q, k_t_a, k_q_a])
     beta = np.arctan(J / BLADE_SPEED_FACTOR)
