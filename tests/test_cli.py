@@ -272,3 +272,19 @@ def test_the_main_job_runs_twice_and_writes_its_result_and_figure(tmp_path, caps
         assert main(argv) == 0
         assert "four-quadrant bar" in capsys.readouterr().out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b4-70-pd1.4-fit.png", "b4-70-pd1.4.json"]
+
+
+def test_an_unwritable_cache_folder_means_no_cache_and_no_warnings(tmp_path):
+    """A home that cannot hold the cache (here a regular file where the folder would be): the command runs without
+    the persistent cache, exit 0, and prints nothing on stderr (JAX warned on every compilation, ~100 lines)."""
+    import os
+    import subprocess
+    import sys
+
+    home = tmp_path / "home"
+    home.write_text("not a folder")
+    env = {k: v for k, v in os.environ.items() if k not in ("JAXPROP_CACHE_DIR", "JAX_COMPILATION_CACHE_DIR")}
+    env["HOME"] = str(home)
+    run = subprocess.run([str(Path(sys.executable).with_name("jaxprop")), "report"], capture_output=True, text=True,
+                         env=env, timeout=300, check=False)  # fmt: skip
+    assert run.returncode == 0 and run.stderr == "" and "L-model" in run.stdout

@@ -38,6 +38,9 @@ def configure_jax() -> None:
 
     jax.config.update("jax_enable_x64", True)
     cache = os.environ.get("JAXPROP_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jaxprop", "jax"))
+    if cache and not _writable_folder(cache):
+        # A missing or read-only home: run without the cache (JAX would warn on every compilation, ~100 lines).
+        cache = ""
     if cache:
         jax.config.update("jax_compilation_cache_dir", cache)
         # Every compilation, however small: a first fit compiles ~27 functions, most of them in well under 0.2 s.
@@ -45,6 +48,17 @@ def configure_jax() -> None:
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
         # The fit's programs, exported (traced and lowered once): a later run only loads them.
         set_program_cache(os.path.join(cache, "jaxprop-programs"))
+
+
+def _writable_folder(path: str) -> bool:
+    """True if `path` is (or can be made) a folder this process can write into."""
+    import os
+
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return False
+    return os.path.isdir(path) and os.access(path, os.W_OK | os.X_OK)
 
 
 SOURCE_HELP = (
