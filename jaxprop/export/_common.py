@@ -49,23 +49,16 @@ def resolve_target(model_or_source: Any) -> Target:
     library takes typed objects, as `jaxprop.fit` does: a name or a file is refused with a TypeError that says to
     resolve it first (`jaxprop.resolve`). A source that is data (samples, open-water tables, polynomials) is refused
     with a ValueError that says what to give instead."""
-    if isinstance(model_or_source, str):
-        raise TypeError(
-            f"{model_or_source!r}: the exports take models, propellers, thrusters and resolved sources, not names; "
-            f"resolve a name or a file with jaxprop.resolve({model_or_source!r}) first"
-        )
-    if isinstance(model_or_source, Source):
-        return Target(model_or_source.model("export"), None, None, model_or_source.text)
     if isinstance(model_or_source, Thruster):
         return Target(model_or_source.propeller.model, model_or_source.propeller, model_or_source, "Thruster")
     if isinstance(model_or_source, Propeller):
         return Target(model_or_source.model, model_or_source, None, "Propeller")
     if isinstance(model_or_source, CoefficientModel):
         return Target(model_or_source, None, None, type(model_or_source).__name__)
-    raise TypeError(
-        "model_or_source must be a CoefficientModel, Propeller, Thruster or a resolved Source (jaxprop.resolve), got "
-        f"{type(model_or_source).__name__}"
-    )
+    # Anything else is a source: a resolved one as it is, a name refused (TypeError: resolve it first), data refused
+    # by `Source.model` with what to give instead.
+    source = Source.of(model_or_source)
+    return Target(source.model("export"), None, None, source.text)
 
 
 def describe_model(model: CoefficientModel) -> dict[str, Any]:
