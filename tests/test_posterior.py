@@ -105,6 +105,37 @@ def test_bands_against_monte_carlo(posterior_fit):
             assert np.max(deviation) < worst and np.median(deviation) < median
 
 
+def test_posterior_samples_reproduce_the_laplace_posterior(posterior_fit):
+    """`Posterior.samples` (issue 30, item 8): 20,000 draws, one batched FourierModel; their coefficients' mean and
+    covariance are the posterior's within Monte Carlo error, and their C_T spread at every angle is the linear band
+    without the model-form term (sd of a sample sd ~ 1/sqrt(2 n) = 0.5 %: 3 % allowed)."""
+    post = posterior_fit.posterior
+    models = post.samples(20_000, seed=3)
+    c_t = np.asarray(jax.vmap(lambda m: m.coefficients(jnp.asarray(BETA))[0])(models))
+    assert c_t.shape == (20_000, BETA.size)
+    a_t, _ = jp.fitting.curve_basis(BETA, np)
+    c = np.asarray(post.covariance)
+    linear = np.sqrt(np.einsum("bi,ij,bj->b", a_t, c, a_t))
+    np.testing.assert_allclose(c_t.mean(axis=0), a_t @ np.asarray(post.mean), atol=5 * linear.max() / np.sqrt(2e4))
+    big = linear > 0.05 * linear.max()
+    assert np.max(np.abs(c_t.std(axis=0)[big] / linear[big] - 1.0)) < 0.03
+    assert post.samples(3, seed=3).a_t[0].tolist() == models.a_t[0].tolist()  # the seed decides the draws
+    with pytest.raises(ValueError, match="count"):
+        post.samples(0)
+
+
+def test_one_call_prior_fit_from_a_table_and_a_design():
+    """`fit_with_prior(table, blades=, area_ratio=)` takes the Wageningen prior at the table's design (its P/D from
+    the table's metadata): the same prior as the explicit `for_design` (means to 1e-12)."""
+    table = open_water_table(HELD_OUT)
+    family = jp.fitting.wageningen_prior(exclude=HELD_OUT)
+    explicit = jp.fitting.design_prior(table, family, blades=4, area_ratio=0.7)
+    chosen = family.for_design(4, 0.7, float(table.metadata["pitch_ratio"]))
+    np.testing.assert_allclose(np.asarray(explicit.mean), np.asarray(chosen.mean), atol=1e-12)
+    with pytest.raises(ValueError, match="already one design"):
+        fitting.fit_with_prior(table, chosen, blades=4)
+
+
 def test_result_file_stores_the_posterior(posterior_fit, tmp_path):
     path = fitting.write_fit(posterior_fit.result, tmp_path / "fit.json")
     doc = json.loads(path.read_text())
@@ -124,7 +155,7 @@ def test_bad_input_names_the_argument():
     with pytest.raises(ValueError, match="data_sigma"):
         fitting.fit_with_prior(open_water_table(HELD_OUT), prior, data_sigma=-1.0)
     with pytest.raises(TypeError, match="prior"):
-        fitting.fit_with_prior(open_water_table(HELD_OUT), "wageningen")
+        fitting.fit_with_prior(open_water_table(HELD_OUT), "wageningen")  # type: ignore[arg-type]
 
 
 def test_first_quadrant_harmonic_fit_without_a_prior_is_refused():

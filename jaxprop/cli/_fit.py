@@ -342,20 +342,11 @@ def _fit_prior(args: argparse.Namespace, config, source, figure: str | None) -> 
         )
     if args.efficiency_weight is None:
         config = dataclasses.replace(config, efficiency_weight=0.0)
-    meta = source.metadata or {}
-    blades = args.blades if args.blades is not None else meta.get("blades")
-    area = args.area_ratio if args.area_ratio is not None else meta.get("area_ratio")
-    pitch = args.pitch_ratio if args.pitch_ratio is not None else source.pitch_ratio
-    blades = None if blades is None else _finite("--blades", float(blades), 2.0, 10.0)
-    area = None if area is None else _finite("--area-ratio", float(area), 0.1, 2.0)
-    base = fitting.wageningen_prior()
-    data, _ = fitting.fit_data(source, config)
-    if blades is not None and area is not None and pitch is not None:
-        prior = base.for_design(float(blades), float(area), float(pitch))
-    else:
-        used = (data.w_t > 0) | (data.w_q > 0)
-        prior = base.for_data(data.beta[used], data.c_t[used], data.c_q[used])
-    pf = fitting.fit_with_prior(source, prior, config, accept_poor=args.accept_poor)
+    blades = None if args.blades is None else _finite("--blades", float(args.blades), 2.0, 10.0)
+    area = None if args.area_ratio is None else _finite("--area-ratio", float(args.area_ratio), 0.1, 2.0)
+    # The design from the flags, else the data's metadata; without a whole design, the evidence of the data.
+    pf = fitting.fit_with_prior(source, fitting.wageningen_prior(), config, blades=blades, area_ratio=area,
+                                pitch_ratio=args.pitch_ratio, accept_poor=args.accept_poor)  # fmt: skip
     print(pf.report())
     if not pf.result.success:
         print(f"jaxprop fit: the fit failed; {'nothing written' if args.out else 'no result'}", file=sys.stderr)
@@ -365,5 +356,5 @@ def _fit_prior(args: argparse.Namespace, config, source, figure: str | None) -> 
     if figure:
         from jaxprop.plots import posterior_figure
 
-        print(f"wrote {posterior_figure(pf, data, figure)}")
+        print(f"wrote {posterior_figure(pf, fitting.fit_data(source, config)[0], figure)}")
     return 0

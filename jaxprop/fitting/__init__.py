@@ -39,6 +39,7 @@ from ._parametrisation import (
 from ._posterior import (
     PosteriorFit,
     PriorTerm,
+    design_prior,
     fit_with_prior,
     laplace_hessian,
     posterior_model,
@@ -144,6 +145,7 @@ __all__ = [
     "curve_basis",
     "curve_coefficients",
     "design_features",
+    "design_prior",
     "design_warnings",
     "fit",
     "fit_batch",

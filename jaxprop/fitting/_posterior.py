@@ -32,6 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._core import ExportedProgram
+from ..data import Source
 from ._api import START_BUCKET, _feasible, _finish, _host, _pitch_angle, _require_x64, _starts, shape_bucket
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
@@ -39,11 +40,20 @@ from ._parametrisation import HarmonicParametrisation
 from ._result import FitResult
 from ._solve import multistart, penalty_schedule, with_budget
 from ._targets import FitData, fit_data
-from .prior import DATA_SIGMA, GaussianPrior, Posterior, coefficient_model, curve_coefficients
+from .prior import (
+    DATA_SIGMA,
+    GaussianPrior,
+    Posterior,
+    WageningenPrior,
+    coefficient_model,
+    curve_coefficients,
+    wageningen_prior,
+)
 
 __all__ = [
     "PosteriorFit",
     "PriorTerm",
+    "design_prior",
     "fit_with_prior",
     "laplace_hessian",
     "posterior_model",
@@ -135,19 +145,50 @@ def _coverage(data: FitData) -> str:
             f"{' and '.join(bollard) if bollard else 'none'}")  # fmt: skip
 
 
-def fit_with_prior(
+def design_prior(
     source: Any,
-    prior: GaussianPrior,
+    prior: WageningenPrior,
     config: FitConfig | None = None,
     *,
+    blades: float | None = None,
+    area_ratio: float | None = None,
+    pitch_ratio: float | None = None,
+) -> GaussianPrior:
+    """The Wageningen prior of the propeller behind `source`: at its design where the design is known (the
+    arguments, else the source's metadata `blades`, `area_ratio` and its P/D), else weighted by the evidence of its
+    data (`WageningenPrior.for_data`, over the points `config` fits)."""
+    src = Source.of(source)
+    meta = src.metadata or {}
+    blades = blades if blades is not None else meta.get("blades")
+    area_ratio = area_ratio if area_ratio is not None else meta.get("area_ratio")
+    pitch_ratio = pitch_ratio if pitch_ratio is not None else src.pitch_ratio
+    if blades is not None and area_ratio is not None and pitch_ratio is not None:
+        return prior.for_design(float(blades), float(area_ratio), float(pitch_ratio))
+    data, _ = fit_data(src, config or FitConfig(model="harmonic-4", efficiency_weight=0.0))
+    used = (np.asarray(data.w_t) > 0) | (np.asarray(data.w_q) > 0)
+    return prior.for_data(np.asarray(data.beta)[used], np.asarray(data.c_t)[used], np.asarray(data.c_q)[used])
+
+
+def fit_with_prior(
+    source: Any,
+    prior: GaussianPrior | WageningenPrior | None = None,
+    config: FitConfig | None = None,
+    *,
+    blades: float | None = None,
+    area_ratio: float | None = None,
+    pitch_ratio: float | None = None,
     data_sigma: float = DATA_SIGMA,
     prior_weight: float | None = None,
     accept_poor: bool = True,
     **overrides: Any,
 ) -> PosteriorFit:
     """Fit the harmonic-4 model to `source` (any source: open-water tables, polynomials, samples in any beta range,
-    thruster data with bollard pulls) together with `prior` (`jaxprop.fitting.wageningen_prior`), and its Laplace
-    posterior.
+    thruster data with bollard pulls) together with a four-quadrant prior, and its Laplace posterior.
+
+    `prior`: a `GaussianPrior`, or the Wageningen family (`WageningenPrior`, default `wageningen_prior()`), taken
+    at the propeller's design by `design_prior` (`blades`, `area_ratio`, `pitch_ratio` where given, else the
+    source's metadata; without a whole design, weighted by the evidence of the data). One call from a table:
+    `fit_with_prior(table, blades=4, area_ratio=0.7)`.
 
     Defaults: the harmonic-4 model's windows and bollard anchors (`FitConfig`), efficiency-shape weight 0 (the
     efficiency targets are the same data again). `data_sigma` (> 0, C_T units) is the noise of one unit-weight
@@ -155,8 +196,20 @@ def fit_with_prior(
     fits come back with `result.success = False`. Requires float64.
     """
     _require_x64("fit_with_prior")
+    if prior is None:
+        prior = wageningen_prior()
+    if isinstance(prior, WageningenPrior):
+        base = config or FitConfig(model="harmonic-4", efficiency_weight=0.0)
+        prior = design_prior(source, prior, dataclasses.replace(base, **overrides), blades=blades,
+                             area_ratio=area_ratio, pitch_ratio=pitch_ratio)  # fmt: skip
+    elif any(x is not None for x in (blades, area_ratio, pitch_ratio)):
+        raise ValueError("fit_with_prior: blades, area_ratio and pitch_ratio choose the design of a WageningenPrior; "
+                         "this prior is already one design's")  # fmt: skip
     if not isinstance(prior, GaussianPrior):
-        raise TypeError(f"fit_with_prior: prior must be a jaxprop.fitting.GaussianPrior, got {type(prior).__name__}")
+        raise TypeError(
+            f"fit_with_prior: prior must be a jaxprop.fitting.GaussianPrior or WageningenPrior, got "
+            f"{type(prior).__name__}"
+        )
     if isinstance(data_sigma, bool) or not isinstance(data_sigma, int | float) or not data_sigma > 0:
         raise ValueError(f"fit_with_prior: data_sigma must be a number > 0, got {data_sigma!r}")
     base = config or FitConfig(model="harmonic-4", efficiency_weight=0.0)

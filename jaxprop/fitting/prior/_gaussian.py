@@ -348,6 +348,22 @@ class Posterior(eqx.Module):
         """`(C_T mean, C_T sd, C_Q mean, C_Q sd)` at beta (radians)."""
         return GaussianPrior(self.mean, self.covariance, self.form_sd_t, self.form_sd_q).bands(beta)
 
+    def samples(self, count: int, seed: int = 0) -> FourierModel:
+        """`count` draws of the curve coefficients from the posterior (mean, covariance), as one `FourierModel`
+        whose arrays carry a leading batch axis of `count`: `jax.vmap` over it evaluates every draw at once (Monte
+        Carlo, robust control). The draws carry the coefficient covariance only, not the model-form error that
+        `bands` adds (that error is no distribution over models), and a draw need not be passive or monotone."""
+        if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 10**6:
+            raise ValueError(f"samples: count must be a whole number from 1 to 10^6, got {count!r}")
+        cov = np.asarray(self.covariance, dtype=float)
+        # An eigen-decomposition, not a Cholesky factor: the covariance is positive semi-definite (22 coefficients,
+        # fewer identified directions), and the clipped eigenvalues keep the draws real.
+        values, vectors = np.linalg.eigh(0.5 * (cov + cov.T))
+        root = vectors * np.sqrt(np.clip(values, 0.0, None))
+        z = np.random.default_rng(seed).standard_normal((count, N_COEFFICIENTS))
+        draws = np.asarray(self.mean, dtype=float) + z @ root.T
+        return jax.vmap(coefficient_model)(jnp.asarray(draws))
+
     def predictions(self) -> dict[str, BollardPrediction]:
         """The points of `PREDICTION_ANGLES` with their standard deviations."""
         beta = np.asarray(list(PREDICTION_ANGLES.values()))
