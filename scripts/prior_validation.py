@@ -21,6 +21,7 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 from jaxprop import fitting as pv  # noqa: E402
+from jaxprop.data import atomic_write_text  # noqa: E402
 from jaxprop.fitting import wageningen_set_names as set_names  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,10 +40,11 @@ def _row(case, label):
 
 
 def _summary(cases):
+    # Converged fits only: a fit that did not converge is listed below the table, never counted.
     t = pv.STUDY_TARGETS
-    post = [c.methods["posterior"] for c in cases]
-    withheld = [c.methods["posterior (no design)"] for c in cases]
-    n = len(cases)
+    post = [c.methods["posterior"] for c in cases if "posterior" not in c.failed]
+    withheld = [c.methods["posterior (no design)"] for c in cases if "posterior (no design)" not in c.failed]
+    n, n_withheld = len(post), len(withheld)
     b1 = np.mean([m.band1_t for m in post] + [m.band1_q for m in post])
     b2 = np.mean([m.band2_t for m in post] + [m.band2_q for m in post])
     rows = [
@@ -55,10 +57,16 @@ def _summary(cases):
         ("design withheld: astern within 15 %", ">= 9",
          sum(max(abs(m.astern_t), abs(m.astern_q)) <= t["astern_no_design_pct"] for m in withheld)),
     ]  # fmt: skip
-    out = ["| target (posterior, design given unless said) | needed | sets meeting it |", "|---|---|---|"]
-    out += [f"| {label} | {need} of {n} | {got} of {n} |" for label, need, got in rows]
+    counts = [n, n, n, n_withheld]
+    out = ["| target (posterior, design given unless said) | needed | converged sets meeting it |", "|---|---|---|"]
+    out += [
+        f"| {label} | {need} of {len(cases)} | {got} of {k} |"
+        for (label, need, got), k in zip(rows, counts, strict=True)
+    ]
     out.append(f"| 1-sigma band holds the series (mean over sets, C_T and C_Q) | 55-80 % | {b1:.0%} |")
     out.append(f"| 2-sigma band holds the series (mean over sets, C_T and C_Q) | 85-99 % | {b2:.0%} |")
+    unconverged = [f"{c.name} ({', '.join(c.failed)})" for c in cases if c.failed]
+    out += ["", f"Fits that did not converge (not counted above): {', '.join(unconverged) if unconverged else 'none'}."]
     return out, {"rows": [[a, b, int(c)] for a, b, c in rows], "band1": float(b1), "band2": float(b2)}
 
 
@@ -81,7 +89,7 @@ def write_fits_readme(summary: list[str]) -> None:
             + block
             + "\n"
         )
-    path.write_text(text)
+    atomic_write_text(path, text)
 
 
 def main() -> None:
@@ -137,10 +145,10 @@ def main() -> None:
     if notes:
         lines += ["", "## Fit notes", "", *notes]
     lines += ["", f"Run time {time.perf_counter() - start:.0f} s.", ""]
-    (ROOT / "docs" / "prior-validation.md").write_text("\n".join(lines))
+    atomic_write_text(ROOT / "docs" / "prior-validation.md", "\n".join(lines))
     doc = {"targets": {k: list(v) if isinstance(v, tuple) else v for k, v in pv.STUDY_TARGETS.items()},
            "summary": summary_json, "cases": [c.to_json() for c in cases]}  # fmt: skip
-    (ROOT / "docs" / "prior-validation.json").write_text(json.dumps(doc, indent=1) + "\n")
+    atomic_write_text(ROOT / "docs" / "prior-validation.json", json.dumps(doc, indent=1) + "\n")
     write_fits_readme(summary)
     print("\n".join(summary))
     print("wrote docs/prior-validation.md, docs/prior-validation.json, the prior section of fits/README.md")

@@ -67,7 +67,8 @@ class CaseResult:
     """A held-out set: `name`, `design` (Z, A_E/A_0, P/D), `methods` (label -> `MethodErrors`), `nearest` (the set
     the nearest-set method used), `notes` (fit warnings and failures that matter), `facts` (what `miss_causes`
     reads: the set's astern/ahead ratios against the other sets' range, where its design lies, its own harmonic-4
-    fit's full-circle error)."""
+    fit's full-circle error), `failed` (the methods whose fit did not succeed: a study counts converged fits
+    only)."""
 
     name: str
     design: tuple[float, float, float]
@@ -75,10 +76,11 @@ class CaseResult:
     nearest: str
     notes: tuple[str, ...]
     facts: dict[str, Any] = dataclasses.field(default_factory=dict)
+    failed: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "design": list(self.design), "nearest": self.nearest, "notes": list(self.notes),
-                "facts": self.facts,
+                "facts": self.facts, "failed": list(self.failed),
                 "methods": {k: dataclasses.asdict(v) for k, v in self.methods.items()}}  # fmt: skip
 
 
@@ -148,6 +150,7 @@ def leave_one_out_case(name: str, with_design_withheld: bool = True) -> CaseResu
         l_t, l_q = (np.asarray(v) for v in lfit.model.coefficients(STUDY_GRID))
         methods["L"] = _errors(l_t, l_q, d_t, d_q)
     notes += [f"L: {f}" for f in lfit.failures]
+    failed = [] if lfit.success else ["L"]
     near, k_t, k_q = _nearest(name, samples.beta, samples.c_t, samples.c_q)
     g_t, g_q = (np.asarray(v) for v in near.series.coefficients(STUDY_GRID))
     methods["nearest"] = _errors(k_t * g_t, k_q * g_q, d_t, d_q)
@@ -162,8 +165,9 @@ def leave_one_out_case(name: str, with_design_withheld: bool = True) -> CaseResu
         m_t, s_t, m_q, s_q = (np.asarray(v) for v in pf.posterior.bands(STUDY_GRID))
         methods["posterior" + suffix] = _errors(m_t, m_q, d_t, d_q, s_t, s_q)
         notes += [f"posterior{suffix}: {f}" for f in pf.result.failures]
+        failed += [] if pf.result.success else ["posterior" + suffix]
         notes += [f"posterior{suffix}: {w}" for w in pf.result.warnings if "Hessian" in w]
-    return CaseResult(name, held.design, methods, near.name, tuple(notes), _facts(held))
+    return CaseResult(name, held.design, methods, near.name, tuple(notes), _facts(held), tuple(failed))
 
 
 def _facts(held) -> dict[str, Any]:
