@@ -129,7 +129,8 @@ def penalty_schedule(
     """The exterior-penalty schedule for a batch of B problems: solve at each penalty weight in turn (all B at
     once), warm-starting every problem from its best start, until `feasible(b, z)` says its constraints hold.
     `run(z0, penalty, budget=1)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S),
-    with `budget` times max_steps; a problem whose starts all failed restarts from its best point (`RESTART_BUDGETS`);
+    with `budget` times max_steps; a problem none of whose starts converged runs every start on with the larger
+    budgets of `RESTART_BUDGETS` before it fails;
     `progress(done, total)`, if given, is told after each stage how many of the B problems are finished."""
     weights: Sequence[float] = PENALTY_WEIGHTS if constrained else (0.0,)
     count = z0.shape[0]
