@@ -165,8 +165,8 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
     parser.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
     parser.add_argument("--max-steps", type=whole_number, metavar="N",
-                        help="Levenberg-Marquardt steps per start and restart (500); a fit that has not converged "
-                        "restarts from its best point up to 4 times before it says so")  # fmt: skip
+                        help="Levenberg-Marquardt steps per start (500); a fit none of whose starts has converged "
+                        "runs every start on with 4, then 16 times the steps before it says so")  # fmt: skip
     parser.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
 
 
