@@ -292,3 +292,25 @@ def test_open_water_rows_are_written_at_the_grid_values(tmp_path):
     path = ex.export_open_water(jp.LModel.paper(), tmp_path / "o.csv", j_min=-0.5, j_max=1.0, j_step=0.01)
     rows = [line.split(",")[0] for line in path.read_text().splitlines() if line[:1] in "-0123456789"]
     assert rows == [repr(round(-0.5 + 0.01 * k, 2) + 0.0) for k in range(151)]
+
+
+def test_one_way_to_read_a_fourier_csv(tmp_path, models):
+    """Every reader of a Fourier CSV follows the file's own `# scaling:` line (issue 32: one way to read each file
+    kind): read_fourier_csv, read, resolve and read_fourier_table give the model that was written, to rounding of
+    the printed digits, and an argument that contradicts the file is refused by each."""
+    path = ex.export_fourier(models["O"], tmp_path / "pub.csv", scaling="published")
+    beta = np.linspace(-np.pi, np.pi, 73)
+    truth = np.asarray(models["O"].coefficients(beta)[0])
+    read = [jp.data.read_fourier_csv(path), jp.data.read(path), jp.resolve(str(path)).model(),
+            ex.read_fourier_table(path).model]  # fmt: skip
+    for model in read:
+        np.testing.assert_allclose(np.asarray(model.coefficients(beta)[0]), truth, atol=1e-12)
+    contradicting = (
+        lambda: jp.data.read_fourier_csv(path, "plain"),
+        lambda: jp.data.read(path, "plain"),
+        lambda: jp.resolve(str(path), scaling="plain"),
+        lambda: ex.read_fourier_table(path, "plain"),
+    )
+    for call in contradicting:
+        with pytest.raises(ValueError, match="contradicts the metadata 'scaling: published'"):
+            call()

@@ -219,7 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
         cmd.add_argument(
             "--scaling",
             choices=["plain", "published"],
-            default="plain",
+            default=None,
             help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
         )
         cmd.set_defaults(func=func)

@@ -148,7 +148,7 @@ def _data_source(args: argparse.Namespace):
         return entry.load(), entry.info()
 
 
-def _source(source: str, scaling: Literal["plain", "published"] = "plain"):
+def _source(source: str, scaling: Literal["plain", "published"] | None = None):
     """The `data` commands' view of a source (jaxprop.resolve): returns (object, metadata)."""
     from .. import fitting
 
@@ -253,7 +253,7 @@ def _data_check(args: argparse.Namespace) -> int:
     return 1
 
 
-def _model(source: str, scaling: Literal["plain", "published"] = "plain"):
+def _model(source: str, scaling: Literal["plain", "published"] | None = None):
     """A coefficient model from a source (the grammar of jaxprop.resolve); data-only sources are refused with a
     message that says what to give instead."""
     from .. import fitting

@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_force_argument(parser)
     parser.add_argument("--scaling", choices=["plain", "published"], default="plain",
                         help="fourier: the coefficients' scaling ('published': 100 C_T* and -1000 C_Q*)")  # fmt: skip
-    parser.add_argument("--source-scaling", choices=["plain", "published"], default="plain",
+    parser.add_argument("--source-scaling", choices=["plain", "published"], default=None,
                         help="for a Fourier CSV source: the scaling it is written in")  # fmt: skip
     parser.add_argument("--step", type=number, default=1.0, metavar="DEG", help="beta-table: step in degrees (1)")
     parser.add_argument(

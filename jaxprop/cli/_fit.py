@@ -114,7 +114,7 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scaling",
         choices=["plain", "published"],
-        default="plain",
+        default=None,
         help="for Fourier CSV files: 'published' means the tables' 100 C_T* and -1000 C_Q*",
     )
     parser.add_argument(

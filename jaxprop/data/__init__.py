@@ -37,6 +37,7 @@ from ._files import (
     read_samples_csv,
     read_table,
     read_thruster_csv,
+    stated_scaling,
     table_column,
 )
 from ._kinds import OpenWaterTable, ThrusterData
@@ -122,6 +123,7 @@ __all__ = [
     "read_table",
     "read_thruster_csv",
     "resolve",
+    "stated_scaling",
     "table_column",
     "validate",
     "write_polynomial",

@@ -259,10 +259,26 @@ def file_metadata(path: str | Path) -> dict[str, Any]:
     return _file_metadata(read_table(path))
 
 
-def _fourier(table: _Table, scaling: Literal["plain", "published"]) -> FourierModel:
+Scaling = Literal["plain", "published"]
+
+
+def stated_scaling(path: str | Path, meta: dict[str, Any], scaling: Scaling | None) -> Scaling:
+    """The scaling a Fourier file is read in: `scaling` if given, else the file's metadata `scaling`, else plain;
+    a given scaling that contradicts the file's, or a stated one that is neither, is a ValueError naming the file.
+    The one rule for every reader of Fourier coefficients (CSV, JSON, a SOURCE)."""
+    _check_scaling(scaling)
+    stated = meta.get("scaling")
+    if stated is not None and stated not in ("plain", "published"):
+        raise ValueError(f"{path}: metadata 'scaling' must be plain or published, got {stated!r}")
+    if scaling is not None and stated is not None and scaling != stated:
+        raise ValueError(f"scaling={scaling!r} contradicts the metadata 'scaling: {stated}' of {path}")
+    return scaling or stated or "plain"
+
+
+def _fourier(table: _Table, scaling: Scaling | None) -> FourierModel:
     path = table.path
     _require_columns(table, FOURIER_COLUMNS)
-    _file_metadata(table)  # checked even though a model carries none
+    scaling = stated_scaling(path, _file_metadata(table), scaling)
     k = table_column(table, "k")
     lines = [number for number, _ in table.rows]
     bad = np.flatnonzero((k != np.round(k)) | (k < 0))
@@ -298,18 +314,19 @@ def _fourier(table: _Table, scaling: Literal["plain", "published"]) -> FourierMo
     return FourierModel(cols["A_T"], cols["B_T"], cols["A_Q"], cols["B_Q"])
 
 
-def _check_scaling(scaling: str) -> None:
-    if scaling not in ("plain", "published"):
+def _check_scaling(scaling: str | None) -> None:
+    if scaling is not None and scaling not in ("plain", "published"):
         raise ValueError(f"scaling must be 'plain' or 'published', got {scaling!r}")
 
 
-def read_fourier_csv(path: str | Path, scaling: Literal["plain", "published"] = "plain") -> FourierModel:
+def read_fourier_csv(path: str | Path, scaling: Scaling | None = None) -> FourierModel:
     """A Fourier-coefficient file (columns `k, A_T, B_T, A_Q, B_Q`, one row per harmonic k = 0..K, K <=
     `MAX_HARMONIC`) as a `FourierModel`.
 
     `scaling="plain"`: the columns are the coefficients of C_T and C_Q (C_Q > 0 in ahead running).
     `scaling="published"`: the columns are those of the published Wageningen tables, `100 C_T*` and `-1000 C_Q*`;
-    they are divided by 100 and by -1000.
+    they are divided by 100 and by -1000. None (default): the file's `# scaling:` line, else plain
+    (`stated_scaling`: a contradicting argument is refused).
     """
     _check_scaling(scaling)
     return _fourier(read_table(path), scaling)
@@ -430,7 +447,7 @@ def file_kind(path: str | Path) -> str:
     return _kind(read_table(path))
 
 
-def read(path: str | Path, scaling: Literal["plain", "published"] = "plain"):
+def read(path: str | Path, scaling: Scaling | None = None):
     """Any data file, by its header: a `FourierModel`, `Samples`, `OpenWaterTable` or `ThrusterData`. `scaling`
     applies to Fourier files (see `read_fourier_csv`)."""
     _check_scaling(scaling)

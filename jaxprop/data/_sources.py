@@ -83,7 +83,9 @@ def _bundled(name: str, variant: str, text: str) -> Source:
 ResultReader = Callable[[Path], CoefficientModel]
 
 
-def _file(path: Path, text: str, scaling: Literal["plain", "published"], read_result: ResultReader | None) -> Source:
+def _file(
+    path: Path, text: str, scaling: Literal["plain", "published"] | None, read_result: ResultReader | None
+) -> Source:
 
     if path.suffix.lower() == ".json":
         if read_result is None:
@@ -104,7 +106,7 @@ def _file(path: Path, text: str, scaling: Literal["plain", "published"], read_re
 
 def resolve(
     source: str | Source | Any,
-    scaling: Literal["plain", "published"] = "plain",
+    scaling: Literal["plain", "published"] | None = None,
     read_result: ResultReader | None = None,
 ) -> Source:
     """Resolve `source` by the grammar above. A `Source` is returned as it is; a model, polynomial or data set

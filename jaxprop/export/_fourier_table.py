@@ -13,7 +13,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._core import atomic_write_text, dumps_strict
-from ..data import MAX_HARMONIC, file_metadata, read_fourier_csv
+from ..data import MAX_HARMONIC, file_metadata, read_fourier_csv, stated_scaling
 from ..models import CoefficientModel, FourierModel
 from ._common import (
     CONVENTION,
@@ -88,7 +88,6 @@ def export_fourier(
     order: int | None = None,
     scaling: Literal["plain", "published"] = "plain",
     file_format: Literal["csv", "json"] | None = None,
-    source_scaling: Literal["plain", "published"] = "plain",
 ) -> Path:
     """Write Fourier coefficients `k, A_T, B_T, A_Q, B_Q`, k = 0..order, of C_T(beta) = sum A_T[k] cos(k beta) +
     B_T[k] sin(k beta) and C_Q likewise (A_0 is the constant term, not halved).
@@ -153,12 +152,7 @@ def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] 
         meta = dict(file_metadata(path))
     else:
         raise ValueError(f"{path}: a Fourier table must be a .csv or .json file")
-    stated = meta.get("scaling")
-    if stated is not None and stated not in ("plain", "published"):
-        raise ValueError(f"{path}: metadata 'scaling' must be plain or published, got {stated!r}")
-    if scaling is not None and stated is not None and scaling != stated:
-        raise ValueError(f"scaling={scaling!r} contradicts the metadata 'scaling: {stated}' of {path}")
-    scaling = scaling or stated or "plain"
+    scaling = stated_scaling(path, meta, scaling)
     if path.suffix.lower() == ".csv":
         model = read_fourier_csv(path, scaling=scaling)
     else:

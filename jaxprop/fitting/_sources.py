@@ -12,7 +12,7 @@ from ._result import load_fit
 __all__ = ["GRAMMAR", "resolve"]
 
 
-def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] = "plain") -> Source:
+def resolve(source: str | Source | Any, scaling: Literal["plain", "published"] | None = None) -> Source:
     """A `Source` from `source` by the grammar of docs/data-formats.md ("Sources"): a name, a data or result file,
     or a model or data set (wrapped). `scaling` applies to Fourier CSV files ("published": the tables' 100 C_T* and
     -1000 C_Q*). Errors are ValueErrors that name the source and list what is accepted."""
