@@ -50,7 +50,7 @@ def _summary(cases):
     rows = [
         ("full-circle rms C_T <= 0.08 and C_Q <= 0.02", ">= 11",
          sum(m.full_ct <= t["rms_ct"] and m.full_cq <= t["rms_cq"] for m in post)),
-        ("bollard thrust and torque ahead within 2 %", f"{n}",
+        ("bollard thrust and torque ahead within 2 %", f"{len(cases)}",
          sum(max(abs(m.ahead_t), abs(m.ahead_q)) <= t["bollard_ahead_pct"] for m in post)),
         ("bollard thrust and torque astern within 10 %", ">= 10",
          sum(max(abs(m.astern_t), abs(m.astern_q)) <= t["bollard_astern_pct"] for m in post)),
