@@ -147,6 +147,9 @@ def test_result_file_stores_the_posterior(posterior_fit, tmp_path):
     model = fitting.load_fit(path)
     np.testing.assert_allclose(np.asarray(model.coefficients(BETA)[0]), m0, atol=1e-12)
     assert "bollard astern" in doc["uncertainty"]["predictions"]
+    # The file says what the result was fitted with (issue 33): the prior at the design (Z 4, A_E/A_0 0.7, P/D 1).
+    assert doc["uncertainty"]["prior"] == posterior_fit.prior.label and post.prior == posterior_fit.prior.label
+    assert "Z 4, A_E/A_0 0.7, P/D 1" in post.prior
     assert "prior: wageningen" in posterior_fit.report()
 
 
@@ -185,6 +188,12 @@ def test_cli_fit_with_prior(tmp_path, capsys):
     assert fig.stat().st_size > 10_000
     model = fitting.load_fit(out)
     assert abs(float(model.coefficients(0.0)[0]) - 0.2369) < 0.005
+    # A design outside the sets: its design warnings are the result's, printed once and kept in the result file.
+    far = tmp_path / "far.json"
+    assert main(["fit", str(path), "--prior", "wageningen", "--blades", "8", "--out", str(far)]) == 0
+    text = capsys.readouterr().out
+    noted = [w for w in json.loads(far.read_text())["warnings"] if w.startswith("prior: ")]
+    assert noted and all(text.count(w) == 1 for w in noted) and any("blades = 8 is outside" in w for w in noted)
 
 
 def test_one_leave_one_set_out_case_meets_the_targets():

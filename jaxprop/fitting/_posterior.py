@@ -125,8 +125,8 @@ class PosteriorFit:
 
     def report(self) -> str:
         """The fit's report with the prior, the data's coverage and the predictions with +-1 sigma."""
+        # The prior's design warnings are the result's own (`warning: prior: ...` in its report), printed once.
         lines = [self.result.report(), f"  prior: {self.prior.label}"]
-        lines += [f"    prior warning: {w}" for w in self.prior.warnings]
         lines.append(f"  data covered: {self.coverage}; data noise {self.data_sigma:g}, prior weight "
                      f"{self.prior_weight:.4g}")  # fmt: skip
         lines.append("  predicted (posterior mean +- 1 sigma, model-form error included):")
@@ -256,7 +256,9 @@ def fit_with_prior(
     cov_c = jac @ cov_z @ jac.T
     mean = np.asarray(curve_coefficients(config.parametrisation.build(host.physical(stage.z))))
     posterior = Posterior(jnp.asarray(mean), jnp.asarray(0.5 * (cov_c + cov_c.T)), prior.form_sd_t, prior.form_sd_q,
-                          jnp.asarray(cov_z), config.free)  # fmt: skip
+                          jnp.asarray(cov_z), config.free, prior.label)  # fmt: skip
+    # The prior's design warnings (a design outside the sets, an extrapolation) belong to the result, in its file too.
+    result = dataclasses.replace(result, warnings=(*result.warnings, *(f"prior: {w}" for w in prior.warnings)))
     if np.linalg.eigvalsh(hess).min() <= 0:
         note = "the Hessian at the optimum is not positive definite: the Laplace posterior is not valid there"
         result = dataclasses.replace(result, warnings=(*result.warnings, note))

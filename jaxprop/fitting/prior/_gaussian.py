@@ -335,6 +335,8 @@ class Posterior(eqx.Module):
     - `mean` (22,): curve coefficients at the optimum; `covariance` (22, 22): their posterior covariance.
     - `form_sd_t`, `form_sd_q`: the prior's model-form error (see `jaxprop.fitting.GaussianPrior`).
     - `parameter_covariance`: of the free parameters `free` (the fit's unknowns), `2 prior_weight^2 H^{-1}`.
+    - `prior`: what the prior was (`GaussianPrior.label`: the family, the design or how it was weighted), recorded
+      in the result file so that a result says what it was fitted with ("" in files written before).
     """
 
     mean: jax.Array
@@ -343,6 +345,7 @@ class Posterior(eqx.Module):
     form_sd_q: jax.Array
     parameter_covariance: jax.Array
     free: tuple[str, ...] = eqx.field(static=True)
+    prior: str = eqx.field(static=True, default="")
 
     def bands(self, beta) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
         """`(C_T mean, C_T sd, C_Q mean, C_Q sd)` at beta (radians)."""
@@ -387,6 +390,7 @@ class Posterior(eqx.Module):
             "form_sd_t": np.asarray(self.form_sd_t).tolist(),
             "form_sd_q": np.asarray(self.form_sd_q).tolist(),
             "free": list(self.free),
+            "prior": self.prior,
             "parameter_covariance": np.asarray(self.parameter_covariance).tolist(),
             "predictions": {k: dataclasses.asdict(v) for k, v in self.predictions().items()},
         }
@@ -403,4 +407,7 @@ class Posterior(eqx.Module):
         if arrays[0].shape != (22,) or arrays[1].shape != (22, 22) or not all(np.all(np.isfinite(a)) for a in arrays):
             raise ValueError(f"{where}: 'mean' must hold 22 and 'covariance' 22 x 22 finite numbers")
         mean, covariance, form_sd_t, form_sd_q, parameter_covariance = (jnp.asarray(a) for a in arrays)
-        return cls(mean, covariance, form_sd_t, form_sd_q, parameter_covariance, tuple(doc.get("free", ())))
+        prior = doc.get("prior", "")
+        if not isinstance(prior, str):
+            raise ValueError(f"{where}: 'prior' must be a string, got {type(prior).__name__}")
+        return cls(mean, covariance, form_sd_t, form_sd_q, parameter_covariance, tuple(doc.get("free", ())), prior)
