@@ -435,7 +435,8 @@ def test_json_round_trip():
     # to_json -> JSON text -> from_json gives the same parameters, bit for bit, and the same curves.
     hm = random_model(np.random.default_rng(15), 5)
     doc = json.loads(json.dumps(hm.to_json()))
-    assert doc["order"] == 5 and sorted(doc) == ["a", "b", "kind", "order", "pitch_angle", "zi", "zr"]
+    # One name per kind: the document names the kind as --model, FitConfig.model and result files do.
+    assert doc["kind"] == "harmonic-5" and sorted(doc) == ["a", "b", "kind", "pitch_angle", "zi", "zr"]
     back = HarmonicModel.from_json(doc)
     for name in ("a", "b", "zr", "zi", "pitch_angle"):
         assert np.array_equal(np.asarray(getattr(back, name)), np.asarray(getattr(hm, name)))
@@ -447,10 +448,10 @@ def test_json_round_trip():
     [
         (lambda d: d.pop("zi"), "missing zi"),
         (lambda d: d.update(extra=1), "unknown extra"),
-        (lambda d: d.update(order=3), r"field 'a' must be a list of order \+ 1 = 4 numbers"),
-        (lambda d: d.update(order=-1), "field 'order' must be an integer >= 0"),
-        (lambda d: d.update(order=2.0), "field 'order' must be an integer >= 0"),
-        (lambda d: d.update(order=True), "field 'order' must be an integer >= 0"),
+        (lambda d: d.update(kind="harmonic-3"), r"field 'a' must be a list of order \+ 1 = 4 numbers"),
+        (lambda d: d.update(kind="harmonic--1"), "unknown model kind 'harmonic--1'; known: .*harmonic-K"),
+        (lambda d: d.update(kind="harmonic-2.0"), "unknown model kind"),
+        (lambda d: d.update(order=2), "unknown order"),
         (lambda d: d.update(b="0.1"), "field 'b' must be a list"),
         (lambda d: d["zr"].__setitem__(1, None), r"field 'zr\[1\]' must be a finite number"),
         (lambda d: d["a"].__setitem__(0, float("nan")), r"field 'a\[0\]' must be a finite number"),
@@ -465,3 +466,26 @@ def test_from_json_refuses_bad_documents(change, match):
         HarmonicModel.from_json(doc)
     with pytest.raises(ValueError, match="expected a JSON object"):
         HarmonicModel.from_json([1, 2])
+
+
+@pytest.mark.parametrize(
+    ("order", "match"),
+    [
+        (3, r"field 'a' must be a list of order \+ 1 = 4 numbers"),
+        (-1, "field 'order' must be an integer >= 0"),
+        (2.0, "field 'order' must be an integer >= 0"),
+        (True, "field 'order' must be an integer >= 0"),
+        (None, "missing order"),
+    ],
+)
+def test_old_form_is_read_with_a_deprecation(order, match):
+    # Documents written before the kind carried its order (`"kind": "harmonic"` and an `"order"` field) still
+    # read, to the same model, with a DeprecationWarning that says what to write; a bad old order is still refused.
+    model = HarmonicModel.from_lmodel(jp.LModel.paper(), order=2)
+    doc = {**model.to_json(), "kind": "harmonic", "order": 2}
+    with pytest.warns(DeprecationWarning, match="'harmonic-K'"):
+        back = jp.models.model_from_json(doc)
+    assert back.order == 2 and np.array_equal(np.asarray(back.zr), np.asarray(model.zr))
+    bad = {**doc, "order": order} if order is not None else {k: v for k, v in doc.items() if k != "order"}
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match=match):
+        HarmonicModel.from_json(bad)

@@ -3,8 +3,11 @@ fields' annotations.
 
 `encode(value)` writes a dataclass field by field (a field's `metadata` may say `json_key` for another name,
 `json_omit_none` to leave it out when None, `json=False` to skip it), enums as their values, arrays and tuples as
-lists, non-finite floats as None (strict JSON has no NaN). An object with its own `to_json` (a model kind, say)
-writes itself.
+lists, non-finite floats as None (strict JSON has no NaN: this is the one NaN policy of every file jaxprop writes,
+and `decode` reads null back as NaN). A class may add computed entries after its fields with a method
+`json_extra(self) -> dict` (a summary, a derived flag; encoded the same way, and skipped by `decode`, which takes
+their names from the class attribute `json_computed`). An object with its own `to_json` (a model kind, say) writes
+itself.
 
 `decode(cls, doc, where)` reads a document back into `cls` by the annotations of its fields: `float`, `int`,
 `bool`, `str`, `Literal[...]`, enums, `X | None`, `tuple[X, ...]`, `tuple[X, Y]`, `list[X]`, `dict[str, X]`,
@@ -75,6 +78,9 @@ def _encode_fields(value: Any) -> dict[str, Any]:
         if item is None and field.metadata.get("json_omit_none", False):
             continue
         out[field.metadata.get("json_key", field.name)] = encode(item)
+    extra = getattr(value, "json_extra", None)
+    if extra is not None:
+        out.update({str(k): encode(v) for k, v in extra().items()})
     return out
 
 
@@ -87,7 +93,8 @@ def decode(cls: type[T], doc: Any, where: str) -> T:
     hints = get_type_hints(cls)
     fields = [f for f in dataclasses.fields(cls) if f.metadata.get("json", True)]  # type: ignore[arg-type]
     keys = {f.metadata.get("json_key", f.name): f for f in fields}
-    unknown = sorted(str(k) for k in doc if k not in keys)
+    computed = set(getattr(cls, "json_computed", ()))
+    unknown = sorted(str(k) for k in doc if k not in keys and k not in computed)
     if unknown and getattr(cls, "json_unknown", "refuse") != "ignore":
         raise ValueError(f"{where}: unknown field(s) {', '.join(unknown)}")
     values: dict[str, Any] = {}

@@ -27,13 +27,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import Handedness, rotation_sign
+from .._core import Handedness, JsonCodec, rotation_sign
 from ..models import AsymmetricScaledModel, CoefficientModel, monotonicity_criterion
 from ..propeller import Propeller
 
@@ -41,7 +40,7 @@ __all__ = ["BollardFit", "fit_bollard"]
 
 
 @dataclasses.dataclass(frozen=True)
-class BollardFit:
+class BollardFit(JsonCodec):
     """A reference model fitted to bollard measurements ahead and astern (`fit_bollard`).
 
     - `model`: the `AsymmetricScaledModel` (reference times the fitted factors).
@@ -60,7 +59,7 @@ class BollardFit:
       four-quadrant fit such as the harmonic model's) needs smaller factor differences.
     """
 
-    model: AsymmetricScaledModel
+    model: AsymmetricScaledModel = dataclasses.field(metadata={"json": False})  # the factors are the record
     thrust_ahead: float
     thrust_astern: float
     torque_ahead: float
@@ -77,12 +76,6 @@ class BollardFit:
     monotone_margin: float
     passivity_margin: float
     warnings: tuple[str, ...] = ()
-
-    def to_json(self) -> dict[str, Any]:
-        """Every field but the model (numbers; `warnings` a list of strings)."""
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "model"}
-        out["warnings"] = list(self.warnings)
-        return out
 
 
 def _side_factor(measured: np.ndarray, reference: np.ndarray, what: str, method: str) -> float:

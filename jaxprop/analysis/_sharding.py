@@ -33,6 +33,8 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from .._core import JsonCodec
+
 __all__ = [
     "AXIS",
     "Block",
@@ -117,7 +119,7 @@ def replicate(tree: Any, mesh: Mesh) -> Any:
 
 
 @dataclasses.dataclass(frozen=True)
-class Block:
+class Block(JsonCodec):
     """This process's share of a batch axis split over a mesh.
 
     - `rows`: the padded length of the axis (a multiple of the mesh size, `pad_rows`);
@@ -133,11 +135,12 @@ class Block:
     start: int
     stop: int
     starts: tuple[int, ...]
-    mesh: Mesh
+    mesh: Mesh = dataclasses.field(metadata={"json": False})  # written as its size, `local_devices`
 
-    def to_json(self) -> dict[str, Any]:
-        return {"rows": self.rows, "start": self.start, "stop": self.stop, "starts": list(self.starts),
-                "local_devices": int(self.mesh.size)}  # fmt: skip
+    json_computed = ("local_devices",)
+
+    def json_extra(self) -> dict[str, Any]:
+        return {"local_devices": int(self.mesh.size)}
 
 
 def block(count: int, mesh: Mesh) -> Block:

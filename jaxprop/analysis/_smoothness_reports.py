@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from .._core import JsonCodec, strict_json_value
+from .._core import JsonCodec, encode
 from ..models import MonotonicityReport, PassivityReport
 
 
@@ -32,12 +32,8 @@ class Envelope(JsonCodec):
     origin_radius: float
 
 
-def _points_json(points: tuple[tuple[float, float], ...]) -> list[list[float | None]]:
-    return [[strict_json_value(x) for x in p] for p in points]
-
-
 @dataclasses.dataclass(frozen=True)
-class SmoothnessReport:
+class SmoothnessReport(JsonCodec):
     """C^0, C^1 and C^2 of T(n, v_a) and Q(n, v_a) on the grid of an envelope.
 
     Fields:
@@ -69,16 +65,9 @@ class SmoothnessReport:
     gradient_fd_max_rel_error: float
     hessian_fd_max_rel_error: float
 
-    def to_json(self) -> dict[str, Any]:
-        doc = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        doc["envelope"] = self.envelope.to_json()
-        for key in ("discontinuous_at", "not_c1_at", "not_c2_at"):
-            doc[key] = _points_json(doc[key])
-        return strict_json_value(doc)
-
 
 @dataclasses.dataclass(frozen=True)
-class GridMonotonicityReport:
+class GridMonotonicityReport(JsonCodec):
     """Cross-check of the monotonicity criterion on a `points x points` n-v_a grid over the envelope.
 
     Fields: `min_dthrust_dn` (N s) and `min_dtorque_dn` (N m s): the minima of dT/dn and dQ/dn (autodiff) on the
@@ -93,12 +82,6 @@ class GridMonotonicityReport:
     min_dtorque_dn: float
     worst_torque_point: tuple[float, float]
     monotone_torque_grid: bool
-
-    def to_json(self) -> dict[str, Any]:
-        doc = dataclasses.asdict(self)
-        doc["worst_thrust_point"] = list(self.worst_thrust_point)
-        doc["worst_torque_point"] = list(self.worst_torque_point)
-        return strict_json_value(doc)
 
 
 # The verdicts of a check, in the order `jaxprop check` prints them, with their one-line descriptions.
@@ -186,20 +169,19 @@ class CheckReport:
         return not self.failed
 
     def to_json(self) -> dict[str, Any]:
-        """Strict-JSON-ready dict (NaN as None): the verdicts, then each part's fields."""
-        return strict_json_value(
+        """Strict-JSON-ready dict (through the codec: NaN as None): the verdicts, then each part's fields, the
+        open-water figures grouped and the smoothness without its envelope (written once, at the top)."""
+        return encode(
             {
                 "model": self.model,
                 "passed": self.passed,
                 "failed": list(self.failed),
                 "verdicts": self.verdicts,
-                "envelope": self.envelope.to_json(),
-                "monotonicity": self.monotonicity.to_json(),
-                "smoothed_monotonicity": None
-                if self.smoothed_monotonicity is None
-                else self.smoothed_monotonicity.to_json(),
-                "grid_monotonicity": self.grid_monotonicity.to_json(),
-                "passivity": self.passivity.to_json(),
+                "envelope": self.envelope,
+                "monotonicity": self.monotonicity,
+                "smoothed_monotonicity": self.smoothed_monotonicity,
+                "grid_monotonicity": self.grid_monotonicity,
+                "passivity": self.passivity,
                 "open_water": {
                     k: getattr(self, k) for k in ("eta_peak", "j_peak", "j_zero_thrust", "j_zero_torque", "kt0", "kq0")
                 },

@@ -14,7 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._core import bundled_files, bundled_json, bundled_path, pitch_angle_from_ratio
+from .._core import JsonCodec, bundled_files, bundled_json, bundled_path, pitch_angle_from_ratio
 from ..models import FourierModel
 from ._common import FOURIER_COLUMNS, DataDefectWarning, _harmonic_ratio, _outlier_text
 from ._files import _read_bytes
@@ -151,7 +151,7 @@ KA_NOZZLE_PITCH_RATIO = 1.4
 
 
 @dataclasses.dataclass(frozen=True)
-class CatalogueEntry:
+class CatalogueEntry(JsonCodec):
     """One fittable bundled source.
 
     - `name`: what a command takes: `b4-70-pd1.4`, `b4-100-pd1.0:corrected`, `ka4-70-19a-pd1.4`.
@@ -220,12 +220,6 @@ class CatalogueEntry:
             "defects": [],
             "checksum": checksum_of_columns([list(poly.kt_poly), list(poly.kq_poly)]),
         }
-
-    def to_json(self) -> dict[str, Any]:
-        """The entry as a JSON-ready dict."""
-        out = dataclasses.asdict(self)
-        out["corrections"], out["defects"] = list(self.corrections), list(self.defects)
-        return out
 
 
 def catalogue() -> list[CatalogueEntry]:

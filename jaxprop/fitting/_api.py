@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh
 
-from .._core import ExportedProgram, strict_json_value
+from .._core import ExportedProgram, JsonCodec
 from ..analysis import OpenWaterFacts, block, check_mesh, gather, gather_rows, pad_rows, put_rows, replicate
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
@@ -436,7 +436,7 @@ def _batch_runner(batch: FitData, batch_settings: Settings, mesh: Mesh | None):
 
 
 @dataclasses.dataclass(frozen=True)
-class BootstrapResult:
+class BootstrapResult(JsonCodec):
     """Parameter uncertainty by the bootstrap.
 
     - `fit`: the fit to the full data; `resamples`: how many resampled fits were run, `converged` how many
@@ -451,19 +451,6 @@ class BootstrapResult:
     mean: dict[str, float]
     std: dict[str, float]
     percentiles: dict[str, tuple[float, float]]
-
-    def to_json(self) -> dict[str, Any]:
-        return strict_json_value(
-            {
-                "fit": self.fit.to_json(),
-                "resamples": self.resamples,
-                "converged": self.converged,
-                "mean": self.mean,
-                "std": self.std,
-                "percentiles": {k: list(v) for k, v in self.percentiles.items()},
-                "samples": {k: v.tolist() for k, v in self.samples.items()},
-            }
-        )
 
 
 def bootstrap(

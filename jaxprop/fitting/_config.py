@@ -15,6 +15,7 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from .._core import JsonCodec
 from ._parametrisation import Parametrisation, parametrisation, registered
 
 __all__ = ["FitConfig", "Settings"]
@@ -67,7 +68,7 @@ def _boolean(name: str, value: Any) -> bool:
 
 
 @dataclasses.dataclass(frozen=True)
-class FitConfig:
+class FitConfig(JsonCodec):
     """Settings of a fit (all angles in radians). Defaults are those of the quality bar in fits/README.md.
 
     - `model`: the model kind, a key of the parametrisation registry: "L" (five parameters) or "H" (c_Lmax, c_Dmax).
@@ -222,16 +223,15 @@ class FitConfig:
             atol=np.asarray(self.atol, dtype=float),
         )
 
-    def to_json(self) -> dict[str, Any]:
-        out = dataclasses.asdict(self)
-        out["beta_range"] = list(self.beta_range)
-        out["beta_range_deg"] = [math.degrees(x) for x in self.beta_range]
-        out["quadrant_weights"] = list(self.quadrant_weights)
+    json_computed = ("beta_range_deg", "pitch_angle_deg", "windows_deg", "anchors_deg")
+
+    def json_extra(self) -> dict[str, Any]:
+        """The angles in degrees too, after the fields (for a reader; `from_json` takes either, and checks that
+        both agree)."""
+        out: dict[str, Any] = {"beta_range_deg": [math.degrees(x) for x in self.beta_range]}
         if self.windows is not None:
-            out["windows"] = [list(w) for w in self.windows]
             out["windows_deg"] = [[math.degrees(lo), math.degrees(hi), w] for lo, hi, w in self.windows]
         if self.anchors is not None:
-            out["anchors"] = [list(a) for a in self.anchors]
             out["anchors_deg"] = [[math.degrees(b), w] for b, w in self.anchors]
         if self.pitch_angle is not None:
             out["pitch_angle_deg"] = math.degrees(self.pitch_angle)

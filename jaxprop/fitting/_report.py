@@ -11,7 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 from jax.typing import ArrayLike
 
-from .._core import JsonCodec, strict_json_value
+from .._core import JsonCodec, encode
 from ..analysis import OpenWaterFacts, open_water_facts
 from ..models import CoefficientModel, coefficient_jets, monotonicity, passivity
 from ._parametrisation import Parametrisation
@@ -44,18 +44,6 @@ RANK_TOL = 1e-8
 TOL = 1e-10
 
 _FACT_KEYS = ("kt0", "kq0", "j_zero_thrust", "j_zero_torque", "eta_peak", "j_peak")
-
-
-def _from_json(cls, doc: Any, where: str):
-    if not isinstance(doc, dict):
-        raise ValueError(f"{where}: expected a JSON object, got {type(doc).__name__}")
-    names = {f.name for f in dataclasses.fields(cls)}
-    missing = sorted(
-        names - set(doc) - {f.name for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
-    )
-    if missing:
-        raise ValueError(f"{where}: missing field(s) {', '.join(missing)}")
-    return {k: v for k, v in doc.items() if k in names}
 
 
 def _number(value: Any) -> float:
@@ -118,7 +106,7 @@ def constraint_failures(margins: ConstraintMargins, p: Parametrisation) -> list[
 
 
 @dataclasses.dataclass(frozen=True)
-class Identifiability:
+class Identifiability(JsonCodec):
     """How well the data determine the free parameters, from the residual Jacobian J in the free physical
     parameters at the optimum: `condition_number` of J, `unidentifiable` (the parameter combinations along
     singular vectors whose singular value is below 1e-8 of the largest), `std_errors` and `covariance`
@@ -129,28 +117,6 @@ class Identifiability:
     std_errors: dict[str, float]
     covariance: tuple[tuple[float, ...], ...]
     free_parameters: tuple[str, ...]
-
-    def to_json(self) -> dict[str, Any]:
-        return strict_json_value(
-            {
-                "condition_number": self.condition_number,
-                "unidentifiable": list(self.unidentifiable),
-                "std_errors": dict(self.std_errors),
-                "covariance": [list(r) for r in self.covariance],
-                "free_parameters": list(self.free_parameters),
-            }
-        )
-
-    @classmethod
-    def from_json(cls, doc: Any, where: str = "metrics") -> Identifiability:
-        kw = _from_json(cls, doc, where)
-        return cls(
-            _number(kw["condition_number"]),
-            tuple(kw["unidentifiable"]),
-            {k: _number(v) for k, v in kw["std_errors"].items()},
-            tuple(tuple(_number(x) for x in row) for row in kw["covariance"]),
-            tuple(kw["free_parameters"]),
-        )
 
 
 def identifiability(
@@ -205,7 +171,7 @@ _BOLLARD_KEYS = ("bollard_ahead_thrust_pct", "bollard_ahead_torque_pct", "bollar
 
 
 @dataclasses.dataclass(frozen=True)
-class FourQuadrantMetrics:
+class FourQuadrantMetrics(JsonCodec):
     """A fit measured over the whole circle, wherever its data reach, not only in the fit window.
 
     - `quadrants`: `QuadrantErrors` in Q1 ahead, Q2 crash back, Q3 back, Q4 crash ahead (beta in [0, 90), [90, 180),
@@ -227,32 +193,6 @@ class FourQuadrantMetrics:
     bollard_astern_torque_pct: float
     validated: bool
     note: str = ""
-
-    def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"quadrants": [q.to_json() for q in self.quadrants]}
-        out.update(full_circle=self.full_circle.to_json(), primary=self.primary.to_json())
-        for key in (*_BOLLARD_KEYS, "validated", "note"):
-            out[key] = getattr(self, key)
-        return strict_json_value(out)
-
-    @classmethod
-    def from_json(cls, doc: Any, where: str = "four_quadrant") -> FourQuadrantMetrics:
-        kw = _from_json(cls, doc, where)
-        quadrants = tuple(QuadrantErrors.from_json(q, f"{where}.quadrants") for q in kw["quadrants"])
-        if len(quadrants) != 4:
-            raise ValueError(f"{where}: field 'quadrants' must hold 4 entries")
-        ahead_t, ahead_q, astern_t, astern_q = (_number(kw[k]) for k in _BOLLARD_KEYS)
-        return cls(
-            quadrants,
-            QuadrantErrors.from_json(kw["full_circle"], f"{where}.full_circle"),
-            QuadrantErrors.from_json(kw["primary"], f"{where}.primary"),
-            ahead_t,
-            ahead_q,
-            astern_t,
-            astern_q,
-            validated=bool(kw["validated"]),
-            note=str(kw.get("note", "")),
-        )
 
 
 #: The full-circle evaluation grid of four-quadrant metrics (0.25 deg).
@@ -310,6 +250,18 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
     )
 
 
+_COUNT_KEYS = (
+    "starts",
+    "starts_converged",
+    "iterations",
+    "iterations_total",
+    "penalty_weight",
+    "points",
+    "dropped",
+    "wall_time_s",
+)
+
+
 @dataclasses.dataclass(frozen=True)
 class FitMetrics:
     """A fit measured against its data.
@@ -352,24 +304,29 @@ class FitMetrics:
         return float("nan") if self.identifiability is None else self.identifiability.condition_number
 
     def to_json(self) -> dict[str, Any]:
+        """The result file's `metrics` block, through the codec (NaN as null). Its layout is the file format's,
+        older than the codec: the identifiability's fields sit at the top level and `diff` is written too."""
         out: dict[str, Any] = {k: getattr(self, k) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")}
-        out.update(model=self.model.to_json(), data=self.data.to_json(), diff=self.diff,
-                   constraints=self.constraints.to_json())  # fmt: skip
+        out.update(model=self.model, data=self.data, diff=self.diff, constraints=self.constraints)
         if self.identifiability is not None:
-            out.update(self.identifiability.to_json())
-        for key in ("starts", "starts_converged", "iterations", "iterations_total", "penalty_weight", "points",
-                    "dropped", "wall_time_s"):  # fmt: skip
+            out.update(encode(self.identifiability))
+        for key in _COUNT_KEYS:
             out[key] = getattr(self, key)
         if self.four_quadrant is not None:
-            out["four_quadrant"] = self.four_quadrant.to_json()
-        return strict_json_value(out)
+            out["four_quadrant"] = self.four_quadrant
+        return encode(out)
 
     @classmethod
     def from_json(cls, doc: Any, where: str = "metrics") -> FitMetrics:
         if not isinstance(doc, dict):
             raise ValueError(f"{where}: expected a JSON object, got {type(doc).__name__}")
         try:
-            ident = Identifiability.from_json(doc, where) if "condition_number" in doc else None
+            names = [f.name for f in dataclasses.fields(Identifiability)]
+            ident = (
+                Identifiability.from_json({k: doc[k] for k in names if k in doc}, where)
+                if "condition_number" in doc
+                else None
+            )
             return cls(
                 *(_number(doc[k]) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")),
                 model=OpenWaterFacts.from_json(doc["model"]),
@@ -441,16 +398,13 @@ QUALITY_BAR = {
 
 
 @dataclasses.dataclass(frozen=True)
-class QualityItem:
+class QualityItem(JsonCodec):
     """One line of the quality bar: the `value` (a model - data difference, an rms, or a constraint margin), its
     `limit`, and whether it passes (NaN never passes)."""
 
     value: float
     limit: float
-    passed: bool
-
-    def to_json(self) -> dict[str, Any]:
-        return strict_json_value({"value": self.value, "limit": self.limit, "pass": self.passed})
+    passed: bool = dataclasses.field(metadata={"json_key": "pass"})
 
 
 def quality(result: Any) -> dict[str, QualityItem]:

@@ -9,7 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._core import atomic_write_text, dumps_strict, read_json
+from .._core import JsonCodec, atomic_write_text, dumps_strict, encode, read_json
 from ..data import Source
 from ..models import CoefficientModel, ScaledModel
 from ..propeller import bollard_correction
@@ -62,7 +62,7 @@ class FitError(RuntimeError):
 
 
 @dataclasses.dataclass(frozen=True)
-class BollardCorrection:
+class BollardCorrection(JsonCodec):
     """The seed paper's Remark 1 applied to a fit: `thrust_factor` k_T and `torque_factor` k_Q scale C_T and C_Q so
     that a propeller of `diameter` (m) in water of density `rho` (kg/m^3) gives the measured bollard `thrust` (N) and
     `torque` (N m, or None: k_Q = 1) at shaft speed `n_max` (rev/s, v_a = 0)."""
@@ -76,11 +76,11 @@ class BollardCorrection:
     rho: float
     handedness: Literal["right", "left"] = "right"
 
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
-
     @classmethod
-    def from_json(cls, doc: Any, where: str) -> BollardCorrection:
+    def from_json(cls, doc: Any, where: str | None = None) -> BollardCorrection:
+        """The codec's inverse with the ranges a correction must keep (factors within `FACTOR_RANGE`, sizes > 0),
+        each error naming the field."""
+        where = where or "correction"
         if not isinstance(doc, dict):
             raise ValueError(f"{where}: field 'correction' must be an object")
         values: dict[str, Any] = {}
@@ -232,20 +232,23 @@ class FitResult:
                 versions[pkg] = md.version(pkg)
             except md.PackageNotFoundError:
                 versions[pkg] = None
-        return {
-            "format": RESULT_FORMAT,
-            "model": self.config.model,
-            "success": self.success,
-            "failures": list(self.failures),
-            "warnings": list(self.warnings),
-            "params": params,
-            "source": self.targets.to_json(),
-            "config": self.config.to_json(),
-            "metrics": self.metrics.to_json(),
-            **({} if self.correction is None else {"correction": self.correction.to_json()}),
-            **({} if self.uncertainty is None else {"uncertainty": self.uncertainty.to_json()}),
-            "versions": versions,
-        }
+        # The file format's layout (`jaxprop-fit-1`), each part through the codec (non-finite numbers as null).
+        return encode(
+            {
+                "format": RESULT_FORMAT,
+                "model": self.config.model,
+                "success": self.success,
+                "failures": self.failures,
+                "warnings": self.warnings,
+                "params": params,
+                "source": self.targets,
+                "config": self.config,
+                "metrics": self.metrics,
+                **({} if self.correction is None else {"correction": self.correction}),
+                **({} if self.uncertainty is None else {"uncertainty": self.uncertainty}),
+                "versions": versions,
+            }
+        )
 
 
 def write_fit(result: FitResult, path: str | Path) -> Path:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from .._core import JsonCodec
 from ..analysis import open_water, open_water_facts
 from ..data import OpenWaterTable
 from ._api import fit
@@ -42,7 +43,7 @@ STUDY_GRID = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
 
 
 @dataclasses.dataclass(frozen=True)
-class MethodErrors:
+class MethodErrors(JsonCodec):
     """One method against the series: `rms_ct`, `rms_cq` per quadrant (ahead, crash back, back, crash ahead) and
     over the full circle; bollard errors in percent of the series (`ahead_t`, `ahead_q`, `astern_t`, `astern_q`);
     `band1_t`, `band2_t`, `band1_q`, `band2_q`: share of the circle where the series lies within 1 and 2 sigma
@@ -63,7 +64,7 @@ class MethodErrors:
 
 
 @dataclasses.dataclass(frozen=True)
-class CaseResult:
+class CaseResult(JsonCodec):
     """A held-out set: `name`, `design` (Z, A_E/A_0, P/D), `methods` (label -> `MethodErrors`), `nearest` (the set
     the nearest-set method used), `notes` (fit warnings and failures that matter), `facts` (what `miss_causes`
     reads: the set's astern/ahead ratios against the other sets' range, where its design lies, its own harmonic-4
@@ -77,11 +78,6 @@ class CaseResult:
     notes: tuple[str, ...]
     facts: dict[str, Any] = dataclasses.field(default_factory=dict)
     failed: tuple[str, ...] = ()
-
-    def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "design": list(self.design), "nearest": self.nearest, "notes": list(self.notes),
-                "facts": self.facts, "failed": list(self.failed),
-                "methods": {k: dataclasses.asdict(v) for k, v in self.methods.items()}}  # fmt: skip
 
 
 def open_water_table(series, pitch_ratio: float, rows: int = 21) -> OpenWaterTable:

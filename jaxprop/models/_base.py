@@ -12,6 +12,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
+import re
 from typing import Any, ClassVar, Literal
 
 import equinox as eqx
@@ -138,8 +139,11 @@ class CoefficientModel(eqx.Module):
     def __hash__(self) -> int:
         return value_hash(self)
 
-    #: The kind's name in files and reports ("L", "H", "O", "harmonic", ...); "" for abstract classes.
+    #: The kind's name in files and reports ("L", "H", "O", ...); "" for abstract classes. A family of kinds with an
+    #: order (the harmonic model) sets the family's name here and spells each member `family-K` (`kind_name`).
     kind: ClassVar[str] = ""
+    #: Whether the kind is a family whose members carry an order in their name (`kind_name()` is `kind-K`).
+    ordered: ClassVar[bool] = False
     #: What a `jaxprop.data.Source` of the model calls it: "model", or "fourier" for a published series.
     source_kind: ClassVar[Literal["model", "fourier"]] = "model"
 
@@ -171,6 +175,11 @@ class CoefficientModel(eqx.Module):
         model of one: its inner model's), else None (a Fourier series, a table)."""
         return None
 
+    def kind_name(self) -> str:
+        """This model's kind as every file, the CLI and reports spell it: `kind`, or `family-K` for a member of an
+        ordered family (`"harmonic-4"`), the name `FitConfig.model` and `--model` take."""
+        return self.kind
+
     def display_name(self) -> str:
         """The kind as a user reads it in messages: the class name, and for a wrapper what it wraps."""
         return type(self).__name__
@@ -185,7 +194,7 @@ class CoefficientModel(eqx.Module):
         floats and inner models as their own JSON form. `model_from_json` reads it back."""
         if not self.kind:
             raise TypeError(f"{type(self).__name__} has no model kind; it cannot be written")
-        out: dict[str, Any] = {"kind": self.kind}
+        out: dict[str, Any] = {"kind": self.kind_name()}
         for field in dataclasses.fields(self):
             out[field.name] = _encode(getattr(self, field.name), f"{self.kind}.{field.name}")
         return out
@@ -197,9 +206,9 @@ class CoefficientModel(eqx.Module):
         if not isinstance(doc, dict):
             raise ValueError(f"model: expected a JSON object, got {type(doc).__name__}")
         kind = doc.get("kind")
-        target = _KINDS.get(kind) if isinstance(kind, str) else None
+        target = _kind_class(kind) if isinstance(kind, str) else None
         if target is None:
-            raise ValueError(f"model.kind: unknown model kind {kind!r}; known: {', '.join(sorted(_KINDS))}")
+            raise ValueError(f"model.kind: unknown model kind {kind!r}; known: {', '.join(_known_kinds())}")
         if cls is not CoefficientModel and target is not cls:
             raise ValueError(f"model.kind: expected {cls.kind!r}, got {kind!r}")
         return target._from_fields(doc)
@@ -225,7 +234,7 @@ class CoefficientModel(eqx.Module):
         """One line naming the model and its parameters, for reports and comment headers."""
         scalars = {k: v for k, v in self.describe().items() if k != "kind" and isinstance(v, float)}
         params = ", ".join(f"{k} = {v!r}" for k, v in scalars.items())
-        return f"{self.kind or type(self).__name__} model" + (f" ({params})" if params else "")
+        return f"{self.kind_name() or type(self).__name__} model" + (f" ({params})" if params else "")
 
     def __repr__(self) -> str:
         """The model with its values, e.g. `LModel(cl_max=0.5749, cd_min=0.0273, ...)` (from `to_json()`; angles in
@@ -326,8 +335,26 @@ _KINDS: dict[str, type[CoefficientModel]] = {}
 
 
 def model_kinds() -> dict[str, type[CoefficientModel]]:
-    """The registered model kinds by name (every subclass of `CoefficientModel` that sets `kind`)."""
+    """The registered model kinds by name (every subclass of `CoefficientModel` that sets `kind`). An ordered family
+    is listed once, by its family name (`"harmonic"`); its members are named `family-K` (`"harmonic-4"`)."""
     return dict(_KINDS)
+
+
+def _kind_class(name: str) -> type[CoefficientModel] | None:
+    """The class of the kind `name`: a registered kind, or a member `family-K` of an ordered family."""
+    if name in _KINDS and not _KINDS[name].ordered:
+        return _KINDS[name]
+    match = re.fullmatch(r"(.+)-(\d+)", name)
+    family = _KINDS.get(match.group(1)) if match else None
+    if family is not None and family.ordered:
+        return family
+    if name in _KINDS:  # a family's bare name: the old form, which the family reads with a deprecation warning
+        return _KINDS[name]
+    return None
+
+
+def _known_kinds() -> list[str]:
+    return sorted(f"{name}-K" if cls.ordered else name for name, cls in _KINDS.items())
 
 
 def model_from_json(doc: Any) -> CoefficientModel:

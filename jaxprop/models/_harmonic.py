@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import numbers
+import warnings
 from typing import Any, ClassVar
 
 import jax.numpy as jnp
@@ -37,7 +38,7 @@ from ._sinusoidal import LModel
 
 __all__ = ["HarmonicModel"]
 
-_JSON_KEYS = ("order", "a", "b", "zr", "zi", "pitch_angle")
+_JSON_KEYS = ("a", "b", "zr", "zi", "pitch_angle")
 
 
 class HarmonicModel(CoefficientModel):
@@ -65,6 +66,7 @@ class HarmonicModel(CoefficientModel):
     """
 
     kind: ClassVar[str] = "harmonic"
+    ordered: ClassVar[bool] = True
 
     a: Array
     b: Array
@@ -125,12 +127,15 @@ class HarmonicModel(CoefficientModel):
         """Independent parameters at fixed pitch angle: `4K + 2` (`2K + 1` for the lift, `2K + 1` for the drag)."""
         return 4 * self.order + 2
 
+    def kind_name(self) -> str:
+        """`"harmonic-K"` with K the order: the name `FitConfig.model`, `--model` and result files use."""
+        return f"{self.kind}-{self.order}"
+
     def to_json(self) -> dict[str, Any]:
-        """The parameters as a JSON-ready dict `{"kind": "harmonic", "order", "a", "b", "zr", "zi", "pitch_angle"}`
-        (angles in radians)."""
+        """The parameters as a JSON-ready dict `{"kind": "harmonic-K", "a", "b", "zr", "zi", "pitch_angle"}` (K the
+        order, angles in radians)."""
         return {
-            "kind": self.kind,
-            "order": self.order,
+            "kind": self.kind_name(),
             "a": [float(x) for x in np.asarray(self.a)],
             "b": [float(x) for x in np.asarray(self.b)],
             "zr": [float(x) for x in np.asarray(self.zr)],
@@ -141,16 +146,27 @@ class HarmonicModel(CoefficientModel):
     @classmethod
     def _from_fields(cls, doc: dict[str, Any]) -> HarmonicModel:
         """Inverse of `to_json` (through `from_json`). Missing or unknown keys, an order that does not match the
-        array lengths, and values that are not finite numbers raise a ValueError naming the field."""
+        array lengths, and values that are not finite numbers raise a ValueError naming the field. The old form
+        (`"kind": "harmonic"` with an `"order"` field) is read with a DeprecationWarning."""
         where = "HarmonicModel.from_json"
+        doc = dict(doc)
+        if doc.get("kind") == cls.kind:
+            warnings.warn(
+                f"{where}: 'kind': 'harmonic' with an 'order' field is the old form of the harmonic model; it is "
+                "read, but write 'kind': 'harmonic-K' (K the order) without 'order' (jaxprop writes it so)",
+                DeprecationWarning,
+                stacklevel=4,
+            )
+            order = doc.pop("order", None)
+        else:
+            order = int(str(doc["kind"]).rsplit("-", 1)[1])
         unknown = sorted(str(k) for k in set(doc) - set(_JSON_KEYS) - {"kind"})
-        missing = [k for k in _JSON_KEYS if k not in doc]
+        missing = [k for k in _JSON_KEYS if k not in doc] + (["order"] if order is None else [])
         if unknown or missing:
             parts = ([f"unknown {', '.join(unknown)}"] if unknown else []) + (
                 [f"missing {', '.join(missing)}"] if missing else []
             )
             raise ValueError(f"{where}: {'; '.join(parts)}")
-        order = doc["order"]
         if isinstance(order, bool) or not isinstance(order, int) or order < 0:
             raise ValueError(f"{where}: field 'order' must be an integer >= 0, got {order!r}")
         arrays = {}
@@ -230,7 +246,7 @@ class HarmonicModel(CoefficientModel):
         return self.to_json()
 
     def summary(self) -> str:
-        return f"harmonic model of order {self.order}"
+        return f"{self.kind_name()} model (the harmonic model of order {self.order})"
 
     def to_fourier(self, evaluation: str = "recurrence") -> FourierModel:
         """The same C_T(beta), C_Q(beta) as a `FourierModel` with K + 1 harmonics (equal to rounding)."""

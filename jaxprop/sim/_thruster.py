@@ -19,9 +19,6 @@ energy.
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Any
-
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -29,6 +26,7 @@ from jax.typing import ArrayLike
 
 from .._core import (
     Array,
+    JsonCodec,
     angular_velocity,
     check_handedness,
     check_nonnegative,
@@ -274,7 +272,7 @@ class Thruster(eqx.Module):
 # ---------------------------------------------------------------------------------------------------------------
 
 
-class ThrustSetpoint(eqx.Module):
+class ThrustSetpoint(JsonCodec, eqx.Module):
     """The steady state of a thruster that gives a demanded thrust (`voltage_for_thrust`). A pytree of arrays of
     the broadcast shape of (thrust, v_a); every field is signed as in docs/conventions.md.
 
@@ -303,10 +301,6 @@ class ThrustSetpoint(eqx.Module):
     copper_power: Array
     friction_power: Array
     within_limit: Array
-
-    def to_json(self) -> dict[str, Any]:
-        """The fields as plain numbers (scalars) or nested lists (arrays)."""
-        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
 
 
 def voltage_for_thrust(thruster: Thruster, thrust: ArrayLike, v_a: ArrayLike) -> ThrustSetpoint:

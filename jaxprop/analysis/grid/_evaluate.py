@@ -14,7 +14,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from jax.typing import ArrayLike
 
-from ..._core import BLADE_SPEED_FACTOR, Handedness, rotation_sign
+from ..._core import BLADE_SPEED_FACTOR, Handedness, JsonCodec, rotation_sign
 from ...propeller import Propeller
 from .._sharding import AXIS, block, check_mesh, gather_rows, process_stack, replicate
 from ._kernel import DEFAULT_CHUNK, check_request, sharded_rows
@@ -93,7 +93,7 @@ def _output_rows(out, shape, dtype, quantities, derivatives) -> dict[str, np.nda
 
 
 @dataclasses.dataclass(frozen=True)
-class GridBlock:
+class GridBlock(JsonCodec):
     """This process's share of an evaluation split over processes (`evaluate_block`).
 
     - `shape`: the broadcast shape of all the points (of every process);
@@ -108,10 +108,6 @@ class GridBlock:
     start: int
     stop: int
     values: dict[str, np.ndarray]
-
-    def to_json(self) -> dict[str, Any]:
-        return {"shape": list(self.shape), "start": self.start, "stop": self.stop,
-                "values": {k: v.tolist() for k, v in self.values.items()}}  # fmt: skip
 
 
 def evaluate_block(

@@ -10,7 +10,7 @@ import socket
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import IO
 
 import jax
 import numpy as np
@@ -126,7 +126,7 @@ def estimate_grid(
 
 
 @dataclasses.dataclass(frozen=True)
-class GridFile:
+class GridFile(JsonCodec):
     """A grid written by `write_grid`: `path`, `shape` (len(n_axis), len(v_a_axis)), `keys` (the arrays, or the CSV
     columns' stems, n and v_a first), `estimate` (the sizes checked beforehand) and `seconds` (wall time)."""
 
@@ -139,10 +139,6 @@ class GridFile:
     @property
     def points(self) -> int:
         return self.shape[0] * self.shape[1]
-
-    def to_json(self) -> dict[str, Any]:
-        return {"path": str(self.path), "shape": list(self.shape), "keys": list(self.keys),
-                "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
 
 
 def _free_bytes(folder: Path) -> int:
@@ -278,7 +274,7 @@ def write_grid(
 
 
 @dataclasses.dataclass(frozen=True)
-class GridPart:
+class GridPart(JsonCodec):
     """This process's part of an n-v_a grid written by `write_block`: `path`, `shape` (of the whole grid:
     len(n_axis), len(v_a_axis)), `start`, `stop` (the flat, n-major indices of the grid points in this part), `keys`
     (the file's arrays), `estimate` (the part's sizes, checked beforehand) and `seconds` (wall time)."""
@@ -294,10 +290,6 @@ class GridPart:
     @property
     def points(self) -> int:
         return self.stop - self.start
-
-    def to_json(self) -> dict[str, Any]:
-        return {"path": str(self.path), "shape": list(self.shape), "start": self.start, "stop": self.stop,
-                "keys": list(self.keys), "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
 
 
 def _check_distinct_targets(path: Path) -> None:

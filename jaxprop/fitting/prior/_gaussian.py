@@ -42,6 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from ..._core import encode
 from ...models import CoefficientModel, FourierModel, HarmonicModel
 
 __all__ = [
@@ -381,19 +382,22 @@ class Posterior(eqx.Module):
         return out
 
     def to_json(self) -> dict[str, Any]:
-        """The `uncertainty` block of a result file: what reproduces the bands (and the predictions)."""
-        return {
-            "kind": "laplace",
-            "coefficients": "[a_t0..a_t5, b_t1..b_t5, a_q0..a_q5, b_q1..b_q5] of C_T, C_Q in beta",
-            "mean": np.asarray(self.mean).tolist(),
-            "covariance": np.asarray(self.covariance).tolist(),
-            "form_sd_t": np.asarray(self.form_sd_t).tolist(),
-            "form_sd_q": np.asarray(self.form_sd_q).tolist(),
-            "free": list(self.free),
-            "prior": self.prior,
-            "parameter_covariance": np.asarray(self.parameter_covariance).tolist(),
-            "predictions": {k: dataclasses.asdict(v) for k, v in self.predictions().items()},
-        }
+        """The `uncertainty` block of a result file: what reproduces the bands (and the predictions), through the
+        codec."""
+        return encode(
+            {
+                "kind": "laplace",
+                "coefficients": "[a_t0..a_t5, b_t1..b_t5, a_q0..a_q5, b_q1..b_q5] of C_T, C_Q in beta",
+                "mean": self.mean,
+                "covariance": self.covariance,
+                "form_sd_t": self.form_sd_t,
+                "form_sd_q": self.form_sd_q,
+                "free": self.free,
+                "prior": self.prior,
+                "parameter_covariance": self.parameter_covariance,
+                "predictions": self.predictions(),
+            }
+        )
 
     @classmethod
     def from_json(cls, doc: Any, where: str = "uncertainty") -> Posterior:

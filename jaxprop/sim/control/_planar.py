@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import Array, concrete_value
+from ..._core import Array, JsonCodec, concrete_value
 from ...propeller import check_invertible
 from .._thruster import Thruster, ThrustSetpoint, voltage_for_thrust
 from .._vehicle import ENERGY_TERMS, PlanarVehicle, _check_thrusters, initial_state
@@ -120,7 +120,7 @@ class DifferentialAllocator(eqx.Module):
 
 
 @dataclasses.dataclass(frozen=True)
-class PlanarClosedLoopResult:
+class PlanarClosedLoopResult(JsonCodec):
     """A planar closed-loop run sampled at S times (NumPy arrays; M thrusters).
 
     **Fields:** `time` (S,) in s; `surge_reference` (S,) in m/s and `yaw_rate_reference` (S,) in rad/s;
@@ -153,7 +153,9 @@ class PlanarClosedLoopResult:
     kinetic: np.ndarray
     squared_error: np.ndarray
     max_voltage: np.ndarray
-    steps: int
+    steps: int = dataclasses.field(metadata={"json": False})  # written in the summary
+
+    json_computed = ("summary", "energy_terms")
 
     @property
     def electrical_energy(self) -> float:
@@ -199,12 +201,9 @@ class PlanarClosedLoopResult:
             "steps": self.steps,
         }
 
-    def to_json(self) -> dict[str, Any]:
-        """The summary and every series as plain numbers and nested lists (for `jaxprop.data.dumps_strict`)."""
-        series = {
-            f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self) if f.name != "steps"
-        }
-        return {"summary": self.summary(), "energy_terms": list(ENERGY_TERMS), **series}
+    def json_extra(self) -> dict[str, Any]:
+        """After the series (the codec writes every field but `steps`): the summary, the energy columns' names."""
+        return {"summary": self.summary(), "energy_terms": list(ENERGY_TERMS)}
 
     @classmethod
     def from_run(

@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from ..._core import JsonCodec
 from .._thruster import Thruster
 from .._vehicle import ENERGY_TERMS, SurgeVehicle, _check_thrusters, initial_state
 from ._law import SpeedController, SpeedProfile, ThrustAllocator
@@ -24,7 +25,7 @@ _ELECTRICAL = ENERGY_TERMS.index("electrical")
 
 
 @dataclasses.dataclass(frozen=True)
-class ClosedLoopResult:
+class ClosedLoopResult(JsonCodec):
     """A closed-loop run sampled at S times (NumPy arrays; M thrusters).
 
     **Fields:** `time` (S,) in s; `reference` and `speed` (S,) the reference and actual surge speeds in m/s;
@@ -49,7 +50,9 @@ class ClosedLoopResult:
     energy: np.ndarray
     squared_error: np.ndarray
     max_voltage: np.ndarray
-    steps: int
+    steps: int = dataclasses.field(metadata={"json": False})  # written in the summary
+
+    json_computed = ("summary",)
 
     @property
     def integrated_squared_error(self) -> float:
@@ -88,12 +91,9 @@ class ClosedLoopResult:
             "steps": self.steps,
         }
 
-    def to_json(self) -> dict[str, Any]:
-        """The summary and every series as plain numbers and nested lists (for `jaxprop.data.dumps_strict`)."""
-        series = {
-            f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self) if f.name != "steps"
-        }
-        return {"summary": self.summary(), **series}
+    def json_extra(self) -> dict[str, Any]:
+        """After the series (the codec writes every field but `steps`): the summary."""
+        return {"summary": self.summary()}
 
     @classmethod
     def from_run(

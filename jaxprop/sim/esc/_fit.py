@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from ..._core import Array, check_positive
+from ..._core import Array, JsonCodec, check_positive
 from ...data import BenchData
 from .._thruster import T200_KV_RPM_PER_V, T200_RESISTANCE, DCMotor, Thruster
 from ._model import (
@@ -60,7 +60,7 @@ def effective_voltage(bench: BenchData, motor: Thruster | DCMotor | None = None)
 
 
 @dataclasses.dataclass(frozen=True)
-class ESCFit:
+class ESCFit(JsonCodec):
     """The result of `fit_esc`.
 
     - `esc`: the fitted `ESC`.
@@ -80,7 +80,7 @@ class ESCFit:
     - `source`: the bench file's path and checksum, where known.
     """
 
-    esc: ESC
+    esc: ESC = dataclasses.field(metadata={"json": False})  # its `parameters` are written instead
     supply_voltage: float
     deadband_us: float
     forward_gain: float
@@ -115,16 +115,11 @@ class ESCFit:
             "saturation_smoothing": self.saturation_smoothing,
         }
 
-    def to_json(self) -> dict[str, Any]:
-        """Every field but the ESC itself (its `parameters` instead), as JSON values (NaN may occur: write with
-        `jaxprop.data.dumps_strict`)."""
-        out: dict[str, Any] = {"parameters": self.parameters}
-        for f in dataclasses.fields(self):
-            if f.name == "esc":
-                continue
-            value = getattr(self, f.name)
-            out[f.name] = list(value) if isinstance(value, tuple) else value
-        return out
+    json_computed = ("parameters",)
+
+    def json_extra(self) -> dict[str, Any]:
+        """The ESC's `parameters` (in place of the ESC), after the fields."""
+        return {"parameters": self.parameters}
 
 
 def _zero_band(pwm: np.ndarray, n: np.ndarray) -> tuple[float, float]:

@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import Array
+from ..._core import Array, JsonCodec
 from .._thruster import Thruster
 from .._vehicle import ENERGY_TERMS, PlanarVehicle, State, SurgeVehicle, Trajectory, Vehicle, final_state, simulate
 
@@ -147,7 +147,7 @@ class Manoeuvre(eqx.Module):
 
 
 @dataclass(frozen=True)
-class ManoeuvreReport:
+class ManoeuvreReport(JsonCodec):
     """What a decision vector does (`Manoeuvre.report`).
 
     Fields:
@@ -165,7 +165,3 @@ class ManoeuvreReport:
     final_shaft_speed: float
     voltage_excess_V: float
     energy_balance_J: float
-
-    def to_json(self) -> dict[str, float]:
-        """The fields as a dict (floats may be NaN: write it with `jaxprop.data.dumps_strict`)."""
-        return asdict(self)

@@ -5,18 +5,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from ..._core import Array
+from ..._core import Array, JsonCodec
 
 
 @dataclass(frozen=True)
-class OptimisationResult:
+class OptimisationResult(JsonCodec):
     """The outcome of `newton_trust_region` or `lbfgs`.
 
     Fields:
@@ -66,15 +66,11 @@ class OptimisationResult:
         """True if the run converged with a quadratic step at the end (see `quadratic_steps`)."""
         return self.converged and quadratic_steps(self.grad_norms) >= 1
 
-    def to_json(self) -> dict[str, Any]:
-        """The fields as a dict, with `x` as a list and `order`, `quadratic` added (floats may be NaN: write it
-        with `jaxprop.data.dumps_strict`)."""
-        out = asdict(self)
-        out["x"] = [float(v) for v in self.x]
-        out["history"] = [dict(h) for h in self.history]
-        out["order"] = self.order
-        out["quadratic"] = self.quadratic
-        return out
+    json_computed = ("order", "quadratic")
+
+    def json_extra(self) -> dict[str, Any]:
+        """`order` and `quadratic` after the fields (the codec's computed entries)."""
+        return {"order": self.order, "quadratic": self.quadratic}
 
 
 def quadratic_steps(grad_norms: Sequence[float], last: int = 5) -> int:
