@@ -92,8 +92,10 @@ def _side_factor(measured: np.ndarray, reference: np.ndarray, what: str, method:
         w = 1.0 / np.maximum(measured**2, np.finfo(float).tiny)
         k = float(np.sum(w * measured * reference) / np.sum(w * reference**2))
     if not k > 0:
-        raise ValueError(f"fit_bollard: the measured {what} has the opposite sign of the reference model's; check the "
-                         "signs of n and the handedness")  # fmt: skip
+        raise ValueError(
+            f"fit_bollard: the measured {what} has the opposite sign of the reference model's; check the "
+            "signs of n and the handedness"
+        )
     return k
 
 
@@ -149,8 +151,7 @@ def fit_bollard(
     t_ref, q_ref = (np.asarray(x) for x in prop.thrust_torque(n, np.zeros_like(n)))
     k = {f"thrust_{s}": _side_factor(thrust[m], t_ref[m], f"thrust {s}", method) for s, m in sides.items()}
     for s, m in sides.items():
-        k[f"torque_{s}"] = (1.0 if torque is None
-                            else _side_factor(arrays["torque"][m], q_ref[m], f"torque {s}", method))  # fmt: skip
+        k[f"torque_{s}"] = 1.0 if torque is None else _side_factor(arrays["torque"][m], q_ref[m], f"torque {s}", method)
     corrected = AsymmetricScaledModel(model, **k)
     t_fit = np.asarray(Propeller(corrected, diameter, rho, handedness=handedness).thrust(n, np.zeros_like(n)))
     err = 100.0 * (t_fit - thrust) / thrust
@@ -164,13 +165,17 @@ def fit_bollard(
     c_d = np.asarray(corrected.drag_coefficient(beta))
     warnings = []
     if g.min() <= 0:
-        warnings.append(f"the corrected thrust is not monotone in n (g = {g.min():.3g} at beta = "
-                        f"{np.degrees(float(beta[np.argmin(g)])):.1f} deg): the factors ahead and astern differ by "
-                        f"{abs(k['thrust_ahead'] / k['thrust_astern'] - 1) * 100:.0f} %; a reference whose "
-                        "astern/ahead ratio is nearer the measured one needs less")  # fmt: skip
+        warnings.append(
+            f"the corrected thrust is not monotone in n (g = {g.min():.3g} at beta = "
+            f"{np.degrees(float(beta[np.argmin(g)])):.1f} deg): the factors ahead and astern differ by "
+            f"{abs(k['thrust_ahead'] / k['thrust_astern'] - 1) * 100:.0f} %; a reference whose "
+            "astern/ahead ratio is nearer the measured one needs less"
+        )
     if c_d.min() < 0:
-        warnings.append(f"the corrected model is not passive (c_D = {c_d.min():.3g} at beta = "
-                        f"{np.degrees(float(beta[np.argmin(c_d)])):.1f} deg)")  # fmt: skip
+        warnings.append(
+            f"the corrected model is not passive (c_D = {c_d.min():.3g} at beta = "
+            f"{np.degrees(float(beta[np.argmin(c_d)])):.1f} deg)"
+        )
     return BollardFit(
         model=corrected,
         **{key: float(v) for key, v in k.items()},

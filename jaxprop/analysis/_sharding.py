@@ -72,8 +72,10 @@ def device_mesh(devices: Sequence[jax.Device] | str | None = None) -> Mesh:  # p
 def check_mesh(mesh: Any, what: str) -> Mesh:
     """`mesh` if it is a 1-D `Mesh` with axis `AXIS`; otherwise a ValueError naming `what`."""
     if not isinstance(mesh, Mesh) or mesh.axis_names != (AXIS,):
-        raise ValueError(f"{what}: mesh must be a 1-D jax.sharding.Mesh with axis {AXIS!r} (jaxprop.analysis."
-                         f"device_mesh()), got {mesh!r}")  # fmt: skip
+        raise ValueError(
+            f"{what}: mesh must be a 1-D jax.sharding.Mesh with axis {AXIS!r} (jaxprop.analysis."
+            f"device_mesh()), got {mesh!r}"
+        )
     return mesh
 
 
@@ -136,8 +138,13 @@ class Block:
     mesh: Mesh
 
     def to_json(self) -> dict[str, Any]:
-        return {"rows": self.rows, "start": self.start, "stop": self.stop, "starts": list(self.starts),
-                "local_devices": int(self.mesh.size)}  # fmt: skip
+        return {
+            "rows": self.rows,
+            "start": self.start,
+            "stop": self.stop,
+            "starts": list(self.starts),
+            "local_devices": int(self.mesh.size),
+        }
 
 
 def block(count: int, mesh: Mesh) -> Block:
@@ -155,12 +162,16 @@ def block(count: int, mesh: Mesh) -> Block:
         positions.setdefault(owner, []).append(i)
     sizes = {len(p) for p in positions.values()}
     if len(sizes) != 1 or any(p != list(range(p[0], p[0] + len(p))) for p in positions.values()):
-        raise ValueError("the mesh must hold the same number of devices of every process, each process's devices "
-                         "next to each other (as jax.devices() lists them)")  # fmt: skip
+        raise ValueError(
+            "the mesh must hold the same number of devices of every process, each process's devices "
+            "next to each other (as jax.devices() lists them)"
+        )
     me = jax.process_index()
     if len(positions) > 1 and len(positions) != jax.process_count():
-        raise ValueError(f"the mesh spans {len(positions)} of {jax.process_count()} processes: it must hold the "
-                         "devices of this process only, or of every process")  # fmt: skip
+        raise ValueError(
+            f"the mesh spans {len(positions)} of {jax.process_count()} processes: it must hold the "
+            "devices of this process only, or of every process"
+        )
     if me not in positions:
         raise ValueError(f"the mesh holds no device of this process (process {me})")
     mine = positions[me]

@@ -153,8 +153,11 @@ def build_parser() -> argparse.ArgumentParser:
     chk.add_argument("--v-max", type=number, default=2.0, help="envelope |v_a| <= V_MAX m/s, > 0 (default 2)")
     chk.add_argument("--points", type=whole_number, default=41, help="grid points per axis, odd, 5..401 (default 41)")
     chk.add_argument("--smooth", type=number, default=0.0, help="origin smoothing radius in m/s, >= 0 (default 0: off)")
-    chk.add_argument("--require-origin-c2", action="store_true",
-                     help="require C^2 at the origin too (by default it is reported, not required)")  # fmt: skip
+    chk.add_argument(
+        "--require-origin-c2",
+        action="store_true",
+        help="require C^2 at the origin too (by default it is reported, not required)",
+    )
     add_force_argument(chk)
     chk.set_defaults(func=_check)
 
@@ -169,10 +172,22 @@ def build_parser() -> argparse.ArgumentParser:
         "number >= 1, a grid too big, an unknown source or quantity, an output that is not .npz or .csv).",
     )
     grd.add_argument("source", help="bundled name (O), NAME:H, NAME:openwater, paper, a fit JSON, a Fourier CSV")
-    grd.add_argument("--n", type=number, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-30, 30, 61],
-                     help="shaft speeds in rev/s (default -30 30 61)")  # fmt: skip
-    grd.add_argument("--va", type=number, nargs=3, metavar=("LO", "HI", "COUNT"), default=[-2, 2, 41],
-                     help="advance speeds in m/s (default -2 2 41)")  # fmt: skip
+    grd.add_argument(
+        "--n",
+        type=number,
+        nargs=3,
+        metavar=("LO", "HI", "COUNT"),
+        default=[-30, 30, 61],
+        help="shaft speeds in rev/s (default -30 30 61)",
+    )
+    grd.add_argument(
+        "--va",
+        type=number,
+        nargs=3,
+        metavar=("LO", "HI", "COUNT"),
+        default=[-2, 2, 41],
+        help="advance speeds in m/s (default -2 2 41)",
+    )
     grd.add_argument("--quantities", default="thrust,torque", help="comma-separated: thrust,torque,power,efficiency")
     grd.add_argument(
         "--derivatives", type=whole_number, choices=[0, 1, 2], default=0, help="0, 1 (gradients), 2 (Hessians)"
@@ -184,13 +199,25 @@ def build_parser() -> argparse.ArgumentParser:
     grd.add_argument(
         "--max-points", type=whole_number, default=10**8, help="refuse grids with more points (default 10^8)"
     )
-    grd.add_argument("--max-memory", type=number, default=2048.0, metavar="MIB",
-                     help="working memory limit in MiB; the chunk is sized to fit (default 2048)")  # fmt: skip
-    grd.add_argument("--devices", choices=["all", "local"], default=None,
-                     help="split each chunk over all devices or this process's (docs/scale-out.md)")  # fmt: skip
-    grd.add_argument("--out", required=True,
-                     help="output file, .npz or .csv (streamed, appears atomically); with {process} in the name, "
-                     "each process writes its own block of the grid there (.npz)")  # fmt: skip
+    grd.add_argument(
+        "--max-memory",
+        type=number,
+        default=2048.0,
+        metavar="MIB",
+        help="working memory limit in MiB; the chunk is sized to fit (default 2048)",
+    )
+    grd.add_argument(
+        "--devices",
+        choices=["all", "local"],
+        default=None,
+        help="split each chunk over all devices or this process's (docs/scale-out.md)",
+    )
+    grd.add_argument(
+        "--out",
+        required=True,
+        help="output file, .npz or .csv (streamed, appears atomically); with {process} in the name, "
+        "each process writes its own block of the grid there (.npz)",
+    )
     _distributed.add_arguments(grd)
     add_force_argument(grd)
     grd.set_defaults(func=_grid)

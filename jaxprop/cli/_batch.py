@@ -20,8 +20,12 @@ def add_arguments(parser: argparse.ArgumentParser, source_help: str) -> None:
         "--out-dir",
         help="write each successful fit's result JSON (atomically) into this existing folder, as SOURCE.json",
     )
-    parser.add_argument("--devices", choices=["all", "local"], default=None,
-                        help="split the batch over all devices or this process's (docs/scale-out.md)")  # fmt: skip
+    parser.add_argument(
+        "--devices",
+        choices=["all", "local"],
+        default=None,
+        help="split the batch over all devices or this process's (docs/scale-out.md)",
+    )
     _distributed.add_arguments(parser)
 
 
@@ -86,26 +90,36 @@ def _run(args: argparse.Namespace, config, resolved: list, out_dir: Path | None,
         from ..analysis import device_mesh
 
         mesh = device_mesh(devices)
-    results = fitting.fit_batch(resolved, config, accept_poor=args.accept_poor, mesh=mesh,
-                                progress=text_progress(sys.stderr, unit="fits"))  # fmt: skip
+    results = fitting.fit_batch(
+        resolved, config, accept_poor=args.accept_poor, mesh=mesh, progress=text_progress(sys.stderr, unit="fits")
+    )
     failed = [(s, r) for s, r in zip(args.sources, results, strict=True) if not r.success]
     if not _distributed.is_writer():
         return 1 if failed else 0
 
     width = max(len("source"), *(len(s) for s in args.sources))
-    print(f"{config.model}-model fits to {len(results)} sources in one batch"
-          + (f" over {mesh.size} device(s)" if mesh is not None else "") + ":")  # fmt: skip
-    print(f"  {'source':<{width}}  {'result':<7} {'rms C_T':>8} {'rms C_Q':>8} {'circle C_T':>10} "
-          f"{'T(0 deg)':>9} {'T(180 deg)':>10}")  # fmt: skip
+    print(
+        f"{config.model}-model fits to {len(results)} sources in one batch"
+        + (f" over {mesh.size} device(s)" if mesh is not None else "")
+        + ":"
+    )
+    print(
+        f"  {'source':<{width}}  {'result':<7} {'rms C_T':>8} {'rms C_Q':>8} {'circle C_T':>10} "
+        f"{'T(0 deg)':>9} {'T(180 deg)':>10}"
+    )
     for source, r in zip(args.sources, results, strict=True):
         four = r.metrics.four_quadrant
         circle = four.full_circle.rms_ct if four is not None else math.nan
         ahead = four.bollard_ahead_thrust_pct if four is not None else math.nan
         astern = four.bollard_astern_thrust_pct if four is not None else math.nan
-        print(f"  {source:<{width}}  {'ok' if r.success else 'FAILED':<7} {_num(r.metrics.rms_ct, 4):>8} "
-              f"{_num(r.metrics.rms_cq, 5):>8} {_num(circle, 4):>10} {_pct(ahead):>9} {_pct(astern):>10}")  # fmt: skip
-    print("  rms C_T, rms C_Q: over the fit window; circle C_T: rms over the whole circle where the data reach;\n"
-          "  T(0 deg), T(180 deg): bollard thrust ahead and astern, (model - data) / data")  # fmt: skip
+        print(
+            f"  {source:<{width}}  {'ok' if r.success else 'FAILED':<7} {_num(r.metrics.rms_ct, 4):>8} "
+            f"{_num(r.metrics.rms_cq, 5):>8} {_num(circle, 4):>10} {_pct(ahead):>9} {_pct(astern):>10}"
+        )
+    print(
+        "  rms C_T, rms C_Q: over the fit window; circle C_T: rms over the whole circle where the data reach;\n"
+        "  T(0 deg), T(180 deg): bollard thrust ahead and astern, (model - data) / data"
+    )
     for source, r in failed:
         print(f"  {source}: " + "; ".join(r.failures or ("failed",)))
     for source, r in zip(args.sources, results, strict=True):

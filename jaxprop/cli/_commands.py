@@ -74,11 +74,15 @@ def _bseries(args: argparse.Namespace) -> int:
         return _bseries_four_quadrant(args, blades, area)
     model = bseries_lmodel(blades, area, args.pitch_ratio)
     reference = sources.BSeriesPolynomial(args.pitch_ratio, area, blades)
-    print(f"L-model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g} (bundled atlas, "
-          "jaxprop.bseries_lmodel):")  # fmt: skip
-    print(f"  c_Lmax = {float(model.cl_max):.4f}, c_Dmin = {float(model.cd_min):.4f}, c_Dmax = "
-          f"{float(model.cd_max):.4f}, o_L = {np.rad2deg(float(model.o_l)):.3f} deg, o_D = "
-          f"{np.rad2deg(float(model.o_d)):.3f} deg, phi = {np.rad2deg(float(model.pitch_angle)):.2f} deg")  # fmt: skip
+    print(
+        f"L-model of the B-series {args.propeller.upper()} at P/D {args.pitch_ratio:g} (bundled atlas, "
+        "jaxprop.bseries_lmodel):"
+    )
+    print(
+        f"  c_Lmax = {float(model.cl_max):.4f}, c_Dmin = {float(model.cd_min):.4f}, c_Dmax = "
+        f"{float(model.cd_max):.4f}, o_L = {np.rad2deg(float(model.o_l)):.3f} deg, o_D = "
+        f"{np.rad2deg(float(model.o_d)):.3f} deg, phi = {np.rad2deg(float(model.pitch_angle)):.2f} deg"
+    )
     # Both curves on one fine J grid, the model's in one compiled call (cached on disk after the first run), the
     # facts from the tables: a fraction of a second, where eager evaluation took seconds.
     import jax
@@ -91,8 +95,14 @@ def _bseries(args: argparse.Namespace) -> int:
     r_t, r_q, _ = (np.asarray(x) for x in grid_poly.open_water(j))
     mine, theirs = table_facts(j, k_t, k_q), table_facts(j, r_t, r_q)
     print("Against the B-series polynomial (first quadrant):")
-    for name, label in (("kt0", "K_T(0)"), ("kq0", "K_Q(0)"), ("eta_peak", "eta_peak"), ("j_peak", "J(eta_peak)"),
-                        ("j_zero_thrust", "J(K_T = 0)"), ("j_zero_torque", "J(K_Q = 0)")):  # fmt: skip
+    for name, label in (
+        ("kt0", "K_T(0)"),
+        ("kq0", "K_Q(0)"),
+        ("eta_peak", "eta_peak"),
+        ("j_peak", "J(eta_peak)"),
+        ("j_zero_thrust", "J(K_T = 0)"),
+        ("j_zero_torque", "J(K_Q = 0)"),
+    ):
         a, b = getattr(mine, name), getattr(theirs, name)
         print(f"  {label:<12} model {a:8.4f}   polynomial {b:8.4f}   difference {a - b:+8.4f}")
     inside = j <= 0.98 * theirs.j_zero_thrust
@@ -238,8 +248,10 @@ def _data_check(args: argparse.Namespace) -> int:
     base = meta.get("name", args.source.partition(":")[0])
     for d in meta["defects"] if isinstance(meta.get("defects"), list) else []:  # bundled sets only
         # The load warning's wording, on stderr (the findings below are the check's output).
-        print(f"warning: {base}: known defect in {d['coefficient']}: {sources.defect_description(base, d)}",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"warning: {base}: known defect in {d['coefficient']}: {sources.defect_description(base, d)}",
+            file=sys.stderr,
+        )
     if not isinstance(obj, models.FourierModel):
         print(f"{args.source}: read without error (validation checks apply to Fourier series only)")
         return 0
@@ -278,39 +290,79 @@ def _check(args: argparse.Namespace) -> int:
         return str([list(x) for x in p[:3]])
 
     smoothing = f", origin smoothing {env.origin_radius} m/s" if env.origin_radius else ""
-    print(f"{args.source} ({report.model}); envelope |n| <= {env.n_max} rev/s, |v_a| <= {env.v_max} m/s, "
-          f"D = {env.diameter} m{smoothing}")  # fmt: skip
+    print(
+        f"{args.source} ({report.model}); envelope |n| <= {env.n_max} rev/s, |v_a| <= {env.v_max} m/s, "
+        f"D = {env.diameter} m{smoothing}"
+    )
     rows = [
-        ("thrust monotone in n (criterion)", yes[mono.monotone_thrust],
-         f"min g = {mono.thrust_margin:.4g} at beta = {mono.thrust_worst_beta_deg:.2f} deg"),
-        ("thrust monotone in n (grid)", yes[verdict["monotone_thrust_grid"]],
-         f"min dT/dn = {grd.min_dthrust_dn:.4g} N s at (n, v_a) = {list(grd.worst_thrust_point)}"),
-        ("torque monotone in n (criterion)", yes[mono.monotone_torque],
-         f"min g = {mono.torque_margin:.4g} at beta = {mono.torque_worst_beta_deg:.2f} deg"),
-    ]  # fmt: skip
+        (
+            "thrust monotone in n (criterion)",
+            yes[mono.monotone_thrust],
+            f"min g = {mono.thrust_margin:.4g} at beta = {mono.thrust_worst_beta_deg:.2f} deg",
+        ),
+        (
+            "thrust monotone in n (grid)",
+            yes[verdict["monotone_thrust_grid"]],
+            f"min dT/dn = {grd.min_dthrust_dn:.4g} N s at (n, v_a) = {list(grd.worst_thrust_point)}",
+        ),
+        (
+            "torque monotone in n (criterion)",
+            yes[mono.monotone_torque],
+            f"min g = {mono.torque_margin:.4g} at beta = {mono.torque_worst_beta_deg:.2f} deg",
+        ),
+    ]
     k4 = report.smoothed_monotonicity
     if k4 is not None:
-        rows[1:1] = [("  smoothed: thrust g_4 >= 0", yes[k4.monotone_thrust],
-                      f"min g_4 = {k4.thrust_margin:.4g} at beta = {k4.thrust_worst_beta_deg:.2f} deg")]  # fmt: skip
-        rows.append(("  smoothed: torque g_4 >= 0", yes[k4.monotone_torque],
-                     f"min g_4 = {k4.torque_margin:.4g} at beta = {k4.torque_worst_beta_deg:.2f} deg"))  # fmt: skip
+        rows[1:1] = [
+            (
+                "  smoothed: thrust g_4 >= 0",
+                yes[k4.monotone_thrust],
+                f"min g_4 = {k4.thrust_margin:.4g} at beta = {k4.thrust_worst_beta_deg:.2f} deg",
+            )
+        ]
+        rows.append(
+            (
+                "  smoothed: torque g_4 >= 0",
+                yes[k4.monotone_torque],
+                f"min g_4 = {k4.torque_margin:.4g} at beta = {k4.torque_worst_beta_deg:.2f} deg",
+            )
+        )
     rows += [
-        ("torque monotone in n (grid)", yes[verdict["monotone_torque_grid"]],
-         f"min dQ/dn = {grd.min_dtorque_dn:.4g} N m s at (n, v_a) = {list(grd.worst_torque_point)}"),
-        ("passive (c_D >= 0)", yes[verdict["passive"]],
-         f"min c_D = {pas.min_drag_coefficient:.4g} at beta = {pas.min_drag_beta_deg:.2f} deg"),
-        ("efficiency below 1", yes[verdict["eta_below_one"]],
-         f"peak eta_0 = {report.eta_peak:.4f} at J = {report.j_peak:.4f}"),
+        (
+            "torque monotone in n (grid)",
+            yes[verdict["monotone_torque_grid"]],
+            f"min dQ/dn = {grd.min_dtorque_dn:.4g} N m s at (n, v_a) = {list(grd.worst_torque_point)}",
+        ),
+        (
+            "passive (c_D >= 0)",
+            yes[verdict["passive"]],
+            f"min c_D = {pas.min_drag_coefficient:.4g} at beta = {pas.min_drag_beta_deg:.2f} deg",
+        ),
+        (
+            "efficiency below 1",
+            yes[verdict["eta_below_one"]],
+            f"peak eta_0 = {report.eta_peak:.4f} at J = {report.j_peak:.4f}",
+        ),
         ("zero thrust / zero torque", "", f"J = {report.j_zero_thrust:.4f} / {report.j_zero_torque:.4f}"),
-        ("C^0 (continuous)", yes[verdict["continuous"]],
-         f"{smo.discontinuous_count} points jump, e.g. {points(smo.discontinuous_at)}" if smo.discontinuous_count
-         else ""),
+        (
+            "C^0 (continuous)",
+            yes[verdict["continuous"]],
+            f"{smo.discontinuous_count} points jump, e.g. {points(smo.discontinuous_at)}"
+            if smo.discontinuous_count
+            else "",
+        ),
         ("C^1", yes[verdict["c1"]], f"gradient vs FD: {smo.gradient_fd_max_rel_error:.2g} relative"),
-        ("C^2 except at the origin", yes[verdict["c2_except_origin"]],
-         f"Hessian vs FD of gradients: {smo.hessian_fd_max_rel_error:.2g} relative"),
-        ("C^2 at the origin", yes[verdict["c2_at_origin"]],
-         f"not C^2 at {points(smo.not_c2_at)}" if smo.not_c2_count else ""),
-    ]  # fmt: skip
+        (
+            "C^2 except at the origin",
+            yes[verdict["c2_except_origin"]],
+            f"Hessian vs FD of gradients: {smo.hessian_fd_max_rel_error:.2g} relative",
+        ),
+        (
+            "C^2 at the origin",
+            yes[verdict["c2_at_origin"]],
+            f"not C^2 at {points(smo.not_c2_at)}" if smo.not_c2_count else "",
+        ),
+    ]
     if smo.non_finite_points:
         rows.append(("non-finite values or derivatives", "", f"at {smo.non_finite_points} grid points"))
     for label, answer, detail in rows:
@@ -367,16 +419,40 @@ def _grid(args: argparse.Namespace) -> int:
             import jax
 
             out = args.out.replace("{process}", str(jax.process_index()))
-            part = grid.write_block(prop, n_axis, v_axis, out, quantities, args.derivatives, progress=progress,
-                                     max_points=max_points, max_memory=max_memory, mesh=mesh)  # fmt: skip
-            print(f"wrote {part.path}: points {part.start} to {part.stop - 1} of the {part.shape[0]} x "
-                  f"{part.shape[1]} grid (flat, n major), {', '.join(part.keys[5:])}")  # fmt: skip
+            part = grid.write_block(
+                prop,
+                n_axis,
+                v_axis,
+                out,
+                quantities,
+                args.derivatives,
+                progress=progress,
+                max_points=max_points,
+                max_memory=max_memory,
+                mesh=mesh,
+            )
+            print(
+                f"wrote {part.path}: points {part.start} to {part.stop - 1} of the {part.shape[0]} x "
+                f"{part.shape[1]} grid (flat, n major), {', '.join(part.keys[5:])}"
+            )
             return 0
-        written = grid.write_grid(prop, n_axis, v_axis, args.out, quantities, args.derivatives, progress=progress,
-                                  max_points=max_points, max_memory=max_memory, mesh=mesh)  # fmt: skip
+        written = grid.write_grid(
+            prop,
+            n_axis,
+            v_axis,
+            args.out,
+            quantities,
+            args.derivatives,
+            progress=progress,
+            max_points=max_points,
+            max_memory=max_memory,
+            mesh=mesh,
+        )
         if _distributed.is_writer():
-            print(f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
-                  f"{', '.join(written.keys[2:])}")  # fmt: skip
+            print(
+                f"wrote {written.path}: {written.shape[0]} x {written.shape[1]} = {written.points} points, "
+                f"{', '.join(written.keys[2:])}"
+            )
         return 0
     finally:
         if group:

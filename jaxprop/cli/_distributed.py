@@ -20,9 +20,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--coordinator", metavar="HOST:PORT", help="address of process 0's coordinator")
     group.add_argument("--num-processes", type=whole_number, metavar="P", help="how many processes run this command")
     group.add_argument("--process-id", type=whole_number, metavar="I", help="this process's index, 0 .. P - 1")
-    group.add_argument("--join-timeout", type=number, default=120.0, metavar="S",
-                       help="give up, with one line and exit status 2, if the group has not formed within S seconds "
-                       "(1..3600, default 120)")  # fmt: skip
+    group.add_argument(
+        "--join-timeout",
+        type=number,
+        default=120.0,
+        metavar="S",
+        help="give up, with one line and exit status 2, if the group has not formed within S seconds "
+        "(1..3600, default 120)",
+    )
 
 
 def requested(args: argparse.Namespace) -> bool:
@@ -71,12 +76,16 @@ def initialize(args: argparse.Namespace) -> None:
             try:
                 probe.bind((host.strip("[]"), int(port)))
             except OSError as error:
-                raise ValueError(f"--coordinator {args.coordinator}: cannot listen there ({error.strerror}); is the "
-                                 "port in use?") from None  # fmt: skip
+                raise ValueError(
+                    f"--coordinator {args.coordinator}: cannot listen there ({error.strerror}); is the port in use?"
+                ) from None
 
     def give_up() -> None:
-        os.write(2, (f"jaxprop {args.command}: error: the group of {args.num_processes} processes did not form within "
-                     f"{args.join_timeout:g} s (--join-timeout); is every process started?\n").encode())  # fmt: skip
+        message = (
+            f"jaxprop {args.command}: error: the group of {args.num_processes} processes did not form within "
+            f"{args.join_timeout:g} s (--join-timeout); is every process started?\n"
+        )
+        os.write(2, message.encode())
         os._exit(2)
 
     timer = threading.Timer(args.join_timeout, give_up)
@@ -84,8 +93,12 @@ def initialize(args: argparse.Namespace) -> None:
     timer.start()
     try:
         jax.config.update("jax_cpu_collectives_implementation", "gloo")
-        jax.distributed.initialize(args.coordinator, num_processes=args.num_processes, process_id=args.process_id,
-                                   initialization_timeout=int(args.join_timeout) + 60)  # fmt: skip
+        jax.distributed.initialize(
+            args.coordinator,
+            num_processes=args.num_processes,
+            process_id=args.process_id,
+            initialization_timeout=int(args.join_timeout) + 60,
+        )
     finally:
         timer.cancel()
 

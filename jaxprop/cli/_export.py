@@ -19,15 +19,26 @@ FORMATS = ("beta-table", "open-water", "fourier", "c", "fmu", "thrust-map")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the arguments of `jaxprop export` to `parser` (a sub-parser)."""
-    parser.add_argument("source", help="a bundled name, NAME:H, NAME:openwater, paper, a fit result .json, a Fourier "
-                        ".csv (docs/data-formats.md, 'Sources')")  # fmt: skip
+    parser.add_argument(
+        "source",
+        help="a bundled name, NAME:H, NAME:openwater, paper, a fit result .json, a Fourier "
+        ".csv (docs/data-formats.md, 'Sources')",
+    )
     parser.add_argument("--format", required=True, choices=FORMATS, help="what to write (docs/export.md)")
     parser.add_argument("--out", required=True, help="output file: .csv/.json (tables), .c (C; the .h beside it), .fmu")
     add_force_argument(parser)
-    parser.add_argument("--scaling", choices=["plain", "published"], default="plain",
-                        help="fourier: the coefficients' scaling ('published': 100 C_T* and -1000 C_Q*)")  # fmt: skip
-    parser.add_argument("--source-scaling", choices=["plain", "published"], default=None,
-                        help="for a Fourier CSV source: the scaling it is written in")  # fmt: skip
+    parser.add_argument(
+        "--scaling",
+        choices=["plain", "published"],
+        default="plain",
+        help="fourier: the coefficients' scaling ('published': 100 C_T* and -1000 C_Q*)",
+    )
+    parser.add_argument(
+        "--source-scaling",
+        choices=["plain", "published"],
+        default=None,
+        help="for a Fourier CSV source: the scaling it is written in",
+    )
     parser.add_argument("--step", type=number, default=1.0, metavar="DEG", help="beta-table: step in degrees (1)")
     parser.add_argument(
         "--order", type=whole_number, help="fourier: highest harmonic K (default: the model's, else 30)"
@@ -35,24 +46,47 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--j-min", type=number, default=0.0, help="open-water: first J (0)")
     parser.add_argument("--j-max", type=number, help="open-water: last J (default 1.1 times the zero-thrust J)")
     parser.add_argument("--j-step", type=number, default=0.01, help="open-water: J step (0.01)")
-    parser.add_argument("--thruster", choices=["t200"], help="c, fmu, thrust-map: the T200 thruster preset around "
-                        "the model (D = 0.076 m, its motor, bollard-corrected; --rho default 1000); fmu needs it, "
-                        "thrust-map needs it or --diameter")  # fmt: skip
-    parser.add_argument("--diameter", type=number, help="c, thrust-map: a bare propeller of this diameter in m (not "
-                        "with --thruster, which sets it)")  # fmt: skip
-    parser.add_argument("--rho", type=number, help="c, fmu, thrust-map: water density in kg/m^3 (default 1025 for a "
-                        "bare propeller, 1000 for --thruster t200)")  # fmt: skip
-    parser.add_argument("--handedness", choices=["right", "left"], help="c, fmu, thrust-map: handedness of the "
-                        "propeller (default right)")  # fmt: skip
+    parser.add_argument(
+        "--thruster",
+        choices=["t200"],
+        help="c, fmu, thrust-map: the T200 thruster preset around "
+        "the model (D = 0.076 m, its motor, bollard-corrected; --rho default 1000); fmu needs it, "
+        "thrust-map needs it or --diameter",
+    )
+    parser.add_argument(
+        "--diameter",
+        type=number,
+        help="c, thrust-map: a bare propeller of this diameter in m (not with --thruster, which sets it)",
+    )
+    parser.add_argument(
+        "--rho",
+        type=number,
+        help="c, fmu, thrust-map: water density in kg/m^3 (default 1025 for a "
+        "bare propeller, 1000 for --thruster t200)",
+    )
+    parser.add_argument(
+        "--handedness",
+        choices=["right", "left"],
+        help="c, fmu, thrust-map: handedness of the propeller (default right)",
+    )
     parser.add_argument("--prefix", help="c: the C identifier starting every public name (default: the file stem)")
     parser.add_argument("--max-step", type=number, default=1e-4, help="fmu: largest RK4 substep in s (1e-4)")
     parser.add_argument("--fmi-headers", help="fmu: folder with the FMI 2.0 headers (default: the installed FMPy's)")
-    parser.add_argument("--thrust-min", type=number, metavar="N", help="thrust-map: lowest thrust in N (with "
-                        "--thrust-max; default -+ the thruster's bollard thrust at its max voltage)")  # fmt: skip
+    parser.add_argument(
+        "--thrust-min",
+        type=number,
+        metavar="N",
+        help="thrust-map: lowest thrust in N (with "
+        "--thrust-max; default -+ the thruster's bollard thrust at its max voltage)",
+    )
     parser.add_argument("--thrust-max", type=number, metavar="N", help="thrust-map: highest thrust in N")
     parser.add_argument("--thrust-count", type=whole_number, default=41, help="thrust-map: thrust nodes (41)")
-    parser.add_argument("--thrust-axis", choices=["linear", "sqrt"], default="linear",
-                        help="thrust-map: nodes uniform in T, or in sign(T) sqrt|T| (finer at T = 0)")  # fmt: skip
+    parser.add_argument(
+        "--thrust-axis",
+        choices=["linear", "sqrt"],
+        default="linear",
+        help="thrust-map: nodes uniform in T, or in sign(T) sqrt|T| (finer at T = 0)",
+    )
     parser.add_argument(
         "--v-a-min", type=number, default=-2.0, metavar="M_S", help="thrust-map: lowest v_a in m/s (-2)"
     )
@@ -70,8 +104,12 @@ def _check_propeller_flags(args: argparse.Namespace) -> None:
     thruster or propeller named explicitly (never a T200 invented around the model)."""
     fmt = args.format
     if fmt not in _DIMENSIONAL:
-        for flag, value in (("--thruster", args.thruster), ("--diameter", args.diameter), ("--rho", args.rho),
-                            ("--handedness", args.handedness)):  # fmt: skip
+        for flag, value in (
+            ("--thruster", args.thruster),
+            ("--diameter", args.diameter),
+            ("--rho", args.rho),
+            ("--handedness", args.handedness),
+        ):
             if value is not None:
                 raise ValueError(f"{flag}: the {fmt} format is dimensionless (plain C_T, C_Q); leave {flag} out")
         return
@@ -121,17 +159,30 @@ def _options(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         return source, options
     if fmt == "thrust-map":
         return source, _thrust_map_options(args)
-    return source, {"max_step": args.max_step, "preset": args.thruster, "handedness": args.handedness,
-                    "rho": args.rho, "fmi_headers": args.fmi_headers}  # fmt: skip
+    return source, {
+        "max_step": args.max_step,
+        "preset": args.thruster,
+        "handedness": args.handedness,
+        "rho": args.rho,
+        "fmi_headers": args.fmi_headers,
+    }
 
 
 def _thrust_map_options(args: argparse.Namespace) -> dict[str, Any]:
     if (args.thrust_min is None) != (args.thrust_max is None):
         raise ValueError("--thrust-min/--thrust-max: give both (N), or neither for the thruster's default range")
     thrust_range = None if args.thrust_min is None else (args.thrust_min, args.thrust_max)
-    return {"thrust_range": thrust_range, "v_a_range": (args.v_a_min, args.v_a_max), "thrust_count": args.thrust_count,
-            "v_a_count": args.v_a_count, "thrust_axis": args.thrust_axis, "preset": args.thruster,
-            "diameter": args.diameter, "rho": args.rho, "handedness": args.handedness}  # fmt: skip
+    return {
+        "thrust_range": thrust_range,
+        "v_a_range": (args.v_a_min, args.v_a_max),
+        "thrust_count": args.thrust_count,
+        "v_a_count": args.v_a_count,
+        "thrust_axis": args.thrust_axis,
+        "preset": args.thruster,
+        "diameter": args.diameter,
+        "rho": args.rho,
+        "handedness": args.handedness,
+    }
 
 
 def run(args: argparse.Namespace) -> int:

@@ -67,9 +67,12 @@ def whole_number(text: str) -> int:
 
 
 def add_force_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--force", action="store_true",
-                        help="replace existing output files (their permissions are kept); without it an existing "
-                        "output is refused before any work")  # fmt: skip
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace existing output files (their permissions are kept); without it an existing "
+        "output is refused before any work",
+    )
 
 
 def check_outputs(force: bool, *paths: str | None) -> None:
@@ -164,9 +167,13 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter (angles in degrees)")
     parser.add_argument("--fit-pitch-angle", action="store_true", help="fit phi too (needs --fix o_l=... or o_d=...)")
     parser.add_argument("--unconstrained", action="store_true", help="plain least squares, no constraints")
-    parser.add_argument("--max-steps", type=whole_number, metavar="N",
-                        help="Levenberg-Marquardt steps per start (500); a fit none of whose starts has converged "
-                        "runs every start on with 4, then 16 times the steps before it says so")  # fmt: skip
+    parser.add_argument(
+        "--max-steps",
+        type=whole_number,
+        metavar="N",
+        help="Levenberg-Marquardt steps per start (500); a fit none of whose starts has converged "
+        "runs every start on with 4, then 16 times the steps before it says so",
+    )
     parser.add_argument("--config", help="a fit config JSON (or a result file, to rerun its config)")
 
 
@@ -345,8 +352,15 @@ def _fit_prior(args: argparse.Namespace, config, source, figure: str | None) -> 
     blades = None if args.blades is None else _finite("--blades", float(args.blades), 2.0, 10.0)
     area = None if args.area_ratio is None else _finite("--area-ratio", float(args.area_ratio), 0.1, 2.0)
     # The design from the flags, else the data's metadata; without a whole design, the evidence of the data.
-    pf = fitting.fit_with_prior(source, fitting.wageningen_prior(), config, blades=blades, area_ratio=area,
-                                pitch_ratio=args.pitch_ratio, accept_poor=args.accept_poor)  # fmt: skip
+    pf = fitting.fit_with_prior(
+        source,
+        fitting.wageningen_prior(),
+        config,
+        blades=blades,
+        area_ratio=area,
+        pitch_ratio=args.pitch_ratio,
+        accept_poor=args.accept_poor,
+    )
     print(pf.report())
     if not pf.result.success:
         print(f"jaxprop fit: the fit failed; {'nothing written' if args.out else 'no result'}", file=sys.stderr)

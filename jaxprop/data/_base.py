@@ -66,8 +66,14 @@ class DataSet(abc.ABC):
     def as_source(self, text: str | None = None, checksum: str | None = None) -> Source:
         """The data as a `Source` named `text` (default: the kind's class name), with the P/D its metadata state."""
         pitch = self.metadata.get("pitch_ratio")
-        return Source(text or type(self).__name__, self.source_kind, self, None if pitch is None else float(pitch),
-                      checksum, metadata=dict(self.metadata))  # fmt: skip
+        return Source(
+            text or type(self).__name__,
+            self.source_kind,
+            self,
+            None if pitch is None else float(pitch),
+            checksum,
+            metadata=dict(self.metadata),
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,8 +141,10 @@ class Samples(DataSet):
 
     def describe(self) -> tuple[str, ...]:
         b = np.rad2deg(self.beta)
-        return (f"{b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg",
-                "first quadrant (0 <= beta < 90 deg), interpolated between the samples:")  # fmt: skip
+        return (
+            f"{b.size} four-quadrant samples, beta from {b.min():.2f} to {b.max():.2f} deg",
+            "first quadrant (0 <= beta < 90 deg), interpolated between the samples:",
+        )
 
 
 @dataclasses.dataclass(frozen=True)

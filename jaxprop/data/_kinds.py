@@ -58,17 +58,23 @@ class OpenWaterTable(DataSet):
         k_t, k_q, eta = (np.asarray(x) for x in open_water(model, J))
         eta_data = self.J * self.k_t / (2 * np.pi * self.k_q)
         series = []
-        for label, y_data, y_model, color in (("K_T", self.k_t, k_t, "tab:blue"),
-                                              ("10 K_Q", 10 * self.k_q, 10 * k_q, "tab:red"),
-                                              ("eta_0", eta_data, eta, "tab:green")):  # fmt: skip
-            series += [DataSeries(f"data {label}", self.J, y_data, True, color),
-                       DataSeries(f"model {label}", J, y_model, False, color)]  # fmt: skip
+        for label, y_data, y_model, color in (
+            ("K_T", self.k_t, k_t, "tab:blue"),
+            ("10 K_Q", 10 * self.k_q, 10 * k_q, "tab:red"),
+            ("eta_0", eta_data, eta, "tab:green"),
+        ):
+            series += [
+                DataSeries(f"data {label}", self.J, y_data, True, color),
+                DataSeries(f"model {label}", J, y_model, False, color),
+            ]
         panel = DataPanel("J = v_a / (n D) [-]", "K_T, 10 K_Q, eta_0 [-]", tuple(series), min(0.0, float(np.min(k_t))))
         return DataView((panel,))
 
     def describe(self) -> tuple[str, ...]:
-        return (f"open-water table, {self.J.size} rows, J from {self.J.min():.3f} to {self.J.max():.3f}",
-                "interpolated between the rows:")  # fmt: skip
+        return (
+            f"open-water table, {self.J.size} rows, J from {self.J.min():.3f} to {self.J.max():.3f}",
+            "interpolated between the rows:",
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,10 +120,12 @@ class ThrusterData(DataSet):
             torque.append(DataSeries(label, n, q, False, color))
         unmeasured = "" if self.torque is not None else " (model only: not measured)"
         return DataView(
-            (DataPanel("shaft speed n [rev/s]", "thrust T [N]", tuple(thrust)),
-             DataPanel("shaft speed n [rev/s]", f"torque Q [N m]{unmeasured}", tuple(torque))),
+            (
+                DataPanel("shaft speed n [rev/s]", "thrust T [N]", tuple(thrust)),
+                DataPanel("shaft speed n [rev/s]", f"torque Q [N m]{unmeasured}", tuple(torque)),
+            ),
             f"D = {self.diameter:g} m, rho = {self.rho:g} kg/m^3, {self.handedness}-handed",
-        )  # fmt: skip
+        )
 
     def describe(self) -> tuple[str, ...]:
         kt = self.thrust / (self.rho * self.n**2 * self.diameter**4)

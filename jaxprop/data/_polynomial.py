@@ -245,8 +245,14 @@ class RegressionPolynomial(OpenWaterPolynomial):
 
     def as_source(self, text: str | None = None, checksum: str | None = None) -> Source:
         """The polynomial as a `Source` named after its file, with the file's checksum and metadata."""
-        return Source(text or self.label, "polynomial", self, pitch_ratio=self.pitch_ratio,
-                      checksum=checksum or self.checksum, metadata=dict(self.metadata))  # fmt: skip
+        return Source(
+            text or self.label,
+            "polynomial",
+            self,
+            pitch_ratio=self.pitch_ratio,
+            checksum=checksum or self.checksum,
+            metadata=dict(self.metadata),
+        )
 
     def to_json(self) -> dict[str, Any]:
         """The polynomial as a JSON-ready dict in the bundled format `jaxprop-openwater-polynomial-1` (rows
@@ -430,9 +436,17 @@ def read_polynomial(
     else:
         raise ValueError(f"{path}: a regression polynomial must be a .json or .csv file")
     return RegressionPolynomial(
-        terms, pitch_ratio, area_ratio, blades, extrapolate, validity=validity, label=str(path), metadata=meta,
-        checksum=_checksum(path), _where=where,
-    )  # fmt: skip
+        terms,
+        pitch_ratio,
+        area_ratio,
+        blades,
+        extrapolate,
+        validity=validity,
+        label=str(path),
+        metadata=meta,
+        checksum=_checksum(path),
+        _where=where,
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -53,8 +53,11 @@ GRAMMAR = (
 
 _KA = re.compile(r"^ka4-70-19a-pd(?P<pd>[0-9]+(\.[0-9]+)?)$")
 _BSERIES = re.compile(r"^bseries-(?P<z>[0-9]+)-(?P<ae>[0-9]+(\.[0-9]+)?)-pd(?P<pd>[0-9]+(\.[0-9]+)?)$")
-_POLYFILE = re.compile(r"^(?P<path>.+\.(json|csv)):(z(?P<z>[0-9]+)-)?(ae(?P<ae>[0-9]+(\.[0-9]+)?)-)?"
-                       r"pd(?P<pd>[0-9]+(\.[0-9]+)?)(?P<ow>:openwater)?$", re.IGNORECASE)  # fmt: skip
+_POLYFILE = re.compile(
+    r"^(?P<path>.+\.(json|csv)):(z(?P<z>[0-9]+)-)?(ae(?P<ae>[0-9]+(\.[0-9]+)?)-)?"
+    r"pd(?P<pd>[0-9]+(\.[0-9]+)?)(?P<ow>:openwater)?$",
+    re.IGNORECASE,
+)
 
 
 def _bundled(name: str, variant: str, text: str) -> Source:
@@ -99,8 +102,15 @@ def _file(
         # Validated here, once, for every command: a fit refuses a file with findings (e.g. the published tables'
         # 100 C_T* read as plain coefficients).
         findings = tuple(str(f) for f in validate(obj, meta))
-        return Source(text, "fourier", obj, pitch_ratio=None if pitch is None else float(pitch), checksum=file_checksum,
-                      metadata=meta, findings=findings)  # fmt: skip
+        return Source(
+            text,
+            "fourier",
+            obj,
+            pitch_ratio=None if pitch is None else float(pitch),
+            checksum=file_checksum,
+            metadata=meta,
+            findings=findings,
+        )
     return obj.as_source(text, file_checksum)
 
 
@@ -149,8 +159,9 @@ def resolve(
         if variant == "":
             return polynomial.as_source(text, poly_checksum)
         if variant == "openwater":
-            return Source(text, "model", polynomial.extension(), pitch_ratio=polynomial.pitch_ratio,
-                          checksum=poly_checksum)  # fmt: skip
+            return Source(
+                text, "model", polynomial.extension(), pitch_ratio=polynomial.pitch_ratio, checksum=poly_checksum
+            )
         raise ValueError(f"source {text!r}: the only variant of an open-water polynomial is :openwater")
     if name in names():
         return _bundled(name, variant, text)
@@ -169,8 +180,12 @@ def _polynomial_file(match: re.Match, text: str) -> Source:
     """A user's regression polynomial file at the design the source names."""
 
     pd = float(match["pd"])
-    poly = read_polynomial(match["path"], pd, None if match["ae"] is None else float(match["ae"]),
-                           None if match["z"] is None else int(match["z"]))  # fmt: skip
+    poly = read_polynomial(
+        match["path"],
+        pd,
+        None if match["ae"] is None else float(match["ae"]),
+        None if match["z"] is None else int(match["z"]),
+    )
     if match["ow"]:
         return Source(text, "model", poly.extension(), pitch_ratio=pd, checksum=poly.checksum)
     return poly.as_source(text)

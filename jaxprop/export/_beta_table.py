@@ -47,8 +47,10 @@ MIN_STEP_DEG = 0.01
 def _beta_grid(step_deg: float) -> np.ndarray:
     step = check_number("step_deg", step_deg, 0.0, 90.0, strict_low=True)
     if step < MIN_STEP_DEG:
-        raise ValueError(f"step_deg must be >= {MIN_STEP_DEG:g} deg ({round(360 / MIN_STEP_DEG)} rows; bounds the "
-                         f"work and the file), got {step_deg!r}")  # fmt: skip
+        raise ValueError(
+            f"step_deg must be >= {MIN_STEP_DEG:g} deg ({round(360 / MIN_STEP_DEG)} rows; bounds the "
+            f"work and the file), got {step_deg!r}"
+        )
     count = round(360.0 / step)
     if count < 4 or abs(count * step - 360.0) > 1e-9 * 360.0:
         raise ValueError(f"step_deg must divide 360 (e.g. 0.5, 1, 2.5, 5), got {step_deg!r}")
@@ -92,8 +94,9 @@ def export_beta_table(
     check_finite_tree("metadata", meta)
     if fmt == "json":
         # +180 deg as a copy of the -180 deg row (one angle: the same values exactly).
-        return atomic_write_text(path, dumps_strict({**meta, "beta_deg": [*beta_deg, 180.0], "ct": [*c_t, c_t[0]],
-                                                     "cq": [*c_q, c_q[0]]}))  # fmt: skip
+        return atomic_write_text(
+            path, dumps_strict({**meta, "beta_deg": [*beta_deg, 180.0], "ct": [*c_t, c_t[0]], "cq": [*c_q, c_q[0]]})
+        )
     comments = [
         f"Four-quadrant coefficients of the {model_summary(model)}, every {float(step_deg):g} deg (plain C_T, C_Q).",
         "Conventions: docs/conventions.md; read back with jaxprop.export.read_beta_table.",
@@ -161,8 +164,10 @@ def read_beta_table(
     b, t, q, repeated = _sorted_samples(path, beta, c_t, c_q, "deg" if unit == "deg" else "rad")
     method = _interpolation(path, interpolation, meta)
     if b.size < (3 if method[0] == "cubic" else 2):
-        raise ValueError(f"{path}: {method[0]} interpolation needs at least {3 if method[0] == 'cubic' else 2} "
-                         f"distinct angles, the table has {b.size}")  # fmt: skip
+        raise ValueError(
+            f"{path}: {method[0]} interpolation needs at least {3 if method[0] == 'cubic' else 2} "
+            f"distinct angles, the table has {b.size}"
+        )
     model = TabulatedModel(b, t, q, method[0])
     error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
     coverage = ((0.0, 2 * np.pi),)

@@ -74,9 +74,17 @@ def _fourier_code(p: str, a_t, b_t, a_q, b_q) -> str:
     k = np.arange(order + 1, dtype=float)
     code = "".join(
         _array(f"{p}_{name}", values)
-        for name, values in (("a_t", a_t), ("b_t", b_t), ("a_q", a_q), ("b_q", b_q),
-                             ("da_t", k * b_t), ("db_t", -k * a_t), ("da_q", k * b_q), ("db_q", -k * a_q))
-    )  # fmt: skip
+        for name, values in (
+            ("a_t", a_t),
+            ("b_t", b_t),
+            ("a_q", a_q),
+            ("b_q", b_q),
+            ("da_t", k * b_t),
+            ("db_t", -k * a_t),
+            ("da_q", k * b_q),
+            ("db_q", -k * a_q),
+        )
+    )
     split = ", ".join(str(x) for x in _split_table(max(order, 1)))
     code += f"static const int {p}_split[{max(order, 1) + 1}] = {{{split}}};\n\n"
     code += f"""/* Fourier series and their slopes in beta from (cos beta, sin beta): harmonics by complex products
@@ -176,13 +184,21 @@ def _scaled_code(p: str, kernel: tuple[str, tuple[Any, ...]]) -> str:
 def _propeller_parameters(target, diameter, rho, handedness, origin_radius) -> tuple[float, float, Handedness, float]:
     prop = target.propeller
     if prop is not None:
-        for name, value in (("diameter", diameter), ("rho", rho), ("handedness", handedness),
-                            ("origin_radius", origin_radius)):  # fmt: skip
+        for name, value in (
+            ("diameter", diameter),
+            ("rho", rho),
+            ("handedness", handedness),
+            ("origin_radius", origin_radius),
+        ):
             if value is not None:
                 raise ValueError(f"{name}: given a {target.label}, its propeller sets the {name}; leave it out")
         # The propeller's own values, checked like given ones (a Propeller of D = 1e308 would overflow D^5).
-        return (check_propeller_value("diameter", float(prop.diameter)), check_propeller_value("rho", float(prop.rho)),
-                prop.handedness, float(prop.origin_radius))  # fmt: skip
+        return (
+            check_propeller_value("diameter", float(prop.diameter)),
+            check_propeller_value("rho", float(prop.rho)),
+            prop.handedness,
+            float(prop.origin_radius),
+        )
     if diameter is None:
         raise ValueError("diameter: a coefficient model needs the propeller diameter in m (e.g. diameter=0.076)")
     diameter = check_propeller_value("diameter", diameter)
@@ -215,8 +231,7 @@ def generate_c(
     """
     prefix = check_identifier("prefix", prefix)
     target = resolve_target(model_or_source)
-    diameter, rho, handedness, origin_radius = _propeller_parameters(target, diameter, rho, handedness,
-                                                                     origin_radius)  # fmt: skip
+    diameter, rho, handedness, origin_radius = _propeller_parameters(target, diameter, rho, handedness, origin_radius)
     kernel = _kernel(target.model)
     header_name = header_name or f"{prefix}.h"
     sign = rotation_sign(handedness)
@@ -332,8 +347,15 @@ def export_c(
     header_path = check_target(path.with_suffix(".h"), "header path")
     if prefix is None:
         prefix = path.stem if check_identifier_ok(path.stem) else "jaxprop_propeller"
-    header, source = generate_c(model_or_source, prefix=prefix, header_name=header_path.name, diameter=diameter,
-                                rho=rho, handedness=handedness, origin_radius=origin_radius)  # fmt: skip
+    header, source = generate_c(
+        model_or_source,
+        prefix=prefix,
+        header_name=header_path.name,
+        diameter=diameter,
+        rho=rho,
+        handedness=handedness,
+        origin_radius=origin_radius,
+    )
     atomic_write_text(header_path, header)
     return atomic_write_text(path, source)
 

@@ -71,8 +71,9 @@ def model_summary(model: CoefficientModel) -> str:
     return model.summary()
 
 
-def check_number(name: str, value: Any, low: float | None = None, high: float | None = None,
-                 strict_low: bool = False) -> float:  # fmt: skip
+def check_number(
+    name: str, value: Any, low: float | None = None, high: float | None = None, strict_low: bool = False
+) -> float:
     """`value` as a float: a finite real number (not a boolean) within the bounds; a ValueError names `name`."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
@@ -91,8 +92,9 @@ def check_propeller_value(name: str, value: Any) -> float:
     low, high, unit = METADATA_LIMITS[name]
     value = check_number(name, value)
     if not low <= value <= high:
-        raise ValueError(f"{name} must be from {low:g} to {high:g} {unit} (jaxprop.data.METADATA_LIMITS), got "
-                         f"{value:g}")  # fmt: skip
+        raise ValueError(
+            f"{name} must be from {low:g} to {high:g} {unit} (jaxprop.data.METADATA_LIMITS), got {value:g}"
+        )
     return value
 
 
@@ -106,8 +108,10 @@ def check_finite_tree(name: str, value: Any) -> None:
         for i, item in enumerate(value):
             check_finite_tree(f"{name}[{i}]", item)
     elif isinstance(value, float | np.floating | np.ndarray) and not np.all(np.isfinite(value)):
-        raise ValueError(f"{name}: the model gives a non-finite value (NaN or inf) here; nothing was written "
-                         "(check the model's parameters and the export's options)")  # fmt: skip
+        raise ValueError(
+            f"{name}: the model gives a non-finite value (NaN or inf) here; nothing was written "
+            "(check the model's parameters and the export's options)"
+        )
 
 
 def check_integer(name: str, value: Any, low: int, high: int) -> int:
@@ -132,8 +136,9 @@ _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,62}$")
 def check_identifier(name: str, value: Any) -> str:
     """`value` if it is a C identifier (letters, digits, '_', not starting with a digit, at most 63 characters)."""
     if not isinstance(value, str) or not _IDENTIFIER.match(value):
-        raise ValueError(f"{name} must be a C identifier (letters, digits and '_', not starting with a digit), "
-                         f"got {value!r}")  # fmt: skip
+        raise ValueError(
+            f"{name} must be a C identifier (letters, digits and '_', not starting with a digit), got {value!r}"
+        )
     return value
 
 

@@ -452,8 +452,10 @@ def export_fmu(
     mid = check_identifier("model_identifier", model_identifier)
     max_step = check_number("max_step", max_step)
     if not MAX_STEP_RANGE[0] <= max_step <= MAX_STEP_RANGE[1]:
-        raise ValueError(f"max_step must be from {MAX_STEP_RANGE[0]:g} to {MAX_STEP_RANGE[1]:g} s (smaller: more "
-                         f"than 10^6 RK4 substeps per simulated second), got {max_step:g}")  # fmt: skip
+        raise ValueError(
+            f"max_step must be from {MAX_STEP_RANGE[0]:g} to {MAX_STEP_RANGE[1]:g} s (smaller: more "
+            f"than 10^6 RK4 substeps per simulated second), got {max_step:g}"
+        )
     n_start = check_number("n_start", n_start)
     thruster = _thruster_of(thruster_or_source, preset, handedness, rho)
     headers = fmi_headers_folder(fmi_headers)

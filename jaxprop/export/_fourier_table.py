@@ -46,8 +46,10 @@ def fourier_coefficients(
     if order is None:
         order = 30 if exact is None else exact[0].size - 1
     if isinstance(order, int) and not isinstance(order, bool) and order > MAX_HARMONIC:
-        raise ValueError(f"order must be at most {MAX_HARMONIC} (jaxprop.data.MAX_HARMONIC: the readers refuse a "
-                         f"higher harmonic), got {order}")  # fmt: skip
+        raise ValueError(
+            f"order must be at most {MAX_HARMONIC} (jaxprop.data.MAX_HARMONIC: the readers refuse a "
+            f"higher harmonic), got {order}"
+        )
     order = check_integer("order", order, 0, min(FOURIER_SAMPLES // 4, MAX_HARMONIC))
     if exact is not None:
         size = exact[0].size

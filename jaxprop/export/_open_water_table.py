@@ -103,8 +103,13 @@ def export_open_water(
     ranges = [(beta[0], beta[-1]), (beta[0] + np.pi, beta[-1] + np.pi)]
     scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
     both = np.concatenate([beta, beta + np.pi])
-    error = interpolation_error(model, both, np.concatenate([k_t, k_t_a]) / np.tile(scale, 2),
-                                np.concatenate([k_q, k_q_a]) / np.tile(scale, 2), ranges)  # fmt: skip
+    error = interpolation_error(
+        model,
+        both,
+        np.concatenate([k_t, k_t_a]) / np.tile(scale, 2),
+        np.concatenate([k_q, k_q_a]) / np.tile(scale, 2),
+        ranges,
+    )
     meta = {
         "format": OPEN_WATER_FORMAT,
         "branches": "ahead: beta = atan(J / (0.7 pi)) (n > 0 right-handed); astern: beta + pi (n < 0)",
@@ -150,8 +155,10 @@ def read_open_water_table(
         raise ValueError(f"{path}: an open-water table must be a .csv or .json file")
     for name in ("J", "K_T", "K_Q"):
         if name not in columns:
-            raise ValueError(f"{path}: missing column {name!r} (an open-water table has J, K_T, K_Q and optionally "
-                             "K_T_astern, K_Q_astern)")  # fmt: skip
+            raise ValueError(
+                f"{path}: missing column {name!r} (an open-water table has J, K_T, K_Q and optionally "
+                "K_T_astern, K_Q_astern)"
+            )
     astern = "K_T_astern" in columns or "K_Q_astern" in columns
     if astern and not ("K_T_astern" in columns and "K_Q_astern" in columns):
         raise ValueError(f"{path}: the astern branch needs both K_T_astern and K_Q_astern")

@@ -46,8 +46,9 @@ def _format_of(path: Path, fmt: str | None) -> str:
     return check_choice(f"format of {path} (file suffix or file_format)", fmt, ("csv", "json"))
 
 
-def _csv_text(comments: Sequence[str], meta: dict[str, str], columns: Sequence[str],
-              rows: Sequence[Sequence[float]] | np.ndarray) -> str:  # fmt: skip
+def _csv_text(
+    comments: Sequence[str], meta: dict[str, str], columns: Sequence[str], rows: Sequence[Sequence[float]] | np.ndarray
+) -> str:
     out = io.StringIO()
     for line in comments:
         out.write(f"# {line}\n")
@@ -63,8 +64,9 @@ def _flat_meta(doc: dict[str, Any]) -> dict[str, str]:
     """Metadata values as one-line strings for `# key: value` comments (objects as compact JSON); a non-finite
     number anywhere is refused (`check_finite_tree`: never a bare NaN in a file)."""
     check_finite_tree("metadata", doc)
-    return {k: v if isinstance(v, str) else json.dumps(v, separators=(",", ":"), allow_nan=False)
-            for k, v in doc.items()}  # fmt: skip
+    return {
+        k: v if isinstance(v, str) else json.dumps(v, separators=(",", ":"), allow_nan=False) for k, v in doc.items()
+    }
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -112,9 +114,11 @@ class TableReport(JsonCodec):
         spacing = f"every {lo:g} deg" if abs(hi - lo) <= 1e-9 * max(hi, 1.0) else f"{lo:g} to {hi:g} deg apart"
         text = f"{self.points} points {spacing}; {self.interpolation} interpolation ({self.interpolation_from})"
         if self.difference_ct is not None:
-            text += (f"; cubic and linear readings differ by up to {self.difference_ct:.3g} in C_T "
-                     f"({100 * (self.difference_ct_relative or 0.0):.3g} % of max |C_T|, at "
-                     f"{self.difference_at_deg:.4g} deg) and {self.difference_cq:.3g} in C_Q")  # fmt: skip
+            text += (
+                f"; cubic and linear readings differ by up to {self.difference_ct:.3g} in C_T "
+                f"({100 * (self.difference_ct_relative or 0.0):.3g} % of max |C_T|, at "
+                f"{self.difference_at_deg:.4g} deg) and {self.difference_cq:.3g} in C_Q"
+            )
         return text
 
 
@@ -203,9 +207,11 @@ def _sorted_samples(path: Path, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarr
         angle = f"{math.degrees(b[i]):.9g} deg" + ("" if unit == "deg" else f" ({b[i]:.9g} rad)")
         if not same:
             values = f"C_T {float(t[i])!r} and {float(t[j])!r}, C_Q {float(q[i])!r} and {float(q[j])!r}"
-            raise ValueError(f"{path}: the angle {angle} appears twice (modulo 360 deg), as {shown[i]:.9g} and "
-                             f"{shown[j]:.9g} {unit}, with different coefficients: {values}; give each angle "
-                             "once, or the same row twice")  # fmt: skip
+            raise ValueError(
+                f"{path}: the angle {angle} appears twice (modulo 360 deg), as {shown[i]:.9g} and "
+                f"{shown[j]:.9g} {unit}, with different coefficients: {values}; give each angle "
+                "once, or the same row twice"
+            )
         keep[j] = False
         repeated.append((float(shown[i]), float(shown[j])))
 
@@ -228,8 +234,9 @@ def _interpolation(path: Path, argument: str | None, meta: dict[str, Any]) -> tu
     if stated is None:
         return DEFAULT_INTERPOLATION, "default"
     if stated not in _INTERPOLATIONS:
-        raise ValueError(f"{path}: metadata 'interpolation' must be one of {', '.join(_INTERPOLATIONS)}, got "
-                         f"{stated!r}")  # fmt: skip
+        raise ValueError(
+            f"{path}: metadata 'interpolation' must be one of {', '.join(_INTERPOLATIONS)}, got {stated!r}"
+        )
     return stated, "file"
 
 

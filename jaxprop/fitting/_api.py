@@ -221,9 +221,17 @@ def _finish(
         measured = metrics(model, data, p)
         margins = measured.constraints
         ident = _identifiability(config, data, params)
-        m = fit_metrics(rms_ct=measured.rms_ct, max_ct=measured.max_ct, rms_cq=measured.rms_cq,
-                        max_cq=measured.max_cq, model=measured.facts, data=targets.facts, constraints=margins,
-                        identifiability=ident, four_quadrant=four_quadrant_metrics(model, targets.source))  # fmt: skip
+        m = fit_metrics(
+            rms_ct=measured.rms_ct,
+            max_ct=measured.max_ct,
+            rms_cq=measured.rms_cq,
+            max_cq=measured.max_cq,
+            model=measured.facts,
+            data=targets.facts,
+            constraints=margins,
+            identifiability=ident,
+            four_quadrant=four_quadrant_metrics(model, targets.source),
+        )
         if config.constrained:
             failures.extend(constraint_failures(margins, p))
         if ident.unidentifiable and not p.overparametrised:
@@ -254,8 +262,9 @@ def _finish(
 
 def _feasible(config: FitConfig, settings: Settings, z: np.ndarray) -> bool:
     model, _ = _model_or_none(config, _params(settings, z))
-    return model is not None and not constraint_failures(constraint_margins(model, config.parametrisation),
-                                                        config.parametrisation)  # fmt: skip
+    return model is not None and not constraint_failures(
+        constraint_margins(model, config.parametrisation), config.parametrisation
+    )
 
 
 def _refuse_one_quadrant(config: FitConfig, data: FitData, targets: Targets) -> None:
@@ -310,8 +319,12 @@ def fit(
 
     def run(z, penalty, budget=1):  # a batch of one; the batch axis is added and removed on the host
         z = np.asarray(z[0])
-        out = solve(np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)]), padded,
-                    with_budget(settings, budget), np.asarray(penalty))  # fmt: skip
+        out = solve(
+            np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)]),
+            padded,
+            with_budget(settings, budget),
+            np.asarray(penalty),
+        )
         return tuple(np.asarray(x)[None, : z.shape[0]] for x in out)
 
     host = _host(settings)
@@ -353,9 +366,13 @@ def fit_batch(
     prepared, hosts, pick = problem.prepared, problem.hosts, problem.pick
     run = _batch_runner(problem.data, problem.settings, mesh)
     feasible = lambda b, z: _feasible(config, hosts[pick[b]], z)  # noqa: E731
-    stages = penalty_schedule(run, problem.starts, config.constrained, feasible,
-                              None if progress is None else lambda done, total: progress(min(done, len(sources)),
-                                                                                          len(sources)))  # fmt: skip
+    stages = penalty_schedule(
+        run,
+        problem.starts,
+        config.constrained,
+        feasible,
+        None if progress is None else lambda done, total: progress(min(done, len(sources)), len(sources)),
+    )
     stages = stages[: len(sources)]
     return [
         _finish(stage, data, targets, config, host, start, on_failure, accept_poor)
@@ -406,15 +423,17 @@ def batch_problem(sources: Sequence[Any], config: FitConfig | None = None, rows:
     rows = max(len(sources), rows or 0)
     # Padding rows repeat the last problem (their results are dropped).
     pick = [min(i, len(sources) - 1) for i in range(rows)]
-    return BatchProblem(z0[pick], _stack([padded[i] for i in pick]), _stack([settings[i] for i in pick]), prepared,
-                        hosts, pick)  # fmt: skip
+    return BatchProblem(
+        z0[pick], _stack([padded[i] for i in pick]), _stack([settings[i] for i in pick]), prepared, hosts, pick
+    )
 
 
 def _batch_runner(batch: FitData, batch_settings: Settings, mesh: Mesh | None):
     """`(starts, penalty) -> solve_batch(...)` as host arrays: on the default device, or split over `mesh`."""
     if mesh is None:
-        return lambda z, penalty, budget=1: solve_batch(z, batch, with_budget(batch_settings, budget),
-                                                        np.asarray(penalty))  # fmt: skip
+        return lambda z, penalty, budget=1: solve_batch(
+            z, batch, with_budget(batch_settings, budget), np.asarray(penalty)
+        )
     # Each process solves its own block of the problems on its own devices, so that the solver's loop (whose
     # stopping test looks at every problem of the batch) never waits on another process; the blocks meet once per
     # call, when the results are gathered.

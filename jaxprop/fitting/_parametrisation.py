@@ -211,8 +211,12 @@ class HarmonicParametrisation(Parametrisation):
         self.order = order
         self.kind = f"harmonic-{order}"
         k = range(order + 1)
-        self.names = (*(f"a{i}" for i in k), *(f"b{i}" for i in k if i), *(f"zr{i}" for i in k),
-                      *(f"zi{i}" for i in k if i))  # fmt: skip
+        self.names = (
+            *(f"a{i}" for i in k),
+            *(f"b{i}" for i in k if i),
+            *(f"zr{i}" for i in k),
+            *(f"zi{i}" for i in k if i),
+        )
         self.legend = (
             f"c_L = sum_k a_k cos(k alpha) + b_k sin(k alpha) (a0..a{order}, b1..b{order}), c_D = "
             f"|sum_k (zr_k + i zi_k) e^(i k alpha)|^2 (zr0..zr{order}, zi1..zi{order}; zi0 = 0), k = 0..{order}, "
@@ -224,10 +228,12 @@ class HarmonicParametrisation(Parametrisation):
 
         k = range(self.order + 1)
         zero = 0.0 * params["a0"]
-        return (jnp.stack([params[f"a{i}"] for i in k]),
-                jnp.stack([zero, *(params[f"b{i}"] for i in k if i)]),
-                jnp.stack([params[f"zr{i}"] for i in k]),
-                jnp.stack([zero, *(params[f"zi{i}"] for i in k if i)]))  # fmt: skip
+        return (
+            jnp.stack([params[f"a{i}"] for i in k]),
+            jnp.stack([zero, *(params[f"b{i}"] for i in k if i)]),
+            jnp.stack([params[f"zr{i}"] for i in k]),
+            jnp.stack([zero, *(params[f"zi{i}"] for i in k if i)]),
+        )
 
     def build(self, params):
         return HarmonicModel(*self._arrays(params), params["pitch_angle"])
@@ -274,8 +280,12 @@ class HarmonicParametrisation(Parametrisation):
 
     def _params_of(self, a, b, zr, zi) -> dict[str, float]:
         k = range(self.order + 1)
-        return {**{f"a{i}": float(a[i]) for i in k}, **{f"b{i}": float(b[i]) for i in k if i},
-                **{f"zr{i}": float(zr[i]) for i in k}, **{f"zi{i}": float(zi[i]) for i in k if i}}  # fmt: skip
+        return {
+            **{f"a{i}": float(a[i]) for i in k},
+            **{f"b{i}": float(b[i]) for i in k if i},
+            **{f"zr{i}": float(zr[i]) for i in k},
+            **{f"zi{i}": float(zi[i]) for i in k if i},
+        }
 
     def unknowns(self, params, fixed, constrained):
         return dict(params)

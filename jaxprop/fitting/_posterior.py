@@ -127,8 +127,9 @@ class PosteriorFit:
         """The fit's report with the prior, the data's coverage and the predictions with +-1 sigma."""
         # The prior's design warnings are the result's own (`warning: prior: ...` in its report), printed once.
         lines = [self.result.report(), f"  prior: {self.prior.label}"]
-        lines.append(f"  data covered: {self.coverage}; data noise {self.data_sigma:g}, prior weight "
-                     f"{self.prior_weight:.4g}")  # fmt: skip
+        lines.append(
+            f"  data covered: {self.coverage}; data noise {self.data_sigma:g}, prior weight {self.prior_weight:.4g}"
+        )
         lines.append("  predicted (posterior mean +- 1 sigma, model-form error included):")
         for name, p in self.posterior.predictions().items():
             kt = f"; K_T {p.k_t:.4f}, 10 K_Q {10 * p.k_q:.4f}" if math.isfinite(p.k_t) else ""
@@ -141,8 +142,10 @@ def _coverage(data: FitData) -> str:
     beta = np.rad2deg(np.angle(np.exp(1j * np.asarray(data.beta)[used])))
     bollard = [name for name, b in (("ahead", 0.0), ("astern", 180.0)) if np.any(np.abs(np.abs(beta) - b) < 1e-6)]
     pts = np.unique(np.round(beta, 9)).size
-    return (f"beta {beta.min():.1f}..{beta.max():.1f} deg, {pts} points, bollard "
-            f"{' and '.join(bollard) if bollard else 'none'}")  # fmt: skip
+    return (
+        f"beta {beta.min():.1f}..{beta.max():.1f} deg, {pts} points, bollard "
+        f"{' and '.join(bollard) if bollard else 'none'}"
+    )
 
 
 def design_prior(
@@ -200,11 +203,19 @@ def fit_with_prior(
         prior = wageningen_prior()
     if isinstance(prior, WageningenPrior):
         base = config or FitConfig(model="harmonic-4", efficiency_weight=0.0)
-        prior = design_prior(source, prior, dataclasses.replace(base, **overrides), blades=blades,
-                             area_ratio=area_ratio, pitch_ratio=pitch_ratio)  # fmt: skip
+        prior = design_prior(
+            source,
+            prior,
+            dataclasses.replace(base, **overrides),
+            blades=blades,
+            area_ratio=area_ratio,
+            pitch_ratio=pitch_ratio,
+        )
     elif any(x is not None for x in (blades, area_ratio, pitch_ratio)):
-        raise ValueError("fit_with_prior: blades, area_ratio and pitch_ratio choose the design of a WageningenPrior; "
-                         "this prior is already one design's")  # fmt: skip
+        raise ValueError(
+            "fit_with_prior: blades, area_ratio and pitch_ratio choose the design of a WageningenPrior; "
+            "this prior is already one design's"
+        )
     if not isinstance(prior, GaussianPrior):
         raise TypeError(
             f"fit_with_prior: prior must be a jaxprop.fitting.GaussianPrior or WageningenPrior, got "
@@ -242,8 +253,14 @@ def fit_with_prior(
 
     def run(z, penalty, budget=1):
         z = np.asarray(z[0])
-        out = solve_with_prior(np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)]), padded,
-                               with_budget(settings, budget), np.asarray(penalty), term, w)  # fmt: skip
+        out = solve_with_prior(
+            np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)]),
+            padded,
+            with_budget(settings, budget),
+            np.asarray(penalty),
+            term,
+            w,
+        )
         return tuple(np.asarray(x)[None, : z.shape[0]] for x in out)
 
     host = _host(settings)
@@ -255,8 +272,15 @@ def fit_with_prior(
     cov_z = 0.5 * (cov_z + cov_z.T)
     cov_c = jac @ cov_z @ jac.T
     mean = np.asarray(curve_coefficients(config.parametrisation.build(host.physical(stage.z))))
-    posterior = Posterior(jnp.asarray(mean), jnp.asarray(0.5 * (cov_c + cov_c.T)), prior.form_sd_t, prior.form_sd_q,
-                          jnp.asarray(cov_z), config.free, prior.label)  # fmt: skip
+    posterior = Posterior(
+        jnp.asarray(mean),
+        jnp.asarray(0.5 * (cov_c + cov_c.T)),
+        prior.form_sd_t,
+        prior.form_sd_q,
+        jnp.asarray(cov_z),
+        config.free,
+        prior.label,
+    )
     # The prior's design warnings (a design outside the sets, an extrapolation) belong to the result, in its file too.
     result = dataclasses.replace(result, warnings=(*result.warnings, *(f"prior: {w}" for w in prior.warnings)))
     if np.linalg.eigvalsh(hess).min() <= 0:

@@ -170,9 +170,12 @@ def identifiability(
     with np.errstate(all="ignore"):
         cov = sigma2 * np.linalg.pinv(jac.T @ jac)
     return Identifiability(
-        cond, weak, {n: float(np.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(free)},
-        tuple(tuple(float(x) for x in row) for row in cov), tuple(free),
-    )  # fmt: skip
+        cond,
+        weak,
+        {n: float(np.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(free)},
+        tuple(tuple(float(x) for x in row) for row in cov),
+        tuple(free),
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -200,8 +203,12 @@ class QuadrantErrors(JsonCodec):
     json_unknown: ClassVar[str] = "ignore"
 
 
-_BOLLARD_KEYS = ("bollard_ahead_thrust_pct", "bollard_ahead_torque_pct", "bollard_astern_thrust_pct",
-                 "bollard_astern_torque_pct")  # fmt: skip
+_BOLLARD_KEYS = (
+    "bollard_ahead_thrust_pct",
+    "bollard_ahead_torque_pct",
+    "bollard_astern_thrust_pct",
+    "bollard_astern_torque_pct",
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -298,11 +305,13 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
         at = np.flatnonzero(np.abs(np.angle(np.exp(1j * (beta - angle)))) < 1e-9)
         for values, model_values, has in ((d_t, m_t, has_t), (d_q, m_q, has_q)):
             use = at[has[at]] if at.size else at
-            bollard.append(_percent(float(np.mean(model_values[use])), float(np.mean(values[use]))) if use.size
-                           else nan)  # fmt: skip
+            bollard.append(
+                _percent(float(np.mean(model_values[use])), float(np.mean(values[use]))) if use.size else nan
+            )
     validated = all(q.points > 0 for q in quads)
-    missing = [name for q, name in zip(quads, ("ahead", "crash back", "back", "crash ahead"), strict=True)
-               if q.points == 0]  # fmt: skip
+    missing = [
+        name for q, name in zip(quads, ("ahead", "crash back", "back", "crash ahead"), strict=True) if q.points == 0
+    ]
     note = "" if validated else f"no data in {', '.join(missing)}: those quadrants are not validated"
     ahead_t, ahead_q, astern_t, astern_q = bollard
     return FourQuadrantMetrics(
@@ -353,12 +362,21 @@ class FitMetrics:
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {k: getattr(self, k) for k in ("rms_ct", "max_ct", "rms_cq", "max_cq")}
-        out.update(model=self.model.to_json(), data=self.data.to_json(), diff=self.diff,
-                   constraints=self.constraints.to_json())  # fmt: skip
+        out.update(
+            model=self.model.to_json(), data=self.data.to_json(), diff=self.diff, constraints=self.constraints.to_json()
+        )
         if self.identifiability is not None:
             out.update(self.identifiability.to_json())
-        for key in ("starts", "starts_converged", "iterations", "iterations_total", "penalty_weight", "points",
-                    "dropped", "wall_time_s"):  # fmt: skip
+        for key in (
+            "starts",
+            "starts_converged",
+            "iterations",
+            "iterations_total",
+            "penalty_weight",
+            "points",
+            "dropped",
+            "wall_time_s",
+        ):
             out[key] = getattr(self, key)
         if self.four_quadrant is not None:
             out["four_quadrant"] = self.four_quadrant.to_json()
@@ -462,8 +480,11 @@ def quality(result: Any) -> dict[str, QualityItem]:
         value = getattr(m, key) if key.startswith("rms") else m.diff[key]
         out[key] = QualityItem(float(value), limit, bool(abs(value) <= limit))
     c = m.constraints
-    for key, value in (("monotone_thrust", c.monotone_thrust), ("passive", c.passivity),
-                       ("thrust_zero_first", c.zero_order_deg)):  # fmt: skip
+    for key, value in (
+        ("monotone_thrust", c.monotone_thrust),
+        ("passive", c.passivity),
+        ("thrust_zero_first", c.zero_order_deg),
+    ):
         ok = value > 0 or (key == "passive" and value == 0)
         out[key] = QualityItem(float(value), 0.0, bool(ok and math.isfinite(value)))
     return out
@@ -494,11 +515,17 @@ def four_quadrant_quality(result: Any) -> dict[str, QualityItem]:
     fq = m.four_quadrant
     values = {} if fq is None else {k: getattr(fq, k) for k in _BOLLARD_KEYS}
     if fq is not None:
-        values.update(primary_rms_ct=fq.primary.rms_ct, primary_rms_cq=fq.primary.rms_cq,
-                      full_circle_rms_ct=fq.full_circle.rms_ct, full_circle_rms_cq=fq.full_circle.rms_cq)  # fmt: skip
+        values.update(
+            primary_rms_ct=fq.primary.rms_ct,
+            primary_rms_cq=fq.primary.rms_cq,
+            full_circle_rms_ct=fq.full_circle.rms_ct,
+            full_circle_rms_cq=fq.full_circle.rms_cq,
+        )
     values.update({k: m.diff[k] for k in ("eta_peak", "j_peak", "j_zero_thrust", "j_zero_torque")})
-    out = {k: QualityItem(float(values.get(k, float("nan"))), limit, bool(abs(values.get(k, float("nan"))) <= limit))
-           for k, limit in FOUR_QUADRANT_BAR.items()}  # fmt: skip
+    out = {
+        k: QualityItem(float(values.get(k, float("nan"))), limit, bool(abs(values.get(k, float("nan"))) <= limit))
+        for k, limit in FOUR_QUADRANT_BAR.items()
+    }
     for key, item in quality(result).items():
         if key in ("monotone_thrust", "passive", "thrust_zero_first"):
             out[key] = item

@@ -100,8 +100,9 @@ class BollardCorrection:
                     raise ValueError(f"{where}: field 'correction.{f.name}' must be > 0, got {value!r}")
                 low, high = FACTOR_RANGE
                 if f.name in ("thrust_factor", "torque_factor") and not low <= number <= high:
-                    raise ValueError(f"{where}: field 'correction.{f.name}' must be from {low:g} to {high:g}, "
-                                     f"got {number:g}")  # fmt: skip
+                    raise ValueError(
+                        f"{where}: field 'correction.{f.name}' must be from {low:g} to {high:g}, got {number:g}"
+                    )
                 value = number
             values[f.name] = value
         return cls(**values)
@@ -166,8 +167,16 @@ class FitResult:
                     f"with_bollard_correction: the measured bollard {name} is {k:.3g} times the model's at n = "
                     f"{n_max:g} rev/s, D = {diameter:g} m (accepted: {low:g} to {high:g}); check the units"
                 )
-        correction = BollardCorrection(k_t, k_q, float(diameter), float(n_max), float(thrust),
-                                       None if torque is None else float(torque), float(rho), handedness)  # fmt: skip
+        correction = BollardCorrection(
+            k_t,
+            k_q,
+            float(diameter),
+            float(n_max),
+            float(thrust),
+            None if torque is None else float(torque),
+            float(rho),
+            handedness,
+        )
         return dataclasses.replace(self, correction=correction)
 
     def report(self) -> str:
@@ -190,12 +199,21 @@ class FitResult:
         lines += _residual_lines(self.config, m)
         lines.append(f"  {'':<16}{'model':>9}{'data':>9}{'diff':>9}")
         diff = m.diff
-        for key, label in (("eta_peak", "peak eta_0"), ("j_peak", "J(peak)"), ("j_zero_thrust", "J(K_T = 0)"),
-                           ("j_zero_torque", "J(K_Q = 0)"), ("kt0", "K_T(0)"), ("kq0", "K_Q(0)")):  # fmt: skip
+        for key, label in (
+            ("eta_peak", "peak eta_0"),
+            ("j_peak", "J(peak)"),
+            ("j_zero_thrust", "J(K_T = 0)"),
+            ("j_zero_torque", "J(K_Q = 0)"),
+            ("kt0", "K_T(0)"),
+            ("kq0", "K_Q(0)"),
+        ):
             mine, theirs = getattr(m.model, key), getattr(m.data, key)
             row = f"{_shown(mine, '9.4f')}{_shown(theirs, '9.4f')}{_shown(diff[key], '+9.4f')}"
-            why = [f"{who} {_MISSING.get(key, 'not determined')}" for who, x in (("model", mine), ("data", theirs))
-                   if not math.isfinite(x)]  # fmt: skip
+            why = [
+                f"{who} {_MISSING.get(key, 'not determined')}"
+                for who, x in (("model", mine), ("data", theirs))
+                if not math.isfinite(x)
+            ]
             lines.append(f"  {label:<16}{row}" + (f"  ({'; '.join(why)})" if why else ""))
         lines += _four_quadrant_lines(m.four_quadrant)
         c = m.constraints
@@ -352,17 +370,22 @@ def _four_quadrant_lines(fq: FourQuadrantMetrics | None) -> list[str]:
     lines = [f"  four quadrants{'' if fq.validated else ' (' + fq.note + ')'}:"]
     for name, q in zip(names, (*fq.quadrants, fq.full_circle, fq.primary), strict=True):
         if q.points:
-            lines.append(f"    {name:<15} rms C_T {_shown(q.rms_ct, '.4f', 'no C_T data')} (max "
-                         f"{_shown(q.max_ct, '.4f')}), rms C_Q {_shown(q.rms_cq, '.5f', 'no C_Q data')} (max "
-                         f"{_shown(q.max_cq, '.5f')})")  # fmt: skip
+            lines.append(
+                f"    {name:<15} rms C_T {_shown(q.rms_ct, '.4f', 'no C_T data')} (max "
+                f"{_shown(q.max_ct, '.4f')}), rms C_Q {_shown(q.rms_cq, '.5f', 'no C_Q data')} (max "
+                f"{_shown(q.max_cq, '.5f')})"
+            )
 
     def pct(value: float, where: str) -> str:
         return f"{value:+.1f} %" if math.isfinite(value) else f"- (no data point at {where} or it is 0)"
 
-    ahead = (f"thrust {pct(fq.bollard_ahead_thrust_pct, 'beta = 0')}, "
-             f"torque {pct(fq.bollard_ahead_torque_pct, 'beta = 0')}")  # fmt: skip
-    astern = (f"thrust {pct(fq.bollard_astern_thrust_pct, 'beta = 180 deg')}, "
-              f"torque {pct(fq.bollard_astern_torque_pct, 'beta = 180 deg')}")  # fmt: skip
+    ahead = (
+        f"thrust {pct(fq.bollard_ahead_thrust_pct, 'beta = 0')}, torque {pct(fq.bollard_ahead_torque_pct, 'beta = 0')}"
+    )
+    astern = (
+        f"thrust {pct(fq.bollard_astern_thrust_pct, 'beta = 180 deg')}, "
+        f"torque {pct(fq.bollard_astern_torque_pct, 'beta = 180 deg')}"
+    )
     lines.append(f"    bollard ahead (beta = 0): {ahead}; astern (beta = 180 deg): {astern}")
     return lines
 

@@ -81,8 +81,12 @@ class Targets:
     dropped: int = 0
 
     def to_json(self) -> dict[str, Any]:
-        return {**self.source.to_json(), "pitch_angle": self.pitch_angle, "points": self.points,
-                "dropped": self.dropped}  # fmt: skip
+        return {
+            **self.source.to_json(),
+            "pitch_angle": self.pitch_angle,
+            "points": self.points,
+            "dropped": self.dropped,
+        }
 
 
 def _model_curves(model: CoefficientModel, beta: np.ndarray, j: np.ndarray):
@@ -177,8 +181,11 @@ def fit_data(source: Any, config: FitConfig | None = None) -> tuple[FitData, Tar
         c_q = samples.c_q[keep] if samples.c_q is not None else np.zeros_like(beta)
         weight = weight[keep]
         # The data's facts from its first-quadrant samples, as an open-water table (interpolated between samples).
-        facts = Samples(beta, samples.c_t[keep] if samples.c_t is not None else None,
-                        samples.c_q[keep] if samples.c_q is not None else None).facts()  # fmt: skip
+        facts = Samples(
+            beta,
+            samples.c_t[keep] if samples.c_t is not None else None,
+            samples.c_q[keep] if samples.c_q is not None else None,
+        ).facts()
         # Efficiency targets from first-quadrant samples with thrust and torque.
         q1 = np.mod(beta, 2 * np.pi) < 0.5 * np.pi
         if samples.c_t is not None and samples.c_q is not None and np.any(q1):

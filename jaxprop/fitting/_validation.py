@@ -36,8 +36,15 @@ __all__ = [
 ]
 
 #: The targets of the posterior with the design given (issue 23), and astern with the design withheld.
-STUDY_TARGETS = {"rms_ct": 0.08, "rms_cq": 0.02, "bollard_ahead_pct": 2.0, "bollard_astern_pct": 10.0,
-           "band1": (0.55, 0.80), "band2": (0.85, 0.99), "astern_no_design_pct": 15.0}  # fmt: skip
+STUDY_TARGETS = {
+    "rms_ct": 0.08,
+    "rms_cq": 0.02,
+    "bollard_ahead_pct": 2.0,
+    "bollard_astern_pct": 10.0,
+    "band1": (0.55, 0.80),
+    "band2": (0.85, 0.99),
+    "astern_no_design_pct": 15.0,
+}
 STUDY_GRID = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
 
 
@@ -79,9 +86,15 @@ class CaseResult:
     failed: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "design": list(self.design), "nearest": self.nearest, "notes": list(self.notes),
-                "facts": self.facts, "failed": list(self.failed),
-                "methods": {k: dataclasses.asdict(v) for k, v in self.methods.items()}}  # fmt: skip
+        return {
+            "name": self.name,
+            "design": list(self.design),
+            "nearest": self.nearest,
+            "notes": list(self.notes),
+            "facts": self.facts,
+            "failed": list(self.failed),
+            "methods": {k: dataclasses.asdict(v) for k, v in self.methods.items()},
+        }
 
 
 def open_water_table(series, pitch_ratio: float, rows: int = 21) -> OpenWaterTable:
@@ -110,9 +123,17 @@ def _errors(m_t, m_q, d_t, d_q, sd_t=None, sd_q=None) -> MethodErrors:
             bands[f"band1_{label}"] = float(np.mean(np.abs(e) <= sd))
             bands[f"band2_{label}"] = float(np.mean(np.abs(e) <= 2 * sd))
     astern = STUDY_GRID.size // 2
-    return MethodErrors(tuple(rms(e_t, k) for k in range(4)), tuple(rms(e_q, k) for k in range(4)),
-                        float(np.sqrt(np.mean(e_t**2))), float(np.sqrt(np.mean(e_q**2))), pct(0, m_t, d_t),
-                        pct(0, m_q, d_q), pct(astern, m_t, d_t), pct(astern, m_q, d_q), **bands)  # fmt: skip
+    return MethodErrors(
+        tuple(rms(e_t, k) for k in range(4)),
+        tuple(rms(e_q, k) for k in range(4)),
+        float(np.sqrt(np.mean(e_t**2))),
+        float(np.sqrt(np.mean(e_q**2))),
+        pct(0, m_t, d_t),
+        pct(0, m_q, d_q),
+        pct(astern, m_t, d_t),
+        pct(astern, m_q, d_q),
+        **bands,
+    )
 
 
 def _nearest(name: str, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray) -> tuple[Any, float, float]:
@@ -206,8 +227,10 @@ def miss_causes(case: CaseResult) -> list[str]:
     for key, label in (("t", "thrust"), ("q", "torque")):
         lo, hi = f[f"others_ratio_{key}"]
         if not lo <= f[f"ratio_{key}"] <= hi:
-            out.append(f"its astern/ahead {label} ratio {f[f'ratio_{key}']:.2f} lies outside the other sets' "
-                       f"{lo:.2f}..{hi:.2f}")  # fmt: skip
+            out.append(
+                f"its astern/ahead {label} ratio {f[f'ratio_{key}']:.2f} lies outside the other sets' "
+                f"{lo:.2f}..{hi:.2f}"
+            )
     pr = case.methods["prior"]
     out.append(f"prior alone: astern {pr.astern_t:+.1f} % / {pr.astern_q:+.1f} %, rms C_T {pr.full_ct:.3f}")
     if f["own_h4_rms_ct"] > 0.8 * STUDY_TARGETS["rms_ct"]:

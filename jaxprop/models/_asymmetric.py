@@ -50,8 +50,12 @@ class AsymmetricScaledModel(CoefficientModel):
     ):
         if not isinstance(model, CoefficientModel):
             raise TypeError(f"AsymmetricScaledModel: model must be a CoefficientModel, got {type(model).__name__}")
-        values = {"thrust_ahead": thrust_ahead, "thrust_astern": thrust_astern, "torque_ahead": torque_ahead,
-                  "torque_astern": torque_astern}  # fmt: skip
+        values = {
+            "thrust_ahead": thrust_ahead,
+            "thrust_astern": thrust_astern,
+            "torque_ahead": torque_ahead,
+            "torque_astern": torque_astern,
+        }
         for name, value in values.items():
             check_positive(f"AsymmetricScaledModel: {name}", value)
         self.model = model
@@ -73,21 +77,27 @@ class AsymmetricScaledModel(CoefficientModel):
         if inner is None:
             return None
         out = []
-        for (ahead, astern), (a, b) in (((self.thrust_ahead, self.thrust_astern), (inner[0], inner[1])),
-                                        ((self.torque_ahead, self.torque_astern), (inner[2], inner[3]))):  # fmt: skip
+        for (ahead, astern), (a, b) in (
+            ((self.thrust_ahead, self.thrust_astern), (inner[0], inner[1])),
+            ((self.torque_ahead, self.torque_astern), (inner[2], inner[3])),
+        ):
             m, d = 0.5 * (float(ahead) + float(astern)), 0.5 * (float(ahead) - float(astern))
             out += list(_times_cos_blend(a, b, m, d))
         return out[0], out[1], out[2], out[3]
 
     def summary(self) -> str:
-        return (f"asymmetric scaled (k_T = {float(self.thrust_ahead)!r} ahead, {float(self.thrust_astern)!r} astern; "
-                f"k_Q = {float(self.torque_ahead)!r} ahead, {float(self.torque_astern)!r} astern) "
-                f"{self.model.summary()}")  # fmt: skip
+        return (
+            f"asymmetric scaled (k_T = {float(self.thrust_ahead)!r} ahead, {float(self.thrust_astern)!r} astern; "
+            f"k_Q = {float(self.torque_ahead)!r} ahead, {float(self.torque_astern)!r} astern) "
+            f"{self.model.summary()}"
+        )
 
     def factors_cs(self, cos_b: ArrayLike) -> tuple[Array, Array]:
         """`(k_T, k_Q)` at the advance angle whose cosine is `cos_b`."""
-        return (_blend(self.thrust_ahead, self.thrust_astern, cos_b),
-                _blend(self.torque_ahead, self.torque_astern, cos_b))  # fmt: skip
+        return (
+            _blend(self.thrust_ahead, self.thrust_astern, cos_b),
+            _blend(self.torque_ahead, self.torque_astern, cos_b),
+        )
 
     def coefficients_cs(self, cos_b: ArrayLike, sin_b: ArrayLike) -> tuple[Array, Array]:
         c_t, c_q = self.model.coefficients_cs(cos_b, sin_b)

@@ -68,8 +68,9 @@ def thrust_torque_to_lift_drag(c_t: ArrayLike, c_q: ArrayLike, beta: ArrayLike) 
     """`(c_L, c_D)` from `(C_T, C_Q)` at advance angle beta (radians); NumPy in, NumPy out (on the host)."""
     if is_host_value(c_t, c_q, beta):
         b = np.asarray(beta, dtype=float)
-        return thrust_torque_to_lift_drag_cs(np.asarray(c_t, dtype=float), np.asarray(c_q, dtype=float), np.cos(b),
-                                             np.sin(b))  # fmt: skip
+        return thrust_torque_to_lift_drag_cs(
+            np.asarray(c_t, dtype=float), np.asarray(c_q, dtype=float), np.cos(b), np.sin(b)
+        )
     beta = jnp.asarray(beta)
     return thrust_torque_to_lift_drag_cs(c_t, c_q, jnp.cos(beta), jnp.sin(beta))
 

@@ -128,8 +128,9 @@ def bseries_atlas(path: str | None = None, degree: int = DEGREE) -> BSeriesAtlas
     keep = converged & np.all(np.isfinite(params), axis=-1)
     fitted = _basis(z[keep], a[keep], p[keep], degree, np) @ coef
     error = {name: float(np.max(np.abs(fitted[:, i] - params[keep][:, i]))) for i, name in enumerate(_NAMES)}
-    return BSeriesAtlas(blades, area, pitch, params, converged, np.asarray(doc["meets_bar"], dtype=bool), coef,
-                        degree, error)  # fmt: skip
+    return BSeriesAtlas(
+        blades, area, pitch, params, converged, np.asarray(doc["meets_bar"], dtype=bool), coef, degree, error
+    )
 
 
 def bseries_lmodel(blades: ArrayLike, area_ratio: ArrayLike, pitch_ratio: ArrayLike) -> LModel:

@@ -289,8 +289,13 @@ def _sinusoidal_constants(
     """`(l_c, l_s, d_0, d_c, d_s)` of `c_L = l_c cos 2b - l_s sin 2b`, `c_D = d_0 - (d_c cos 2b + d_s sin 2b)`, the
     constants `_sinusoidal_lift_drag_cs` evaluates (theta_L = 2 (phi - o_L), theta_D = 2 (phi - o_D))."""
     half = 0.5 * (cd_max - cd_min)
-    return (cl_max * math.sin(theta_l), cl_max * math.cos(theta_l), cd_min + half, half * math.cos(theta_d),
-            half * math.sin(theta_d))  # fmt: skip
+    return (
+        cl_max * math.sin(theta_l),
+        cl_max * math.cos(theta_l),
+        cd_min + half,
+        half * math.cos(theta_d),
+        half * math.sin(theta_d),
+    )
 
 
 def _sinusoidal_fourier(l_c: float, l_s: float, d_0: float, d_c: float, d_s: float):

@@ -63,8 +63,9 @@ class TabulatedModel(CoefficientModel):
             )
         least = 3 if interpolation == "cubic" else 2
         if beta.size < least:
-            raise ValueError(f"TabulatedModel: {interpolation} interpolation needs at least {least} points, "
-                             f"got {beta.size}")  # fmt: skip
+            raise ValueError(
+                f"TabulatedModel: {interpolation} interpolation needs at least {least} points, got {beta.size}"
+            )
         for name, value in (("beta", beta), ("c_t", c_t), ("c_q", c_q)):
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"TabulatedModel: {name} must be finite")
@@ -86,8 +87,13 @@ class TabulatedModel(CoefficientModel):
     def to_json(self) -> dict[str, Any]:
         """`{"kind": "tabulated", "beta", "c_t", "c_q", "interpolation"}`: the table itself (angles in radians)."""
         values = np.asarray(self.values)[:-1]
-        return {"kind": self.kind, "beta": self.beta.tolist(), "c_t": values[:, 0].tolist(),
-                "c_q": values[:, 1].tolist(), "interpolation": self.interpolation}  # fmt: skip
+        return {
+            "kind": self.kind,
+            "beta": self.beta.tolist(),
+            "c_t": values[:, 0].tolist(),
+            "c_q": values[:, 1].tolist(),
+            "interpolation": self.interpolation,
+        }
 
     @classmethod
     def _from_fields(cls, doc: dict[str, Any]) -> TabulatedModel:

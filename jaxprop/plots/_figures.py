@@ -121,8 +121,9 @@ def figure_3(models: dict[str, CoefficientModel], path: str | Path) -> Path:
     """Fig. 3: C_T(beta) and C_Q(beta) over a full period (O dotted, H dashed, L solid)."""
     beta = np.linspace(-np.pi, np.pi, 1441)
     curves = {k: (beta, *(np.asarray(x) for x in m.coefficients(beta))) for k, m in models.items()}
-    return _two_panels(curves, "advance angle beta [deg]", ("C_T [-]", "C_Q [-]"),
-                       "Four-quadrant thrust and torque coefficients", path)  # fmt: skip
+    return _two_panels(
+        curves, "advance angle beta [deg]", ("C_T [-]", "C_Q [-]"), "Four-quadrant thrust and torque coefficients", path
+    )
 
 
 def figure_4(models: dict[str, CoefficientModel], pitch_angle: float, path: str | Path) -> Path:
@@ -131,8 +132,13 @@ def figure_4(models: dict[str, CoefficientModel], pitch_angle: float, path: str 
     curves = {
         k: (alpha, *(np.asarray(x) for x in lift_drag_coefficients(m, alpha, pitch_angle))) for k, m in models.items()
     }
-    return _two_panels(curves, "angle of attack alpha = phi - beta [deg]", ("c_L [-]", "c_D [-]"),
-                       f"Lift and drag frame, phi = {np.rad2deg(pitch_angle):.2f} deg", path)  # fmt: skip
+    return _two_panels(
+        curves,
+        "angle of attack alpha = phi - beta [deg]",
+        ("c_L [-]", "c_D [-]"),
+        f"Lift and drag frame, phi = {np.rad2deg(pitch_angle):.2f} deg",
+        path,
+    )
 
 
 def figure_5(models: dict[str, CoefficientModel], path: str | Path) -> Path:
@@ -272,8 +278,9 @@ def fit_figure(result, data, path: str | Path) -> Path:
     ax.set_title("data and model over the fit window")
     ax = axes[0, 1]
     ax.plot(deg[w_t], (c_t[order] - np.asarray(data.c_t)[order])[w_t], color="tab:blue", label="C_T")
-    ax.plot(deg[w_q], (c_q[order] - np.asarray(data.c_q)[order])[w_q] * TORQUE_ARM, color="tab:red",
-            label="(2/0.7) C_Q")  # fmt: skip
+    ax.plot(
+        deg[w_q], (c_q[order] - np.asarray(data.c_q)[order])[w_q] * TORQUE_ARM, color="tab:red", label="(2/0.7) C_Q"
+    )
     ax.axhline(0, color="black", linewidth=0.8)
     ax.set_xlabel("beta [deg]")
     ax.set_ylabel("model - data [-]")

@@ -205,8 +205,7 @@ def bollard_correction(
     torque `torque` (N m) at the maximum shaft speed `n_max` (rev/s, signed: the ahead direction of `handedness`)
     and v_a = 0 (Häusler et al. 2013, Remark 1). `k_Q = 1` if no torque is given. Apply them with
     `ScaledModel(model, k_T, k_Q)`. Every argument must be finite; errors name the argument."""
-    for name, value in (("diameter", diameter), ("n_max", n_max), ("thrust", thrust), ("torque", torque),
-                        ("rho", rho)):  # fmt: skip
+    for name, value in (("diameter", diameter), ("n_max", n_max), ("thrust", thrust), ("torque", torque), ("rho", rho)):
         if value is not None and (isinstance(value, bool) or not np.isfinite(value)):
             raise ValueError(f"bollard_correction: {name} must be a finite number, got {value!r}")
     if n_max == 0:

@@ -51,8 +51,12 @@ T200_RESISTANCE = 0.47
 #: The 16 V full-throttle forward bollard point: shaft speed in rev/s, thrust in N, current in A.
 T200_BOLLARD_16V = {"n": 3533.445 / 60.0, "thrust": 51.436227, "current": 23.83, "voltage": 16.0}
 #: The 16 V full-throttle reverse bollard point (magnitudes): shaft speed in rev/s, thrust in N, current in A.
-T200_BOLLARD_16V_REVERSE = {"n": 3464.71333333333 / 60.0, "thrust": 39.907929, "current": 24.2983333333333,
-                            "voltage": 16.0}  # fmt: skip
+T200_BOLLARD_16V_REVERSE = {
+    "n": 3464.71333333333 / 60.0,
+    "thrust": 39.907929,
+    "current": 24.2983333333333,
+    "voltage": 16.0,
+}
 
 
 class DCMotor(eqx.Module):
@@ -191,8 +195,15 @@ class Thruster(eqx.Module):
             return thruster.with_bollard_correction(n_max, thrust, torque)
         n_rev, thrust_rev, torque_rev = point(T200_BOLLARD_16V_REVERSE, -1.0)
         p = thruster.propeller
-        fitted = fit_bollard(p.model, [n_rev, n_max], [thrust_rev, thrust], diameter=float(p.diameter),
-                             rho=float(p.rho), handedness=p.handedness, torque=[torque_rev, torque])  # fmt: skip
+        fitted = fit_bollard(
+            p.model,
+            [n_rev, n_max],
+            [thrust_rev, thrust],
+            diameter=float(p.diameter),
+            rho=float(p.rho),
+            handedness=p.handedness,
+            torque=[torque_rev, torque],
+        )
         return cls(Propeller(fitted.model, p.diameter, p.rho, p.handedness, p.origin_radius), motor)
 
     def with_bollard_correction(self, n_max: float, thrust: float, torque: float | None = None) -> Thruster:

@@ -376,9 +376,18 @@ def _intervals(vehicle, thrusters, state: State, voltages: Array, dt: Array, sub
     def interval(s: State, voltage: Array):
         # The field is autonomous: every interval runs from t = 0, so no time accumulates rounding across intervals.
         sol = diffrax.diffeqsolve(
-            term, RK4(), 0.0, substeps * dt, dt, s, args=voltage, saveat=saveat, max_steps=substeps + 1,
-            stepsize_controller=diffrax.ConstantStepSize(), adjoint=diffrax.DirectAdjoint(),
-        )  # fmt: skip
+            term,
+            RK4(),
+            0.0,
+            substeps * dt,
+            dt,
+            s,
+            args=voltage,
+            saveat=saveat,
+            max_steps=substeps + 1,
+            stepsize_controller=diffrax.ConstantStepSize(),
+            adjoint=diffrax.DirectAdjoint(),
+        )
         # SaveAt(steps=True) pads to max_steps rows: the first `substeps` are the steps taken.
         ys = jax.tree.map(lambda a: a[:substeps], sol.ys) if steps else sol.ys
         return jax.tree.map(lambda a: a[-1], ys), (ys if steps else None)

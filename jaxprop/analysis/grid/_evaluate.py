@@ -110,8 +110,12 @@ class GridBlock:
     values: dict[str, np.ndarray]
 
     def to_json(self) -> dict[str, Any]:
-        return {"shape": list(self.shape), "start": self.start, "stop": self.stop,
-                "values": {k: v.tolist() for k, v in self.values.items()}}  # fmt: skip
+        return {
+            "shape": list(self.shape),
+            "start": self.start,
+            "stop": self.stop,
+            "values": {k: v.tolist() for k, v in self.values.items()},
+        }
 
 
 def evaluate_block(
@@ -195,12 +199,14 @@ def _chunk_summary(prop, n_axis, v_a_axis, start, stop, size, quantities, shardi
     for q in quantities:
         value = getattr(prop, q)(n, v_a)
         finite = jnp.isfinite(value) & valid
-        out[q] = jnp.stack([
-            jnp.min(jnp.where(finite, value, jnp.inf)),
-            jnp.max(jnp.where(finite, value, -jnp.inf)),
-            jnp.sum(jnp.where(finite, value, 0.0)),
-            jnp.sum(valid & ~jnp.isfinite(value)).astype(value.dtype),
-        ])  # fmt: skip
+        out[q] = jnp.stack(
+            [
+                jnp.min(jnp.where(finite, value, jnp.inf)),
+                jnp.max(jnp.where(finite, value, -jnp.inf)),
+                jnp.sum(jnp.where(finite, value, 0.0)),
+                jnp.sum(valid & ~jnp.isfinite(value)).astype(value.dtype),
+            ]
+        )
     return out
 
 
@@ -229,8 +235,9 @@ def summary(
     v_host = np.asarray(v_a_axis, dtype=float)
     total = int(n_host.size) * int(v_host.size)
     if total >= 2**31 and not jax.config.read("jax_enable_x64"):
-        raise ValueError(f"summary: {total:,} points need 64-bit indices: enable jax_enable_x64 (at most 2^31 - 1 "
-                         "points without)")  # fmt: skip
+        raise ValueError(
+            f"summary: {total:,} points need 64-bit indices: enable jax_enable_x64 (at most 2^31 - 1 points without)"
+        )
     several = False  # processes whose partial sums are gathered at the end
     if mesh is None:
         start, stop, sharding, devices = 0, total, None, 1
@@ -254,6 +261,11 @@ def summary(
     out = {}
     for q, (lo, hi, s, bad) in local.items():
         bad = int(bad)
-        out[q] = {"min": float(lo), "max": float(hi), "mean": float(s) / max(total - bad, 1), "non_finite": bad,
-                  "points": total}  # fmt: skip
+        out[q] = {
+            "min": float(lo),
+            "max": float(hi),
+            "mean": float(s) / max(total - bad, 1),
+            "non_finite": bad,
+            "points": total,
+        }
     return out

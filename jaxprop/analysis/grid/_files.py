@@ -141,8 +141,13 @@ class GridFile:
         return self.shape[0] * self.shape[1]
 
     def to_json(self) -> dict[str, Any]:
-        return {"path": str(self.path), "shape": list(self.shape), "keys": list(self.keys),
-                "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
+        return {
+            "path": str(self.path),
+            "shape": list(self.shape),
+            "keys": list(self.keys),
+            "estimate": self.estimate.to_json(),
+            "seconds": self.seconds,
+        }
 
 
 def _free_bytes(folder: Path) -> int:
@@ -296,8 +301,15 @@ class GridPart:
         return self.stop - self.start
 
     def to_json(self) -> dict[str, Any]:
-        return {"path": str(self.path), "shape": list(self.shape), "start": self.start, "stop": self.stop,
-                "keys": list(self.keys), "estimate": self.estimate.to_json(), "seconds": self.seconds}  # fmt: skip
+        return {
+            "path": str(self.path),
+            "shape": list(self.shape),
+            "start": self.start,
+            "stop": self.stop,
+            "keys": list(self.keys),
+            "estimate": self.estimate.to_json(),
+            "seconds": self.seconds,
+        }
 
 
 def _check_distinct_targets(path: Path) -> None:
@@ -307,8 +319,10 @@ def _check_distinct_targets(path: Path) -> None:
     key = hashlib.sha256(f"{socket.gethostname()}\0{path.resolve()}".encode()).digest()[:8]
     keys = process_stack(np.frombuffer(key, dtype=np.uint8))
     if len({bytes(k) for k in keys}) < len(keys):
-        raise ValueError(f"{path}: several processes on one host would write this same file; give each process its "
-                         "own path (e.g. with jax.process_index() in the name)")  # fmt: skip
+        raise ValueError(
+            f"{path}: several processes on one host would write this same file; give each process its "
+            "own path (e.g. with jax.process_index() in the name)"
+        )
 
 
 def write_block(
@@ -361,8 +375,11 @@ def write_block(
     run = chunk_runner(prop, quantities, derivatives, local)
     tmp = temporary_folder(path)
     try:
-        arrays: dict[str, np.ndarray] = {"start": np.asarray(start), "stop": np.asarray(stop),
-                                         "shape": np.asarray(shape)}  # fmt: skip
+        arrays: dict[str, np.ndarray] = {
+            "start": np.asarray(start),
+            "stop": np.asarray(stop),
+            "shape": np.asarray(shape),
+        }
         for key, per in (("n", ()), ("v_a", ()), *keys):
             arrays[key] = np.lib.format.open_memmap(tmp / f"{key}.npy", mode="w+", dtype=float, shape=(count, *per))
         for begin in range(start, stop, size):

@@ -54,8 +54,10 @@ def _exact(propeller: Propeller, thruster: Thruster | None, thrust: np.ndarray, 
     if thruster is None:
         return {"shaft_speed": np.asarray(shaft_speed(propeller, t, v), dtype=float)[:size]}
     n, voltage, current = _thruster_setpoints(thruster, jnp.asarray(t), jnp.asarray(v))
-    return {name: np.asarray(a, dtype=float)[:size] for name, a in
-            (("shaft_speed", n), ("voltage", voltage), ("current", current))}  # fmt: skip
+    return {
+        name: np.asarray(a, dtype=float)[:size]
+        for name, a in (("shaft_speed", n), ("voltage", voltage), ("current", current))
+    }
 
 
 def _thrust(propeller: Propeller, n: np.ndarray, v_a: np.ndarray) -> np.ndarray:
@@ -174,8 +176,9 @@ def tabulate(
     tt, vv = np.meshgrid(t_fine, v_fine, indexing="ij")
     everything = _exact(propeller, thruster, tt.ravel(), vv.ravel())
     shape = (t_fine.size, v_fine.size)
-    tables = {name: np.ascontiguousarray(a.reshape(shape)[::subdivisions, ::subdivisions])
-              for name, a in everything.items()}  # fmt: skip
+    tables = {
+        name: np.ascontiguousarray(a.reshape(shape)[::subdivisions, ::subdivisions]) for name, a in everything.items()
+    }
     ii, jj = np.meshgrid(np.arange(t_fine.size), np.arange(v_fine.size), indexing="ij")
     off_node = (ii % subdivisions != 0) | (jj % subdivisions != 0)
     x = np.broadcast_to(x_fine[:, None], shape)[off_node]
@@ -184,5 +187,6 @@ def tabulate(
     errors = {name: bilinear(x_nodes, v_a, table, x, v) - exact[name] for name, table in tables.items()}
     n_interp = exact["shaft_speed"] + errors["shaft_speed"]
     errors["thrust"] = _thrust(propeller, n_interp, v) - t
-    return tables, interpolation_error(propeller, errors, exact["shaft_speed"], (x, t, v), x_nodes, v_a, thrust_axis,
-                                       subdivisions)  # fmt: skip
+    return tables, interpolation_error(
+        propeller, errors, exact["shaft_speed"], (x, t, v), x_nodes, v_a, thrust_axis, subdivisions
+    )

@@ -19,8 +19,12 @@ from ._map import _UNITS, _from_coordinate
 
 def _stats(err: np.ndarray, thrust: np.ndarray, v_a: np.ndarray, unit: str) -> dict[str, Any]:
     k = int(np.argmax(np.abs(err)))
-    return {"unit": unit, "max_abs": float(np.abs(err[k])), "rms": float(np.sqrt(np.mean(err * err))),
-            "at": {"thrust_N": float(thrust[k]), "v_a_m_s": float(v_a[k])}}  # fmt: skip
+    return {
+        "unit": unit,
+        "max_abs": float(np.abs(err[k])),
+        "rms": float(np.sqrt(np.mean(err * err))),
+        "at": {"thrust_N": float(thrust[k]), "v_a_m_s": float(v_a[k])},
+    }
 
 
 def _around_zero(nodes: np.ndarray) -> tuple[float, float] | None:
@@ -43,8 +47,12 @@ def _steepness(propeller: Propeller, thrust: float, v_a: float, n: float) -> dic
     beta = math.atan2(v_a, x)
     g = float(monotonicity_criterion(propeller.model, jnp.asarray(beta)))
     scale = 0.5 * float(propeller.rho) * float(propeller.disk_area) * BLADE_SPEED_FACTOR * float(propeller.diameter)
-    return {"beta_deg": math.degrees(beta), "r_m_s": math.hypot(x, v_a), "g": g,
-            "dT_dn_N_s": scale * math.hypot(x, v_a) * g}  # fmt: skip
+    return {
+        "beta_deg": math.degrees(beta),
+        "r_m_s": math.hypot(x, v_a),
+        "g": g,
+        "dT_dn_N_s": scale * math.hypot(x, v_a) * g,
+    }
 
 
 def interpolation_error(
@@ -75,8 +83,10 @@ def interpolation_error(
     for name, err in errors.items():
         if name != "thrust":
             out[name] = _stats(err, t, v, _UNITS[name])
-    out["thrust"] = {"what": "T(n_interp, v_a) - T, the thrust error of the interpolated shaft speed",
-                     **_stats(errors["thrust"], t, v, "N")}  # fmt: skip
+    out["thrust"] = {
+        "what": "T(n_interp, v_a) - T, the thrust error of the interpolated shaft speed",
+        **_stats(errors["thrust"], t, v, "N"),
+    }
     x_zero, v_zero = _around_zero(x_nodes), _around_zero(v_a)
     if x_zero is not None and v_zero is not None:
         near = (x >= x_zero[0]) & (x <= x_zero[1]) & (v >= v_zero[0]) & (v <= v_zero[1])
@@ -91,17 +101,23 @@ def interpolation_error(
     k = int(np.argmax(np.abs(errors["shaft_speed"])))
     steep = _steepness(propeller, worst["thrust_N"], worst["v_a_m_s"], float(shaft_speed[k]))
     out["shaft_speed"]["steepness_at_max"] = steep
-    where = (f"T = {worst['thrust_N']:.4g} N, v_a = {worst['v_a_m_s']:.4g} m/s (beta = {steep['beta_deg']:.1f} deg, "
-             f"r = {steep['r_m_s']:.3g} m/s, g = {steep['g']:.3g})")  # fmt: skip
+    where = (
+        f"T = {worst['thrust_N']:.4g} N, v_a = {worst['v_a_m_s']:.4g} m/s (beta = {steep['beta_deg']:.1f} deg, "
+        f"r = {steep['r_m_s']:.3g} m/s, g = {steep['g']:.3g})"
+    )
     # The map is steep where dT/dn = 0.5 rho A 0.7 pi D r g(beta) is small: at low section speed r (next to T = 0 at
     # low |v_a|, and at the origin itself, where n ~ sqrt|T|) and where g is small.
     low_speed = x_zero is not None and abs(float(x[k])) <= 2.0 * (x_zero[1] - x_zero[0])
     if thrust_axis == "linear" and low_speed:
-        advice = (f"The largest shaft-speed error is near T = 0, at {where}: n ~ sign(T) sqrt|T| at v_a = 0 and n "
-                  "is steep in T at low speed. Use thrust_axis 'sqrt' (nodes uniform in sign(T) sqrt|T|; an odd "
-                  "count over a symmetric range puts a node at 0) or a finer thrust grid near 0.")  # fmt: skip
+        advice = (
+            f"The largest shaft-speed error is near T = 0, at {where}: n ~ sign(T) sqrt|T| at v_a = 0 and n "
+            "is steep in T at low speed. Use thrust_axis 'sqrt' (nodes uniform in sign(T) sqrt|T|; an odd "
+            "count over a symmetric range puts a node at 0) or a finer thrust grid near 0."
+        )
     else:
-        advice = (f"The largest shaft-speed error is at {where}, where n is steepest in T (dT/dn = 0.5 rho A 0.7 pi "
-                  "D r g(beta) is small): a finer grid there reduces it (as h^2 where the map is smooth).")  # fmt: skip
+        advice = (
+            f"The largest shaft-speed error is at {where}, where n is steepest in T (dT/dn = 0.5 rho A 0.7 pi "
+            "D r g(beta) is small): a finer grid there reduces it (as h^2 where the map is smooth)."
+        )
     out["recommendation"] = advice
     return out

@@ -185,8 +185,9 @@ def _grid_from_rows(path: Path, columns: dict[str, np.ndarray], names: list[str]
     t_col, v_col = columns[_COLUMNS["thrust"]], columns[_COLUMNS["v_a"]]
     thrust, v_a = np.unique(t_col), np.unique(v_col)
     if t_col.size != thrust.size * v_a.size:
-        raise ValueError(f"{path}: {t_col.size} rows do not form a full grid of {thrust.size} thrust by {v_a.size} "
-                         "v_a values")  # fmt: skip
+        raise ValueError(
+            f"{path}: {t_col.size} rows do not form a full grid of {thrust.size} thrust by {v_a.size} v_a values"
+        )
     i, j = np.searchsorted(thrust, t_col), np.searchsorted(v_a, v_col)
     seen = np.zeros((thrust.size, v_a.size), dtype=bool)
     seen[i, j] = True
@@ -224,8 +225,10 @@ def read_thrust_map(path: str | Path) -> ThrustMap:
             if _COLUMNS[name] in raw:
                 table = _numbers(path, f"tables.{_COLUMNS[name]}", raw[_COLUMNS[name]])
                 if table.shape != (thrust.size, v_a.size):
-                    raise ValueError(f"{path}: 'tables.{_COLUMNS[name]}' has shape {table.shape}, the axes give "
-                                     f"({thrust.size}, {v_a.size})")  # fmt: skip
+                    raise ValueError(
+                        f"{path}: 'tables.{_COLUMNS[name]}' has shape {table.shape}, the axes give "
+                        f"({thrust.size}, {v_a.size})"
+                    )
                 tables[name] = table
     elif suffix == ".csv":
         columns, meta = _read_csv_columns(path)
@@ -247,8 +250,7 @@ def read_thrust_map(path: str | Path) -> ThrustMap:
             raise ValueError(f"{path}: table {_COLUMNS[name]!r} must be finite")
     thrust_axis = meta.get("thrust_axis")
     if thrust_axis not in THRUST_AXES:
-        raise ValueError(f"{path}: metadata 'thrust_axis' must be one of {', '.join(THRUST_AXES)}, got "
-                         f"{thrust_axis!r}")  # fmt: skip
+        raise ValueError(f"{path}: metadata 'thrust_axis' must be one of {', '.join(THRUST_AXES)}, got {thrust_axis!r}")
     error = meta.get("interpolation_error")
     return ThrustMap(thrust, v_a, thrust_axis, tables, error if isinstance(error, dict) else None, meta)
 

@@ -10,8 +10,15 @@ from typing import Any
 import numpy as np
 from jax.typing import ArrayLike
 
-__all__ = ["DEFAULT_V_A_RANGE", "ERROR_SUBDIVISIONS", "THRUST_AXES", "THRUST_MAP_FORMAT", "ThrustMap", "bilinear",
-           "thrust_coordinate"]  # fmt: skip
+__all__ = [
+    "DEFAULT_V_A_RANGE",
+    "ERROR_SUBDIVISIONS",
+    "THRUST_AXES",
+    "THRUST_MAP_FORMAT",
+    "ThrustMap",
+    "bilinear",
+    "thrust_coordinate",
+]
 
 THRUST_MAP_FORMAT = "jaxprop-thrust-map-1"
 #: Parts per cell side of the sub-grid on which the stated interpolation error is measured (in the interpolation
@@ -23,8 +30,13 @@ ERROR_SUBDIVISIONS = 8
 #: The thrust-axis spacings: nodes uniform in T, or in sign(T) sqrt|T| (the table then interpolated in the latter).
 THRUST_AXES = ("linear", "sqrt")
 #: Column names of the CSV (long format) and the JSON table keys, with their units.
-_COLUMNS = {"thrust": "thrust_N", "v_a": "v_a_m_s", "shaft_speed": "shaft_speed_rev_s", "voltage": "voltage_V",
-            "current": "current_A"}  # fmt: skip
+_COLUMNS = {
+    "thrust": "thrust_N",
+    "v_a": "v_a_m_s",
+    "shaft_speed": "shaft_speed_rev_s",
+    "voltage": "voltage_V",
+    "current": "current_A",
+}
 _UNITS = {"thrust": "N", "v_a": "m/s", "shaft_speed": "rev/s", "voltage": "V", "current": "A"}
 _MAX_COUNT = 4001
 _MAX_NODES = 10**6
@@ -58,8 +70,9 @@ def bilinear(x_nodes: np.ndarray, y_nodes: np.ndarray, table: np.ndarray, x: Arr
     j = np.clip(np.searchsorted(y_nodes, y, side="right") - 1, 0, y_nodes.size - 2)
     t = (x - x_nodes[i]) / (x_nodes[i + 1] - x_nodes[i])
     s = (y - y_nodes[j]) / (y_nodes[j + 1] - y_nodes[j])
-    return (1 - t) * ((1 - s) * table[i, j] + s * table[i, j + 1]) + t * ((1 - s) * table[i + 1, j] +
-                                                                           s * table[i + 1, j + 1])  # fmt: skip
+    row_i = (1 - s) * table[i, j] + s * table[i, j + 1]
+    row_next = (1 - s) * table[i + 1, j] + s * table[i + 1, j + 1]
+    return (1 - t) * row_i + t * row_next
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -89,8 +102,9 @@ class ThrustMap:
         if name not in self.tables:
             raise ValueError(f"ThrustMap: no {name!r} table (this map has {', '.join(self.tables)})")
         x_nodes = thrust_coordinate(self.thrust, self.thrust_axis)
-        x = thrust_coordinate(np.clip(np.asarray(thrust, dtype=float), self.thrust[0], self.thrust[-1]),
-                              self.thrust_axis)  # fmt: skip
+        x = thrust_coordinate(
+            np.clip(np.asarray(thrust, dtype=float), self.thrust[0], self.thrust[-1]), self.thrust_axis
+        )
         return bilinear(x_nodes, self.v_a, self.tables[name], x, v_a)
 
     def shaft_speed(self, thrust: ArrayLike, v_a: ArrayLike) -> np.ndarray:

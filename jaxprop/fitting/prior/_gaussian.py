@@ -93,8 +93,12 @@ def coefficient_model(c: ArrayLike) -> FourierModel:
         raise ValueError(f"coefficient_model: c must have shape ({N_COEFFICIENTS},), got {c.shape}")
     n = HARMONICS + 1
     zero = jnp.zeros(1, dtype=c.dtype)
-    return FourierModel(c[:n], jnp.concatenate([zero, c[n : 2 * n - 1]]), c[2 * n - 1 : 3 * n - 1],
-                        jnp.concatenate([zero, c[3 * n - 1 :]]))  # fmt: skip
+    return FourierModel(
+        c[:n],
+        jnp.concatenate([zero, c[n : 2 * n - 1]]),
+        c[2 * n - 1 : 3 * n - 1],
+        jnp.concatenate([zero, c[3 * n - 1 :]]),
+    )
 
 
 def curve_basis(beta: ArrayLike, xp: Any = jnp) -> tuple[Any, Any]:
@@ -159,8 +163,10 @@ class GaussianPrior(eqx.Module):
         """Model-form standard deviations of C_T, C_Q at beta (radians), periodic linear interpolation."""
         grid = jnp.linspace(0.0, 2 * jnp.pi, FORM_GRID, endpoint=False)
         b = jnp.mod(jnp.asarray(beta, dtype=float), 2 * jnp.pi)
-        return (jnp.interp(b, grid, self.form_sd_t, period=2 * jnp.pi),
-                jnp.interp(b, grid, self.form_sd_q, period=2 * jnp.pi))  # fmt: skip
+        return (
+            jnp.interp(b, grid, self.form_sd_t, period=2 * jnp.pi),
+            jnp.interp(b, grid, self.form_sd_q, period=2 * jnp.pi),
+        )
 
     def model(self) -> FourierModel:
         """The prior mean as a Fourier model (harmonics 0..5)."""
@@ -234,8 +240,9 @@ class WageningenPrior(eqx.Module):
                 raise ValueError(f"WageningenPrior.for_design: {name} must be a number, got {value!r}")
         notes = design_warnings(float(blades), float(area_ratio), float(pitch_ratio))
         label = f"wageningen (Z {blades:g}, A_E/A_0 {area_ratio:g}, P/D {pitch_ratio:g}; {len(self.names)} sets)"
-        return GaussianPrior(self.mean(blades, area_ratio, pitch_ratio), self.covariance, self.form_sd_t,
-                             self.form_sd_q, label, notes)  # fmt: skip
+        return GaussianPrior(
+            self.mean(blades, area_ratio, pitch_ratio), self.covariance, self.form_sd_t, self.form_sd_q, label, notes
+        )
 
     def candidate_designs(self) -> np.ndarray:
         """The designs the evidence weighs (n, 3), on the two lines the sets span: P/D 1.0 with Z 3..7 and
@@ -278,10 +285,20 @@ class WageningenPrior(eqx.Module):
         mean = w @ means
         spread = (means - mean).T @ (w[:, None] * (means - mean))
         best = designs[int(np.argmax(w))]
-        label = (f"wageningen, design from the data (evidence-weighted; most likely Z {best[0]:g}, "
-                 f"A_E/A_0 {best[1]:g}, P/D {best[2]:g}; {len(self.names)} sets)")  # fmt: skip
-        return GaussianPrior(jnp.asarray(mean), self.covariance + jnp.asarray(spread), self.form_sd_t,
-                             self.form_sd_q, label, (), w, designs)  # fmt: skip
+        label = (
+            f"wageningen, design from the data (evidence-weighted; most likely Z {best[0]:g}, "
+            f"A_E/A_0 {best[1]:g}, P/D {best[2]:g}; {len(self.names)} sets)"
+        )
+        return GaussianPrior(
+            jnp.asarray(mean),
+            self.covariance + jnp.asarray(spread),
+            self.form_sd_t,
+            self.form_sd_q,
+            label,
+            (),
+            w,
+            designs,
+        )
 
 
 def build_prior(sets: Sequence[PriorSet], exclude: Sequence[str] = ()) -> WageningenPrior:
@@ -304,14 +321,27 @@ def build_prior(sets: Sequence[PriorSet], exclude: Sequence[str] = ()) -> Wageni
         err_t.append(d_t - a_t @ c)
         err_q.append(d_q - a_q @ c)
     form_t, form_q = (np.sqrt(np.mean(np.square(e), axis=0)) for e in (err_t, err_q))
-    return WageningenPrior(names, designs, y, jnp.asarray(weights), jnp.asarray(covariance), lam, loo,
-                           jnp.asarray(form_t), jnp.asarray(form_q))  # fmt: skip
+    return WageningenPrior(
+        names,
+        designs,
+        y,
+        jnp.asarray(weights),
+        jnp.asarray(covariance),
+        lam,
+        loo,
+        jnp.asarray(form_t),
+        jnp.asarray(form_q),
+    )
 
 
 #: Angles (radians) of the predictions the report lists: bollard ahead and astern, shaft stopped moving ahead,
 #: crash back at J = -0.7 pi (beta = 135 deg).
-PREDICTION_ANGLES = {"bollard ahead": 0.0, "bollard astern": math.pi, "shaft stopped (90 deg)": 0.5 * math.pi,
-                     "crash back (135 deg)": 0.75 * math.pi}  # fmt: skip
+PREDICTION_ANGLES = {
+    "bollard ahead": 0.0,
+    "bollard astern": math.pi,
+    "shaft stopped (90 deg)": 0.5 * math.pi,
+    "crash back (135 deg)": 0.75 * math.pi,
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -375,9 +405,15 @@ class Posterior(eqx.Module):
         out = {}
         for i, (name, b) in enumerate(PREDICTION_ANGLES.items()):
             bollard = name.startswith("bollard")
-            out[name] = BollardPrediction(math.degrees(b), float(m_t[i]), float(s_t[i]), float(m_q[i]),
-                                          float(s_q[i]), float(m_t[i] * scale) if bollard else math.nan,
-                                          float(m_q[i] * scale) if bollard else math.nan)  # fmt: skip
+            out[name] = BollardPrediction(
+                math.degrees(b),
+                float(m_t[i]),
+                float(s_t[i]),
+                float(m_q[i]),
+                float(s_q[i]),
+                float(m_t[i] * scale) if bollard else math.nan,
+                float(m_q[i] * scale) if bollard else math.nan,
+            )
         return out
 
     def to_json(self) -> dict[str, Any]:
@@ -400,8 +436,10 @@ class Posterior(eqx.Module):
         if not isinstance(doc, dict) or doc.get("kind") != "laplace":
             raise ValueError(f"{where}: expected an object with kind 'laplace'")
         try:
-            arrays = [np.asarray(doc[k], dtype=float) for k in ("mean", "covariance", "form_sd_t", "form_sd_q",
-                                                                "parameter_covariance")]  # fmt: skip
+            arrays = [
+                np.asarray(doc[k], dtype=float)
+                for k in ("mean", "covariance", "form_sd_t", "form_sd_q", "parameter_covariance")
+            ]
         except (KeyError, TypeError, ValueError) as error:
             raise ValueError(f"{where}: missing or malformed field ({error})") from None
         if arrays[0].shape != (22,) or arrays[1].shape != (22, 22) or not all(np.all(np.isfinite(a)) for a in arrays):

@@ -42,9 +42,13 @@ class SpeedProfile(eqx.Module):
     fall: Array
 
     def __init__(
-        self, speed: ArrayLike = 1.0, start: ArrayLike = 0.5, rise: ArrayLike = 3.0, hold: ArrayLike = 3.0,
+        self,
+        speed: ArrayLike = 1.0,
+        start: ArrayLike = 0.5,
+        rise: ArrayLike = 3.0,
+        hold: ArrayLike = 3.0,
         fall: ArrayLike = 3.0,
-    ):  # fmt: skip
+    ):
         check_finite("SpeedProfile: speed", speed)
         check_nonnegative("SpeedProfile: start", start)
         check_positive("SpeedProfile: rise", rise)

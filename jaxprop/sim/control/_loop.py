@@ -175,9 +175,13 @@ def _check_loop(caller: str, loop: Any) -> None:
 
 
 def _solve(
-    caller: str, loop: AbstractClosedLoop, t1: ArrayLike, saveat: diffrax.SaveAt, y0: ClosedLoopState | None,
+    caller: str,
+    loop: AbstractClosedLoop,
+    t1: ArrayLike,
+    saveat: diffrax.SaveAt,
+    y0: ClosedLoopState | None,
     options: SolveOptions | None,
-) -> diffrax.Solution:  # fmt: skip
+) -> diffrax.Solution:
     """`diffrax.diffeqsolve` of `loop` from t = 0 (default `loop.initial_state()`) to t1 s; errors name `caller`."""
     _check_loop(caller, loop)
     if options is None:

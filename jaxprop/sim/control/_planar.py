@@ -276,10 +276,13 @@ class PlanarClosedLoop(AbstractClosedLoop):
         allocator: DifferentialAllocator | None = None,
     ):
         checks = dict(
-            vehicle=(vehicle, PlanarVehicle), surge_controller=(surge_controller, SpeedController),
-            yaw_controller=(yaw_controller, SpeedController), surge_profile=(surge_profile, SpeedProfile),
-            yaw_profile=(yaw_profile, SpeedProfile), allocator=(allocator, DifferentialAllocator),
-        )  # fmt: skip
+            vehicle=(vehicle, PlanarVehicle),
+            surge_controller=(surge_controller, SpeedController),
+            yaw_controller=(yaw_controller, SpeedController),
+            surge_profile=(surge_profile, SpeedProfile),
+            yaw_profile=(yaw_profile, SpeedProfile),
+            allocator=(allocator, DifferentialAllocator),
+        )
         for name, (value, kind) in checks.items():
             if not (isinstance(value, kind) or (name == "allocator" and value is None)):
                 raise TypeError(f"PlanarClosedLoop: {name} must be a {kind.__name__}, got {type(value).__name__}")

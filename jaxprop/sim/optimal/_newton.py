@@ -310,6 +310,10 @@ class NewtonTrustRegion(AbstractMinimiser):
 
     def minimise(self, fun: Callable[[Array], Array], x0: ArrayLike) -> OptimisationResult:
         return newton_trust_region(
-            fun, x0, max_iter=self.max_iter, gtol=self.gtol, initial_radius=self.initial_radius,
+            fun,
+            x0,
+            max_iter=self.max_iter,
+            gtol=self.gtol,
+            initial_radius=self.initial_radius,
             min_radius=self.min_radius,
-        )  # fmt: skip
+        )
