@@ -120,11 +120,18 @@ def main() -> None:
         jax.config.update("jax_cpu_collectives_implementation", "gloo")
         jax.distributed.initialize(f"127.0.0.1:{port}", num_processes=2, process_id=pid, initialization_timeout=60)
         mesh = device_mesh()
-        report = {"process": jax.process_index(), "processes": jax.process_count(), "devices": jax.device_count(),
-                  "grid": grid_values(mesh), "fit": fit_values(mesh), "block": block_values(mesh),
-                  "summary": summary_values(mesh), "local": block_values(device_mesh("local")),
-                  "write": write_values(mesh, f"{sys.argv[4]}/grid-2p.npz"),
-                  "part": write_part(mesh, f"{sys.argv[4]}/part-{pid}.npz")}  # fmt: skip
+        report = {
+            "process": jax.process_index(),
+            "processes": jax.process_count(),
+            "devices": jax.device_count(),
+            "grid": grid_values(mesh),
+            "fit": fit_values(mesh),
+            "block": block_values(mesh),
+            "summary": summary_values(mesh),
+            "local": block_values(device_mesh("local")),
+            "write": write_values(mesh, f"{sys.argv[4]}/grid-2p.npz"),
+            "part": write_part(mesh, f"{sys.argv[4]}/part-{pid}.npz"),
+        }
         jax.distributed.shutdown()
     print(json.dumps(report), flush=True)
 

@@ -26,8 +26,9 @@ def _result(**params) -> str:
 
 
 def _fourier(harmonics: int) -> str:
-    rows = "".join(f"{k},{0.1 / (k + 1)},{0.05 / (k + 1)},{-0.01 / (k + 1)},{0.005 / (k + 1)}\n"
-                   for k in range(harmonics + 1))  # fmt: skip
+    rows = "".join(
+        f"{k},{0.1 / (k + 1)},{0.05 / (k + 1)},{-0.01 / (k + 1)},{0.005 / (k + 1)}\n" for k in range(harmonics + 1)
+    )
     return "# pitch_ratio: 1.0\nk,A_T,B_T,A_Q,B_Q\n" + rows
 
 
@@ -44,8 +45,12 @@ SAMPLES = "{tmp}/s.csv"
 # (argv with {tmp}, files to create {name: text}, exit code, words of the message)
 CASES = [
     # A fit with every residual weight 0 is refused, not a "success".
-    (["fit", "b4-70-pd1.4", "--quadrant-weights", "0", "0", "0", "0", "--out", "{tmp}/x.json"], {}, 2,
-     "every residual weight is 0"),
+    (
+        ["fit", "b4-70-pd1.4", "--quadrant-weights", "0", "0", "0", "0", "--out", "{tmp}/x.json"],
+        {},
+        2,
+        "every residual weight is 0",
+    ),
     (["fit", "b4-70-pd1.4", "--window", "0", "50", "0", "--out", "{tmp}/x.json"], {}, 2, "every residual weight is 0"),
     (["fit", "b4-70-pd1.4", "--thrust-weight", "0", "--torque-weight", "0"], {}, 2, "every residual weight is 0"),
     (["fit", SAMPLES, "--window", "0", "50", "0"], {"s.csv": _samples(51)}, 2, "no data point lies in the beta window"),
@@ -59,8 +64,12 @@ CASES = [
     (["check", "paper", "--v-max", "1e308"], {}, 2, "v_max must be from 0.001 to 100 m/s"),
     (["check", "paper", "--smooth", "1e308"], {}, 2, "origin_radius must be from 0 to 100 m/s"),
     (["check", "paper", "--smooth", "5"], {}, 2, "origin_radius must be <= v_max = 2 m/s"),
-    (["check", "paper", "--diameter", "0.001", "--n-max", "1000", "--v-max", "0.001"], {}, 2,
-     "0.7 pi n_max D / v_max = 2.2e+03"),
+    (
+        ["check", "paper", "--diameter", "0.001", "--n-max", "1000", "--v-max", "0.001"],
+        {},
+        2,
+        "0.7 pi n_max D / v_max = 2.2e+03",
+    ),
     (["check", "paper", "--rho", "1e308"], {}, 2, "rho must be from 0.5 to 5000 kg/m^3"),
     ([*GRID, "--diameter", "1e308"], {}, 2, "--diameter must be from 0.001 to 100 m"),
     ([*GRID, "--n", "0", "1e200", "3"], {}, 2, "--n must be from -1000 to 1000 rev/s, got 1e+200"),
@@ -69,59 +78,121 @@ CASES = [
     (["report", "--diameter", "1e308"], {}, 2, "--diameter must be from 0.001 to 100 m"),
     (["plot", "paper", "--diameter", "1e308", "--out", "{tmp}/f"], {}, 2, "--diameter must be from 0.001 to 100 m"),
     (["plot", "paper", "--n-max", "1e308", "--out", "{tmp}/f"], {}, 2, "--n-max must be from 0.001 to 1000 rev/s"),
-    (["fit", "b4-70-pd1.4", "--bollard-speed", "50", "--bollard-thrust", "1e308", "--diameter", "0.1"], {}, 2,
-     "--bollard-thrust must be from 1e-06 to 1e+07 N"),
-    (["fit", "b4-70-pd1.4", "--bollard-speed", "1e308", "--bollard-thrust", "50", "--diameter", "0.1"], {}, 2,
-     "--bollard-speed must be from 0.001 to 1000 rev/s"),
+    (
+        ["fit", "b4-70-pd1.4", "--bollard-speed", "50", "--bollard-thrust", "1e308", "--diameter", "0.1"],
+        {},
+        2,
+        "--bollard-thrust must be from 1e-06 to 1e+07 N",
+    ),
+    (
+        ["fit", "b4-70-pd1.4", "--bollard-speed", "1e308", "--bollard-thrust", "50", "--diameter", "0.1"],
+        {},
+        2,
+        "--bollard-speed must be from 0.001 to 1000 rev/s",
+    ),
     # Result files: a parameter at 1e308, a 401-digit integer, a duplicated key, on every command that reads one.
     (["check", "{tmp}/r.json"], {"r.json": _result(o_l=1e308)}, 2, "'params.o_l' must be a finite number of magnitude"),
     ([*GRID[:1], "{tmp}/r.json", *GRID[2:]], {"r.json": _result(o_l=1e308)}, 2, "'params.o_l' must be a finite"),
-    (["check", "{tmp}/r.json"], {"r.json": _result(cl_max=0).replace('"cl_max": 0', f'"cl_max": {HUGE}')}, 2,
-     "'params.cl_max' must be a finite number of magnitude <= 1e+06, got 1000"),
-    (["plot", "b4-70-pd1.4", "--fit", "{tmp}/r.json", "--out", "{tmp}/f"],
-     {"r.json": _result().replace('"success": true', '"success": false, "success": true')}, 2,
-     "the key 'success' appears twice"),
-    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": '{"samples": 101, "samples": 5}'}, 2,
-     "the key 'samples' appears twice"),
-    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": f'{{"max_steps": {HUGE}}}'}, 2,
-     "max_steps must be a whole number"),
-    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": f'{{"thrust_weight": {HUGE}}}'}, 2,
-     "thrust_weight must be a finite number, got an integer of 1329 bits"),
+    (
+        ["check", "{tmp}/r.json"],
+        {"r.json": _result(cl_max=0).replace('"cl_max": 0', f'"cl_max": {HUGE}')},
+        2,
+        "'params.cl_max' must be a finite number of magnitude <= 1e+06, got 1000",
+    ),
+    (
+        ["plot", "b4-70-pd1.4", "--fit", "{tmp}/r.json", "--out", "{tmp}/f"],
+        {"r.json": _result().replace('"success": true', '"success": false, "success": true')},
+        2,
+        "the key 'success' appears twice",
+    ),
+    (
+        ["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"],
+        {"c.json": '{"samples": 101, "samples": 5}'},
+        2,
+        "the key 'samples' appears twice",
+    ),
+    (
+        ["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"],
+        {"c.json": f'{{"max_steps": {HUGE}}}'},
+        2,
+        "max_steps must be a whole number",
+    ),
+    (
+        ["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"],
+        {"c.json": f'{{"thrust_weight": {HUGE}}}'},
+        2,
+        "thrust_weight must be a finite number, got an integer of 1329 bits",
+    ),
     # A 401-digit integer in a data file: one line naming the file, line and column, cut to MAX_MESSAGE.
-    (["fit", SAMPLES], {"s.csv": _samples(3).replace("\n0.000000,", f"\n0.000000,{HUGE}", 1)}, 2,
-     "s.csv, line 3, column 'C_T': value must be finite"),
-    (["check", "{tmp}/f.csv"], {"f.csv": _fourier(3).replace("\n0,", f"\n0,{HUGE}", 1)}, 2,
-     "f.csv, line 3, column 'A_T': value must be finite"),
+    (
+        ["fit", SAMPLES],
+        {"s.csv": _samples(3).replace("\n0.000000,", f"\n0.000000,{HUGE}", 1)},
+        2,
+        "s.csv, line 3, column 'C_T': value must be finite",
+    ),
+    (
+        ["check", "{tmp}/f.csv"],
+        {"f.csv": _fourier(3).replace("\n0,", f"\n0,{HUGE}", 1)},
+        2,
+        "f.csv, line 3, column 'A_T': value must be finite",
+    ),
     # Config anchors and windows obey the flags' +-720 deg.
-    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": '{"anchors": [[1e308, 1]]}'}, 2,
-     "anchor beta must be <= 12.5664"),
-    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"], {"c.json": '{"windows": [[-1e300, 0, 1]]}'}, 2,
-     "window lo must be >= -12.5664"),
+    (
+        ["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"],
+        {"c.json": '{"anchors": [[1e308, 1]]}'},
+        2,
+        "anchor beta must be <= 12.5664",
+    ),
+    (
+        ["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"],
+        {"c.json": '{"windows": [[-1e300, 0, 1]]}'},
+        2,
+        "window lo must be >= -12.5664",
+    ),
     # Work bounded by what the machine can do.
-    (["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"],
-     {"c.json": json.dumps({"windows": [[0.0, 0.5, 1.0]] * 200, "samples": 100_000})}, 2,
-     "ask for 20,000,000 residual points, more than 200,000"),
+    (
+        ["fit", "b4-70-pd1.4", "--config", "{tmp}/c.json"],
+        {"c.json": json.dumps({"windows": [[0.0, 0.5, 1.0]] * 200, "samples": 100_000})},
+        2,
+        "ask for 20,000,000 residual points, more than 200,000",
+    ),
     (["fit", SAMPLES], {"s.csv": _samples(250_000)}, 2, "250,000 residual points in the window(s), more than 200,000"),
     (["check", "{tmp}/k200.csv"], {"k200.csv": _fourier(200)}, 2, "a Fourier series of 200 harmonics"),
     # Several processes: full-width digits in the port.
-    ([*GRID, "--coordinator", "127.0.0.1:\uff11\uff12\uff13\uff14", "--num-processes", "2", "--process-id", "0"], {},
-     2, "--coordinator must be HOST:PORT (ASCII)"),
+    (
+        [*GRID, "--coordinator", "127.0.0.1:\uff11\uff12\uff13\uff14", "--num-processes", "2", "--process-id", "0"],
+        {},
+        2,
+        "--coordinator must be HOST:PORT (ASCII)",
+    ),
     # Flags that mean nothing alone, numbers that are not plain ASCII decimals, designs outside the regression (issue
     # 33): refused by the flag's name, whichever view of the design is asked for.
     (["fit", "b4-70-pd1.4", "--blades", "4", "--area-ratio", "0.7"], {}, 2, "--blades: the design is the prior's"),
     (["fit", "b4-70-pd1.4", "--prior", "wageningen", "--blades", "4.5"], {}, 2, "expected a whole number"),
     (["fit", "b4-70-pd1.4", "--pitch-ratio", "\uff11.0"], {}, 2, "expected a number in ASCII decimals"),
-    (["bseries", "B9-70", "--pitch-ratio", "1", "--four-quadrant", "--out", "{tmp}/o.csv"], {}, 2,
-     "propeller B9-70: outside the B-series regression's design range (blades = 9.0"),
+    (
+        ["bseries", "B9-70", "--pitch-ratio", "1", "--four-quadrant", "--out", "{tmp}/o.csv"],
+        {},
+        2,
+        "propeller B9-70: outside the B-series regression's design range (blades = 9.0",
+    ),
     (["bseries", "B4-70", "--pitch-ratio", "1e300", "--four-quadrant"], {}, 2, "--pitch-ratio: outside the B-series"),
-    (["fit", "{tmp}/t.csv"], {"t.csv": "J,K_T,10K_Q\n0,0.4,0.5\n0.5,0.2,0.3\n"}, 2,
-     "a column of 10 K_Q must be divided by 10 and headed 'K_Q'"),
+    (
+        ["fit", "{tmp}/t.csv"],
+        {"t.csv": "J,K_T,10K_Q\n0,0.4,0.5\n0.5,0.2,0.3\n"},
+        2,
+        "a column of 10 K_Q must be divided by 10 and headed 'K_Q'",
+    ),
     (["fit", "b4-70-pd1.4", "--max-steps", "0"], {}, 2, "max_steps must be"),
     (["fit", "no-such-source"], {}, 2, "a fit result .json or a data .csv (docs/data-formats.md, 'Sources')"),
     # Every output path is checked before any work: an unwritable figure folder writes no result either.
-    (["fit", "b4-70-pd1.4", "--out", "{tmp}/r.json", "--plot", "{tmp}/afile/fig.png"], {"afile": "x"}, 2,
-     "not a writable folder"),
-]  # fmt: skip
+    (
+        ["fit", "b4-70-pd1.4", "--out", "{tmp}/r.json", "--plot", "{tmp}/afile/fig.png"],
+        {"afile": "x"},
+        2,
+        "not a writable folder",
+    ),
+]
 
 
 @pytest.mark.parametrize(("argv", "files", "code", "words"), CASES, ids=[" ".join(c[0][:4])[:60] for c in CASES])
@@ -189,19 +260,22 @@ def _cli(*args: str) -> list[str]:
 def test_closed_stdout_changes_neither_the_output_nor_the_exit_code(tmp_path):
     env = dict(os.environ, JAXPROP_CACHE_DIR=str(tmp_path / "cache"))
     # `check paper --require-origin-c2 | true`: the verdict (1), not 0.
-    proc = subprocess.Popen(_cli("check", "paper", "--require-origin-c2"), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env)  # fmt: skip
+    proc = subprocess.Popen(
+        _cli("check", "paper", "--require-origin-c2"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
+    )
     proc.stdout.close()
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 1 and err == b""
     # `data list >&-`: exit 0, no AttributeError traceback.
-    done = subprocess.run(["sh", "-c", 'exec "$0" "$@" >&-', *_cli("data", "list")], stderr=subprocess.PIPE,
-                          env=env, timeout=300)  # fmt: skip
+    done = subprocess.run(
+        ["sh", "-c", 'exec "$0" "$@" >&-', *_cli("data", "list")], stderr=subprocess.PIPE, env=env, timeout=300
+    )
     assert done.returncode == 0 and done.stderr == b""
     # `fit ... --out r.json | true`: the result is written and the exit status is the fit's.
     out = tmp_path / "r.json"
-    proc = subprocess.Popen(_cli("fit", "b4-70-pd1.4", "--out", str(out)), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env)  # fmt: skip
+    proc = subprocess.Popen(
+        _cli("fit", "b4-70-pd1.4", "--out", str(out)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
+    )
     proc.stdout.close()
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0 and err == b""
@@ -213,8 +287,18 @@ def test_coordinator_port_in_use_and_a_group_that_never_forms(tmp_path):
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        argv = ["grid", "paper", "--out", str(tmp_path / "g.npz"), "--coordinator", f"127.0.0.1:{port}",
-                "--num-processes", "2", "--process-id", "0"]  # fmt: skip
+        argv = [
+            "grid",
+            "paper",
+            "--out",
+            str(tmp_path / "g.npz"),
+            "--coordinator",
+            f"127.0.0.1:{port}",
+            "--num-processes",
+            "2",
+            "--process-id",
+            "0",
+        ]
         done = subprocess.run(_cli(*argv), capture_output=True, text=True, timeout=300)
     assert done.returncode == 2 and "cannot listen there" in done.stderr and "is the port in use?" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1

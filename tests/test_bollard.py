@@ -109,8 +109,9 @@ def test_fit_matches_both_rated_points(paper_l, bench):
     assert fit.ratio_model == pytest.approx(fit.ratio_measured, rel=1e-12)
     assert fit.ratio_reference > 0.95  # the L-model: point-symmetric
     # The symmetric correction (Remark 1, forward point) misses the reverse bollard pull by more than 20 %.
-    k_t, _ = jp.bollard_correction(paper_l, bench.diameter, T200_BOLLARD_16V["n"], T200_BOLLARD_16V["thrust"],
-                                   rho=bench.rho)  # fmt: skip
+    k_t, _ = jp.bollard_correction(
+        paper_l, bench.diameter, T200_BOLLARD_16V["n"], T200_BOLLARD_16V["thrust"], rho=bench.rho
+    )
     sym = jp.Propeller(jp.ScaledModel(paper_l, k_t), bench.diameter, bench.rho)
     i = np.argmin(bench.n)
     assert abs(float(sym.thrust(bench.n[i], 0.0)) / bench.thrust[i] - 1.0) > 0.2

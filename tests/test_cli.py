@@ -147,8 +147,16 @@ def in_two_processes(argv: list[str]) -> list[str]:
     code = "import sys; from jaxprop.cli import main; sys.exit(main(sys.argv[1:]))"
     env = {**os.environ, "JAX_PLATFORMS": "cpu", "JAXPROP_CACHE_DIR": ""}
     group = ["--coordinator", f"127.0.0.1:{port}", "--num-processes", "2", "--process-id"]
-    procs = [subprocess.Popen([sys.executable, "-c", code, *argv, *group, str(i)], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, env=env) for i in range(2)]  # fmt: skip
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code, *argv, *group, str(i)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for i in range(2)
+    ]
     try:
         outs = [p.communicate(timeout=180) for p in procs]
     finally:
@@ -285,6 +293,12 @@ def test_an_unwritable_cache_folder_means_no_cache_and_no_warnings(tmp_path):
     home.write_text("not a folder")
     env = {k: v for k, v in os.environ.items() if k not in ("JAXPROP_CACHE_DIR", "JAX_COMPILATION_CACHE_DIR")}
     env["HOME"] = str(home)
-    run = subprocess.run([str(Path(sys.executable).with_name("jaxprop")), "report"], capture_output=True, text=True,
-                         env=env, timeout=300, check=False)  # fmt: skip
+    run = subprocess.run(
+        [str(Path(sys.executable).with_name("jaxprop")), "report"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        check=False,
+    )
     assert run.returncode == 0 and run.stderr == "" and "L-model" in run.stdout

@@ -58,7 +58,11 @@ def test_reports_are_typed_and_frozen(paper_l):
     g = np.asarray(jp.models.monotonicity_criterion(paper_l, jnp.asarray(beta), 0))
     assert m.thrust_margin == pytest.approx(g.min(), abs=1e-9) and m.thrust_margin <= g.min() + 1e-12
     assert m.to_json()["monotone_thrust"] is True and set(p.to_json()) == {
-        "min_drag_coefficient", "min_drag_beta_deg", "min_drag_alpha_deg", "passive"}  # fmt: skip
+        "min_drag_coefficient",
+        "min_drag_beta_deg",
+        "min_drag_alpha_deg",
+        "passive",
+    }
 
 
 def test_nan_evidence_never_passes(paper_l):

@@ -65,9 +65,18 @@ def test_rk4_in_diffrax_reproduces_simulate_step_for_step(single, rk4_runs):
 
     @eqx.filter_jit
     def interval(y, voltage, t0):
-        sol = diffrax.diffeqsolve(diffrax.ODETerm(field), control.RK4(), t0, t0 + INTERVAL, DT, y, args=voltage,
-                                  stepsize_controller=diffrax.ConstantStepSize(), saveat=diffrax.SaveAt(t1=True),
-                                  max_steps=SUBSTEPS + 1)  # fmt: skip
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(field),
+            control.RK4(),
+            t0,
+            t0 + INTERVAL,
+            DT,
+            y,
+            args=voltage,
+            stepsize_controller=diffrax.ConstantStepSize(),
+            saveat=diffrax.SaveAt(t1=True),
+            max_steps=SUBSTEPS + 1,
+        )
         return jax.tree.map(lambda a: a[-1], sol.ys), sol.stats["num_steps"]
 
     y = initial_state(vehicle, single)
@@ -93,10 +102,17 @@ def test_tsit5_agrees_with_rk4_to_rk4s_own_error(single, rk4_runs):
     vehicle, (coarse_run, fine_run) = rk4_runs
     hold = control.PiecewiseConstant([0.0, INTERVAL], REVERSAL)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(control.VehicleField(vehicle, single)), diffrax.Tsit5(), 0.0, 2 * INTERVAL, 1e-4,
-        initial_state(vehicle, single), args=hold, saveat=diffrax.SaveAt(ts=coarse_run.time), max_steps=100_000,
+        diffrax.ODETerm(control.VehicleField(vehicle, single)),
+        diffrax.Tsit5(),
+        0.0,
+        2 * INTERVAL,
+        1e-4,
+        initial_state(vehicle, single),
+        args=hold,
+        saveat=diffrax.SaveAt(ts=coarse_run.time),
+        max_steps=100_000,
         stepsize_controller=diffrax.PIDController(rtol=1e-10, atol=1e-10, jump_ts=hold.times[1:]),
-    )  # fmt: skip
+    )
     for name in FIELDS:
         tsit5 = np.asarray(getattr(sol.ys, name))
         coarse = np.asarray(getattr(coarse_run, name))
@@ -117,10 +133,17 @@ def test_thruster_field_reaches_the_steady_speeds_of_a_step_and_a_reversal(singl
     v_a = 0.5
     hold = control.PiecewiseConstant([0.0, INTERVAL], [12.0, -12.0])
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(control.ThrusterField(thruster)), diffrax.Tsit5(), 0.0, 2 * INTERVAL, 1e-4, jnp.asarray(0.0),
-        args=(hold, lambda t: v_a + 0.0 * t), saveat=diffrax.SaveAt(ts=[INTERVAL, 2 * INTERVAL]), max_steps=10_000,
+        diffrax.ODETerm(control.ThrusterField(thruster)),
+        diffrax.Tsit5(),
+        0.0,
+        2 * INTERVAL,
+        1e-4,
+        jnp.asarray(0.0),
+        args=(hold, lambda t: v_a + 0.0 * t),
+        saveat=diffrax.SaveAt(ts=[INTERVAL, 2 * INTERVAL]),
+        max_steps=10_000,
         stepsize_controller=diffrax.PIDController(rtol=1e-10, atol=1e-10, jump_ts=hold.times[1:]),
-    )  # fmt: skip
+    )
     ahead, astern = (steady_speed(thruster, v, v_a) for v in (12.0, -12.0))
     assert ahead > 40.0 and astern < -40.0
     np.testing.assert_allclose(np.asarray(sol.ys), [ahead, astern], rtol=0.0, atol=1e-7)
@@ -240,8 +263,12 @@ def test_cost_gradient_matches_central_differences(gradient_loop):
     forward = jax.jit(cost)
     np.testing.assert_allclose(float(forward(gains)), float(value), rtol=1e-13)
     h = 1e-4
-    fd = np.array([(forward(gains * (1 + h * e)) - forward(gains * (1 - h * e))) / (2 * h * gains[i])
-                   for i, e in enumerate(jnp.eye(3))])  # fmt: skip
+    fd = np.array(
+        [
+            (forward(gains * (1 + h * e)) - forward(gains * (1 - h * e))) / (2 * h * gains[i])
+            for i, e in enumerate(jnp.eye(3))
+        ]
+    )
     np.testing.assert_allclose(np.asarray(grad), fd, rtol=1e-6)
     # More feed-forward helps (the poor start is well below the model's 1), the cost is mostly tracking error.
     assert grad[2] < 0 and float(value) > 0

@@ -31,10 +31,17 @@ def pair(k4):
 def _gains(loop, gains):
     """`loop` with (surge kp, ki, kff, yaw kp, ki, kff) replaced (the same allocator object: no new constants)."""
     return eqx.tree_at(
-        lambda c: (c.surge_controller.kp, c.surge_controller.ki, c.surge_controller.kff,
-                   c.yaw_controller.kp, c.yaw_controller.ki, c.yaw_controller.kff),
-        loop, tuple(jnp.asarray(g, dtype=float) for g in gains),
-    )  # fmt: skip
+        lambda c: (
+            c.surge_controller.kp,
+            c.surge_controller.ki,
+            c.surge_controller.kff,
+            c.yaw_controller.kp,
+            c.yaw_controller.ki,
+            c.yaw_controller.kff,
+        ),
+        loop,
+        tuple(jnp.asarray(g, dtype=float) for g in gains),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -42,10 +49,13 @@ def turn(pair):
     """MEDUSA accelerates to 0.6 m/s (from 0.2 s, over 1.5 s) and turns to starboard at 0.3 rad/s (from 1.5 s, over
     1.5 s), both held to the end (7 s): RK4 at 10 ms, sampled every 10 ms (on the steps)."""
     loop = control.PlanarClosedLoop(
-        PlanarVehicle.medusa(), pair, control.SpeedController(300.0, 600.0, 1.0),
-        control.SpeedController(40.0, 120.0, 1.0), control.SpeedProfile(0.6, start=0.2, rise=1.5, hold=10.0),
+        PlanarVehicle.medusa(),
+        pair,
+        control.SpeedController(300.0, 600.0, 1.0),
+        control.SpeedController(40.0, 120.0, 1.0),
+        control.SpeedProfile(0.6, start=0.2, rise=1.5, hold=10.0),
         control.SpeedProfile(0.3, start=1.5, rise=1.5, hold=10.0),
-    )  # fmt: skip
+    )
     return loop, control.simulate_closed_loop(loop, 7.0, samples=701, options=RK4_10MS)
 
 
@@ -133,8 +143,11 @@ def test_closed_loop_turn_obeys_the_yaw_equation_and_the_energy_balance(turn):
     h = result.time[1] - result.time[0]
     dr = (result.velocity[2:, 2] - result.velocity[:-2, 2]) / (2 * h)
     u, v, r = result.velocity[1:-1].T
-    m_u, m_v, m_r = (float(vehicle.mass + vehicle.added_mass[0]), float(vehicle.mass + vehicle.added_mass[1]),
-                     float(vehicle.inertia + vehicle.added_mass[2]))  # fmt: skip
+    m_u, m_v, m_r = (
+        float(vehicle.mass + vehicle.added_mass[0]),
+        float(vehicle.mass + vehicle.added_mass[1]),
+        float(vehicle.inertia + vehicle.added_mass[2]),
+    )
     n_r, n_rr, s = float(vehicle.linear_drag[2]), float(vehicle.quadratic_drag[2]), float(vehicle.drag_smoothing)
     thrust_moment = -result.thrust[1:-1] @ np.asarray(vehicle.thruster_y)
     moment = (m_u - m_v) * u * v - (n_r * r + n_rr * r * np.sqrt(r * r + s * s)) + thrust_moment
@@ -166,10 +179,13 @@ def test_cost_gradient_matches_central_differences(pair):
     steps 1e-4 (error O(h^2): measured at most 3.8e-7 at 1e-3 and 3.8e-9 at 1e-4, relative). Poor gains, so that
     the cost is far from stationary. Asserted: 1e-6 relative per gain; more feed-forward helps both loops."""
     loop = control.PlanarClosedLoop(
-        PlanarVehicle.medusa(), pair, control.SpeedController(50.0, 10.0, 0.5), control.SpeedController(5.0, 2.0, 0.5),
+        PlanarVehicle.medusa(),
+        pair,
+        control.SpeedController(50.0, 10.0, 0.5),
+        control.SpeedController(5.0, 2.0, 0.5),
         control.SpeedProfile(0.5, start=0.2, rise=1.0, hold=0.3, fall=1.0),
         control.SpeedProfile(0.3, start=0.3, rise=0.8, hold=1.0, fall=1.0),
-    )  # fmt: skip
+    )
     # Every one of the 100 steps a checkpoint (no recomputation): the same gradient, 2 s less compilation.
     options = control.SolveOptions.fixed(
         0.02, max_steps=100, adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=100)
@@ -183,8 +199,12 @@ def test_cost_gradient_matches_central_differences(pair):
     forward = jax.jit(cost)
     np.testing.assert_allclose(float(forward(gains)), float(value), rtol=1e-13)
     h = 1e-4
-    fd = np.array([(forward(gains * (1 + h * e)) - forward(gains * (1 - h * e))) / (2 * h * gains[i])
-                   for i, e in enumerate(jnp.eye(6))])  # fmt: skip
+    fd = np.array(
+        [
+            (forward(gains * (1 + h * e)) - forward(gains * (1 - h * e))) / (2 * h * gains[i])
+            for i, e in enumerate(jnp.eye(6))
+        ]
+    )
     np.testing.assert_allclose(np.asarray(grad), fd, rtol=1e-6)
     assert grad[2] < 0 and grad[5] < 0 and float(value) > 0
 

@@ -146,9 +146,14 @@ def test_b_series_spot_values():
 
 @pytest.mark.parametrize(
     ("pd", "kt0", "kq0", "j0", "eta_max"),
-    [(0.6, 0.234, 0.158, 0.51, 0.40), (0.8, 0.370, 0.271, 0.67, 0.52), (1.0, 0.526, 0.442, 0.83, 0.58),
-     (1.2, 0.694, 0.668, 1.00, 0.61), (1.4, 0.866, 0.933, 1.14, 0.60)],
-)  # fmt: skip
+    [
+        (0.6, 0.234, 0.158, 0.51, 0.40),
+        (0.8, 0.370, 0.271, 0.67, 0.52),
+        (1.0, 0.526, 0.442, 0.83, 0.58),
+        (1.2, 0.694, 0.668, 1.00, 0.61),
+        (1.4, 0.866, 0.933, 1.14, 0.60),
+    ],
+)
 def test_ka_nozzle_table(pd, kt0, kq0, j0, eta_max):
     # docs/provenance.md's Ka 4-70 / 19A table (3 and 2 decimals). J0 at P/D 1.2 is 0.994: the table's 1.00 is the
     # only entry off by more than half a unit (tolerance 0.01 for J0).
@@ -360,8 +365,8 @@ def test_one_defect_wording_in_load_show_and_check():
 def json_of(name):
     import json
 
-    return json.loads((jp.data.example_path("fourier_b4-70-pd1.0_published.csv").parents[1] / "fourquadrant" /
-                       f"{name}.json").read_text())  # fmt: skip
+    folder = jp.data.example_path("fourier_b4-70-pd1.0_published.csv").parents[1] / "fourquadrant"
+    return json.loads((folder / f"{name}.json").read_text())
 
 
 def run_cli(capsys, monkeypatch, *argv):

@@ -139,8 +139,12 @@ def _resolves(dotted: str) -> bool:
 #: of the library, the tests, the scripts and the benchmarks. This file and test_layering.py name made-up paths
 #: on purpose (a pattern, a planted violation).
 _CODE = [p for folder in ("jaxprop", "tests", "scripts", "benchmarks") for p in sorted((ROOT / folder).rglob("*.py"))]
-_NAMING = [*PAGES, ROOT / "data" / "README.md", ROOT / "fits" / "README.md",
-           *(p for p in _CODE if p.name not in ("test_docs.py", "test_layering.py"))]  # fmt: skip
+_NAMING = [
+    *PAGES,
+    ROOT / "data" / "README.md",
+    ROOT / "fits" / "README.md",
+    *(p for p in _CODE if p.name not in ("test_docs.py", "test_layering.py")),
+]
 
 
 def test_every_named_jaxprop_path_resolves():

@@ -24,9 +24,12 @@ def propellers(models):
     """One propeller per supported model kind, both handednesses, one with origin smoothing, one from a thruster."""
     o, lm = models["O"], models["L"]
     harmonic = jp.HarmonicModel(
-        a=[0.02, 0.01, 0.45, -0.03], b=[0.0, 0.02, 0.2, 0.01], zr=[0.5, 0.05, -0.3, 0.02], zi=[0.0, 0.03, 0.1, 0.0],
+        a=[0.02, 0.01, 0.45, -0.03],
+        b=[0.0, 0.02, 0.2, 0.01],
+        zr=[0.5, 0.05, -0.3, 0.02],
+        zi=[0.0, 0.03, 0.1, 0.0],
         pitch_angle=0.4,
-    )  # fmt: skip
+    )
     return {
         "l_right": jp.Propeller(lm, D, RHO),
         "l_left": jp.Propeller(lm, D, RHO, "left"),
@@ -48,8 +51,21 @@ def library(propellers, tmp_path_factory):
     folder = tmp_path_factory.mktemp("c")
     sources = [str(ex.export_c(prop, folder / f"p_{name}.c")) for name, prop in propellers.items()]
     lib = folder / "libprops.so"
-    cmd = [GCC, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "-shared", "-fPIC", "-o", str(lib),
-           *sources, "-lm"]  # fmt: skip
+    cmd = [
+        GCC,
+        "-std=c99",
+        "-Wall",
+        "-Wextra",
+        "-pedantic",
+        "-Werror",
+        "-O2",
+        "-shared",
+        "-fPIC",
+        "-o",
+        str(lib),
+        *sources,
+        "-lm",
+    ]
     result = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
     return ctypes.CDLL(str(lib))

@@ -33,8 +33,9 @@ def test_no_thruster_is_invented(capsys, tmp_path, fmt, flags):
 
 
 @pytest.mark.parametrize("fmt", ["beta-table", "open-water", "fourier"])
-@pytest.mark.parametrize("flag", [["--diameter", "0.1"], ["--rho", "1025"], ["--handedness", "left"],
-                                  ["--thruster", "t200"]])  # fmt: skip
+@pytest.mark.parametrize(
+    "flag", [["--diameter", "0.1"], ["--rho", "1025"], ["--handedness", "left"], ["--thruster", "t200"]]
+)
 def test_dimensionless_formats_refuse_propeller_flags(capsys, tmp_path, fmt, flag):
     status, err = run(capsys, "paper", "--format", fmt, "--out", str(tmp_path / "t.csv"), *flag)
     assert status == 2 and f"{flag[0]}: the {fmt} format is dimensionless" in err
@@ -160,8 +161,10 @@ class NanAhead(jp.CoefficientModel):
         return c_t, 0.03 * cos_b + 0.01 * sin_b
 
 
-@pytest.mark.parametrize(("fmt", "suffix"), [("beta-table", "csv"), ("beta-table", "json"), ("open-water", "csv"),
-                                             ("open-water", "json"), ("fourier", "csv")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("fmt", "suffix"),
+    [("beta-table", "csv"), ("beta-table", "json"), ("open-water", "csv"), ("open-water", "json"), ("fourier", "csv")],
+)
 def test_no_nan_is_written(tmp_path, fmt, suffix):
     with pytest.raises(ValueError, match="non-finite value") as info:
         ex.export(NanAhead(), fmt, tmp_path / f"t.{suffix}", **({"j_max": 1.0} if fmt == "open-water" else {}))

@@ -34,17 +34,18 @@ def thruster(models):
 
 @pytest.fixture(scope="module")
 def fmu(thruster, tmp_path_factory):
-    return ex.export_fmu(thruster, tmp_path_factory.mktemp("fmu") / "t200.fmu", max_step=MAX_STEP,
-                         fmi_headers=HEADERS)  # fmt: skip
+    return ex.export_fmu(thruster, tmp_path_factory.mktemp("fmu") / "t200.fmu", max_step=MAX_STEP, fmi_headers=HEADERS)
 
 
 @pytest.fixture(scope="module")
 def fmpy_result(fmu):
-    signal = np.array([(t, v, V_A) for t, v in SIGNAL], dtype=[("time", float), ("voltage", float),
-                                                            ("advance_speed", float)])  # fmt: skip
+    signal = np.array(
+        [(t, v, V_A) for t, v in SIGNAL], dtype=[("time", float), ("voltage", float), ("advance_speed", float)]
+    )
     outputs = ["shaft_speed", "thrust", "torque", "current", "electrical_power", "shaft_power"]
-    return fmpy.simulate_fmu(str(fmu), start_time=0.0, stop_time=STOP, output_interval=INTERVAL, input=signal,
-                             output=outputs)  # fmt: skip
+    return fmpy.simulate_fmu(
+        str(fmu), start_time=0.0, stop_time=STOP, output_interval=INTERVAL, input=signal, output=outputs
+    )
 
 
 def voltage_after(t):
@@ -65,7 +66,13 @@ def test_fmu_validates(fmu):
     causality = {v.name: v.causality for v in md.modelVariables}
     assert causality["voltage"] == causality["advance_speed"] == "input"
     assert {k for k, c in causality.items() if c == "output"} == {
-        "shaft_speed", "thrust", "torque", "current", "electrical_power", "shaft_power"}  # fmt: skip
+        "shaft_speed",
+        "thrust",
+        "torque",
+        "current",
+        "electrical_power",
+        "shaft_power",
+    }
 
 
 def test_fmu_matches_jaxprop_simulation(thruster, fmpy_result):
@@ -88,9 +95,13 @@ def test_fmu_matches_jaxprop_simulation(thruster, fmpy_result):
     applied = np.concatenate([voltages[:1, 0], voltages[:, 0]])
     _, flows = thruster.rates(applied, n_ref, V_A)
     torque = np.asarray(thruster.propeller.torque(n_ref, V_A))
-    for name, ref in (("thrust", flows.thrust), ("current", flows.current),
-                      ("electrical_power", flows.electrical), ("shaft_power", flows.shaft),
-                      ("torque", torque)):  # fmt: skip
+    for name, ref in (
+        ("thrust", flows.thrust),
+        ("current", flows.current),
+        ("electrical_power", flows.electrical),
+        ("shaft_power", flows.shaft),
+        ("torque", torque),
+    ):
         ref = np.asarray(ref)
         assert np.max(np.abs(res[name] - ref)) <= 1e-9 * np.max(np.abs(ref)), name
 
@@ -106,10 +117,17 @@ def test_fmu_matches_an_adaptive_solver(thruster, fmpy_result):
     for start, end, volt in pieces:
         at = times[(times >= start - 1e-12) & (times <= end + 1e-12)]
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(f), diffrax.Tsit5(), start, end, 1e-5, n0, args=jnp.asarray(volt),
-            saveat=diffrax.SaveAt(ts=jnp.asarray(at)), max_steps=100_000,
+            diffrax.ODETerm(f),
+            diffrax.Tsit5(),
+            start,
+            end,
+            1e-5,
+            n0,
+            args=jnp.asarray(volt),
+            saveat=diffrax.SaveAt(ts=jnp.asarray(at)),
+            max_steps=100_000,
             stepsize_controller=diffrax.PIDController(rtol=1e-11, atol=1e-11),
-        )  # fmt: skip
+        )
         n_ref[(times >= start - 1e-12) & (times <= end + 1e-12)] = np.asarray(sol.ys)
         n0 = sol.ys[-1]
     err = np.max(np.abs(fmpy_result["shaft_speed"] - n_ref))
@@ -124,8 +142,9 @@ def test_fmu_matches_an_adaptive_solver(thruster, fmpy_result):
 
 def test_default_preset_and_bad_input(tmp_path):
     paper = jp.resolve("paper")
-    path = ex.export(paper, "fmu", tmp_path / "paper.fmu", fmi_headers=HEADERS, model_identifier="paper_t200",
-                     preset="t200")  # fmt: skip
+    path = ex.export(
+        paper, "fmu", tmp_path / "paper.fmu", fmi_headers=HEADERS, model_identifier="paper_t200", preset="t200"
+    )
     assert validation.validate_fmu(str(path)) == []
     assert "L-model" in fmpy.read_model_description(str(path)).description
     with pytest.raises(FileNotFoundError, match=r"fmi2Functions\.h"):
@@ -152,9 +171,11 @@ def test_fmu_refuses_a_substep_out_of_range(fmu):
     assert (float(variable.min), float(variable.max)) == (1e-6, 1.0)
     for value in (1e-300, 1e-12, 2.0):
         with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2ExitInitializationMode failed"):
-            fmpy.simulate_fmu(str(fmu), stop_time=1e-3, output_interval=1e-3, start_values={"max_step": value},
-                              validate=False)  # fmt: skip
+            fmpy.simulate_fmu(
+                str(fmu), stop_time=1e-3, output_interval=1e-3, start_values={"max_step": value}, validate=False
+            )
     # 1e-6 s substeps and a 200 s communication step: 2e8 substeps, refused by fmi2DoStep.
     with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2DoStep failed"):
-        fmpy.simulate_fmu(str(fmu), stop_time=200.0, output_interval=200.0, start_values={"max_step": 1e-6},
-                          validate=False)  # fmt: skip
+        fmpy.simulate_fmu(
+            str(fmu), stop_time=200.0, output_interval=200.0, start_values={"max_step": 1e-6}, validate=False
+        )

@@ -96,8 +96,10 @@ def test_csv_written_from_the_terms_equals_bseries(tmp_path, bseries_doc):
         for mine, theirs in zip(poly.open_water(J)[:2], ref.open_water(J)[:2], strict=True):
             np.testing.assert_allclose(np.asarray(mine), np.asarray(theirs), rtol=0, atol=1e-14)
     assert dict((n, (lo, hi)) for n, lo, hi in poly.validity) == {
-        "pitch_ratio": (0.5, 1.4), "area_ratio": (0.3, 1.05), "blades": (2.0, 7.0)
-    }  # fmt: skip
+        "pitch_ratio": (0.5, 1.4),
+        "area_ratio": (0.3, 1.05),
+        "blades": (2.0, 7.0),
+    }
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".json"])

@@ -20,9 +20,12 @@ RNG = np.random.default_rng(15)
 def kinds(models):
     """One model of every kind the exporters handle: O, H, L, harmonic (with odd harmonics), scaled, a thruster."""
     harmonic = jp.HarmonicModel(
-        a=[0.02, 0.01, 0.45, -0.03], b=[0.0, 0.02, 0.2, 0.01], zr=[0.5, 0.05, -0.3, 0.02], zi=[0.0, 0.03, 0.1, 0.0],
+        a=[0.02, 0.01, 0.45, -0.03],
+        b=[0.0, 0.02, 0.2, 0.01],
+        zr=[0.5, 0.05, -0.3, 0.02],
+        zi=[0.0, 0.03, 0.1, 0.0],
         pitch_angle=0.4,
-    )  # fmt: skip
+    )
     return {
         **models,
         "harmonic": harmonic,
@@ -85,8 +88,9 @@ def test_tabulated_model_against_scipy(models):
         spline = scipy.interpolate.CubicSpline(knots, np.append(values, values[0]), bc_type="periodic")
         assert np.max(np.abs(np.asarray(got) - spline(x))) <= 1e-12
     linear = ex.TabulatedModel(beta, c_t, c_q, "linear")
-    assert np.allclose(np.asarray(linear.coefficients(x)[0]), np.interp(x, knots, np.append(c_t, c_t[0])),
-                       rtol=0, atol=1e-13)  # fmt: skip
+    assert np.allclose(
+        np.asarray(linear.coefficients(x)[0]), np.interp(x, knots, np.append(c_t, c_t[0])), rtol=0, atol=1e-13
+    )
 
 
 def test_beta_table_in_radians(models, tmp_path):
@@ -278,8 +282,11 @@ def test_cli_runner(models, tmp_path, capsys):
 def test_the_library_takes_typed_objects_not_names(tmp_path):
     """One rule for names in fit and every export: a name or a path is a TypeError that says to resolve it, and
     nothing is written; the resolved source is accepted."""
-    for call in (lambda: jp.fit("paper"), lambda: ex.export("paper", "beta-table", tmp_path / "a.csv"),
-                 lambda: ex.export_c("b4-70-pd1.0", tmp_path / "a.c", diameter=0.1)):  # fmt: skip
+    for call in (
+        lambda: jp.fit("paper"),
+        lambda: ex.export("paper", "beta-table", tmp_path / "a.csv"),
+        lambda: ex.export_c("b4-70-pd1.0", tmp_path / "a.c", diameter=0.1),
+    ):
         with pytest.raises(TypeError, match=r"jaxprop\.resolve\("):
             call()
     assert list(tmp_path.iterdir()) == []
@@ -301,8 +308,12 @@ def test_one_way_to_read_a_fourier_csv(tmp_path, models):
     path = ex.export_fourier(models["O"], tmp_path / "pub.csv", scaling="published")
     beta = np.linspace(-np.pi, np.pi, 73)
     truth = np.asarray(models["O"].coefficients(beta)[0])
-    read = [jp.data.read_fourier_csv(path), jp.data.read(path), jp.resolve(str(path)).model(),
-            ex.read_fourier_table(path).model]  # fmt: skip
+    read = [
+        jp.data.read_fourier_csv(path),
+        jp.data.read(path),
+        jp.resolve(str(path)).model(),
+        ex.read_fourier_table(path).model,
+    ]
     for model in read:
         np.testing.assert_allclose(np.asarray(model.coefficients(beta)[0]), truth, atol=1e-12)
     contradicting = (

@@ -128,8 +128,10 @@ def test_interpolation_within_the_stated_error_and_attained(maps, thruster, axis
         assert 0.5 * stated[name]["rms"] <= np.sqrt(np.mean(err**2)) <= 2.0 * stated[name]["rms"]
         # The stated location reproduces the stated max.
         at = stated[name]["at"]
-        here = abs(float(tm.interpolate(name, at["thrust_N"], at["v_a_m_s"])) -
-                   float(exact(thruster, at["thrust_N"], at["v_a_m_s"])[name]))  # fmt: skip
+        here = abs(
+            float(tm.interpolate(name, at["thrust_N"], at["v_a_m_s"]))
+            - float(exact(thruster, at["thrust_N"], at["v_a_m_s"])[name])
+        )
         assert here == pytest.approx(stated[name]["max_abs"], rel=1e-9, abs=1e-12)
 
 
@@ -265,14 +267,35 @@ def test_cli(tmp_path, capsys):
     assert any("thrust_N (N)" in line and "shaft_speed_rev_s (rev/s)" in line for line in header)
     assert any(line.startswith("# interpolation_error: {") for line in header)
     out2 = tmp_path / "p.json"
-    argv = ["export", L_FIT, "--format", "thrust-map", "--out", str(out2), "--thrust-min", "-40", "--thrust-max",
-            "40", "--thrust-axis", "sqrt", "--v-a-min", "-1", "--v-a-max", "1", "--thruster", "t200"]  # fmt: skip
+    argv = [
+        "export",
+        L_FIT,
+        "--format",
+        "thrust-map",
+        "--out",
+        str(out2),
+        "--thrust-min",
+        "-40",
+        "--thrust-max",
+        "40",
+        "--thrust-axis",
+        "sqrt",
+        "--v-a-min",
+        "-1",
+        "--v-a-max",
+        "1",
+        "--thruster",
+        "t200",
+    ]
     assert main(argv) == 0
     capsys.readouterr()
     back = ex.read_thrust_map(out2)
     assert back.thrust_axis == "sqrt" and (back.thrust[0], back.thrust[-1], back.v_a[-1]) == (-40.0, 40.0, 1.0)
-    for bad, word in ((["--thrust-count", "1"], "thrust_count"), (["--thrust-min", "-5"], "--thrust-max"),
-                      (["--v-a-min", "3"], "v_a_range")):  # fmt: skip
+    for bad, word in (
+        (["--thrust-count", "1"], "thrust_count"),
+        (["--thrust-min", "-5"], "--thrust-max"),
+        (["--v-a-min", "3"], "v_a_range"),
+    ):
         argv = ["export", L_FIT, "--format", "thrust-map", "--out", str(tmp_path / "b.csv"), "--thruster", "t200"]
         assert main([*argv, *bad]) == 2
         err = capsys.readouterr().err

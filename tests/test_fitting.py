@@ -396,8 +396,10 @@ def test_config_json_degrees_and_unknown_fields():
 
 def _samples_file(path, c_t, c_q):
     beta = np.linspace(0.0, 50.0, 51)
-    rows = "".join(f"{b},{t},{q}\n" for b, t, q in zip(beta, np.broadcast_to(c_t, beta.shape),
-                                                      np.broadcast_to(c_q, beta.shape), strict=True))  # fmt: skip
+    rows = "".join(
+        f"{b},{t},{q}\n"
+        for b, t, q in zip(beta, np.broadcast_to(c_t, beta.shape), np.broadcast_to(c_q, beta.shape), strict=True)
+    )
     path.write_text("# pitch_ratio: 1.0\nbeta_deg,C_T,C_Q\n" + rows)
     return str(path)
 
@@ -501,9 +503,13 @@ def test_harmonic_parametrisation_contains_the_l_model(default_fits):
     h = jp.HarmonicModel.from_lmodel(l_fit.model, order=4)
     a, b, zr, zi = (np.asarray(x) for x in (h.a, h.b, h.zr, h.zi))
     assert zi[0] == 0 and zr[0] >= 0  # the parametrisation's gauge: zi0 = 0, zr0 >= 0
-    params = {**{f"a{i}": a[i] for i in range(5)}, **{f"b{i}": b[i] for i in range(1, 5)},
-              **{f"zr{i}": zr[i] for i in range(5)}, **{f"zi{i}": zi[i] for i in range(1, 5)},
-              "pitch_angle": l_fit.params["pitch_angle"]}  # fmt: skip
+    params = {
+        **{f"a{i}": a[i] for i in range(5)},
+        **{f"b{i}": b[i] for i in range(1, 5)},
+        **{f"zr{i}": zr[i] for i in range(5)},
+        **{f"zi{i}": zi[i] for i in range(1, 5)},
+        "pitch_angle": l_fit.params["pitch_angle"],
+    }
     config = FitConfig(
         model="harmonic-4", windows=((0.0, math.radians(50.0), 1.0),), anchors=(), efficiency_weight=1.25
     )
@@ -542,9 +548,21 @@ def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     result = jp.fit(jp.resolve("b4-70-pd1.0"), model="harmonic-4")
     assert result.success
     q = fitting.four_quadrant_quality(result)
-    for key in ("primary_rms_ct", "primary_rms_cq", "full_circle_rms_ct", "full_circle_rms_cq",
-                "bollard_astern_thrust_pct", "bollard_astern_torque_pct", "eta_peak", "j_peak", "j_zero_thrust",
-                "j_zero_torque", "monotone_thrust", "passive", "thrust_zero_first"):  # fmt: skip
+    for key in (
+        "primary_rms_ct",
+        "primary_rms_cq",
+        "full_circle_rms_ct",
+        "full_circle_rms_cq",
+        "bollard_astern_thrust_pct",
+        "bollard_astern_torque_pct",
+        "eta_peak",
+        "j_peak",
+        "j_zero_thrust",
+        "j_zero_torque",
+        "monotone_thrust",
+        "passive",
+        "thrust_zero_first",
+    ):
         assert q[key].passed, (key, q[key])
     assert abs(q["bollard_ahead_thrust_pct"].value) <= 2.5 and abs(q["bollard_ahead_torque_pct"].value) <= 4.0
     # Ahead and astern differ (odd harmonics): the astern bollard thrust is not minus the ahead one, as the data.
@@ -555,8 +573,12 @@ def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     jp.write_fit(result, path)
     model = jp.load_fit(path)
     assert isinstance(model, jp.HarmonicModel)
-    assert np.allclose(np.asarray(model.coefficients(np.linspace(-3, 3, 40))),
-                       np.asarray(result.model.coefficients(np.linspace(-3, 3, 40))), rtol=0, atol=1e-15)  # fmt: skip
+    assert np.allclose(
+        np.asarray(model.coefficients(np.linspace(-3, 3, 40))),
+        np.asarray(result.model.coefficients(np.linspace(-3, 3, 40))),
+        rtol=0,
+        atol=1e-15,
+    )
     prop = jp.Propeller(model, 0.1)
     hess = jax.hessian(lambda x: prop.thrust(x[0], x[1]))(jax.numpy.zeros(2))
     assert np.all(np.isfinite(np.asarray(hess)))

@@ -21,8 +21,10 @@ def numpy_series(a, b, beta):
     beta = np.asarray(beta, dtype=np.longdouble)[..., None]
     k = np.arange(a.shape[1], dtype=np.longdouble)
     cos, sin = np.cos(k * beta), np.sin(k * beta)
-    return [(cos @ np.asarray(a[i], np.longdouble) + sin @ np.asarray(b[i], np.longdouble)).astype(float)
-            for i in range(a.shape[0])]  # fmt: skip
+    return [
+        (cos @ np.asarray(a[i], np.longdouble) + sin @ np.asarray(b[i], np.longdouble)).astype(float)
+        for i in range(a.shape[0])
+    ]
 
 
 # Orders around the block length (10 harmonics) and beyond 30.
@@ -103,8 +105,9 @@ def test_thrust_torque_against_numpy_and_the_harmonic_evaluation(b4_70):
         assert np.max(np.abs(np.asarray(g) - np.asarray(o))) < 1e-13 * np.max(np.abs(r))
     prop32 = to_float32(prop)
     got32 = prop32.thrust_torque(n.astype(np.float32), v.astype(np.float32))
-    ref32 = _reference_thrust_torque(b4_70, n.astype(np.float32).astype(float), v.astype(np.float32).astype(float),
-                                     float(np.float32(0.1)), 1025.0)  # fmt: skip
+    ref32 = _reference_thrust_torque(
+        b4_70, n.astype(np.float32).astype(float), v.astype(np.float32).astype(float), float(np.float32(0.1)), 1025.0
+    )
     for g, r in zip(got32, ref32, strict=True):
         assert g.dtype == jnp.float32
         assert np.max(np.abs(np.asarray(g, dtype=float) - r)) < 1e-5 * np.max(np.abs(r))

@@ -127,8 +127,8 @@ def test_cli_grid_files(tmp_path, capsys):
     from jaxprop.cli import main
 
     npz = tmp_path / "g.npz"
-    assert main(["grid", "paper", "--n", "-10", "10", "5", "--va", "-1", "1", "3", "--derivatives", "2",
-                 "--out", str(npz)]) == 0  # fmt: skip
+    argv = ["grid", "paper", "--n", "-10", "10", "5", "--va", "-1", "1", "3", "--derivatives", "2", "--out", str(npz)]
+    assert main(argv) == 0
     data = np.load(npz)
     assert data["thrust"].shape == (5, 3) and data["hess_thrust"].shape == (5, 3, 2, 2)
     prop = jp.Propeller(jp.LModel.paper(), 0.1)
@@ -150,8 +150,16 @@ def test_streamed_file_equals_in_memory_grid(prop, grid2, tmp_path):
     n_axis, v_axis, q, ref = N_AXIS, V_AXIS, ALL, grid2
     calls = []
     # chunk_size 7: 15 chunks, the last one padded (99 = 14 x 7 + 1).
-    out = grid.write_grid(prop, n_axis, v_axis, tmp_path / "g.npz", q, 2, chunk_size=7,
-                          progress=lambda done, total: calls.append((done, total)))  # fmt: skip
+    out = grid.write_grid(
+        prop,
+        n_axis,
+        v_axis,
+        tmp_path / "g.npz",
+        q,
+        2,
+        chunk_size=7,
+        progress=lambda done, total: calls.append((done, total)),
+    )
     assert calls == [(min(7 * (i + 1), 99), 99) for i in range(15)]
     data = np.load(out.path)
     assert out.keys == tuple(data.files) and out.points == 99 and out.estimate.output_bytes == 99 * (2 + 4 * 7) * 8
@@ -232,8 +240,9 @@ def test_interrupted_write_leaves_nothing(prop, tmp_path):
 
     for name in ("g.npz", "g.csv"):
         with pytest.raises(KeyboardInterrupt):
-            grid.write_grid(prop, np.linspace(-1, 1, 10), np.linspace(0, 1, 10), tmp_path / name, chunk_size=10,
-                            progress=stop)  # fmt: skip
+            grid.write_grid(
+                prop, np.linspace(-1, 1, 10), np.linspace(0, 1, 10), tmp_path / name, chunk_size=10, progress=stop
+            )
     assert list(tmp_path.iterdir()) == []
 
 

@@ -162,8 +162,13 @@ def test_interrupt_gives_exit_130_and_leaves_the_old_file(tmp_path):
     out.write_text("old")
     # No compilation cache (not even the test run's shared one): 4 s in, the fit is still tracing or compiling.
     env = {**{k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}, "JAXPROP_CACHE_DIR": ""}
-    proc = subprocess.Popen(_command("fit", "b4-70-pd1.4", "--out", str(out), "--force"), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        _command("fit", "b4-70-pd1.4", "--out", str(out), "--force"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+        text=True,
+    )
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
     try:

@@ -27,8 +27,14 @@ def random_model(rng, order, phi=None):
 
 def random_lmodel(rng):
     cd_min = rng.uniform(0.0, 0.1)
-    return jp.LModel(rng.uniform(0.2, 1.0), cd_min, cd_min + rng.uniform(0.2, 1.5), rng.uniform(-0.3, 0.3),
-                     rng.uniform(-0.3, 0.3), rng.uniform(0.1, 0.6))  # fmt: skip
+    return jp.LModel(
+        rng.uniform(0.2, 1.0),
+        cd_min,
+        cd_min + rng.uniform(0.2, 1.5),
+        rng.uniform(-0.3, 0.3),
+        rng.uniform(-0.3, 0.3),
+        rng.uniform(0.1, 0.6),
+    )
 
 
 def numpy_lift_drag(model, alpha):
@@ -345,8 +351,10 @@ def test_parameter_gradient_matches_finite_differences():
             down = eqx.tree_at(lambda m, name=name: getattr(m, name), hm, getattr(hm, name) - step)
             fd = (float(thrust(up)) - float(thrust(down))) / (2 * h)
             assert float(getattr(grads, name)[i]) == pytest.approx(fd, rel=1e-7, abs=1e-9), (name, i)
-    fd_phi = (float(thrust(eqx.tree_at(lambda m: m.pitch_angle, hm, hm.pitch_angle + h)))
-              - float(thrust(eqx.tree_at(lambda m: m.pitch_angle, hm, hm.pitch_angle - h)))) / (2 * h)  # fmt: skip
+    fd_phi = (
+        float(thrust(eqx.tree_at(lambda m: m.pitch_angle, hm, hm.pitch_angle + h)))
+        - float(thrust(eqx.tree_at(lambda m: m.pitch_angle, hm, hm.pitch_angle - h)))
+    ) / (2 * h)
     assert float(grads.pitch_angle) == pytest.approx(fd_phi, rel=1e-7)
     assert float(prop.thrust(7.0, 1.1)) == pytest.approx(float(jax.jit(thrust)(hm)), rel=1e-15)
 
@@ -424,8 +432,13 @@ def test_hessian_compiles_and_matches():
     ],
 )
 def test_construction_checks_name_the_field(kwargs, match):
-    params = {"a": [0.1, 0.2, 0.3], "b": [0.0, 0.1, 0.2], "zr": [0.5, 0.1, 0.2], "zi": [0.0, 0.1, -0.1],
-              "pitch_angle": 0.4}  # fmt: skip
+    params = {
+        "a": [0.1, 0.2, 0.3],
+        "b": [0.0, 0.1, 0.2],
+        "zr": [0.5, 0.1, 0.2],
+        "zi": [0.0, 0.1, -0.1],
+        "pitch_angle": 0.4,
+    }
     params.update(kwargs)
     with pytest.raises(ValueError, match=match):
         HarmonicModel(**params)

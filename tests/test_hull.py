@@ -61,9 +61,14 @@ def test_under_jit_and_grad(prop):
     assert g < 0  # more ship speed, less thrust ahead
 
 
-@pytest.mark.parametrize(("kwargs", "words"), [({"wake": 1.0}, "wake must be from -1 to 1"),
-                                               ({"thrust_deduction": -1.5}, "thrust_deduction must be from -1 to 1"),
-                                               ({"wake": float("nan")}, "wake must be finite")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"wake": 1.0}, "wake must be from -1 to 1"),
+        ({"thrust_deduction": -1.5}, "thrust_deduction must be from -1 to 1"),
+        ({"wake": float("nan")}, "wake must be finite"),
+    ],
+)
 def test_bad_fractions_are_refused(kwargs, words):
     with pytest.raises(ValueError, match=words):
         jp.HullInteraction(**kwargs)
@@ -74,8 +79,11 @@ def test_out_of_range_hull_fractions_are_refused_as_arrays_too():
     wake function's value outside the range, or NaN, is an error where it is evaluated, eagerly and under jit."""
     import equinox as eqx
 
-    for kwargs in ({"wake": jnp.asarray(1.0)}, {"thrust_deduction": jnp.asarray(-3.0)},
-                   {"wake": jnp.asarray(1.0), "thrust_deduction": jnp.asarray(1.0)}):  # fmt: skip
+    for kwargs in (
+        {"wake": jnp.asarray(1.0)},
+        {"thrust_deduction": jnp.asarray(-3.0)},
+        {"wake": jnp.asarray(1.0), "thrust_deduction": jnp.asarray(1.0)},
+    ):
         with pytest.raises(ValueError, match="must be from -1 to 1"):
             jp.HullInteraction(**kwargs)
     prop = jp.Propeller(jp.LModel.paper(), diameter=0.1)

@@ -33,8 +33,13 @@ def test_interrupt_at_any_moment(tmp_path, name, argv, moment, signum):
     # Compile every time (no cache, not even the test run's shared one): the signal may land in XLA compilation.
     env = {**{k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}, "JAXPROP_CACHE_DIR": ""}
     command = [sys.executable, "-c", "import sys; from jaxprop.cli import main; sys.exit(main())"]
-    proc = subprocess.Popen([*command, *(a.replace("{out}", str(out)) for a in argv)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [*command, *(a.replace("{out}", str(out)) for a in argv)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+        text=True,
+    )
     time.sleep(moment)
     if proc.poll() is not None:
         pytest.fail(f"{name} ended before {moment} s: the moment is not during the command")
@@ -60,8 +65,19 @@ def test_an_interrupt_while_the_fmu_compiles_ends_the_compiler_and_leaves_nothin
     cc.write_text(f"#!/bin/sh\necho $$ > {pid_file}\nexec sleep 60\n")
     cc.chmod(0o755)
     env = {**os.environ, "CC": str(cc), "JAXPROP_CACHE_DIR": ""}
-    command = [sys.executable, "-c", "import sys; from jaxprop.cli import main; sys.exit(main())", "export", "paper",
-               "--format", "fmu", "--thruster", "t200", "--out", str(out)]  # fmt: skip
+    command = [
+        sys.executable,
+        "-c",
+        "import sys; from jaxprop.cli import main; sys.exit(main())",
+        "export",
+        "paper",
+        "--format",
+        "fmu",
+        "--thruster",
+        "t200",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True, cwd=tmp_path)
     deadline = time.monotonic() + 120
     while not pid_file.exists() and proc.poll() is None and time.monotonic() < deadline:

@@ -21,8 +21,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "jaxprop"
 
-LAYERS = {"_core": 0, "models": 1, "propeller": 2, "analysis": 3, "data": 4, "fitting": 5, "sim": 5, "export": 6,
-          "plots": 7, "cli": 8}  # fmt: skip
+LAYERS = {
+    "_core": 0,
+    "models": 1,
+    "propeller": 2,
+    "analysis": 3,
+    "data": 4,
+    "fitting": 5,
+    "sim": 5,
+    "export": 6,
+    "plots": 7,
+    "cli": 8,
+}
 MAX_LINES = 520  # "no file over ~500 lines"
 MAX_MODULES = 15  # "no folder of more than ~15 modules"
 
@@ -192,8 +202,14 @@ def test_no_private_name_outside_its_package(folder):
 def test_private_names_of_a_sub_package_stay_in_it():
     """The rule above on nested packages: a sub-package's private modules and names are its own; the package
     around it may use its public names, and it may use the private names of the package around it."""
-    modules = {"jaxprop.sim", "jaxprop.sim._thruster", "jaxprop.sim._vehicle", "jaxprop.sim.control",
-               "jaxprop.sim.control._loop", "jaxprop.sim.control._law"}  # fmt: skip
+    modules = {
+        "jaxprop.sim",
+        "jaxprop.sim._thruster",
+        "jaxprop.sim._vehicle",
+        "jaxprop.sim.control",
+        "jaxprop.sim.control._loop",
+        "jaxprop.sim.control._law",
+    }
     allowed = _private_import_allowed
     assert allowed("jaxprop.sim._thruster", "jaxprop.sim.control", "closed_loop_cost", modules)
     assert allowed("jaxprop.sim", "jaxprop.sim.control", "ClosedLoop", modules)
@@ -389,13 +405,23 @@ def test_one_list_of_top_level_names():
     import jaxprop
 
     tree = ast.parse((PACKAGE / "__init__.py").read_text())
-    table = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
-                 and getattr(n.targets[0], "id", "") == "_NAMES")  # fmt: skip
-    listed = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
-                  and getattr(n.targets[0], "id", "") == "__all__")  # fmt: skip
+    table = next(
+        ast.literal_eval(n.value)
+        for n in tree.body
+        if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "_NAMES"
+    )
+    listed = next(
+        ast.literal_eval(n.value)
+        for n in tree.body
+        if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "__all__"
+    )
     typing_block = next(n for n in tree.body if isinstance(n, ast.If) and ast.unparse(n.test) == "TYPE_CHECKING")
-    typed = {(node.module, a.name) for node in typing_block.body if isinstance(node, ast.ImportFrom) and node.module
-             for a in node.names}  # fmt: skip
+    typed = {
+        (node.module, a.name)
+        for node in typing_block.body
+        if isinstance(node, ast.ImportFrom) and node.module
+        for a in node.names
+    }
     lazy = {(package, name) for package, names in table.items() for name in names}
     assert typed == lazy
     assert len(listed) == len(set(listed))

@@ -117,8 +117,16 @@ def test_open_water_facts_is_a_typed_record_with_strict_json():
     from jaxprop.analysis import OpenWaterFacts, open_water_facts
 
     names = [f.name for f in dataclasses.fields(OpenWaterFacts)]
-    assert names == ["kt0", "kq0", "j_zero_thrust", "j_zero_torque", "eta_peak", "j_peak",
-                     "beta_zero_thrust_deg", "beta_zero_torque_deg"]  # fmt: skip
+    assert names == [
+        "kt0",
+        "kq0",
+        "j_zero_thrust",
+        "j_zero_torque",
+        "eta_peak",
+        "j_peak",
+        "beta_zero_thrust_deg",
+        "beta_zero_torque_deg",
+    ]
     facts = OpenWaterFacts(0.4, 0.05, 1.0, float("nan"), 0.6, 0.8, 24.0, float("nan"))
     doc = facts.to_json()
     assert doc["j_zero_torque"] is None and doc["kt0"] == 0.4

@@ -176,8 +176,8 @@ def test_cli_fit_with_prior(tmp_path, capsys):
     assert main(["fit", str(path), "--model", "harmonic-4"]) == 2
     assert "--prior wageningen" in capsys.readouterr().err
     out, fig = tmp_path / "fit.json", tmp_path / "fit.png"
-    assert main(["fit", str(path), "--model", "harmonic-4", "--prior", "wageningen", "--out", str(out),
-                 "--plot", str(fig)]) == 0  # fmt: skip
+    argv = ["fit", str(path), "--model", "harmonic-4", "--prior", "wageningen", "--out", str(out), "--plot", str(fig)]
+    assert main(argv) == 0
     text = capsys.readouterr().out
     assert "prior: wageningen (Z 4, A_E/A_0 0.7, P/D 1; 13 sets)" in text
     assert "data covered: beta 0.0..25." in text and "bollard astern" in text and "crash back" in text

@@ -39,10 +39,11 @@ print(json.dumps({"compilations": events["/jax/core/compile/backend_compile_dura
 
 
 def _fit_in_fresh_process(cache, source="b4-70-pd1.4"):
-    env = {**{k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION_CACHE")},
-           "JAXPROP_CACHE_DIR": str(cache)}  # fmt: skip
-    done = subprocess.run([sys.executable, "-c", _COUNT, source], env=env, capture_output=True, text=True,
-                          timeout=600)  # fmt: skip
+    env = {
+        **{k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION_CACHE")},
+        "JAXPROP_CACHE_DIR": str(cache),
+    }
+    done = subprocess.run([sys.executable, "-c", _COUNT, source], env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
 

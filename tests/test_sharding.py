@@ -21,8 +21,9 @@ WORKER = Path(__file__).with_name("sharding_worker.py")
 
 def run_worker(args, env_extra, timeout=240):
     env = {**os.environ, "JAX_PLATFORMS": "cpu", **env_extra}
-    result = subprocess.run([sys.executable, str(WORKER), *args], capture_output=True, text=True, env=env,
-                            timeout=timeout, check=False)  # fmt: skip
+    result = subprocess.run(
+        [sys.executable, str(WORKER), *args], capture_output=True, text=True, env=env, timeout=timeout, check=False
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     return json.loads(result.stdout.strip().splitlines()[-1])
 
@@ -69,8 +70,10 @@ def reference():
 
 def grid_difference(got, want):
     # Thrust and torque cross zero: differences relative to each quantity's largest magnitude.
-    return max(float(np.max(np.abs(np.asarray(got[k]) - np.asarray(want[k]))) / np.max(np.abs(np.asarray(want[k]))))
-               for k in want)  # fmt: skip
+    return max(
+        float(np.max(np.abs(np.asarray(got[k]) - np.asarray(want[k]))) / np.max(np.abs(np.asarray(want[k]))))
+        for k in want
+    )
 
 
 def fit_difference(got, want):
@@ -212,8 +215,9 @@ def test_two_processes(reference, tmp_path):
     # write_block: each process writes its own part, without communication; the parts tile the grid, and put
     # together they hold the single-device values to 1e-12.
     parts = sorted((read_grid(folder / f"part-{i}.npz") for i in range(2)), key=lambda p: int(p["start"]))
-    assert [(int(p["start"]), int(p["stop"])) for p in parts] == sorted((r["part"]["start"], r["part"]["stop"])
-                                                                      for r in reports)  # fmt: skip
+    assert [(int(p["start"]), int(p["stop"])) for p in parts] == sorted(
+        (r["part"]["start"], r["part"]["stop"]) for r in reports
+    )
     assert int(parts[0]["start"]) == 0 and int(parts[0]["stop"]) == int(parts[1]["start"])
     assert int(parts[1]["stop"]) == want.size
     joined = {k: np.concatenate([p[k] for p in parts]) for k in reference["grid"]}
