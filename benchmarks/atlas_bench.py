@@ -34,8 +34,12 @@ from jaxprop.data import atomic_write_text  # noqa: E402
 
 
 def designs(limit: int | None) -> list[str]:
-    names = [f"bseries-{z}-{ae:.4f}-pd{pd:.4f}" for z in range(2, 8) for ae in np.linspace(0.30, 1.05, 10)
-             for pd in np.linspace(0.5, 1.4, 19)]  # fmt: skip
+    names = [
+        f"bseries-{z}-{ae:.4f}-pd{pd:.4f}"
+        for z in range(2, 8)
+        for ae in np.linspace(0.30, 1.05, 10)
+        for pd in np.linspace(0.5, 1.4, 19)
+    ]
     return names if limit is None else names[:limit]
 
 
@@ -74,8 +78,14 @@ def main(argv: list[str] | None = None) -> int:
     problems = []
     for data, targets in prepared:
         used = np.asarray(data.w_t) > 0
-        problems.append((np.asarray(data.beta)[used], np.asarray(data.c_t)[used], np.asarray(data.c_q)[used],
-                         float(targets.pitch_angle)))  # fmt: skip
+        problems.append(
+            (
+                np.asarray(data.beta)[used],
+                np.asarray(data.c_t)[used],
+                np.asarray(data.c_q)[used],
+                float(targets.pitch_angle),
+            )
+        )
     # The first call compiles the batch's programs for its shapes; the second is what a user's next call costs.
     start = time.perf_counter()
     jp.fit_batch(sources)

@@ -152,10 +152,17 @@ def python_loop(model, n, v_a, d, rho, kind):
 def harmonic_k4():
     """The order-4 harmonic model of the benchmark: the paper's L-model plus small odd and fourth harmonics."""
     h = jp.HarmonicModel.from_lmodel(jp.LModel.paper(), order=4)
-    extra = np.array([[0.0, 0.03, 0.0, 0.01, 0.005], [0.0, -0.02, 0.0, 0.01, 0.0], [0.0, 0.05, 0.0, 0.02, 0.01],
-                      [0.0, 0.01, 0.0, -0.02, 0.0]])  # fmt: skip
-    return jp.HarmonicModel(*(np.asarray(x) + e for x, e in zip((h.a, h.b, h.zr, h.zi), extra, strict=True)),
-                            h.pitch_angle)  # fmt: skip
+    extra = np.array(
+        [
+            [0.0, 0.03, 0.0, 0.01, 0.005],
+            [0.0, -0.02, 0.0, 0.01, 0.0],
+            [0.0, 0.05, 0.0, 0.02, 0.01],
+            [0.0, 0.01, 0.0, -0.02, 0.0],
+        ]
+    )
+    return jp.HarmonicModel(
+        *(np.asarray(x) + e for x, e in zip((h.a, h.b, h.zr, h.zi), extra, strict=True)), h.pitch_angle
+    )
 
 
 def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
@@ -175,8 +182,9 @@ def evaluation(sizes, dtype, repeats, loop_points) -> list[dict]:
         for kind, model in models.items():
             # Cast the whole propeller: its constructor stores D and rho as Python-float (float64) arrays, which
             # would promote a float32 evaluation to float64.
-            prop = jax.tree.map(lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x,
-                                jp.Propeller(model, d, rho))  # fmt: skip
+            prop = jax.tree.map(
+                lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, jp.Propeller(model, d, rho)
+            )
             f = jax.jit(lambda n, v, prop=prop: prop.thrust_torque(n, v))
             jitted[kind] = f
             ref = numpy_l if kind == "L" else numpy_fourier
@@ -287,8 +295,9 @@ def fits(batch: int) -> dict:
         if weights is None:
             return least_squares(lambda v: np.asarray(res(v)), x0, jac=lambda v: np.asarray(jac(v)), method="lm")
         sw = np.sqrt(np.concatenate([weights, weights, np.ones(res(x0).size - 2 * weights.size)]))
-        return least_squares(lambda v: sw * np.asarray(res(v)), x0, jac=lambda v: sw[:, None] * np.asarray(jac(v)),
-                             method="lm")  # fmt: skip
+        return least_squares(
+            lambda v: sw * np.asarray(res(v)), x0, jac=lambda v: sw[:, None] * np.asarray(jac(v)), method="lm"
+        )
 
     def jax_fit():
         return jax.block_until_ready(fitting.solve(z0[None], data, settings, jnp.asarray(0.0)))
@@ -350,9 +359,14 @@ def grid_memory(side: int) -> dict:
 
 
 #: The sections, in the order they run (`--only`), with their titles.
-SECTIONS = {"evaluation": "thrust and torque", "derivatives": "derivatives", "fits": "fits",
-            "grid_memory": "memory", "first_result": "time to first result",
-            "large_calls": "large single calls"}  # fmt: skip
+SECTIONS = {
+    "evaluation": "thrust and torque",
+    "derivatives": "derivatives",
+    "fits": "fits",
+    "grid_memory": "memory",
+    "first_result": "time to first result",
+    "large_calls": "large single calls",
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -364,8 +378,12 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--smoke", action="store_true", help="tiny sizes: checks that the script runs (CI)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--dtype", choices=["float64", "float32", "both"], default="both")
-    parser.add_argument("--only", nargs="+", choices=list(SECTIONS), help="run only these sections; with --json, "
-                        "update only their entries of an existing file")  # fmt: skip
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        choices=list(SECTIONS),
+        help="run only these sections; with --json, update only their entries of an existing file",
+    )
     parser.add_argument("--docs", action="store_true", help="write the time to first result into docs/performance.md")
     parser.add_argument("--large-calls", action="store_true", help="run only section 6, the large single calls")
     parser.add_argument(

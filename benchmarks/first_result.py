@@ -104,12 +104,22 @@ def first_result(repeats: int, smoke: bool = False) -> dict:
             subprocess.run(fill, env=warm, check=True, capture_output=True)
             # A new user's open-water table, first fitted with the caches that the default propeller alone filled:
             # what it compiles and traces is what the shape buckets did not cover.
-            table_first = subprocess.run([py, "-c", _BREAKDOWN, result, "warm", OPEN_WATER], env=warm, check=True,
-                                         capture_output=True, text=True).stdout  # fmt: skip
+            table_first = subprocess.run(
+                [py, "-c", _BREAKDOWN, result, "warm", OPEN_WATER], env=warm, check=True, capture_output=True, text=True
+            ).stdout
             out["breakdown_open_water_first"] = json.loads(table_first.strip().splitlines()[-1])
-        runs: dict[str, list[float]] = {k: [] for k in ("jax_floor", "import_jax", "import_jaxprop",
-                                                         "import_fitting", "scipy_script", "cold", "warm_cache",
-                                                         "open_water_cold", "open_water_warm")}  # fmt: skip
+        stages = (
+            "jax_floor",
+            "import_jax",
+            "import_jaxprop",
+            "import_fitting",
+            "scipy_script",
+            "cold",
+            "warm_cache",
+            "open_water_cold",
+            "open_water_warm",
+        )
+        runs: dict[str, list[float]] = {k: [] for k in stages}
         show = text_progress(unit="rounds of fresh processes")
         for done in range(repeats):
             if show is not None:
@@ -129,12 +139,14 @@ def first_result(repeats: int, smoke: bool = False) -> dict:
         if show is not None:
             show(repeats, repeats)
         out.update({f"{k}_s": min(v) if v else float("nan") for k, v in runs.items()})
-        breakdown = subprocess.run([py, "-c", _BREAKDOWN, result], env=no_cache, check=True, capture_output=True,
-                                   text=True).stdout  # fmt: skip
+        breakdown = subprocess.run(
+            [py, "-c", _BREAKDOWN, result], env=no_cache, check=True, capture_output=True, text=True
+        ).stdout
         out["breakdown"] = json.loads(breakdown.strip().splitlines()[-1])
         if not smoke:  # the same with the caches warm (filled by the rounds above)
-            warm_run = subprocess.run([py, "-c", _BREAKDOWN, result, "warm"], env=warm, check=True,
-                                      capture_output=True, text=True).stdout  # fmt: skip
+            warm_run = subprocess.run(
+                [py, "-c", _BREAKDOWN, result, "warm"], env=warm, check=True, capture_output=True, text=True
+            ).stdout
             out["breakdown_warm"] = json.loads(warm_run.strip().splitlines()[-1])
     floor = out["jax_floor_s"]
     out["cold_vs_floor"] = out["cold_s"] / floor

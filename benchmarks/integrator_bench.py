@@ -118,9 +118,18 @@ def diffrax_final(m: Manoeuvre, voltages: jax.Array, adjoint: diffrax.AbstractAd
         k, voltage = inputs
         t0 = k * span
         sol = diffrax.diffeqsolve(
-            field, RK4(), t0, t0 + span, m.dt, y, args=voltage, saveat=diffrax.SaveAt(t1=True),
-            stepsize_controller=diffrax.ConstantStepSize(), max_steps=m.substeps + 1, adjoint=adjoint,
-        )  # fmt: skip
+            field,
+            RK4(),
+            t0,
+            t0 + span,
+            m.dt,
+            y,
+            args=voltage,
+            saveat=diffrax.SaveAt(t1=True),
+            stepsize_controller=diffrax.ConstantStepSize(),
+            max_steps=m.substeps + 1,
+            adjoint=adjoint,
+        )
         return jax.tree.map(lambda a: a[-1], sol.ys), None
 
     ks = jnp.arange(voltages.shape[0], dtype=voltages.dtype)
@@ -257,8 +266,10 @@ def main(argv: list[str] | None = None) -> None:
             f"  {'method':20s} {'compile s':>10s} {'hessian ms':>11s} {'ratio':>7s} {'compile ratio':>14s} {'diff':>9s}"
         )
         for method, r in case.items():
-            print(f"  {method:20s} {r['compile_s']:10.2f} {1e3 * r['hessian_s']:11.2f} {r['ratio_to_scan']:7.2f} "
-                  f"{r['compile_ratio_to_scan']:14.2f} {r['max_abs_difference_over_max_abs']:9.1e}")  # fmt: skip
+            print(
+                f"  {method:20s} {r['compile_s']:10.2f} {1e3 * r['hessian_s']:11.2f} {r['ratio_to_scan']:7.2f} "
+                f"{r['compile_ratio_to_scan']:14.2f} {r['max_abs_difference_over_max_abs']:9.1e}"
+            )
     if not args.smoke:
         args.out.write_text(json.dumps(results, indent=2) + "\n")
         page.write_text(render(results))

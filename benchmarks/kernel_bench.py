@@ -140,15 +140,21 @@ def hlo_facts(text: str, points: int) -> dict:
 
 def propeller(model, dtype) -> jp.Propeller:
     # The whole propeller in `dtype` (D and rho are stored as float64 arrays and would promote a float32 call).
-    return jax.tree.map(lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x,
-                        jp.Propeller(model, 0.1, 1025.0))  # fmt: skip
+    return jax.tree.map(
+        lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, jp.Propeller(model, 0.1, 1025.0)
+    )
 
 
 def measure(sizes, dtypes, repeats, fma_exe, fma_iterations) -> dict:
     model = jp.data.load("b4-70-pd1.4")
     kernels = {"new": model, "old": AngleAdditionModel(model.a_t, model.b_t, model.a_q, model.b_q)}
-    out: dict = {"model": "b4-70-pd1.4", "harmonics": model.harmonics, "rows": [], "peak": {},
-                 "nominal_clock_ghz": nominal_clock()}  # fmt: skip
+    out: dict = {
+        "model": "b4-70-pd1.4",
+        "harmonics": model.harmonics,
+        "rows": [],
+        "peak": {},
+        "nominal_clock_ghz": nominal_clock(),
+    }
     for dtype in dtypes:
         name = np.dtype(dtype).name
         peaks = {1: [], os.cpu_count() or 1: []}
@@ -186,12 +192,15 @@ def measure(sizes, dtypes, repeats, fma_exe, fma_iterations) -> dict:
                 row[f"{k}_flops"] = facts[k]
             row["speedup"] = min(times["old"]) / min(times["new"])
             out["rows"].append(row)
-            print(f"  {name} {size:>10,}: old {row['old_points_per_s'] / 1e6:6.1f} M/s, new "
-                  f"{row['new_points_per_s'] / 1e6:6.1f} M/s ({row['speedup']:.2f}x); rel. diff {diff:.1e}; "
-                  f"flops/point old {facts['old']['jaxpr_flops_per_point']:.0f} (HLO "
-                  f"{facts['old']['hlo_flops_per_point']}), new {facts['new']['jaxpr_flops_per_point']:.0f} (HLO "
-                  f"{facts['new']['hlo_flops_per_point']}); fusions {facts['old']['fusions']} -> "
-                  f"{facts['new']['fusions']}", flush=True)  # fmt: skip
+            print(
+                f"  {name} {size:>10,}: old {row['old_points_per_s'] / 1e6:6.1f} M/s, new "
+                f"{row['new_points_per_s'] / 1e6:6.1f} M/s ({row['speedup']:.2f}x); rel. diff {diff:.1e}; "
+                f"flops/point old {facts['old']['jaxpr_flops_per_point']:.0f} (HLO "
+                f"{facts['old']['hlo_flops_per_point']}), new {facts['new']['jaxpr_flops_per_point']:.0f} (HLO "
+                f"{facts['new']['hlo_flops_per_point']}); fusions {facts['old']['fusions']} -> "
+                f"{facts['new']['fusions']}",
+                flush=True,
+            )
         if fma_exe is not None:
             best = {t: max(r) for t, r in peaks.items()}
             cores = max(best)
@@ -203,8 +212,11 @@ def measure(sizes, dtypes, repeats, fma_exe, fma_iterations) -> dict:
                 "fma_ports": FMA_PORTS,
                 "implied_clock_ghz": best[1] / (LANES[name] * FMA_PORTS * 2),
             }
-            print(f"  FMA loop {name}: {best[1]:.1f} GFLOP/s on one core, {best[cores]:.1f} on {cores} "
-                  f"(implied clock {out['peak'][name]['implied_clock_ghz']:.2f} GHz)", flush=True)  # fmt: skip
+            print(
+                f"  FMA loop {name}: {best[1]:.1f} GFLOP/s on one core, {best[cores]:.1f} on {cores} "
+                f"(implied clock {out['peak'][name]['implied_clock_ghz']:.2f} GHz)",
+                flush=True,
+            )
     for row in out["rows"]:
         peak = out["peak"].get(row["dtype"])
         if peak is None:
@@ -221,8 +233,13 @@ def measure(sizes, dtypes, repeats, fma_exe, fma_iterations) -> dict:
 
 
 def summary(res: dict) -> str:
-    lines = [BEGIN, "", "| points, dtype | angle-addition kernel (before) | blocked Clenshaw (now) | speed-up | "
-             "bound: FMA peak / flops | share of the bound (before, now) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        BEGIN,
+        "",
+        "| points, dtype | angle-addition kernel (before) | blocked Clenshaw (now) | speed-up | "
+        "bound: FMA peak / flops | share of the bound (before, now) |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in res["rows"]:
         if "bound_points_per_s" not in r:
             continue
@@ -247,9 +264,12 @@ def summary(res: dict) -> str:
         f"Fusions: {first['old_flops']['fusions']} and {first['new_flops']['fusions']}, each split over "
         f"{max(first['new_flops']['fusion_thread_partitions'])} threads; transcendental calls: "
         f"{', '.join(first['new_flops']['transcendental_ops']) or 'none'}."
-        + (f" The nominal clock (/proc/cpuinfo) is {clock:.2f} GHz; the FMA loop runs at the boost clock." if clock
-           else "")
-    )  # fmt: skip
+        + (
+            f" The nominal clock (/proc/cpuinfo) is {clock:.2f} GHz; the FMA loop runs at the boost clock."
+            if clock
+            else ""
+        )
+    )
     return "\n".join([*lines, "", textwrap.fill(text, 120, break_on_hyphens=False), "", END])
 
 

@@ -62,8 +62,11 @@ def _c_library(prop, folder: str):
     Path(folder, "bench.h").write_text(header)
     Path(folder, "bench.c").write_text(source)
     lib_path = str(Path(folder, "libbench.so"))
-    subprocess.run([gcc, "-O3", "-std=c99", "-shared", "-fPIC", "-o", lib_path, str(Path(folder, "bench.c")), "-lm"],
-                   check=True, capture_output=True)  # fmt: skip
+    subprocess.run(
+        [gcc, "-O3", "-std=c99", "-shared", "-fPIC", "-o", lib_path, str(Path(folder, "bench.c")), "-lm"],
+        check=True,
+        capture_output=True,
+    )
     lib = ctypes.CDLL(lib_path)
     pointer = ctypes.POINTER(ctypes.c_double)
     lib.bench_thrust_torque_array.argtypes = [ctypes.c_size_t, pointer, pointer, pointer, pointer, pointer]
@@ -100,8 +103,13 @@ print(json.dumps({s: [s / min(times[s]), float(np.median(faults[s]))] for s in s
 def _hugetlb(sizes: list[int], repeats: int) -> dict[int, tuple[float, float]]:
     """Rate and median faults per call of the user's jit in a fresh process with glibc's huge-page tunable."""
     env = dict(os.environ, GLIBC_TUNABLES="glibc.malloc.hugetlb=1")
-    run = subprocess.run([sys.executable, "-c", _HUGETLB, json.dumps(sizes), str(repeats)], env=env, check=True,
-                         capture_output=True, text=True)  # fmt: skip
+    run = subprocess.run(
+        [sys.executable, "-c", _HUGETLB, json.dumps(sizes), str(repeats)],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     return {int(k): (v[0], v[1]) for k, v in json.loads(run.stdout.strip().splitlines()[-1]).items()}
 
 
@@ -156,8 +164,12 @@ def large_calls(sizes: list[int], repeats: int) -> dict:
             del ref_t
             for fn in paths.values():
                 fn()  # warm-up: compilation, first touch of the donated and preallocated buffers
-            calls[size] = {"paths": paths, "batch_equals_jit": same, "c_max_rel_diff": c_err,
-                           "threads": _partitions(user_jit, n, v)}  # fmt: skip
+            calls[size] = {
+                "paths": paths,
+                "batch_equals_jit": same,
+                "c_max_rel_diff": c_err,
+                "threads": _partitions(user_jit, n, v),
+            }
         times = {(s, k): [] for s in sizes for k in calls[s]["paths"]}
         faults = {(s, k): [] for s in sizes for k in calls[s]["paths"]}
         inner = {s: max(1, min(sizes) * 10 // s) for s in sizes}
@@ -171,9 +183,12 @@ def large_calls(sizes: list[int], repeats: int) -> dict:
                         faults[size, key].append(_minor_faults() - before)
         rows = []
         for size in sizes:
-            row = {"points": size, "batch_equals_jit": calls[size]["batch_equals_jit"],
-                   "c_max_rel_diff_vs_jit": calls[size]["c_max_rel_diff"],
-                   "xla_loop_partitions": calls[size]["threads"]}  # fmt: skip
+            row = {
+                "points": size,
+                "batch_equals_jit": calls[size]["batch_equals_jit"],
+                "c_max_rel_diff_vs_jit": calls[size]["c_max_rel_diff"],
+                "xla_loop_partitions": calls[size]["threads"],
+            }
             for key in calls[size]["paths"]:
                 row[f"{key}_points_per_s"] = size / min(times[size, key])
                 row[f"{key}_minor_faults_per_call"] = float(np.median(faults[size, key]))
@@ -186,8 +201,13 @@ def large_calls(sizes: list[int], repeats: int) -> dict:
                 if f"{key}_points_per_s" in row:
                     row[f"{key}_vs_smallest"] = row[f"{key}_points_per_s"] / rows[0][f"{key}_points_per_s"]
             print("  " + _line(row), flush=True)
-    return {"model": "L", "dtype": "float64", "output_pages": {s: 2 * s * 8 // 4096 for s in sizes}, "rows": rows,
-            "repeats": repeats}  # fmt: skip
+    return {
+        "model": "L",
+        "dtype": "float64",
+        "output_pages": {s: 2 * s * 8 // 4096 for s in sizes},
+        "rows": rows,
+        "repeats": repeats,
+    }
 
 
 def _line(row: dict) -> str:
@@ -225,8 +245,9 @@ def markdown(result: dict, machine: dict) -> str:
         cells.append(str(row["xla_loop_partitions"]))
         lines.append("| " + " | ".join(cells) + " |")
     first = rows[0]["jit_points_per_s"]
-    shares = ", ".join(f"{100 * r['batch_points_per_s'] / first:.0f} % at 10^{round(np.log10(r['points']))}"
-                       for r in rows[1:])  # fmt: skip
+    shares = ", ".join(
+        f"{100 * r['batch_points_per_s'] / first:.0f} % at 10^{round(np.log10(r['points']))}" for r in rows[1:]
+    )
     lines += ["", f"`thrust_torque_batch` against the user's `jit` at {smallest} (the target: >= 80 %): {shares}."]
     lines.append(END)
     return "\n".join(lines)

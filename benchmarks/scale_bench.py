@@ -82,8 +82,9 @@ def worker(args: argparse.Namespace) -> None:
     jax.config.update("jax_enable_x64", True)
     if args.process is not None:
         jax.config.update("jax_cpu_collectives_implementation", "gloo")
-        jax.distributed.initialize(f"127.0.0.1:{args.port}", num_processes=2, process_id=args.process,
-                                   initialization_timeout=120)  # fmt: skip
+        jax.distributed.initialize(
+            f"127.0.0.1:{args.port}", num_processes=2, process_id=args.process, initialization_timeout=120
+        )
     import numpy as np
 
     import jaxprop as jp
@@ -175,9 +176,12 @@ def main() -> int:
         flags = {"XLA_FLAGS": f"--xla_force_host_platform_device_count={count}"}
         (r,) = result([run([*common, "--mesh"], flags)], 1800)
         report["devices"][count] = r
-        print(f"{count} device(s), both cores: grid {points / r['grid_s'] / 1e6:.1f} M points/s"
-              + (f" ({r['grid_single_s'] / r['grid_s']:.2f}x the single-device run)" if "grid_single_s" in r else "")
-              + (f"; fit_batch ({FITS} sets) {r['fit_s']:.2f} s" if "fit_s" in r else ""), flush=True)  # fmt: skip
+        print(
+            f"{count} device(s), both cores: grid {points / r['grid_s'] / 1e6:.1f} M points/s"
+            + (f" ({r['grid_single_s'] / r['grid_s']:.2f}x the single-device run)" if "grid_single_s" in r else "")
+            + (f"; fit_batch ({FITS} sets) {r['fit_s']:.2f} s" if "fit_s" in r else ""),
+            flush=True,
+        )
     (one,) = result([run([*common, "--mesh"], {}, pin="0")], 1800)
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -187,15 +191,23 @@ def main() -> int:
     # The group's time is its slower process's.
     keys = ("grid_s", "block_s", "summary_s") + (("fit_s",) if "fit_s" in one else ())
     speedup = {key: one[key] / max(r[key] for r in two) for key in keys}
-    for key, what in (("block_s", "evaluate_block (each process its block, no communication)"),
-                      ("summary_s", "summary (partial sums gathered)"),
-                      ("grid_s", "evaluate (blocks gathered to every process)")):  # fmt: skip
+    for key, what in (
+        ("block_s", "evaluate_block (each process its block, no communication)"),
+        ("summary_s", "summary (partial sums gathered)"),
+        ("grid_s", "evaluate (blocks gathered to every process)"),
+    ):
         rate = points / max(r[key] for r in two) / 1e6
-        print(f"{what}: 1 process on 1 core {points / one[key] / 1e6:.1f} M points/s; 2 processes on 1 core each "
-              f"{rate:.1f} M points/s ({speedup[key]:.2f}x)", flush=True)  # fmt: skip
+        print(
+            f"{what}: 1 process on 1 core {points / one[key] / 1e6:.1f} M points/s; 2 processes on 1 core each "
+            f"{rate:.1f} M points/s ({speedup[key]:.2f}x)",
+            flush=True,
+        )
     if "fit_s" in one:
-        print(f"fit_batch ({FITS} sets): 1 process on 1 core {one['fit_s']:.2f} s; 2 processes on 1 core each "
-              f"{max(r['fit_s'] for r in two):.2f} s ({speedup['fit_s']:.2f}x)", flush=True)  # fmt: skip
+        print(
+            f"fit_batch ({FITS} sets): 1 process on 1 core {one['fit_s']:.2f} s; 2 processes on 1 core each "
+            f"{max(r['fit_s'] for r in two):.2f} s ({speedup['fit_s']:.2f}x)",
+            flush=True,
+        )
     report["two_process_speedup"] = {key.removesuffix("_s"): value for key, value in speedup.items()}
     if args.out:
         from jaxprop.data import atomic_write_text
