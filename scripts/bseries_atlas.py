@@ -52,8 +52,9 @@ def main() -> int:
     ok = np.zeros(shape, dtype=bool)
     bar = np.zeros(shape, dtype=bool)
     misses: dict[str, list] = {}
-    metrics = {k: np.full(shape, np.nan) for k in ("rms_ct", "rms_cq", "eta_peak", "j_peak", "j_zero_thrust",
-                                                   "j_zero_torque")}  # fmt: skip
+    metrics = {
+        k: np.full(shape, np.nan) for k in ("rms_ct", "rms_cq", "eta_peak", "j_peak", "j_zero_thrust", "j_zero_torque")
+    }
     start = time.perf_counter()
     for i, z in enumerate(blades):
         # One Z per batch: the same shapes every time (one compilation), results written as they come.
@@ -72,8 +73,11 @@ def main() -> int:
             for key, item in q.items():
                 if not item.passed:
                     misses.setdefault(key, []).append([int(z), float(area[j]), float(pitch[m])])
-        print(f"Z = {z}: {sum(r.success for r in results)} of {len(results)} converged, "
-              f"{int(bar[i].sum())} meet the bar ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)  # fmt: skip
+        print(
+            f"Z = {z}: {sum(r.success for r in results)} of {len(results)} converged, "
+            f"{int(bar[i].sum())} meet the bar ({time.perf_counter() - t0:.0f} s)",
+            file=sys.stderr,
+        )
         doc = {
             "what": "L-model fits to the Wageningen B-series open-water polynomial (paper defaults: 0-50 deg, "
             "efficiency shape, constraints), made by scripts/bseries_atlas.py",
@@ -93,8 +97,10 @@ def main() -> int:
         }
         atomic_write_text(Path(args.out), dumps_strict(doc) + "\n")
     total = ok.size
-    print(f"{int(ok.sum())} of {total} fits converged, {int(bar.sum())} ({100 * bar.mean():.0f} %) meet the L bar; "
-          f"wrote {args.out}")  # fmt: skip
+    print(
+        f"{int(ok.sum())} of {total} fits converged, {int(bar.sum())} ({100 * bar.mean():.0f} %) meet the L bar; "
+        f"wrote {args.out}"
+    )
     return 0
 
 

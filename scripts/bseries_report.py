@@ -78,11 +78,16 @@ def main() -> int:
     lines.append("|---|" + "---|" * ae.size)
     lines.append("| missing | " + " | ".join(f"{100 * fail[:, j, :].mean():.0f} %" for j in range(ae.size)) + " |")
     # Surface degree by held-out error: every other P/D node left out, the surface fitted to the rest.
-    lines += ["", "## The interpolant: polynomial surfaces, degree by held-out error", "",
-              "Each L parameter is a polynomial of total degree d in (Z, A_E/A_0, P/D). Fitted with every other "
-              "pitch ratio left out and evaluated there (max error over the held-out nodes):", "",
-              "| degree | terms | c_Lmax | c_Dmin | c_Dmax | o_L [deg] | o_D [deg] |",
-              "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "## The interpolant: polynomial surfaces, degree by held-out error",
+        "",
+        "Each L parameter is a polynomial of total degree d in (Z, A_E/A_0, P/D). Fitted with every other "
+        "pitch ratio left out and evaluated there (max error over the held-out nodes):",
+        "",
+        "| degree | terms | c_Lmax | c_Dmin | c_Dmax | o_L [deg] | o_D [deg] |",
+        "|---|---|---|---|---|---|---|",
+    ]
     keep = np.zeros(pd.size, dtype=bool)
     keep[::2] = True
     for degree in (3, 4, 5, 6, 7):
@@ -91,49 +96,81 @@ def main() -> int:
         ok = atlas.converged[:, :, ~keep]
         pred = bseries._basis(zz[ok], aa[ok], pp[ok], degree, np) @ coef
         err = np.max(np.abs(pred - atlas.params[:, :, ~keep][ok]), axis=0)
-        cells = [f"{err[0]:.4f}", f"{err[1]:.4f}", f"{err[2]:.4f}", f"{np.degrees(err[3]):.2f}",
-                 f"{np.degrees(err[4]):.2f}"]  # fmt: skip
-        lines.append(f"| {degree}{' (default)' if degree == bseries.DEGREE else ''} | {coef.shape[0]} | "
-                     + " | ".join(cells) + " |")  # fmt: skip
-    lines += ["", "Max error of the default surfaces at the grid nodes: "
-              + ", ".join(f"{k} {v:.4f}" if not k.startswith("o_") else f"{k} {np.degrees(v):.2f} deg"
-                          for k, v in atlas.surface_error.items()) + "."]  # fmt: skip
+        cells = [
+            f"{err[0]:.4f}",
+            f"{err[1]:.4f}",
+            f"{err[2]:.4f}",
+            f"{np.degrees(err[3]):.2f}",
+            f"{np.degrees(err[4]):.2f}",
+        ]
+        lines.append(
+            f"| {degree}{' (default)' if degree == bseries.DEGREE else ''} | {coef.shape[0]} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    lines += [
+        "",
+        "Max error of the default surfaces at the grid nodes: "
+        + ", ".join(
+            f"{k} {v:.4f}" if not k.startswith("o_") else f"{k} {np.degrees(v):.2f} deg"
+            for k, v in atlas.surface_error.items()
+        )
+        + ".",
+    ]
     # Held-out designs: interpolated model vs a direct fit, both against the polynomial.
     rng = np.random.default_rng(0)
-    designs = [(int(rng.integers(3, 7)), float(rng.uniform(0.4, 1.0)), float(rng.uniform(0.55, 1.35)))
-               for _ in range(args.held_out)]  # fmt: skip
+    designs = [
+        (int(rng.integers(3, 7)), float(rng.uniform(0.4, 1.0)), float(rng.uniform(0.55, 1.35)))
+        for _ in range(args.held_out)
+    ]
     sources = [jp.resolve(f"bseries-{d[0]}-{d[1]:.4f}-pd{d[2]:.4f}") for d in designs]
     fits = jp.fit_batch(sources, accept_poor=True)
-    lines += ["", "## Between the grid points: the interpolant against direct fits", "",
-              f"{len(designs)} random designs off the grid, each fitted directly; the open-water numbers of the "
-              "interpolated model and of the direct fit, minus the polynomial's (the L bar's limits: |d eta_peak| "
-              "<= 0.03, |d J(peak)| <= 0.05, |d J(K_T = 0)| <= 0.03, |d J(K_Q = 0)| <= 0.09):", "",
-              "| Z | A_E/A_0 | P/D | interpolated: d eta_peak, d J(peak), d J(K_T=0), d J(K_Q=0) "
-              "| direct fit: the same |",
-              "|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "## Between the grid points: the interpolant against direct fits",
+        "",
+        f"{len(designs)} random designs off the grid, each fitted directly; the open-water numbers of the "
+        "interpolated model and of the direct fit, minus the polynomial's (the L bar's limits: |d eta_peak| "
+        "<= 0.03, |d J(peak)| <= 0.05, |d J(K_T = 0)| <= 0.03, |d J(K_Q = 0)| <= 0.09):",
+        "",
+        "| Z | A_E/A_0 | P/D | interpolated: d eta_peak, d J(peak), d J(K_T=0), d J(K_Q=0) | direct fit: the same |",
+        "|---|---|---|---|---|",
+    ]
     worst = 0.0
     for (blades, area, pitch), r in zip(designs, fits, strict=True):
         poly = jp.BSeriesPolynomial(pitch, area, blades)
         mine = facts_difference(bseries.bseries_lmodel(blades, area, pitch), poly)
         theirs = facts_difference(r.model, poly)
         worst = max(worst, max(abs(mine[k]) / LIMITS[k] for k in KEYS))
-        lines.append(f"| {blades} | {area:.3f} | {pitch:.3f} | " + ", ".join(f"{mine[k]:+.4f}" for k in KEYS)
-                     + " | " + ", ".join(f"{theirs[k]:+.4f}" for k in KEYS) + " |")  # fmt: skip
+        lines.append(
+            f"| {blades} | {area:.3f} | {pitch:.3f} | "
+            + ", ".join(f"{mine[k]:+.4f}" for k in KEYS)
+            + " | "
+            + ", ".join(f"{theirs[k]:+.4f}" for k in KEYS)
+            + " |"
+        )
     lines += ["", f"Worst interpolated difference as a fraction of its limit: {worst:.2f}."]
     # The bundled four-quadrant sets: the atlas model against the L fit to the four-quadrant data.
-    lines += ["", "## Against the L fits to the four-quadrant data", "",
-              "Where the atlas's polynomial and a bundled Wageningen four-quadrant set describe the same propeller, "
-              "the atlas model's open-water numbers minus those of the L fit to the four-quadrant series "
-              "(fits/results/; the two data sources are different tests and analyses of the same series):", "",
-              "| set | d eta_peak | d J(peak) | d J(K_T=0) | d J(K_Q=0) |", "|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "## Against the L fits to the four-quadrant data",
+        "",
+        "Where the atlas's polynomial and a bundled Wageningen four-quadrant set describe the same propeller, "
+        "the atlas model's open-water numbers minus those of the L fit to the four-quadrant series "
+        "(fits/results/; the two data sources are different tests and analyses of the same series):",
+        "",
+        "| set | d eta_peak | d J(peak) | d J(K_T=0) | d J(K_Q=0) |",
+        "|---|---|---|---|---|",
+    ]
     for entry in jp.data.catalogue():
         if entry.kind != "fourier" or entry.corrected or entry.blades is None:
             continue
         stored = ROOT / "fits" / "results" / f"{entry.name}.json"
         if not stored.exists():
             continue
-        diff = facts_difference(bseries.bseries_lmodel(entry.blades, entry.area_ratio, entry.pitch_ratio),
-                                jp.load_fit(stored))  # fmt: skip
+        diff = facts_difference(
+            bseries.bseries_lmodel(entry.blades, entry.area_ratio, entry.pitch_ratio), jp.load_fit(stored)
+        )
         lines.append(f"| {entry.name} | " + " | ".join(f"{diff[k]:+.4f}" for k in KEYS) + " |")
     atomic_write_text(ROOT / "docs" / "bseries.md", "\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -21,8 +21,9 @@ def main() -> None:
         params = {k: v for k, v in doc["params"].items() if not k.endswith("_deg")}
         out[path.stem] = {"source": doc["source"]["source"], "params": params}
     target = ROOT / "data" / "atlas" / "harmonic4_fits.json"
-    target.write_text(json.dumps({"format": "jaxprop-harmonic4-fits-1", "model": "harmonic-4", "fits": out},
-                                 indent=1) + "\n")  # fmt: skip
+    target.write_text(
+        json.dumps({"format": "jaxprop-harmonic4-fits-1", "model": "harmonic-4", "fits": out}, indent=1) + "\n"
+    )
     print(f"wrote {target} ({len(out)} fits)")
 
 

@@ -113,8 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=10, help="gradient-descent steps (default 10)")
     parser.add_argument("--solver", choices=("rk4", "tsit5"), default="rk4", help="solver of the cost and gradient")
     parser.add_argument("--weight", type=float, default=1e-5, help="energy weight w in m^2/s per J (default 1e-5)")
-    parser.add_argument("--learning-rate", type=float, default=0.1,
-                        help="first Adam step on the log-gains (default 0.1)")  # fmt: skip
+    parser.add_argument(
+        "--learning-rate", type=float, default=0.1, help="first Adam step on the log-gains (default 0.1)"
+    )
     parser.add_argument("--decay", type=float, default=0.9, help="factor on the Adam step per step (default 0.9)")
     args = parser.parse_args(argv)
     if args.steps < 0 or not np.isfinite(args.weight) or args.weight < 0 or not args.learning_rate > 0:
@@ -134,9 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     # 1. A run with the poor start gains.
     tick = time.perf_counter()
     start = control.simulate_closed_loop(loop, HORIZON, samples=1101, options=control.SolveOptions(dt0=1e-3))
-    print(f"start gains {dict(zip(GAIN_NAMES, START_GAINS, strict=True))}: rms error {1e3 * start.rms_error:.2f} "
-          f"mm/s, max {1e3 * start.max_abs_error:.2f} mm/s, electrical energy {start.electrical_energy:.1f} J, "
-          f"{start.steps} Tsit5 steps ({time.perf_counter() - tick:.1f} s with compilation)")  # fmt: skip
+    print(
+        f"start gains {dict(zip(GAIN_NAMES, START_GAINS, strict=True))}: rms error {1e3 * start.rms_error:.2f} "
+        f"mm/s, max {1e3 * start.max_abs_error:.2f} mm/s, electrical energy {start.electrical_energy:.1f} J, "
+        f"{start.steps} Tsit5 steps ({time.perf_counter() - tick:.1f} s with compilation)"
+    )
     doc["start"] = start.summary()
 
     # 2. The gradient and its central-difference check (relative steps h).
@@ -147,17 +150,29 @@ def main(argv: list[str] | None = None) -> int:
     tick = time.perf_counter()
     value_and_grad(gains)[1].block_until_ready()
     run_s = time.perf_counter() - tick
-    print(f"cost {float(value):.6g} m^2/s; gradient {np.asarray(grad)} ({compile_s:.1f} s first call, {run_s:.2f} s "
-          "after)")  # fmt: skip
+    print(
+        f"cost {float(value):.6g} m^2/s; gradient {np.asarray(grad)} ({compile_s:.1f} s first call, {run_s:.2f} s "
+        "after)"
+    )
     checks = {}
     for h in (1e-3, 1e-4):
-        fd = np.array([(forward(gains * (1 + h * e)) - forward(gains * (1 - h * e))) / (2 * h * gains[i])
-                       for i, e in enumerate(jnp.eye(3))])  # fmt: skip
+        fd = np.array(
+            [
+                (forward(gains * (1 + h * e)) - forward(gains * (1 - h * e))) / (2 * h * gains[i])
+                for i, e in enumerate(jnp.eye(3))
+            ]
+        )
         rel = np.abs(fd / np.asarray(grad) - 1.0)
         checks[str(h)] = {"finite_difference": fd.tolist(), "relative_error": rel.tolist()}
         print(f"  central differences, relative step {h:g}: {fd}  relative error {np.array2string(rel, precision=2)}")
-    doc["gradient"] = {"cost": float(value), "gains": list(START_GAINS), "gradient": np.asarray(grad).tolist(),
-                       "checks": checks, "first_call_s": compile_s, "call_s": run_s}  # fmt: skip
+    doc["gradient"] = {
+        "cost": float(value),
+        "gains": list(START_GAINS),
+        "gradient": np.asarray(grad).tolist(),
+        "checks": checks,
+        "first_call_s": compile_s,
+        "call_s": run_s,
+    }
 
     # 3. Gradient descent on the log-gains.
     # A decaying step: the cost is dominated by the feed-forward gain, whose optimum (near 1) a constant Adam step
@@ -169,8 +184,10 @@ def main(argv: list[str] | None = None) -> int:
     for step in range(args.steps + 1):
         value, grad = value_and_grad(jnp.exp(log_gains))
         history.append({"step": step, "cost": float(value), "gains": np.exp(np.asarray(log_gains)).tolist()})
-        print(f"  step {step}: cost {float(value):.6g}  gains " + "  ".join(
-            f"{n}={g:.4g}" for n, g in zip(GAIN_NAMES, np.exp(np.asarray(log_gains)), strict=True)))  # fmt: skip
+        print(
+            f"  step {step}: cost {float(value):.6g}  gains "
+            + "  ".join(f"{n}={g:.4g}" for n, g in zip(GAIN_NAMES, np.exp(np.asarray(log_gains)), strict=True))
+        )
         if step == args.steps:
             break
         updates, state = optimiser.update(grad * jnp.exp(log_gains), state)  # chain rule: d/d(log g) = g d/dg

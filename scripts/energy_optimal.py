@@ -89,8 +89,10 @@ def summary_rows(results: dict) -> list[str]:
                     e = np.asarray([start[method]["energy_J"] for start in runs if start[method]["converged"]])
                     near = int(np.sum(np.abs(e - best) <= 0.005 * abs(best))) if e.size else 0
                     text = f"{e.min():.2f} / {np.median(e):.2f} / {e.max():.2f}" if e.size else "-"
-                    rows.append(f"| {case_name} | {grid} | {label} | {method} | {e.size}/{len(runs)} | {text} "
-                                f"| {near}/{len(runs)} |")  # fmt: skip
+                    rows.append(
+                        f"| {case_name} | {grid} | {label} | {method} | {e.size}/{len(runs)} | {text} "
+                        f"| {near}/{len(runs)} |"
+                    )
     return rows
 
 
@@ -200,8 +202,9 @@ def main() -> int:
                 for k, z0 in enumerate(perturbed_starts(spec["z0"], args.starts)):
                     start = time.perf_counter()
                     solved = solve(problem, z0, quick)
-                    print(f"[{case_name} {grid} {label} start {k}: {time.perf_counter() - start:.0f} s]",
-                          file=sys.stderr)  # fmt: skip
+                    print(
+                        f"[{case_name} {grid} {label} start {k}: {time.perf_counter() - start:.0f} s]", file=sys.stderr
+                    )
                     entry["models"][label].append(solved)
                     # Written after every run (atomically), so that a long run leaves its results so far.
                     atomic_write_text(out / "energy_optimal.json", dumps_strict(results, indent=1))
@@ -212,12 +215,13 @@ def main() -> int:
                         for method, r in solved.items():
                             histories[f"{label} {method}"] = r["grad_norms"]
             if grid == grids[0]:
-                plots.manoeuvre_figure(trajectories, out / f"{case_name}_trajectories.png",
-                                       spec["label"] + " (Newton)")  # fmt: skip
+                plots.manoeuvre_figure(trajectories, out / f"{case_name}_trajectories.png", spec["label"] + " (Newton)")
                 plots.convergence_figure(histories, out / f"{case_name}_convergence.png", spec["label"])
     atomic_write_text(out / "energy_optimal.json", dumps_strict(results, indent=1))
-    print("| case | grid | model | start | method | iterations | evaluations | status | quadratic | energy (J) "
-          "| |grad| | max terminal error |")  # fmt: skip
+    print(
+        "| case | grid | model | start | method | iterations | evaluations | status | quadratic | energy (J) "
+        "| |grad| | max terminal error |"
+    )
     print("|" + "---|" * 12)
     for case_name, grid, label, k, method, r in rows:
         terminal = max(r["pose_error"], r["final_speed"])

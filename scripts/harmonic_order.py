@@ -36,8 +36,12 @@ def sources() -> list[str]:
 
 
 def _worst_bollard(fq) -> float:
-    values = (fq.bollard_ahead_thrust_pct, fq.bollard_ahead_torque_pct, fq.bollard_astern_thrust_pct,
-              fq.bollard_astern_torque_pct)  # fmt: skip
+    values = (
+        fq.bollard_ahead_thrust_pct,
+        fq.bollard_ahead_torque_pct,
+        fq.bollard_astern_thrust_pct,
+        fq.bollard_astern_torque_pct,
+    )
     return float(np.nanmax(np.abs(values)))
 
 
@@ -49,10 +53,19 @@ def table(rows: list[dict]) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        formats = {"order": "d", "parameters": "d", "converged": "d", "held_out_rms_ct": ".4f",
-                   "held_out_rms_cq": ".4f", "full_circle_rms_ct": ".4f", "full_circle_rms_cq": ".4f",
-                   "primary_rms_ct": ".4f",
-                   "bollard_max_abs_pct": ".1f", "condition_number_median": ".3g", "fit_time_s": ".0f"}  # fmt: skip
+        formats = {
+            "order": "d",
+            "parameters": "d",
+            "converged": "d",
+            "held_out_rms_ct": ".4f",
+            "held_out_rms_cq": ".4f",
+            "full_circle_rms_ct": ".4f",
+            "full_circle_rms_cq": ".4f",
+            "primary_rms_ct": ".4f",
+            "bollard_max_abs_pct": ".1f",
+            "condition_number_median": ".3g",
+            "fit_time_s": ".0f",
+        }
         cells = [format(r[key], fmt) for key, fmt in formats.items()]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

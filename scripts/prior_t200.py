@@ -21,8 +21,13 @@ from jaxprop import fitting  # noqa: E402
 from jaxprop.models import monotonicity_criterion  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-ANGLES = {"bollard ahead": 0.0, "shaft stopped (90 deg)": 90.0, "crash back (135 deg)": 135.0,
-          "bollard astern": 180.0, "crash ahead (300 deg)": 300.0}  # fmt: skip
+ANGLES = {
+    "bollard ahead": 0.0,
+    "shaft stopped (90 deg)": 90.0,
+    "crash back (135 deg)": 135.0,
+    "bollard astern": 180.0,
+    "crash ahead (300 deg)": 300.0,
+}
 
 
 def main() -> None:
@@ -53,8 +58,10 @@ def main() -> None:
         "|---|---|---|---|---|",
     ]
     for i, name in enumerate(ANGLES):
-        lines.append(f"| {name} | {m_t[i]:+.4f} +- {s_t[i]:.4f} | {m_q[i]:+.5f} +- {s_q[i]:.5f} | {a_t[i]:+.4f} | "
-                     f"{a_q[i]:+.5f} |")  # fmt: skip
+        lines.append(
+            f"| {name} | {m_t[i]:+.4f} +- {s_t[i]:.4f} | {m_q[i]:+.5f} +- {s_q[i]:.5f} | {a_t[i]:+.4f} | "
+            f"{a_q[i]:+.5f} |"
+        )
     c0, cpi = (float(np.mean(samples.c_t[np.abs(np.cos(samples.beta) - s) < 1e-9])) for s in (1.0, -1.0))
     lines += [
         "",

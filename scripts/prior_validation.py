@@ -35,8 +35,10 @@ def _row(case, label):
     band = "-" if np.isnan(m.band1_t) else f"{m.band1_t:.0%} / {m.band2_t:.0%}"
     band_q = "-" if np.isnan(m.band1_q) else f"{m.band1_q:.0%} / {m.band2_q:.0%}"
     quads = " / ".join(f"{x:.3f}" for x in m.rms_ct)
-    return (f"| {case.name} | {label} | {quads} | {m.full_ct:.3f} | {m.full_cq:.4f} | {m.ahead_t:+.1f} | "
-            f"{m.ahead_q:+.1f} | {m.astern_t:+.1f} | {m.astern_q:+.1f} | {band} | {band_q} |")  # fmt: skip
+    return (
+        f"| {case.name} | {label} | {quads} | {m.full_ct:.3f} | {m.full_cq:.4f} | {m.ahead_t:+.1f} | "
+        f"{m.ahead_q:+.1f} | {m.astern_t:+.1f} | {m.astern_q:+.1f} | {band} | {band_q} |"
+    )
 
 
 def _summary(cases):
@@ -48,15 +50,27 @@ def _summary(cases):
     b1 = np.mean([m.band1_t for m in post] + [m.band1_q for m in post])
     b2 = np.mean([m.band2_t for m in post] + [m.band2_q for m in post])
     rows = [
-        ("full-circle rms C_T <= 0.08 and C_Q <= 0.02", ">= 11",
-         sum(m.full_ct <= t["rms_ct"] and m.full_cq <= t["rms_cq"] for m in post)),
-        ("bollard thrust and torque ahead within 2 %", f"{len(cases)}",
-         sum(max(abs(m.ahead_t), abs(m.ahead_q)) <= t["bollard_ahead_pct"] for m in post)),
-        ("bollard thrust and torque astern within 10 %", ">= 10",
-         sum(max(abs(m.astern_t), abs(m.astern_q)) <= t["bollard_astern_pct"] for m in post)),
-        ("design withheld: astern within 15 %", ">= 9",
-         sum(max(abs(m.astern_t), abs(m.astern_q)) <= t["astern_no_design_pct"] for m in withheld)),
-    ]  # fmt: skip
+        (
+            "full-circle rms C_T <= 0.08 and C_Q <= 0.02",
+            ">= 11",
+            sum(m.full_ct <= t["rms_ct"] and m.full_cq <= t["rms_cq"] for m in post),
+        ),
+        (
+            "bollard thrust and torque ahead within 2 %",
+            f"{len(cases)}",
+            sum(max(abs(m.ahead_t), abs(m.ahead_q)) <= t["bollard_ahead_pct"] for m in post),
+        ),
+        (
+            "bollard thrust and torque astern within 10 %",
+            ">= 10",
+            sum(max(abs(m.astern_t), abs(m.astern_q)) <= t["bollard_astern_pct"] for m in post),
+        ),
+        (
+            "design withheld: astern within 15 %",
+            ">= 9",
+            sum(max(abs(m.astern_t), abs(m.astern_q)) <= t["astern_no_design_pct"] for m in withheld),
+        ),
+    ]
     counts = [n, n, n, n_withheld]
     out = ["| target (posterior, design given unless said) | needed | converged sets meeting it |", "|---|---|---|"]
     out += [
@@ -129,8 +143,10 @@ def main() -> None:
     for case in cases:
         misses = pv.target_misses(case)
         text = "; ".join(misses) + ". Causes (measured): " + "; ".join(pv.miss_causes(case)) if misses else "none"
-        lines.append(f"- **{case.name}** (Z {case.design[0]:g}, A_E/A_0 {case.design[1]:g}, P/D {case.design[2]:g};"
-                     f" nearest {case.nearest}): {text}")  # fmt: skip
+        lines.append(
+            f"- **{case.name}** (Z {case.design[0]:g}, A_E/A_0 {case.design[1]:g}, P/D {case.design[2]:g};"
+            f" nearest {case.nearest}): {text}"
+        )
     lines += [
         "",
         "## All methods",
@@ -146,8 +162,11 @@ def main() -> None:
         lines += ["", "## Fit notes", "", *notes]
     lines += ["", f"Run time {time.perf_counter() - start:.0f} s.", ""]
     atomic_write_text(ROOT / "docs" / "prior-validation.md", "\n".join(lines))
-    doc = {"targets": {k: list(v) if isinstance(v, tuple) else v for k, v in pv.STUDY_TARGETS.items()},
-           "summary": summary_json, "cases": [c.to_json() for c in cases]}  # fmt: skip
+    doc = {
+        "targets": {k: list(v) if isinstance(v, tuple) else v for k, v in pv.STUDY_TARGETS.items()},
+        "summary": summary_json,
+        "cases": [c.to_json() for c in cases],
+    }
     atomic_write_text(ROOT / "docs" / "prior-validation.json", json.dumps(doc, indent=1) + "\n")
     write_fits_readme(summary)
     print("\n".join(summary))

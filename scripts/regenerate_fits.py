@@ -87,11 +87,14 @@ def main() -> int:
 
     default = SOURCES.index("b4-70-pd1.4")
     plots.four_quadrant_figure(
-        {"O (B4-70 P/D 1.4)": jp.data.load("b4-70-pd1.4"), "L (0-50 deg fit)": rows[default][1].model,
-         f"harmonic (K = {HARMONIC.split('-')[1]}, whole circle)": harmonic[default].model},
+        {
+            "O (B4-70 P/D 1.4)": jp.data.load("b4-70-pd1.4"),
+            "L (0-50 deg fit)": rows[default][1].model,
+            f"harmonic (K = {HARMONIC.split('-')[1]}, whole circle)": harmonic[default].model,
+        },
         ROOT / "docs" / "figures" / "four_quadrant.png",
         "B4-70 P/D 1.4 over the whole circle",
-    )  # fmt: skip
+    )
     text = readme(rows, unconstrained) + four_quadrant_section(rows, harmonic) + weights_section(harmonic)
     text += order_section()
     # The prior's section is written by scripts/prior_validation.py: kept as it is.
@@ -116,8 +119,11 @@ def main() -> int:
 
 _H = jp.fitting.parametrisation(HARMONIC)
 #: The harmonic model's settings before they were chosen by the comparison below (the L-model's efficiency weight).
-FIRST_WEIGHTS = {"efficiency_weight": 1.25, "anchors": ((0.0, 100.0), (math.pi, 100.0)),
-                 "windows": ((-math.pi, math.pi, 1.0), (0.0, math.radians(50.0), 3.0))}  # fmt: skip
+FIRST_WEIGHTS = {
+    "efficiency_weight": 1.25,
+    "anchors": ((0.0, 100.0), (math.pi, 100.0)),
+    "windows": ((-math.pi, math.pi, 1.0), (0.0, math.radians(50.0), 3.0)),
+}
 
 
 def weights_section(harmonic: list) -> str:
@@ -150,8 +156,9 @@ def weights_section(harmonic: list) -> str:
         thrust = max(max(abs(f.bollard_ahead_thrust_pct), abs(f.bollard_astern_thrust_pct)) for f in fq)
         torque = max(max(abs(f.bollard_ahead_torque_pct), abs(f.bollard_astern_torque_pct)) for f in fq)
         primary, circle = max(f.primary.rms_ct for f in fq), max(f.full_circle.rms_ct for f in fq)
-        lines.append(f"| {label} | {met} of {len(results)} | {thrust:.1f} | {torque:.1f} | {primary:.4f} "
-                     f"| {circle:.4f} |")  # fmt: skip
+        lines.append(
+            f"| {label} | {met} of {len(results)} | {thrust:.1f} | {torque:.1f} | {primary:.4f} | {circle:.4f} |"
+        )
     lines += [
         "",
         "The efficiency-shape terms pull against the bollard torque ahead (their weight was the L-model's 1.25 at "
@@ -159,8 +166,11 @@ def weights_section(harmonic: list) -> str:
         "(monotone thrust, thrust zero first) the in-sample errors are smaller, which is the price of a model that "
         "can be inverted and optimised.",
     ]
-    misses = [s for s, r in zip(four_q, runs["defaults"], strict=True)
-              if not all(v.passed for v in four_quadrant_quality(r).values())]  # fmt: skip
+    misses = [
+        s
+        for s, r in zip(four_q, runs["defaults"], strict=True)
+        if not all(v.passed for v in four_quadrant_quality(r).values())
+    ]
     for source in misses:
         i = four_q.index(source)
         free = runs["defaults without constraints"][i].metrics.four_quadrant.full_circle.rms_ct
@@ -207,30 +217,40 @@ def order_choice(rows: list[dict]) -> str:
     lower = [by[i] for i in sorted(by) if i < k]
     higher = [by[i] for i in sorted(by) if i > k]
     best = min(rows, key=lambda r: r["held_out_rms_ct"])
-    text = (f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants come within the "
-            f"bar's 2 % at bollard (worst {d['bollard_max_abs_pct']:.1f} %) with a full-circle rms C_T of "
-            f"{d['full_circle_rms_ct']:.3f} and 0-50 deg rms C_T {d['primary_rms_ct']:.4f}")  # fmt: skip
+    text = (
+        f"The default is `{HARMONIC}`: the lowest order whose fits with all four quadrants come within the "
+        f"bar's 2 % at bollard (worst {d['bollard_max_abs_pct']:.1f} %) with a full-circle rms C_T of "
+        f"{d['full_circle_rms_ct']:.3f} and 0-50 deg rms C_T {d['primary_rms_ct']:.4f}"
+    )
     if lower:
         worst = [r["bollard_max_abs_pct"] for r in lower]
         circle = min(r["full_circle_rms_ct"] for r in lower)
-        text += (f"; K = {lower[0]['order']}..{lower[-1]['order']} leave worst bollard errors of "
-                 f"{min(worst):.0f}-{max(worst):.0f} % and a full-circle rms C_T of at least {circle:.3f}")  # fmt: skip
+        text += (
+            f"; K = {lower[0]['order']}..{lower[-1]['order']} leave worst bollard errors of "
+            f"{min(worst):.0f}-{max(worst):.0f} % and a full-circle rms C_T of at least {circle:.3f}"
+        )
     text += "."
     if higher:
         top = higher[-1]
-        text += (f" Higher orders fit a little better in sample (K = {top['order']}: full-circle rms C_T "
-                 f"{top['full_circle_rms_ct']:.3f}, worst bollard {top['bollard_max_abs_pct']:.1f} %) with "
-                 f"{top['parameters']} parameters against {d['parameters']}.")  # fmt: skip
+        text += (
+            f" Higher orders fit a little better in sample (K = {top['order']}: full-circle rms C_T "
+            f"{top['full_circle_rms_ct']:.3f}, worst bollard {top['bollard_max_abs_pct']:.1f} %) with "
+            f"{top['parameters']} parameters against {d['parameters']}."
+        )
         shaky = [r for r in higher if r["converged"] < d["converged"]]
         if shaky:
             counts = ", ".join(f"K = {r['order']} on {r['converged']}" for r in shaky)
-            text += (f" But they converge less reliably: {counts} of the {d['converged']} sets that "
-                     f"K = {k} fits (their rows include the fits that did not converge).")  # fmt: skip
-    text += (f" The held-out error (the rms error in a quadrant left out of the fit) is smallest at K = "
-             f"{best['order']} ({best['held_out_rms_ct']:.3f}) and {d['held_out_rms_ct']:.3f} at K = {k}: every "
-             "order extrapolates poorly into a quadrant it has not seen, so the harmonic model is a model of data "
-             "that cover the circle; for data of the first quadrant only, the L-model (or a low order) is the "
-             "safer choice.")  # fmt: skip
+            text += (
+                f" But they converge less reliably: {counts} of the {d['converged']} sets that "
+                f"K = {k} fits (their rows include the fits that did not converge)."
+            )
+    text += (
+        f" The held-out error (the rms error in a quadrant left out of the fit) is smallest at K = "
+        f"{best['order']} ({best['held_out_rms_ct']:.3f}) and {d['held_out_rms_ct']:.3f} at K = {k}: every "
+        "order extrapolates poorly into a quadrant it has not seen, so the harmonic model is a model of data "
+        "that cover the circle; for data of the first quadrant only, the L-model (or a low order) is the "
+        "safer choice."
+    )
     missing = [i for i in range(1, 9) if i not in by]
     if missing:
         text += f" Not run: K = {', '.join(str(i) for i in missing)}."
