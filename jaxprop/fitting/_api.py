@@ -221,17 +221,9 @@ def _finish(
         measured = metrics(model, data, p)
         margins = measured.constraints
         ident = _identifiability(config, data, params)
-        m = fit_metrics(
-            rms_ct=measured.rms_ct,
-            max_ct=measured.max_ct,
-            rms_cq=measured.rms_cq,
-            max_cq=measured.max_cq,
-            model=measured.facts,
-            data=targets.facts,
-            constraints=margins,
-            identifiability=ident,
-            four_quadrant=four_quadrant_metrics(model, targets.source),
-        )
+        errors = (measured.rms_ct, measured.max_ct, measured.rms_cq, measured.max_cq)
+        four_quadrant = four_quadrant_metrics(model, targets.source)
+        m = fit_metrics(*errors, measured.facts, targets.facts, margins, ident, four_quadrant=four_quadrant)
         if config.constrained:
             failures.extend(constraint_failures(margins, p))
         if ident.unidentifiable and not p.overparametrised:
@@ -319,12 +311,8 @@ def fit(
 
     def run(z, penalty, budget=1):  # a batch of one; the batch axis is added and removed on the host
         z = np.asarray(z[0])
-        out = solve(
-            np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)]),
-            padded,
-            with_budget(settings, budget),
-            np.asarray(penalty),
-        )
+        starts = np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)])
+        out = solve(starts, padded, with_budget(settings, budget), np.asarray(penalty))
         return tuple(np.asarray(x)[None, : z.shape[0]] for x in out)
 
     host = _host(settings)
@@ -366,13 +354,8 @@ def fit_batch(
     prepared, hosts, pick = problem.prepared, problem.hosts, problem.pick
     run = _batch_runner(problem.data, problem.settings, mesh)
     feasible = lambda b, z: _feasible(config, hosts[pick[b]], z)  # noqa: E731
-    stages = penalty_schedule(
-        run,
-        problem.starts,
-        config.constrained,
-        feasible,
-        None if progress is None else lambda done, total: progress(min(done, len(sources)), len(sources)),
-    )
+    report = None if progress is None else lambda done, total: progress(min(done, len(sources)), len(sources))
+    stages = penalty_schedule(run, problem.starts, config.constrained, feasible, report)
     stages = stages[: len(sources)]
     return [
         _finish(stage, data, targets, config, host, start, on_failure, accept_poor)

@@ -169,13 +169,8 @@ def identifiability(
     )
     with np.errstate(all="ignore"):
         cov = sigma2 * np.linalg.pinv(jac.T @ jac)
-    return Identifiability(
-        cond,
-        weak,
-        {n: float(np.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(free)},
-        tuple(tuple(float(x) for x in row) for row in cov),
-        tuple(free),
-    )
+    std_errors = {n: float(np.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(free)}
+    return Identifiability(cond, weak, std_errors, tuple(tuple(float(x) for x in row) for row in cov), tuple(free))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -203,12 +198,7 @@ class QuadrantErrors(JsonCodec):
     json_unknown: ClassVar[str] = "ignore"
 
 
-_BOLLARD_KEYS = (
-    "bollard_ahead_thrust_pct",
-    "bollard_ahead_torque_pct",
-    "bollard_astern_thrust_pct",
-    "bollard_astern_torque_pct",
-)
+_BOLLARD_KEYS = tuple(f"bollard_{side}_{what}_pct" for side in ("ahead", "astern") for what in ("thrust", "torque"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -309,9 +299,8 @@ def four_quadrant_metrics(model: CoefficientModel, source: Any) -> FourQuadrantM
                 _percent(float(np.mean(model_values[use])), float(np.mean(values[use]))) if use.size else nan
             )
     validated = all(q.points > 0 for q in quads)
-    missing = [
-        name for q, name in zip(quads, ("ahead", "crash back", "back", "crash ahead"), strict=True) if q.points == 0
-    ]
+    names = ("ahead", "crash back", "back", "crash ahead")
+    missing = [name for q, name in zip(quads, names, strict=True) if q.points == 0]
     note = "" if validated else f"no data in {', '.join(missing)}: those quadrants are not validated"
     ahead_t, ahead_q, astern_t, astern_q = bollard
     return FourQuadrantMetrics(
@@ -480,11 +469,8 @@ def quality(result: Any) -> dict[str, QualityItem]:
         value = getattr(m, key) if key.startswith("rms") else m.diff[key]
         out[key] = QualityItem(float(value), limit, bool(abs(value) <= limit))
     c = m.constraints
-    for key, value in (
-        ("monotone_thrust", c.monotone_thrust),
-        ("passive", c.passivity),
-        ("thrust_zero_first", c.zero_order_deg),
-    ):
+    checks = (("monotone_thrust", c.monotone_thrust), ("passive", c.passivity), ("thrust_zero_first", c.zero_order_deg))
+    for key, value in checks:
         ok = value > 0 or (key == "passive" and value == 0)
         out[key] = QualityItem(float(value), 0.0, bool(ok and math.isfinite(value)))
     return out
