@@ -6,12 +6,16 @@ import dataclasses
 import json
 import math
 import re
+import warnings
+from pathlib import Path
 
 import pytest
 
 import jaxprop as jp
 from jaxprop.cli import build_parser, main
 from jaxprop.fitting import parametrisation
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -25,9 +29,9 @@ def test_check_requires_origin_c2_only_when_asked(tmp_path, capsys):
     assert main(["check", "paper", "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert re.search(r"C\^2 at the origin\s+NO", text)
-    assert "required checks pass (c2_at_origin reported, not required)" in text
+    assert "required checks pass" in text and "reported, not required: c2_at_origin: no unsmoothed" in text
     doc = json.loads(out.read_text())
-    assert doc["required_passed"] is True and "c2_at_origin" not in doc["required"] and len(doc["required"]) == 9
+    assert doc["required_passed"] is True and "c2_at_origin" not in doc["required"] and len(doc["required"]) == 7
     assert doc["failed"] == ["c2_at_origin"]  # the report itself is unchanged
     out.unlink()
     assert main(["check", "paper", "--require-origin-c2", "--json", str(out)]) == 1
@@ -113,3 +117,44 @@ def test_data_formats_names_every_result_kind():
     text = (Path(__file__).parent.parent / "docs" / "data-formats.md").read_text()
     assert '"harmonic-K"' in text and not re.search(r'`model`: `"L"` or `"H"`;', text)
     assert math.isfinite(parametrisation("L").default_efficiency_weight)
+
+
+def test_the_published_series_are_not_torque_monotone():
+    # Why torque monotonicity is reported, not required (jaxprop.analysis.REPORTED_ONLY_CHECKS): every bundled
+    # Wageningen set has dQ/dn < 0 somewhere, at the angles the reason states (the exact criterion of
+    # jaxprop.models.monotonicity, refined to its minimum), while the paper's L-model and a smooth fit do not need
+    # the exemption for thrust.
+    assert "monotone_torque" in jp.analysis.REPORTED_ONLY_CHECKS
+    assert "monotone_thrust" in jp.analysis.REQUIRED_CHECKS and "passive" in jp.analysis.REQUIRED_CHECKS
+    for name in jp.data.names():
+        with warnings.catch_warnings():  # the known transcription defects (b4-100's B_T[29]) do not decide this
+            warnings.simplefilter("ignore", jp.data.DataDefectWarning)
+            series = jp.data.load(name)
+        report = jp.models.monotonicity(series)
+        assert not report.monotone_torque and report.torque_margin < -0.1, name
+        assert -125.0 <= report.torque_worst_beta_deg <= -85.0, (name, report.torque_worst_beta_deg)
+
+
+def test_a_successful_fit_passes_the_required_checks(l_fit):
+    # One verdict: every model `fit` returns as successful passes what `check` requires (constrained fits hold thrust
+    # monotonicity and passivity, and the peak efficiency stays below ETA_LIMIT): a fresh L-model fit, and every
+    # fit of the atlas (fits/results: the L-model and harmonic-4 on each bundled set, read back with load_fit).
+    assert l_fit.success and l_fit.metrics.model.eta_peak < jp.analysis.ETA_LIMIT
+    models = {"fresh L fit": l_fit.model}
+    for path in sorted((ROOT / "fits" / "results").rglob("*.json")):
+        if json.loads(path.read_text())["success"]:  # the atlas keeps its failed fits too (load_fit refuses them)
+            models[str(path.relative_to(ROOT))] = jp.load_fit(path)
+    assert len(models) >= 25
+    for name, model in models.items():
+        report = jp.analysis.check(model, points=11)
+        assert report.required_failed() == (), (name, report.failed)
+
+
+def test_an_h_fit_warns_that_check_says_no_to_its_efficiency():
+    # Healey's H-model reaches eta_0 = 1 by its form; its fit succeeds with a warning that says so, and check agrees.
+    result = jp.fit(jp.resolve("b4-70-pd1.4"), model="H")
+    assert result.success
+    assert any("reaches 1 by its form" in w for w in result.warnings)
+    assert "eta_below_one" in jp.analysis.check(result.model, points=21).required_failed()
+    with pytest.raises(ValueError, match="not reported-only"):
+        jp.analysis.check(result.model, points=21).required_failed(("passive",))

@@ -18,7 +18,16 @@ from ._sharding import (
     replicate,
 )
 from ._smoothness import check, grid_monotonicity, smoothed_monotonicity, smoothness
-from ._smoothness_reports import CheckReport, Envelope, GridMonotonicityReport, SmoothnessReport
+from ._smoothness_reports import (
+    ETA_LIMIT,
+    REPORTED_ONLY_CHECKS,
+    REQUIRED_CHECKS,
+    VERDICTS,
+    CheckReport,
+    Envelope,
+    GridMonotonicityReport,
+    SmoothnessReport,
+)
 from .grid import (
     QUANTITIES,
     GridBlock,
@@ -55,7 +64,11 @@ from .open_water import (
 
 __all__ = [
     "AXIS",
+    "ETA_LIMIT",
     "QUANTITIES",
+    "REPORTED_ONLY_CHECKS",
+    "REQUIRED_CHECKS",
+    "VERDICTS",
     "Block",
     "BollardFit",
     "CheckReport",

@@ -32,7 +32,7 @@ import numpy as np
 from .._core import BLADE_SPEED_FACTOR, check_range
 from ..models import CoefficientModel, MonotonicityReport, monotonicity, monotonicity_criterion, passivity
 from ..propeller import Propeller
-from ._smoothness_reports import CheckReport, Envelope, GridMonotonicityReport, SmoothnessReport
+from ._smoothness_reports import ETA_LIMIT, CheckReport, Envelope, GridMonotonicityReport, SmoothnessReport
 from .open_water import open_water_facts
 
 __all__ = ["check", "grid_monotonicity", "smoothed_monotonicity", "smoothness"]
@@ -368,6 +368,6 @@ def check(
         kt0=float(facts.kt0),
         kq0=float(facts.kq0),
         # eta_0 reaches 1 exactly where c_D = 0 on the thrusting branch: the H-model defect.
-        eta_below_one=_verdict(eta_peak < 0.99, eta_peak),
+        eta_below_one=_verdict(eta_peak < ETA_LIMIT, eta_peak),
         smoothness=smoothness(prop, n_max, v_max, points),
     )

@@ -84,6 +84,9 @@ class GridMonotonicityReport(JsonCodec):
     monotone_torque_grid: bool
 
 
+#: The peak open-water efficiency a model must stay below (`eta_below_one`; eta_0 = 1 means a lossless propeller).
+ETA_LIMIT = 0.99
+
 # The verdicts of a check, in the order `jaxprop check` prints them, with their one-line descriptions.
 VERDICTS = {
     "monotone_thrust": "thrust non-decreasing in n at fixed v_a (criterion g_T >= 0 for all beta, and g_4 >= 0 if "
@@ -98,6 +101,19 @@ VERDICTS = {
     "c2_except_origin": "C^2 on the envelope except at the origin",
     "c2_at_origin": "C^2 at the origin",
 }
+
+#: The checks a four-quadrant model is not required to pass, each with the reason (printed by `jaxprop check` and
+#: written in its JSON): torque monotonicity is not a law of propellers, and C^2 at the origin is a choice.
+REPORTED_ONLY_CHECKS = {
+    "monotone_torque": "the published four-quadrant series are not torque-monotone either (each of the 13 bundled "
+    "Wageningen sets has dQ/dn < 0 near beta = -90 to -125 deg, a slowly turning shaft in a flow from astern); the "
+    "thrust map's inverse and the seed paper's constraint need thrust monotonicity only",
+    "monotone_torque_grid": "as monotone_torque",
+    "c2_at_origin": "no unsmoothed four-quadrant model is C^2 at (n, v_a) = (0, 0) (T ~ |V|^2 is C^1 there); "
+    "required with --require-origin-c2 (a smoothed model, `smooth_origin`)",
+}
+#: The checks every model `jaxprop.fit` returns as successful passes, and `jaxprop check` exits 1 without.
+REQUIRED_CHECKS = tuple(k for k in VERDICTS if k not in REPORTED_ONLY_CHECKS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,6 +184,16 @@ class CheckReport:
         """True iff every check says yes."""
         return not self.failed
 
+    def required_failed(self, also: tuple[str, ...] = ()) -> tuple[str, ...]:
+        """The failed checks among `REQUIRED_CHECKS` and `also` (reported-only checks a caller requires too, such as
+        `"c2_at_origin"` for `jaxprop check --require-origin-c2`)."""
+        unknown = sorted(set(also) - set(REPORTED_ONLY_CHECKS))
+        if unknown:
+            raise ValueError(
+                f"also: {', '.join(unknown)} are not reported-only checks ({', '.join(REPORTED_ONLY_CHECKS)})"
+            )
+        return tuple(k for k in self.failed if k in REQUIRED_CHECKS or k in also)
+
     def to_json(self) -> dict[str, Any]:
         """Strict-JSON-ready dict (through the codec: NaN as None): the verdicts, then each part's fields, the
         open-water figures grouped and the smoothness without its envelope (written once, at the top)."""
@@ -176,6 +202,9 @@ class CheckReport:
                 "model": self.model,
                 "passed": self.passed,
                 "failed": list(self.failed),
+                "required": REQUIRED_CHECKS,
+                "required_passed": not self.required_failed(),
+                "reported_only": REPORTED_ONLY_CHECKS,
                 "verdicts": self.verdicts,
                 "envelope": self.envelope,
                 "monotonicity": self.monotonicity,

@@ -274,6 +274,7 @@ def _model(source: str, scaling: Literal["plain", "published"] | None = None):
 
 
 def _check(args: argparse.Namespace) -> int:
+    from .. import analysis
     from .._core import atomic_write_text, dumps_strict
     from ..analysis import check
 
@@ -367,14 +368,15 @@ def _check(args: argparse.Namespace) -> int:
         rows.append(("non-finite values or derivatives", "", f"at {smo.non_finite_points} grid points"))
     for label, answer, detail in rows:
         print(f"  {label:<34} {answer:<4} {detail}")
-    optional = () if args.require_origin_c2 else ("c2_at_origin",)
-    failed = [name for name in report.failed if name not in optional]
-    reported = [name for name in report.failed if name in optional]
-    note = f" ({', '.join(reported)} reported, not required)" if reported else ""
-    print(f"required checks pass{note}" if not failed else f"required checks that say no: {', '.join(failed)}{note}")
+    also = ("c2_at_origin",) if args.require_origin_c2 else ()
+    failed = report.required_failed(also)
+    reported = [name for name in report.failed if name not in failed]
+    for name in reported:
+        print(f"  reported, not required: {name}: {analysis.REPORTED_ONLY_CHECKS[name]}")
+    print("required checks pass" if not failed else f"required checks that say no: {', '.join(failed)}")
     if args.json:
         doc = report.to_json()
-        doc.update(required=[k for k in report.verdicts if k not in optional], required_passed=not failed)
+        doc.update(required=[*analysis.REQUIRED_CHECKS, *also], required_passed=not failed)
         atomic_write_text(args.json, dumps_strict(doc))
         print(f"wrote {args.json}")
     return 0 if not failed else 1

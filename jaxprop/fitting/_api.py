@@ -20,7 +20,7 @@ import numpy as np
 from jax.sharding import Mesh
 
 from .._core import ExportedProgram, JsonCodec
-from ..analysis import OpenWaterFacts, block, check_mesh, gather, gather_rows, pad_rows, put_rows, replicate
+from ..analysis import ETA_LIMIT, OpenWaterFacts, block, check_mesh, gather, gather_rows, pad_rows, put_rows, replicate
 from ._config import FitConfig, Settings
 from ._objective import residual_vector
 from ._parametrisation import lift_drag_of
@@ -225,7 +225,13 @@ def _finish(
         four_quadrant = four_quadrant_metrics(model, targets.source)
         m = fit_metrics(*errors, measured.facts, targets.facts, margins, ident, four_quadrant=four_quadrant)
         if config.constrained:
-            failures.extend(constraint_failures(margins, p))
+            eta = measured.facts.eta_peak
+            failures.extend(constraint_failures(margins, p, None if p.lossless_by_form else eta))
+            if p.lossless_by_form and not eta < ETA_LIMIT:
+                warnings.append(
+                    f"peak open-water efficiency {eta:.4f}: the {p.kind}-model reaches 1 by its form (c_D = 0 on the "
+                    "thrusting branch), so jaxprop check says no to eta_below_one; the L-model removes this defect"
+                )
         if ident.unidentifiable and not p.overparametrised:
             failures.append(
                 f"parameters not identifiable from these data (Jacobian condition number {ident.condition_number:.3g}"

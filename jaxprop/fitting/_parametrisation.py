@@ -50,6 +50,9 @@ class Parametrisation:
     #: True for a model with more parameters than the data need by design (an order chosen by evidence): a
     #: poorly conditioned Jacobian is then a warning, not a failure.
     overparametrised: ClassVar[bool] = False
+    #: True for a kind whose efficiency reaches 1 by its form (Healey's H-model, where c_D = 0 on the thrusting
+    #: branch): its fit warns that `jaxprop check` says no to `eta_below_one` instead of failing on it.
+    lossless_by_form: ClassVar[bool] = False
     #: One line explaining the parameters (printed under a fit report).
     legend: str = ""
 
@@ -171,6 +174,7 @@ class HParametrisation(Parametrisation):
 
     kind = "H"
     names = ("cl_max", "cd_max")
+    lossless_by_form = True
     default_efficiency_weight = 0.0
     zero_order_margin = -1e-6
     legend = (

@@ -12,7 +12,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from .._core import JsonCodec, encode
-from ..analysis import OpenWaterFacts, open_water_facts
+from ..analysis import ETA_LIMIT, OpenWaterFacts, open_water_facts
 from ..models import CoefficientModel, coefficient_jets, monotonicity, passivity
 from ._parametrisation import Parametrisation
 from ._targets import FitData
@@ -87,9 +87,13 @@ def constraint_margins(
     )
 
 
-def constraint_failures(margins: ConstraintMargins, p: Parametrisation) -> list[str]:
-    """The violated constraints, in words (empty if all hold). A NaN margin is a failure: no evidence."""
+def constraint_failures(margins: ConstraintMargins, p: Parametrisation, eta_peak: float | None = None) -> list[str]:
+    """The violated constraints, in words (empty if all hold). A NaN margin is a failure: no evidence. The peak
+    efficiency `eta_peak` must stay below `jaxprop.analysis.ETA_LIMIT`, as `jaxprop check` requires: a successful
+    fit passes every check `check` requires (`jaxprop.analysis.REQUIRED_CHECKS`)."""
     out = []
+    if eta_peak is not None and not eta_peak < ETA_LIMIT:
+        out.append(f"peak open-water efficiency {eta_peak:.4f} not below {ETA_LIMIT} (a lossless propeller)")
     if not margins.monotone_thrust >= -TOL:
         out.append(
             f"thrust not monotone in n: g(beta) = {margins.monotone_thrust:.3g} < 0 at beta = "
