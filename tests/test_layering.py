@@ -380,7 +380,7 @@ def test_one_array_type():
         for node in ast.parse(p.read_text()).body
         if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "Array" for t in node.targets)
     ]
-    assert again == ["jaxprop/_core/_numerics.py:11"]
+    assert again == ["jaxprop/_core/_numerics.py:14"]
 
 
 def test_one_list_of_top_level_names():

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-#: The one array type of the library's annotations (a JAX array; `jax.typing.ArrayLike` for what a function accepts).
+#: The one array type of the library's annotations (a JAX array; `jax.typing.ArrayLike` for what a function accepts,
+#: `ArrayLike | Sequence[float]` where it converts its argument itself and so takes a list of numbers too).
 Array = jax.Array
 
 
@@ -17,7 +20,7 @@ def is_host_value(*values) -> bool:
     return all(isinstance(v, (int, float, np.ndarray, np.generic)) and not isinstance(v, bool) for v in values)
 
 
-def float_array(value: ArrayLike) -> jnp.ndarray:
+def float_array(value: ArrayLike | Sequence[float]) -> jnp.ndarray:
     """`jnp.asarray(value, dtype=float)`, but a host number goes through NumPy and `jax.device_put`: a JAX conversion
     of a concrete value would compile a program of its own (`convert_element_type`, or `stage` for `jnp.asarray`
     of a NumPy array), once per shape."""
@@ -57,7 +60,7 @@ def parabolic_vertex(y0: float, y1: float, y2: float) -> tuple[float, float]:
     return float(offset), float(y1 - 0.25 * (y0 - y2) * offset)
 
 
-def zero_crossings(x: np.ndarray, values: np.ndarray) -> np.ndarray:
+def zero_crossings(x: np.ndarray | Sequence[float], values: np.ndarray | Sequence[float]) -> np.ndarray:
     """Abscissae, ascending, where sampled `values` are zero on the closed interval [x[0], x[-1]]: each sample that is
     exactly 0 (counted once, also at either end), and each strict sign change between neighbouring samples, placed
     by linear interpolation. NaN samples are never zeros and break no crossing into two. `x` ascending."""

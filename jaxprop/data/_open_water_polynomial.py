@@ -4,6 +4,7 @@ and the Kaplan Ka 4-70 in nozzle No. 19A (`BSeriesPolynomial`, `KaNozzlePolynomi
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, ClassVar
 
 import equinox as eqx
@@ -56,7 +57,7 @@ class OpenWaterPolynomial(DataSet, eqx.Module):
         # Every kind has one, as a field of its own (declared here, the field would move to the front of theirs).
         pitch_ratio: float
 
-    def _check_j(self, J: ArrayLike) -> None:
+    def _check_j(self, J: ArrayLike | Sequence[float]) -> None:
         value = concrete_value(J)
         if value is None or self.extrapolate:
             return
@@ -70,12 +71,12 @@ class OpenWaterPolynomial(DataSet, eqx.Module):
     def _poly(coefficients: tuple[float, ...], J: Array) -> Array:
         return jnp.polyval(jnp.asarray(coefficients[::-1], dtype=J.dtype), J)
 
-    def open_water(self, J: ArrayLike) -> tuple[Array, Array, Array]:
+    def open_water(self, J: ArrayLike | Sequence[float]) -> tuple[Array, Array, Array]:
         """`(K_T, K_Q, eta_0)` at advance ratios J in the valid range [0, J(K_T = 0)]."""
         self._check_j(J)
         return self._evaluate(J)
 
-    def _evaluate(self, J: ArrayLike) -> tuple[Array, Array, Array]:
+    def _evaluate(self, J: ArrayLike | Sequence[float]) -> tuple[Array, Array, Array]:
         J = jnp.asarray(J, dtype=float)
         k_t = self._poly(self.kt_poly, J)
         k_q = self._poly(self.kq_poly, J)

@@ -3,6 +3,7 @@ by Clenshaw's recurrence in blocks, and `fourier_series` with its hand-written J
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import equinox as eqx
@@ -46,7 +47,14 @@ class FourierModel(CoefficientModel):
     b_q: Array
     evaluation: str = eqx.field(static=True)
 
-    def __init__(self, a_t: ArrayLike, b_t: ArrayLike, a_q: ArrayLike, b_q: ArrayLike, evaluation: str = "recurrence"):
+    def __init__(
+        self,
+        a_t: ArrayLike | Sequence[float],
+        b_t: ArrayLike | Sequence[float],
+        a_q: ArrayLike | Sequence[float],
+        b_q: ArrayLike | Sequence[float],
+        evaluation: str = "recurrence",
+    ):
         if evaluation not in ("recurrence", "harmonic"):
             raise ValueError(f"FourierModel: evaluation must be 'recurrence' or 'harmonic', got {evaluation!r}")
         self.evaluation = evaluation

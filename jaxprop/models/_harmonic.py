@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import numbers
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import jax.numpy as jnp
@@ -72,7 +73,14 @@ class HarmonicModel(CoefficientModel):
     zi: Array
     pitch_angle: Array
 
-    def __init__(self, a: ArrayLike, b: ArrayLike, zr: ArrayLike, zi: ArrayLike, pitch_angle: ArrayLike):
+    def __init__(
+        self,
+        a: ArrayLike | Sequence[float],
+        b: ArrayLike | Sequence[float],
+        zr: ArrayLike | Sequence[float],
+        zi: ArrayLike | Sequence[float],
+        pitch_angle: ArrayLike,
+    ):
         check_equal_vectors("HarmonicModel", {"a": a, "b": b, "zr": zr, "zi": zi}, "a, b, zr, zi (order + 1)")
         if np.ndim(pitch_angle) != 0:
             raise ValueError(f"HarmonicModel: pitch_angle must be a scalar, got shape {np.shape(pitch_angle)}")

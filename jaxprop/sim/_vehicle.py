@@ -393,7 +393,7 @@ def initial_state(
     vehicle: Vehicle,
     thrusters: Sequence[Thruster],
     pose: ArrayLike | None = None,
-    velocity: ArrayLike | None = None,
+    velocity: ArrayLike | Sequence[float] | None = None,
     shaft_speed: ArrayLike | None = None,
 ) -> State:
     """A `State` (at rest at the origin by default) with all energy accounts at 0."""

@@ -22,7 +22,9 @@ from ._kernel import DEFAULT_CHUNK, check_request, sharded_rows
 __all__ = ["GridBlock", "beta_va_points", "evaluate", "evaluate_block", "evaluate_grid", "summary"]
 
 
-def _flat_points(n: ArrayLike, v_a: ArrayLike, dtype: Any) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
+def _flat_points(
+    n: ArrayLike | Sequence[float], v_a: ArrayLike | Sequence[float], dtype: Any
+) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
     dtype = jnp.zeros(0, dtype=dtype or float).dtype
     n_b, v_b = np.broadcast_arrays(np.asarray(n, dtype=dtype), np.asarray(v_a, dtype=dtype))
     return n_b.shape, n_b.reshape(-1), v_b.reshape(-1)
@@ -30,8 +32,8 @@ def _flat_points(n: ArrayLike, v_a: ArrayLike, dtype: Any) -> tuple[tuple[int, .
 
 def evaluate(
     prop: Propeller,
-    n: ArrayLike,
-    v_a: ArrayLike,
+    n: ArrayLike | Sequence[float],
+    v_a: ArrayLike | Sequence[float],
     quantities: Sequence[str] = ("thrust", "torque"),
     derivatives: int = 0,
     chunk_size: int = DEFAULT_CHUNK,

@@ -4,6 +4,8 @@ covers), the efficiency over all quadrants, and the momentum-theory ideal effici
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -18,7 +20,7 @@ def coefficient_scale(J: ArrayLike) -> Array:
     return (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)  # pyright: ignore[reportReturnType]
 
 
-def open_water(model: CoefficientModel, J: ArrayLike) -> tuple[Array, Array, Array]:
+def open_water(model: CoefficientModel, J: ArrayLike | Sequence[float]) -> tuple[Array, Array, Array]:
     """First-quadrant open-water characteristics `(K_T, K_Q, eta_0)` at advance ratios J >= 0.
 
     `eta_0 = J K_T / (2 pi K_Q)`; where K_Q = 0 it is `+-inf` (sign of J K_T), or 0 if J K_T = 0 too.

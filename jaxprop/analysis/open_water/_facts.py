@@ -5,6 +5,7 @@ curves (`curve_facts`) or a table (`table_facts`); and the paper's open-water ex
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 from jax.typing import ArrayLike
@@ -200,7 +201,9 @@ def curve_facts(curves, kt_zero: float, kq_zero: float) -> OpenWaterFacts:
     )
 
 
-def table_facts(J: ArrayLike, k_t: ArrayLike | None, k_q: ArrayLike | None) -> OpenWaterFacts:
+def table_facts(
+    J: ArrayLike | Sequence[float], k_t: ArrayLike | Sequence[float] | None, k_q: ArrayLike | Sequence[float] | None
+) -> OpenWaterFacts:
     """`OpenWaterFacts` of tabulated first-quadrant data (an open-water table, or samples converted to J, K_T, K_Q),
     by interpolation between the rows, never beyond them.
 

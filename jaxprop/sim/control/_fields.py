@@ -40,7 +40,7 @@ class PiecewiseConstant(eqx.Module):
     times: Array
     values: Array
 
-    def __init__(self, times: ArrayLike, values: ArrayLike):
+    def __init__(self, times: ArrayLike | Sequence[float], values: ArrayLike | Sequence[float]):
         times_np = np.asarray(times, dtype=float)
         if times_np.ndim != 1 or times_np.size < 1:
             raise ValueError(f"PiecewiseConstant: times must be a non-empty 1-D array, got shape {times_np.shape}")

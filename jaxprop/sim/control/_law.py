@@ -143,7 +143,9 @@ class ThrustAllocator(eqx.Module):
     shares: Array
     order: int = eqx.field(static=True)
 
-    def __init__(self, thrusters: Sequence[Thruster], shares: ArrayLike | None = None, order: int = 8):
+    def __init__(
+        self, thrusters: Sequence[Thruster], shares: ArrayLike | Sequence[float] | None = None, order: int = 8
+    ):
         thrusters = _check_thrusters(thrusters)
         for i, t in enumerate(thrusters):
             try:

@@ -12,6 +12,7 @@ signed; thrust in N, positive ahead; energies in J).
 from __future__ import annotations
 
 import abc
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import diffrax
@@ -241,7 +242,7 @@ def closed_loop_cost(
     t1: ArrayLike,
     energy_weight: ArrayLike,
     *,
-    error_weights: ArrayLike | None = None,
+    error_weights: ArrayLike | Sequence[float] | None = None,
     y0: ClosedLoopState | None = None,
     options: SolveOptions | None = None,
 ) -> Array:

@@ -54,7 +54,7 @@ class DifferentialAllocator(eqx.Module):
     positions: Array
     order: int = eqx.field(static=True)
 
-    def __init__(self, thrusters: Sequence[Thruster], positions: ArrayLike, order: int = 8):
+    def __init__(self, thrusters: Sequence[Thruster], positions: ArrayLike | Sequence[float], order: int = 8):
         thrusters = _check_thrusters(thrusters)
         for i, t in enumerate(thrusters):
             try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import equinox as eqx
@@ -39,7 +39,7 @@ def _lbfgs_step(
 
 def lbfgs(
     fun: Callable[[Array], Array],
-    x0: ArrayLike,
+    x0: ArrayLike | Sequence[float],
     *,
     max_iter: int = 2000,
     gtol: float = 1e-9,

@@ -47,7 +47,7 @@ class Manoeuvre(eqx.Module):
         self,
         vehicle: Vehicle,
         thrusters: Sequence[Thruster],
-        target: ArrayLike,
+        target: ArrayLike | Sequence[float],
         horizon: float,
         intervals: int,
         substeps: int,

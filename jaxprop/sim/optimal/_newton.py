@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, TypeAlias
 
 import equinox as eqx
@@ -235,7 +235,7 @@ def _newton_step(solver: ExactNewton, y: Array, state: Any) -> tuple[Array, Any,
 
 def newton_trust_region(
     fun: Callable[[Array], Array],
-    x0: ArrayLike,
+    x0: ArrayLike | Sequence[float],
     *,
     max_iter: int = 100,
     gtol: float = 1e-9,

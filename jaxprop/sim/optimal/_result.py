@@ -99,7 +99,7 @@ def convergence_order(grad_norms: Sequence[float], floor: float = 1e-9) -> float
     return float("nan")
 
 
-def _as_start(x0: ArrayLike, name: str) -> Array:
+def _as_start(x0: ArrayLike | Sequence[float], name: str) -> Array:
     x = jnp.asarray(x0, dtype=jnp.result_type(float))
     if x.ndim != 1 or x.size == 0:
         raise ValueError(f"{name}: x0 must be a non-empty 1-D array, got shape {x.shape}")
