@@ -96,7 +96,7 @@ class CompileCounter:
         self.traces = self.compiles = 0
         self.active = False
 
-        def listen(event, duration, **kwargs):
+        def listen(event, duration_secs, **kwargs):
             if self.active and event == "/jax/core/compile/jaxpr_trace_duration":
                 self.traces += 1
             if self.active and event == "/jax/core/compile/backend_compile_duration":
@@ -116,7 +116,7 @@ class CompileCounter:
 _ACCELERATION = {}
 
 
-def steady_speed(thruster, voltage, v_a):
+def steady_speed(thruster, voltage, v_a) -> float:
     """The shaft speed (rev/s) where dn/dt = 0 at constant voltage and advance speed: SciPy's brentq on the jitted
     shaft acceleration, bracketed by 0 and 1.05 times the no-load speed V / (2 pi k) (an independent root finder)."""
     if id(thruster) not in _ACCELERATION:  # one compiled function per thruster, its arguments traced
@@ -125,7 +125,10 @@ def steady_speed(thruster, voltage, v_a):
     free = voltage / (2 * np.pi * float(thruster.motor.torque_constant))
     lo, hi = sorted((0.0, 1.05 * free))
     voltage, v_a = np.float64(voltage), np.float64(v_a)
-    return brentq(lambda n: float(acceleration(voltage, np.float64(n), v_a)), lo, hi, xtol=1e-14, rtol=1e-15)
+    # SciPy is unannotated: pyright takes the parameter's type from its default (rtol: float64)
+    root = brentq(lambda n: float(acceleration(voltage, np.float64(n), v_a)), lo, hi, xtol=1e-14, rtol=1e-15)  # pyright: ignore[reportArgumentType]
+    assert isinstance(root, float)
+    return root
 
 
 @pytest.fixture(scope="session")

@@ -176,10 +176,10 @@ def test_library_refuses_zero_weights_and_bad_samples_and_accepts_numpy_scalars(
         jp.data.Samples(np.zeros(5), np.zeros(4), None)
     with pytest.raises(ValueError, match="Samples: c_t must be real numbers"):
         jp.data.Samples(np.zeros(3), np.zeros(3) + 1j, None)
-    config = jp.fitting.FitConfig(thrust_weight=np.float32(0.3))
+    config = jp.fitting.FitConfig(thrust_weight=np.float32(0.3))  # pyright: ignore[reportArgumentType]
     assert config.thrust_weight == pytest.approx(0.3, abs=1e-7)  # float32's rounding of 0.3
     with pytest.raises(ValueError, match="thrust_weight must be a finite number"):
-        jp.fitting.FitConfig(thrust_weight=0.3 + 0j)
+        jp.fitting.FitConfig(thrust_weight=0.3 + 0j)  # pyright: ignore[reportArgumentType]
 
 
 def _cli(*args: str) -> list[str]:
@@ -191,6 +191,7 @@ def test_closed_stdout_changes_neither_the_output_nor_the_exit_code(tmp_path):
     # `check paper --require-origin-c2 | true`: the verdict (1), not 0.
     proc = subprocess.Popen(_cli("check", "paper", "--require-origin-c2"), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, env=env)  # fmt: skip
+    assert proc.stdout is not None
     proc.stdout.close()
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 1 and err == b""
@@ -202,10 +203,13 @@ def test_closed_stdout_changes_neither_the_output_nor_the_exit_code(tmp_path):
     out = tmp_path / "r.json"
     proc = subprocess.Popen(_cli("fit", "b4-70-pd1.4", "--out", str(out)), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, env=env)  # fmt: skip
+    assert proc.stdout is not None
     proc.stdout.close()
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0 and err == b""
-    assert float(jp.load_fit(out).cl_max) == pytest.approx(0.369, abs=5e-3)  # the B4-70 P/D 1.4 fit's c_Lmax
+    fitted = jp.load_fit(out)
+    assert isinstance(fitted, jp.LModel)
+    assert float(fitted.cl_max) == pytest.approx(0.369, abs=5e-3)  # the B4-70 P/D 1.4 fit's c_Lmax
 
 
 def test_coordinator_port_in_use_and_a_group_that_never_forms(tmp_path):

@@ -91,7 +91,7 @@ def test_refuses_nonpositive_factors(paper_l):
     with pytest.raises(ValueError, match="thrust_astern must be > 0"):
         AsymmetricScaledModel(paper_l, 1.0, -0.5)
     with pytest.raises(TypeError, match="CoefficientModel"):
-        AsymmetricScaledModel("L", 1.0, 1.0)
+        AsymmetricScaledModel("L", 1.0, 1.0)  # pyright: ignore[reportArgumentType]
 
 
 # The fit ------------------------------------------------------------------------------------------------------------

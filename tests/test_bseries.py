@@ -42,6 +42,7 @@ def test_between_grid_points_against_a_direct_fit():
     model = bseries_lmodel(4, 0.55, 0.93)
     direct = jp.fit(jp.resolve("bseries-4-0.55-pd0.93"), accept_poor=True)
     reference = jp.BSeriesPolynomial(0.93, 0.55, 4).facts()
+    assert direct.model is not None
     mine, theirs = jp.open_water_facts(model), jp.open_water_facts(direct.model)
     for key, limit in (("eta_peak", 0.03), ("j_peak", 0.05), ("j_zero_thrust", 0.03), ("j_zero_torque", 0.09)):
         assert abs(getattr(mine, key) - getattr(reference, key)) <= limit, key

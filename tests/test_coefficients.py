@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from conftest import numpy_fourier, to_float32
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import OptimizeResult, brentq, minimize_scalar
 
 import jaxprop as jp
 
@@ -115,6 +115,7 @@ def test_h_from_fourier_model_is_the_maximum(b4_70):
         grid = np.linspace(-np.pi, np.pi, 721)
         a0 = grid[np.argmin(-np.asarray(lift_drag(grid))[index])]
         best = minimize_scalar(f, bounds=(a0 - 0.01, a0 + 0.01), method="bounded", options={"xatol": 1e-10})
+        assert isinstance(best, OptimizeResult)
         assert value == pytest.approx(-best.fun, abs=1e-9)
 
 
@@ -127,11 +128,13 @@ def test_paper_l_model_numbers(paper_l):
     assert float(10 * k_q) == pytest.approx(1.13, abs=5e-3)
     eta = jax.jit(lambda J: jp.open_water(paper_l, J)[2])
     res = minimize_scalar(lambda J: -float(eta(J)), bounds=(0.3, 1.0), method="bounded")
+    assert isinstance(res, OptimizeResult)
     assert -res.fun == pytest.approx(0.561, abs=5e-4)
     assert res.x == pytest.approx(0.70, abs=5e-3)
     coefficients = jax.jit(lambda b: jnp.stack(paper_l.coefficients(b)))
     zero_t = brentq(lambda b: float(coefficients(b)[0]), 0.1, 1.0, xtol=1e-14)
     zero_q = brentq(lambda b: float(coefficients(b)[1]), 0.1, 1.0, xtol=1e-14)
+    assert isinstance(zero_t, float) and isinstance(zero_q, float)
     assert np.rad2deg(zero_t) == pytest.approx(24.95, abs=0.01)
     assert np.rad2deg(zero_q) == pytest.approx(29.55, abs=0.01)
     assert float(jp.advance_ratio_from_angle(zero_t)) == pytest.approx(1.02, abs=5e-3)
@@ -167,7 +170,7 @@ def test_fourier_checks_name_the_array():
     with pytest.raises(ValueError, match="a_q must be finite"):
         jp.FourierModel([1.0], [0.0], [np.nan], [0.0])
     with pytest.raises(ValueError, match="b_t must be a non-empty 1-D"):
-        jp.FourierModel([1.0], [[0.0]], [0.1], [0.0])
+        jp.FourierModel([1.0], [[0.0]], [0.1], [0.0])  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="cd_max must be >= 0"):
         jp.HModel(0.5, -1.0, 0.3)
 

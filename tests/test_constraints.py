@@ -52,6 +52,7 @@ def test_reports_are_typed_and_frozen(paper_l):
     # L-model: exact c_Dmin at alpha = o_D; the alpha and beta fields agree with phi = alpha + beta.
     assert p.min_drag_coefficient == float(paper_l.cd_min) and p.passive
     phi = float(np.rad2deg(float(paper_l.pitch_angle)))
+    assert p.min_drag_alpha_deg is not None and p.min_drag_beta_deg is not None
     assert p.min_drag_alpha_deg + p.min_drag_beta_deg == pytest.approx(phi, abs=1e-12)
     # The margin is the minimum of g over a 20x finer independent sampling (NumPy over the jitted criterion).
     beta = np.linspace(-np.pi, np.pi, 288000, endpoint=False)
@@ -159,7 +160,7 @@ def test_library_validates(paper_l):
         ({"diameter": -1.0}, "diameter must be > 0"),
     ):
         with pytest.raises(ValueError, match=words):
-            check(paper_l, **kwargs)
+            check(paper_l, **kwargs)  # pyright: ignore[reportArgumentType]
     prop = jp.Propeller(paper_l, 0.1)
     with pytest.raises(ValueError, match=r"step must be <= 0\.01"):
         smoothness(prop, step=0.5)

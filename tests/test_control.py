@@ -95,7 +95,8 @@ def test_tsit5_agrees_with_rk4_to_rk4s_own_error(single, rk4_runs):
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(control.VehicleField(vehicle, single)), diffrax.Tsit5(), 0.0, 2 * INTERVAL, 1e-4,
         initial_state(vehicle, single), args=hold, saveat=diffrax.SaveAt(ts=coarse_run.time), max_steps=100_000,
-        stepsize_controller=diffrax.PIDController(rtol=1e-10, atol=1e-10, jump_ts=hold.times[1:]),
+        stepsize_controller=diffrax.ClipStepSizeController(diffrax.PIDController(rtol=1e-10, atol=1e-10),
+                                                       jump_ts=hold.times[1:]),
     )  # fmt: skip
     for name in FIELDS:
         tsit5 = np.asarray(getattr(sol.ys, name))
@@ -119,13 +120,14 @@ def test_thruster_field_reaches_the_steady_speeds_of_a_step_and_a_reversal(singl
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(control.ThrusterField(thruster)), diffrax.Tsit5(), 0.0, 2 * INTERVAL, 1e-4, jnp.asarray(0.0),
         args=(hold, lambda t: v_a + 0.0 * t), saveat=diffrax.SaveAt(ts=[INTERVAL, 2 * INTERVAL]), max_steps=10_000,
-        stepsize_controller=diffrax.PIDController(rtol=1e-10, atol=1e-10, jump_ts=hold.times[1:]),
+        stepsize_controller=diffrax.ClipStepSizeController(diffrax.PIDController(rtol=1e-10, atol=1e-10),
+                                                       jump_ts=hold.times[1:]),
     )  # fmt: skip
     ahead, astern = (steady_speed(thruster, v, v_a) for v in (12.0, -12.0))
     assert ahead > 40.0 and astern < -40.0
     np.testing.assert_allclose(np.asarray(sol.ys), [ahead, astern], rtol=0.0, atol=1e-7)
     with pytest.raises(TypeError, match="ThrusterField: thruster must be a Thruster"):
-        control.ThrusterField("T200")
+        control.ThrusterField("T200")  # pyright: ignore[reportArgumentType]
 
 
 def test_soft_limit_is_odd_bounded_and_has_its_closed_form_slope():
@@ -182,7 +184,7 @@ def test_allocator_refusals(b4_70, pair):
     with pytest.raises(ValueError, match=r"shares must have shape \(2,\)"):
         control.ThrustAllocator(pair, shares=[1.0])
     with pytest.raises(TypeError, match="ClosedLoop: vehicle must be a SurgeVehicle"):
-        control.ClosedLoop(jp.sim.PlanarVehicle.medusa(), pair, control.SpeedController(), control.SpeedProfile())
+        control.ClosedLoop(jp.sim.PlanarVehicle.medusa(), pair, control.SpeedController(), control.SpeedProfile())  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="SpeedProfile: rise must be > 0"):
         control.SpeedProfile(rise=0.0)
     with pytest.raises(ValueError, match="PiecewiseConstant: times must be strictly increasing"):

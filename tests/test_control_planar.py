@@ -194,11 +194,11 @@ def test_refusals(pair, k4, b4_70):
     surge, yaw = control.SpeedController(), control.SpeedController(40.0, 120.0)
     profile = control.SpeedProfile()
     with pytest.raises(TypeError, match="PlanarClosedLoop: vehicle must be a PlanarVehicle, got SurgeVehicle"):
-        control.PlanarClosedLoop(SurgeVehicle.medusa(), pair, surge, yaw, profile, profile)
+        control.PlanarClosedLoop(SurgeVehicle.medusa(), pair, surge, yaw, profile, profile)  # pyright: ignore[reportArgumentType]
     with pytest.raises(TypeError, match="PlanarClosedLoop: yaw_controller must be a SpeedController"):
-        control.PlanarClosedLoop(vehicle, pair, surge, 40.0, profile, profile)
+        control.PlanarClosedLoop(vehicle, pair, surge, 40.0, profile, profile)  # pyright: ignore[reportArgumentType]
     with pytest.raises(TypeError, match="PlanarClosedLoop: allocator must be a DifferentialAllocator"):
-        control.PlanarClosedLoop(vehicle, pair, surge, yaw, profile, profile, control.ThrustAllocator(pair))
+        control.PlanarClosedLoop(vehicle, pair, surge, yaw, profile, profile, control.ThrustAllocator(pair))  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="PlanarClosedLoop: 3 thrusters given, the vehicle's thruster_y has 2"):
         control.PlanarClosedLoop(vehicle, [*pair, pair[1]], surge, yaw, profile, profile)
     three = control.DifferentialAllocator([*pair, pair[1]], (-0.25, 0.0, 0.25))
@@ -215,7 +215,7 @@ def test_refusals(pair, k4, b4_70):
     with pytest.raises(ValueError, match=r"DifferentialAllocator: thruster 1: .*not monotone"):
         control.DifferentialAllocator([pair[0], Thruster.t200(b4_70)], (-0.25, 0.25))
     with pytest.raises(TypeError, match="thrusters must be a non-empty sequence of Thruster"):
-        control.DifferentialAllocator(["T200", "T200"], (-0.25, 0.25))
+        control.DifferentialAllocator(["T200", "T200"], (-0.25, 0.25))  # pyright: ignore[reportArgumentType]
     loop = control.PlanarClosedLoop(vehicle, pair, surge, yaw, profile, profile)
     with pytest.raises(ValueError, match="simulate_closed_loop: samples must be an integer >= 2"):
         control.simulate_closed_loop(loop, 1.0, samples=1)
@@ -224,12 +224,12 @@ def test_refusals(pair, k4, b4_70):
     with pytest.raises(ValueError, match="SolveOptions: max_steps must be an integer >= 1"):
         control.SolveOptions(max_steps=0)
     with pytest.raises(TypeError, match="SolveOptions: solver must be a AbstractSolver, got str"):
-        control.SolveOptions(solver="rk4")
+        control.SolveOptions(solver="rk4")  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="closed_loop_cost: t1 must be > 0"):
         control.closed_loop_cost(loop, -1.0, 0.0)
     with pytest.raises(ValueError, match=r"closed_loop_cost: error_weights must have shape \(2,\)"):
         control.closed_loop_cost(loop, 1.0, 0.0, error_weights=1.0)
     with pytest.raises(TypeError, match="closed_loop_cost: options must be a SolveOptions, got dict"):
-        control.closed_loop_cost(loop, 1.0, 0.0, options={"dt0": 0.01})
+        control.closed_loop_cost(loop, 1.0, 0.0, options={"dt0": 0.01})  # pyright: ignore[reportArgumentType]
     with pytest.raises(TypeError, match=r"simulate_closed_loop: loop must be a closed loop .*, got PlanarVehicle"):
-        control.simulate_closed_loop(vehicle, 1.0)
+        control.simulate_closed_loop(vehicle, 1.0)  # pyright: ignore[reportArgumentType]

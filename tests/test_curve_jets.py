@@ -65,7 +65,7 @@ def test_kinds_with_a_host_form_compile_no_program(kinds, kind):
     model = kinds[kind]
     traced = []
 
-    def listen(event, seconds, **kw):
+    def listen(event, duration_secs, **kw):
         if event.startswith("/jax/core/compile"):
             traced.append(event)
 

@@ -238,6 +238,7 @@ def test_samples_conversions_are_consistent():
     k_t, k_q, _ = (np.asarray(x) for x in jp.open_water(model, J))
     samples = jp.data.OpenWaterTable(J, k_t, k_q).samples()
     c_t, c_q = model.coefficients(samples.beta)
+    assert samples.c_t is not None and samples.c_q is not None
     assert np.allclose(samples.c_t, np.asarray(c_t), atol=1e-14)
     assert np.allclose(samples.c_q, np.asarray(c_q), atol=1e-14)
 
@@ -254,6 +255,7 @@ def test_thruster_samples_with_torque_and_left_hand(tmp_path):
     path.write_text(f"# diameter: 0.15\n# rho: 1000\n# handedness: left\nn,v_a,T,Q\n{body}\n")
     s = jp.data.read_thruster_csv(path).samples()
     c_t, c_q = model.coefficients(s.beta)
+    assert s.c_t is not None and s.c_q is not None
     assert np.allclose(s.c_t, np.asarray(c_t), atol=1e-13)
     assert np.allclose(s.c_q, np.asarray(c_q), atol=1e-13)
 
@@ -330,9 +332,10 @@ def test_catalogue_lists_every_fittable_bundled_source():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the corrected variant loads without a defect warning
         model = jp.data.entry(" B4-100-PD1.0:corrected ").load()
-    assert float(model.b_t[29]) == 0.0
+    assert isinstance(model, jp.FourierModel) and float(model.b_t[29]) == 0.0
     with pytest.warns(DataDefectWarning, match=r"B_T\[29\]"):
-        assert float(jp.data.entry("b4-100-pd1.0").load().b_t[29]) == 0.031461
+        defective = jp.data.entry("b4-100-pd1.0").load()
+    assert isinstance(defective, jp.FourierModel) and float(defective.b_t[29]) == 0.031461
     assert corrected.to_json()["corrections"] == ["B_T[29]"]
     with pytest.raises(KeyError, match=r"close matches: ka4-70-19a-pd1\.4"):
         jp.data.entry("ka4-70-19a-pd1.5")
@@ -427,4 +430,4 @@ def test_data_kinds_answer_what_the_commands_ask():
     assert poly.facts().j_zero_thrust == pytest.approx(poly.zero_thrust_advance_ratio, abs=1e-12)
     assert table.describe()[0].startswith("open-water table, 3 rows") and table.curves() is None
     with pytest.raises(TypeError, match=r"\.facts\(\)"):
-        jp.open_water_facts(poly)
+        jp.open_water_facts(poly)  # pyright: ignore[reportArgumentType]

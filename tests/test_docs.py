@@ -9,6 +9,7 @@ in JAX's default float32 and again with `JAX_ENABLE_X64=1`; a block that needs f
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import os
 import re
 import shutil

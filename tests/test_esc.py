@@ -419,9 +419,9 @@ def test_call_refusals_name_the_argument(bench):
     with pytest.raises(ValueError, match="fit_esc: supply_voltage"):
         E.fit_esc(bench, -16.0)
     with pytest.raises(TypeError, match="thruster must be a Thruster, a DCMotor or None"):
-        E.fit_esc(bench, 16.0, thruster="t200")
+        E.fit_esc(bench, 16.0, thruster="t200")  # pyright: ignore[reportArgumentType]
     with pytest.raises(TypeError, match="bench must be BenchData"):
-        E.fit_esc(42)
+        E.fit_esc(42)  # pyright: ignore[reportArgumentType]
 
 
 HEADER = "# diameter: 0.076\nsupply_voltage,pwm_us,n,T,current\n"
@@ -451,7 +451,7 @@ def test_bench_reader_refusals_name_file_line_and_column(tmp_path, body, line, c
 def test_bench_reader_refuses_wrong_columns(tmp_path):
     path = tmp_path / "bench.csv"
     path.write_text("supply_voltage,pwm_us,n,T\n16,1900,58.9,51.4\n")
-    with pytest.raises(ValueError, match="missing column") as info:
+    with pytest.raises(jp.data.DataFileError, match="missing column") as info:
         read_bench_csv(path)
     assert info.value.column == "current"
     path.write_text("supply_voltage,pwm,n,T,current\n16,1900,58.9,51.4,1\n")

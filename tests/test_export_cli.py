@@ -84,10 +84,12 @@ def test_every_table_reads_back(capsys, tmp_path, models, suffix):
         assert main(["export", "paper", "--format", fmt, "--out", str(paths[fmt]), *extra]) == 0
     capsys.readouterr()
     beta = ex.read_beta_table(paths["beta-table"])
+    assert beta.beta is not None
     assert beta.beta.size == 36
     for got, ref in zip(beta.model.coefficients(beta.beta), model.coefficients(beta.beta), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
     ow = ex.read_open_water_table(paths["open-water"])
+    assert ow.beta is not None
     for got, ref in zip(ow.model.coefficients(ow.beta), model.coefficients(ow.beta), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
     fourier = ex.read_fourier_table(paths["fourier"])
@@ -96,6 +98,7 @@ def test_every_table_reads_back(capsys, tmp_path, models, suffix):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
     if suffix == "csv":
         samples = jp.data.read(paths["beta-table"])
+        assert beta.c_t is not None
         assert np.array_equal(samples.c_t, beta.c_t)
         # The exported open-water table reads as an open-water data file (its eta_0 and astern columns accepted).
         table = jp.data.read(paths["open-water"])

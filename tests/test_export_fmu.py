@@ -110,6 +110,7 @@ def test_fmu_matches_an_adaptive_solver(thruster, fmpy_result):
             saveat=diffrax.SaveAt(ts=jnp.asarray(at)), max_steps=100_000,
             stepsize_controller=diffrax.PIDController(rtol=1e-11, atol=1e-11),
         )  # fmt: skip
+        assert sol.ys is not None
         n_ref[(times >= start - 1e-12) & (times <= end + 1e-12)] = np.asarray(sol.ys)
         n0 = sol.ys[-1]
     err = np.max(np.abs(fmpy_result["shaft_speed"] - n_ref))

@@ -96,6 +96,7 @@ def test_acme_refuses_a_table_from_0_to_360(fit_model, tmp_path):
     advance angle (v_a < 0), and a descending table is refused outright."""
     ex.export(fit_model, "beta-table", tmp_path / "t.csv", step_deg=10.0)
     table = ex.read_beta_table(tmp_path / "t.csv")
+    assert table.beta is not None and table.c_t is not None and table.c_q is not None
     beta_deg = np.rad2deg(table.beta)
     text = json.dumps({"beta_deg": list(beta_deg), "ct": list(table.c_t), "cq": list(table.c_q)})
     with pytest.raises(ValueError, match="outside the table"):
@@ -124,6 +125,7 @@ def test_peer_table_imports_linearly(models, suffix, tmp_path):
         path.write_text(json.dumps({"beta_deg": list(beta_deg), "ct": list(c_t), "cq": list(c_q)}))
     table = ex.read_beta_table(path)
     report = table.report
+    assert report is not None
     assert (report.interpolation, report.interpolation_from, report.points) == ("linear", "default", 9)
     assert report.spacing_deg == pytest.approx((40.0, 40.0), rel=0, abs=1e-9)
     assert report.repeated_deg == ((-180.0, 180.0),)
@@ -138,7 +140,7 @@ def test_peer_table_imports_linearly(models, suffix, tmp_path):
     diff = np.abs(spline(np.deg2rad(fine)) - np.interp(fine, beta_deg, c_t))
     assert report.difference_ct == pytest.approx(np.max(diff), rel=0, abs=1e-12)
     assert report.difference_ct_relative == pytest.approx(np.max(diff) / np.max(np.abs(c_t)), rel=1e-12)
-    assert report.difference_ct_relative > 0.1
+    assert report.difference_ct_relative is not None and report.difference_ct_relative > 0.1
     assert report.difference_at_deg == pytest.approx(fine[np.argmax(diff)] % 360.0, abs=1e-9)
     assert "every 40 deg" in report.summary() and "linear interpolation (default)" in report.summary()
 
@@ -149,11 +151,13 @@ def test_interpolation_from_the_file_or_the_argument(models, tmp_path):
     path = tmp_path / "cubic.csv"
     path.write_text("# interpolation: cubic\nbeta_deg,C_T,C_Q\n" + rows)
     table = ex.read_beta_table(path)
+    assert table.report is not None
     assert (table.report.interpolation, table.report.interpolation_from) == ("cubic", "file")
     x = RNG.uniform(-np.pi, np.pi, 2000)
     spline = scipy.interpolate.CubicSpline(np.deg2rad(beta_deg), c_q, bc_type="periodic")
     assert np.max(np.abs(np.asarray(table.model.coefficients(x)[1]) - spline(x))) <= 1e-12
     table = ex.read_beta_table(path, interpolation="linear")
+    assert table.report is not None
     assert (table.report.interpolation, table.report.interpolation_from) == ("linear", "argument")
     (tmp_path / "bad.csv").write_text("# interpolation: spline\nbeta_deg,C_T,C_Q\n" + rows)
     with pytest.raises(ValueError, match=r"bad\.csv: metadata 'interpolation' must be one of cubic, linear"):

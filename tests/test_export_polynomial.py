@@ -95,18 +95,20 @@ def test_csv_written_from_the_terms_equals_bseries(tmp_path, bseries_doc):
         J = np.linspace(0.0, ref.j_max, 61)
         for mine, theirs in zip(poly.open_water(J)[:2], ref.open_water(J)[:2], strict=True):
             np.testing.assert_allclose(np.asarray(mine), np.asarray(theirs), rtol=0, atol=1e-14)
-    assert dict((n, (lo, hi)) for n, lo, hi in poly.validity) == {
-        "pitch_ratio": (0.5, 1.4), "area_ratio": (0.3, 1.05), "blades": (2.0, 7.0)
-    }  # fmt: skip
+        assert dict((n, (lo, hi)) for n, lo, hi in poly.validity) == {
+            "pitch_ratio": (0.5, 1.4), "area_ratio": (0.3, 1.05), "blades": (2.0, 7.0)
+        }  # fmt: skip
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".json"])
 @pytest.mark.parametrize("source", [BSERIES, KA])
 def test_write_read_round_trip(tmp_path, suffix, source):
-    args = (1.2, 0.55, 5) if source == BSERIES else (1.2,)
-    poly = read_polynomial(source, *args)
+    def read(where):  # the B-series needs its design, the Ka series the pitch ratio only
+        return read_polynomial(where, 1.2, 0.55, 5) if source == BSERIES else read_polynomial(where, 1.2)
+
+    poly = read(source)
     path = write_polynomial(poly, tmp_path / f"p{suffix}")
-    back = read_polynomial(path, *args)
+    back = read(path)
     # Coefficients are written with round-trip digits: the terms and the polynomials come back bit for bit.
     assert back.terms == poly.terms
     assert back.kt_poly == poly.kt_poly and back.kq_poly == poly.kq_poly and back.ktn_poly == poly.ktn_poly
@@ -221,9 +223,9 @@ def test_missing_design_arguments_are_named(tmp_path):
     with pytest.raises(ValueError, match=r"area_ratio is required \(.*K_T\[4\] uses A_E/A_0\)"):
         read_polynomial(BSERIES, pitch_ratio=1.0, blades=4)
     with pytest.raises(ValueError, match=r"pitch_ratio is required"):
-        read_polynomial(KA, pitch_ratio=None)
+        read_polynomial(KA, pitch_ratio=None)  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match=r"blades must be a whole number >= 1, got 4.5"):
-        read_polynomial(BSERIES, 1.0, 0.7, 4.5)
+        read_polynomial(BSERIES, 1.0, 0.7, 4.5)  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match=r"area_ratio must be a finite number, got nan"):
         read_polynomial(BSERIES, 1.0, float("nan"), 4)
 

@@ -2,6 +2,7 @@
 
 import json
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -49,6 +50,7 @@ def test_beta_table_round_trip(kinds, kind, suffix, tmp_path):
     path = ex.export(jp.resolve("paper") if kind == "L" else obj, "beta-table", tmp_path / f"t.{suffix}", step_deg=5)
     for interpolation in ("cubic", "linear"):
         table = ex.read_beta_table(path, interpolation=interpolation)
+        assert table.beta is not None and table.stated_error is not None
         assert table.beta.size == 72
         assert np.allclose(np.rad2deg(table.beta), 5.0 * np.arange(72), rtol=0, atol=1e-12)
         # At the table points: the model's values (table printed with round-trip digits; 1e-12).
@@ -71,6 +73,7 @@ def test_beta_table_round_trip(kinds, kind, suffix, tmp_path):
     else:
         # The CSV is also a samples file of docs/data-formats.md.
         samples = jp.data.read_samples_csv(path)
+        assert samples.c_t is not None and table.c_t is not None
         assert np.array_equal(samples.c_t, table.c_t)
 
 
@@ -96,7 +99,10 @@ def test_beta_table_in_radians(models, tmp_path):
     (tmp_path / "r.csv").write_text("beta_rad,C_T,C_Q\n" + rows + "\n")
     (tmp_path / "u.csv").write_text("beta,C_T,C_Q\n" + rows + "\n")
     (tmp_path / "r.json").write_text(json.dumps({"beta": list(beta), "ct": list(c_t), "cq": list(c_q)}))
-    for path, unit in ((tmp_path / "r.csv", None), (tmp_path / "u.csv", "rad"), (tmp_path / "r.json", "rad")):
+    units: tuple[tuple[Path, Literal["rad"] | None], ...] = (
+        (tmp_path / "r.csv", None), (tmp_path / "u.csv", "rad"), (tmp_path / "r.json", "rad")
+    )  # fmt: skip
+    for path, unit in units:
         table = ex.read_beta_table(path, angle_unit=unit)
         assert np.max(np.abs(np.asarray(table.model.coefficients(beta)[1]) - c_q)) <= 1e-12
     with pytest.raises(ValueError, match="angle_unit"):
@@ -129,6 +135,7 @@ def test_open_water_round_trip(kinds, kind, tmp_path):
         assert np.allclose(data[:, column + 2], J * scale * c_t / (2 * np.pi * scale * c_q), rtol=1e-12)
     # Read back: the model at the table points (1e-12), and within the stated error inside the covered range.
     table = ex.read_open_water_table(path)
+    assert table.report is not None and table.beta is not None and table.stated_error is not None
     assert (table.report.interpolation, table.report.interpolation_from) == ("linear", "default")
     assert len(table.coverage) == 2
     assert table.beta.size == 2 * J.size
@@ -153,6 +160,7 @@ def test_open_water_json_and_default_range(models, tmp_path):
     assert doc["J"][0] == 0.0
     assert 1.1 * facts.j_zero_thrust <= doc["J"][-1] + 1e-9 <= 1.1 * facts.j_zero_thrust + 0.01 + 1e-9
     table = ex.read_open_water_table(path)
+    assert table.beta is not None and table.c_t is not None
     assert np.max(np.abs(np.asarray(table.model.coefficients(table.beta)[0]) - table.c_t)) <= 1e-12
 
 
@@ -163,6 +171,7 @@ def test_fourier_of_a_bundled_o_model_reads_back_exactly(models, tmp_path):
     for name in ("a_t", "b_t", "a_q", "b_q"):
         assert np.array_equal(np.asarray(getattr(back, name)), np.asarray(getattr(o, name)))
     js = ex.read_fourier_table(ex.export_fourier(o, tmp_path / "f.json"))
+    assert isinstance(js.model, jp.FourierModel) and js.stated_error is not None
     assert np.array_equal(np.asarray(js.model.a_q), np.asarray(o.a_q))
     assert js.stated_error["ct"] <= 1e-14  # exact: rounding of the two evaluations only
 
@@ -176,6 +185,7 @@ def test_published_scaling_matches_the_bundled_published_csv(models, tmp_path):
     assert np.allclose(ours, theirs, rtol=1e-14, atol=0)
     # And the file reads back through the data reader in either way, metadata or argument.
     for table in (ex.read_fourier_table(path), ex.read_fourier_table(path, scaling="published")):
+        assert isinstance(table.model, jp.FourierModel)
         assert np.allclose(np.asarray(table.model.a_q), np.asarray(models["O"].a_q), rtol=1e-15, atol=0)
     with pytest.raises(ValueError, match="contradicts"):
         ex.read_fourier_table(path, scaling="plain")
@@ -215,6 +225,7 @@ def test_fourier_projection_of_a_non_fourier_model(tmp_path):
     back = ex.read_fourier_table(path)
     beta = RNG.uniform(0, 2 * np.pi, 3000)
     series = numpy_fourier(back.model, beta)[0]
+    assert back.stated_error is not None
     assert back.stated_error["ct"] >= np.max(np.abs(series - np.asarray(model.coefficients(beta)[0]))) * 0.99
     assert back.stated_error["ct"] > 1e-3
     assert path.read_text().count("# exact: false") == 1
@@ -225,6 +236,7 @@ def test_fit_result_and_thruster_sources(kinds, tmp_path):
     model = jp.load_fit(fit)
     path = ex.export(jp.resolve(str(fit)), "beta-table", tmp_path / "fit.csv", step_deg=10)
     table = ex.read_beta_table(path)
+    assert table.beta is not None and table.c_t is not None
     assert np.max(np.abs(np.asarray(model.coefficients(table.beta)[0]) - table.c_t)) <= 1e-12
     t200 = kinds["thruster"]
     assert isinstance(t200.propeller.model, jp.ScaledModel)
@@ -241,7 +253,7 @@ def test_bad_input(models, tmp_path):
     with pytest.raises(ValueError, match="order"):
         ex.export_fourier(m, tmp_path / "a.csv", order=-1)
     with pytest.raises(ValueError, match="scaling"):
-        ex.export_fourier(m, tmp_path / "a.csv", scaling="printed")
+        ex.export_fourier(m, tmp_path / "a.csv", scaling="printed")  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="format"):
         ex.export(m, "xls", tmp_path / "a.csv")
     with pytest.raises(ValueError, match="suffix"):

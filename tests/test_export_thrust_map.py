@@ -224,7 +224,7 @@ def test_bad_options(tmp_path):
         ({"error_subdivisions": 1}, "error_subdivisions"),
     ):
         with pytest.raises(ValueError, match=match):
-            ex.export_thrust_map(jp.resolve(L_FIT), tmp_path / "x.json", preset="t200", **options)
+            ex.export_thrust_map(jp.resolve(L_FIT), tmp_path / "x.json", preset="t200", **options)  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="diameter"):
         ex.export_thrust_map(Thruster.t200(jp.LModel.paper()), tmp_path / "x.json", diameter=0.1)
 

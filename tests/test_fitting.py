@@ -38,6 +38,7 @@ def test_unconstrained_fit_agrees_with_scipy():
     result = jp.fit(jp.resolve("b4-70-pd1.0"), config)
     data, info = fitting.fit_data(jp.resolve("b4-70-pd1.0"), config)
     config = FitConfig(efficiency_weight=0.0, constrained=False, pitch_angle=info.pitch_angle)
+    assert info.pitch_angle is not None
     h = jp.HModel.from_model(jp.data.load("b4-70-pd1.0"), info.pitch_angle)
     x0 = np.array([float(h.cl_max), 0.01, float(h.cd_max), 0.0, 0.0])
 
@@ -54,7 +55,8 @@ def test_unconstrained_fit_agrees_with_scipy():
     def jac(x):
         return np.asarray(jacobian(jnp.asarray(x)))
 
-    ref = least_squares(fun, x0, jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    # SciPy is unannotated: pyright takes the parameter's type from its default (jac: str)
+    ref = least_squares(fun, x0, jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)  # pyright: ignore[reportArgumentType]
     assert ref.success
     ours = np.array([result.params[k] for k in config.free])
     assert np.allclose(ours, ref.x, rtol=1e-6, atol=1e-9)
@@ -94,6 +96,7 @@ def test_every_returned_fit_satisfies_the_constraints(default_fits):
     # c_Dmax >= c_Dmin, thrust zero before torque zero.
     for result in default_fits.values():
         m = constraint_margins(result.model, fitting.parametrisation("L"))
+        assert m.drag_order is not None
         assert m.monotone_thrust >= 0 and m.passivity >= 0 and m.drag_order >= 0
         assert m.zero_order_deg > 0
         # The exact criterion against T(n) itself: thrust increases with n at fixed v_a on a grid (first differences).
@@ -125,6 +128,7 @@ def test_unidentifiable_data_are_named():
     path = jp.data.example_path("thruster_t200_bollard_16V.csv")
     result = jp.fit(jp.resolve(str(path)), pitch_angle=math.atan(1.0 / math.pi), on_failure="return")
     assert not result.success
+    assert result.metrics.identifiability is not None
     assert result.metrics.identifiability.unidentifiable
     assert any("not identifiable" in f for f in result.failures)
 
@@ -137,6 +141,7 @@ def test_pitch_angle_redundancy():
     default = jp.fit(jp.resolve("b4-70-pd1.4"))
     shifted = jp.fit(jp.resolve("b4-70-pd1.4"), fit_pitch_angle=True, fixed={"o_d": 0.0})
     beta = np.linspace(-np.pi, np.pi, 361)
+    assert default.model is not None and shifted.model is not None
     a = np.asarray(default.model.coefficients(beta))
     b = np.asarray(shifted.model.coefficients(beta))
     assert np.max(np.abs(a - b)) < 1e-6
@@ -464,6 +469,7 @@ def test_four_quadrant_metrics_against_direct_evaluation(default_fits):
 def test_first_quadrant_sources_say_what_is_not_validated():
     result = jp.fit(jp.resolve("ka4-70-19a-pd1.4"))
     fq = result.metrics.four_quadrant
+    assert fq is not None
     assert not fq.validated and "crash back, back, crash ahead" in fq.note
     assert fq.quadrants[1].points == 0 and np.isnan(fq.quadrants[2].rms_ct)
     assert np.isnan(fq.bollard_astern_thrust_pct) and np.isfinite(fq.bollard_ahead_thrust_pct)
@@ -523,6 +529,7 @@ def test_harmonic_spectral_start_recovers_a_harmonic_source(order):
     zi = np.concatenate([[0.0], 0.05 * rng.standard_normal(order)])
     source = jp.HarmonicModel(rng.standard_normal(order + 1), rng.standard_normal(order + 1), zr, zi, 0.6)
     p = fitting.parametrisation(f"harmonic-{order}")
+    assert isinstance(p, fitting.HarmonicParametrisation)
     params = p._spectral(source, 0.6)
     assert params["zr0"] >= 0 and "zi0" not in params
     model = p.build({**params, "pitch_angle": 0.6})
@@ -540,7 +547,7 @@ def test_harmonic_fit_against_the_four_quadrant_bar(tmp_path):
     # data dip locally near bollard (C_T(0) lies 2.2 % off a smooth quartic through +-20 deg), which a smooth model of
     # low order does not follow.
     result = jp.fit(jp.resolve("b4-70-pd1.0"), model="harmonic-4")
-    assert result.success
+    assert result.success and result.model is not None
     q = fitting.four_quadrant_quality(result)
     for key in ("primary_rms_ct", "primary_rms_cq", "full_circle_rms_ct", "full_circle_rms_cq",
                 "bollard_astern_thrust_pct", "bollard_astern_torque_pct", "eta_peak", "j_peak", "j_zero_thrust",
@@ -572,6 +579,7 @@ def test_harmonic_bootstrap_and_batch():
     single = out.fit
     batch = jp.fit_batch([jp.resolve("b4-70-pd1.4"), jp.resolve("b4-70-pd1.0")], model="harmonic-4")
     beta = np.linspace(-np.pi, np.pi, 181)
+    assert single.model is not None and batch[0].model is not None
     a = np.asarray(single.model.coefficients(beta))
     b = np.asarray(batch[0].model.coefficients(beta))
     assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(a))

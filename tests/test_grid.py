@@ -220,6 +220,7 @@ def test_progress_only_on_a_terminal():
 
     term = Terminal()
     show = grid.text_progress(term, width=10)
+    assert show is not None
     show(5, 10)
     show(10, 10)
     assert term.getvalue().endswith("[##########] 100.0 % of 10 points\n")

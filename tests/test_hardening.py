@@ -179,6 +179,7 @@ def test_interrupt_gives_exit_130_and_leaves_the_old_file(tmp_path):
 def test_closed_pipe_is_silent():
     # `jaxprop data list | head -0`: the reader closes the pipe at once; no traceback, no "Broken pipe".
     proc = subprocess.Popen(_command("data", "list"), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None
     proc.stdout.close()
     _, err = proc.communicate(timeout=120)
     assert err.decode() == ""

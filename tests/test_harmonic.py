@@ -81,9 +81,9 @@ def test_from_lmodel_drag_factor(paper_l):
 def test_from_lmodel_refuses_bad_arguments(paper_l):
     for order in (1, 0, 2.0, True):
         with pytest.raises(ValueError, match="order must be an integer >= 2"):
-            HarmonicModel.from_lmodel(paper_l, order=order)
+            HarmonicModel.from_lmodel(paper_l, order=order)  # pyright: ignore[reportArgumentType]
     with pytest.raises(TypeError, match="lm must be an LModel"):
-        HarmonicModel.from_lmodel(jp.HModel(0.5, 1.0, 0.3))
+        HarmonicModel.from_lmodel(jp.HModel(0.5, 1.0, 0.3))  # pyright: ignore[reportArgumentType]
 
 
 def test_library_reports_agree_with_the_l_model(paper_l):
@@ -134,7 +134,7 @@ def test_drag_touching_zero_stays_passive():
     alpha0 = 0.7
     g = np.array([0.6 + 0.1j, -0.2 + 0.3j, 0.05j])  # a cofactor; h(e^{ia}) = (e^{ia} - e^{i alpha0}) g(e^{ia})
     z = np.convolve([-np.exp(1j * alpha0), 1.0], g)
-    hm = HarmonicModel(np.r_[0.1, 0.4, -0.2, 0.05], np.r_[0.0, 0.3, 0.1, 0.0], z.real, z.imag, 0.4)
+    hm = HarmonicModel(np.r_[0.1, 0.4, -0.2, 0.05], np.r_[0.0, 0.3, 0.1, 0.0], np.real(z), np.imag(z), 0.4)
     assert numpy_lift_drag(hm, alpha0)[1] < 1e-30
     at_zero = float(hm.lift_drag(alpha0)[1])
     assert 0.0 <= at_zero < 1e-28
@@ -168,7 +168,8 @@ def test_rotation_against_numpy(order):
     four_t, four_q = hm.to_fourier().coefficients(ANGLES)
     assert np.max(np.abs(np.asarray(four_t) - ref_t)) < 1e-12 and np.max(np.abs(np.asarray(four_q) - ref_q)) < 1e-12
     n, v_a = rng.uniform(-20, 20, 500), rng.uniform(-3, 3, 500)
-    for handedness, sign in (("right", 1.0), ("left", -1.0)):
+    for handedness in ("right", "left"):
+        sign = 1.0 if handedness == "right" else -1.0
         t, q = jp.Propeller(hm, 0.2, handedness=handedness).thrust_torque(n, v_a)
         x = sign * 0.7 * np.pi * 0.2 * n
         r2 = x * x + v_a * v_a
@@ -278,7 +279,8 @@ def test_overflow_gives_signed_infinity(dtype, size):
         assert np.all(np.isinf(value))
         assert np.array_equal(np.sign(value), np.sign(ref))
     # A model that is exactly 0 (all parameters 0) gives 0 there, not inf * 0 = NaN.
-    zero = HarmonicModel(*np.zeros((4, 4)), 0.3)
+    a, b, zr, zi = np.zeros((4, 4))
+    zero = HarmonicModel(a, b, zr, zi, 0.3)
     zero = to_float32(zero) if dtype == jnp.float32 else zero
     for value in zero.scaled_coefficients(jnp.asarray(x), jnp.asarray(y)):
         assert np.array_equal(np.asarray(value), np.zeros(beta.size))

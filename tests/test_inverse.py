@@ -111,6 +111,7 @@ def test_zero_thrust_at_speed(props):
 
     beta_ahead = brentq(c_t, 0.1, 1.5, xtol=1e-15)  # 24.94 deg (docs/derivations.md, check numbers)
     beta_astern = brentq(c_t, -np.pi + 0.1, -1.7, xtol=1e-15)  # -155.06 deg: the odd symmetry
+    assert isinstance(beta_ahead, float) and isinstance(beta_astern, float)
     assert np.rad2deg(beta_ahead) == pytest.approx(24.94, abs=0.01)
     for v_a, beta in ((1.5, beta_ahead), (-1.5, beta_astern)):
         n = float(inverse.shaft_speed(prop, 0.0, v_a))
@@ -204,8 +205,11 @@ def test_second_derivatives_and_parameters(props):
     # The root by SciPy's bracketing solver on the forward thrust (compiled once: the parameter is an argument).
     thrust = jax.jit(lambda cl, n: jp.Propeller(model_of(cl), D, RHO).thrust(n, 0.5))
 
-    def brentq_root(cl_max):
-        return brentq(lambda n: float(thrust(cl_max, n)) - 5.0, 0.0, 100.0, xtol=1e-15, rtol=1e-15)
+    def brentq_root(cl_max) -> float:
+        # SciPy is unannotated: pyright takes the parameter's type from its default (rtol: float64)
+        root = brentq(lambda n: float(thrust(cl_max, n)) - 5.0, 0.0, 100.0, xtol=1e-15, rtol=1e-15)  # pyright: ignore[reportArgumentType]
+        assert isinstance(root, float)
+        return root
 
     cl = prop.model.cl_max
     g = jax.grad(n_of_cl)(cl, 5.0, 0.5)
@@ -314,7 +318,7 @@ def test_vmap_jit_and_no_retrace(props):
     f = jax.jit(lambda t, v: inverse.shaft_speed(prop, t, v))
     for scale in (1.0, 2.0, -3.0):
         np.testing.assert_allclose(np.asarray(f(scale * thrust, v_a)), inverse.shaft_speed(prop, scale * thrust, v_a))
-    assert f._cache_size() == 1
+    assert f._cache_size() == 1  # pyright: ignore[reportAttributeAccessIssue]
     # An equal but distinct propeller, closed over by a new jit after eager calls: the caches of the check and of
     # the map compare models by value concretely, not as traced booleans.
     copy = jp.Propeller(jp.LModel.paper(), D, RHO)
@@ -347,6 +351,7 @@ def test_refuses_a_non_monotone_model(b4_70):
         jax.jit(lambda t: inverse.shaft_speed(prop, t, 0.5))(5.0)
     # Traced model (passed through filter_jit): the in-graph check raises at run time. The series' first 6 harmonics
     # (compiled in a third of the time of all 30) are not monotone either: g = -0.36 near -98 deg.
+    assert isinstance(prop.model, jp.FourierModel)
     a_t, b_t, a_q, b_q = (c[:7] for c in (prop.model.a_t, prop.model.b_t, prop.model.a_q, prop.model.b_q))
     truncated = jp.Propeller(jp.FourierModel(a_t, b_t, a_q, b_q), D, RHO)
     c_t = [np.asarray(truncated.model.coefficients(b)[0]) for b in (beta - 1e-6, beta, beta + 1e-6)]
@@ -365,7 +370,7 @@ def test_refuses_origin_smoothing_and_bad_arguments(props):
     with pytest.raises(ValueError, match="origin smoothing"):
         inverse.shaft_speed(props["paper"].smoothed(0.05), 1.0, 0.0)
     with pytest.raises(TypeError, match="must be a Propeller or an InverseMap"):
-        inverse.shaft_speed(jp.LModel.paper(), 1.0, 0.0)
+        inverse.shaft_speed(jp.LModel.paper(), 1.0, 0.0)  # pyright: ignore[reportArgumentType]
     with pytest.raises(TypeError, match="must be a Thruster"):
         jp.sim.voltage_for_thrust(props["paper"], 1.0, 0.0)
     assert inverse.check_invertible(props["paper"]) == pytest.approx(0.0598, abs=1e-4)  # docs/derivations.md

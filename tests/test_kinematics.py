@@ -77,4 +77,4 @@ def test_pitch_angle_eq6():
 
 def test_bad_handedness_is_named():
     with pytest.raises(ValueError, match="handedness"):
-        kin.section_components(1.0, 1.0, 0.1, handedness="clockwise")
+        kin.section_components(1.0, 1.0, 0.1, handedness="clockwise")  # pyright: ignore[reportArgumentType]

@@ -20,7 +20,7 @@ from jaxprop.analysis import evaluate
 SIZE = 12_345  # not a round number, and small: the tests stay fast
 
 
-def _points(size, seed=0, dtype=np.float64):
+def _points(size, seed=0, dtype: type[np.floating] = np.float64):
     """Random (n, v_a) in all four quadrants with n = 0, v_a = 0 and the origin among them."""
     rng = np.random.default_rng(seed)
     n, v_a = rng.uniform(-30, 30, size), rng.uniform(-3, 3, size)
@@ -107,7 +107,7 @@ def test_out_is_checked(paper_l):
     with pytest.raises(ValueError, match="neither of them n or v_a"):
         prop.thrust_torque_batch(n, v_a, (n, out[1]))
     with pytest.raises(TypeError, match="pair"):
-        prop.thrust_torque_batch(n, v_a, (np.zeros(100), np.zeros(100)))
+        prop.thrust_torque_batch(n, v_a, (np.zeros(100), np.zeros(100)))  # pyright: ignore[reportArgumentType]
     prop.thrust_torque_batch(n, v_a, out)
     with pytest.raises(ValueError, match="already donated"):
         prop.thrust_torque_batch(n, v_a, out)

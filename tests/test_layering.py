@@ -329,7 +329,9 @@ def _import_module_calls(path: Path) -> list[tuple[int, str | None]]:
             if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
                 out.append((node.lineno, arg.value))
             elif isinstance(arg, ast.JoinedStr):
-                out.append((node.lineno, "".join(v.value if isinstance(v, ast.Constant) else "{}" for v in arg.values)))
+                out.append(
+                    (node.lineno, "".join(str(v.value) if isinstance(v, ast.Constant) else "{}" for v in arg.values))
+                )
             else:
                 out.append((node.lineno, None))
     return out

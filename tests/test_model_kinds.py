@@ -179,6 +179,7 @@ def test_exports(fitted, tmp_path):
     model = fitted.model
     fourier = export.read_fourier_table(export.export_fourier(model, tmp_path / "f.csv"))
     a_t = model.fourier_series()[0]
+    assert isinstance(fourier.model, jp.FourierModel)
     assert np.max(np.abs(np.asarray(fourier.model.a_t) - a_t)) < 1e-15
     table = export.read_beta_table(export.export_beta_table(model, tmp_path / "b.csv", step_deg=1.0))
     beta = np.deg2rad(np.arange(-180.0, 180.0, 1.0))

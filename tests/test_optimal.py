@@ -213,7 +213,7 @@ def test_the_minimisers_are_alternatives_of_one_abstract_base():
     for minimiser, function in ((NewtonTrustRegion(), newton_trust_region), (LBFGS(memory=5), lbfgs)):
         assert isinstance(minimiser, AbstractMinimiser)
         got = minimiser.minimise(rosenbrock, x0)
-        ref = function(rosenbrock, x0, memory=5) if function is lbfgs else function(rosenbrock, x0)
+        ref = lbfgs(rosenbrock, x0, memory=5) if function is lbfgs else function(rosenbrock, x0)
         assert got.converged and got.method == ref.method and np.array_equal(got.x, ref.x)
         np.testing.assert_allclose(got.x, [1.0, 1.0], atol=1e-6)
     with pytest.raises(ValueError, match="NewtonTrustRegion: max_iter"):

@@ -81,7 +81,7 @@ def test_designs_outside_the_range_or_off_the_lines_are_flagged():
     assert any("off the sets' two lines" in w for w in g.for_design(5, 0.7, 0.8).warnings)
     assert g.for_design(4, 0.7, 0.8).warnings == ()
     with pytest.raises(ValueError, match="blades"):
-        g.for_design("four", 0.7, 1.0)
+        g.for_design("four", 0.7, 1.0)  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="b9-99"):
         jp.fitting.wageningen_prior(exclude="b9-99")
 

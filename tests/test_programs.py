@@ -77,7 +77,7 @@ def test_settings_are_traced_not_compile_keys():
     jp.fit(jp.resolve("b4-70-pd1.4"))
     traced = []
 
-    def listen(event, seconds, **kw):
+    def listen(event, duration_secs, **kw):
         if event == "/jax/core/compile/jaxpr_trace_duration":
             traced.append(kw.get("fun_name", "?"))
 

@@ -16,6 +16,7 @@ def test_bar_on_a_terminal_and_silence_elsewhere():
     assert text_progress(io.StringIO()) is None  # a pipe or a log: no bar at all
     out = _Terminal()
     show = text_progress(out, width=10, unit="fits")
+    assert show is not None
     show(0, 4)
     show(4, 4)
     text = out.getvalue()

@@ -122,9 +122,9 @@ def test_checks_name_the_argument(b4_70):
     with pytest.raises(ValueError, match="rho must be finite"):
         jp.Propeller(b4_70, 0.1, rho=np.nan)
     with pytest.raises(ValueError, match="handedness"):
-        jp.Propeller(b4_70, 0.1, handedness="counterclockwise")
+        jp.Propeller(b4_70, 0.1, handedness="counterclockwise")  # pyright: ignore[reportArgumentType]
     with pytest.raises(TypeError, match="CoefficientModel"):
-        jp.Propeller("b4-70-pd1.0", 0.1)
+        jp.Propeller("b4-70-pd1.0", 0.1)  # pyright: ignore[reportArgumentType]
 
 
 # --- derivatives ------------------------------------------------------------------------------------------------

@@ -48,7 +48,7 @@ def test_pad_rows():
 def test_bad_meshes_are_refused():
     prop = jp.Propeller(jp.LModel.paper(), 0.2)
     with pytest.raises(ValueError, match=r"mesh must be a 1-D jax\.sharding\.Mesh"):
-        grid.evaluate(prop, [1.0], [0.0], mesh="all")
+        grid.evaluate(prop, [1.0], [0.0], mesh="all")  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="devices must be 'all', 'local'"):
         device_mesh("gpu")
     with pytest.raises(ValueError, match="listed twice"):

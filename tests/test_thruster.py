@@ -98,7 +98,7 @@ def test_thruster_type_errors(paper_l):
     with pytest.raises(TypeError, match="propeller"):
         Thruster(paper_l, DCMotor(0.5, 0.01, 1e-5))
     with pytest.raises(TypeError, match="motor"):
-        Thruster(jp.Propeller(paper_l, 0.076), None)
+        Thruster(jp.Propeller(paper_l, 0.076), None)  # pyright: ignore[reportArgumentType]
 
 
 @pytest.mark.parametrize("handedness", ["right", "left"])

@@ -2,6 +2,7 @@
 source, fit reports print `-` with a reason instead of `nan`, one value per quantity, the bar verdict and a legend,
 and models print their values."""
 
+import argparse
 import dataclasses
 import json
 import math
@@ -44,14 +45,20 @@ def test_models_print_their_values():
         assert float(values[name]) == pytest.approx(float(getattr(model, name)), rel=1e-5)  # 6 significant digits
     harmonic = jp.HarmonicModel.from_lmodel(model)
     text = str(harmonic)
-    a = [float(x) for x in re.search(r"a=\[([^\]]*)\]", text)[1].split(",")]
+    listed = re.search(r"a=\[([^\]]*)\]", text)
+    assert listed is not None
+    a = [float(x) for x in listed[1].split(",")]
     assert a == pytest.approx([float(x) for x in harmonic.a], rel=1e-5, abs=1e-12)
     scaled = str(jp.ScaledModel(model, 1.1, 0.9))
     assert scaled.startswith("ScaledModel(model=LModel(cl_max=0.5749") and "thrust_factor=1.1" in scaled
 
 
 def test_fit_help_gives_every_efficiency_weight_default():
-    text = " ".join(build_parser()._subparsers._group_actions[0].choices["fit"].format_help().split())
+    subparsers = build_parser()._subparsers
+    assert subparsers is not None
+    commands = subparsers._group_actions[0]
+    assert isinstance(commands, argparse._SubParsersAction)
+    text = " ".join(commands.choices["fit"].format_help().split())
     for kind, label in (("L", "L"), ("H", "H"), ("harmonic-2", "harmonic-K")):
         assert f"{parametrisation(kind).default_efficiency_weight:g} {label}" in text
 
