@@ -345,7 +345,9 @@ def _import_module_calls(path: Path) -> list[tuple[int, str | None]]:
             if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
                 out.append((node.lineno, arg.value))
             elif isinstance(arg, ast.JoinedStr):
-                out.append((node.lineno, "".join(v.value if isinstance(v, ast.Constant) else "{}" for v in arg.values)))
+                out.append(
+                    (node.lineno, "".join(str(v.value) if isinstance(v, ast.Constant) else "{}" for v in arg.values))
+                )
             else:
                 out.append((node.lineno, None))
     return out
@@ -396,7 +398,7 @@ def test_one_array_type():
         for node in ast.parse(p.read_text()).body
         if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "Array" for t in node.targets)
     ]
-    assert again == ["jaxprop/_core/_numerics.py:11"]
+    assert again == ["jaxprop/_core/_numerics.py:14"]
 
 
 def test_one_list_of_top_level_names():
