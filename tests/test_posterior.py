@@ -184,6 +184,9 @@ def test_cli_fit_with_prior(tmp_path, capsys):
     doc = json.loads(out.read_text())
     # The stored prediction of bollard astern thrust lies within 10 % of the series' C_T(180 deg) = -0.179.
     astern = doc["uncertainty"]["predictions"]["bollard astern"]
+    # The prior's predictive check is in the file: a clean B4-70 table at its own design, no warning.
+    check = fitting.PriorCheck.from_json(doc["uncertainty"]["check"])
+    assert check.design == (4.0, 0.7, 1.0) and check.warnings == () and check.log_bayes_factor < 1.0
     assert abs(astern["c_t"] / -0.1791 - 1.0) < 0.10 and astern["sd_t"] > 0
     assert fig.stat().st_size > 10_000
     model = fitting.load_fit(out)
@@ -227,3 +230,54 @@ def test_prior_weight_and_table_length_are_not_compile_keys(posterior_fit):
     assert np.isfinite(short.result.metrics.rms_ct)
     # A heavier prior moves the optimum toward the prior mean (a larger data misfit in the window).
     assert again.result.metrics.rms_ct > posterior_fit.result.metrics.rms_ct
+
+
+def test_the_prior_check_warns_on_a_wrong_design_and_on_a_ducted_propeller():
+    # The predictive check (jaxprop.fitting.prior.check_prior) on held-out tables, the prior from the other sets: a
+    # clean table at its true design raises no warning, P/D off by 0.2 does (log Bayes factor above DESIGN_LIMIT),
+    # and the Ka 4-70 table in nozzle 19A lies outside the family (misfit above FAMILY_LIMIT) whatever the design.
+    # Measured (docs/prior-check.md): log Bayes factors 0.0-0.7 at the true designs, 4.9-14.2 for these wrong ones.
+    for name, (z, ae, pd) in (("b4-70-pd1.2", (4, 0.7, 1.2)), ("b3-65-pd1.0", (3, 0.65, 1.0))):
+        prior = jp.fitting.wageningen_prior(exclude=name)
+        s = open_water_table(name).samples()
+        assert s.c_t is not None and s.c_q is not None
+        clean = fitting.check_prior(prior, s.beta, s.c_t, s.c_q, (z, ae, pd))
+        assert clean.warnings == () and clean.log_bayes_factor < 1.0 and clean.misfit < fitting.prior.FAMILY_REFERENCE
+        for wrong in (pd - 0.2, pd + 0.2):
+            check = fitting.check_prior(prior, s.beta, s.c_t, s.c_q, (z, ae, wrong))
+            assert check.design_improbable and not check.outside_family, (name, wrong, check)
+            assert len(check.warnings) == 1 and "disagree" in check.warnings[0]
+            # The prior a fit then uses is averaged over the designs the data allow: wider bands than the stated one.
+            widened = fitting.prior.checked_prior(prior, check, s.beta, s.c_t, s.c_q)
+            stated = prior.for_design(z, ae, wrong)
+            assert np.all(np.asarray(widened.bands(BETA)[1]) >= np.asarray(stated.bands(BETA)[1]) - 1e-12)
+            assert np.mean(np.asarray(widened.bands(BETA)[1])) > 1.05 * np.mean(np.asarray(stated.bands(BETA)[1]))
+    ka = jp.resolve("ka4-70-19a-pd1.4")
+    data, _ = fitting.fit_data(ka, fitting.FitConfig(model="harmonic-4", efficiency_weight=0.0))
+    used = np.asarray(data.w_t) > 0
+    beta, c_t, c_q = (np.asarray(v)[used] for v in (data.beta, data.c_t, data.c_q))
+    check = fitting.check_prior(fitting.wageningen_prior(), beta, c_t, c_q, (4, 0.7, 1.4))
+    assert check.outside_family and check.misfit > 1.5 * fitting.prior.FAMILY_LIMIT  # measured 0.77
+    assert fitting.prior.band_scale(check) == pytest.approx(check.misfit / fitting.prior.FAMILY_REFERENCE)
+    assert fitting.PriorCheck.from_json(json.loads(json.dumps(check.to_json()))) == check
+
+
+def test_the_prior_check_does_not_mistake_noise_for_a_wrong_design():
+    # 3 % noise on every K_T and K_Q of a clean table (5 seeds): the noise the data show enters the check, so no
+    # warning at the true design, and P/D + 0.2 is still detected.
+    name, design = "b4-70-pd1.4", (4, 0.7, 1.4)
+    prior = jp.fitting.wageningen_prior(exclude=name)
+    table = open_water_table(name)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        noisy = jp.data.OpenWaterTable(
+            table.J,
+            table.k_t * (1 + 0.03 * rng.standard_normal(table.J.size)),
+            table.k_q * (1 + 0.03 * rng.standard_normal(table.J.size)),
+            {"pitch_ratio": 1.4},
+        )
+        s = noisy.samples()
+        assert s.c_t is not None and s.c_q is not None
+        check = fitting.check_prior(prior, s.beta, s.c_t, s.c_q, design)
+        assert check.warnings == () and check.noise > 0.003, check
+        assert fitting.check_prior(prior, s.beta, s.c_t, s.c_q, (4, 0.7, 1.6)).design_improbable

@@ -160,8 +160,9 @@ def test_a_successful_fit_passes_the_required_checks(l_fit):
 def test_an_h_fit_warns_that_check_says_no_to_its_efficiency():
     # Healey's H-model reaches eta_0 = 1 by its form; its fit succeeds with a warning that says so, and check agrees.
     result = jp.fit(jp.resolve("b4-70-pd1.4"), model="H")
-    assert result.success
+    assert result.success and result.model is not None
     assert any("reaches 1 by its form" in w for w in result.warnings)
-    assert "eta_below_one" in jp.analysis.check(result.model, points=21).required_failed()
+    report = jp.analysis.check(result.model, points=21)
+    assert "eta_below_one" in report.required_failed()
     with pytest.raises(ValueError, match="not reported-only"):
-        jp.analysis.check(result.model, points=21).required_failed(("passive",))
+        report.required_failed(("passive",))

@@ -238,9 +238,11 @@ class FitConfig(JsonCodec):
         return out
 
     @classmethod
-    def from_json(cls, doc: Any, where: str = "fit config") -> FitConfig:
+    def from_json(cls, doc: Any, where: str | None = None) -> FitConfig:
         """A config from its JSON form (`to_json`). Degree fields (`beta_range_deg`, `pitch_angle_deg`) may stand
-        instead of, or beside, the radian ones; beside them they must agree. Errors name `where` and the field."""
+        instead of, or beside, the radian ones; beside them they must agree. Errors name `where` (default "fit
+        config") and the field."""
+        where = where or "fit config"
         if not isinstance(doc, dict):
             raise ValueError(f"{where}: expected a JSON object of settings, got {type(doc).__name__}")
         fields = {f.name for f in dataclasses.fields(cls)}

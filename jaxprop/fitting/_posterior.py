@@ -45,6 +45,9 @@ from .prior import (
     GaussianPrior,
     Posterior,
     WageningenPrior,
+    band_scale,
+    check_prior,
+    checked_prior,
     coefficient_model,
     curve_coefficients,
     wageningen_prior,
@@ -126,7 +129,7 @@ class PosteriorFit:
     def report(self) -> str:
         """The fit's report with the prior, the data's coverage and the predictions with +-1 sigma."""
         # The prior's design warnings are the result's own (`warning: prior: ...` in its report), printed once.
-        lines = [self.result.report(), f"  prior: {self.prior.label}"]
+        lines = [self.result.report(), f"  prior: {self.posterior.prior or self.prior.label}"]
         lines.append(
             f"  data covered: {self.coverage}; data noise {self.data_sigma:g}, prior weight {self.prior_weight:.4g}"
         )
@@ -157,19 +160,26 @@ def design_prior(
     area_ratio: float | None = None,
     pitch_ratio: float | None = None,
 ) -> GaussianPrior:
-    """The Wageningen prior of the propeller behind `source`: at its design where the design is known (the
-    arguments, else the source's metadata `blades`, `area_ratio` and its P/D), else weighted by the evidence of its
-    data (`WageningenPrior.for_data`, over the points `config` fits)."""
+    """The Wageningen prior of the propeller behind `source`, checked against its data (`check_prior`): at its
+    design where the design is known (the arguments, else the source's metadata `blades`, `area_ratio` and its
+    P/D), else weighted by the evidence of its data (`WageningenPrior.for_data`, over the points `config` fits).
+    Where the data disagree with the design, or lie outside the family, the prior is widened (`checked_prior`) and
+    its `warnings` say so; its `check` holds the numbers."""
     src = Source.of(source)
     meta = src.metadata or {}
     blades = blades if blades is not None else meta.get("blades")
     area_ratio = area_ratio if area_ratio is not None else meta.get("area_ratio")
     pitch_ratio = pitch_ratio if pitch_ratio is not None else src.pitch_ratio
-    if blades is not None and area_ratio is not None and pitch_ratio is not None:
-        return prior.for_design(float(blades), float(area_ratio), float(pitch_ratio))
     data, _ = fit_data(src, config or FitConfig(model="harmonic-4", efficiency_weight=0.0))
     used = (np.asarray(data.w_t) > 0) | (np.asarray(data.w_q) > 0)
-    return prior.for_data(np.asarray(data.beta)[used], np.asarray(data.c_t)[used], np.asarray(data.c_q)[used])
+    beta, c_t, c_q = (np.asarray(v)[used] for v in (data.beta, data.c_t, data.c_q))
+    design = None
+    if blades is not None and area_ratio is not None and pitch_ratio is not None:
+        design = (float(blades), float(area_ratio), float(pitch_ratio))
+        prior.for_design(*design)  # its argument checks first, naming the argument
+    check = check_prior(prior, beta, c_t, c_q, design)
+    out = checked_prior(prior, check, beta, c_t, c_q)
+    return dataclasses.replace(out, warnings=(*out.warnings, *check.warnings), check=check)
 
 
 def fit_with_prior(
@@ -272,14 +282,20 @@ def fit_with_prior(
     cov_z = 0.5 * (cov_z + cov_z.T)
     cov_c = jac @ cov_z @ jac.T
     mean = np.asarray(curve_coefficients(config.parametrisation.build(host.physical(stage.z))))
+    # Data outside the family widen the bands (coefficient covariance and model-form error), not the fit's prior.
+    scale = band_scale(prior.check)
+    label = (
+        prior.label if scale == 1.0 else f"{prior.label}; bands widened x{math.sqrt(scale):.2f} (outside the family)"
+    )
     posterior = Posterior(
         jnp.asarray(mean),
-        jnp.asarray(0.5 * (cov_c + cov_c.T)),
-        prior.form_sd_t,
-        prior.form_sd_q,
-        jnp.asarray(cov_z),
+        jnp.asarray(0.5 * (cov_c + cov_c.T) * scale),
+        prior.form_sd_t * math.sqrt(scale),
+        prior.form_sd_q * math.sqrt(scale),
+        jnp.asarray(cov_z * scale),
         config.free,
-        prior.label,
+        label,
+        prior.check,
     )
     # The prior's design warnings (a design outside the sets, an extrapolation) belong to the result, in its file too.
     result = dataclasses.replace(result, warnings=(*result.warnings, *(f"prior: {w}" for w in prior.warnings)))

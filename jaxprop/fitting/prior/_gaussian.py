@@ -44,6 +44,7 @@ from jax.typing import ArrayLike
 
 from ..._core import encode
 from ...models import CoefficientModel, FourierModel, HarmonicModel
+from ._verdict import PriorCheck
 
 __all__ = [
     "DATA_SIGMA",
@@ -144,6 +145,7 @@ class GaussianPrior(eqx.Module):
       `beta = 2 pi i / FORM_GRID` (added in quadrature to every band).
     - `label`: what the prior is (for reports); `warnings`: design warnings; `weights`: for an evidence-weighted
       prior, the posterior weights of the candidate designs (else empty), and `designs` those designs (n, 3).
+    - `check`: the predictive check of the data it was chosen for (`jaxprop.fitting.prior.PriorCheck`), or None.
     """
 
     mean: jax.Array
@@ -154,6 +156,7 @@ class GaussianPrior(eqx.Module):
     warnings: tuple[str, ...] = eqx.field(static=True, default=())
     weights: np.ndarray = eqx.field(default_factory=lambda: np.zeros(0))
     designs: np.ndarray = eqx.field(default_factory=lambda: np.zeros((0, 3)))
+    check: PriorCheck | None = eqx.field(static=True, default=None)
 
     def whitening(self) -> jax.Array:
         """`L^{-1}` with `covariance = L L^T`: the prior residual is `L^{-1} (c - mean)`."""
@@ -368,6 +371,8 @@ class Posterior(eqx.Module):
     - `parameter_covariance`: of the free parameters `free` (the fit's unknowns), `2 prior_weight^2 H^{-1}`.
     - `prior`: what the prior was (`GaussianPrior.label`: the family, the design or how it was weighted), recorded
       in the result file so that a result says what it was fitted with ("" in files written before).
+    - `check`: the prior's predictive check against the data (`PriorCheck`; None for a prior given as a
+      `GaussianPrior`, and in files written before).
     """
 
     mean: jax.Array
@@ -377,6 +382,7 @@ class Posterior(eqx.Module):
     parameter_covariance: jax.Array
     free: tuple[str, ...] = eqx.field(static=True)
     prior: str = eqx.field(static=True, default="")
+    check: PriorCheck | None = eqx.field(static=True, default=None)
 
     def bands(self, beta) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
         """`(C_T mean, C_T sd, C_Q mean, C_Q sd)` at beta (radians)."""
@@ -430,6 +436,7 @@ class Posterior(eqx.Module):
                 "form_sd_q": self.form_sd_q,
                 "free": self.free,
                 "prior": self.prior,
+                **({} if self.check is None else {"check": self.check}),
                 "parameter_covariance": self.parameter_covariance,
                 "predictions": self.predictions(),
             }
@@ -452,4 +459,6 @@ class Posterior(eqx.Module):
         prior = doc.get("prior", "")
         if not isinstance(prior, str):
             raise ValueError(f"{where}: 'prior' must be a string, got {type(prior).__name__}")
-        return cls(mean, covariance, form_sd_t, form_sd_q, parameter_covariance, tuple(doc.get("free", ())), prior)
+        check = None if doc.get("check") is None else PriorCheck.from_json(doc["check"], f"{where}.check")
+        free = tuple(doc.get("free", ()))
+        return cls(mean, covariance, form_sd_t, form_sd_q, parameter_covariance, free, prior, check)
