@@ -500,7 +500,11 @@ def test_old_form_is_read_with_a_deprecation(order, match):
     doc = {**model.to_json(), "kind": "harmonic", "order": 2}
     with pytest.warns(DeprecationWarning, match="'harmonic-K'"):
         back = jp.models.model_from_json(doc)
-    assert isinstance(back, HarmonicModel) and back.order == 2 and np.array_equal(np.asarray(back.zr), np.asarray(model.zr))
+    assert (
+        isinstance(back, HarmonicModel)
+        and back.order == 2
+        and np.array_equal(np.asarray(back.zr), np.asarray(model.zr))
+    )
     bad = {**doc, "order": order} if order is not None else {k: v for k, v in doc.items() if k != "order"}
     with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match=match):
         HarmonicModel.from_json(bad)
