@@ -157,10 +157,13 @@ def test_origin_is_safe(models, kind, dtype):
         prop = to_float32(prop)
     f = _tq(prop)
     x = jnp.zeros(2, dtype=dtype)
-    assert np.array_equal(np.asarray(f(x)), np.zeros(2))
-    assert np.array_equal(np.asarray(jax.jacfwd(f)(x)), np.zeros((2, 2)))
-    assert np.array_equal(np.asarray(jax.jacrev(f)(x)), np.zeros((2, 2)))
-    hess = np.asarray(jax.hessian(f)(x))
+    # One compiled program for the value and the three derivatives (op by op, the 30-harmonic O-model took ~20 s).
+    value, forward, reverse, hess = (
+        np.asarray(v) for v in jax.jit(lambda x: (f(x), jax.jacfwd(f)(x), jax.jacrev(f)(x), jax.hessian(f)(x)))(x)
+    )
+    assert np.array_equal(value, np.zeros(2))
+    assert np.array_equal(forward, np.zeros((2, 2)))
+    assert np.array_equal(reverse, np.zeros((2, 2)))
     assert np.array_equal(hess, np.zeros((2, 2, 2))) and hess.dtype == dtype
     grads = eqx.filter_jit(eqx.filter_grad(lambda p: p.thrust(x[0], x[1]) + p.torque(x[0], x[1])))(prop)
     hess_p = eqx.filter_jit(eqx.filter_hessian(lambda p: p.thrust(x[0], x[1])))(prop) if kind == "L" else grads
@@ -233,22 +236,29 @@ def test_finite_near_the_origin(models, kind, dtype):
     prop = jp.Propeller(_all_models(models)[kind], 0.2)
     if dtype == jnp.float32:
         prop = to_float32(prop)
+
+    def everything(x):
+        # Every quantity's value, gradient and Hessian at one point: one program for all (vmapped over the points),
+        # not 15 (the 30-harmonic O-model's Hessians took most of a minute to compile one by one).
+        out = {}
+        for name in QUANTITIES:
+
+            def f(x, name=name):
+                return getattr(prop, name)(x[0], x[1])
+
+            out[name] = (f(x), jax.grad(f)(x), jax.hessian(f)(x))
+        return out
+
+    results = jax.jit(jax.vmap(everything))(jnp.asarray(POINTS, dtype=dtype))
     for name in QUANTITIES:
-
-        def f(x, name=name):
-            return getattr(prop, name)(x[0], x[1])
-
-        value, grad, hess = jax.jit(f), jax.jit(jax.grad(f)), jax.jit(jax.hessian(f))
-        for point in POINTS:
-            x = jnp.asarray(point, dtype=dtype)
-            for g in (value, grad, hess):
-                out = np.asarray(g(x))
-                assert out.dtype == dtype, (name, point)
+        for which, out in zip(("value", "gradient", "hessian"), results[name], strict=True):
+            for point, row in zip(POINTS, np.asarray(out), strict=True):
+                assert row.dtype == dtype, (name, point)
                 # The efficiency's value may be the IEEE limit +-inf on n = 0 (documented); never NaN.
-                if name == "efficiency" and g is value:
-                    assert not np.isnan(out), (name, point)
+                if name == "efficiency" and which == "value":
+                    assert not np.isnan(row), (name, point)
                 else:
-                    assert np.all(np.isfinite(out)), (name, point, out)
+                    assert np.all(np.isfinite(row)), (name, which, point, row)
 
 
 @pytest.mark.parametrize("kind", KINDS)
