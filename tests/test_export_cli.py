@@ -84,14 +84,14 @@ def test_every_table_reads_back(capsys, tmp_path, models, suffix):
         paths[fmt] = tmp_path / f"{fmt}.{suffix}"
         assert main(["export", "paper", "--format", fmt, "--out", str(paths[fmt]), *extra]) == 0
     capsys.readouterr()
-    beta = ex.read_beta_table(paths["beta-table"])
+    beta = jp.data.read_beta_table(paths["beta-table"])
     assert beta.beta.size == 36
     for got, ref in zip(beta.model.coefficients(beta.beta), model.coefficients(beta.beta), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
-    ow = ex.read_open_water_table(paths["open-water"])
+    ow = jp.data.read_open_water_table(paths["open-water"])
     for got, ref in zip(ow.model.coefficients(ow.beta), model.coefficients(ow.beta), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
-    fourier = ex.read_fourier_table(paths["fourier"])
+    fourier = jp.data.read_fourier_table(paths["fourier"])
     x = np.linspace(-np.pi, np.pi, 73)
     for got, ref in zip(fourier.model.coefficients(x), model.coefficients(x), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12

@@ -95,7 +95,7 @@ def test_acme_refuses_a_table_from_0_to_360(fit_model, tmp_path):
     """Why the JSON layout matters: the CSV layout (0..359 deg) read by acme's logic refuses every negative
     advance angle (v_a < 0), and a descending table is refused outright."""
     ex.export(fit_model, "beta-table", tmp_path / "t.csv", step_deg=10.0)
-    table = ex.read_beta_table(tmp_path / "t.csv")
+    table = jp.data.read_beta_table(tmp_path / "t.csv")
     beta_deg = np.rad2deg(table.beta)
     text = json.dumps({"beta_deg": list(beta_deg), "ct": list(table.c_t), "cq": list(table.c_q)})
     with pytest.raises(ValueError, match="outside the table"):
@@ -122,7 +122,7 @@ def test_peer_table_imports_linearly(models, suffix, tmp_path):
         path.write_text("beta_deg,C_T,C_Q\n" + rows)
     else:
         path.write_text(json.dumps({"beta_deg": list(beta_deg), "ct": list(c_t), "cq": list(c_q)}))
-    table = ex.read_beta_table(path)
+    table = jp.data.read_beta_table(path)
     report = table.report
     assert (report.interpolation, report.interpolation_from, report.points) == ("linear", "default", 9)
     assert report.spacing_deg == pytest.approx((40.0, 40.0), rel=0, abs=1e-9)
@@ -148,16 +148,16 @@ def test_interpolation_from_the_file_or_the_argument(models, tmp_path):
     rows = "".join(f"{float(b)!r},{float(t)!r},{float(q)!r}\n" for b, t, q in zip(beta_deg, c_t, c_q, strict=True))
     path = tmp_path / "cubic.csv"
     path.write_text("# interpolation: cubic\nbeta_deg,C_T,C_Q\n" + rows)
-    table = ex.read_beta_table(path)
+    table = jp.data.read_beta_table(path)
     assert (table.report.interpolation, table.report.interpolation_from) == ("cubic", "file")
     x = RNG.uniform(-np.pi, np.pi, 2000)
     spline = scipy.interpolate.CubicSpline(np.deg2rad(beta_deg), c_q, bc_type="periodic")
     assert np.max(np.abs(np.asarray(table.model.coefficients(x)[1]) - spline(x))) <= 1e-12
-    table = ex.read_beta_table(path, interpolation="linear")
+    table = jp.data.read_beta_table(path, interpolation="linear")
     assert (table.report.interpolation, table.report.interpolation_from) == ("linear", "argument")
     (tmp_path / "bad.csv").write_text("# interpolation: spline\nbeta_deg,C_T,C_Q\n" + rows)
     with pytest.raises(ValueError, match=r"bad\.csv: metadata 'interpolation' must be one of cubic, linear"):
-        ex.read_beta_table(tmp_path / "bad.csv")
+        jp.data.read_beta_table(tmp_path / "bad.csv")
 
 
 def test_disagreeing_endpoints_are_refused_with_both_values(models, tmp_path):
@@ -166,5 +166,5 @@ def test_disagreeing_endpoints_are_refused_with_both_values(models, tmp_path):
     path = tmp_path / "peer.json"
     path.write_text(json.dumps({"beta_deg": list(beta_deg), "ct": list(c_t), "cq": list(c_q)}))
     with pytest.raises(ValueError, match=r"180 deg appears twice .* as -180 and 180 deg") as info:
-        ex.read_beta_table(path)
+        jp.data.read_beta_table(path)
     assert repr(float(c_t[0])) in str(info.value) and repr(float(c_t[-1])) in str(info.value)

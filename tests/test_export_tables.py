@@ -51,7 +51,7 @@ def test_beta_table_round_trip(kinds, kind, suffix, tmp_path):
     model = coefficient_model(obj)
     path = ex.export(jp.resolve("paper") if kind == "L" else obj, "beta-table", tmp_path / f"t.{suffix}", step_deg=5)
     for interpolation in ("cubic", "linear"):
-        table = ex.read_beta_table(path, interpolation=interpolation)
+        table = jp.data.read_beta_table(path, interpolation=interpolation)
         assert table.beta.size == 72
         assert np.allclose(np.rad2deg(table.beta), 5.0 * np.arange(72), rtol=0, atol=1e-12)
         # At the table points: the model's values (table printed with round-trip digits; 1e-12).
@@ -70,7 +70,7 @@ def test_beta_table_round_trip(kinds, kind, suffix, tmp_path):
     if suffix == "json":
         doc = json.loads(path.read_text())
         assert {"beta_deg", "ct", "cq", "convention", "model", "format"} <= set(doc)
-        assert doc["format"] == ex.BETA_TABLE_FORMAT
+        assert doc["format"] == jp.data.BETA_TABLE_FORMAT
     else:
         # The CSV is also a samples file of docs/data-formats.md.
         samples = jp.data.read_samples_csv(path)
@@ -101,12 +101,12 @@ def test_beta_table_in_radians(models, tmp_path):
     (tmp_path / "u.csv").write_text("beta,C_T,C_Q\n" + rows + "\n")
     (tmp_path / "r.json").write_text(json.dumps({"beta": list(beta), "ct": list(c_t), "cq": list(c_q)}))
     for path, unit in ((tmp_path / "r.csv", None), (tmp_path / "u.csv", "rad"), (tmp_path / "r.json", "rad")):
-        table = ex.read_beta_table(path, angle_unit=unit)
+        table = jp.data.read_beta_table(path, angle_unit=unit)
         assert np.max(np.abs(np.asarray(table.model.coefficients(beta)[1]) - c_q)) <= 1e-12
     with pytest.raises(ValueError, match="angle_unit"):
-        ex.read_beta_table(tmp_path / "u.csv")
+        jp.data.read_beta_table(tmp_path / "u.csv")
     with pytest.raises(ValueError, match="angle_unit"):
-        ex.read_beta_table(tmp_path / "r.csv", angle_unit="deg")
+        jp.data.read_beta_table(tmp_path / "r.csv", angle_unit="deg")
 
 
 @pytest.mark.parametrize("kind", ["O", "L", "harmonic"])
@@ -132,7 +132,7 @@ def test_open_water_round_trip(kinds, kind, tmp_path):
         assert np.allclose(data[:, column + 1], scale * c_q, rtol=1e-13, atol=1e-15)
         assert np.allclose(data[:, column + 2], J * scale * c_t / (2 * np.pi * scale * c_q), rtol=1e-12)
     # Read back: the model at the table points (1e-12), and within the stated error inside the covered range.
-    table = ex.read_open_water_table(path)
+    table = jp.data.read_open_water_table(path)
     assert (table.report.interpolation, table.report.interpolation_from) == ("linear", "default")
     assert len(table.coverage) == 2
     assert table.beta.size == 2 * J.size
@@ -156,7 +156,7 @@ def test_open_water_json_and_default_range(models, tmp_path):
     # Default J range: 0 .. 1.1 times the zero-thrust J, rounded up to a step of 0.01.
     assert doc["J"][0] == 0.0
     assert 1.1 * facts.j_zero_thrust <= doc["J"][-1] + 1e-9 <= 1.1 * facts.j_zero_thrust + 0.01 + 1e-9
-    table = ex.read_open_water_table(path)
+    table = jp.data.read_open_water_table(path)
     assert np.max(np.abs(np.asarray(table.model.coefficients(table.beta)[0]) - table.c_t)) <= 1e-12
 
 
@@ -166,7 +166,7 @@ def test_fourier_of_a_bundled_o_model_reads_back_exactly(models, tmp_path):
     back = jp.data.read_fourier_csv(plain)
     for name in ("a_t", "b_t", "a_q", "b_q"):
         assert np.array_equal(np.asarray(getattr(back, name)), np.asarray(getattr(o, name)))
-    js = ex.read_fourier_table(ex.export_fourier(o, tmp_path / "f.json"))
+    js = jp.data.read_fourier_table(ex.export_fourier(o, tmp_path / "f.json"))
     assert np.array_equal(np.asarray(js.model.a_q), np.asarray(o.a_q))
     assert js.stated_error["ct"] <= 1e-14  # exact: rounding of the two evaluations only
 
@@ -179,10 +179,10 @@ def test_published_scaling_matches_the_bundled_published_csv(models, tmp_path):
     # 100 C_T* and -1000 C_Q*, A_0 not halved: the printed numbers, to the rounding of x 100 / 100.
     assert np.allclose(ours, theirs, rtol=1e-14, atol=0)
     # And the file reads back through the data reader in either way, metadata or argument.
-    for table in (ex.read_fourier_table(path), ex.read_fourier_table(path, scaling="published")):
+    for table in (jp.data.read_fourier_table(path), jp.data.read_fourier_table(path, scaling="published")):
         assert np.allclose(np.asarray(table.model.a_q), np.asarray(models["O"].a_q), rtol=1e-15, atol=0)
     with pytest.raises(ValueError, match="contradicts"):
-        ex.read_fourier_table(path, scaling="plain")
+        jp.data.read_fourier_table(path, scaling="plain")
     back = jp.data.read_fourier_csv(path, scaling="published")
     assert np.allclose(np.asarray(back.b_t), np.asarray(models["O"].b_t), rtol=1e-15, atol=0)
 
@@ -216,7 +216,7 @@ def test_fourier_projection_of_a_non_fourier_model(tmp_path):
     stated max error is what the series misses on a fine grid (large at the jump: Gibbs)."""
     model = jp.resolve("b4-70-pd1.0:openwater").model()
     path = ex.export_fourier(model, tmp_path / "ow.csv", order=12)
-    back = ex.read_fourier_table(path)
+    back = jp.data.read_fourier_table(path)
     beta = RNG.uniform(0, 2 * np.pi, 3000)
     series = numpy_fourier(back.model, beta)[0]
     assert back.stated_error["ct"] >= np.max(np.abs(series - np.asarray(model.coefficients(beta)[0]))) * 0.99
@@ -228,7 +228,7 @@ def test_fit_result_and_thruster_sources(kinds, tmp_path):
     fit = REPO / "fits" / "results" / "b4-70-pd1.0.json"
     model = jp.load_fit(fit)
     path = ex.export(jp.resolve(str(fit)), "beta-table", tmp_path / "fit.csv", step_deg=10)
-    table = ex.read_beta_table(path)
+    table = jp.data.read_beta_table(path)
     assert np.max(np.abs(np.asarray(model.coefficients(table.beta)[0]) - table.c_t)) <= 1e-12
     t200 = kinds["thruster"]
     assert isinstance(t200.propeller.model, jp.ScaledModel)
@@ -259,10 +259,10 @@ def test_bad_input(models, tmp_path):
     # 0 and 360 deg are one angle: two rows of it must agree (tests/test_export_peers.py: the agreeing case).
     (tmp_path / "dup.csv").write_text("beta_deg,C_T,C_Q\n0,1,1\n360,1,2\n90,0,0\n")
     with pytest.raises(ValueError, match=r"twice .*as 0 and 360 deg.*C_Q 1\.0 and 2\.0"):
-        ex.read_beta_table(tmp_path / "dup.csv")
+        jp.data.read_beta_table(tmp_path / "dup.csv")
     (tmp_path / "ow.csv").write_text("J,K_T,K_Q,K_T_astern\n0,1,1,1\n0.1,1,1,1\n0.2,1,1,1\n")
     with pytest.raises(ValueError, match="K_Q_astern"):
-        ex.read_open_water_table(tmp_path / "ow.csv")
+        jp.data.read_open_water_table(tmp_path / "ow.csv")
     assert not list(tmp_path.glob("a.*"))  # nothing half-written
 
 
@@ -312,7 +312,7 @@ def test_one_way_to_read_a_fourier_csv(tmp_path, models):
         jp.data.read_fourier_csv(path),
         jp.data.read(path),
         jp.resolve(str(path)).model(),
-        ex.read_fourier_table(path).model,
+        jp.data.read_fourier_table(path).model,
     ]
     for model in read:
         np.testing.assert_allclose(np.asarray(model.coefficients(beta)[0]), truth, atol=1e-12)
@@ -320,7 +320,7 @@ def test_one_way_to_read_a_fourier_csv(tmp_path, models):
         lambda: jp.data.read_fourier_csv(path, "plain"),
         lambda: jp.data.read(path, "plain"),
         lambda: jp.resolve(str(path), scaling="plain"),
-        lambda: ex.read_fourier_table(path, "plain"),
+        lambda: jp.data.read_fourier_table(path, "plain"),
     )
     for call in contradicting:
         with pytest.raises(ValueError, match="contradicts the metadata 'scaling: published'"):

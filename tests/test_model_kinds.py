@@ -177,10 +177,10 @@ def test_exports(fitted, tmp_path):
     """Fourier table (exact, from the kind's own series), beta table and open-water table read back within their
     stated accuracy; the C code, compiled by gcc, gives the propeller's thrust to 1e-12 relative."""
     model = fitted.model
-    fourier = export.read_fourier_table(export.export_fourier(model, tmp_path / "f.csv"))
+    fourier = jp.data.read_fourier_table(export.export_fourier(model, tmp_path / "f.csv"))
     a_t = model.fourier_series()[0]
     assert np.max(np.abs(np.asarray(fourier.model.a_t) - a_t)) < 1e-15
-    table = export.read_beta_table(export.export_beta_table(model, tmp_path / "b.csv", step_deg=1.0))
+    table = jp.data.read_beta_table(export.export_beta_table(model, tmp_path / "b.csv", step_deg=1.0))
     beta = np.deg2rad(np.arange(-180.0, 180.0, 1.0))
     got, ref = np.asarray(table.model.coefficients(beta)[0]), np.asarray(model.coefficients(beta)[0])
     assert np.max(np.abs(got - ref)) < 1e-9  # at the table's own angles

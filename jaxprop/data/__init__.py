@@ -8,6 +8,10 @@ tests of van Lammeren et al. 1969) have readable names `b<Z>-<100 A_E/A_0>-pd<P/
 `catalogue()` lists every fittable bundled source: those sets, `NAME:corrected` where a set has a documented
 correction, and the Ka 4-70 / nozzle 19A polynomial at P/D 1.4 (`ka4-70-19a-pd1.4`).
 
+The tables `jaxprop.export` writes read back here, each kind by its one reader: beta tables (`read_beta_table`) and
+open-water tables (`read_open_water_table`) into a `TabulatedModel`, Fourier tables (`read_fourier_table`) into a
+`FourierModel`, each an `ImportedTable` with a `TableReport`.
+
 User files are CSV (comma separated fields, '.' decimals, one header line). Lines starting with `#` are comments; a
 comment of the form `# key: value` before the header is metadata (e.g. `# diameter: 0.076`). The four kinds, told
 apart by their columns (see docs/data-formats.md and the examples in data/examples/):
@@ -27,7 +31,16 @@ their plausible range. Every error is one line naming the file and, where it app
 from .._core import atomic_write, atomic_write_text, dumps_strict, read_json
 from ._base import DataSet, Samples, Source, SourceKind
 from ._bench import BENCH_COLUMNS, PWM_LIMITS_US, T200_BENCH_FILE, BenchData, read_bench_csv
-from ._common import MAX_FILE_BYTES, MAX_HARMONIC, METADATA_LIMITS, DataDefectWarning, DataFileError
+from ._common import (
+    BETA_TABLE_FORMAT,
+    FOURIER_FORMAT,
+    MAX_FILE_BYTES,
+    MAX_HARMONIC,
+    METADATA_LIMITS,
+    OPEN_WATER_FORMAT,
+    DataDefectWarning,
+    DataFileError,
+)
 from ._files import (
     file_kind,
     file_metadata,
@@ -64,15 +77,30 @@ from ._registry import (
     nearest_reference,
 )
 from ._sources import GRAMMAR, ResultReader, resolve
+from ._table_readers import read_beta_table, read_fourier_table, read_open_water_table
+from ._tables import (
+    ERROR_SUBSAMPLES,
+    ImportedTable,
+    TableReport,
+    coefficients_at,
+    fine_grid,
+    read_table_columns,
+    read_table_json,
+    reading_difference,
+)
 from ._validation import Finding, validate
 from ._views import DataPanel, DataSeries, DataView
 
 __all__ = [
     "BENCH_COLUMNS",
+    "BETA_TABLE_FORMAT",
+    "ERROR_SUBSAMPLES",
+    "FOURIER_FORMAT",
     "GRAMMAR",
     "MAX_FILE_BYTES",
     "MAX_HARMONIC",
     "METADATA_LIMITS",
+    "OPEN_WATER_FORMAT",
     "POLYNOMIAL_FORMAT",
     "PWM_LIMITS_US",
     "T200_BENCH_FILE",
@@ -86,6 +114,7 @@ __all__ = [
     "DataSet",
     "DataView",
     "Finding",
+    "ImportedTable",
     "KaNozzlePolynomial",
     "OpenWaterPolynomial",
     "OpenWaterRangeError",
@@ -95,6 +124,7 @@ __all__ = [
     "Samples",
     "Source",
     "SourceKind",
+    "TableReport",
     "ThrusterData",
     "atomic_write",
     "atomic_write_text",
@@ -102,12 +132,14 @@ __all__ = [
     "check_regression_range",
     "checksum",
     "checksum_of_columns",
+    "coefficients_at",
     "defect_description",
     "dumps_strict",
     "entry",
     "example_path",
     "file_kind",
     "file_metadata",
+    "fine_grid",
     "first_positive_root",
     "info",
     "load",
@@ -115,13 +147,19 @@ __all__ = [
     "nearest_reference",
     "read",
     "read_bench_csv",
+    "read_beta_table",
     "read_fourier_csv",
+    "read_fourier_table",
     "read_json",
     "read_open_water_csv",
+    "read_open_water_table",
     "read_polynomial",
     "read_samples_csv",
     "read_table",
+    "read_table_columns",
+    "read_table_json",
     "read_thruster_csv",
+    "reading_difference",
     "resolve",
     "stated_scaling",
     "table_column",

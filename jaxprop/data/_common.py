@@ -71,3 +71,14 @@ def _outlier_text(label: str, value: float, ratio: float, typical: float) -> str
         f"|{label}| = {value:.4g} is {ratio:.1f} times the typical size of the harmonics around it "
         f"({typical:.2g}); limit {OUTLIER_RATIO:g}x"
     )
+
+
+#: The format tags of the tables jaxprop writes (`jaxprop.export`) and reads back as models (`read_beta_table`,
+#: `read_open_water_table`, `read_fourier_table`); a SOURCE file with one of them is read as that table.
+BETA_TABLE_FORMAT = "jaxprop-beta-table-1"
+OPEN_WATER_FORMAT = "jaxprop-open-water-1"
+FOURIER_FORMAT = "jaxprop-fourier-1"
+
+#: Two rows of one angle (modulo 360 deg, e.g. -180 and +180 deg) agree when their coefficients are equal to this
+#: relative tolerance (and 1e-12 absolute): the repeated row is then dropped.
+SAME_ROW_RTOL = 1e-9

@@ -4,6 +4,10 @@ maps (the inverse thrust map on a grid, for embedded controllers).
 `export(model_or_source, format, path, **options)` dispatches to the per-format functions below; every file is
 written through the one output writer (`jaxprop.data.atomic_write`: never half-written; a directory as the target is
 refused). Formats and their use in the target tools: docs/export.md. Conventions: docs/conventions.md.
+
+The tables read back in the data layer, the one reader of each kind:
+`jaxprop.data.read_beta_table`, `jaxprop.data.read_open_water_table`, `jaxprop.data.read_fourier_table` (their
+format tags `jaxprop.data.BETA_TABLE_FORMAT`, ...); thrust maps here (`read_thrust_map`).
 """
 
 from __future__ import annotations
@@ -12,22 +16,17 @@ from pathlib import Path
 from typing import Any
 
 from ..models import TabulatedModel
-from ._beta_table import BETA_TABLE_FORMAT, export_beta_table, read_beta_table
+from ._beta_table import export_beta_table
 from ._c import export_c, generate_c
 from ._common import check_finite_tree
 from ._fmu import export_fmu, fmi_headers_folder
-from ._fourier_table import FOURIER_FORMAT, export_fourier, fourier_coefficients, read_fourier_table
-from ._open_water_table import OPEN_WATER_FORMAT, export_open_water, read_open_water_table
-from ._tables import ImportedTable
+from ._fourier_table import export_fourier, fourier_coefficients
+from ._open_water_table import export_open_water
 from .thrust_map import THRUST_MAP_FORMAT, ThrustMap, default_thrust_range, export_thrust_map, read_thrust_map
 
 __all__ = [
-    "BETA_TABLE_FORMAT",
     "FORMATS",
-    "FOURIER_FORMAT",
-    "OPEN_WATER_FORMAT",
     "THRUST_MAP_FORMAT",
-    "ImportedTable",
     "TabulatedModel",
     "ThrustMap",
     "check_finite_tree",
@@ -42,9 +41,6 @@ __all__ = [
     "fmi_headers_folder",
     "fourier_coefficients",
     "generate_c",
-    "read_beta_table",
-    "read_fourier_table",
-    "read_open_water_table",
     "read_thrust_map",
 ]
 

@@ -50,7 +50,7 @@ def _kernel(model: CoefficientModel) -> tuple[str, tuple[Any, ...]]:
     raise ValueError(
         f"model_or_source: C code is generated for models with an exact Fourier series (L, H, harmonic, O and their "
         f"scaled forms), not for a {type(model).__name__} (export its Fourier projection with format 'fourier' and "
-        "read it back with jaxprop.export.read_fourier_table first)"
+        "read it back with jaxprop.data.read_fourier_table first)"
     )
 
 

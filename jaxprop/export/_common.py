@@ -9,7 +9,6 @@ import re
 from pathlib import Path
 from typing import Any, TypeVar
 
-import equinox as eqx
 import jax
 import numpy as np
 
@@ -151,16 +150,6 @@ def check_target(path: Any, name: str = "path") -> Path:
     if path.is_dir():
         raise IsADirectoryError(f"{name} {path}: is a directory; give a file name")
     return path
-
-
-def evaluate(model: CoefficientModel, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`(C_T, C_Q)` of `model` at advance angles `beta` (radians) as float64 NumPy arrays."""
-    c_t, c_q = _coefficients_jit(model, np.asarray(beta, dtype=float))
-    return np.asarray(c_t, dtype=float), np.asarray(c_q, dtype=float)
-
-
-# One compilation per model type and sample count (eager dispatch would compile every operation separately).
-_coefficients_jit = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
 
 
 def precision() -> str:

@@ -1,5 +1,6 @@
 """Fourier tables: the coefficients k, A_T, B_T, A_Q, B_Q of C_T(beta) and C_Q(beta), exact where the model is a
-finite Fourier series and a least-squares projection (with its stated error) otherwise, written and read back.
+finite Fourier series and a least-squares projection (with its stated error) otherwise, written here and read back
+by `jaxprop.data.read_fourier_table`.
 
 File format and metadata: `_tables` (docs/export.md); plain and published scaling: docs/conventions.md.
 """
@@ -13,7 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._core import atomic_write_text, dumps_strict
-from ..data import MAX_HARMONIC, file_metadata, read_fourier_csv, stated_scaling
+from ..data import FOURIER_FORMAT, MAX_HARMONIC, coefficients_at
 from ..models import CoefficientModel, FourierModel
 from ._common import (
     CONVENTION,
@@ -21,14 +22,12 @@ from ._common import (
     check_finite_tree,
     check_integer,
     describe_model,
-    evaluate,
     model_summary,
     precision,
     resolve_target,
 )
-from ._tables import ImportedTable, _csv_text, _flat_meta, _format_of, _json_column, _number, _read_json_doc
+from ._tables import _csv_text, _flat_meta, _format_of, _number
 
-FOURIER_FORMAT = "jaxprop-fourier-1"
 #: Samples of the grid on which a non-exact Fourier projection is computed (FFT) and of the grid, offset by half a
 #: sample and twice as fine, on which its error is measured.
 FOURIER_SAMPLES = 4096
@@ -57,7 +56,7 @@ def fourier_coefficients(
         return a_t, b_t, a_q, b_q, np.bool_(order + 1 >= size)
     beta = 2 * np.pi * np.arange(FOURIER_SAMPLES) / FOURIER_SAMPLES
     out: list[np.ndarray] = []
-    samples = evaluate(model, beta)
+    samples = coefficients_at(model, beta)
     check_finite_tree("C_T, C_Q", list(samples))
     for c in samples:
         f = np.fft.rfft(c) / FOURIER_SAMPLES
@@ -74,8 +73,8 @@ def fourier_max_error(model: CoefficientModel, coef: Sequence[np.ndarray]) -> di
     n = 2 * FOURIER_SAMPLES
     beta = 2 * np.pi * (np.arange(n) + 0.5) / n
     series = FourierModel(*coef, evaluation="harmonic")
-    got_t, got_q = evaluate(series, beta)
-    ref_t, ref_q = evaluate(model, beta)
+    got_t, got_q = coefficients_at(series, beta)
+    ref_t, ref_q = coefficients_at(model, beta)
     return {"ct": float(np.max(np.abs(got_t - ref_t))), "cq": float(np.max(np.abs(got_q - ref_q)))}
 
 
@@ -96,9 +95,9 @@ def export_fourier(
 
     `scaling="plain"`: the coefficients of C_T, C_Q; `"published"`: those of the Wageningen tables, `100 C_T*` and
     `-1000 C_Q*`. Either reads back with `jaxprop.data.read_fourier_csv(path, scaling=...)` (CSV) or
-    `read_fourier_table` (CSV or JSON; the scaling is taken from the file's metadata). Exact for O-, L-, H- and
-    harmonic models (see `fourier_coefficients`); otherwise a least-squares projection whose max error is stated in
-    the metadata (`max_error_ct`, `max_error_cq`, plain C_T and C_Q)."""
+    `jaxprop.data.read_fourier_table` (CSV or JSON; the scaling is taken from the file's metadata). Exact for O-,
+    L-, H- and harmonic models (see `fourier_coefficients`); otherwise a least-squares projection whose max error
+    is stated in the metadata (`max_error_ct`, `max_error_cq`, plain C_T and C_Q)."""
     path = Path(path)
     fmt = _format_of(path, file_format)
     scaling = check_choice("scaling", scaling, ("plain", "published"))
@@ -137,48 +136,3 @@ def export_fourier(
     meta_text["max_error_ct"], meta_text["max_error_cq"] = _number(error["ct"]), _number(error["cq"])
     values = np.stack([k, *cols.values()], axis=1)
     return atomic_write_text(path, _csv_text(comments, meta_text, ("k", "A_T", "B_T", "A_Q", "B_Q"), values))
-
-
-def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] | None = None) -> ImportedTable:
-    """Read Fourier coefficients (CSV through `jaxprop.data.read_fourier_csv`, or the JSON of `export_fourier`)
-    into a `FourierModel`. `scaling`: "plain" or "published"; default the file's `scaling` metadata, else plain.
-    A `scaling` that contradicts the file's metadata is refused."""
-    path = Path(path)
-    if scaling is not None:
-        check_choice("scaling", scaling, ("plain", "published"))
-    doc: dict[str, Any] = {}
-    if path.suffix.lower() == ".json":
-        doc = _read_json_doc(path)
-        meta = {k: v for k, v in doc.items() if not isinstance(v, list)}
-    elif path.suffix.lower() == ".csv":
-        meta = dict(file_metadata(path))
-    else:
-        raise ValueError(f"{path}: a Fourier table must be a .csv or .json file")
-    scaling = stated_scaling(path, meta, scaling)
-    if path.suffix.lower() == ".csv":
-        model = read_fourier_csv(path, scaling=scaling)
-    else:
-        cols = {}
-        for key in ("k", "A_T", "B_T", "A_Q", "B_Q"):
-            if key not in doc:
-                raise ValueError(f"{path}: missing field {key!r}")
-            cols[key] = _json_column(path, doc, key)
-        k = cols["k"]
-        if not np.array_equal(k, np.arange(k.size)):
-            raise ValueError(f"{path}: field 'k' must list 0, 1, ..., K in order")
-        if len({c.size for c in cols.values()}) != 1:
-            raise ValueError(f"{path}: fields k, A_T, B_T, A_Q, B_Q must have one length")
-        if scaling == "published":
-            cols = {key: v / _PUBLISHED[key] if key != "k" else v for key, v in cols.items()}
-        model = FourierModel(cols["A_T"], cols["B_T"], cols["A_Q"], cols["B_Q"])
-    error = None
-    if "max_error_ct" in meta:
-        error = {"ct": _meta_float(meta["max_error_ct"]), "cq": _meta_float(meta.get("max_error_cq"))}
-    return ImportedTable(model, None, None, None, ((0.0, 2 * np.pi),), error, meta)
-
-
-def _meta_float(value: Any) -> float | None:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return None

@@ -1,7 +1,8 @@
-"""Open-water tables: J, K_T, K_Q, eta_0 of both branches of the double cover (ahead and astern), written and read
-back into a beta-interpolating model.
+"""Open-water tables: J, K_T, K_Q, eta_0 of both branches of the double cover (ahead and astern), written here and
+read back into a beta-interpolating model by `jaxprop.data.read_open_water_table` (a
+`jaxprop.models.TabulatedModel`).
 
-File format and metadata: `_tables` (docs/export.md); the model read back: `jaxprop.models.TabulatedModel`.
+File format and metadata: `_tables` (docs/export.md).
 """
 
 from __future__ import annotations
@@ -14,33 +15,19 @@ import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, atomic_write_text, dumps_strict
 from ..analysis import open_water_facts
-from ..models import CoefficientModel, TabulatedModel
+from ..data import OPEN_WATER_FORMAT, coefficients_at
+from ..models import CoefficientModel
 from ._common import (
     CONVENTION,
-    check_choice,
     check_finite_tree,
     check_number,
     describe_model,
-    evaluate,
     model_summary,
     precision,
     resolve_target,
 )
 from ._table_error import interpolation_error
-from ._tables import (
-    ImportedTable,
-    _csv_text,
-    _flat_meta,
-    _format_of,
-    _interpolation,
-    _json_column,
-    _read_csv_columns,
-    _read_json_doc,
-    _report,
-    _sorted_samples,
-)
-
-OPEN_WATER_FORMAT = "jaxprop-open-water-1"
+from ._tables import _csv_text, _flat_meta, _format_of
 
 
 def open_water_table(
@@ -53,7 +40,7 @@ def open_water_table(
     scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
 
     def branch(b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        c_t, c_q = evaluate(model, b)
+        c_t, c_q = coefficients_at(model, b)
         k_t, k_q = scale * c_t, scale * c_q
         with np.errstate(divide="ignore", invalid="ignore"):
             eta = np.where(J * k_t == 0, 0.0, J * k_t / (2 * np.pi * k_q))
@@ -77,7 +64,8 @@ def export_open_water(
 
     J runs from `j_min` to `j_max` (default: 1.1 times the ahead branch's zero-thrust J, rounded up to a step; 1.5
     if the model has none) in steps of `j_step`; J may be negative (crash ahead and crash back). The stated
-    interpolation error is that of `read_open_water_table`'s interpolation in beta, within the tabulated J range.
+    interpolation error is that of `jaxprop.data.read_open_water_table`'s interpolation in beta, within the
+    tabulated J range.
     """
     path = Path(path)
     fmt = _format_of(path, file_format)
@@ -126,56 +114,6 @@ def export_open_water(
         return atomic_write_text(path, dumps_strict(doc))
     comments = [
         f"Open-water characteristics of the {model_summary(model)}, both branches of the double cover.",
-        "Conventions: docs/conventions.md; read back with jaxprop.export.read_open_water_table.",
+        "Conventions: docs/conventions.md; read back with jaxprop.data.read_open_water_table.",
     ]
     return atomic_write_text(path, _csv_text(comments, _flat_meta(meta), columns, values))
-
-
-def read_open_water_table(
-    path: str | Path, *, interpolation: Literal["cubic", "linear"] | None = None
-) -> ImportedTable:
-    """Read an open-water table (CSV or JSON) into a `TabulatedModel`: columns `J, K_T, K_Q` (the ahead branch,
-    beta = atan(J / 0.7 pi)) and optionally `K_T_astern, K_Q_astern` (beta + pi); `eta_0` columns are ignored.
-    `C = K / ((pi/8)(J^2 + (0.7 pi)^2))`. The model interpolates in beta; `coverage` gives the tabulated beta
-    ranges: between them (near n = 0, J -> +-inf) it bridges a gap the table does not describe.
-
-    `interpolation`: as `read_beta_table` (default the file's metadata `interpolation`, else linear); the result's
-    `report` states the method, the spacing in beta within the covered ranges and the cubic-linear difference."""
-    path = Path(path)
-    if interpolation is not None:
-        check_choice("interpolation", interpolation, ("cubic", "linear"))
-    if path.suffix.lower() == ".json":
-        doc = _read_json_doc(path)
-        meta = {k: v for k, v in doc.items() if not isinstance(v, list)}
-        available = {k for k, v in doc.items() if isinstance(v, list)} - {"eta_0", "eta_0_astern"}
-        columns = {k: _json_column(path, doc, k) for k in available}
-    elif path.suffix.lower() == ".csv":
-        columns, meta = _read_csv_columns(path)
-    else:
-        raise ValueError(f"{path}: an open-water table must be a .csv or .json file")
-    for name in ("J", "K_T", "K_Q"):
-        if name not in columns:
-            raise ValueError(
-                f"{path}: missing column {name!r} (an open-water table has J, K_T, K_Q and optionally "
-                "K_T_astern, K_Q_astern)"
-            )
-    astern = "K_T_astern" in columns or "K_Q_astern" in columns
-    if astern and not ("K_T_astern" in columns and "K_Q_astern" in columns):
-        raise ValueError(f"{path}: the astern branch needs both K_T_astern and K_Q_astern")
-    J = columns["J"]
-    if np.any(np.diff(np.sort(J)) == 0):
-        raise ValueError(f"{path}: column 'J' repeats a value")
-    scale = (np.pi / 8.0) * (J * J + BLADE_SPEED_FACTOR**2)
-    beta = np.arctan(J / BLADE_SPEED_FACTOR)
-    coverage = [(float(beta.min()), float(beta.max()))]
-    b, t, q = beta, columns["K_T"] / scale, columns["K_Q"] / scale
-    if astern:
-        b = np.concatenate([b, beta + np.pi])
-        t = np.concatenate([t, columns["K_T_astern"] / scale])
-        q = np.concatenate([q, columns["K_Q_astern"] / scale])
-        coverage.append((float(beta.min() + np.pi), float(beta.max() + np.pi)))
-    b, t, q, repeated = _sorted_samples(path, b, t, q)
-    method = _interpolation(path, interpolation, meta)
-    error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
-    report = _report(b, t, q, tuple(coverage), method, repeated)
-    return ImportedTable(TabulatedModel(b, t, q, method[0]), b, t, q, tuple(coverage), error, meta, report)

@@ -1,5 +1,6 @@
 """Writing and reading thrust maps: `export_thrust_map` (CSV in long format or JSON, with the conventions, units,
-grid and stated error in the metadata) and `read_thrust_map` (back into a `ThrustMap`).
+grid and stated error in the metadata) and `read_thrust_map` (back into a `ThrustMap`, through the table reading of
+the data layer: `jaxprop.data.read_table_columns`, `jaxprop.data.read_table_json`).
 
 What a thrust map is, its axes and its stated error: the `jaxprop.export.thrust_map` docstring; file format:
 `jaxprop/export/_tables.py`.
@@ -13,6 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..._core import atomic_write_text, dumps_strict
+from ...data import read_table_columns, read_table_json
 from .._common import (
     CONVENTION,
     check_choice,
@@ -23,7 +25,7 @@ from .._common import (
     model_summary,
     precision,
 )
-from .._tables import _csv_text, _flat_meta, _format_of, _read_csv_columns, _read_json_doc
+from .._tables import _csv_text, _flat_meta, _format_of
 from ._build import _axis, _range, _target, default_thrust_range, tabulate
 from ._map import (
     _COLUMNS,
@@ -208,7 +210,7 @@ def read_thrust_map(path: str | Path) -> ThrustMap:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".json":
-        doc = _read_json_doc(path)
+        doc = read_table_json(path)
         meta = {k: v for k, v in doc.items() if k not in ("axes", "tables")}
         axes, raw = doc.get("axes"), doc.get("tables")
         if not isinstance(axes, dict) or not isinstance(raw, dict):
@@ -231,7 +233,7 @@ def read_thrust_map(path: str | Path) -> ThrustMap:
                     )
                 tables[name] = table
     elif suffix == ".csv":
-        columns, meta = _read_csv_columns(path)
+        columns, meta = read_table_columns(path)
         for key in ("thrust", "v_a", "shaft_speed"):
             if _COLUMNS[key] not in columns:
                 raise ValueError(f"{path}: missing column {_COLUMNS[key]!r}")
