@@ -1,5 +1,6 @@
 """The `jaxprop` command: output, exit status, and clear errors for bad input."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -302,3 +303,47 @@ def test_an_unwritable_cache_folder_means_no_cache_and_no_warnings(tmp_path):
         check=False,
     )
     assert run.returncode == 0 and run.stderr == "" and "L-model" in run.stdout
+
+
+def test_jaxprops_own_beta_tables_are_sources_of_every_command(tmp_path, capsys):
+    """The issue: `jaxprop export paper --format beta-table --out t.json`, then any command on t.json said 'not a
+    jaxprop fit result'. Both forms now come back through the one reader (jaxprop.data.read_beta_table) as the
+    table's TabulatedModel: its C_T and C_Q equal the file's at the table's angles (1e-12); check, fit (the P/D
+    1.4 the table kept from `paper`), plot, grid, export and data show take it."""
+    tables = {}
+    for suffix in ("json", "csv"):
+        tables[suffix] = tmp_path / f"t.{suffix}"
+        assert main(["export", "paper", "--format", "beta-table", "--out", str(tables[suffix]), "--step", "5"]) == 0
+    doc = json.loads(tables["json"].read_text())
+    rows = [line.split(",") for line in tables["csv"].read_text().splitlines() if line[:1].isdigit()]
+    values = {
+        "json": (np.deg2rad(doc["beta_deg"]), np.asarray(doc["ct"]), np.asarray(doc["cq"])),
+        "csv": tuple(np.deg2rad(c) if i == 0 else c for i, c in enumerate(np.asarray(rows, dtype=float).T)),
+    }
+    for suffix, (beta, c_t, c_q) in values.items():
+        model = jp.resolve(str(tables[suffix])).model()
+        assert isinstance(model, jp.models.TabulatedModel)
+        for got, want in zip(model.coefficients(beta), (c_t, c_q), strict=True):
+            assert np.max(np.abs(np.asarray(got) - want)) <= 1e-12
+    capsys.readouterr()
+    # check: the table is read and judged; its linear reading is C^0, not C^1 (exit 1 by that verdict alone).
+    assert main(["check", str(tables["json"]), "--points", "11"]) == 1
+    out = capsys.readouterr().out
+    assert "(TabulatedModel)" in out and "required checks that say no: c1, c2_except_origin" in out
+    fit = tmp_path / "fit.json"
+    assert main(["fit", str(tables["csv"]), "--out", str(fit)]) == 0
+    assert jp.load_fit(fit).pitch_angle == pytest.approx(float(jp.pitch_angle_from_ratio(1.4)), abs=0.2)
+    assert main(["plot", str(tables["json"]), "--out", str(tmp_path / "figs")]) == 0
+    # Figs. 2-6 of the model alone; no Fig. 4 (lift and drag at the pitch angle): a table has no pitch angle.
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == [f"fig{k}.png" for k in (2, 3, 5, 6)]
+    grid = tmp_path / "g.npz"
+    assert main(["grid", str(tables["csv"]), "--n", "-10", "10", "5", "--va", "-1", "1", "3", "--out", str(grid)]) == 0
+    with np.load(grid) as f:
+        n, v, thrust = f["n"], f["v_a"], f["thrust"]
+    prop = jp.Propeller(jp.resolve(str(tables["csv"])).model(), 0.1)
+    assert np.allclose(thrust, np.asarray(prop.thrust(n, v)), rtol=1e-12, atol=0)
+    assert main(["export", str(tables["json"]), "--format", "fourier", "--out", str(tmp_path / "f.csv")]) == 0
+    assert main(["data", "show", str(tables["json"])]) == 0
+    out = capsys.readouterr().out
+    assert "tabulated model (72 points, linear in beta)" in out and "pitch_ratio: 1.4" in out
+    assert "table: 72 points every 5 deg; linear interpolation (default)" in out

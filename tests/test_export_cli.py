@@ -77,7 +77,8 @@ def test_the_same_flags_mean_the_same(capsys, tmp_path):
 @pytest.mark.parametrize("suffix", ["csv", "json"])
 def test_every_table_reads_back(capsys, tmp_path, models, suffix):
     """Each dimensionless table through its reader: the model's values at the table points (1e-12); the CSV
-    forms also through the data readers that make them SOURCEs (samples, open-water table, Fourier model)."""
+    forms also through the data-file readers (samples, open-water table, Fourier model; as SOURCEs they are the
+    table's model, tests/test_export_tables.py)."""
     model = models["L"]
     paths = {}
     for fmt, extra in (("beta-table", ["--step", "10"]), ("open-water", ["--j-step", "0.05"]), ("fourier", [])):

@@ -168,3 +168,57 @@ def test_disagreeing_endpoints_are_refused_with_both_values(models, tmp_path):
     with pytest.raises(ValueError, match=r"180 deg appears twice .* as -180 and 180 deg") as info:
         jp.data.read_beta_table(path)
     assert repr(float(c_t[0])) in str(info.value) and repr(float(c_t[-1])) in str(info.value)
+
+
+def _peer_csv(path, beta_deg, c_t, c_q, head=""):
+    rows = "".join(f"{float(b)!r},{float(t)!r},{float(q)!r}\n" for b, t, q in zip(beta_deg, c_t, c_q, strict=True))
+    path.write_text(head + "beta_deg,C_T,C_Q\n" + rows)
+    return path
+
+
+def test_a_peer_csv_from_minus_180_to_180_is_one_rule_everywhere(models, tmp_path):
+    """The issue: a CSV with matching -180/+180 (or 0/360) rows was refused as a SOURCE ('angle 180 deg appears
+    twice') although read_beta_table accepted it. One rule now: the samples reader, the SOURCE grammar and the
+    beta-table reader drop the agreeing repeat alike; without the format tag the file is samples (data), with it a
+    beta table (a model)."""
+    beta_deg, c_t, c_q = peer_rows(models["O"])
+    path = _peer_csv(tmp_path / "peer.csv", beta_deg, c_t, c_q)
+    samples = jp.data.read_samples_csv(path)
+    source = jp.resolve(str(path))
+    assert source.kind == "samples" and jp.data.resolve(str(path)).kind == "samples"
+    assert np.array_equal(source.obj.beta, samples.beta) and np.array_equal(source.obj.c_t, samples.c_t)
+    assert np.array_equal(samples.beta, np.deg2rad(beta_deg[:-1]))  # the +180 deg row dropped, the file's order kept
+    assert np.array_equal(samples.c_q, c_q[:-1])
+    assert jp.data.read_beta_table(path).report.points == samples.beta.size
+    # 0 and 360 deg likewise.
+    zero = _peer_csv(tmp_path / "zero.csv", [0.0, 120.0, 240.0, 360.0], [1.0, 2.0, 3.0, 1.0], [0.1, 0.2, 0.3, 0.1])
+    assert np.array_equal(jp.data.read_samples_csv(zero).beta, np.deg2rad([0.0, 120.0, 240.0]))
+    # Data are not evaluable: the message says how to make the file a beta table, and the tag does.
+    with pytest.raises(ValueError, match="# format: jaxprop-beta-table-1"):
+        source.model("check")
+    tagged = _peer_csv(tmp_path / "tagged.csv", beta_deg, c_t, c_q, f"# format: {jp.data.BETA_TABLE_FORMAT}\n")
+    model = jp.resolve(str(tagged)).model()
+    assert isinstance(model, jp.models.TabulatedModel)
+    for got, values in zip(model.coefficients(np.deg2rad(beta_deg)), (c_t, c_q), strict=True):
+        assert np.max(np.abs(np.asarray(got) - values)) <= 1e-12
+
+
+@pytest.mark.parametrize("suffix", ["csv", "json"])
+def test_disagreeing_end_rows_are_refused_by_every_reader(models, suffix, tmp_path):
+    beta_deg, c_t, c_q = peer_rows(models["O"])
+    c_q[-1] = c_q[0] + 0.01
+    if suffix == "csv":
+        path = _peer_csv(tmp_path / "peer.csv", beta_deg, c_t, c_q)
+        readers = [jp.data.read_samples_csv, lambda p: jp.resolve(str(p)), jp.data.read_beta_table]
+    else:
+        path = tmp_path / "peer.json"
+        doc = {"format": jp.data.BETA_TABLE_FORMAT, "beta_deg": list(beta_deg), "ct": list(c_t), "cq": list(c_q)}
+        path.write_text(json.dumps(doc))
+        readers = [lambda p: jp.resolve(str(p)), jp.data.read_beta_table]
+    for reader in readers:
+        with pytest.raises(jp.data.DataFileError, match=r"180 deg appears twice .* as -180 and 180 deg") as info:
+            reader(path)
+        assert repr(float(c_q[0])) in str(info.value) and repr(float(c_q[-1])) in str(info.value)
+        if suffix == "csv" and reader is jp.data.read_samples_csv:
+            assert f"line {beta_deg.size + 1}, column 'beta_deg'" in str(info.value)
+            assert f"(lines 2 and {beta_deg.size + 1})" in str(info.value)

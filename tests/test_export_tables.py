@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import equinox as eqx
 import numpy as np
 import pytest
 import scipy.interpolate
@@ -325,3 +326,48 @@ def test_one_way_to_read_a_fourier_csv(tmp_path, models):
     for call in contradicting:
         with pytest.raises(ValueError, match="contradicts the metadata 'scaling: published'"):
             call()
+
+
+def _file_rows(path, fmt):
+    """The angles (radians) and plain C_T, C_Q a beta or open-water table file holds, parsed by plain Python."""
+    if path.suffix == ".json":
+        doc = json.loads(path.read_text())
+        if fmt == "beta-table":
+            return np.deg2rad(doc["beta_deg"]), np.asarray(doc["ct"]), np.asarray(doc["cq"])
+        J, k_t, k_q = (np.asarray(doc[k]) for k in ("J", "K_T", "K_Q"))
+    else:
+        rows = csv_rows(path)
+        if fmt == "beta-table":
+            return np.deg2rad(rows[:, 0]), rows[:, 1], rows[:, 2]
+        J, k_t, k_q = rows[:, 0], rows[:, 1], rows[:, 2]
+    scale = (np.pi / 8) * (J**2 + (0.7 * np.pi) ** 2)
+    return np.arctan(J / (0.7 * np.pi)), k_t / scale, k_q / scale
+
+
+@pytest.mark.parametrize("fmt", ["beta-table", "open-water", "fourier"])
+@pytest.mark.parametrize("suffix", ["csv", "json"])
+def test_every_table_comes_back_as_a_source(models, fmt, suffix, tmp_path):
+    """The issue: `jaxprop export paper --format beta-table --out t.json`, then any command on t.json said 'not a
+    jaxprop fit result'. Every table jaxprop writes is a SOURCE (`jaxprop.resolve` and `jaxprop.data.resolve`
+    alike), told by its format tag and read by the one reader of its kind: a beta or open-water table is its
+    TabulatedModel (a model), equal to the file's values at its angles (1e-12), a Fourier table its series; the
+    source's P/D is kept in the table and comes back."""
+    options = {"beta-table": {"step_deg": 10}, "open-water": {"j_min": -0.4, "j_step": 0.05}, "fourier": {}}[fmt]
+    path = ex.export(jp.resolve("paper"), fmt, tmp_path / f"t.{suffix}", **options)
+    source = jp.resolve(str(path))
+    assert eqx.tree_equal(jp.data.resolve(str(path)).obj, source.obj)  # no fitting layer needed for a table
+    assert source.pitch_ratio == 1.4 and source.checksum and source.checksum.startswith("sha256:")
+    tag = {"beta-table": jp.data.BETA_TABLE_FORMAT, "open-water": jp.data.OPEN_WATER_FORMAT}.get(fmt)
+    if fmt == "fourier":
+        assert source.kind == "fourier" and source.findings == ()
+        x = np.linspace(-np.pi, np.pi, 73)
+        for got, ref in zip(source.model().coefficients(x), models["L"].coefficients(x), strict=True):
+            assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
+        return
+    assert source.kind == "model" and isinstance(source.obj, jp.models.TabulatedModel)
+    assert source.metadata["format"] == tag and "points" in source.metadata["table"]
+    reader = jp.data.read_beta_table if fmt == "beta-table" else jp.data.read_open_water_table
+    assert eqx.tree_equal(source.obj, reader(path).model)  # the one reader's model
+    beta, c_t, c_q = _file_rows(path, fmt)
+    for got, values in zip(source.model().coefficients(beta), (c_t, c_q), strict=True):
+        assert np.max(np.abs(np.asarray(got) - values)) <= 1e-12

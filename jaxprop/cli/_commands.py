@@ -223,7 +223,7 @@ def _data_show(args: argparse.Namespace) -> int:
     for key in ("title", "series", "blades", "area_ratio", "pitch_ratio", "pitch_angle_deg", "nozzle", "harmonics"):
         if key in meta:
             print(f"  {key}: {meta[key]}")
-    for key in ("publication", "original_tests", "scaling_undone", "corrections", "path", "checksum"):
+    for key in ("publication", "original_tests", "scaling_undone", "corrections", "table", "path", "checksum"):
         if key in meta:
             print(f"  {key}: {meta[key]}")
     base = meta.get("name", args.source.partition(":")[0])

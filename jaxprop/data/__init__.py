@@ -10,7 +10,7 @@ correction, and the Ka 4-70 / nozzle 19A polynomial at P/D 1.4 (`ka4-70-19a-pd1.
 
 The tables `jaxprop.export` writes read back here, each kind by its one reader: beta tables (`read_beta_table`) and
 open-water tables (`read_open_water_table`) into a `TabulatedModel`, Fourier tables (`read_fourier_table`) into a
-`FourierModel`, each an `ImportedTable` with a `TableReport`.
+`FourierModel`, each an `ImportedTable` with a `TableReport`; as a SOURCE, such a file is that model.
 
 User files are CSV (comma separated fields, '.' decimals, one header line). Lines starting with `#` are comments; a
 comment of the form `# key: value` before the header is metadata (e.g. `# diameter: 0.076`). The four kinds, told

@@ -17,6 +17,7 @@ import numpy as np
 from .._core import BLADE_SPEED_FACTOR
 from ..analysis import OpenWaterFacts, coefficient_scale, table_facts
 from ..models import CoefficientModel
+from ._common import BETA_TABLE_FORMAT
 from ._views import DataView
 
 __all__ = ["DataSet", "Samples", "Source", "SourceKind"]
@@ -213,10 +214,13 @@ class Source:
                 if self.kind == "polynomial"
                 else ""
             )
+            if self.kind == "samples":
+                tag = f"'# format: {BETA_TABLE_FORMAT}'"
+                hint = f" (or, if it is a beta table to interpolate, add {tag} before its header)"
             raise ValueError(
                 f"{self.text}: {what} needs a model, and this is {self.kind.replace('_', '-')} data. Give a model "
-                "(paper, a bundled name, a fit result .json, a Fourier .csv), or fit one first: "
-                f"jaxprop fit {self.text}{hint}"
+                "(paper, a bundled name, a fit result .json, a Fourier .csv, a table jaxprop export wrote), or fit "
+                f"one first: jaxprop fit {self.text}{hint}"
             )
         return self.obj
 

@@ -82,3 +82,62 @@ FOURIER_FORMAT = "jaxprop-fourier-1"
 #: Two rows of one angle (modulo 360 deg, e.g. -180 and +180 deg) agree when their coefficients are equal to this
 #: relative tolerance (and 1e-12 absolute): the repeated row is then dropped.
 SAME_ROW_RTOL = 1e-9
+#: Two angles (radians, modulo 2 pi) closer than this are one angle.
+SAME_ANGLE_RAD = 1e-12
+
+
+def distinct_angles(
+    path: str | Path,
+    beta: np.ndarray,
+    c_t: np.ndarray,
+    c_q: np.ndarray,
+    written: np.ndarray | None = None,
+    unit: str = "rad",
+    lines: list[int] | None = None,
+    column: str | None = None,
+) -> tuple[np.ndarray, tuple[tuple[float, float], ...]]:
+    """The one rule for an angle given twice, for every reader of four-quadrant rows (samples, beta and open-water
+    tables): `(rows, repeated)`, the indices of the rows kept, sorted by `beta` (radians) modulo 2 pi, and the
+    `(kept, dropped)` angles of the rows dropped. `written`: the angles as the file gives them, in `unit` (default
+    `beta`, radians), for `repeated` and the messages.
+
+    A row whose angle repeats another's modulo 360 deg (a peer's -180 and +180 deg rows, or 0 and 360 deg) is
+    dropped when both rows agree (`SAME_ROW_RTOL`, 1e-12 absolute), the earlier in the file kept; rows that disagree are
+    refused with a `DataFileError` naming both angles and both values (and both `lines` of the file, and its
+    `column`, where given)."""
+    shown = beta if written is None else written
+    wrapped = np.mod(beta, 2 * np.pi)
+    order = np.argsort(wrapped, kind="stable")
+    keep = np.ones(order.size, dtype=bool)
+    repeated: list[tuple[float, float]] = []
+
+    def merge(a: int, b: int) -> int:
+        """Sorted rows a and b give one angle: drop the later in the file; returns the sorted row kept."""
+        if order[b] < order[a]:
+            a, b = b, a
+        i, j = order[a], order[b]
+        if all(np.isclose(x[i], x[j], rtol=SAME_ROW_RTOL, atol=1e-12) for x in (c_t, c_q)):
+            keep[b] = False
+            repeated.append((float(shown[i]), float(shown[j])))
+            return a
+        angle = f"{np.rad2deg(wrapped[i]):.9g} deg" + ("" if unit == "deg" else f" ({wrapped[i]:.9g} rad)")
+        where = "" if lines is None else f" (lines {lines[i]} and {lines[j]})"
+        values = f"C_T {float(c_t[i])!r} and {float(c_t[j])!r}, C_Q {float(c_q[i])!r} and {float(c_q[j])!r}"
+        raise DataFileError(
+            path,
+            f"the angle {angle} appears twice (modulo 360 deg), as {shown[i]:.9g} and {shown[j]:.9g} {unit}"
+            f"{where}, with different coefficients: {values}; give each angle once, or the same row twice",
+            None if lines is None else lines[j],
+            column,
+        )
+
+    last = 0
+    for b in range(1, order.size):
+        if wrapped[order[b]] - wrapped[order[last]] <= SAME_ANGLE_RAD:
+            last = merge(last, b)
+        else:
+            last = b
+    first = int(np.argmax(keep))
+    if last != first and wrapped[order[first]] + 2 * np.pi - wrapped[order[last]] <= SAME_ANGLE_RAD:
+        merge(first, last)  # e.g. 0 and 359.9999999999999 deg
+    return order[keep], tuple(repeated)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..models import FourierModel
 from ._base import Samples
-from ._common import FOURIER_COLUMNS, MAX_FILE_BYTES, MAX_HARMONIC, METADATA_LIMITS, DataFileError
+from ._common import FOURIER_COLUMNS, MAX_FILE_BYTES, MAX_HARMONIC, METADATA_LIMITS, DataFileError, distinct_angles
 from ._kinds import OpenWaterTable, ThrusterData
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -342,20 +342,18 @@ def _samples(table: _Table) -> Samples:
         raise DataFileError(
             path, f"angle {beta[outside[0]]:g} deg lies outside any period [-360, 360]", number, "beta_deg"
         )
-    wrapped = np.round(np.mod(beta, 360.0), 9)
-    _, first, counts = np.unique(wrapped, return_index=True, return_counts=True)
-    if np.any(counts > 1):
-        dup = int(np.flatnonzero(counts > 1)[0])
-        angle = wrapped[first[dup]]
-        rows = [table.rows[i][0] for i in np.flatnonzero(wrapped == angle)]
-        raise DataFileError(
-            path, f"angle {angle:g} deg appears twice (lines {rows[0]} and {rows[1]}, modulo 360)", rows[1], "beta_deg"
-        )
-    return Samples(np.deg2rad(beta), table_column(table, "C_T"), table_column(table, "C_Q"), _file_metadata(table))
+    c_t, c_q = table_column(table, "C_T"), table_column(table, "C_Q")
+    lines = [number for number, _ in table.rows]
+    # The one rule of every reader (read_beta_table too): a repeated angle whose rows agree is dropped.
+    rows, _ = distinct_angles(path, np.deg2rad(beta), c_t, c_q, beta, "deg", lines, "beta_deg")
+    rows = np.sort(rows)  # the file's order
+    return Samples(np.deg2rad(beta[rows]), c_t[rows], c_q[rows], _file_metadata(table))
 
 
 def read_samples_csv(path: str | Path) -> Samples:
-    """Tabulated four-quadrant samples (columns `beta_deg, C_T, C_Q`; beta in degrees, within [-360, 360])."""
+    """Tabulated four-quadrant samples (columns `beta_deg, C_T, C_Q`; beta in degrees, within [-360, 360]), each
+    angle once modulo 360 deg: a repeated angle whose rows agree (a peer's -180 and +180 deg rows) is dropped, rows
+    that disagree are refused naming both (`distinct_angles`, the rule of `read_beta_table` too)."""
     return _samples(read_table(path))
 
 

@@ -14,18 +14,26 @@ argument here, so that the same words mean the same thing everywhere (docs/data-
 `POLYNOMIAL:openwater`                   a polynomial extended to four quadrants by symmetry (a model)
 `PATH.json|csv:z<Z>-ae<AE>-pd<P/D>`      your regression polynomial file at that design (optionally :openwater);
                                          z and ae only where its terms use them (`export.read_polynomial`)
-`PATH.json`                              a fit result file (`jaxprop fit --out`): its L- or H-model
-`PATH.csv`                               a data file: Fourier coefficients, four-quadrant samples, an open-water
-                                         table or thruster measurements (recognised by its header)
+`PATH.json|csv` (a jaxprop table)        a beta, open-water or Fourier table `jaxprop export` writes (told by its
+                                         format tag: the JSON's `format`, the CSV's `# format:` line), read by
+                                         `read_beta_table`, `read_open_water_table`, `read_fourier_table`: its
+                                         `TabulatedModel` (a model) or `FourierModel`
+`PATH.json`                              a fit result file (`jaxprop fit --out`): its L-, H- or harmonic model
+`PATH.csv`                               a data file: Fourier coefficients, four-quadrant samples (a peer's
+                                         -180..180 deg rows too), an open-water table or thruster measurements
+                                         (recognised by its header)
 ======================================  ==========================================================================
 
 A source is either a *model* (it can be evaluated anywhere: `Source.model()`) or *data* (samples, tables and
-thruster measurements: fittable and plottable, not evaluable off their points).
+thruster measurements: fittable and plottable, not evaluable off their points). A `beta_deg, C_T, C_Q` file without
+a format tag is samples (measured points are not a table to interpolate); with `# format: jaxprop-beta-table-1`
+before its header it is a beta table, a model.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 import re
 import warnings
 from collections.abc import Callable
@@ -35,11 +43,12 @@ from typing import Any, Literal
 from ..analysis import open_water_extension
 from ..models import CoefficientModel, FourierModel, HModel, LModel
 from ._base import Source
-from ._common import DataDefectWarning
+from ._common import BETA_TABLE_FORMAT, FOURIER_FORMAT, METADATA_LIMITS, OPEN_WATER_FORMAT, DataDefectWarning
 from ._files import file_metadata, read
 from ._open_water_polynomial import BSeriesPolynomial, KaNozzlePolynomial
 from ._polynomial import read_polynomial
 from ._registry import checksum, checksum_of_columns, info, load, names
+from ._table_readers import read_beta_table, read_fourier_table, read_open_water_table, table_format
 from ._validation import validate
 
 __all__ = ["GRAMMAR", "ResultReader", "resolve"]
@@ -47,7 +56,8 @@ __all__ = ["GRAMMAR", "ResultReader", "resolve"]
 GRAMMAR = (
     "paper; a bundled name (jaxprop data list) optionally with :corrected, :H or :openwater; "
     "ka4-70-19a-pd<P/D> or bseries-<Z>-<AE/A0>-pd<P/D>, optionally with :openwater; a regression polynomial file "
-    "at a design, PATH.json|csv:z<Z>-ae<AE/A0>-pd<P/D>; a fit result file (.json); "
+    "at a design, PATH.json|csv:z<Z>-ae<AE/A0>-pd<P/D>; a beta, open-water or Fourier table jaxprop export wrote "
+    "(.json or .csv, by its format tag); a fit result file (.json); "
     "a data file (.csv: Fourier coefficients, samples, open-water table or thruster data)"
 )
 
@@ -90,28 +100,64 @@ def _file(
     path: Path, text: str, scaling: Literal["plain", "published"] | None, read_result: ResultReader | None
 ) -> Source:
 
+    tag = table_format(path)
+    if tag in (BETA_TABLE_FORMAT, OPEN_WATER_FORMAT):
+        return _table(path, text, tag)
     if path.suffix.lower() == ".json":
+        if tag == FOURIER_FORMAT:
+            table = read_fourier_table(path, scaling)
+            assert isinstance(table.model, FourierModel)  # a Fourier table's model
+            return _fourier(text, table.model, {**table.metadata, "path": str(path)}, checksum(path))
         if read_result is None:
             raise ValueError(f"{path}: a fit result file is read by jaxprop.resolve (the fitting layer reads it)")
         return Source(text, "model", read_result(path), checksum=checksum(path))
     obj = read(path, scaling=scaling)
-    file_checksum = checksum(path)
     if isinstance(obj, FourierModel):
-        meta = dict(file_metadata(path))
-        pitch = meta.get("pitch_ratio")
-        # Validated here, once, for every command: a fit refuses a file with findings (e.g. the published tables'
-        # 100 C_T* read as plain coefficients).
-        findings = tuple(str(f) for f in validate(obj, meta))
-        return Source(
-            text,
-            "fourier",
-            obj,
-            pitch_ratio=None if pitch is None else float(pitch),
-            checksum=file_checksum,
-            metadata=meta,
-            findings=findings,
+        return _fourier(text, obj, dict(file_metadata(path)), checksum(path))
+    return obj.as_source(text, checksum(path))
+
+
+def _fourier(text: str, model: FourierModel, meta: dict[str, Any], file_checksum: str) -> Source:
+    """A user's Fourier file: validated here, once, for every command: a fit refuses a file with findings (e.g. the
+    published tables' 100 C_T* read as plain coefficients)."""
+    pitch = _pitch_ratio(meta)
+    findings = tuple(str(f) for f in validate(model, meta))
+    return Source(text, "fourier", model, pitch_ratio=pitch, checksum=file_checksum, metadata=meta, findings=findings)
+
+
+def _table(path: Path, text: str, tag: str) -> Source:
+    """A beta or open-water table jaxprop wrote (or a peer's, with the format tag): its `TabulatedModel`, a model,
+    through the one reader of the kind. The metadata are the table's, with its coverage and the import's report."""
+    table = read_beta_table(path) if tag == BETA_TABLE_FORMAT else read_open_water_table(path)
+    meta = dict(table.metadata)
+    meta["path"] = str(path)
+    meta["coverage_deg"] = table.to_json()["coverage_deg"]
+    if table.report is not None:
+        meta["table"] = table.report.summary()
+    if table.coverage != ((0.0, 2 * math.pi),):
+        ranges = ", ".join(f"{lo:.4g} to {hi:.4g}" for lo, hi in meta["coverage_deg"])
+        meta["table"] += f"; covers beta {ranges} deg (bridged between, with no error bound)"
+    pitch = _pitch_ratio(meta)
+    if pitch is not None:
+        meta["pitch_ratio"] = pitch  # a number, as the other sources state it (a CSV's metadata are text)
+    return Source(text, "model", table.model, pitch_ratio=pitch, checksum=checksum(path), metadata=meta)
+
+
+def _pitch_ratio(meta: dict[str, Any]) -> float | None:
+    """The P/D a file's metadata state (a number, or the text of one in a CSV), checked against METADATA_LIMITS."""
+    value = meta.get("pitch_ratio")
+    if value is None:
+        return None
+    low, high, _ = METADATA_LIMITS["pitch_ratio"]
+    try:
+        pitch = float(value)
+    except (TypeError, ValueError):
+        pitch = float("nan")
+    if isinstance(value, bool) or not low <= pitch <= high:
+        raise ValueError(
+            f"{meta.get('path', 'the file')}: metadata 'pitch_ratio' must lie in {low:g}..{high:g}, got {value!r}"
         )
-    return obj.as_source(text, file_checksum)
+    return pitch
 
 
 def resolve(
@@ -141,7 +187,7 @@ def resolve(
         if path.is_dir():
             raise ValueError(f"{key}: is a directory, not a data or result file")
         if path.suffix.lower() not in (".json", ".csv"):
-            raise ValueError(f"{key}: a file source must end in .json (fit result) or .csv (data)")
+            raise ValueError(f"{key}: a file source must end in .json (fit result, table) or .csv (data, table)")
         return _file(path, text, scaling, read_result)
     lower = key.lower()
     if lower == "paper":
@@ -172,7 +218,7 @@ def resolve(
     raise ValueError(
         f"unknown source {text[:60]!r}.{hint} A source is paper, a bundled name (jaxprop data list, optionally :H, "
         ":corrected or :openwater), a B-series or Ka polynomial (bseries-<Z>-<AE/A0>-pd<P/D>, ka4-70-19a-pd<P/D>), a "
-        "fit result .json or a data .csv (docs/data-formats.md, 'Sources')"
+        "table jaxprop export wrote, a fit result .json or a data .csv (docs/data-formats.md, 'Sources')"
     )
 
 

@@ -1,6 +1,6 @@
 """The readers of the tables jaxprop writes (`jaxprop.export`), and of a peer's: four-quadrant beta tables and
 open-water tables into a `TabulatedModel`, Fourier tables into a `FourierModel`. The one way to read each of these
-file kinds.
+file kinds: the SOURCE grammar (`resolve`) reads a table file through them, as the library does.
 
 File formats and metadata: docs/export.md; the shared reading and the report: `_tables`.
 """
@@ -13,10 +13,12 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._core import BLADE_SPEED_FACTOR
+from .._core import BLADE_SPEED_FACTOR, read_json
 from ..models import FourierModel, TabulatedModel
-from ._files import file_metadata, read_fourier_csv, stated_scaling
+from ._common import BETA_TABLE_FORMAT, FOURIER_FORMAT, OPEN_WATER_FORMAT
+from ._files import file_metadata, read_fourier_csv, read_table, stated_scaling
 from ._tables import (
+    _MAX_JSON_BYTES,
     ImportedTable,
     _choice,
     _interpolation,
@@ -51,8 +53,8 @@ def read_beta_table(
     Angle column/key `beta_deg` (degrees) or `beta_rad` (radians), or `beta` with `angle_unit` ("deg" or "rad");
     coefficient columns `C_T`, `C_Q` (CSV) or keys `ct`, `cq` (JSON; `C_T`, `C_Q` accepted). Plain coefficients.
     Any order and start (0..360 or -180..180 deg). Each angle once modulo 360 deg, except that a repeated angle
-    (a peer's -180 and +180 deg rows) is accepted when both rows agree, and refused, naming both, when they do not;
-    at least 3 angles (cubic) or 2 (linear).
+    (a peer's -180 and +180 deg rows) is accepted when both rows agree, and refused, naming both, when they do not
+    (the rule of the samples reader too, `jaxprop.data.read_samples_csv`); at least 3 angles (cubic) or 2 (linear).
 
     `interpolation`: `"linear"` or `"cubic"` (the periodic spline); default the file's metadata `interpolation`
     (CSV `# interpolation: cubic`, a JSON key), else linear, as table-driven simulators read tables. The result's
@@ -86,7 +88,7 @@ def read_beta_table(
     if not written.size == c_t.size == c_q.size:
         raise ValueError(f"{path}: the angle, C_T and C_Q columns must have one length")
     beta = np.deg2rad(written) if unit == "deg" else written
-    b, t, q, repeated = _sorted_samples(path, beta, c_t, c_q, "deg" if unit == "deg" else "rad")
+    b, t, q, repeated = _sorted_samples(path, beta, c_t, c_q, written, "deg" if unit == "deg" else "rad")
     method = _interpolation(path, interpolation, meta)
     if b.size < (3 if method[0] == "cubic" else 2):
         raise ValueError(
@@ -190,3 +192,23 @@ def _meta_float(value: Any) -> float | None:
         return float(value)
     except (TypeError, ValueError):
         return None
+
+
+#: The tables that read back into a coefficient model, by their format tag.
+TABLE_FORMATS = (BETA_TABLE_FORMAT, OPEN_WATER_FORMAT, FOURIER_FORMAT)
+
+
+def table_format(path: str | Path) -> str | None:
+    """The format tag of a table file that reads back into a model (one of `TABLE_FORMATS`: a JSON's `format` key,
+    a CSV's `# format:` line), or None for any other file. A JSON file that does not parse is none of them (its
+    own reader, e.g. that of fit results, says what is wrong with it)."""
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        try:
+            doc = read_json(path, _MAX_JSON_BYTES, "a jaxprop file")
+        except ValueError:
+            return None
+        tag = doc.get("format") if isinstance(doc, dict) else None
+    else:
+        tag = read_table(path).metadata.get("format")
+    return tag if tag in TABLE_FORMATS else None

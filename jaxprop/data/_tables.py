@@ -21,7 +21,7 @@ import numpy as np
 
 from .._core import JsonCodec, read_json
 from ..models import INTERPOLATIONS, CoefficientModel, TabulatedModel
-from ._common import SAME_ROW_RTOL
+from ._common import distinct_angles
 from ._files import read_table, table_column
 
 __all__ = [
@@ -202,39 +202,14 @@ def _choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {', '.join(repr(c) for c in choices)}, got {value!r}")
 
 
-def _sorted_samples(path: Path, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray, unit: str = "rad"):
-    """`(beta, c_t, c_q, repeated)`: the rows sorted by angle modulo 2 pi (radians in [0, 2 pi)), a row whose angle
-    repeats another's (modulo 360 deg) dropped when both rows agree (`SAME_ROW_RTOL`) and refused, naming both
-    angles and values, when they do not; `repeated` lists the `(kept, dropped)` angles as written (in `unit`)."""
-    wrapped = np.mod(beta, 2 * np.pi)
-    order = np.argsort(wrapped, kind="stable")
-    b, t, q, raw = wrapped[order], c_t[order], c_q[order], beta[order]
-    shown = np.rad2deg(raw) if unit == "deg" else raw
-    keep = np.ones(b.size, dtype=bool)
-    repeated: list[tuple[float, float]] = []
-
-    def merge(i: int, j: int) -> None:  # row j repeats row i
-        same = all(np.isclose(x[i], x[j], rtol=SAME_ROW_RTOL, atol=1e-12) for x in (t, q))
-        angle = f"{math.degrees(b[i]):.9g} deg" + ("" if unit == "deg" else f" ({b[i]:.9g} rad)")
-        if not same:
-            values = f"C_T {float(t[i])!r} and {float(t[j])!r}, C_Q {float(q[i])!r} and {float(q[j])!r}"
-            raise ValueError(
-                f"{path}: the angle {angle} appears twice (modulo 360 deg), as {shown[i]:.9g} and "
-                f"{shown[j]:.9g} {unit}, with different coefficients: {values}; give each angle "
-                "once, or the same row twice"
-            )
-        keep[j] = False
-        repeated.append((float(shown[i]), float(shown[j])))
-
-    last = 0
-    for j in range(1, b.size):
-        if b[j] - b[last] <= 1e-12:
-            merge(last, j)
-        else:
-            last = j
-    if last > 0 and b[0] + 2 * np.pi - b[last] <= 1e-12:
-        merge(0, last)  # e.g. 0 and 359.9999999999999 deg
-    return b[keep], t[keep], q[keep], tuple(repeated)
+def _sorted_samples(
+    path: Path, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray, written: np.ndarray | None = None, unit="rad"
+):
+    """`(beta, c_t, c_q, repeated)`: the rows sorted by angle modulo 2 pi (radians in [0, 2 pi)), a repeated angle
+    dropped or refused by the one rule of every reader (`distinct_angles`); `repeated` lists the `(kept, dropped)`
+    angles as `written` (in `unit`; default `beta`, radians)."""
+    rows, repeated = distinct_angles(path, beta, c_t, c_q, written, unit)
+    return np.mod(beta, 2 * np.pi)[rows], c_t[rows], c_q[rows], repeated
 
 
 def _interpolation(path: Path, argument: str | None, meta: dict[str, Any]) -> tuple[str, str]:

@@ -5,7 +5,7 @@ maps (the inverse thrust map on a grid, for embedded controllers).
 written through the one output writer (`jaxprop.data.atomic_write`: never half-written; a directory as the target is
 refused). Formats and their use in the target tools: docs/export.md. Conventions: docs/conventions.md.
 
-The tables read back in the data layer, the one reader of each kind:
+The tables read back in the data layer, the one reader of each kind, so that every command takes them as a SOURCE:
 `jaxprop.data.read_beta_table`, `jaxprop.data.read_open_water_table`, `jaxprop.data.read_fourier_table` (their
 format tags `jaxprop.data.BETA_TABLE_FORMAT`, ...); thrust maps here (`read_thrust_map`).
 """

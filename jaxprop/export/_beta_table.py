@@ -1,5 +1,5 @@
 """Four-quadrant beta tables: C_T(beta) and C_Q(beta) over the full circle, written here and read back by
-`jaxprop.data.read_beta_table` (a `jaxprop.models.TabulatedModel`).
+`jaxprop.data.read_beta_table` (a `jaxprop.models.TabulatedModel`; a SOURCE of every command).
 
 File format and metadata: `_tables` (docs/export.md).
 """
@@ -60,17 +60,19 @@ def export_beta_table(
     metadata (readable by `jaxprop.data.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
     `convention`, `model`, `interpolation_error`. The stated interpolation error is the max deviation of the cubic
     and linear interpolants of the table (`jaxprop.data.read_beta_table`) from the model, `ERROR_SUBSAMPLES` points
-    per interval.
+    per interval. Either form reads back, and is a SOURCE of every command, by its format tag.
     """
     path = Path(path)
     fmt = _format_of(path, file_format)
-    model = resolve_target(model_or_source).model
+    target = resolve_target(model_or_source)
+    model = target.model
     beta_deg = _beta_grid(step_deg) - (180.0 if fmt == "json" else 0.0)
     c_t, c_q = coefficients_at(model, np.deg2rad(beta_deg))
     check_finite_tree("C_T, C_Q", [c_t, c_q])
     error = interpolation_error(model, np.deg2rad(beta_deg), c_t, c_q, [(0.0, 2 * np.pi)])
     meta = {
         "format": BETA_TABLE_FORMAT,
+        **target.design(),
         "step_deg": float(step_deg),
         "beta_range_deg": [-180.0, 180.0] if fmt == "json" else [0.0, 360.0 - float(step_deg)],
         "precision": precision(),

@@ -35,12 +35,19 @@ _Choice = TypeVar("_Choice", bound=str)
 
 @dataclasses.dataclass(frozen=True)
 class Target:
-    """What an exporter works on: the coefficient `model`, and the `propeller` and `thruster` if one was given."""
+    """What an exporter works on: the coefficient `model`, and the `propeller` and `thruster` if one was given;
+    `pitch_ratio`: the P/D the source states (`jaxprop.data.Source.pitch_ratio`), else None."""
 
     model: CoefficientModel
     propeller: Propeller | None
     thruster: Thruster | None
     label: str
+    pitch_ratio: float | None = None
+
+    def design(self) -> dict[str, float]:
+        """The metadata a table keeps of its source's design: `pitch_ratio` where the source states it (so that the
+        table, read back as a SOURCE, fits as its source does); else nothing."""
+        return {} if self.pitch_ratio is None else {"pitch_ratio": float(self.pitch_ratio)}
 
 
 def resolve_target(model_or_source: Any) -> Target:
@@ -57,7 +64,7 @@ def resolve_target(model_or_source: Any) -> Target:
     # Anything else is a source: a resolved one as it is, a name refused (TypeError: resolve it first), data refused
     # by `Source.model` with what to give instead.
     source = Source.of(model_or_source)
-    return Target(source.model("export"), None, None, source.text)
+    return Target(source.model("export"), None, None, source.text, source.pitch_ratio)
 
 
 def describe_model(model: CoefficientModel) -> dict[str, Any]:

@@ -1,6 +1,6 @@
 """Fourier tables: the coefficients k, A_T, B_T, A_Q, B_Q of C_T(beta) and C_Q(beta), exact where the model is a
 finite Fourier series and a least-squares projection (with its stated error) otherwise, written here and read back
-by `jaxprop.data.read_fourier_table`.
+by `jaxprop.data.read_fourier_table` (a SOURCE of every command).
 
 File format and metadata: `_tables` (docs/export.md); plain and published scaling: docs/conventions.md.
 """
@@ -101,7 +101,8 @@ def export_fourier(
     path = Path(path)
     fmt = _format_of(path, file_format)
     scaling = check_choice("scaling", scaling, ("plain", "published"))
-    model = resolve_target(model_or_source).model
+    target = resolve_target(model_or_source)
+    model = target.model
     a_t, b_t, a_q, b_q, exact = fourier_coefficients(model, order)
     error = fourier_max_error(model, (a_t, b_t, a_q, b_q))
     cols = {"A_T": a_t, "B_T": b_t, "A_Q": a_q, "B_Q": b_q}
@@ -111,6 +112,7 @@ def export_fourier(
     method = "exact coefficients" if exact else f"least-squares projection (FFT of {FOURIER_SAMPLES} samples)"
     meta = {
         "format": FOURIER_FORMAT,
+        **target.design(),
         "scaling": scaling,
         "harmonics": int(a_t.size - 1),
         "exact": bool(exact),

@@ -1,6 +1,6 @@
 """Open-water tables: J, K_T, K_Q, eta_0 of both branches of the double cover (ahead and astern), written here and
 read back into a beta-interpolating model by `jaxprop.data.read_open_water_table` (a
-`jaxprop.models.TabulatedModel`).
+`jaxprop.models.TabulatedModel`; a SOURCE of every command).
 
 File format and metadata: `_tables` (docs/export.md).
 """
@@ -65,11 +65,12 @@ def export_open_water(
     J runs from `j_min` to `j_max` (default: 1.1 times the ahead branch's zero-thrust J, rounded up to a step; 1.5
     if the model has none) in steps of `j_step`; J may be negative (crash ahead and crash back). The stated
     interpolation error is that of `jaxprop.data.read_open_water_table`'s interpolation in beta, within the
-    tabulated J range.
+    tabulated J range. Either form reads back, and is a SOURCE of every command (a model), by its format tag.
     """
     path = Path(path)
     fmt = _format_of(path, file_format)
-    model = resolve_target(model_or_source).model
+    target = resolve_target(model_or_source)
+    model = target.model
     j_min = check_number("j_min", j_min, -100.0, 100.0)
     j_step = check_number("j_step", j_step, 0.0, 10.0, strict_low=True)
     if j_max is None:
@@ -100,6 +101,7 @@ def export_open_water(
     )
     meta = {
         "format": OPEN_WATER_FORMAT,
+        **target.design(),
         "branches": "ahead: beta = atan(J / (0.7 pi)) (n > 0 right-handed); astern: beta + pi (n < 0)",
         "precision": precision(),
         "convention": CONVENTION,

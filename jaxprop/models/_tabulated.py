@@ -1,7 +1,7 @@
 """The interpolating model of a beta or open-water table: C_T(beta), C_Q(beta) interpolated periodically.
 
 `TabulatedModel` is what `jaxprop.data.read_beta_table` and `jaxprop.data.read_open_water_table` return
-(docs/export.md).
+(docs/export.md), and what a beta or open-water table jaxprop wrote is as a SOURCE.
 """
 
 from __future__ import annotations
