@@ -77,23 +77,24 @@ def test_the_same_flags_mean_the_same(capsys, tmp_path):
 @pytest.mark.parametrize("suffix", ["csv", "json"])
 def test_every_table_reads_back(capsys, tmp_path, models, suffix):
     """Each dimensionless table through its reader: the model's values at the table points (1e-12); the CSV
-    forms also through the data readers that make them SOURCEs (samples, open-water table, Fourier model)."""
+    forms also through the data-file readers (samples, open-water table, Fourier model; as SOURCEs they are the
+    table's model, tests/test_export_tables.py)."""
     model = models["L"]
     paths = {}
     for fmt, extra in (("beta-table", ["--step", "10"]), ("open-water", ["--j-step", "0.05"]), ("fourier", [])):
         paths[fmt] = tmp_path / f"{fmt}.{suffix}"
         assert main(["export", "paper", "--format", fmt, "--out", str(paths[fmt]), *extra]) == 0
     capsys.readouterr()
-    beta = ex.read_beta_table(paths["beta-table"])
+    beta = jp.data.read_beta_table(paths["beta-table"])
     assert beta.beta is not None
     assert beta.beta.size == 36
     for got, ref in zip(beta.model.coefficients(beta.beta), model.coefficients(beta.beta), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
-    ow = ex.read_open_water_table(paths["open-water"])
+    ow = jp.data.read_open_water_table(paths["open-water"])
     assert ow.beta is not None
     for got, ref in zip(ow.model.coefficients(ow.beta), model.coefficients(ow.beta), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12
-    fourier = ex.read_fourier_table(paths["fourier"])
+    fourier = jp.data.read_fourier_table(paths["fourier"])
     x = np.linspace(-np.pi, np.pi, 73)
     for got, ref in zip(fourier.model.coefficients(x), model.coefficients(x), strict=True):
         assert np.max(np.abs(np.asarray(got) - np.asarray(ref))) <= 1e-12

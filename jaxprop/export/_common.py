@@ -9,7 +9,6 @@ import re
 from pathlib import Path
 from typing import Any, TypeVar
 
-import equinox as eqx
 import jax
 import numpy as np
 
@@ -36,12 +35,19 @@ _Choice = TypeVar("_Choice", bound=str)
 
 @dataclasses.dataclass(frozen=True)
 class Target:
-    """What an exporter works on: the coefficient `model`, and the `propeller` and `thruster` if one was given."""
+    """What an exporter works on: the coefficient `model`, and the `propeller` and `thruster` if one was given;
+    `pitch_ratio`: the P/D the source states (`jaxprop.data.Source.pitch_ratio`), else None."""
 
     model: CoefficientModel
     propeller: Propeller | None
     thruster: Thruster | None
     label: str
+    pitch_ratio: float | None = None
+
+    def design(self) -> dict[str, float]:
+        """The metadata a table keeps of its source's design: `pitch_ratio` where the source states it (so that the
+        table, read back as a SOURCE, fits as its source does); else nothing."""
+        return {} if self.pitch_ratio is None else {"pitch_ratio": float(self.pitch_ratio)}
 
 
 def resolve_target(model_or_source: Any) -> Target:
@@ -58,7 +64,7 @@ def resolve_target(model_or_source: Any) -> Target:
     # Anything else is a source: a resolved one as it is, a name refused (TypeError: resolve it first), data refused
     # by `Source.model` with what to give instead.
     source = Source.of(model_or_source)
-    return Target(source.model("export"), None, None, source.text)
+    return Target(source.model("export"), None, None, source.text, source.pitch_ratio)
 
 
 def describe_model(model: CoefficientModel) -> dict[str, Any]:
@@ -151,16 +157,6 @@ def check_target(path: Any, name: str = "path") -> Path:
     if path.is_dir():
         raise IsADirectoryError(f"{name} {path}: is a directory; give a file name")
     return path
-
-
-def evaluate(model: CoefficientModel, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`(C_T, C_Q)` of `model` at advance angles `beta` (radians) as float64 NumPy arrays."""
-    c_t, c_q = _coefficients_jit(model, np.asarray(beta, dtype=float))
-    return np.asarray(c_t, dtype=float), np.asarray(c_q, dtype=float)
-
-
-# One compilation per model type and sample count (eager dispatch would compile every operation separately).
-_coefficients_jit = eqx.filter_jit(lambda model, beta: model.coefficients(beta))
 
 
 def precision() -> str:
