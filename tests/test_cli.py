@@ -332,7 +332,9 @@ def test_jaxprops_own_beta_tables_are_sources_of_every_command(tmp_path, capsys)
     assert "(TabulatedModel)" in out and "required checks that say no: c1, c2_except_origin" in out
     fit = tmp_path / "fit.json"
     assert main(["fit", str(tables["csv"]), "--out", str(fit)]) == 0
-    assert jp.load_fit(fit).pitch_angle == pytest.approx(float(jp.pitch_angle_from_ratio(1.4)), abs=0.2)
+    fitted = jp.load_fit(fit)
+    assert isinstance(fitted, jp.LModel)
+    assert fitted.pitch_angle == pytest.approx(float(jp.pitch_angle_from_ratio(1.4)), abs=0.2)
     assert main(["plot", str(tables["json"]), "--out", str(tmp_path / "figs")]) == 0
     # Figs. 2-6 of the model alone; no Fig. 4 (lift and drag at the pitch angle): a table has no pitch angle.
     assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == [f"fig{k}.png" for k in (2, 3, 5, 6)]

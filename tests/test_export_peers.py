@@ -190,10 +190,12 @@ def test_a_peer_csv_from_minus_180_to_180_is_one_rule_everywhere(models, tmp_pat
     samples = jp.data.read_samples_csv(path)
     source = jp.resolve(str(path))
     assert source.kind == "samples" and jp.data.resolve(str(path)).kind == "samples"
+    assert samples.c_t is not None
     assert np.array_equal(source.obj.beta, samples.beta) and np.array_equal(source.obj.c_t, samples.c_t)
     assert np.array_equal(samples.beta, np.deg2rad(beta_deg[:-1]))  # the +180 deg row dropped, the file's order kept
-    assert np.array_equal(samples.c_q, c_q[:-1])
-    assert jp.data.read_beta_table(path).report.points == samples.beta.size
+    assert samples.c_q is not None and np.array_equal(samples.c_q, c_q[:-1])
+    report = jp.data.read_beta_table(path).report
+    assert report is not None and report.points == samples.beta.size
     # 0 and 360 deg likewise.
     zero = _peer_csv(tmp_path / "zero.csv", [0.0, 120.0, 240.0, 360.0], [1.0, 2.0, 3.0, 1.0], [0.1, 0.2, 0.3, 0.1])
     assert np.array_equal(jp.data.read_samples_csv(zero).beta, np.deg2rad([0.0, 120.0, 240.0]))
