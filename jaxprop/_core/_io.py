@@ -188,9 +188,9 @@ def atomic_write_bytes(path: str | Path, data: bytes, *, replace: bool | None = 
     return atomic_write(path, lambda f: f.write(data), replace=replace)
 
 
-def atomic_write_text(path: str | Path, text: str) -> Path:
+def atomic_write_text(path: str | Path, text: str, *, replace: bool | None = None) -> Path:
     """`atomic_write_bytes` for text (UTF-8)."""
-    return atomic_write_bytes(path, text.encode("utf-8"))
+    return atomic_write_bytes(path, text.encode("utf-8"), replace=replace)
 
 
 def strict_json_value(value: Any) -> Any:
