@@ -66,14 +66,16 @@ def study(seeds: int) -> str:
     ka_check = fitting.check_prior(
         fitting.wageningen_prior(), *(np.asarray(v)[used] for v in (data.beta, data.c_t, data.c_q)), (4, 0.7, 1.4)
     )
+    design_limit, family_limit = fitting.prior.DESIGN_LIMIT, fitting.prior.FAMILY_LIMIT
+    verdict = "outside the family (warned)" if ka_check.outside_family else "not detected"
     lines = [
         "# The prior's predictive check: false alarms and detections",
         "",
         "Written by `scripts/prior_check_study.py` (every number below comes from its run). The check",
         "(`jaxprop.fitting.check_prior`, jaxprop/fitting/prior/_check.py) compares a user's data with the Wageningen",
-        "prior: the log Bayes factor of the family's best candidate design against the given design (a warning above",
-        f"{fitting.prior.DESIGN_LIMIT:g}: the design is improbable for these data) and the misfit at the best design, less the",
-        f"data's own noise (a warning above {fitting.prior.FAMILY_LIMIT:g}: the data lie outside the family). Each set's",
+        "prior: the log Bayes factor of the family's best candidate design against the given design (a warning",
+        f"above {design_limit:g}: the design is improbable for these data) and the misfit at the best design, less",
+        f"the data's own noise (a warning above {family_limit:g}: the data lie outside the family). Each set's",
         "open-water table (21 rows) is checked against the prior built from the other 12 sets, with multiplicative",
         f"noise on every K_T and K_Q ({seeds} draws per set at each noise level above 0).",
         "",
@@ -91,7 +93,7 @@ def study(seeds: int) -> str:
         "",
         f"The Ka 4-70 table in nozzle 19A (a ducted propeller; `ka4-70-19a-pd1.4`, {ka_check.points // 2} points)",
         f"against the whole family at Z 4, A_E/A_0 0.7, P/D 1.4: misfit {ka_check.misfit:.2f}, log Bayes factor",
-        f"{ka_check.log_bayes_factor:.2f}: {'outside the family (warned)' if ka_check.outside_family else 'not detected'}.",
+        f"{ka_check.log_bayes_factor:.2f}: {verdict}.",
         "",
         "What this says. A pitch ratio off by 0.2 is detected from the open-water table alone; a blade number off by",
         "one is not (at fixed A_E/A_0 and P/D the first-quadrant curves move less than the prior's own spread), so the",
