@@ -1,5 +1,7 @@
 """Open water: K_T, K_Q, eta_0; the four-quadrant efficiency on both branches; momentum theory."""
 
+import json
+
 import jax
 import numpy as np
 import pytest
@@ -288,3 +290,34 @@ def test_h_model_efficiency_tends_to_one_at_its_common_zero(models):
     facts = open_water_facts(models["H"])
     assert facts.j_zero_thrust == pytest.approx(facts.j_zero_torque, rel=1e-9)
     assert facts.eta_peak == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_fit_to_the_users_own_table_in_its_own_terms(tmp_path):
+    # DataSet.own_fit: K_T and 10 K_Q errors in percent of the J = 0 value and the eta_0 error, against a NumPy
+    # computation at the table's rows. The series itself reproduces its own table exactly; thrust scaled by 1.05
+    # gives 5 % at J = 0 (K_T is largest there) and passes nothing; the fit result carries it into its file.
+    series = jp.data.load("b4-70-pd1.0")
+    J = np.linspace(0.0, float(jp.open_water_facts(series).j_zero_thrust), 21)
+    k_t, k_q, _ = (np.asarray(v) for v in jp.open_water(series, J))
+    table = jp.data.OpenWaterTable(J, k_t, k_q, {"pitch_ratio": 1.0})
+    exact = table.own_fit(series)
+    assert exact.passed and max(exact.k_t_pct, exact.k_q_pct, exact.eta) < 1e-10 and exact.scale == "J = 0"
+    scaled = jp.ScaledModel(series, 1.05, 1.0)
+    off = table.own_fit(scaled)
+    m_t = 1.05 * k_t
+    defined = (k_t > 0) & (k_q > 0)
+    eta_error = np.max(np.abs(J * (m_t - k_t) / (2 * np.pi * k_q))[defined])
+    assert off.k_t_pct == pytest.approx(100 * np.max(np.abs(m_t - k_t)) / k_t[0], rel=1e-9)
+    assert off.k_t_pct == pytest.approx(5.0, rel=1e-9) and off.k_q_pct < 1e-10
+    assert off.eta == pytest.approx(eta_error, rel=1e-9) and not off.passed
+    assert "NOT within 2 % / 2 % / 0.02" in off.line()
+    # In a fit's report first, and in its result file (the metrics block), read back.
+    result = jp.fit(table)
+    assert result.metrics.own_data is not None
+    assert result.report().splitlines()[1].strip().startswith("your data (open-water table, 21 rows")
+    path = jp.fitting.write_fit(result, tmp_path / "r.json")
+    doc = json.loads(path.read_text())
+    back = jp.fitting.FitMetrics.from_json(doc["metrics"])
+    assert back.own_data == result.metrics.own_data
+    # A model source has no own terms beyond the four-quadrant ones.
+    assert jp.fit(jp.resolve("b4-70-pd1.4")).metrics.own_data is None

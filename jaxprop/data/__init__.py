@@ -62,6 +62,7 @@ from ._open_water_polynomial import (
     check_regression_range,
     first_positive_root,
 )
+from ._own_fit import OWN_FIT_LIMITS, OwnDataFit
 from ._polynomial import POLYNOMIAL_FORMAT, RegressionPolynomial, read_polynomial, write_polynomial
 from ._registry import (
     CatalogueEntry,
@@ -101,6 +102,7 @@ __all__ = [
     "MAX_HARMONIC",
     "METADATA_LIMITS",
     "OPEN_WATER_FORMAT",
+    "OWN_FIT_LIMITS",
     "POLYNOMIAL_FORMAT",
     "PWM_LIMITS_US",
     "T200_BENCH_FILE",
@@ -119,6 +121,7 @@ __all__ = [
     "OpenWaterPolynomial",
     "OpenWaterRangeError",
     "OpenWaterTable",
+    "OwnDataFit",
     "RegressionPolynomial",
     "ResultReader",
     "Samples",

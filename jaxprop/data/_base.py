@@ -18,6 +18,7 @@ from .._core import BLADE_SPEED_FACTOR
 from ..analysis import OpenWaterFacts, coefficient_scale, table_facts
 from ..models import CoefficientModel
 from ._common import BETA_TABLE_FORMAT
+from ._own_fit import OwnDataFit
 from ._views import DataView
 
 __all__ = ["DataSet", "Samples", "Source", "SourceKind"]
@@ -62,6 +63,12 @@ class DataSet(abc.ABC):
 
     def curves(self) -> Curves | None:
         """First-quadrant curves that can be evaluated at any J of their range (a polynomial), else None."""
+        return None
+
+    def own_fit(self, model: CoefficientModel) -> OwnDataFit | None:
+        """How well `model` reproduces these data in their own terms (`OwnDataFit`: K_T, 10 K_Q and eta_0 against
+        J), for open-water data (tables and polynomials); None for kinds whose own terms are the four-quadrant ones
+        (samples) or that the fit report measures otherwise (thruster data: thrust and torque errors)."""
         return None
 
     def as_source(self, text: str | None = None, checksum: str | None = None) -> Source:
@@ -200,6 +207,11 @@ class Source:
     def has_own_view(self) -> bool:
         """True for data with a view in their own terms (`DataSet.in_own_terms`): tables and thruster data."""
         return isinstance(self.obj, DataSet) and self.obj.own_view
+
+    def own_fit(self, model: CoefficientModel) -> OwnDataFit | None:
+        """`DataSet.own_fit` of the source's data; None for a model source (its own terms are the four-quadrant
+        ones, which the fit's metrics measure)."""
+        return self.obj.own_fit(model) if isinstance(self.obj, DataSet) else None
 
     @property
     def is_model(self) -> bool:

@@ -16,6 +16,7 @@ from ..analysis import OpenWaterFacts, coefficient_scale, open_water, table_fact
 from ..models import CoefficientModel
 from ..propeller import Propeller
 from ._base import DataSet, Samples
+from ._own_fit import OwnDataFit, open_water_fit
 from ._views import DataPanel, DataSeries, DataView
 
 __all__ = ["OpenWaterTable", "Samples", "ThrusterData"]
@@ -69,6 +70,11 @@ class OpenWaterTable(DataSet):
             ]
         panel = DataPanel("J = v_a / (n D) [-]", "K_T, 10 K_Q, eta_0 [-]", tuple(series), min(0.0, float(np.min(k_t))))
         return DataView((panel,))
+
+    def own_fit(self, model: CoefficientModel) -> OwnDataFit:
+        """The model at the table's rows (`OwnDataFit`)."""
+        what = f"open-water table, {self.J.size} rows, J {self.J.min():.3g} to {self.J.max():.3g}"
+        return open_water_fit(model, self.J, self.k_t, self.k_q, what)
 
     def describe(self) -> tuple[str, ...]:
         return (

@@ -14,8 +14,9 @@ from jax.typing import ArrayLike
 
 from .._core import Array, angle_from_advance_ratio, bundled_json, concrete_value, safe_ratio
 from ..analysis import OpenWaterFacts, coefficient_scale, curve_facts, first_zero
-from ..models import OpenWaterExtension
+from ..models import CoefficientModel, OpenWaterExtension
 from ._base import Curves, DataSet, Samples, Source
+from ._own_fit import OwnDataFit, open_water_fit
 
 # ---------------------------------------------------------------------------------------------------------------
 # First-quadrant regression polynomials
@@ -106,6 +107,12 @@ class OpenWaterPolynomial(DataSet, eqx.Module):
             return np.asarray(k_t), np.asarray(k_q)
 
         return k_t_k_q
+
+    def own_fit(self, model: CoefficientModel) -> OwnDataFit:
+        """The model against the polynomial at 41 advance ratios over its valid range (`OwnDataFit`)."""
+        J = np.linspace(0.0, self.j_max, 41)
+        k_t, k_q, _ = (np.asarray(x) for x in self.open_water(J))
+        return open_water_fit(model, J, k_t, k_q, f"{self.name}, J 0 to {self.j_max:.3g}")
 
     def fit_samples(self, points: int) -> Samples:
         """`points` samples over 0 <= J <= J(K_T = 0) (`samples`)."""

@@ -223,7 +223,10 @@ def _finish(
         ident = _identifiability(config, data, params)
         errors = (measured.rms_ct, measured.max_ct, measured.rms_cq, measured.max_cq)
         four_quadrant = four_quadrant_metrics(model, targets.source)
-        m = fit_metrics(*errors, measured.facts, targets.facts, margins, ident, four_quadrant=four_quadrant)
+        own = targets.source.own_fit(model)
+        m = fit_metrics(
+            *errors, measured.facts, targets.facts, margins, ident, four_quadrant=four_quadrant, own_data=own
+        )
         if config.constrained:
             eta = measured.facts.eta_peak
             failures.extend(constraint_failures(margins, p, None if p.lossless_by_form else eta))

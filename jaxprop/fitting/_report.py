@@ -13,6 +13,7 @@ from jax.typing import ArrayLike
 
 from .._core import JsonCodec, encode
 from ..analysis import ETA_LIMIT, OpenWaterFacts, open_water_facts
+from ..data import OwnDataFit
 from ..models import CoefficientModel, coefficient_jets, monotonicity, passivity
 from ._parametrisation import Parametrisation
 from ._targets import FitData
@@ -287,6 +288,8 @@ class FitMetrics:
     - `starts`, `starts_converged`: multistart counts; `iterations`: LM steps of the best start,
       `iterations_total`: over the penalty stages; `penalty_weight`: the final penalty weight.
     - `points`, `dropped`: data points used in the window and left out of it; `wall_time_s`: seconds.
+    - `own_data`: the fit against open-water data in their own terms (`jaxprop.data.OwnDataFit`: K_T, 10 K_Q and
+      eta_0 against J), None for other sources.
     """
 
     rms_ct: float
@@ -306,6 +309,7 @@ class FitMetrics:
     dropped: int = 0
     four_quadrant: FourQuadrantMetrics | None = None
     wall_time_s: float = float("nan")
+    own_data: OwnDataFit | None = None
 
     @property
     def diff(self) -> dict[str, float]:
@@ -327,6 +331,8 @@ class FitMetrics:
             out[key] = getattr(self, key)
         if self.four_quadrant is not None:
             out["four_quadrant"] = self.four_quadrant
+        if self.own_data is not None:
+            out["own_data"] = self.own_data
         return encode(out)
 
     @classmethod
@@ -354,6 +360,9 @@ class FitMetrics:
                 if doc.get("four_quadrant") is None
                 else FourQuadrantMetrics.from_json(doc["four_quadrant"], f"{where}.four_quadrant"),
                 wall_time_s=_number(doc.get("wall_time_s")),
+                own_data=None
+                if doc.get("own_data") is None
+                else OwnDataFit.from_json(doc["own_data"], f"{where}.own_data"),
             )
         except (KeyError, TypeError) as error:
             raise ValueError(f"{where}: missing or malformed field {error}") from None

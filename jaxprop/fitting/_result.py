@@ -189,6 +189,8 @@ class FitResult:
         lines = [f"{self.config.model}-model fit to {self.source.text}: {verdict}"]
         lines += [f"  failure: {f}" for f in self.failures]
         lines += [f"  warning: {w}" for w in self.warnings]
+        if m.own_data is not None:  # the fit to the user's own data first: what they can check against their table
+            lines.append(f"  {m.own_data.line()}")
         lines.append("  parameters:")
         for k, v in self.params.items():
             extra = f"  ({math.degrees(v):.4f} deg)" if k in (*p.angles, "pitch_angle") else ""
