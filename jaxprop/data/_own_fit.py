@@ -63,12 +63,12 @@ def open_water_fit(model: CoefficientModel, J, k_t, k_q, what: str) -> OwnDataFi
     m_t, m_q, m_eta = (np.asarray(v, dtype=float) for v in open_water(model, J))
     at_zero = np.flatnonzero(J == 0.0)
     if at_zero.size:
-        scale_t, scale_q, scale = abs(k_t[at_zero[0]]), abs(k_q[at_zero[0]]), "J = 0"
+        scale_t, scale_q, scale = float(abs(k_t[at_zero[0]])), float(abs(k_q[at_zero[0]])), "J = 0"
     else:
-        scale_t, scale_q, scale = np.max(np.abs(k_t)), np.max(np.abs(k_q)), "max |K|"
+        scale_t, scale_q, scale = float(np.max(np.abs(k_t))), float(np.max(np.abs(k_q))), "max |K|"
     with np.errstate(divide="ignore", invalid="ignore"):
-        e_t = 100.0 * float(np.max(np.abs(m_t - k_t))) / scale_t
-        e_q = 100.0 * float(np.max(np.abs(m_q - k_q))) / scale_q
+        e_t = float(100.0 * np.max(np.abs(m_t - k_t)) / np.float64(scale_t))
+        e_q = float(100.0 * np.max(np.abs(m_q - k_q)) / np.float64(scale_q))
         defined = (k_t > 0) & (k_q > 0)
         eta_data = J * k_t / (2.0 * np.pi * k_q)
     e_eta = float(np.max(np.abs(m_eta[defined] - eta_data[defined]))) if np.any(defined) else float("nan")
