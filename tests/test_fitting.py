@@ -86,9 +86,11 @@ def test_efficiency_terms_are_what_fix_the_shape():
     plain = FitConfig(efficiency_weight=0.0)
     r = jp.fit(jp.resolve("b4-70-pd1.0"), plain)
     assert r.metrics.diff["eta_peak"] == pytest.approx(0.08, abs=0.01)
-    r = jp.fit(jp.resolve("b4-55-pd1.0"), plain)
+    # There the fit fails, saying why: a successful fit passes jaxprop check, which requires eta_0 below 0.99.
+    r = jp.fit(jp.resolve("b4-55-pd1.0"), plain, on_failure="return")
     assert r.params["cd_min"] < 1e-6
     assert r.metrics.model.eta_peak > 0.95
+    assert not r.success and any("efficiency" in f and "not below 0.99" in f for f in r.failures), r.failures
 
 
 def test_every_returned_fit_satisfies_the_constraints(default_fits):

@@ -74,7 +74,10 @@ from ._validation import (
 )
 from .prior import (
     DATA_SIGMA,
+    DESIGN_LIMIT,
     DESIGN_RANGE,
+    FAMILY_LIMIT,
+    FAMILY_REFERENCE,
     N_COEFFICIENTS,
     PREDICTION_ANGLES,
     BollardPrediction,
@@ -83,8 +86,10 @@ from .prior import (
     PriorCheck,
     PriorSet,
     WageningenPrior,
+    band_scale,
     build_prior,
     check_prior,
+    checked_prior,
     coefficient_model,
     curve_basis,
     curve_coefficients,
@@ -97,7 +102,10 @@ from .prior import (
 
 __all__ = [
     "DATA_SIGMA",
+    "DESIGN_LIMIT",
     "DESIGN_RANGE",
+    "FAMILY_LIMIT",
+    "FAMILY_REFERENCE",
     "FOUR_QUADRANT_BAR",
     "GRAMMAR",
     "N_COEFFICIENTS",
@@ -142,8 +150,10 @@ __all__ = [
     "WageningenPrior",
     "batch_problem",
     "bootstrap",
+    "band_scale",
     "build_prior",
     "check_prior",
+    "checked_prior",
     "coefficient_model",
     "constraint_margins",
     "curve_basis",
