@@ -15,8 +15,9 @@ fi
 export JAXPROP_TEST_CACHE
 # Two workers (pytest-xdist), one per core: most tests are Python tracing and XLA compilation, one core each; the
 # whole suite took 19 min this way against 34 min in one process (the same 990 tests, a quiet machine), and 13 min
-# after the test-time work of issue 25 (995 tests).
-.venv/bin/python -m pytest -n 2 --durations=20
+# after the test-time work of issue 25 (995 tests). `--dist loadfile` keeps each file on one worker: a module's
+# fixtures (fits, compiled solvers) are computed once, not once per worker, and its tests share the traced programs.
+.venv/bin/python -m pytest -n 2 --dist loadfile --durations=20
 # The benchmark is not a test: a tiny smoke run keeps it working.
 .venv/bin/python benchmarks/bench.py --smoke
 .venv/bin/python benchmarks/inverse_bench.py --smoke

@@ -59,8 +59,17 @@ def _run(args, cwd, env_extra=None, **kwargs):
     return subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=TIMEOUT_S, **kwargs)
 
 
-@pytest.mark.parametrize("x64", [False, True], ids=["float32", "float64"])
-@pytest.mark.parametrize(("page", "line", "code"), PYTHON, ids=[f"{p}:{n}" for p, n, _ in PYTHON])
+# A block that turns float64 on itself (`jax.config.update("jax_enable_x64", True)`, the fits' blocks) runs the
+# same way whatever the default: it runs once, in float64; every other block in both precisions.
+_SETS_X64 = 'jax.config.update("jax_enable_x64", True)'
+PYTHON_RUNS = [
+    pytest.param(page, line, code, x64, id=f"{page}:{line}-{'float64' if x64 else 'float32'}")
+    for page, line, code in PYTHON
+    for x64 in ((True,) if _SETS_X64 in code else (False, True))
+]
+
+
+@pytest.mark.parametrize(("page", "line", "code", "x64"), PYTHON_RUNS)
 def test_python_block_runs(page, line, code, x64, folder):
     """Exit status 0 and no traceback, in either default dtype."""
     if "import fmpy" in code and importlib.util.find_spec("fmpy") is None:
