@@ -385,3 +385,21 @@ def test_every_table_comes_back_as_a_source(models, fmt, suffix, tmp_path):
     beta, c_t, c_q = _file_rows(path, fmt)
     for got, values in zip(source.model().coefficients(beta), (c_t, c_q), strict=True):
         assert np.max(np.abs(np.asarray(got) - values)) <= 1e-12
+
+
+def test_uncertainty_columns_are_checked(tmp_path):
+    # A table's sd_ columns come in pairs, finite and >= 0, of the table's length: else an error that names the file
+    # and the column, never a silent NaN band.
+    rows = "\n".join(f"{b},{0.1 * k},{0.01 * k},0.01,0.001" for k, b in enumerate(range(0, 360, 90)))
+    good = tmp_path / "good.csv"
+    good.write_text(f"beta_deg,C_T,C_Q,sd_C_T,sd_C_Q\n{rows}\n")
+    table = jp.data.read_beta_table(good)
+    assert table.sd_c_t is not None and np.all(table.sd_c_t == 0.01)
+    one = tmp_path / "one.csv"
+    one.write_text("beta_deg,C_T,C_Q,sd_C_T\n" + "\n".join(r.rsplit(",", 1)[0] for r in rows.splitlines()) + "\n")
+    with pytest.raises(ValueError, match=r"one\.csv: the uncertainty needs both columns sd_C_T and sd_C_Q"):
+        jp.data.read_beta_table(one)
+    negative = tmp_path / "negative.csv"
+    negative.write_text(f"beta_deg,C_T,C_Q,sd_C_T,sd_C_Q\n{rows.replace(',0.001', ',-0.001')}\n")
+    with pytest.raises(ValueError, match=r"negative\.csv: column 'sd_C_Q' must hold finite standard deviations"):
+        jp.data.read_beta_table(negative)

@@ -153,6 +153,33 @@ def test_result_file_stores_the_posterior(posterior_fit, tmp_path):
     assert "prior: wageningen" in posterior_fit.report()
 
 
+@pytest.mark.parametrize("suffix", ["csv", "json"])
+def test_exported_tables_carry_the_bands_and_read_them_back(posterior_fit, tmp_path, suffix):
+    # A prior fit's result file, resolved, carries its posterior (Source.uncertainty); the beta and open-water tables
+    # exported from it write +-1 sigma columns, which the readers give back equal to the posterior's bands at the
+    # table's angles (17 significant digits written: 1e-12 relative).
+    from jaxprop import export
+
+    path = fitting.write_fit(posterior_fit.result, tmp_path / "fit.json")
+    source = jp.resolve(str(path))
+    assert source.uncertainty is not None
+    beta_table = export.export_beta_table(source, tmp_path / f"beta.{suffix}", step_deg=5)
+    table = jp.data.read_beta_table(beta_table)
+    assert table.beta is not None and table.sd_c_t is not None and table.sd_c_q is not None
+    _, sd_t, _, sd_q = (np.asarray(v) for v in posterior_fit.posterior.bands(table.beta))
+    np.testing.assert_allclose(table.sd_c_t, sd_t, rtol=1e-12)
+    np.testing.assert_allclose(table.sd_c_q, sd_q, rtol=1e-12)
+    assert "sd_ columns" in table.metadata["uncertainty"]
+    ow = jp.data.read_open_water_table(export.export_open_water(source, tmp_path / f"ow.{suffix}", j_step=0.1))
+    assert ow.beta is not None and ow.sd_c_t is not None and ow.sd_c_q is not None
+    _, sd_t, _, sd_q = (np.asarray(v) for v in posterior_fit.posterior.bands(ow.beta))
+    np.testing.assert_allclose(ow.sd_c_t, sd_t, rtol=1e-12)
+    np.testing.assert_allclose(ow.sd_c_q, sd_q, rtol=1e-12)
+    # A model without bands writes no sd columns.
+    plain = jp.data.read_beta_table(export.export_beta_table(jp.LModel.paper(), tmp_path / f"l.{suffix}", step_deg=5))
+    assert plain.sd_c_t is None and "uncertainty" not in plain.metadata
+
+
 def test_bad_input_names_the_argument():
     prior = jp.fitting.wageningen_prior().for_design(4, 0.7, 1.0)
     with pytest.raises(ValueError, match="data_sigma"):

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR
 from ..analysis import OpenWaterFacts, coefficient_scale, table_facts
-from ..models import CoefficientModel
+from ..models import AbstractBands, CoefficientModel
 from ._common import BETA_TABLE_FORMAT
 from ._own_fit import OwnDataFit
 from ._views import DataView
@@ -169,6 +169,8 @@ class Source:
     - `metadata`: the bundled set's or the file's metadata.
     - `findings`: what `jaxprop.data.validate` found wrong with a user's Fourier file (empty otherwise); a fit refuses
       a source with findings.
+    - `uncertainty`: the +-1 sigma bands of the model (`jaxprop.models.AbstractBands`; a prior fit's result file
+      carries its posterior), which the exports write beside the values; None where the source states none.
     """
 
     text: str
@@ -182,6 +184,7 @@ class Source:
     rho: float | None = None
     metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
     findings: tuple[str, ...] = ()
+    uncertainty: AbstractBands | None = None
 
     @classmethod
     def of(cls, obj: Any) -> Source:

@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from ..analysis import open_water_extension
-from ..models import CoefficientModel, FourierModel, HModel, LModel
+from ..models import AbstractBands, CoefficientModel, FourierModel, HModel, LModel
 from ._base import Source
 from ._common import BETA_TABLE_FORMAT, FOURIER_FORMAT, METADATA_LIMITS, OPEN_WATER_FORMAT, DataDefectWarning
 from ._files import file_metadata, read
@@ -93,7 +93,8 @@ def _bundled(name: str, variant: str, text: str) -> Source:
 
 #: Reads the model of a fit result file; the fitting layer, which writes those files, passes its reader
 #: (`jaxprop.fitting.load_fit`) through `jaxprop.resolve`.
-ResultReader = Callable[[Path], CoefficientModel]
+#: The fitting layer's reader of a fit result file: its model and, for a prior fit, its posterior's bands.
+ResultReader = Callable[[Path], tuple[CoefficientModel, AbstractBands | None]]
 
 
 def _file(
@@ -110,7 +111,8 @@ def _file(
             return _fourier(text, table.model, {**table.metadata, "path": str(path)}, checksum(path))
         if read_result is None:
             raise ValueError(f"{path}: a fit result file is read by jaxprop.resolve (the fitting layer reads it)")
-        return Source(text, "model", read_result(path), checksum=checksum(path))
+        model, bands = read_result(path)
+        return Source(text, "model", model, checksum=checksum(path), uncertainty=bands)
     obj = read(path, scaling=scaling)
     if isinstance(obj, FourierModel):
         return _fourier(text, obj, dict(file_metadata(path)), checksum(path))

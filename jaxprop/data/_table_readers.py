@@ -88,7 +88,9 @@ def read_beta_table(
     if not written.size == c_t.size == c_q.size:
         raise ValueError(f"{path}: the angle, C_T and C_Q columns must have one length")
     beta = np.deg2rad(written) if unit == "deg" else written
-    b, t, q, repeated = _sorted_samples(path, beta, c_t, c_q, written, "deg" if unit == "deg" else "rad")
+    b, t, q, repeated, rows = _sorted_samples(path, beta, c_t, c_q, written, "deg" if unit == "deg" else "rad")
+    sd_names = ("sd_ct", "sd_cq") if path.suffix.lower() == ".json" else ("sd_C_T", "sd_C_Q")
+    sd = _sd_columns(path, available, col, sd_names, c_t.size)
     method = _interpolation(path, interpolation, meta)
     if b.size < (3 if method[0] == "cubic" else 2):
         raise ValueError(
@@ -98,7 +100,9 @@ def read_beta_table(
     model = TabulatedModel(b, t, q, method[0])
     error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
     coverage = ((0.0, 2 * np.pi),)
-    return ImportedTable(model, b, t, q, coverage, error, meta, _report(b, t, q, coverage, method, repeated))
+    report = _report(b, t, q, coverage, method, repeated)
+    sd_t, sd_q = (None, None) if sd is None else (sd[0][rows], sd[1][rows])
+    return ImportedTable(model, b, t, q, coverage, error, meta, report, sd_t, sd_q)
 
 
 def read_open_water_table(
@@ -138,16 +142,29 @@ def read_open_water_table(
     beta = np.arctan(J / BLADE_SPEED_FACTOR)
     coverage = [(float(beta.min()), float(beta.max()))]
     b, t, q = beta, columns["K_T"] / scale, columns["K_Q"] / scale
+    sd = _sd_columns(path, set(columns), columns.__getitem__, ("sd_K_T", "sd_K_Q"), J.size)
     if astern:
         b = np.concatenate([b, beta + np.pi])
         t = np.concatenate([t, columns["K_T_astern"] / scale])
         q = np.concatenate([q, columns["K_Q_astern"] / scale])
         coverage.append((float(beta.min() + np.pi), float(beta.max() + np.pi)))
-    b, t, q, repeated = _sorted_samples(path, b, t, q)
+        if sd is not None:
+            sd_astern = _sd_columns(path, set(columns), columns.__getitem__, ("sd_K_T_astern", "sd_K_Q_astern"), J.size)
+            if sd_astern is None:
+                raise ValueError(
+                    f"{path}: sd_K_T and sd_K_Q need sd_K_T_astern and sd_K_Q_astern beside the astern branch"
+                )
+            sd = (np.concatenate([sd[0], sd_astern[0]]), np.concatenate([sd[1], sd_astern[1]]))
+    if sd is not None:
+        both = np.tile(scale, 2) if astern else scale
+        sd = (sd[0] / both, sd[1] / both)
+    b, t, q, repeated, rows = _sorted_samples(path, b, t, q)
     method = _interpolation(path, interpolation, meta)
     error = meta.get("interpolation_error") if isinstance(meta.get("interpolation_error"), dict) else None
     report = _report(b, t, q, tuple(coverage), method, repeated)
-    return ImportedTable(TabulatedModel(b, t, q, method[0]), b, t, q, tuple(coverage), error, meta, report)
+    sd_t, sd_q = (None, None) if sd is None else (sd[0][rows], sd[1][rows])
+    model = TabulatedModel(b, t, q, method[0])
+    return ImportedTable(model, b, t, q, tuple(coverage), error, meta, report, sd_t, sd_q)
 
 
 def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] | None = None) -> ImportedTable:
@@ -185,6 +202,25 @@ def read_fourier_table(path: str | Path, scaling: Literal["plain", "published"] 
     if "max_error_ct" in meta:
         error = {"ct": _meta_float(meta["max_error_ct"]), "cq": _meta_float(meta.get("max_error_cq"))}
     return ImportedTable(model, None, None, None, ((0.0, 2 * np.pi),), error, meta)
+
+
+def _sd_columns(path: Path, available, col, names: tuple[str, str], size: int):
+    """The table's two +-1 sigma columns `names` (both or neither), finite, >= 0 and of the table's length; None
+    where the table has none."""
+    present = [n for n in names if n in available]
+    if not present:
+        return None
+    if len(present) != 2:
+        raise ValueError(f"{path}: the uncertainty needs both columns {names[0]} and {names[1]}, got {present[0]} only")
+    out = []
+    for name in names:
+        values = np.asarray(col(name), dtype=float)
+        if values.size != size:
+            raise ValueError(f"{path}: column {name!r} must have the table's {size} rows, got {values.size}")
+        if not np.all(np.isfinite(values)) or np.any(values < 0):
+            raise ValueError(f"{path}: column {name!r} must hold finite standard deviations >= 0")
+        out.append(values)
+    return out[0], out[1]
 
 
 def _meta_float(value: Any) -> float | None:

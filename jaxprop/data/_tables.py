@@ -137,6 +137,8 @@ class ImportedTable:
     - `metadata`: the file's metadata.
     - `report`: a `TableReport` (beta and open-water tables: interpolation, spacing, cubic-linear difference); None
       for Fourier tables.
+    - `sd_c_t`, `sd_c_q`: the +-1 sigma of C_T and C_Q at `beta` where the table carries them (its `sd_` columns, as
+      the exports of a prior fit write them), else None.
     """
 
     model: CoefficientModel
@@ -147,6 +149,8 @@ class ImportedTable:
     stated_error: dict[str, Any] | None
     metadata: dict[str, Any]
     report: TableReport | None = None
+    sd_c_t: np.ndarray | None = None
+    sd_c_q: np.ndarray | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -205,11 +209,12 @@ def _choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
 def _sorted_samples(
     path: Path, beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray, written: np.ndarray | None = None, unit="rad"
 ):
-    """`(beta, c_t, c_q, repeated)`: the rows sorted by angle modulo 2 pi (radians in [0, 2 pi)), a repeated angle
-    dropped or refused by the one rule of every reader (`distinct_angles`); `repeated` lists the `(kept, dropped)`
-    angles as `written` (in `unit`; default `beta`, radians)."""
+    """`(beta, c_t, c_q, repeated, rows)`: the rows sorted by angle modulo 2 pi (radians in [0, 2 pi)), a repeated
+    angle dropped or refused by the one rule of every reader (`distinct_angles`); `repeated` lists the `(kept,
+    dropped)` angles as `written` (in `unit`; default `beta`, radians); `rows` the indices kept, in that order (for
+    the table's other columns)."""
     rows, repeated = distinct_angles(path, beta, c_t, c_q, written, unit)
-    return np.mod(beta, 2 * np.pi)[rows], c_t[rows], c_q[rows], repeated
+    return np.mod(beta, 2 * np.pi)[rows], c_t[rows], c_q[rows], repeated, rows
 
 
 def _interpolation(path: Path, argument: str | None, meta: dict[str, Any]) -> tuple[str, str]:

@@ -15,12 +15,14 @@ from .._core import atomic_write_text, dumps_strict
 from ..data import BETA_TABLE_FORMAT, coefficients_at
 from ._common import (
     CONVENTION,
+    SD_NOTE,
     check_finite_tree,
     check_number,
     describe_model,
     model_summary,
     precision,
     resolve_target,
+    table_sd,
 )
 from ._table_error import interpolation_error
 from ._tables import _csv_text, _flat_meta, _format_of
@@ -60,7 +62,9 @@ def export_beta_table(
     metadata (readable by `jaxprop.data.read_samples_csv` too); JSON: keys `beta_deg`, `ct`, `cq` plus `format`,
     `convention`, `model`, `interpolation_error`. The stated interpolation error is the max deviation of the cubic
     and linear interpolants of the table (`jaxprop.data.read_beta_table`) from the model, `ERROR_SUBSAMPLES` points
-    per interval. Either form reads back, and is a SOURCE of every command, by its format tag.
+    per interval. Either form reads back, and is a SOURCE of every command, by its format tag. A source with
+    bands (a prior fit's result file: `jaxprop.data.Source.uncertainty`) adds their +-1 sigma, `sd_C_T, sd_C_Q`
+    (CSV) or `sd_ct, sd_cq` (JSON), which `read_beta_table` reads back.
     """
     path = Path(path)
     fmt = _format_of(path, file_format)
@@ -70,6 +74,7 @@ def export_beta_table(
     c_t, c_q = coefficients_at(model, np.deg2rad(beta_deg))
     check_finite_tree("C_T, C_Q", [c_t, c_q])
     error = interpolation_error(model, np.deg2rad(beta_deg), c_t, c_q, [(0.0, 2 * np.pi)])
+    sd = table_sd(target, np.deg2rad(beta_deg))
     meta = {
         "format": BETA_TABLE_FORMAT,
         **target.design(),
@@ -79,16 +84,21 @@ def export_beta_table(
         "convention": CONVENTION,
         "model": describe_model(model),
         "interpolation_error": error,
+        **({} if sd is None else {"uncertainty": SD_NOTE}),
     }
     check_finite_tree("metadata", meta)
     if fmt == "json":
         # +180 deg as a copy of the -180 deg row (one angle: the same values exactly).
-        return atomic_write_text(
-            path, dumps_strict({**meta, "beta_deg": [*beta_deg, 180.0], "ct": [*c_t, c_t[0]], "cq": [*c_q, c_q[0]]})
-        )
+        doc = {**meta, "beta_deg": [*beta_deg, 180.0], "ct": [*c_t, c_t[0]], "cq": [*c_q, c_q[0]]}
+        if sd is not None:
+            doc.update(sd_ct=[*sd[0], sd[0][0]], sd_cq=[*sd[1], sd[1][0]])
+        return atomic_write_text(path, dumps_strict(doc))
     comments = [
         f"Four-quadrant coefficients of the {model_summary(model)}, every {float(step_deg):g} deg (plain C_T, C_Q).",
         "Conventions: docs/conventions.md; read back with jaxprop.data.read_beta_table.",
     ]
-    text = _csv_text(comments, _flat_meta(meta), ("beta_deg", "C_T", "C_Q"), np.stack([beta_deg, c_t, c_q], axis=1))
+    columns, values = ("beta_deg", "C_T", "C_Q"), [beta_deg, c_t, c_q]
+    if sd is not None:
+        columns, values = (*columns, "sd_C_T", "sd_C_Q"), [*values, *sd]
+    text = _csv_text(comments, _flat_meta(meta), columns, np.stack(values, axis=1))
     return atomic_write_text(path, text)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .._core import BLADE_SPEED_FACTOR, TORQUE_ARM
 from ..data import METADATA_LIMITS, Source
-from ..models import CoefficientModel
+from ..models import AbstractBands, CoefficientModel
 from ..propeller import Propeller
 from ..sim import Thruster
 
@@ -36,18 +36,37 @@ _Choice = TypeVar("_Choice", bound=str)
 @dataclasses.dataclass(frozen=True)
 class Target:
     """What an exporter works on: the coefficient `model`, and the `propeller` and `thruster` if one was given;
-    `pitch_ratio`: the P/D the source states (`jaxprop.data.Source.pitch_ratio`), else None."""
+    `pitch_ratio`: the P/D the source states (`jaxprop.data.Source.pitch_ratio`), else None; `uncertainty`: the
+    model's +-1 sigma bands where the source carries them (a prior fit's result file), which the tables write."""
 
     model: CoefficientModel
     propeller: Propeller | None
     thruster: Thruster | None
     label: str
     pitch_ratio: float | None = None
+    uncertainty: AbstractBands | None = None
 
     def design(self) -> dict[str, float]:
         """The metadata a table keeps of its source's design: `pitch_ratio` where the source states it (so that the
         table, read back as a SOURCE, fits as its source does); else nothing."""
         return {} if self.pitch_ratio is None else {"pitch_ratio": float(self.pitch_ratio)}
+
+
+#: What a table's `uncertainty` metadata says of its `sd_` columns.
+SD_NOTE = (
+    "sd_ columns: +-1 sigma of the source's bands (a prior fit: its Laplace posterior with the model-form error), "
+    "plain coefficients"
+)
+
+
+def table_sd(target: Target, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """`(sd C_T, sd C_Q)` of the target's bands at `beta` (radians) as float64 arrays, or None without bands."""
+    if target.uncertainty is None:
+        return None
+    _, sd_t, _, sd_q = target.uncertainty.bands(np.asarray(beta, dtype=float))
+    out = np.asarray(sd_t, dtype=float), np.asarray(sd_q, dtype=float)
+    check_finite_tree("the source's uncertainty bands", [out[0], out[1]])
+    return out
 
 
 def resolve_target(model_or_source: Any) -> Target:
@@ -64,7 +83,7 @@ def resolve_target(model_or_source: Any) -> Target:
     # Anything else is a source: a resolved one as it is, a name refused (TypeError: resolve it first), data refused
     # by `Source.model` with what to give instead.
     source = Source.of(model_or_source)
-    return Target(source.model("export"), None, None, source.text, source.pitch_ratio)
+    return Target(source.model("export"), None, None, source.text, source.pitch_ratio, source.uncertainty)
 
 
 def describe_model(model: CoefficientModel) -> dict[str, Any]:

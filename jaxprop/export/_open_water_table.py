@@ -19,12 +19,14 @@ from ..data import OPEN_WATER_FORMAT, coefficients_at
 from ..models import CoefficientModel
 from ._common import (
     CONVENTION,
+    SD_NOTE,
     check_finite_tree,
     check_number,
     describe_model,
     model_summary,
     precision,
     resolve_target,
+    table_sd,
 )
 from ._table_error import interpolation_error
 from ._tables import _csv_text, _flat_meta, _format_of
@@ -111,6 +113,13 @@ def export_open_water(
     check_finite_tree("metadata", meta)
     columns = ("J", "K_T", "K_Q", "eta_0", "K_T_astern", "K_Q_astern", "eta_0_astern")
     values = np.stack([J, k_t, k_q, eta, k_t_a, k_q_a, eta_a], axis=1)
+    sd = table_sd(target, both)
+    if sd is not None:  # K = C (pi/8)(J^2 + (0.7 pi)^2): the sigma scales as the value
+        count = J.size
+        sd_k = [sd[0][:count] * scale, sd[1][:count] * scale, sd[0][count:] * scale, sd[1][count:] * scale]
+        columns = (*columns, "sd_K_T", "sd_K_Q", "sd_K_T_astern", "sd_K_Q_astern")
+        values = np.concatenate([values, np.stack(sd_k, axis=1)], axis=1)
+        meta["uncertainty"] = SD_NOTE
     if fmt == "json":
         doc = {**meta, **{c: [float(v) for v in values[:, i]] for i, c in enumerate(columns)}}
         return atomic_write_text(path, dumps_strict(doc))

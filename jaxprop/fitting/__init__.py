@@ -58,7 +58,15 @@ from ._report import (
     four_quadrant_quality,
     quality,
 )
-from ._result import RESULT_FORMAT, BollardCorrection, FitError, FitResult, load_fit, write_fit
+from ._result import (
+    RESULT_FORMAT,
+    BollardCorrection,
+    FitError,
+    FitResult,
+    load_fit,
+    load_fit_with_uncertainty,
+    write_fit,
+)
 from ._solve import PENALTY_WEIGHTS, RESTART_BUDGETS, Stage, penalty_schedule, solve, solve_batch, with_budget
 from ._sources import GRAMMAR, resolve
 from ._targets import FitData, Targets, fit_data
@@ -148,9 +156,9 @@ __all__ = [
     "Stage",
     "Targets",
     "WageningenPrior",
+    "band_scale",
     "batch_problem",
     "bootstrap",
-    "band_scale",
     "build_prior",
     "check_prior",
     "checked_prior",
@@ -169,6 +177,7 @@ __all__ = [
     "laplace_hessian",
     "leave_one_out_case",
     "load_fit",
+    "load_fit_with_uncertainty",
     "miss_causes",
     "open_water_table",
     "parametrisation",

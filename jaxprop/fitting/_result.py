@@ -277,13 +277,17 @@ def write_fit(result: FitResult, path: str | Path) -> Path:
 
 
 def load_fit(path: str | Path) -> CoefficientModel:
-    """The model of a fit result file, wrapped in a `ScaledModel` if the file carries a bollard-pull correction.
+    """The model of a fit result file, wrapped in a `ScaledModel` if the file carries a bollard-pull correction
+    (`load_fit_with_uncertainty` gives its posterior too)."""
+    return load_fit_with_uncertainty(path)[0]
+
+
+def _read_model(path: Path, doc: Any) -> CoefficientModel:
+    """The model of the result document `doc` (read from `path`) before its correction.
 
     Reading is strict: `format` must be `jaxprop-fit-1`, `model` a registered kind whose parameters are all present
     (and no parameters of another kind), every parameter a finite number (not a boolean), `success` the boolean
     true. Errors name the file and the field."""
-    path = Path(path)
-    doc = read_json(path, MAX_RESULT_BYTES, "a fit result")
     if not isinstance(doc, dict) or doc.get("format") != RESULT_FORMAT:
         raise ValueError(f"{path}: not a jaxprop fit result (field 'format' must be {RESULT_FORMAT!r})")
     kind = doc.get("model")
@@ -323,12 +327,22 @@ def load_fit(path: str | Path) -> CoefficientModel:
         model = p.build(values)
     except ValueError as error:
         raise ValueError(f"{path}: field 'params' is not a valid {kind}-model: {error}") from None
+    return model
+
+
+def load_fit_with_uncertainty(path: str | Path) -> tuple[CoefficientModel, Posterior | None]:
+    """`(model, posterior)` of a fit result file: the model as `load_fit` reads it, and the `Posterior` of a prior
+    fit (None without one, and for a file with a bollard correction: its posterior is the uncorrected model's)."""
+    path = Path(path)
+    doc = read_json(path, MAX_RESULT_BYTES, "a fit result")  # read once: what is checked is what is used
+    model = _read_model(path, doc)
+    posterior = None
     if doc.get("uncertainty") is not None:
-        Posterior.from_json(doc["uncertainty"], f"{path}: field 'uncertainty'")  # checked, not needed for the model
+        posterior = Posterior.from_json(doc["uncertainty"], f"{path}: field 'uncertainty'")
     if doc.get("correction") is not None:
         c = BollardCorrection.from_json(doc["correction"], str(path))
-        model = ScaledModel(model, c.thrust_factor, c.torque_factor)
-    return model
+        return ScaledModel(model, c.thrust_factor, c.torque_factor), None
+    return model, posterior
 
 
 def _shown(value: float, spec: str, why: str = "") -> str:

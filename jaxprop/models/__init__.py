@@ -6,6 +6,7 @@ docs/conventions.md.
 """
 
 from ._asymmetric import AsymmetricScaledModel
+from ._bands import AbstractBands
 from ._base import (
     CoefficientModel,
     lift_drag_coefficients,
@@ -40,6 +41,7 @@ __all__ = [
     "INTERPOLATIONS",
     "JET_BLOCK",
     "JET_ORDER",
+    "AbstractBands",
     "AsymmetricScaledModel",
     "BSeriesAtlas",
     "CoefficientModel",

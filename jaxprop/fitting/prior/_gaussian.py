@@ -43,7 +43,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from ..._core import encode
-from ...models import CoefficientModel, FourierModel, HarmonicModel
+from ...models import AbstractBands, CoefficientModel, FourierModel, HarmonicModel
 from ._verdict import PriorCheck
 
 __all__ = [
@@ -363,7 +363,7 @@ class BollardPrediction:
     k_q: float
 
 
-class Posterior(eqx.Module):
+class Posterior(AbstractBands):
     """The Laplace posterior of a fit with a prior, as what reproduces its bands.
 
     - `mean` (22,): curve coefficients at the optimum; `covariance` (22, 22): their posterior covariance.
