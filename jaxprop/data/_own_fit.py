@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from .._core import JsonCodec
-from ..analysis import open_water
+from ..analysis import open_water_host
 from ..models import CoefficientModel
 
 __all__ = ["OWN_FIT_LIMITS", "OwnDataFit", "open_water_fit"]
@@ -60,7 +60,9 @@ class OwnDataFit(JsonCodec):
 def open_water_fit(model: CoefficientModel, J, k_t, k_q, what: str) -> OwnDataFit:
     """`OwnDataFit` of `model` against open-water data at advance ratios `J` (K_T, K_Q as given)."""
     J, k_t, k_q = (np.asarray(v, dtype=float).ravel() for v in (J, k_t, k_q))
-    m_t, m_q, m_eta = (np.asarray(v, dtype=float) for v in open_water(model, J))
+    # On the host, through the one compiled program per model kind that the fit's own checks use (a table of any
+    # length compiles nothing new: a warm fit stays warm).
+    m_t, m_q, _ = open_water_host(model, J)
     at_zero = np.flatnonzero(J == 0.0)
     if at_zero.size:
         scale_t, scale_q, scale = float(abs(k_t[at_zero[0]])), float(abs(k_q[at_zero[0]])), "J = 0"
@@ -71,6 +73,7 @@ def open_water_fit(model: CoefficientModel, J, k_t, k_q, what: str) -> OwnDataFi
         e_q = float(100.0 * np.max(np.abs(m_q - k_q)) / np.float64(scale_q))
         defined = (k_t > 0) & (k_q > 0)
         eta_data = J * k_t / (2.0 * np.pi * k_q)
+        m_eta = J * m_t / (2.0 * np.pi * m_q)
     e_eta = float(np.max(np.abs(m_eta[defined] - eta_data[defined]))) if np.any(defined) else float("nan")
     limits = OWN_FIT_LIMITS
     passed = bool(e_t <= limits["k_t_pct"] and e_q <= limits["k_q_pct"] and e_eta <= limits["eta"])
