@@ -610,32 +610,35 @@ def test_harmonic_bootstrap_and_batch():
 
 
 def test_the_solver_budget_follows_the_problem():
-    """A problem none of whose starts converges within max_steps goes on from where each start stopped with 4, then
-    16 times the budget (issue 30: the README's prior example needed 849 steps against a budget of 500); one that
-    never converges says so with its step count and the cost reached. Oracle: a stand-in solver that converges
-    only with a budget of 16 (no JAX: the schedule is host code)."""
-    from jaxprop.fitting import penalty_schedule as schedule
+    """A problem none of whose starts converges within max_steps goes on from where each start stopped, a round of
+    max_steps at a time with the same compiled program, up to RESTART_ROUNDS more rounds (issue 30: the README's
+    prior example needed 849 steps against a budget of 500); one that never converges says so with its step count
+    and the cost reached. Oracle: a stand-in solver that converges on its fourth round (no JAX: the schedule is host
+    code)."""
+    from jaxprop.fitting import RESTART_ROUNDS, penalty_schedule as schedule
 
     calls = []
 
-    def run(z, penalty, budget=1):
-        calls.append(budget)
+    def run(z, penalty):
+        calls.append(1)
         b, s = z.shape[:2]
-        return z + 1.0, np.full((b, s), 1.0 / budget), np.full((b, s), budget >= 16), np.full((b, s), 500 * budget)
+        converged = len(calls) >= 4
+        return z + 1.0, np.full((b, s), 1.0 / len(calls)), np.full((b, s), converged), np.full((b, s), 500)
 
     (stage,) = schedule(run, np.zeros((1, 3, 2)), False, lambda b, z: True)
-    assert calls == [1, 4, 16] and stage.failures == () and stage.iterations == 500 * (1 + 4 + 16)
-    np.testing.assert_array_equal(stage.z, [3.0, 3.0])  # each round went on from the previous round's end points
+    assert len(calls) == 4 and stage.failures == () and stage.iterations == 500 * 4
+    np.testing.assert_array_equal(stage.z, [4.0, 4.0])  # each round went on from the previous round's end points
     calls.clear()
 
-    def never(z, penalty, budget=1):
-        z, cost, _, steps = run(z, penalty, budget)
-        return z, cost, np.zeros(cost.shape, dtype=bool), steps
+    def never(z, penalty):
+        calls.append(1)
+        b, s = z.shape[:2]
+        return z + 1.0, np.full((b, s), 1.0 / len(calls)), np.zeros((b, s), dtype=bool), np.full((b, s), 500)
 
     (stuck,) = schedule(never, np.zeros((1, 3, 2)), False, lambda b, z: True)
-    assert calls == [1, 4, 16]
+    assert len(calls) == 1 + RESTART_ROUNDS == 16
     message = (
-        "Levenberg-Marquardt did not converge from any of 3 starts, each run on 2 more times with up to 16 x "
-        "max_steps (10500 steps in all, cost 0.0625); raise max_steps (--max-steps) or give other starts"
+        "Levenberg-Marquardt did not converge from any of 3 starts, each run on for 15 more rounds of max_steps "
+        "(8000 steps in all, cost 0.0625); raise max_steps (--max-steps) or give other starts"
     )
     assert stuck.failures == (message,)

@@ -218,12 +218,14 @@ def test_cli_fit_with_prior(tmp_path, capsys):
     assert fig.stat().st_size > 10_000
     model = fitting.load_fit(out)
     assert abs(float(model.coefficients(0.0)[0]) - 0.2369) < 0.005
-    # A design outside the sets: its design warnings are the result's, printed once and kept in the result file.
+    # A design outside the sets: its design warnings (and the prior check's: the data disagree with it) are the
+    # result's, printed once and kept in the result file.
     far = tmp_path / "far.json"
-    assert main(["fit", str(path), "--prior", "wageningen", "--blades", "8", "--out", str(far)]) == 0
+    assert main(["fit", str(path), "--prior", "wageningen", "--area-ratio", "1.05", "--out", str(far)]) == 0
     text = capsys.readouterr().out
     noted = [w for w in json.loads(far.read_text())["warnings"] if w.startswith("prior: ")]
-    assert noted and all(text.count(w) == 1 for w in noted) and any("blades = 8 is outside" in w for w in noted)
+    assert noted and all(text.count(w) == 1 for w in noted)
+    assert any("area_ratio = 1.05 is outside" in w for w in noted) and any("disagree" in w for w in noted)
 
 
 def test_one_leave_one_set_out_case_meets_the_targets():

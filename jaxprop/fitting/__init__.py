@@ -67,7 +67,7 @@ from ._result import (
     load_fit_with_uncertainty,
     write_fit,
 )
-from ._solve import PENALTY_WEIGHTS, RESTART_BUDGETS, Stage, penalty_schedule, solve, solve_batch, with_budget
+from ._solve import PENALTY_WEIGHTS, RESTART_ROUNDS, Stage, penalty_schedule, solve, solve_batch
 from ._sources import GRAMMAR, resolve
 from ._targets import FitData, Targets, fit_data
 from ._validation import (
@@ -121,7 +121,7 @@ __all__ = [
     "POOR_FIT_RATIO",
     "PREDICTION_ANGLES",
     "QUALITY_BAR",
-    "RESTART_BUDGETS",
+    "RESTART_ROUNDS",
     "RESULT_FORMAT",
     "START_BUCKET",
     "STUDY_GRID",
@@ -197,6 +197,5 @@ __all__ = [
     "wageningen_prior",
     "wageningen_set_names",
     "wageningen_sets",
-    "with_budget",
     "write_fit",
 ]

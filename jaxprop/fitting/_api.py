@@ -35,7 +35,7 @@ from ._report import (
     metrics,
 )
 from ._result import FitError, FitResult
-from ._solve import Stage, penalty_schedule, solve, solve_batch, with_budget
+from ._solve import Stage, penalty_schedule, solve, solve_batch
 from ._targets import FitData, Targets, fit_data
 
 __all__ = ["POOR_FIT_RATIO", "BootstrapResult", "bootstrap", "fit", "fit_batch"]
@@ -318,10 +318,10 @@ def fit(
     padded = data.pad(shape_bucket(data.beta.shape[0]), shape_bucket(data.j.shape[0]))
     rows = z0.shape[0] + (-z0.shape[0] % START_BUCKET)
 
-    def run(z, penalty, budget=1):  # a batch of one; the batch axis is added and removed on the host
+    def run(z, penalty):  # a batch of one; the batch axis is added and removed on the host
         z = np.asarray(z[0])
         starts = np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)])
-        out = solve(starts, padded, with_budget(settings, budget), np.asarray(penalty))
+        out = solve(starts, padded, settings, np.asarray(penalty))
         return tuple(np.asarray(x)[None, : z.shape[0]] for x in out)
 
     host = _host(settings)
@@ -423,9 +423,7 @@ def batch_problem(sources: Sequence[Any], config: FitConfig | None = None, rows:
 def _batch_runner(batch: FitData, batch_settings: Settings, mesh: Mesh | None):
     """`(starts, penalty) -> solve_batch(...)` as host arrays: on the default device, or split over `mesh`."""
     if mesh is None:
-        return lambda z, penalty, budget=1: solve_batch(
-            z, batch, with_budget(batch_settings, budget), np.asarray(penalty)
-        )
+        return lambda z, penalty: solve_batch(z, batch, batch_settings, np.asarray(penalty))
     # Each process solves its own block of the problems on its own devices, so that the solver's loop (whose
     # stopping test looks at every problem of the batch) never waits on another process; the blocks meet once per
     # call, when the results are gathered.
@@ -434,11 +432,11 @@ def _batch_runner(batch: FitData, batch_settings: Settings, mesh: Mesh | None):
     local = where.mesh
     batch, batch_settings = put_rows(jax.tree.map(lambda x: np.asarray(x)[mine], (batch, batch_settings)), local)
 
-    def run(z, penalty, budget=1):
+    def run(z, penalty):
         out = solve_batch(
             put_rows(np.asarray(z)[mine], local),
             batch,
-            with_budget(batch_settings, budget),
+            batch_settings,
             replicate(np.asarray(penalty), local),
         )
         return gather_rows(tuple(gather(x) for x in out), where)

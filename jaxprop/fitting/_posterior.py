@@ -38,7 +38,7 @@ from ._config import FitConfig, Settings
 from ._objective import residual_vector
 from ._parametrisation import HarmonicParametrisation
 from ._result import FitResult
-from ._solve import multistart, penalty_schedule, with_budget
+from ._solve import multistart, penalty_schedule
 from ._targets import FitData, fit_data
 from .prior import (
     DATA_SIGMA,
@@ -261,12 +261,12 @@ def fit_with_prior(
     padded = data.pad(shape_bucket(data.beta.shape[0]), shape_bucket(data.j.shape[0]))
     rows = z0.shape[0] + (-z0.shape[0] % START_BUCKET)
 
-    def run(z, penalty, budget=1):
+    def run(z, penalty):
         z = np.asarray(z[0])
         out = solve_with_prior(
             np.concatenate([z, np.repeat(z[:1], rows - z.shape[0], axis=0)]),
             padded,
-            with_budget(settings, budget),
+            settings,
             np.asarray(penalty),
             term,
             w,

@@ -96,14 +96,10 @@ solve = ExportedProgram("fit-solve", _solve)
 solve_batch = eqx.filter_jit(eqx.filter_vmap(_solve, in_axes=(0, 0, 0, None)))
 
 
-#: The step budgets of the restarts, as multiples of max_steps: a problem none of whose starts converged goes on from
-#: where each start stopped with 4, then 16 times the steps (one more compiled program per budget, hard problems only).
-RESTART_BUDGETS = (4, 16)
-
-
-def with_budget(settings: Settings, budget: int) -> Settings:
-    """`settings` with `budget` times their Levenberg-Marquardt steps (a static field: each budget compiles once)."""
-    return settings if budget == 1 else dataclasses.replace(settings, max_steps=settings.max_steps * budget)
+#: The rounds of restarts: a problem none of whose starts converged goes on from where each start stopped, for up to
+#: this many more rounds of max_steps each (so up to 16 x max_steps in all), until one start converges. Each round is
+#: the same compiled program (max_steps is a static setting: a larger budget would compile another).
+RESTART_ROUNDS = 15
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,9 +124,8 @@ def penalty_schedule(
 ) -> list[Stage]:
     """The exterior-penalty schedule for a batch of B problems: solve at each penalty weight in turn (all B at
     once), warm-starting every problem from its best start, until `feasible(b, z)` says its constraints hold.
-    `run(z0, penalty, budget=1)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S),
-    with `budget` times max_steps; a problem none of whose starts converged runs every start on with the larger
-    budgets of `RESTART_BUDGETS` before it fails;
+    `run(z0, penalty)` maps starts (B, S, P) to unknowns (B, S, P), costs, flags and step counts (B, S); a problem
+    none of whose starts converged runs every start on, for up to `RESTART_ROUNDS` more rounds, before it fails;
     `progress(done, total)`, if given, is told after each stage how many of the B problems are finished."""
     weights: Sequence[float] = PENALTY_WEIGHTS if constrained else (0.0,)
     count = z0.shape[0]
@@ -141,14 +136,14 @@ def penalty_schedule(
         # Copies: the arrays a program returns are read-only views, and a restart writes into these.
         z, cost, ok, steps = (np.array(x) for x in run(z_in, penalty))
         restarts = np.zeros(count, dtype=int)
-        for budget in RESTART_BUDGETS:
-            # The budget follows the problem: a problem none of whose starts converged within max_steps goes on with a
-            # larger budget (Levenberg-Marquardt's own termination decides, as before).
+        for _ in range(RESTART_ROUNDS):
+            # The budget follows the problem: a problem none of whose starts converged within max_steps goes on, a
+            # round of max_steps at a time (Levenberg-Marquardt's own termination decides, as before).
             stuck = np.array([done[b] is None and not ok[b].any() for b in range(count)])
             if not stuck.any():
                 break
-            # Every start goes on from where it stopped (a longer run of each, the damping started afresh).
-            z2, cost2, ok2, steps2 = (np.asarray(x) for x in run(z, penalty, budget))
+            # Every start goes on from where it stopped (the damping started afresh each round).
+            z2, cost2, ok2, steps2 = (np.asarray(x) for x in run(z, penalty))
             for b in np.flatnonzero(stuck):
                 iterations[b] += int(steps[b].max())
                 z[b], cost[b], ok[b], steps[b] = z2[b], cost2[b], ok2[b], steps2[b]
@@ -164,9 +159,9 @@ def penalty_schedule(
             if not ok[b].any():
                 i = int(np.argmin(cost[b]))
                 failures = (
-                    f"Levenberg-Marquardt did not converge from any of {ok[b].size} starts, each run on "
-                    f"{restarts[b]} more times with up to {RESTART_BUDGETS[-1]} x max_steps ({int(iterations[b])} "
-                    f"steps in all, cost {float(cost[b, i]):.3g}); raise max_steps (--max-steps) or give other starts",
+                    f"Levenberg-Marquardt did not converge from any of {ok[b].size} starts, each run on for "
+                    f"{restarts[b]} more rounds of max_steps ({int(iterations[b])} steps in all, cost "
+                    f"{float(cost[b, i]):.3g}); raise max_steps (--max-steps) or give other starts",
                 )
             else:
                 i = int(np.argmin(np.where(ok[b], cost[b], np.inf)))
