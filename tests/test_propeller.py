@@ -204,7 +204,9 @@ def _all_models(models):
 
     return {
         **models,
-        "scaled": jp.ScaledModel(models["O"], 1.1, 0.9),
+        # The wrapper around the cheap L-model: what is tested is the scaling's own arithmetic near the origin and at
+        # overflow (the 30-harmonic O-model inside it has its own case, and its Hessians cost most of a minute).
+        "scaled": jp.ScaledModel(models["L"], 1.1, 0.9),
         "open-water": open_water_extension(models["O"]),
     }
 
