@@ -218,6 +218,13 @@ def test_cli_fit_with_prior(tmp_path, capsys):
     assert fig.stat().st_size > 10_000
     model = fitting.load_fit(out)
     assert abs(float(model.coefficients(0.0)[0]) - 0.2369) < 0.005
+    # The result file as --config reruns the prior fit (issue 33 item 7: it needed --prior again), at its design.
+    again = tmp_path / "again.json"
+    assert main(["fit", str(path), "--config", str(out), "--out", str(again)]) == 0
+    assert "rerun with --prior wageningen" in capsys.readouterr().err
+    rerun = json.loads(again.read_text())
+    assert rerun["uncertainty"]["check"]["design"] == [4.0, 0.7, 1.0]
+    assert rerun["params"] == pytest.approx(doc["params"], rel=1e-9, abs=1e-12)
     # A design outside the sets: its design warnings (and the prior check's: the data disagree with it) are the
     # result's, printed once and kept in the result file.
     far = tmp_path / "far.json"

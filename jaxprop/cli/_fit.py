@@ -112,6 +112,22 @@ def _read_config(path: str) -> dict:
     return doc
 
 
+def _recorded_prior(path: str) -> tuple[float, float] | bool | None:
+    """What a result file given as `--config` says of its prior: False for a config or a fit without one; for a
+    prior fit its recorded design `(Z, A_E/A_0)` (from the prior check in `uncertainty.check`), or None where the
+    prior was weighted by the data alone (or the file predates the check)."""
+    from .._core import read_json
+
+    doc = read_json(path, 2**20, "a fit config")
+    if not isinstance(doc, dict) or doc.get("format") is None or not isinstance(doc.get("uncertainty"), dict):
+        return False
+    check = doc["uncertainty"].get("check")
+    design = check.get("design") if isinstance(check, dict) else None
+    if isinstance(design, list) and len(design) == 3 and all(isinstance(x, int | float) for x in design):
+        return float(design[0]), float(design[1])
+    return None
+
+
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     """The fit settings' flags, shared by `jaxprop fit` and `jaxprop batch` (read by `_fit_config`)."""
     parser.add_argument(
@@ -263,6 +279,15 @@ def _fit(args: argparse.Namespace) -> int:
 
     from .. import fitting
 
+    if args.config and args.prior is None:
+        # A prior fit's result file as --config reruns the prior fit: its prior, and its design where it recorded one.
+        recorded = _recorded_prior(args.config)
+        if recorded is not False:
+            args.prior = "wageningen"
+            if isinstance(recorded, tuple):
+                args.blades = recorded[0] if args.blades is None else args.blades
+                args.area_ratio = recorded[1] if args.area_ratio is None else args.area_ratio
+            print(f"--config {args.config}: a prior fit's result; rerun with --prior wageningen", file=sys.stderr)
     for flag, value in (("--blades", args.blades), ("--area-ratio", args.area_ratio)):
         if value is not None and args.prior is None:
             raise ValueError(
