@@ -43,6 +43,17 @@ from ._verdict import DESIGN_LIMIT, FAMILY_LIMIT, FAMILY_REFERENCE, STATED_WEIGH
 
 __all__ = ["band_scale", "check_prior", "checked_prior"]
 
+#: The most data points the check compares (evenly spread over a longer file): its covariance is (2N) x (2N).
+MAX_POINTS = 400
+
+
+def _subset(beta: np.ndarray, c_t: np.ndarray, c_q: np.ndarray):
+    """At most `MAX_POINTS` of the points, evenly spread (the predictive covariance is (2N)^2)."""
+    if beta.size <= MAX_POINTS:
+        return beta, c_t, c_q
+    keep = np.unique(np.linspace(0, beta.size - 1, MAX_POINTS).round().astype(int))
+    return beta[keep], c_t[keep], c_q[keep]
+
 
 def _noise(beta: np.ndarray, y: np.ndarray) -> float:
     """Residual rms (dof-corrected) of a quartic in beta through `y`; 0 with too few points to tell."""
@@ -92,6 +103,7 @@ def check_prior(
         raise ValueError("check_prior: beta, c_t, c_q must be 1-D arrays of one nonzero length")
     if not all(np.all(np.isfinite(v)) for v in (beta, c_t, c_q)):
         raise ValueError("check_prior: beta, c_t, c_q must be finite")
+    beta, c_t, c_q = _subset(beta, c_t, c_q)
     y = np.concatenate([c_t, TORQUE_ARM * c_q])
     noise = math.hypot(_noise(beta, c_t), _noise(beta, TORQUE_ARM * c_q)) / math.sqrt(2.0)
     total = math.hypot(sigma, noise)
@@ -129,7 +141,7 @@ def checked_prior(
     """The prior a fit uses after `check`: the given design's (`WageningenPrior.for_design`) when the data agree
     with it, else averaged over the candidates and the given design by their evidence; from the data alone
     (`for_data`) without a design. (Data outside the family keep the prior for the fit, which it regularises, and
-    widen the posterior's bands instead: `widened`.)"""
+    widen the posterior's bands instead: `band_scale`.)"""
     if check.design is None:
         return prior.for_data(beta, c_t, c_q, math.hypot(check.sigma, check.noise))
     if not check.design_improbable:
@@ -145,7 +157,7 @@ def band_scale(check: PriorCheck | None) -> float:
 
 def _averaged(prior: WageningenPrior, check: PriorCheck, beta, c_t, c_q) -> GaussianPrior:
     assert check.design is not None
-    beta, c_t, c_q = (np.asarray(v, dtype=float).ravel() for v in (beta, c_t, c_q))
+    beta, c_t, c_q = _subset(*(np.asarray(v, dtype=float).ravel() for v in (beta, c_t, c_q)))
     y = np.concatenate([c_t, TORQUE_ARM * c_q])
     designs = np.vstack([[check.design], prior.candidate_designs()])
     log_e, _ = _evidence(prior, beta, y, designs, math.hypot(check.sigma, check.noise))
