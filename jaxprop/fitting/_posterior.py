@@ -163,8 +163,9 @@ def design_prior(
     """The Wageningen prior of the propeller behind `source`, checked against its data (`check_prior`): at its
     design where the design is known (the arguments, else the source's metadata `blades`, `area_ratio` and its
     P/D), else weighted by the evidence of its data (`WageningenPrior.for_data`, over the points `config` fits).
-    Where the data disagree with the design, or lie outside the family, the prior is widened (`checked_prior`) and
-    its `warnings` say so; its `check` holds the numbers."""
+    Where the data disagree with the design, the prior is averaged over the designs they allow (`checked_prior`);
+    where they lie outside the family, `fit_with_prior` widens the posterior's bands (`band_scale`); the prior's
+    `warnings` say so and its `check` holds the numbers."""
     src = Source.of(source)
     meta = src.metadata or {}
     blades = blades if blades is not None else meta.get("blades")
