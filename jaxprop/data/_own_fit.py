@@ -4,7 +4,7 @@ A user who brings an open-water table (or a regression polynomial) judges a fit 
 not by C_T(beta). The measure: over the data's J range, the largest |model - data| of K_T and of 10 K_Q as a
 percentage of the data's value at J = 0 (the bollard value, which sets the scale of each curve), and the largest
 |model - data| of eta_0 where the data's eta_0 is defined (K_T > 0 and K_Q > 0). The limits, 2 % and 0.02, are what
-a user can read off a plotted open-water diagram (the target of docs/prior-validation.md).
+a user can read off a plotted open-water diagram (the target issue 30 sets for a fit to a user's table).
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ class OwnDataFit(JsonCodec):
 
     - `what`: the data compared (kind, rows, J range).
     - `j_min`, `j_max`: the J range compared; `points`: rows (or polynomial samples) compared.
-    - `k_t_pct`, `k_q_pct`: max |model - data| of K_T and of K_Q in percent of the data's value at J = 0 (NaN
-      without a J = 0 row: the scale is the data's largest |K| then, and `scale` says which).
+    - `k_t_pct`, `k_q_pct`: max |model - data| of K_T and of K_Q in percent of the data's value at J = 0 (of the
+      data's largest |K| for data without a J = 0 row; `scale` says which).
     - `eta`: max |model - data| of eta_0 where the data's eta_0 is defined (NaN if nowhere).
     - `scale`: "J = 0" or "max |K|".
     - `passed`: all three within `OWN_FIT_LIMITS` (a NaN never passes).
