@@ -55,7 +55,7 @@ class Target:
 #: What a table's `uncertainty` metadata says of its `sd_` columns.
 SD_NOTE = (
     "sd_ columns: +-1 sigma of the source's bands (a prior fit: its Laplace posterior with the model-form error), "
-    "plain coefficients"
+    "in the units of the column each stands beside"
 )
 
 
