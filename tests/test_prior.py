@@ -112,6 +112,10 @@ def test_bseries_four_quadrant_command(tmp_path, capsys):
     c_t = np.asarray(source.coefficients(beta)[0])
     assert np.max(np.abs(c_t - np.asarray(prior.bands(beta)[0]))) < 1e-12
     assert c_t[0] > 0 > c_t[2]  # thrust ahead at bollard ahead, astern at bollard astern
+    # The file carries the design (issue 33 item 6): read back, the source states its P/D, blades and area ratio.
+    resolved = jp.resolve(str(out))
+    assert resolved.pitch_ratio == 0.9
+    assert float(resolved.metadata["blades"]) == 4 and float(resolved.metadata["area_ratio"]) == 0.7
     # Without --four-quadrant nothing is written: refused, exit 2.
     assert main(["bseries", "B4-70", "--pitch-ratio", "0.9", "--out", str(tmp_path / "x.csv")]) == 2
     assert not (tmp_path / "x.csv").exists()

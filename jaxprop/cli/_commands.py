@@ -119,7 +119,7 @@ def _bseries_four_quadrant(args: argparse.Namespace, blades: int, area: float) -
 
     import numpy as np
 
-    from .. import export, fitting
+    from .. import data as sources, export, fitting
 
     _positive("--pitch-ratio", args.pitch_ratio)
     if args.out is not None:
@@ -137,7 +137,15 @@ def _bseries_four_quadrant(args: argparse.Namespace, blades: int, area: float) -
     for i, (label, beta) in enumerate(angles.items()):
         print(f"  {beta:7.1f}   {c_t[i]:+.4f} +- {sd_t[i]:.4f}    {c_q[i]:+.5f} +- {sd_q[i]:.5f}   {label}")
     if args.out is not None:
-        print(f"wrote {export.export_fourier(prior.model(), args.out)}")
+        # The design goes into the file (issue 33 item 6): read back, it plots and fits with a prior as the design.
+        source = sources.Source(
+            f"B{blades}-{round(100 * area)}",
+            "model",
+            prior.model(),
+            pitch_ratio=args.pitch_ratio,
+            metadata={"blades": blades, "area_ratio": area},
+        )
+        print(f"wrote {export.export_fourier(source, args.out)}")
     return 0
 
 

@@ -45,11 +45,15 @@ class Target:
     label: str
     pitch_ratio: float | None = None
     uncertainty: AbstractBands | None = None
+    blades: float | None = None
+    area_ratio: float | None = None
 
     def design(self) -> dict[str, float]:
-        """The metadata a table keeps of its source's design: `pitch_ratio` where the source states it (so that the
-        table, read back as a SOURCE, fits as its source does); else nothing."""
-        return {} if self.pitch_ratio is None else {"pitch_ratio": float(self.pitch_ratio)}
+        """The metadata a table keeps of its source's design: `pitch_ratio`, `blades` and `area_ratio` where the
+        source states them (so that the table, read back as a SOURCE, fits and plots as its source does, a prior fit
+        at its design too); else nothing."""
+        out = {"pitch_ratio": self.pitch_ratio, "blades": self.blades, "area_ratio": self.area_ratio}
+        return {k: float(v) for k, v in out.items() if v is not None}
 
 
 #: What a table's `uncertainty` metadata says of its `sd_` columns.
@@ -83,7 +87,18 @@ def resolve_target(model_or_source: Any) -> Target:
     # Anything else is a source: a resolved one as it is, a name refused (TypeError: resolve it first), data refused
     # by `Source.model` with what to give instead.
     source = Source.of(model_or_source)
-    return Target(source.model("export"), None, None, source.text, source.pitch_ratio, source.uncertainty)
+    meta = source.metadata or {}
+    blades, area = (meta.get(k) for k in ("blades", "area_ratio"))
+    return Target(
+        source.model("export"),
+        None,
+        None,
+        source.text,
+        source.pitch_ratio,
+        source.uncertainty,
+        float(blades) if isinstance(blades, int | float) and not isinstance(blades, bool) else None,
+        float(area) if isinstance(area, int | float) and not isinstance(area, bool) else None,
+    )
 
 
 def describe_model(model: CoefficientModel) -> dict[str, Any]:
