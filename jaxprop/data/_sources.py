@@ -13,7 +13,7 @@ argument here, so that the same words mean the same thing everywhere (docs/data-
 `bseries-<Z>-<AE/A0>-pd<P/D>`            the Wageningen B-series open-water polynomial, e.g. `bseries-4-0.70-pd1.0`
 `POLYNOMIAL:openwater`                   a polynomial extended to four quadrants by symmetry (a model)
 `PATH.json|csv:z<Z>-ae<AE>-pd<P/D>`      your regression polynomial file at that design (optionally :openwater);
-                                         z and ae only where its terms use them (`export.read_polynomial`)
+                                         z and ae only where its terms use them (`jaxprop.data.read_polynomial`)
 `PATH.json|csv` (a jaxprop table)        a beta, open-water or Fourier table `jaxprop export` writes (told by its
                                          format tag: the JSON's `format`, the CSV's `# format:` line), read by
                                          `read_beta_table`, `read_open_water_table`, `read_fourier_table`: its
