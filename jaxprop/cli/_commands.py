@@ -138,13 +138,8 @@ def _bseries_four_quadrant(args: argparse.Namespace, blades: int, area: float) -
         print(f"  {beta:7.1f}   {c_t[i]:+.4f} +- {sd_t[i]:.4f}    {c_q[i]:+.5f} +- {sd_q[i]:.5f}   {label}")
     if args.out is not None:
         # The design goes into the file (issue 33 item 6): read back, it plots and fits with a prior as the design.
-        source = sources.Source(
-            f"B{blades}-{round(100 * area)}",
-            "model",
-            prior.model(),
-            pitch_ratio=args.pitch_ratio,
-            metadata={"blades": blades, "area_ratio": area},
-        )
+        design = {"pitch_ratio": args.pitch_ratio, "metadata": {"blades": blades, "area_ratio": area}}
+        source = sources.Source(args.propeller.upper(), "model", prior.model(), **design)
         print(f"wrote {export.export_fourier(source, args.out)}")
     return 0
 
