@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import math
 
-import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
@@ -165,18 +164,6 @@ def _averaged(prior: WageningenPrior, check: PriorCheck, beta, c_t, c_q) -> Gaus
     share[0] = STATED_WEIGHT
     w = np.exp(log_e - log_e.max()) * share
     w /= w.sum()
-    means = design_features(*designs.T, xp=np) @ np.asarray(prior.weights)
-    mean = w @ means
-    spread = (means - mean).T @ (w[:, None] * (means - mean))
     stated = prior.for_design(*check.design)
     label = f"{stated.label}, averaged with the designs the data allow (stated design's weight {w[0]:.2g})"
-    return GaussianPrior(
-        jnp.asarray(mean),
-        prior.covariance + jnp.asarray(spread),
-        prior.form_sd_t,
-        prior.form_sd_q,
-        label,
-        stated.warnings,
-        w,
-        designs,
-    )
+    return prior.mixture(designs, w, label, stated.warnings)

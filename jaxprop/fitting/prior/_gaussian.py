@@ -285,21 +285,26 @@ class WageningenPrior(eqx.Module):
         w = np.exp(log_e - log_e.max())
         w /= w.sum()
         designs = self.candidate_designs()
-        means = design_features(*designs.T, xp=np) @ np.asarray(self.weights)
-        mean = w @ means
-        spread = (means - mean).T @ (w[:, None] * (means - mean))
         best = designs[int(np.argmax(w))]
         label = (
             f"wageningen, design from the data (evidence-weighted; most likely Z {best[0]:g}, "
             f"A_E/A_0 {best[1]:g}, P/D {best[2]:g}; {len(self.names)} sets)"
         )
+        return self.mixture(designs, w, label)
+
+    def mixture(self, designs: np.ndarray, w: np.ndarray, label: str, warnings: tuple[str, ...] = ()) -> GaussianPrior:
+        """The prior averaged over `designs` (n, 3) with weights `w` (n,, summing to 1), moment-matched to one
+        Gaussian: the weighted mean of the means, the covariance plus the spread of the means."""
+        means = design_features(*designs.T, xp=np) @ np.asarray(self.weights)
+        mean = w @ means
+        spread = (means - mean).T @ (w[:, None] * (means - mean))
         return GaussianPrior(
             jnp.asarray(mean),
             self.covariance + jnp.asarray(spread),
             self.form_sd_t,
             self.form_sd_q,
             label,
-            (),
+            warnings,
             w,
             designs,
         )
